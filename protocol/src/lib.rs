@@ -1,0 +1,19 @@
+//! The contract between the fleet's processes.
+//!
+//! * [`wire`] — the `#[repr(C)]` payloads and headers that cross shared memory.
+//! * [`services`] — service names and the one function per service that opens it, so every
+//!   process opens it with identical settings.
+//! * [`domain`] — the iceoryx2 configuration that keeps one run's files apart from another's.
+//! * [`scenario`] — the scenario file: its schema, validation and the resolved fleet.
+//! * [`results`] — what a run writes (`summary.json`).
+//!
+//! Nothing here runs: no threads, no loops, no physics.
+
+pub mod domain;
+pub mod results;
+pub mod rng;
+pub mod scenario;
+pub mod services;
+pub mod wire;
+
+pub use scenario::{ResolvedScenario, ScenarioError};

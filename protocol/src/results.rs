@@ -1,0 +1,83 @@
+//! What a run writes: the shape of `summary.json`.
+//!
+//! The sim fills in what it measured; the manager adds what only it knows and writes the file.
+
+use serde::{Deserialize, Serialize};
+
+/// Percentiles of the state → commands round trip, in microseconds.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Percentiles {
+    pub p50: f64,
+    pub p99: f64,
+    pub max: f64,
+}
+
+impl Percentiles {
+    /// Nearest-rank percentiles of `samples` (sorted in place); zeros when empty.
+    pub fn of(samples: &mut [f64]) -> Self {
+        if samples.is_empty() {
+            return Self::default();
+        }
+        samples.sort_by(f64::total_cmp);
+        let at = |q: f64| samples[((q * samples.len() as f64).ceil() as usize).clamp(1, samples.len()) - 1];
+        Self {
+            p50: at(0.50),
+            p99: at(0.99),
+            max: samples[samples.len() - 1],
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RobotResult {
+    pub id: usize,
+    pub task: String,
+    pub start: [f64; 3],
+    pub goal: [f64; 3],
+    #[serde(rename = "final")]
+    pub final_pose: [f64; 3],
+    pub position_error_m: f64,
+    pub heading_error_rad: f64,
+    pub done: bool,
+    /// Simulated time at which the robot last became done (absent when not done).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub done_at_s: Option<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    pub scenario: String,
+    pub robots: usize,
+    pub mode: String,
+    pub physics_hz: u32,
+    pub control_hz: u32,
+    pub ticks: u64,
+    pub sim_time_s: f64,
+    /// Wall-clock time of the simulation loop (not process start-up).
+    pub wall_time_s: f64,
+    pub realtime_factor: f64,
+    pub deadline_misses: u64,
+    /// Realtime ticks whose own physics did not finish within the tick.
+    pub sim_overruns: u64,
+    pub watchdog_stops: u64,
+    pub round_trip_us: Percentiles,
+    pub all_done: bool,
+    /// Why the run ended: "all-done", "duration", "interrupted".
+    pub ended_by: String,
+    pub per_robot: Vec<RobotResult>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_are_nearest_rank() {
+        let mut v: Vec<f64> = (1..=100).map(f64::from).collect();
+        let p = Percentiles::of(&mut v);
+        assert_eq!((p.p50, p.p99, p.max), (50.0, 99.0, 100.0));
+        assert_eq!(Percentiles::of(&mut []), Percentiles::default());
+        let mut one = [7.0];
+        assert_eq!(Percentiles::of(&mut one).p50, 7.0);
+    }
+}

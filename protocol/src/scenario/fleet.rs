@@ -1,0 +1,147 @@
+//! The generated part of a fleet (`[fleet]`): start cells on a grid, goals on another grid,
+//! headings and the goal permutation drawn from the scenario's seed.
+
+use std::f64::consts::PI;
+
+use super::raw::{FleetSection, GoalAssignment, Layout};
+use super::validate::Checker;
+use super::{geometry, Pose, RobotParams, RobotSpec, ScenarioError, Task, World};
+use crate::rng::SplitMix64;
+
+pub(super) struct FleetRequest<'a> {
+    pub count: usize,
+    pub section: &'a FleetSection,
+    pub params: RobotParams,
+    pub world: &'a World,
+    pub seed: u64,
+    pub first_id: usize,
+}
+
+pub(super) fn generate(
+    c: &Checker,
+    req: &FleetRequest,
+    explicit: &[RobotSpec],
+) -> Result<Vec<RobotSpec>, ScenarioError> {
+    let Layout::Grid = req.section.layout;
+    let radius = req.params.bounding_radius();
+    let spacing = req.section.spacing.unwrap_or(4.0 * radius);
+    c.positive("fleet.spacing", &[spacing])?;
+    if spacing < 2.0 * radius {
+        return Err(c.fail(
+            "fleet.spacing",
+            format!("{spacing} m is less than the robot's diagonal ({:.3} m)", 2.0 * radius),
+        ));
+    }
+    let arena = [
+        -req.world.size[0] / 2.0,
+        -req.world.size[1] / 2.0,
+        req.world.size[0] / 2.0,
+        req.world.size[1] / 2.0,
+    ];
+    let start_region = region(c, "fleet.start-region", req.section.start_region, arena)?;
+    let goal_region = region(c, "fleet.goal-region", req.section.goal_region, arena)?;
+
+    let explicit_starts: Vec<_> = explicit
+        .iter()
+        .map(|r| geometry::robot(&r.params, r.start))
+        .collect();
+    let explicit_goals: Vec<_> = explicit
+        .iter()
+        .map(|r| geometry::robot(&r.params, r.task.final_goal()))
+        .collect();
+    let starts = free_cells(req, start_region, spacing, 0.0, &explicit_starts);
+    let goals = free_cells(req, goal_region, spacing, 0.5 * spacing, &explicit_goals);
+    let key = "fleet.count";
+    for (what, cells) in [("start", &starts), ("goal", &goals)] {
+        if cells.len() < req.count {
+            return Err(c.fail(
+                key,
+                format!(
+                    "{} robots need {} free {what} cells, but the {what} region holds only {} at \
+                     spacing {spacing} m: enlarge world.size or the region, or lower the spacing",
+                    req.count,
+                    req.count,
+                    cells.len()
+                ),
+            ));
+        }
+    }
+    let mut starts = spread(&starts, req.count);
+    let mut goals = spread(&goals, req.count);
+    let mut rng = SplitMix64::new(req.seed);
+    if req.section.goals == GoalAssignment::Shuffle {
+        rng.shuffle(&mut goals);
+    }
+    Ok(starts
+        .drain(..)
+        .zip(goals.drain(..))
+        .enumerate()
+        .map(|(i, (s, g))| RobotSpec {
+            id: req.first_id + i,
+            params: req.params,
+            start: Pose::new(s.0, s.1, rng.uniform(-PI, PI)),
+            task: Task::Park {
+                goal: Pose::new(g.0, g.1, rng.uniform(-PI, PI)),
+            },
+        })
+        .collect())
+}
+
+fn region(
+    c: &Checker,
+    key: &str,
+    given: Option<[f64; 4]>,
+    arena: [f64; 4],
+) -> Result<[f64; 4], ScenarioError> {
+    let Some(r) = given else { return Ok(arena) };
+    c.finite(key, &r)?;
+    if r[0] >= r[2] || r[1] >= r[3] {
+        return Err(c.fail(key, "must be [x-min, y-min, x-max, y-max] with min < max"));
+    }
+    Ok([
+        r[0].max(arena[0]),
+        r[1].max(arena[1]),
+        r[2].min(arena[2]),
+        r[3].min(arena[3]),
+    ])
+}
+
+/// Grid cells inside `region` (offset by `offset`) where a robot in any heading fits, clear of
+/// the walls, the obstacles and the explicit robots.
+fn free_cells(
+    req: &FleetRequest,
+    region: [f64; 4],
+    spacing: f64,
+    offset: f64,
+    explicit: &[geometry::Placed],
+) -> Vec<(f64, f64)> {
+    let radius = req.params.bounding_radius();
+    let margin = radius + 0.05;
+    let obstacles: Vec<_> = req.world.obstacles.iter().map(geometry::obstacle).collect();
+    let (x0, y0) = (region[0] + margin + offset, region[1] + margin + offset);
+    let (x1, y1) = (region[2] - margin, region[3] - margin);
+    let half = [req.world.size[0] / 2.0 - margin, req.world.size[1] / 2.0 - margin];
+    let mut cells = Vec::new();
+    let mut y = y0;
+    while y <= y1 + 1e-9 {
+        let mut x = x0;
+        while x <= x1 + 1e-9 {
+            let disc = geometry::disc(x, y, radius + 0.05);
+            let clear = x.abs() <= half[0]
+                && y.abs() <= half[1]
+                && !obstacles.iter().any(|o| disc.intersects(o))
+                && !explicit.iter().any(|e| disc.intersects(e));
+            if clear {
+                cells.push((x, y));
+            }
+            x += spacing;
+        }
+        y += spacing;
+    }
+    cells
+}
+
+/// `n` of `cells`, spread evenly over the list.
+fn spread(cells: &[(f64, f64)], n: usize) -> Vec<(f64, f64)> {
+    (0..n).map(|i| cells[i * cells.len() / n]).collect()
+}

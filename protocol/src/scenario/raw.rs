@@ -1,0 +1,210 @@
+//! The scenario file as written: serde types that mirror the TOML one to one.
+//!
+//! Keys are kebab-case and unknown keys are rejected. Defaults live here (`#[serde(default)]`);
+//! checks live in `validate.rs`.
+
+use serde::Deserialize;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawScenario {
+    pub scenario: ScenarioSection,
+    #[serde(default)]
+    pub timing: TimingSection,
+    pub world: WorldSection,
+    #[serde(default)]
+    pub robot: RobotSection,
+    #[serde(default)]
+    pub controller: ControllerSection,
+    #[serde(default)]
+    pub robots: Vec<RobotEntry>,
+    pub fleet: Option<FleetSection>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct ScenarioSection {
+    pub name: Option<String>,
+    #[serde(default)]
+    pub seed: u64,
+    pub duration: f64,
+    #[serde(default = "yes")]
+    pub stop_when_done: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Mode {
+    /// The sim waits for each tick's commands: deterministic, as fast as the processes allow.
+    #[default]
+    Lockstep,
+    /// Paced to the wall clock; late commands are deadline misses.
+    Realtime,
+}
+
+impl Mode {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Mode::Lockstep => "lockstep",
+            Mode::Realtime => "realtime",
+        }
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case", default)]
+pub struct TimingSection {
+    pub physics_hz: u32,
+    pub control_hz: u32,
+    pub mode: Mode,
+    pub command_timeout: f64,
+    pub lockstep_timeout: f64,
+}
+
+impl Default for TimingSection {
+    fn default() -> Self {
+        Self {
+            physics_hz: 200,
+            control_hz: 50,
+            mode: Mode::Lockstep,
+            command_timeout: 0.1,
+            lockstep_timeout: 5.0,
+        }
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct WorldSection {
+    pub size: [f64; 2],
+    #[serde(default = "default_friction")]
+    pub friction: f64,
+    #[serde(default)]
+    pub obstacles: Vec<RawObstacle>,
+}
+
+fn default_friction() -> f64 {
+    0.8
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub enum RawObstacle {
+    Box {
+        center: [f64; 2],
+        size: [f64; 2],
+        #[serde(default)]
+        angle: f64,
+    },
+    Circle { center: [f64; 2], radius: f64 },
+}
+
+/// `[robot]`: physical defaults for every robot.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case", default)]
+pub struct RobotSection {
+    pub mass: f64,
+    pub footprint: [f64; 2],
+    pub wheel_radius: f64,
+    pub wheel_separation: f64,
+    pub max_wheel_torque: f64,
+    pub v_max: f64,
+    pub omega_max: f64,
+}
+
+impl Default for RobotSection {
+    fn default() -> Self {
+        Self {
+            mass: 10.0,
+            footprint: [0.40, 0.36],
+            wheel_radius: 0.05,
+            wheel_separation: 0.30,
+            max_wheel_torque: 1.5,
+            v_max: 0.5,
+            omega_max: 1.0,
+        }
+    }
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case", default)]
+pub struct ControllerSection {
+    pub parking: ParkingSection,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case", default)]
+pub struct ParkingSection {
+    pub k1: f64,
+    pub k2: f64,
+    pub k3: f64,
+    pub position_tolerance: f64,
+    pub heading_tolerance: f64,
+}
+
+impl Default for ParkingSection {
+    fn default() -> Self {
+        Self {
+            k1: 0.5,
+            k2: 1.2,
+            k3: 0.8,
+            position_tolerance: 0.05,
+            heading_tolerance: 0.1,
+        }
+    }
+}
+
+/// One `[[robots]]` entry: a start pose, a task, and optional overrides of `[robot]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RobotEntry {
+    pub start: [f64; 3],
+    pub park: Option<[f64; 3]>,
+    pub mass: Option<f64>,
+    pub footprint: Option<[f64; 2]>,
+    pub wheel_radius: Option<f64>,
+    pub wheel_separation: Option<f64>,
+    pub max_wheel_torque: Option<f64>,
+    pub v_max: Option<f64>,
+    pub omega_max: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Layout {
+    /// Cells of a square grid over the start region, spread evenly over the free cells.
+    #[default]
+    Grid,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum GoalAssignment {
+    /// Goals are a seeded permutation of the goal grid.
+    #[default]
+    Shuffle,
+    /// The i-th generated robot gets the i-th goal cell: neighbours stay neighbours.
+    Ordered,
+}
+
+/// `[fleet]`: robots generated after the explicit ones.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct FleetSection {
+    #[serde(default)]
+    pub count: usize,
+    #[serde(default)]
+    pub layout: Layout,
+    #[serde(default)]
+    pub goals: GoalAssignment,
+    /// Grid spacing (m); default: twice the robot's diagonal.
+    pub spacing: Option<f64>,
+    /// [x_min, y_min, x_max, y_max] of the start cells; default: the whole arena.
+    pub start_region: Option<[f64; 4]>,
+    /// [x_min, y_min, x_max, y_max] of the goal cells; default: the whole arena.
+    pub goal_region: Option<[f64; 4]>,
+}

@@ -1,0 +1,164 @@
+use super::*;
+
+const MINIMAL: &str = r#"
+[scenario]
+duration = 10.0
+[world]
+size = [10.0, 10.0]
+[[robots]]
+start = [-2.0, 0.0, 0.0]
+park = [2.0, 0.0, 0.0]
+"#;
+
+fn parse_str(text: &str) -> Result<ResolvedScenario, ScenarioError> {
+    parse(text, "test.toml", "test", &Overrides::default())
+}
+
+fn error_of(text: &str) -> String {
+    parse_str(text).expect_err("scenario should be refused").to_string()
+}
+
+#[test]
+fn defaults_are_the_documented_ones() {
+    let s = parse_str(MINIMAL).unwrap();
+    assert_eq!(s.name, "test");
+    assert_eq!(s.seed, 0);
+    assert!(s.stop_when_done);
+    assert_eq!(
+        s.timing,
+        Timing {
+            physics_hz: 200,
+            control_hz: 50,
+            mode: Mode::Lockstep,
+            command_timeout: 0.1,
+            lockstep_timeout: 5.0
+        }
+    );
+    assert_eq!(s.world.friction, 0.8);
+    let p = s.robots[0].params;
+    assert_eq!(
+        (p.mass, p.footprint, p.wheel_radius, p.wheel_separation),
+        (10.0, [0.40, 0.36], 0.05, 0.30)
+    );
+    assert_eq!((p.max_wheel_torque, p.v_max, p.omega_max), (1.5, 0.5, 1.0));
+    assert_eq!(
+        (s.parking.k1, s.parking.k2, s.parking.k3),
+        (0.5, 1.2, 0.8)
+    );
+    assert_eq!(s.total_ticks(), 500);
+}
+
+#[test]
+fn syntax_errors_name_file_line_and_column() {
+    let msg = error_of("[scenario]\nduration = = 3\n");
+    assert!(msg.starts_with("test.toml:"), "{msg}");
+    assert!(msg.contains("line 2"), "{msg}");
+}
+
+#[test]
+fn unknown_keys_are_refused_by_name() {
+    let msg = error_of(&MINIMAL.replace("[world]", "[world]\nfrction = 0.5"));
+    assert!(msg.contains("frction"), "{msg}");
+}
+
+#[test]
+fn missing_required_keys_are_named() {
+    let msg = error_of("[scenario]\nname = \"x\"\n[world]\nsize = [1.0, 1.0]\n");
+    assert!(msg.contains("duration"), "{msg}");
+}
+
+#[test]
+fn non_finite_numbers_are_refused() {
+    let msg = error_of(&MINIMAL.replace("duration = 10.0", "duration = nan"));
+    assert!(msg.contains("scenario.duration") && msg.contains("finite"), "{msg}");
+    let msg = error_of(&MINIMAL.replace("start = [-2.0, 0.0, 0.0]", "start = [-2.0, inf, 0.0]"));
+    assert!(msg.contains("robots[0].start"), "{msg}");
+}
+
+#[test]
+fn rates_must_divide() {
+    let msg = error_of(&MINIMAL.replace("[world]", "[timing]\ncontrol-hz = 30\n[world]"));
+    assert!(msg.contains("timing.control-hz") && msg.contains("divide"), "{msg}");
+}
+
+#[test]
+fn physical_values_must_be_positive() {
+    let msg = error_of(&MINIMAL.replace("[world]", "[robot]\nmass = -1.0\n[world]"));
+    assert!(msg.contains("robot.mass"), "{msg}");
+    let msg = error_of(&MINIMAL.replace("park = [2.0, 0.0, 0.0]", "park = [2.0, 0.0, 0.0]\nv-max = 0.0"));
+    assert!(msg.contains("robots[0].v-max"), "{msg}");
+}
+
+#[test]
+fn starts_and_goals_must_be_in_the_arena() {
+    let msg = error_of(&MINIMAL.replace("park = [2.0, 0.0, 0.0]", "park = [4.9, 0.0, 0.0]"));
+    assert!(msg.contains("robots[0].park") && msg.contains("outside"), "{msg}");
+}
+
+#[test]
+fn a_goal_inside_an_obstacle_is_refused() {
+    let text = MINIMAL.replace(
+        "size = [10.0, 10.0]",
+        "size = [10.0, 10.0]\nobstacles = [{ circle = { center = [2.0, 0.3], radius = 0.5 } }]",
+    );
+    let msg = error_of(&text);
+    assert!(msg.contains("robots[0].park") && msg.contains("world.obstacles[0]"), "{msg}");
+}
+
+#[test]
+fn overlapping_starts_are_refused() {
+    let text = format!("{MINIMAL}\n[[robots]]\nstart = [-2.1, 0.2, 0.5]\npark = [0.0, 3.0, 0.0]\n");
+    let msg = error_of(&text);
+    assert!(msg.contains("robots[1].start") && msg.contains("robots[0]"), "{msg}");
+}
+
+#[test]
+fn overlapping_goals_are_refused() {
+    let text = format!("{MINIMAL}\n[[robots]]\nstart = [0.0, 3.0, 0.0]\npark = [2.1, 0.1, 0.0]\n");
+    let msg = error_of(&text);
+    assert!(msg.contains("robots[1].park") && msg.contains("goal of robots[0]"), "{msg}");
+}
+
+#[test]
+fn a_scenario_without_robots_is_refused() {
+    let msg = error_of("[scenario]\nduration = 1.0\n[world]\nsize = [4.0, 4.0]\n");
+    assert!(msg.contains("no robot"), "{msg}");
+}
+
+#[test]
+fn generated_fleet_follows_the_explicit_robots_and_the_seed() {
+    let text = format!("{MINIMAL}\n[fleet]\ncount = 12\n");
+    let a = parse_str(&text).unwrap();
+    let b = parse_str(&text).unwrap();
+    assert_eq!(a.robots.len(), 13);
+    assert_eq!(a.explicit_robots, 1);
+    assert_eq!(a, b, "same seed, same fleet");
+    assert!(a.robots.iter().enumerate().all(|(i, r)| r.id == i));
+    let other = parse_str(&text.replace("duration = 10.0", "duration = 10.0\nseed = 9")).unwrap();
+    assert_ne!(a.robots, other.robots, "another seed, another fleet");
+}
+
+#[test]
+fn robots_override_sets_the_total_size() {
+    let text = format!("{MINIMAL}\n[fleet]\ncount = 3\n");
+    let over = Overrides {
+        robots: Some(20),
+        mode: Some(Mode::Realtime),
+    };
+    let s = parse(&text, "t", "t", &over).unwrap();
+    assert_eq!(s.robots.len(), 20);
+    assert_eq!(s.timing.mode, Mode::Realtime);
+    let zero = Overrides {
+        robots: Some(0),
+        mode: None,
+    };
+    let msg = parse(&text, "t", "t", &zero).unwrap_err().to_string();
+    assert!(msg.contains("--robots") && msg.contains("fewer"), "{msg}");
+}
+
+#[test]
+fn a_fleet_too_large_for_the_arena_says_so() {
+    let text = format!("{MINIMAL}\n[fleet]\ncount = 500\n");
+    let msg = error_of(&text);
+    assert!(msg.contains("fleet.count") && msg.contains("free"), "{msg}");
+}

@@ -1,0 +1,336 @@
+//! Turns a [`RawScenario`] into a [`ResolvedScenario`], refusing anything that makes no sense
+//! with the key that is wrong.
+
+use std::collections::HashMap;
+
+use super::raw::{RawObstacle, RawScenario, RobotEntry, RobotSection};
+use super::{
+    fleet, geometry, Obstacle, Overrides, ParkingSettings, Pose, ResolvedScenario, RobotParams,
+    RobotSpec, ScenarioError, Task, Timing, World,
+};
+
+/// Builds [`ScenarioError::Invalid`] for one key.
+pub(super) struct Checker<'a> {
+    pub origin: &'a str,
+}
+
+impl Checker<'_> {
+    pub fn fail(&self, key: impl Into<String>, message: impl Into<String>) -> ScenarioError {
+        ScenarioError::Invalid {
+            path: self.origin.to_owned(),
+            key: key.into(),
+            message: message.into(),
+        }
+    }
+
+    pub fn finite(&self, key: &str, values: &[f64]) -> Result<(), ScenarioError> {
+        match values.iter().find(|v| !v.is_finite()) {
+            Some(v) => Err(self.fail(key, format!("must be a finite number, got {v}"))),
+            None => Ok(()),
+        }
+    }
+
+    pub fn positive(&self, key: &str, values: &[f64]) -> Result<(), ScenarioError> {
+        self.finite(key, values)?;
+        match values.iter().find(|v| **v <= 0.0) {
+            Some(v) => Err(self.fail(key, format!("must be greater than zero, got {v}"))),
+            None => Ok(()),
+        }
+    }
+}
+
+pub(super) fn resolve(
+    raw: RawScenario,
+    origin: &str,
+    default_name: &str,
+    overrides: &Overrides,
+) -> Result<ResolvedScenario, ScenarioError> {
+    let c = Checker { origin };
+    c.positive("scenario.duration", &[raw.scenario.duration])?;
+    let name = raw.scenario.name.unwrap_or_else(|| default_name.to_owned());
+    if name.trim().is_empty() {
+        return Err(c.fail("scenario.name", "must not be empty"));
+    }
+
+    let timing = timing(&c, &raw.timing, overrides)?;
+    let world = world(&c, &raw.world)?;
+    let defaults = robot_params(&c, "robot", &raw.robot)?;
+    let p = &raw.controller.parking;
+    c.positive("controller.parking.k1", &[p.k1])?;
+    c.positive("controller.parking.k2", &[p.k2])?;
+    c.positive("controller.parking.k3", &[p.k3])?;
+    c.positive("controller.parking.position-tolerance", &[p.position_tolerance])?;
+    c.positive("controller.parking.heading-tolerance", &[p.heading_tolerance])?;
+    let parking = ParkingSettings {
+        k1: p.k1,
+        k2: p.k2,
+        k3: p.k3,
+        position_tolerance: p.position_tolerance,
+        heading_tolerance: p.heading_tolerance,
+    };
+
+    let mut robots = Vec::with_capacity(raw.robots.len());
+    for (i, entry) in raw.robots.iter().enumerate() {
+        robots.push(explicit_robot(&c, i, entry, &raw.robot)?);
+    }
+    let explicit_robots = robots.len();
+
+    let generated = match (overrides.robots, &raw.fleet) {
+        (Some(total), _) if total < explicit_robots => {
+            return Err(c.fail(
+                "--robots",
+                format!(
+                    "{total} is fewer than the {explicit_robots} robots listed in [[robots]]"
+                ),
+            ))
+        }
+        (Some(total), _) => total - explicit_robots,
+        (None, Some(f)) => f.count,
+        (None, None) => 0,
+    };
+    if generated > 0 {
+        let default_fleet = super::raw::FleetSection {
+            count: generated,
+            layout: Default::default(),
+            goals: Default::default(),
+            spacing: None,
+            start_region: None,
+            goal_region: None,
+        };
+        let section = raw.fleet.as_ref().unwrap_or(&default_fleet);
+        let spec = fleet::FleetRequest {
+            count: generated,
+            section,
+            params: defaults,
+            world: &world,
+            seed: raw.scenario.seed,
+            first_id: explicit_robots,
+        };
+        robots.extend(fleet::generate(&c, &spec, &robots)?);
+    }
+    if robots.is_empty() {
+        return Err(c.fail(
+            "robots",
+            "the scenario has no robot: add [[robots]] entries or a [fleet] with count > 0",
+        ));
+    }
+    check_placement(&c, &world, &robots)?;
+
+    Ok(ResolvedScenario {
+        name,
+        seed: raw.scenario.seed,
+        duration: raw.scenario.duration,
+        stop_when_done: raw.scenario.stop_when_done,
+        timing,
+        world,
+        parking,
+        robots,
+        explicit_robots,
+        source: None,
+    })
+}
+
+fn timing(
+    c: &Checker,
+    t: &super::raw::TimingSection,
+    overrides: &Overrides,
+) -> Result<Timing, ScenarioError> {
+    if t.physics_hz == 0 {
+        return Err(c.fail("timing.physics-hz", "must be greater than zero"));
+    }
+    if t.control_hz == 0 {
+        return Err(c.fail("timing.control-hz", "must be greater than zero"));
+    }
+    if t.physics_hz % t.control_hz != 0 {
+        return Err(c.fail(
+            "timing.control-hz",
+            format!("{} does not divide physics-hz = {}", t.control_hz, t.physics_hz),
+        ));
+    }
+    c.positive("timing.command-timeout", &[t.command_timeout])?;
+    c.positive("timing.lockstep-timeout", &[t.lockstep_timeout])?;
+    Ok(Timing {
+        physics_hz: t.physics_hz,
+        control_hz: t.control_hz,
+        mode: overrides.mode.unwrap_or(t.mode),
+        command_timeout: t.command_timeout,
+        lockstep_timeout: t.lockstep_timeout,
+    })
+}
+
+fn world(c: &Checker, w: &super::raw::WorldSection) -> Result<World, ScenarioError> {
+    c.positive("world.size", &w.size)?;
+    c.positive("world.friction", &[w.friction])?;
+    let mut obstacles = Vec::with_capacity(w.obstacles.len());
+    for (i, o) in w.obstacles.iter().enumerate() {
+        let key = format!("world.obstacles[{i}]");
+        obstacles.push(match *o {
+            RawObstacle::Box { center, size, angle } => {
+                c.finite(&format!("{key}.box.center"), &center)?;
+                c.positive(&format!("{key}.box.size"), &size)?;
+                c.finite(&format!("{key}.box.angle"), &[angle])?;
+                Obstacle::Box { center, size, angle }
+            }
+            RawObstacle::Circle { center, radius } => {
+                c.finite(&format!("{key}.circle.center"), &center)?;
+                c.positive(&format!("{key}.circle.radius"), &[radius])?;
+                Obstacle::Circle { center, radius }
+            }
+        });
+    }
+    Ok(World {
+        size: w.size,
+        friction: w.friction,
+        obstacles,
+    })
+}
+
+fn robot_params(c: &Checker, key: &str, r: &RobotSection) -> Result<RobotParams, ScenarioError> {
+    c.positive(&format!("{key}.mass"), &[r.mass])?;
+    c.positive(&format!("{key}.footprint"), &r.footprint)?;
+    c.positive(&format!("{key}.wheel-radius"), &[r.wheel_radius])?;
+    c.positive(&format!("{key}.wheel-separation"), &[r.wheel_separation])?;
+    c.positive(&format!("{key}.max-wheel-torque"), &[r.max_wheel_torque])?;
+    c.positive(&format!("{key}.v-max"), &[r.v_max])?;
+    c.positive(&format!("{key}.omega-max"), &[r.omega_max])?;
+    if r.wheel_separation > r.footprint[1] * 1.5 {
+        return Err(c.fail(
+            format!("{key}.wheel-separation"),
+            format!(
+                "{} m is far wider than the chassis ({} m wide)",
+                r.wheel_separation, r.footprint[1]
+            ),
+        ));
+    }
+    Ok(RobotParams {
+        mass: r.mass,
+        footprint: r.footprint,
+        wheel_radius: r.wheel_radius,
+        wheel_separation: r.wheel_separation,
+        max_wheel_torque: r.max_wheel_torque,
+        v_max: r.v_max,
+        omega_max: r.omega_max,
+    })
+}
+
+fn explicit_robot(
+    c: &Checker,
+    i: usize,
+    e: &RobotEntry,
+    defaults: &RobotSection,
+) -> Result<RobotSpec, ScenarioError> {
+    let key = format!("robots[{i}]");
+    let merged = RobotSection {
+        mass: e.mass.unwrap_or(defaults.mass),
+        footprint: e.footprint.unwrap_or(defaults.footprint),
+        wheel_radius: e.wheel_radius.unwrap_or(defaults.wheel_radius),
+        wheel_separation: e.wheel_separation.unwrap_or(defaults.wheel_separation),
+        max_wheel_torque: e.max_wheel_torque.unwrap_or(defaults.max_wheel_torque),
+        v_max: e.v_max.unwrap_or(defaults.v_max),
+        omega_max: e.omega_max.unwrap_or(defaults.omega_max),
+    };
+    let params = robot_params(c, &key, &merged)?;
+    c.finite(&format!("{key}.start"), &e.start)?;
+    let task = match e.park {
+        Some(goal) => {
+            c.finite(&format!("{key}.park"), &goal)?;
+            Task::Park {
+                goal: Pose::from_array(goal),
+            }
+        }
+        None => return Err(c.fail(&key, "has no task: give it `park = [x, y, theta]`")),
+    };
+    Ok(RobotSpec {
+        id: i,
+        params,
+        start: Pose::from_array(e.start),
+        task,
+    })
+}
+
+/// Every start and goal inside the arena and clear of obstacles; starts clear of each other,
+/// goals clear of each other.
+fn check_placement(c: &Checker, world: &World, robots: &[RobotSpec]) -> Result<(), ScenarioError> {
+    let obstacles: Vec<_> = world.obstacles.iter().map(geometry::obstacle).collect();
+    for r in robots {
+        let goal = r.task.final_goal();
+        for (what, pose) in [("start", r.start), (goal_key(&r.task), goal)] {
+            let key = format!("{}.{what}", robot_key(r));
+            if !geometry::inside_arena(&r.params, pose, world.size) {
+                return Err(c.fail(
+                    key,
+                    format!(
+                        "({}, {}) puts the robot outside the {} × {} m arena",
+                        pose.x, pose.y, world.size[0], world.size[1]
+                    ),
+                ));
+            }
+            let shape = geometry::robot(&r.params, pose);
+            if let Some(j) = obstacles.iter().position(|o| shape.intersects(o)) {
+                return Err(c.fail(
+                    key,
+                    format!("({}, {}) overlaps world.obstacles[{j}]", pose.x, pose.y),
+                ));
+            }
+        }
+    }
+    find_overlap(robots, |r| r.start).map_or(Ok(()), |(a, b)| {
+        Err(c.fail(
+            format!("{}.start", robot_key(b)),
+            format!("overlaps the start of {}", robot_key(a)),
+        ))
+    })?;
+    find_overlap(robots, |r| r.task.final_goal()).map_or(Ok(()), |(a, b)| {
+        Err(c.fail(
+            format!("{}.{}", robot_key(b), goal_key(&b.task)),
+            format!("overlaps the goal of {}", robot_key(a)),
+        ))
+    })
+}
+
+fn goal_key(task: &Task) -> &'static str {
+    match task {
+        Task::Park { .. } => "park",
+    }
+}
+
+/// How a robot is named in errors: its `[[robots]]` index, or its generated id.
+fn robot_key(r: &RobotSpec) -> String {
+    format!("robots[{}]", r.id)
+}
+
+/// The first pair of robots whose chassis overlap at the poses `pose_of` gives, using a hash
+/// grid so that thousands of robots cost little.
+fn find_overlap(
+    robots: &[RobotSpec],
+    pose_of: impl Fn(&RobotSpec) -> Pose,
+) -> Option<(&RobotSpec, &RobotSpec)> {
+    let cell = 2.0
+        * robots
+            .iter()
+            .map(|r| r.params.bounding_radius())
+            .fold(0.0, f64::max);
+    let key = |p: Pose| ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64);
+    let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
+    for (i, r) in robots.iter().enumerate() {
+        let p = pose_of(r);
+        let (kx, ky) = key(p);
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for &j in grid.get(&(kx + dx, ky + dy)).into_iter().flatten() {
+                    let other = &robots[j];
+                    let q = pose_of(other);
+                    let reach = r.params.bounding_radius() + other.params.bounding_radius();
+                    if (p.x - q.x).hypot(p.y - q.y) < reach
+                        && geometry::robot(&r.params, p)
+                            .intersects(&geometry::robot(&other.params, q))
+                    {
+                        return Some((other, r));
+                    }
+                }
+            }
+        }
+        grid.entry((kx, ky)).or_default().push(i);
+    }
+    None
+}

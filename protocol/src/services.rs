@@ -1,0 +1,123 @@
+//! Every service of a run: its name and its settings, built in exactly one place.
+//!
+//! iceoryx2's `open_or_create` treats settings as minimums, so the sim, the controllers and the
+//! manager all call these functions rather than spelling the settings themselves.
+
+use iceoryx2::node::Node;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::{event, publish_subscribe};
+use thiserror::Error;
+
+use crate::wire::{CommandHeader, RobotCommand, RobotState, RunStatus, StateHeader};
+
+/// The iceoryx2 service flavour every fleet process uses: inter-process, single-threaded ports.
+pub type Ipc = ipc::Service;
+
+/// Sim → controllers: the fleet's state, one sample per control tick.
+pub const STATE_SERVICE: &str = "fleet/state";
+/// Controllers → sim: one command per robot, one sample per control tick.
+pub const COMMAND_SERVICE: &str = "fleet/commands";
+/// Sim → controllers: "a state sample is waiting".
+pub const STATE_READY_EVENT: &str = "fleet/state-ready";
+/// Controllers → sim: "a command sample is waiting".
+pub const COMMANDS_READY_EVENT: &str = "fleet/commands-ready";
+/// Sim → manager: run progress.
+pub const STATUS_SERVICE: &str = "fleet/status";
+
+/// Publishers the command service admits: the active controller, a standby during a live swap,
+/// and spare room so that a rogue publisher is seen and refused by epoch, not by a full service.
+pub const MAX_COMMAND_PUBLISHERS: usize = 4;
+/// Subscribers of the state service: the active and the standby controller, plus tools.
+pub const MAX_STATE_SUBSCRIBERS: usize = 4;
+/// Nodes that may take part in one service.
+pub const MAX_NODES: usize = 16;
+
+pub type StateService = publish_subscribe::PortFactory<Ipc, [RobotState], StateHeader>;
+pub type CommandService = publish_subscribe::PortFactory<Ipc, [RobotCommand], CommandHeader>;
+pub type StatusService = publish_subscribe::PortFactory<Ipc, RunStatus, ()>;
+pub type EventService = event::PortFactory<Ipc>;
+
+#[derive(Debug, Error)]
+pub enum ServiceError {
+    #[error("cannot open iceoryx2 service '{service}': {reason}")]
+    Open { service: &'static str, reason: String },
+}
+
+fn name(service: &'static str) -> Result<ServiceName, ServiceError> {
+    ServiceName::new(service).map_err(|e| ServiceError::Open {
+        service,
+        reason: format!("{e:?}"),
+    })
+}
+
+fn open_failed(service: &'static str) -> impl Fn(&dyn core::fmt::Debug) -> ServiceError {
+    move |e| ServiceError::Open {
+        service,
+        reason: format!("{e:?}"),
+    }
+}
+
+/// The state service. One publisher (the sim): a second sim in the same domain is refused.
+pub fn state_service(node: &Node<Ipc>) -> Result<StateService, ServiceError> {
+    node.service_builder(&name(STATE_SERVICE)?)
+        .publish_subscribe::<[RobotState]>()
+        .user_header::<StateHeader>()
+        .max_publishers(1)
+        .max_subscribers(MAX_STATE_SUBSCRIBERS)
+        .max_nodes(MAX_NODES)
+        .subscriber_max_buffer_size(2)
+        .history_size(0)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .map_err(|e| open_failed(STATE_SERVICE)(&e))
+}
+
+/// The command service. Overflow overwrites the oldest sample, so a flooding publisher can
+/// never make the sim wait.
+pub fn command_service(node: &Node<Ipc>) -> Result<CommandService, ServiceError> {
+    node.service_builder(&name(COMMAND_SERVICE)?)
+        .publish_subscribe::<[RobotCommand]>()
+        .user_header::<CommandHeader>()
+        .max_publishers(MAX_COMMAND_PUBLISHERS)
+        .max_subscribers(2)
+        .max_nodes(MAX_NODES)
+        .subscriber_max_buffer_size(8)
+        .history_size(0)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .map_err(|e| open_failed(COMMAND_SERVICE)(&e))
+}
+
+/// The run-status service. History 1, so a manager that subscribes late sees the newest status.
+pub fn status_service(node: &Node<Ipc>) -> Result<StatusService, ServiceError> {
+    node.service_builder(&name(STATUS_SERVICE)?)
+        .publish_subscribe::<RunStatus>()
+        .max_publishers(1)
+        .max_subscribers(4)
+        .max_nodes(MAX_NODES)
+        .subscriber_max_buffer_size(1)
+        .history_size(1)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .map_err(|e| open_failed(STATUS_SERVICE)(&e))
+}
+
+fn event_service(node: &Node<Ipc>, service: &'static str) -> Result<EventService, ServiceError> {
+    node.service_builder(&name(service)?)
+        .event()
+        .max_notifiers(MAX_COMMAND_PUBLISHERS + 2)
+        .max_listeners(MAX_STATE_SUBSCRIBERS)
+        .max_nodes(MAX_NODES)
+        .open_or_create()
+        .map_err(|e| open_failed(service)(&e))
+}
+
+/// "A state sample is waiting" (sim notifies, controllers listen).
+pub fn state_ready_event(node: &Node<Ipc>) -> Result<EventService, ServiceError> {
+    event_service(node, STATE_READY_EVENT)
+}
+
+/// "A command sample is waiting" (controllers notify, the sim listens).
+pub fn commands_ready_event(node: &Node<Ipc>) -> Result<EventService, ServiceError> {
+    event_service(node, COMMANDS_READY_EVENT)
+}

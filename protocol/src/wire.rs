@@ -1,0 +1,182 @@
+//! Wire types: every payload and user header that crosses shared memory.
+//!
+//! All are `#[repr(C)]`, fixed-size, `Copy`, and carry an explicit iceoryx2 `type_name` so
+//! that the sim, the controller and the manager agree on the service type whichever crate
+//! they are built in. Changing any layout means bumping [`SCHEMA_VERSION`].
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Version of every layout in this file. A process refuses samples of another version.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// What the sim reports about one robot.
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum RobotStatus {
+    /// Driving normally.
+    #[default]
+    Ok = 0,
+    /// Touching a wall, an obstacle or another robot.
+    Colliding = 1,
+    /// Commanded to move but not moving: wheels at their torque limit or slipping.
+    Stalled = 2,
+    /// No fresh command arrived in time: the sim stopped the wheels.
+    WatchdogStopped = 3,
+}
+
+impl RobotStatus {
+    /// Decodes a status word from the wire; unknown words are `None`.
+    pub fn from_wire(word: u32) -> Option<Self> {
+        match word {
+            0 => Some(Self::Ok),
+            1 => Some(Self::Colliding),
+            2 => Some(Self::Stalled),
+            3 => Some(Self::WatchdogStopped),
+            _ => None,
+        }
+    }
+}
+
+/// One robot's state at a control tick, as measured in the physics world.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("fleet::RobotState")]
+pub struct RobotState {
+    /// Position (m) and heading (rad, counter-clockwise from world x) of the chassis centre.
+    pub x: f64,
+    pub y: f64,
+    pub theta: f64,
+    /// Measured forward speed (m/s) and yaw rate (rad/s) of the body.
+    pub v: f64,
+    pub omega: f64,
+    /// Spin of the left and right wheel (rad/s).
+    pub wheel_left: f64,
+    pub wheel_right: f64,
+    /// A [`RobotStatus`] word.
+    pub status: u32,
+    pub _reserved: u32,
+}
+
+/// What the controller's task runner says about one robot's task.
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TaskStatus {
+    /// Still working on the task.
+    #[default]
+    Active = 0,
+    /// Task complete (parked within tolerance).
+    Done = 1,
+}
+
+/// One robot's command for a control tick, in the `cmd_vel` convention.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("fleet::RobotCommand")]
+pub struct RobotCommand {
+    /// Forward speed (m/s) and yaw rate (rad/s).
+    pub v: f64,
+    pub omega: f64,
+    /// A [`TaskStatus`] word.
+    pub task_status: u32,
+    pub _reserved: u32,
+}
+
+/// Header flag: this is the last state sample of the run; controllers exit after it.
+pub const STATE_FLAG_END_OF_RUN: u32 = 1;
+
+/// User header of a state sample.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("fleet::StateHeader")]
+pub struct StateHeader {
+    /// [`SCHEMA_VERSION`] of the sender.
+    pub schema_version: u32,
+    /// Bit set of `STATE_FLAG_*`.
+    pub flags: u32,
+    /// Control tick this state belongs to (0, 1, 2, …).
+    pub tick: u64,
+    /// Simulated time at this tick (s).
+    pub sim_time: f64,
+    /// Number of robots in the payload slice.
+    pub robot_count: u32,
+    /// The controller epoch whose commands the sim applies.
+    pub active_epoch: u32,
+}
+
+/// User header of a command sample.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("fleet::CommandHeader")]
+pub struct CommandHeader {
+    /// [`SCHEMA_VERSION`] of the sender.
+    pub schema_version: u32,
+    /// Epoch of the controller that computed these commands.
+    pub epoch: u32,
+    /// The state tick these commands answer.
+    pub tick: u64,
+    /// Number of robots in the payload slice.
+    pub robot_count: u32,
+    pub _reserved: u32,
+    /// `CLOCK_MONOTONIC` (ns) when the controller sent the sample.
+    pub sent_at_ns: u64,
+}
+
+/// Phase of a run, as reported on the status service.
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum RunPhase {
+    /// Waiting for a controller to connect.
+    #[default]
+    WaitingForController = 0,
+    Running = 1,
+    /// The sim has written its results and is about to exit.
+    Finished = 2,
+}
+
+/// Progress of a run, published by the sim a few times a second for the manager.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("fleet::RunStatus")]
+pub struct RunStatus {
+    pub schema_version: u32,
+    /// A [`RunPhase`] word.
+    pub phase: u32,
+    pub tick: u64,
+    pub sim_time: f64,
+    pub duration: f64,
+    pub robots_total: u32,
+    pub robots_done: u32,
+    pub deadline_misses: u64,
+    pub watchdog_stops: u64,
+    /// Simulated seconds per wall-clock second so far.
+    pub realtime_factor: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use core::mem::{align_of, size_of};
+
+    /// The layouts are the contract with other builds: pin them.
+    #[test]
+    fn layouts_are_pinned() {
+        assert_eq!((size_of::<RobotState>(), align_of::<RobotState>()), (64, 8));
+        assert_eq!((size_of::<RobotCommand>(), align_of::<RobotCommand>()), (24, 8));
+        assert_eq!((size_of::<StateHeader>(), align_of::<StateHeader>()), (32, 8));
+        assert_eq!((size_of::<CommandHeader>(), align_of::<CommandHeader>()), (32, 8));
+        assert_eq!((size_of::<RunStatus>(), align_of::<RunStatus>()), (64, 8));
+    }
+
+    #[test]
+    fn status_words_round_trip() {
+        for s in [
+            RobotStatus::Ok,
+            RobotStatus::Colliding,
+            RobotStatus::Stalled,
+            RobotStatus::WatchdogStopped,
+        ] {
+            assert_eq!(RobotStatus::from_wire(s as u32), Some(s));
+        }
+        assert_eq!(RobotStatus::from_wire(99), None);
+    }
+}
