@@ -1,1 +1,6 @@
-//! placeholder
+//! The fleet's controller: control laws as pure library code ([`laws`]), the per-robot task
+//! runner ([`task`]) and, apart from them, the process's IPC loop ([`node`]).
+
+pub mod laws;
+pub mod node;
+pub mod task;

@@ -9,11 +9,14 @@
 //!
 //! Nothing here runs: no threads, no loops, no physics.
 
+pub mod clock;
 pub mod domain;
 pub mod results;
+pub mod node;
 pub mod rng;
 pub mod scenario;
 pub mod services;
+pub mod shutdown;
 pub mod wire;
 
 pub use scenario::{ResolvedScenario, ScenarioError};

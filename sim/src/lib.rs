@@ -1,1 +1,9 @@
-//! placeholder
+//! The fleet's physics process: a top-down rapier2d world ([`world`]) whose robots move only
+//! through the forces of their wheels' contact patches ([`wheel`]), stepped at a fixed rate and
+//! exchanging state and commands with a controller over iceoryx2 ([`exchange`], [`run_loop`]).
+
+pub mod exchange;
+pub mod record;
+pub mod run_loop;
+pub mod wheel;
+pub mod world;

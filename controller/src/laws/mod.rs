@@ -1,0 +1,26 @@
+//! Control laws of `shared/theory/CONTROL.md`, with no IPC in them: functions of the robot's
+//! pose, its goal and the gains, returning a command.
+
+pub mod angle;
+pub mod limits;
+pub mod parking;
+pub mod unicycle;
+
+/// A velocity command in the `cmd_vel` convention: forward speed (m/s), yaw rate (rad/s).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Command {
+    pub v: f64,
+    pub omega: f64,
+}
+
+impl Command {
+    pub const ZERO: Command = Command { v: 0.0, omega: 0.0 };
+
+    pub const fn new(v: f64, omega: f64) -> Self {
+        Self { v, omega }
+    }
+
+    pub fn is_finite(&self) -> bool {
+        self.v.is_finite() && self.omega.is_finite()
+    }
+}

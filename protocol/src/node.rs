@@ -1,0 +1,44 @@
+//! Creating the iceoryx2 node of a fleet process, the same way in every process.
+
+use iceoryx2::node::Node;
+use iceoryx2::prelude::*;
+use thiserror::Error;
+
+use crate::domain::{domain_config, DomainError};
+use crate::services::Ipc;
+
+#[derive(Debug, Error)]
+pub enum NodeError {
+    #[error(transparent)]
+    Domain(#[from] DomainError),
+    #[error("cannot create iceoryx2 node '{name}' in domain '{domain}': {reason}")]
+    Create {
+        name: String,
+        domain: String,
+        reason: String,
+    },
+}
+
+/// A node named `name` in `domain`. iceoryx2's signal handling is off: every fleet process
+/// handles SIGINT/SIGTERM itself (see [`crate::shutdown`]).
+pub fn create_node(domain: &str, name: &str) -> Result<Node<Ipc>, NodeError> {
+    let config = domain_config(domain)?;
+    let fail = |reason: String| NodeError::Create {
+        name: name.to_owned(),
+        domain: domain.to_owned(),
+        reason,
+    };
+    let node_name = NodeName::new(name).map_err(|e| fail(format!("{e:?}")))?;
+    NodeBuilder::new()
+        .name(&node_name)
+        .config(&config)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<Ipc>()
+        .map_err(|e| fail(format!("{e:?}")))
+}
+
+/// Quietens iceoryx2's own logging (its "no config file" warning on every start) unless the
+/// user asks for more with `IOX2_LOG_LEVEL`.
+pub fn quiet_iceoryx2_logs() {
+    set_log_level_from_env_or(LogLevel::Error);
+}

@@ -1,0 +1,204 @@
+//! The rapier2d world of a fleet: walls, obstacles, and one dynamic body per robot driven by
+//! its wheels' forces. Nothing here knows about IPC.
+
+use fleet_protocol::scenario::{Obstacle, ResolvedScenario};
+use fleet_protocol::wire::{RobotState, RobotStatus};
+use rapier2d::prelude::*;
+
+use crate::wheel::{self, BodyMotion, Drive};
+
+/// Thickness of the arena's walls, outside the arena.
+const WALL_THICKNESS: f32 = 0.5;
+/// Friction between chassis, walls and obstacles when they touch (not the ground's).
+const CHASSIS_FRICTION: f32 = 0.3;
+/// A robot commanded to move that stays slower than this (m/s, rad/s) for
+/// [`STALL_STEPS`] physics steps counts as stalled.
+const STALL_SPEED: f32 = 0.01;
+const STALL_STEPS: u32 = 100;
+
+/// One robot's body, drive and wheel state.
+struct Robot {
+    body: RigidBodyHandle,
+    collider: ColliderHandle,
+    drive: Drive,
+    spin: [f32; 2],
+    setpoint: [f32; 2],
+    command: [f32; 2],
+    still_steps: u32,
+}
+
+pub struct FleetWorld {
+    world: PhysicsWorld,
+    robots: Vec<Robot>,
+    dt: f32,
+}
+
+impl FleetWorld {
+    pub fn new(s: &ResolvedScenario) -> Self {
+        let dt = s.timing.physics_dt() as f32;
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::ZERO;
+        world.integration_parameters.dt = dt;
+        add_walls(&mut world, s.world.size);
+        for o in &s.world.obstacles {
+            world.colliders.insert(obstacle_collider(o));
+        }
+        let friction = s.world.friction as f32;
+        let robots = s
+            .robots
+            .iter()
+            .map(|spec| {
+                let p = &spec.params;
+                let body = world.bodies.insert(
+                    RigidBodyBuilder::dynamic()
+                        .translation(Vector::new(spec.start.x as f32, spec.start.y as f32))
+                        .rotation(spec.start.theta as f32),
+                );
+                let collider = ColliderBuilder::cuboid(
+                    (p.footprint[0] / 2.0) as f32,
+                    (p.footprint[1] / 2.0) as f32,
+                )
+                .mass(p.mass as f32)
+                .friction(CHASSIS_FRICTION)
+                .restitution(0.0);
+                let collider = world
+                    .colliders
+                    .insert_with_parent(collider, body, &mut world.bodies);
+                Robot {
+                    body,
+                    collider,
+                    drive: Drive::new(
+                        p.mass as f32,
+                        [p.footprint[0] as f32, p.footprint[1] as f32],
+                        p.wheel_radius as f32,
+                        p.wheel_separation as f32,
+                        p.max_wheel_torque as f32,
+                        friction,
+                    ),
+                    spin: [0.0; 2],
+                    setpoint: [0.0; 2],
+                    command: [0.0; 2],
+                    still_steps: 0,
+                }
+            })
+            .collect();
+        Self { world, robots, dt }
+    }
+
+    pub fn robot_count(&self) -> usize {
+        self.robots.len()
+    }
+
+    /// Sets robot `i`'s commanded (V, ω): the wheels' motors chase the matching set-points.
+    pub fn set_command(&mut self, i: usize, v: f64, omega: f64) {
+        let r = &mut self.robots[i];
+        r.command = [v as f32, omega as f32];
+        r.setpoint = r.drive.wheel_setpoints(v as f32, omega as f32);
+    }
+
+    /// One physics step: every robot's wheel forces, then rapier.
+    pub fn step(&mut self) {
+        let dt = self.dt;
+        for r in &mut self.robots {
+            let body = &mut self.world.bodies[r.body];
+            body.reset_forces(false);
+            body.reset_torques(false);
+            let rot = *body.rotation();
+            let (forward_axis, left_axis) = (
+                Vector::new(rot.cos(), rot.sin()),
+                Vector::new(-rot.sin(), rot.cos()),
+            );
+            let linvel = body.linvel();
+            let motion = BodyMotion {
+                forward: linvel.dot(forward_axis),
+                lateral: linvel.dot(left_axis),
+                yaw_rate: body.angvel(),
+            };
+            let f = wheel::solve(&r.drive, motion, r.spin, r.setpoint, dt);
+            r.spin = f.spin;
+            let centre = body.translation();
+            let half_b = 0.5 * r.drive.wheel_separation;
+            for (i, side) in [1.0f32, -1.0].into_iter().enumerate() {
+                let patch = centre + left_axis * (side * half_b);
+                let force = forward_axis * f.longitudinal[i] + left_axis * f.lateral[i];
+                body.add_force_at_point(force, patch, true);
+            }
+            let moving = motion.forward.abs() > STALL_SPEED || motion.yaw_rate.abs() > STALL_SPEED;
+            let asked = r.command[0].abs() > 5.0 * STALL_SPEED || r.command[1].abs() > 5.0 * STALL_SPEED;
+            r.still_steps = if asked && !moving { r.still_steps + 1 } else { 0 };
+        }
+        self.world.step();
+    }
+
+    /// Writes every robot's measured state into `out` (len = robot count). `watchdog[i]` marks
+    /// robots the sim has stopped for want of commands.
+    pub fn read_states(&self, out: &mut [RobotState], watchdog: &[bool]) {
+        for (i, (r, s)) in self.robots.iter().zip(out.iter_mut()).enumerate() {
+            let body = &self.world.bodies[r.body];
+            let t = body.translation();
+            let rot = body.rotation();
+            let v = body.linvel().dot(Vector::new(rot.cos(), rot.sin()));
+            let status = if watchdog[i] {
+                RobotStatus::WatchdogStopped
+            } else if r.still_steps >= STALL_STEPS {
+                RobotStatus::Stalled
+            } else if self.touching(r.collider) {
+                RobotStatus::Colliding
+            } else {
+                RobotStatus::Ok
+            };
+            *s = RobotState {
+                x: t.x as f64,
+                y: t.y as f64,
+                theta: rot.angle() as f64,
+                v: v as f64,
+                omega: body.angvel() as f64,
+                wheel_left: r.spin[0] as f64,
+                wheel_right: r.spin[1] as f64,
+                status: status as u32,
+                _reserved: 0,
+            };
+        }
+    }
+
+    fn touching(&self, collider: ColliderHandle) -> bool {
+        self.world
+            .narrow_phase
+            .contact_pairs_with(collider)
+            .any(|p| p.has_any_active_contact())
+    }
+}
+
+fn add_walls(world: &mut PhysicsWorld, size: [f64; 2]) {
+    let (hw, hh) = (size[0] as f32 / 2.0, size[1] as f32 / 2.0);
+    let t = WALL_THICKNESS / 2.0;
+    let walls = [
+        (Vector::new(0.0, hh + t), Vector::new(hw + 2.0 * t, t)),
+        (Vector::new(0.0, -hh - t), Vector::new(hw + 2.0 * t, t)),
+        (Vector::new(hw + t, 0.0), Vector::new(t, hh + 2.0 * t)),
+        (Vector::new(-hw - t, 0.0), Vector::new(t, hh + 2.0 * t)),
+    ];
+    for (centre, half) in walls {
+        world.colliders.insert(
+            ColliderBuilder::cuboid(half.x, half.y)
+                .translation(centre)
+                .friction(CHASSIS_FRICTION),
+        );
+    }
+}
+
+fn obstacle_collider(o: &Obstacle) -> ColliderBuilder {
+    match *o {
+        Obstacle::Box { center, size, angle } => {
+            ColliderBuilder::cuboid(size[0] as f32 / 2.0, size[1] as f32 / 2.0)
+                .translation(Vector::new(center[0] as f32, center[1] as f32))
+                .rotation(angle as f32)
+        }
+        Obstacle::Circle { center, radius } => ColliderBuilder::ball(radius as f32)
+            .translation(Vector::new(center[0] as f32, center[1] as f32)),
+    }
+    .friction(CHASSIS_FRICTION)
+}
+
+#[cfg(test)]
+mod tests;

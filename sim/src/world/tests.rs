@@ -1,0 +1,104 @@
+//! The wheel model through the real rapier world: what a robot does when commanded.
+
+use fleet_protocol::scenario::{self, Overrides, ResolvedScenario};
+use fleet_protocol::wire::RobotState;
+
+use super::FleetWorld;
+
+fn one_robot(friction: f64, extra: &str) -> ResolvedScenario {
+    let text = format!(
+        "[scenario]\nduration = 10.0\n[world]\nsize = [40.0, 40.0]\nfriction = {friction}\n{extra}\n\
+         [[robots]]\nstart = [-15.0, 0.0, 0.0]\npark = [0.0, 0.0, 0.0]\n"
+    );
+    scenario::parse(&text, "test", "test", &Overrides::default()).unwrap()
+}
+
+fn state(w: &FleetWorld) -> RobotState {
+    let mut s = [RobotState::default()];
+    w.read_states(&mut s, &[false]);
+    s[0]
+}
+
+/// Steps for `seconds`, returning the state after each step.
+fn drive(w: &mut FleetWorld, v: f64, omega: f64, seconds: f64) -> Vec<RobotState> {
+    w.set_command(0, v, omega);
+    (0..(seconds * 200.0) as usize)
+        .map(|_| {
+            w.step();
+            state(w)
+        })
+        .collect()
+}
+
+#[test]
+fn straight_line_at_the_commanded_speed_without_drift() {
+    let mut w = FleetWorld::new(&one_robot(0.8, ""));
+    let trace = drive(&mut w, 0.5, 0.0, 6.0);
+    let end = trace.last().unwrap();
+    assert!((end.v - 0.5).abs() < 0.005, "speed {} not within 1% of 0.5", end.v);
+    assert!(end.y.abs() < 1e-3 && end.theta.abs() < 1e-3, "drifted: {end:?}");
+    // Wheel speeds match the kinematics: (V ∓ ω b/2)/r = 10 rad/s.
+    assert!((end.wheel_left - 10.0).abs() < 0.1 && (end.wheel_right - 10.0).abs() < 0.1);
+    // Distance: 6 s at 0.5 m/s less the short spin-up.
+    let travelled = end.x + 15.0;
+    assert!((2.9..3.0).contains(&travelled), "travelled {travelled}");
+}
+
+#[test]
+fn spins_in_place_at_the_commanded_rate() {
+    let mut w = FleetWorld::new(&one_robot(0.8, ""));
+    let trace = drive(&mut w, 0.0, 1.0, 3.0);
+    let end = trace.last().unwrap();
+    assert!((end.omega - 1.0).abs() < 0.01, "ω = {}", end.omega);
+    assert!((end.x + 15.0).abs() < 1e-3 && end.y.abs() < 1e-3, "moved: {end:?}");
+    assert!(end.v.abs() < 1e-3);
+}
+
+fn peak_acceleration(trace: &[RobotState]) -> f64 {
+    trace
+        .windows(2)
+        .map(|w| (w[1].v - w[0].v) * 200.0)
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn acceleration_is_bounded_by_mu_g_on_low_friction() {
+    let mu = 0.2;
+    let mut w = FleetWorld::new(&one_robot(mu, ""));
+    let trace = drive(&mut w, 0.5, 0.0, 2.0);
+    let peak = peak_acceleration(&trace);
+    let mu_g = mu * 9.81;
+    assert!(peak <= mu_g * 1.02, "peak {peak} above μg = {mu_g}");
+    assert!(peak >= mu_g * 0.9, "peak {peak}: friction-limited start should reach μg");
+    // The wheels spin faster than the ground moves while they slip.
+    let early = &trace[10];
+    assert!(early.wheel_left * 0.05 > early.v + 0.01, "no slip: {early:?}");
+    assert!((trace.last().unwrap().v - 0.5).abs() < 0.005);
+}
+
+#[test]
+fn the_torque_limit_bounds_acceleration() {
+    // High friction: the motors, not the ground, limit: a = 2 τ / (r m) = 6 m/s² here.
+    let mut w = FleetWorld::new(&one_robot(2.0, ""));
+    let trace = drive(&mut w, 0.5, 0.0, 1.0);
+    let peak = peak_acceleration(&trace);
+    let torque_limited = 2.0 * 1.5 / (0.05 * 10.0);
+    assert!(peak <= torque_limited * 1.03, "peak {peak} above {torque_limited}");
+    // Halving the torque limit halves the acceleration.
+    let mut weak = FleetWorld::new(&one_robot(2.0, "[robot]\nmax-wheel-torque = 0.75"));
+    let weak_peak = peak_acceleration(&drive(&mut weak, 0.5, 0.0, 1.0));
+    assert!(weak_peak <= torque_limited / 2.0 * 1.03, "{weak_peak}");
+    assert!(weak_peak > torque_limited / 2.0 * 0.8, "{weak_peak}");
+}
+
+#[test]
+fn a_robot_driving_into_a_wall_stops_and_reports_it() {
+    let mut w = FleetWorld::new(&one_robot(0.8, ""));
+    w.set_command(0, -0.5, 0.0); // backwards into the wall at x = -20
+    for _ in 0..(12.0 * 200.0) as usize {
+        w.step();
+    }
+    let s = state(&w);
+    assert!(s.x > -20.0 && s.x < -19.7, "{s:?}");
+    assert_ne!(s.status, fleet_protocol::wire::RobotStatus::Ok as u32, "{s:?}");
+}
