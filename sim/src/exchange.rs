@@ -1,1 +1,120 @@
+//! The sim's side of the run's services: publish state, take commands, report progress.
 
+use std::time::Duration;
+
+use anyhow::{anyhow, Result};
+use fleet_protocol::clock::monotonic_ns;
+use fleet_protocol::node::create_node;
+use fleet_protocol::services::{self, CommandService, Ipc, StateService, COMMAND_SERVICE, STATE_SERVICE, STATUS_SERVICE};
+use fleet_protocol::wire::{CommandHeader, RobotCommand, RobotState, RunStatus, StateHeader};
+use iceoryx2::node::Node;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::PortFactory;
+
+pub struct SimPorts {
+    // Ports first: they drop before the services and the node they belong to.
+    state_pub: Publisher<Ipc, [RobotState], StateHeader>,
+    cmd_sub: Subscriber<Ipc, [RobotCommand], CommandHeader>,
+    state_ready: Notifier<Ipc>,
+    commands_ready: Listener<Ipc>,
+    status_pub: Publisher<Ipc, RunStatus, ()>,
+    state_service: StateService,
+    command_service: CommandService,
+    _node: Node<Ipc>,
+}
+
+impl SimPorts {
+    pub fn open(domain: &str, robots: usize) -> Result<Self> {
+        let node = create_node(domain, "fleet-sim")?;
+        let state_service = services::state_service(&node)?;
+        let command_service = services::command_service(&node)?;
+        let state_pub = state_service
+            .publisher_builder()
+            .initial_max_slice_len(robots)
+            .create()
+            .map_err(|e| anyhow!("{STATE_SERVICE}: cannot create the publisher ({e:?}); is another sim running in this domain?"))?;
+        let cmd_sub = command_service
+            .subscriber_builder()
+            .create()
+            .map_err(|e| anyhow!("{COMMAND_SERVICE}: cannot create subscriber: {e:?}"))?;
+        let state_ready = services::state_ready_event(&node)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| anyhow!("state-ready notifier: {e:?}"))?;
+        let commands_ready = services::commands_ready_event(&node)?
+            .listener_builder()
+            .create()
+            .map_err(|e| anyhow!("commands-ready listener: {e:?}"))?;
+        let status_pub = services::status_service(&node)?
+            .publisher_builder()
+            .create()
+            .map_err(|e| anyhow!("{STATUS_SERVICE}: cannot create publisher: {e:?}"))?;
+        Ok(Self {
+            state_pub,
+            cmd_sub,
+            state_ready,
+            commands_ready,
+            status_pub,
+            state_service,
+            command_service,
+            _node: node,
+        })
+    }
+
+    /// A controller is there: it subscribes to state and publishes commands.
+    pub fn controller_connected(&self) -> bool {
+        self.state_service.dynamic_config().number_of_subscribers() > 0
+            && self.command_service.dynamic_config().number_of_publishers() > 0
+    }
+
+    /// Publishes one state sample: the states are computed into a private buffer and copied
+    /// into the loan in one go (measured faster than writing element by element into the
+    /// cold loaned chunk: notes/iceoryx2-0.10.md). Returns the monotonic time of publishing.
+    pub fn publish_state(&self, header: StateHeader, states: &[RobotState]) -> Result<u64> {
+        let loan = self
+            .state_pub
+            .loan_slice_uninit(states.len())
+            .map_err(|e| anyhow!("{STATE_SERVICE}: loan failed: {e:?}"))?;
+        let mut sample = loan.write_from_slice(states);
+        *sample.user_header_mut() = header;
+        let at = monotonic_ns();
+        sample
+            .send()
+            .map_err(|e| anyhow!("{STATE_SERVICE}: send failed: {e:?}"))?;
+        self.state_ready
+            .notify()
+            .map_err(|e| anyhow!("state-ready notify failed: {e:?}"))?;
+        Ok(at)
+    }
+
+    /// Blocks until a controller says commands are waiting, or `timeout` passes, or a signal
+    /// arrives.
+    pub fn wait_for_commands(&self, timeout: Duration) -> Result<()> {
+        match self.commands_ready.timed_wait(|_| {}, timeout) {
+            Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(()),
+            Err(e) => Err(anyhow!("waiting on the commands-ready event: {e:?}")),
+        }
+    }
+
+    /// Hands every waiting command sample, oldest first, to `take`.
+    pub fn drain_commands(&self, mut take: impl FnMut(&CommandHeader, &[RobotCommand])) -> Result<()> {
+        while let Some(sample) = self
+            .cmd_sub
+            .receive()
+            .map_err(|e| anyhow!("{COMMAND_SERVICE}: receive failed: {e:?}"))?
+        {
+            take(sample.user_header(), sample.payload());
+        }
+        Ok(())
+    }
+
+    pub fn publish_status(&self, status: RunStatus) -> Result<()> {
+        self.status_pub
+            .send_copy(status)
+            .map_err(|e| anyhow!("{STATUS_SERVICE}: send failed: {e:?}"))?;
+        Ok(())
+    }
+}

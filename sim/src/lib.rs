@@ -3,6 +3,7 @@
 //! exchanging state and commands with a controller over iceoryx2 ([`exchange`], [`run_loop`]).
 
 pub mod exchange;
+pub mod guard;
 pub mod record;
 pub mod run_loop;
 pub mod wheel;

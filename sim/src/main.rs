@@ -1,1 +1,110 @@
-fn main() {}
+//! `fleet-sim`: the physics process of a fleet run.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::{Context, Result};
+use clap::{Parser, ValueEnum};
+use fleet_protocol::scenario::{self, Mode, Overrides};
+use fleet_protocol::shutdown;
+use fleet_sim::run_loop::{self, SimConfig};
+
+/// Physics process of a fleet run: steps the rapier2d world, publishes the fleet's state over
+/// iceoryx2 at every control tick and applies the controller's commands. Usually started by
+/// `fleet run`; start it by hand beside `fleet-controller` with the same --scenario, --robots
+/// and --domain.
+#[derive(Debug, Parser)]
+#[command(version)]
+struct Args {
+    /// Scenario file (TOML).
+    #[arg(long)]
+    scenario: PathBuf,
+    /// iceoryx2 domain of the run: processes in one domain see each other, no others.
+    #[arg(long)]
+    domain: String,
+    /// Fleet size: the explicit robots stay, [fleet] generates the rest.
+    #[arg(long)]
+    robots: Option<usize>,
+    /// Timing mode (default: the scenario's).
+    #[arg(long, value_enum)]
+    mode: Option<ModeArg>,
+    /// Folder for trajectories.csv and summary.json (created if missing).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Record every K-th control tick in trajectories.csv; 0 turns it off.
+    #[arg(long, default_value_t = 1)]
+    record_every: u64,
+    /// Seconds to wait for a controller to connect and answer the first tick.
+    #[arg(long, default_value_t = 60.0)]
+    startup_timeout: f64,
+    /// Controller epoch whose commands are applied.
+    #[arg(long, default_value_t = 1)]
+    epoch: u32,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum ModeArg {
+    Lockstep,
+    Realtime,
+}
+
+fn main() -> ExitCode {
+    shutdown::install();
+    fleet_protocol::node::quiet_iceoryx2_logs();
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_env("FLEET_LOG")
+                .unwrap_or_else(|_| "info".into()),
+        )
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .init();
+    let args = Args::parse();
+    match run(&args) {
+        Ok(()) => match shutdown::requested() {
+            Some(signal) => ExitCode::from(shutdown::exit_code_for(signal)),
+            None => ExitCode::SUCCESS,
+        },
+        Err(e) => {
+            eprintln!("fleet-sim: error: {e:#}");
+            ExitCode::from(if e.is::<scenario::ScenarioError>() { 2 } else { 1 })
+        }
+    }
+}
+
+fn run(args: &Args) -> Result<()> {
+    fleet_protocol::domain::validate_domain(&args.domain).context("--domain")?;
+    if !(args.startup_timeout.is_finite() && args.startup_timeout > 0.0) {
+        anyhow::bail!("--startup-timeout must be a positive number of seconds");
+    }
+    let overrides = Overrides {
+        robots: args.robots,
+        mode: args.mode.map(|m| match m {
+            ModeArg::Lockstep => Mode::Lockstep,
+            ModeArg::Realtime => Mode::Realtime,
+        }),
+    };
+    let scenario = scenario::load(&args.scenario, &overrides)?;
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    let (summary, counters) = run_loop::run(&SimConfig {
+        scenario,
+        domain: args.domain.clone(),
+        out_dir: args.out.clone(),
+        record_every: args.record_every,
+        startup_timeout: Duration::from_secs_f64(args.startup_timeout),
+        active_epoch: args.epoch,
+    })?;
+    tracing::info!(
+        ticks = summary.ticks,
+        sim_time_s = summary.sim_time_s,
+        realtime_factor = format!("{:.2}", summary.realtime_factor),
+        all_done = summary.all_done,
+        ended_by = %summary.ended_by,
+        ignored = counters.samples_ignored,
+        "sim finished"
+    );
+    Ok(())
+}

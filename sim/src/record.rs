@@ -1,1 +1,122 @@
+//! What the sim records while it runs: `trajectories.csv`, and each robot's task status.
 
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use fleet_protocol::wire::{RobotState, TaskStatus};
+
+pub const CSV_HEADER: &str = "t,robot,x,y,theta,v,omega,cmd_v,cmd_omega";
+
+/// Writes one row per robot per recorded control tick. Numbers are printed with a fixed
+/// precision, so lockstep runs with the same seed give byte-identical files.
+pub struct TrajectoryCsv {
+    out: BufWriter<File>,
+    every: u64,
+}
+
+impl TrajectoryCsv {
+    /// `every` = record every K-th control tick; 0 turns recording off (returns `None`).
+    pub fn create(path: &Path, every: u64) -> Result<Option<Self>> {
+        if every == 0 {
+            return Ok(None);
+        }
+        let file = File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+        let mut out = BufWriter::with_capacity(1 << 20, file);
+        writeln!(out, "{CSV_HEADER}")?;
+        Ok(Some(Self { out, every }))
+    }
+
+    pub fn record(&mut self, tick: u64, t: f64, states: &[RobotState], commands: &[(f64, f64)]) -> Result<()> {
+        if tick % self.every != 0 {
+            return Ok(());
+        }
+        for (i, (s, c)) in states.iter().zip(commands).enumerate() {
+            writeln!(
+                self.out,
+                "{t:.3},{i},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6}",
+                s.x, s.y, s.theta, s.v, s.omega, c.0, c.1
+            )?;
+        }
+        Ok(())
+    }
+
+    pub fn finish(mut self) -> Result<()> {
+        self.out.flush().context("cannot write trajectories.csv")
+    }
+}
+
+/// Each robot's task status as its controller last reported it, and when it became done.
+pub struct TaskTracker {
+    done_at: Vec<Option<f64>>,
+}
+
+impl TaskTracker {
+    pub fn new(robots: usize) -> Self {
+        Self {
+            done_at: vec![None; robots],
+        }
+    }
+
+    /// Notes robot `i`'s status word as of the state at simulated time `t`.
+    pub fn report(&mut self, i: usize, status: u32, t: f64) {
+        let done = status == TaskStatus::Done as u32;
+        match (done, self.done_at[i]) {
+            (true, None) => self.done_at[i] = Some(t),
+            (false, Some(_)) => self.done_at[i] = None,
+            _ => {}
+        }
+    }
+
+    pub fn done_at(&self, i: usize) -> Option<f64> {
+        self.done_at[i]
+    }
+
+    pub fn done_count(&self) -> usize {
+        self.done_at.iter().filter(|d| d.is_some()).count()
+    }
+
+    pub fn all_done(&self) -> bool {
+        self.done_at.iter().all(Option::is_some)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn done_time_is_when_the_robot_last_became_done() {
+        let mut t = TaskTracker::new(2);
+        t.report(0, TaskStatus::Done as u32, 1.0);
+        t.report(0, TaskStatus::Done as u32, 2.0);
+        assert_eq!(t.done_at(0), Some(1.0));
+        assert!(!t.all_done());
+        t.report(0, TaskStatus::Active as u32, 3.0);
+        assert_eq!(t.done_at(0), None);
+        t.report(0, TaskStatus::Done as u32, 4.0);
+        t.report(1, TaskStatus::Done as u32, 4.5);
+        assert_eq!((t.done_at(0), t.done_count(), t.all_done()), (Some(4.0), 2, true));
+    }
+
+    #[test]
+    fn csv_rows_are_thinned_and_fixed_precision() {
+        let dir = std::env::temp_dir().join(format!("fleet-csv-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("t.csv");
+        let mut csv = TrajectoryCsv::create(&path, 2).unwrap().unwrap();
+        let s = [RobotState { x: 1.0, y: -2.5, ..Default::default() }];
+        for tick in 0..4 {
+            csv.record(tick, tick as f64 * 0.02, &s, &[(0.25, -0.125)]).unwrap();
+        }
+        csv.finish().unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let lines: Vec<_> = text.lines().collect();
+        assert_eq!(lines[0], CSV_HEADER);
+        assert_eq!(lines.len(), 3, "ticks 0 and 2 only: {text}");
+        assert_eq!(lines[1], "0.000,0,1.000000,-2.500000,0.000000,0.000000,0.000000,0.250000,-0.125000");
+        assert!(TrajectoryCsv::create(&path, 0).unwrap().is_none());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

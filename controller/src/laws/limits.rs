@@ -1,10 +1,14 @@
 //! Saturation of commands to the robot's limits.
 //!
-//! The fleet scales V and ω together (curvature-preserving) rather than clipping each: a
-//! positive scaling of a state-feedback law is a change of time along the same closed-loop
-//! path, so the parking law's Lyapunov function still decreases (dL/dt is multiplied by the
-//! scale factor); clipping each component bends the path and gives no such guarantee. Where
-//! nothing saturates both are the same law.
+//! The fleet clips V and ω each to its own limit, as the course does, rather than scaling
+//! them together (curvature-preserving). Scaling keeps the unsaturated law's path, and that
+//! path is scale-invariant: the parking law's angles α, δ evolve independently of ρ, so from
+//! 10 m away a robot swings arcs ten times as wide as from 1 m, through its neighbours' lanes.
+//! Clipping turns the robot toward its goal at up to ω_max first, in arcs of radius about
+//! v_max/ω_max, whatever the distance. Scaling would keep the Lyapunov decrease exactly (it
+//! is a change of time); with clipping the decrease holds wherever nothing saturates, and the
+//! tests check that every saturated run from a spread of starts still parks. Where nothing
+//! saturates both are the same law.
 
 use super::Command;
 
@@ -16,16 +20,15 @@ pub struct Limits {
 }
 
 impl Limits {
-    /// Scales `cmd` so that |V| ≤ v_max and |ω| ≤ omega_max, keeping ω/V. A non-finite
-    /// command becomes zero.
+    /// Clips V to ±v_max and ω to ±omega_max. A non-finite command becomes zero.
     pub fn saturate(&self, cmd: Command) -> Command {
         if !cmd.is_finite() {
             return Command::ZERO;
         }
-        let scale = (cmd.v.abs() / self.v_max)
-            .max(cmd.omega.abs() / self.omega_max)
-            .max(1.0);
-        Command::new(cmd.v / scale, cmd.omega / scale)
+        Command::new(
+            cmd.v.clamp(-self.v_max, self.v_max),
+            cmd.omega.clamp(-self.omega_max, self.omega_max),
+        )
     }
 }
 
@@ -45,17 +48,10 @@ mod tests {
     }
 
     #[test]
-    fn saturation_keeps_curvature_and_meets_both_limits() {
-        for c in [
-            Command::new(2.0, 0.5),
-            Command::new(-0.2, 4.0),
-            Command::new(1.0, -3.0),
-        ] {
-            let s = L.saturate(c);
-            assert!(s.v.abs() <= 0.5 + 1e-12 && s.omega.abs() <= 1.0 + 1e-12, "{s:?}");
-            assert!((s.omega * c.v - s.v * c.omega).abs() < 1e-12, "curvature kept");
-            assert!(s.v.abs() > 0.499 || s.omega.abs() > 0.999, "one limit is reached");
-        }
+    fn each_component_is_clipped_to_its_own_limit() {
+        assert_eq!(L.saturate(Command::new(2.0, 0.5)), Command::new(0.5, 0.5));
+        assert_eq!(L.saturate(Command::new(-0.2, 4.0)), Command::new(-0.2, 1.0));
+        assert_eq!(L.saturate(Command::new(-1.0, -3.0)), Command::new(-0.5, -1.0));
     }
 
     #[test]

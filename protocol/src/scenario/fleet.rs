@@ -3,7 +3,7 @@
 
 use std::f64::consts::PI;
 
-use super::raw::{FleetSection, GoalAssignment, Layout};
+use super::raw::{FleetSection, GoalAssignment, Heading, Layout};
 use super::validate::Checker;
 use super::{geometry, Pose, RobotParams, RobotSpec, ScenarioError, Task, World};
 use crate::rng::SplitMix64;
@@ -49,8 +49,15 @@ pub(super) fn generate(
         .iter()
         .map(|r| geometry::robot(&r.params, r.task.final_goal()))
         .collect();
+    // Goal cells sit between the start cells where the two regions overlap, so that no goal
+    // lies on another robot's start; apart, the two grids have the same shape.
+    let overlap = start_region[0] < goal_region[2]
+        && goal_region[0] < start_region[2]
+        && start_region[1] < goal_region[3]
+        && goal_region[1] < start_region[3];
+    let goal_offset = if overlap { 0.5 * spacing } else { 0.0 };
     let starts = free_cells(req, start_region, spacing, 0.0, &explicit_starts);
-    let goals = free_cells(req, goal_region, spacing, 0.5 * spacing, &explicit_goals);
+    let goals = free_cells(req, goal_region, spacing, goal_offset, &explicit_goals);
     let key = "fleet.count";
     for (what, cells) in [("start", &starts), ("goal", &goals)] {
         if cells.len() < req.count {
@@ -66,6 +73,11 @@ pub(super) fn generate(
             ));
         }
     }
+    for (key, h) in [("fleet.start-heading", req.section.start_heading), ("fleet.goal-heading", req.section.goal_heading)] {
+        if let Heading::Fixed(theta) = h {
+            c.finite(key, &[theta])?;
+        }
+    }
     let mut starts = spread(&starts, req.count);
     let mut goals = spread(&goals, req.count);
     let mut rng = SplitMix64::new(req.seed);
@@ -79,12 +91,21 @@ pub(super) fn generate(
         .map(|(i, (s, g))| RobotSpec {
             id: req.first_id + i,
             params: req.params,
-            start: Pose::new(s.0, s.1, rng.uniform(-PI, PI)),
+            start: Pose::new(s.0, s.1, heading(req.section.start_heading, &mut rng)),
             task: Task::Park {
-                goal: Pose::new(g.0, g.1, rng.uniform(-PI, PI)),
+                goal: Pose::new(g.0, g.1, heading(req.section.goal_heading, &mut rng)),
             },
         })
         .collect())
+}
+
+fn heading(h: Heading, rng: &mut SplitMix64) -> f64 {
+    // Draw even for a fixed heading, so that fixing one heading leaves the other's draws alone.
+    let drawn = rng.uniform(-PI, PI);
+    match h {
+        Heading::Fixed(theta) => theta,
+        Heading::Random => drawn,
+    }
 }
 
 fn region(

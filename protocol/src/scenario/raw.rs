@@ -207,4 +207,31 @@ pub struct FleetSection {
     pub start_region: Option<[f64; 4]>,
     /// [x_min, y_min, x_max, y_max] of the goal cells; default: the whole arena.
     pub goal_region: Option<[f64; 4]>,
+    /// Heading of every start: a number (rad) or "random" (default, seeded).
+    #[serde(default)]
+    pub start_heading: Heading,
+    /// Heading of every goal: a number (rad) or "random" (default, seeded).
+    #[serde(default)]
+    pub goal_heading: Heading,
+}
+
+/// A heading given as a number, or drawn from the seed.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Default)]
+#[serde(untagged)]
+pub enum Heading {
+    Fixed(f64),
+    #[default]
+    #[serde(deserialize_with = "random_keyword")]
+    Random,
+}
+
+fn random_keyword<'de, D: serde::Deserializer<'de>>(d: D) -> Result<(), D::Error> {
+    let word = String::deserialize(d)?;
+    if word == "random" {
+        Ok(())
+    } else {
+        Err(serde::de::Error::custom(format!(
+            "expected a heading in radians or \"random\", got \"{word}\""
+        )))
+    }
 }

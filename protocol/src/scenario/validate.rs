@@ -96,6 +96,8 @@ pub(super) fn resolve(
             spacing: None,
             start_region: None,
             goal_region: None,
+            start_heading: Default::default(),
+            goal_heading: Default::default(),
         };
         let section = raw.fleet.as_ref().unwrap_or(&default_fleet);
         let spec = fleet::FleetRequest {
