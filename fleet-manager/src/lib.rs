@@ -1,1 +1,10 @@
-//! placeholder
+//! The fleet manager: reads a scenario, gives the run its own iceoryx2 domain, starts the sim
+//! and the controller as child processes, supervises them, and writes the run's results.
+
+pub mod cleanup;
+pub mod cli;
+pub mod commands;
+pub mod launch;
+pub mod progress;
+pub mod registry;
+pub mod report;

@@ -1,1 +1,179 @@
-//! placeholder
+//! A small harness for the end-to-end tests: the real binaries, each run bounded by a
+//! watchdog, and checks that a run left nothing behind.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Output, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+
+use std::os::unix::process::CommandExt;
+
+/// Where cargo put the binaries of this build (beside the test executable's `deps/`).
+pub fn bin_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    let dir = exe.parent().expect("deps dir");
+    let dir = if dir.ends_with("deps") { dir.parent().unwrap() } else { dir };
+    dir.to_path_buf()
+}
+
+pub fn bin(name: &str) -> PathBuf {
+    let path = bin_dir().join(name);
+    assert!(path.is_file(), "{} is not built (run the tests through cargo)", path.display());
+    path
+}
+
+/// The repository root (for the shipped configs).
+pub fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+}
+
+pub fn config(name: &str) -> PathBuf {
+    repo_root().join("configs").join(name)
+}
+
+/// A fresh scratch folder for one test.
+pub fn scratch(test: &str) -> PathBuf {
+    static N: AtomicU32 = AtomicU32::new(0);
+    let dir = std::env::temp_dir().join(format!(
+        "fleet-test-{test}-{}-{}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::SeqCst)
+    ));
+    let _ = fs::remove_dir_all(&dir);
+    fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Writes a scenario file into `dir`.
+pub fn write_scenario(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let path = dir.join(name);
+    fs::write(&path, text).unwrap();
+    path
+}
+
+/// A `fleet` command with the repository as working directory.
+pub fn fleet() -> Command {
+    let mut cmd = Command::new(bin("fleet"));
+    cmd.current_dir(repo_root()).stdin(Stdio::null());
+    cmd
+}
+
+/// Runs a command to completion, killing it (and its process group) if it outlives `limit`.
+pub fn run_with_watchdog(mut cmd: Command, limit: Duration) -> Output {
+    cmd.stdout(Stdio::piped()).stderr(Stdio::piped()).process_group(0);
+    let child = cmd.spawn().expect("spawn");
+    wait_with_watchdog(child, limit)
+}
+
+pub fn wait_with_watchdog(mut child: Child, limit: Duration) -> Output {
+    let deadline = Instant::now() + limit;
+    loop {
+        if child.try_wait().expect("try_wait").is_some() {
+            return child.wait_with_output().expect("output");
+        }
+        if Instant::now() > deadline {
+            // SAFETY: kill takes plain integers.
+            unsafe { libc::kill(-(child.id() as i32), libc::SIGKILL) };
+            let out = child.wait_with_output().expect("output");
+            panic!(
+                "watchdog: command ran longer than {limit:?}\nstdout:\n{}\nstderr:\n{}",
+                String::from_utf8_lossy(&out.stdout),
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+pub fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+/// The run id `fleet run` printed ("fleet: run ID: …").
+pub fn run_id(stdout: &str) -> String {
+    stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("fleet: run "))
+        .and_then(|rest| rest.split(':').next())
+        .unwrap_or_else(|| panic!("no run id in output:\n{stdout}"))
+        .to_owned()
+}
+
+/// Files of `domain` still in /dev/shm or iceoryx2's folders.
+pub fn leftover_files(domain: &str) -> Vec<String> {
+    let prefix = format!("fleet_{domain}_");
+    let mut found = Vec::new();
+    for dir in ["/dev/shm", "/tmp/iceoryx2", "/tmp/iceoryx2/services", "/tmp/iceoryx2/nodes"] {
+        if let Ok(entries) = fs::read_dir(dir) {
+            for e in entries.flatten() {
+                let name = e.file_name().to_string_lossy().into_owned();
+                if name.starts_with(&prefix) {
+                    found.push(format!("{dir}/{name}"));
+                }
+            }
+        }
+    }
+    // Node folders are named by id; look inside them for the domain's files.
+    if let Ok(entries) = fs::read_dir("/tmp/iceoryx2/nodes") {
+        for e in entries.flatten() {
+            if e.path().is_dir() {
+                for f in fs::read_dir(e.path()).into_iter().flatten().flatten() {
+                    if f.file_name().to_string_lossy().starts_with(&prefix) {
+                        found.push(f.path().display().to_string());
+                    }
+                }
+            }
+        }
+    }
+    found
+}
+
+/// Processes whose command line names `domain` (children of a run).
+pub fn processes_of(domain: &str) -> Vec<u32> {
+    let mut pids = Vec::new();
+    for e in fs::read_dir("/proc").into_iter().flatten().flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else { continue };
+        let Ok(cmdline) = fs::read(format!("/proc/{pid}/cmdline")) else { continue };
+        let args: Vec<&[u8]> = cmdline.split(|b| *b == 0).collect();
+        let names_domain = args.windows(2).any(|w| w[0] == b"--domain" && w[1] == domain.as_bytes());
+        let zombie = fs::read_to_string(format!("/proc/{pid}/stat"))
+            .map(|s| s.rsplit(')').next().unwrap_or("").trim_start().starts_with('Z'))
+            .unwrap_or(true);
+        if names_domain && !zombie {
+            pids.push(pid);
+        }
+    }
+    pids
+}
+
+/// Asserts that a run left no process and no file behind.
+pub fn assert_nothing_left(domain: &str) {
+    let files = leftover_files(domain);
+    assert!(files.is_empty(), "run {domain} left files: {files:#?}");
+    let procs = processes_of(domain);
+    assert!(procs.is_empty(), "run {domain} left processes: {procs:?}");
+}
+
+pub fn read_json(path: &Path) -> serde_json::Value {
+    let text = fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap()
+}
+
+/// Exit code, or 128 + signal.
+pub fn code(status: ExitStatus) -> i32 {
+    use std::os::unix::process::ExitStatusExt;
+    status.code().unwrap_or_else(|| 128 + status.signal().unwrap_or(0))
+}
+
+/// Waits until `path` exists or `limit` passes.
+pub fn wait_for_file(path: &Path, limit: Duration) -> bool {
+    let deadline = Instant::now() + limit;
+    while Instant::now() < deadline {
+        if path.exists() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    false
+}

@@ -4,6 +4,7 @@
 pub mod angle;
 pub mod limits;
 pub mod parking;
+pub mod trajectory;
 pub mod unicycle;
 
 /// A velocity command in the `cmd_vel` convention: forward speed (m/s), yaw rate (rad/s).

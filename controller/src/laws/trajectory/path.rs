@@ -1,0 +1,135 @@
+//! Geometry of a path: the polyline through a list of points, parameterised by arc length s.
+
+use nalgebra::Point2;
+
+use super::ReferenceError;
+
+/// A polyline with its cumulative arc lengths: s_0 = 0, s_{i+1} = s_i + |p_{i+1} − p_i|.
+/// Repeated points (zero-length segments) are allowed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Path {
+    points: Vec<Point2<f64>>,
+    arc: Vec<f64>,
+}
+
+/// The point of a path nearest to a query point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Nearest {
+    /// Euclidean distance from the query point (m).
+    pub distance: f64,
+    /// The nearest point itself.
+    pub point: Point2<f64>,
+    /// Index of its segment (points[segment] → points[segment + 1]); 0 for a one-point path.
+    pub segment: usize,
+    /// Position along that segment, in [0, 1].
+    pub fraction: f64,
+    /// Its arc length from the start of the path (m).
+    pub arc_length: f64,
+}
+
+impl Path {
+    /// The polyline through `points`; at least one, all finite.
+    pub fn try_new(points: Vec<Point2<f64>>) -> Result<Self, ReferenceError> {
+        if points.is_empty() {
+            return Err(ReferenceError::Empty);
+        }
+        if let Some(index) = points.iter().position(|p| !(p.x.is_finite() && p.y.is_finite())) {
+            return Err(ReferenceError::NonFinite { index });
+        }
+        Ok(Self::new(points))
+    }
+
+    /// As [`Path::try_new`], for points already checked.
+    pub(super) fn new(points: Vec<Point2<f64>>) -> Self {
+        let mut arc = Vec::with_capacity(points.len());
+        let mut s = 0.0;
+        arc.push(s);
+        for w in points.windows(2) {
+            s += (w[1] - w[0]).norm();
+            arc.push(s);
+        }
+        Path { points, arc }
+    }
+
+    pub fn points(&self) -> &[Point2<f64>] {
+        &self.points
+    }
+
+    /// Cumulative arc length at each point.
+    pub fn arc_lengths(&self) -> &[f64] {
+        &self.arc
+    }
+
+    /// Total length (m).
+    pub fn length(&self) -> f64 {
+        self.arc[self.arc.len() - 1]
+    }
+
+    /// The point at arc length `s`, clamped to [0, length].
+    pub fn point_at(&self, s: f64) -> Point2<f64> {
+        let (i, f) = self.segment_at(s);
+        self.on_segment(i, f)
+    }
+
+    /// (segment, fraction) of arc length `s`, clamped to [0, length].
+    pub fn segment_at(&self, s: f64) -> (usize, f64) {
+        let n = self.points.len();
+        if n == 1 || !(s > 0.0) {
+            return (0, 0.0);
+        }
+        if s >= self.length() {
+            return (n - 2, 1.0);
+        }
+        // First i with arc[i + 1] > s.
+        let i = self.arc.partition_point(|&a| a <= s).saturating_sub(1).min(n - 2);
+        let len = self.arc[i + 1] - self.arc[i];
+        (i, if len > 0.0 { ((s - self.arc[i]) / len).clamp(0.0, 1.0) } else { 0.0 })
+    }
+
+    fn on_segment(&self, i: usize, f: f64) -> Point2<f64> {
+        if self.points.len() == 1 {
+            return self.points[0];
+        }
+        self.points[i] + (self.points[i + 1] - self.points[i]) * f
+    }
+
+    /// The nearest point of the whole path to `p`.
+    pub fn nearest(&self, p: Point2<f64>) -> Nearest {
+        self.nearest_between(p, 0.0, f64::INFINITY)
+    }
+
+    /// The nearest point to `p` among those with arc length in [s_from, s_to] (clamped to the
+    /// path; s_to < s_from means the single point at s_from). Ties go to the smaller s.
+    pub fn nearest_between(&self, p: Point2<f64>, s_from: f64, s_to: f64) -> Nearest {
+        let s_from = s_from.clamp(0.0, self.length());
+        let s_to = s_to.clamp(s_from, self.length());
+        let (first, f_from) = self.segment_at(s_from);
+        let start = self.on_segment(first, f_from);
+        let mut best = Nearest {
+            distance: (p - start).norm(),
+            point: start,
+            segment: first,
+            fraction: f_from,
+            arc_length: s_from,
+        };
+        for i in first..self.points.len().saturating_sub(1) {
+            if self.arc[i] > s_to {
+                break;
+            }
+            let (a, b) = (self.points[i], self.points[i + 1]);
+            let len = self.arc[i + 1] - self.arc[i];
+            if len <= 0.0 {
+                continue;
+            }
+            let lo = ((s_from - self.arc[i]) / len).max(0.0);
+            let hi = ((s_to - self.arc[i]) / len).min(1.0);
+            let f = ((p - a).dot(&(b - a)) / (len * len)).clamp(lo, hi);
+            let q = a + (b - a) * f;
+            let d = (p - q).norm();
+            if d < best.distance {
+                best = Nearest { distance: d, point: q, segment: i, fraction: f, arc_length: self.arc[i] + f * len };
+            }
+        }
+        best
+    }
+}

@@ -1,0 +1,118 @@
+//! Removing what a run leaves in iceoryx2's files: first through iceoryx2 (dead nodes' stale
+//! resources, the domain's global segment), then a sweep of whatever still carries the
+//! domain's prefix. Only ever called for a domain none of whose processes is alive.
+
+use std::fs;
+use std::path::Path;
+
+use fleet_protocol::domain::{domain_config, domain_prefix};
+use fleet_protocol::services::Ipc;
+use iceoryx2::node::{Node, NodeState};
+use iceoryx2::prelude::CallbackProgression;
+use tracing::debug;
+
+/// Where iceoryx2 keeps its files with the default configuration.
+pub const SHM_DIR: &str = "/dev/shm";
+
+/// What a cleanup removed.
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
+pub struct Cleaned {
+    /// Dead nodes whose stale resources iceoryx2 removed.
+    pub dead_nodes: usize,
+    /// Files and folders the sweep had to remove after that.
+    pub swept: usize,
+}
+
+/// Cleans every file of `domain`. The caller guarantees that no process of the domain is
+/// alive (iceoryx2's global segment may only be removed then).
+pub fn clean_domain(domain: &str) -> Cleaned {
+    let mut cleaned = Cleaned::default();
+    let Ok(config) = domain_config(domain) else {
+        return cleaned;
+    };
+    let mut dead = Vec::new();
+    let _ = Node::<Ipc>::list(&config, |state| {
+        if let NodeState::Dead(view) = state {
+            dead.push(view);
+        }
+        CallbackProgression::Continue
+    });
+    for view in dead {
+        if view.try_remove_stale_resources().is_ok() {
+            cleaned.dead_nodes += 1;
+        }
+    }
+    // SAFETY (iceoryx2's contract): no process of this domain is running.
+    let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<Ipc>(&config) };
+
+    let prefix = domain_prefix(domain);
+    let root = config.global.root_path().to_string();
+    cleaned.swept += sweep(Path::new(SHM_DIR), &prefix);
+    cleaned.swept += sweep(Path::new(&root), &prefix); // event sockets live at the root
+    cleaned.swept += sweep(&Path::new(&root).join("services"), &prefix);
+    let nodes = Path::new(&root).join("nodes");
+    cleaned.swept += sweep(&nodes, &prefix);
+    // Node folders are named by node id alone; a folder whose files all carry the prefix
+    // belongs to the domain.
+    if let Ok(entries) = fs::read_dir(&nodes) {
+        for entry in entries.flatten() {
+            let dir = entry.path();
+            if dir.is_dir() {
+                let removed = sweep(&dir, &prefix);
+                if fs::remove_dir(&dir).is_ok() || removed > 0 {
+                    cleaned.swept += removed;
+                }
+            }
+        }
+    }
+    if cleaned.swept > 0 {
+        debug!(domain, swept = cleaned.swept, "swept files iceoryx2 did not remove");
+    }
+    cleaned
+}
+
+/// Removes the entries of `dir` whose names start with `prefix`; returns how many.
+fn sweep(dir: &Path, prefix: &str) -> usize {
+    let Ok(entries) = fs::read_dir(dir) else {
+        return 0;
+    };
+    let mut removed = 0;
+    for entry in entries.flatten() {
+        if entry.file_name().to_string_lossy().starts_with(prefix) {
+            let path = entry.path();
+            let ok = if path.is_dir() {
+                fs::remove_dir_all(&path).is_ok()
+            } else {
+                fs::remove_file(&path).is_ok()
+            };
+            removed += usize::from(ok);
+        }
+    }
+    removed
+}
+
+/// Files of `domain` still present (for checks and tests).
+pub fn leftovers(domain: &str) -> Vec<String> {
+    let prefix = domain_prefix(domain);
+    let mut found = Vec::new();
+    let root = domain_config(domain)
+        .map(|c| c.global.root_path().to_string())
+        .unwrap_or_else(|_| "/tmp/iceoryx2".into());
+    let dirs = [
+        Path::new(SHM_DIR).to_path_buf(),
+        Path::new(&root).to_path_buf(),
+        Path::new(&root).join("services"),
+        Path::new(&root).join("nodes"),
+    ];
+    for dir in dirs {
+        if let Ok(entries) = fs::read_dir(&dir) {
+            for e in entries.flatten() {
+                let name = e.file_name().to_string_lossy().into_owned();
+                if name.starts_with(&prefix) {
+                    found.push(dir.join(name).display().to_string());
+                }
+            }
+        }
+    }
+    found
+}

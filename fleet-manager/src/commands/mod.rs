@@ -1,0 +1,38 @@
+//! One file per subcommand; each returns the process's exit code.
+
+mod check;
+mod clean;
+mod run;
+
+use fleet_protocol::ScenarioError;
+
+use crate::cli::{Cli, Command};
+
+/// Exit code for bad input (CLI or scenario): nothing was started.
+pub const EXIT_BAD_INPUT: u8 = 2;
+/// Exit code when a process failed and the run could not complete.
+pub const EXIT_FAILED: u8 = 1;
+
+/// An error that is the user's input, not a failure of the fleet (exit code 2).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct BadInput(pub String);
+
+pub fn execute(cli: Cli) -> u8 {
+    let result = match cli.command {
+        Command::Run(args) => run::execute(&args),
+        Command::Check(args) => check::execute(&args),
+        Command::Clean(args) => clean::execute(&args),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("fleet: error: {e:#}");
+            if e.is::<ScenarioError>() || e.is::<BadInput>() {
+                EXIT_BAD_INPUT
+            } else {
+                EXIT_FAILED
+            }
+        }
+    }
+}

@@ -1,0 +1,154 @@
+//! Starting and stopping the run's child processes.
+
+use std::ffi::OsString;
+use std::fs::File;
+use std::os::unix::process::{CommandExt, ExitStatusExt};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
+
+use crate::registry::{process_start_time, ChildRecord};
+
+/// The path of a fleet binary: `$FLEET_BIN_DIR/NAME`, else beside the running `fleet`.
+pub fn sibling_binary(name: &str) -> Result<PathBuf> {
+    let dir = match std::env::var_os("FLEET_BIN_DIR") {
+        Some(d) => PathBuf::from(d),
+        None => std::env::current_exe()
+            .context("cannot find the running fleet binary")?
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_default(),
+    };
+    let path = dir.join(name);
+    if !path.is_file() {
+        bail!(
+            "{name} not found at {} (it is built with fleet: run `cargo build --release` in the \
+             repository, or set FLEET_BIN_DIR)",
+            path.display()
+        );
+    }
+    Ok(path)
+}
+
+/// A child process of the run, killed if it is still running when this is dropped.
+pub struct ChildProcess {
+    pub name: &'static str,
+    child: Child,
+    pub log: PathBuf,
+    exit: Option<ExitStatus>,
+}
+
+impl ChildProcess {
+    /// Starts `program` with `args`, its output going to `log`. The child gets its own process
+    /// group (a Ctrl-C at the terminal reaches only the manager, which stops the children in
+    /// order) and SIGTERM from the kernel if the manager dies.
+    pub fn spawn(name: &'static str, program: &Path, args: &[OsString], log: &Path) -> Result<Self> {
+        let out = File::create(log).with_context(|| format!("cannot create {}", log.display()))?;
+        let err = out.try_clone()?;
+        let mut cmd = Command::new(program);
+        cmd.args(args)
+            .stdin(Stdio::null())
+            .stdout(out)
+            .stderr(err)
+            .process_group(0);
+        // SAFETY: prctl is async-signal-safe; nothing else runs between fork and exec.
+        unsafe {
+            cmd.pre_exec(|| fleet_protocol::shutdown::die_with_parent());
+        }
+        let child = cmd
+            .spawn()
+            .with_context(|| format!("cannot start {}", program.display()))?;
+        Ok(Self {
+            name,
+            child,
+            log: log.to_owned(),
+            exit: None,
+        })
+    }
+
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    pub fn record(&self) -> ChildRecord {
+        ChildRecord {
+            name: self.name.to_owned(),
+            pid: self.pid(),
+            start_time: process_start_time(self.pid()).unwrap_or(0),
+        }
+    }
+
+    /// The exit status, if the process has ended.
+    pub fn try_exit(&mut self) -> Option<ExitStatus> {
+        if self.exit.is_none() {
+            self.exit = self.child.try_wait().ok().flatten();
+        }
+        self.exit
+    }
+
+    pub fn signal(&mut self, signal: i32) {
+        if self.try_exit().is_none() {
+            // SAFETY: kill takes plain integers; the pid is our unreaped child.
+            unsafe { libc::kill(self.pid() as i32, signal) };
+        }
+    }
+
+    /// Waits up to `grace` for the process to end, then kills it.
+    pub fn wait_or_kill(&mut self, grace: Duration) -> ExitStatus {
+        let deadline = Instant::now() + grace;
+        while Instant::now() < deadline {
+            if let Some(status) = self.try_exit() {
+                return status;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        self.signal(libc::SIGKILL);
+        let status = self.child.wait().unwrap_or_else(|_| ExitStatus::from_raw(9));
+        self.exit = Some(status);
+        status
+    }
+
+    /// Asks the process to stop (SIGTERM), then kills it after `grace`.
+    pub fn stop(&mut self, grace: Duration) -> ExitStatus {
+        self.signal(libc::SIGTERM);
+        self.wait_or_kill(grace)
+    }
+
+    /// The last `lines` lines of the process's log.
+    pub fn log_tail(&self, lines: usize) -> String {
+        let text = std::fs::read_to_string(&self.log).unwrap_or_default();
+        let all: Vec<&str> = text.lines().collect();
+        all[all.len().saturating_sub(lines)..].join("\n")
+    }
+}
+
+impl Drop for ChildProcess {
+    fn drop(&mut self) {
+        if self.try_exit().is_none() {
+            self.signal(libc::SIGKILL);
+            let _ = self.child.wait();
+        }
+    }
+}
+
+/// "exited with code 3" or "was killed by signal 9 (SIGKILL)".
+pub fn describe(status: ExitStatus) -> String {
+    match (status.code(), status.signal()) {
+        (Some(code), _) => format!("exited with code {code}"),
+        (None, Some(sig)) => format!("was killed by signal {sig} ({})", signal_name(sig)),
+        _ => "ended".to_owned(),
+    }
+}
+
+fn signal_name(sig: i32) -> &'static str {
+    match sig {
+        libc::SIGKILL => "SIGKILL",
+        libc::SIGTERM => "SIGTERM",
+        libc::SIGINT => "SIGINT",
+        libc::SIGSEGV => "SIGSEGV",
+        libc::SIGABRT => "SIGABRT",
+        _ => "signal",
+    }
+}

@@ -1,0 +1,50 @@
+//! The short table `fleet run` prints at the end.
+
+use std::fmt::Write;
+
+use fleet_protocol::results::Summary;
+
+/// Robots listed one by one up to this fleet size; larger fleets get aggregates.
+const LIST_UP_TO: usize = 12;
+
+pub fn render(s: &Summary) -> String {
+    let mut out = String::new();
+    let done = s.per_robot.iter().filter(|r| r.done).count();
+    let _ = writeln!(
+        out,
+        "{}: {} robots, {} mode, {} Hz physics / {} Hz control — ended by {}",
+        s.scenario, s.robots, s.mode, s.physics_hz, s.control_hz, s.ended_by
+    );
+    let _ = writeln!(
+        out,
+        "  {} ticks, {:.2} s simulated in {:.2} s ({:.1}× real time)",
+        s.ticks, s.sim_time_s, s.wall_time_s, s.realtime_factor
+    );
+    let _ = writeln!(
+        out,
+        "  tasks done {done}/{}   deadline misses {}   watchdog stops {}   round trip p50 {:.1} µs  p99 {:.1} µs",
+        s.robots, s.deadline_misses, s.watchdog_stops, s.round_trip_us.p50, s.round_trip_us.p99
+    );
+    if s.per_robot.len() <= LIST_UP_TO {
+        let _ = writeln!(out, "  {:>5}  {:<6}  {:>9}  {:>11}  {:>6}  {:>8}", "robot", "task", "pos err m", "head err rad", "done", "done at");
+        for r in &s.per_robot {
+            let at = r.done_at_s.map_or("-".to_owned(), |t| format!("{t:.2} s"));
+            let _ = writeln!(
+                out,
+                "  {:>5}  {:<6}  {:>9.3}  {:>11.3}  {:>6}  {:>8}",
+                r.id, r.task, r.position_error_m, r.heading_error_rad, r.done, at
+            );
+        }
+    } else {
+        let worst_pos = s.per_robot.iter().map(|r| r.position_error_m).fold(0.0, f64::max);
+        let worst_head = s.per_robot.iter().map(|r| r.heading_error_rad).fold(0.0, f64::max);
+        let _ = writeln!(out, "  worst position error {worst_pos:.3} m, worst heading error {worst_head:.3} rad");
+        let not_done: Vec<String> = s.per_robot.iter().filter(|r| !r.done).map(|r| r.id.to_string()).collect();
+        if !not_done.is_empty() {
+            let shown = not_done.iter().take(20).cloned().collect::<Vec<_>>().join(", ");
+            let more = if not_done.len() > 20 { ", …" } else { "" };
+            let _ = writeln!(out, "  not done: {shown}{more}");
+        }
+    }
+    out
+}
