@@ -13,7 +13,7 @@ use fleet_protocol::wire::{
     CommandHeader, RobotCommand, RobotState, RunPhase, RunStatus, StateHeader, SCHEMA_VERSION,
     STATE_FLAG_END_OF_RUN,
 };
-use tracing::{info, warn};
+use tracing::{debug, info, warn};
 
 use crate::exchange::SimPorts;
 use crate::guard::{self, Verdict};
@@ -153,8 +153,22 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
     let mut origin = started; // realtime: wall-clock start of tick 0
     let mut last_status = started;
     let mut tick = 0u64;
+    let mut last_published = 0u64;
     let ended_by = loop {
         let t = tick as f64 * dt;
+        let realtime = s.timing.mode == Mode::Realtime && tick > 0;
+        if realtime {
+            // Tick k−1's answer is due by the start of tick k (it was taken while the sim
+            // waited); take what arrived at the very boundary, before state k goes out.
+            ports.drain_commands(|h, p| intake.take(h, p, tick - 1, last_published, u64::MAX))?;
+            if intake.last_tick != Some(tick - 1) {
+                intake.counters.deadline_misses += 1;
+                debug!(tick, last = ?intake.last_tick, "deadline miss");
+            }
+            if intake.last_fresh.elapsed().as_secs_f64() > s.timing.command_timeout {
+                intake.stop_all();
+            }
+        }
         intake.world.read_states(&mut states, &intake.watchdog);
         let end = if shutdown::requested().is_some() {
             Some("interrupted")
@@ -174,21 +188,12 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
             active_epoch: cfg.active_epoch,
         };
         let published = ports.publish_state(header, &states)?;
+        last_published = published;
         if let Some(why) = end {
             break why;
         }
 
-        let realtime = s.timing.mode == Mode::Realtime && tick > 0;
-        if realtime {
-            // Tick k−1's answer should have arrived while the sim waited for this tick.
-            ports.drain_commands(|h, p| intake.take(h, p, tick - 1, published, u64::MAX))?;
-            if intake.last_tick != Some(tick - 1) {
-                intake.counters.deadline_misses += 1;
-            }
-            if intake.last_fresh.elapsed().as_secs_f64() > s.timing.command_timeout {
-                intake.stop_all();
-            }
-        } else {
+        if !realtime {
             let timeout = if tick == 0 {
                 cfg.startup_timeout
             } else {
