@@ -121,3 +121,42 @@ pub fn state_ready_event(node: &Node<Ipc>) -> Result<EventService, ServiceError>
 pub fn commands_ready_event(node: &Node<Ipc>) -> Result<EventService, ServiceError> {
     event_service(node, COMMANDS_READY_EVENT)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::node::create_node;
+
+    /// Every process opens the services through these functions: a second node opening them
+    /// gets the same settings, and the limits the protocol relies on hold.
+    #[test]
+    fn services_open_alike_from_two_nodes_with_the_protocol_limits() {
+        let domain = format!("svc-test-{}", std::process::id());
+        {
+            let a = create_node(&domain, "a").unwrap();
+            let b = create_node(&domain, "b").unwrap();
+            let (sa, sb) = (state_service(&a).unwrap(), state_service(&b).unwrap());
+            let (ca, cb) = (command_service(&a).unwrap(), command_service(&b).unwrap());
+            let (st, stb) = (sa.static_config(), sb.static_config());
+            assert_eq!(st.max_publishers(), 1);
+            assert_eq!(st.max_subscribers(), stb.max_subscribers());
+            assert_eq!(ca.static_config().max_publishers(), cb.static_config().max_publishers());
+            // Active controller, standby, and at least one more to be refused by epoch.
+            assert!(ca.static_config().max_publishers() >= 3);
+            assert!(st.max_subscribers() >= 2, "active and standby controller");
+            status_service(&a).unwrap();
+            state_ready_event(&a).unwrap();
+            commands_ready_event(&b).unwrap();
+        }
+        let config = crate::domain::domain_config(&domain).unwrap();
+        // SAFETY: both nodes of this test's own domain are gone.
+        unsafe { iceoryx2::testing::remove_global_mgmt_segment::<Ipc>(&config) }.unwrap();
+        let prefix = crate::domain::domain_prefix(&domain);
+        let left: Vec<_> = std::fs::read_dir("/dev/shm")
+            .unwrap()
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+            .collect();
+        assert!(left.is_empty(), "services left files behind: {left:?}");
+    }
+}
