@@ -4,8 +4,8 @@
 //! state a task needs (here: the parked latch, with hysteresis so that a parked robot nudged
 //! by a neighbour does not chatter between parked and approaching).
 
-use fleet_protocol::scenario::{ParkingSettings, RobotSpec, Task};
-use fleet_protocol::wire::{RobotCommand, RobotState, TaskStatus};
+use fleet_protocol::scenario::{ParkingSettings, RobotSpec};
+use fleet_protocol::wire::{RobotCommand, RobotState};
 
 use crate::laws::limits::Limits;
 use crate::laws::parking::{parking_command, polar, ParkingGains, ParkingMode};
@@ -25,7 +25,7 @@ pub struct RobotTask {
 
 impl RobotTask {
     pub fn new(spec: &RobotSpec, parking: &ParkingSettings) -> Self {
-        let Task::Park { goal } = spec.task;
+        let goal = spec.task.final_goal();
         Self {
             goal: Pose::new(goal.x, goal.y, goal.theta),
             gains: ParkingGains {
@@ -70,18 +70,14 @@ impl RobotTask {
 }
 
 fn wire(cmd: Command, done: bool) -> RobotCommand {
-    RobotCommand {
-        v: cmd.v,
-        omega: cmd.omega,
-        task_status: if done { TaskStatus::Done } else { TaskStatus::Active } as u32,
-        _reserved: 0,
-    }
+    RobotCommand::parking(cmd.v, cmd.omega, done)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use fleet_protocol::scenario::{Pose as ScenarioPose, RobotParams};
+    use fleet_protocol::scenario::{Pose as ScenarioPose, RobotParams, Task};
+    use fleet_protocol::wire::TaskStatus;
 
     fn spec() -> RobotSpec {
         RobotSpec {

@@ -42,6 +42,21 @@ pub struct RobotResult {
     /// Simulated time at which the robot last became done (absent when not done).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub done_at_s: Option<f64>,
+    /// Tracking tasks only: the error to the reference while tracking (m) — to the
+    /// time-indexed reference for the flatness tracker, to the nearest point of the path for
+    /// pure pursuit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tracking_rms_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tracking_max_m: Option<f64>,
+    /// Tracking tasks only: the reference's duration after time scaling (s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference_duration_s: Option<f64>,
+    /// Tracking tasks only: the largest |V| and |ω| commanded over the run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_cmd_v: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_cmd_omega: Option<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

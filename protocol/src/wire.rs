@@ -68,7 +68,19 @@ pub enum TaskStatus {
     Done = 1,
 }
 
-/// One robot's command for a control tick, in the `cmd_vel` convention.
+/// Which law drives a robot at this tick.
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TaskPhase {
+    /// The parking law (a park task, or the end of a tracking task).
+    #[default]
+    Parking = 0,
+    /// A tracker following the task's reference.
+    Tracking = 1,
+}
+
+/// One robot's command for a control tick, in the `cmd_vel` convention, with what the
+/// controller knows about the task (for the results; the sim does not steer by it).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[type_name("fleet::RobotCommand")]
@@ -76,9 +88,33 @@ pub struct RobotCommand {
     /// Forward speed (m/s) and yaw rate (rad/s).
     pub v: f64,
     pub omega: f64,
+    /// The reference point being tracked (NaN while parking).
+    pub ref_x: f64,
+    pub ref_y: f64,
+    /// Distance from the robot to that reference point (m; NaN while parking).
+    pub tracking_error: f64,
+    /// Duration of the task's reference after time scaling (s; 0 for a park task).
+    pub reference_duration: f64,
     /// A [`TaskStatus`] word.
     pub task_status: u32,
-    pub _reserved: u32,
+    /// A [`TaskPhase`] word.
+    pub phase: u32,
+}
+
+impl RobotCommand {
+    /// A command with no reference (parking, or stopped).
+    pub fn parking(v: f64, omega: f64, done: bool) -> Self {
+        Self {
+            v,
+            omega,
+            ref_x: f64::NAN,
+            ref_y: f64::NAN,
+            tracking_error: f64::NAN,
+            reference_duration: 0.0,
+            task_status: if done { TaskStatus::Done } else { TaskStatus::Active } as u32,
+            phase: TaskPhase::Parking as u32,
+        }
+    }
 }
 
 /// Header flag: this is the last state sample of the run; controllers exit after it.
@@ -161,7 +197,7 @@ mod tests {
     #[test]
     fn layouts_are_pinned() {
         assert_eq!((size_of::<RobotState>(), align_of::<RobotState>()), (64, 8));
-        assert_eq!((size_of::<RobotCommand>(), align_of::<RobotCommand>()), (24, 8));
+        assert_eq!((size_of::<RobotCommand>(), align_of::<RobotCommand>()), (56, 8));
         assert_eq!((size_of::<StateHeader>(), align_of::<StateHeader>()), (32, 8));
         assert_eq!((size_of::<CommandHeader>(), align_of::<CommandHeader>()), (32, 8));
         assert_eq!((size_of::<RunStatus>(), align_of::<RunStatus>()), (64, 8));

@@ -46,11 +46,7 @@ mod tests {
     }
 
     fn cmd(v: f64, omega: f64) -> RobotCommand {
-        RobotCommand {
-            v,
-            omega,
-            ..Default::default()
-        }
+        RobotCommand::parking(v, omega, false)
     }
 
     #[test]

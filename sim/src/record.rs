@@ -5,9 +5,28 @@ use std::io::{BufWriter, Write};
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use fleet_protocol::wire::{RobotState, TaskStatus};
+use fleet_protocol::wire::{RobotCommand, RobotState, TaskPhase, TaskStatus};
 
-pub const CSV_HEADER: &str = "t,robot,x,y,theta,v,omega,cmd_v,cmd_omega";
+pub const CSV_HEADER: &str = "t,robot,x,y,theta,v,omega,cmd_v,cmd_omega,ref_x,ref_y";
+
+/// The command the sim applies to a robot, with the reference the controller reported.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Applied {
+    pub v: f64,
+    pub omega: f64,
+    /// NaN when the robot has no reference (parking).
+    pub ref_x: f64,
+    pub ref_y: f64,
+}
+
+impl Applied {
+    pub const STOP: Applied = Applied {
+        v: 0.0,
+        omega: 0.0,
+        ref_x: f64::NAN,
+        ref_y: f64::NAN,
+    };
+}
 
 /// Writes one row per robot per recorded control tick. Numbers are printed with a fixed
 /// precision, so lockstep runs with the same seed give byte-identical files.
@@ -28,16 +47,21 @@ impl TrajectoryCsv {
         Ok(Some(Self { out, every }))
     }
 
-    pub fn record(&mut self, tick: u64, t: f64, states: &[RobotState], commands: &[(f64, f64)]) -> Result<()> {
+    pub fn record(&mut self, tick: u64, t: f64, states: &[RobotState], commands: &[Applied]) -> Result<()> {
         if tick % self.every != 0 {
             return Ok(());
         }
         for (i, (s, c)) in states.iter().zip(commands).enumerate() {
-            writeln!(
+            write!(
                 self.out,
-                "{t:.3},{i},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6}",
-                s.x, s.y, s.theta, s.v, s.omega, c.0, c.1
+                "{t:.3},{i},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},",
+                s.x, s.y, s.theta, s.v, s.omega, c.v, c.omega
             )?;
+            if c.ref_x.is_finite() && c.ref_y.is_finite() {
+                writeln!(self.out, "{:.6},{:.6}", c.ref_x, c.ref_y)?;
+            } else {
+                writeln!(self.out, ",")?;
+            }
         }
         Ok(())
     }
@@ -47,16 +71,61 @@ impl TrajectoryCsv {
     }
 }
 
-/// Each robot's task status as its controller last reported it, and when it became done.
+/// Tracking statistics of one robot, from what its controller reported.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TrackingStats {
+    pub sum_sq: f64,
+    pub samples: u64,
+    pub max: f64,
+    pub reference_duration: f64,
+    pub max_cmd_v: f64,
+    pub max_cmd_omega: f64,
+}
+
+impl TrackingStats {
+    pub fn rms(&self) -> f64 {
+        if self.samples == 0 {
+            0.0
+        } else {
+            (self.sum_sq / self.samples as f64).sqrt()
+        }
+    }
+}
+
+/// Each robot's task status as its controller last reported it, when it became done, and its
+/// tracking statistics.
 pub struct TaskTracker {
     done_at: Vec<Option<f64>>,
+    tracking: Vec<TrackingStats>,
 }
 
 impl TaskTracker {
     pub fn new(robots: usize) -> Self {
         Self {
             done_at: vec![None; robots],
+            tracking: vec![TrackingStats::default(); robots],
         }
+    }
+
+    /// Notes robot `i`'s command as of the state at simulated time `t`; `applied` is what the
+    /// sim actually applies (after its guard).
+    pub fn report_command(&mut self, i: usize, cmd: &RobotCommand, applied: &Applied, t: f64) {
+        let s = &mut self.tracking[i];
+        s.max_cmd_v = s.max_cmd_v.max(applied.v.abs());
+        s.max_cmd_omega = s.max_cmd_omega.max(applied.omega.abs());
+        if cmd.reference_duration.is_finite() && cmd.reference_duration > 0.0 {
+            s.reference_duration = cmd.reference_duration;
+        }
+        if cmd.phase == TaskPhase::Tracking as u32 && cmd.tracking_error.is_finite() {
+            s.sum_sq += cmd.tracking_error * cmd.tracking_error;
+            s.samples += 1;
+            s.max = s.max.max(cmd.tracking_error);
+        }
+        self.report(i, cmd.task_status, t);
+    }
+
+    pub fn tracking(&self, i: usize) -> &TrackingStats {
+        &self.tracking[i]
     }
 
     /// Notes robot `i`'s status word as of the state at simulated time `t`.
@@ -108,14 +177,15 @@ mod tests {
         let mut csv = TrajectoryCsv::create(&path, 2).unwrap().unwrap();
         let s = [RobotState { x: 1.0, y: -2.5, ..Default::default() }];
         for tick in 0..4 {
-            csv.record(tick, tick as f64 * 0.02, &s, &[(0.25, -0.125)]).unwrap();
+            let c = Applied { v: 0.25, omega: -0.125, ..Applied::STOP };
+            csv.record(tick, tick as f64 * 0.02, &s, &[c]).unwrap();
         }
         csv.finish().unwrap();
         let text = std::fs::read_to_string(&path).unwrap();
         let lines: Vec<_> = text.lines().collect();
         assert_eq!(lines[0], CSV_HEADER);
         assert_eq!(lines.len(), 3, "ticks 0 and 2 only: {text}");
-        assert_eq!(lines[1], "0.000,0,1.000000,-2.500000,0.000000,0.000000,0.000000,0.250000,-0.125000");
+        assert_eq!(lines[1], "0.000,0,1.000000,-2.500000,0.000000,0.000000,0.000000,0.250000,-0.125000,,");
         assert!(TrajectoryCsv::create(&path, 0).unwrap().is_none());
         std::fs::remove_dir_all(&dir).unwrap();
     }

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 use anyhow::{bail, Context, Result};
 use fleet_protocol::clock::monotonic_ns;
 use fleet_protocol::results::{Percentiles, RobotResult, Summary};
-use fleet_protocol::scenario::{Mode, ResolvedScenario};
+use fleet_protocol::scenario::{Mode, ResolvedScenario, Task};
 use fleet_protocol::shutdown;
 use fleet_protocol::wire::{
     CommandHeader, RobotCommand, RobotState, RunPhase, RunStatus, StateHeader, SCHEMA_VERSION,
@@ -17,7 +17,7 @@ use tracing::{debug, info, warn};
 
 use crate::exchange::SimPorts;
 use crate::guard::{self, Verdict};
-use crate::record::{TaskTracker, TrajectoryCsv};
+use crate::record::{Applied, TaskTracker, TrajectoryCsv};
 use crate::world::FleetWorld;
 
 /// How often the sim tells the manager how far it is.
@@ -54,7 +54,7 @@ pub struct Counters {
 struct Intake<'a> {
     scenario: &'a ResolvedScenario,
     world: &'a mut FleetWorld,
-    applied: Vec<(f64, f64)>,
+    applied: Vec<Applied>,
     watchdog: Vec<bool>,
     tracker: TaskTracker,
     counters: Counters,
@@ -89,9 +89,14 @@ impl Intake<'_> {
                 Verdict::Clamped => self.counters.commands_clamped += 1,
             }
             self.world.set_command(i, v, omega);
-            self.applied[i] = (v, omega);
+            self.applied[i] = Applied {
+                v,
+                omega,
+                ref_x: cmd.ref_x,
+                ref_y: cmd.ref_y,
+            };
             self.watchdog[i] = false;
-            self.tracker.report(i, cmd.task_status, h.tick as f64 * dt);
+            self.tracker.report_command(i, cmd, &self.applied[i], h.tick as f64 * dt);
         }
         // Held since it was sent if it arrived while the sim was busy; since now if the sim
         // was already waiting (then the wake-up is part of the round trip).
@@ -109,7 +114,7 @@ impl Intake<'_> {
                 self.watchdog[i] = true;
             }
             self.world.set_command(i, 0.0, 0.0);
-            self.applied[i] = (0.0, 0.0);
+            self.applied[i] = Applied::STOP;
         }
     }
 }
@@ -139,7 +144,7 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
     let mut intake = Intake {
         scenario: s,
         world: &mut world,
-        applied: vec![(0.0, 0.0); n],
+        applied: vec![Applied::STOP; n],
         watchdog: vec![false; n],
         tracker: TaskTracker::new(n),
         counters: Counters::default(),
@@ -316,6 +321,10 @@ fn summarise(
             let goal = spec.task.final_goal();
             let d = st.theta - goal.theta;
             let done_at_s = intake.tracker.done_at(spec.id);
+            let tracks = !matches!(spec.task, Task::Park { .. });
+            let stats = intake.tracker.tracking(spec.id);
+            let only_tracking = |x: f64| tracks.then_some(x);
+            let heading_error = if spec.task.ends_parked() { d.sin().atan2(d.cos()).abs() } else { 0.0 };
             RobotResult {
                 id: spec.id,
                 task: spec.task.kind().to_owned(),
@@ -323,9 +332,14 @@ fn summarise(
                 goal: goal.to_array(),
                 final_pose: [st.x, st.y, st.theta],
                 position_error_m: (st.x - goal.x).hypot(st.y - goal.y),
-                heading_error_rad: d.sin().atan2(d.cos()).abs(),
+                heading_error_rad: heading_error,
                 done: done_at_s.is_some(),
                 done_at_s,
+                tracking_rms_m: only_tracking(stats.rms()),
+                tracking_max_m: only_tracking(stats.max),
+                reference_duration_s: only_tracking(stats.reference_duration),
+                max_cmd_v: only_tracking(stats.max_cmd_v),
+                max_cmd_omega: only_tracking(stats.max_cmd_omega),
             }
         })
         .collect();

@@ -37,7 +37,7 @@ fn a_small_fleet_parks_and_leaves_nothing_behind() {
 
     let csv = std::fs::read_to_string(out.join("trajectories.csv")).unwrap();
     let mut lines = csv.lines();
-    assert_eq!(lines.next(), Some("t,robot,x,y,theta,v,omega,cmd_v,cmd_omega"));
+    assert_eq!(lines.next(), Some("t,robot,x,y,theta,v,omega,cmd_v,cmd_omega,ref_x,ref_y"));
     let ticks = summary["ticks"].as_u64().unwrap() as usize;
     assert_eq!(lines.count(), ticks * 4, "one row per robot per control tick");
     assert!(stdout.contains("tasks done 4/4"), "{stdout}");

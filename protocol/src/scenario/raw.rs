@@ -134,6 +134,86 @@ impl Default for RobotSection {
 #[serde(deny_unknown_fields, rename_all = "kebab-case", default)]
 pub struct ControllerSection {
     pub parking: ParkingSection,
+    pub tracking: TrackingSection,
+    pub pure_pursuit: PurePursuitSection,
+}
+
+/// `[controller.tracking]`: the flatness tracking law and the reference's time scaling.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case", default)]
+pub struct TrackingSection {
+    pub kp: [f64; 2],
+    pub kd: [f64; 2],
+    pub switch_distance: f64,
+    pub speed_margin: f64,
+}
+
+impl Default for TrackingSection {
+    fn default() -> Self {
+        Self {
+            kp: [2.0, 2.0],
+            kd: [1.5, 1.5],
+            switch_distance: 0.3,
+            speed_margin: 0.9,
+        }
+    }
+}
+
+/// `[controller.pure-pursuit]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case", default)]
+pub struct PurePursuitSection {
+    pub lookahead: f64,
+    pub min_speed: f64,
+}
+
+impl Default for PurePursuitSection {
+    fn default() -> Self {
+        Self {
+            lookahead: 0.6,
+            min_speed: 0.1,
+        }
+    }
+}
+
+/// `trajectory = { … }`: cubic flat outputs from the start to `goal`, tracked, then parked.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawTrajectory {
+    pub goal: [f64; 3],
+    pub duration: f64,
+    pub start_speed: Option<f64>,
+    pub goal_speed: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Tracker {
+    /// Dynamic feedback linearisation on the time-indexed reference.
+    #[default]
+    Flatness,
+    /// Geometric: chase a look-ahead point on the path.
+    PurePursuit,
+}
+
+impl Tracker {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Tracker::Flatness => "flatness",
+            Tracker::PurePursuit => "pure-pursuit",
+        }
+    }
+}
+
+/// `path = { … }`: a smooth curve from the start through the waypoints, tracked.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawPath {
+    pub waypoints: Vec<[f64; 2]>,
+    pub speed: Option<f64>,
+    #[serde(default)]
+    pub tracker: Tracker,
+    pub park: Option<[f64; 3]>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -164,6 +244,8 @@ impl Default for ParkingSection {
 pub struct RobotEntry {
     pub start: [f64; 3],
     pub park: Option<[f64; 3]>,
+    pub trajectory: Option<RawTrajectory>,
+    pub path: Option<RawPath>,
     pub mass: Option<f64>,
     pub footprint: Option<[f64; 2]>,
     pub wheel_radius: Option<f64>,

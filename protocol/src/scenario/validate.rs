@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use super::raw::{RawObstacle, RawScenario, RobotEntry, RobotSection};
 use super::{
     fleet, geometry, Obstacle, Overrides, ParkingSettings, Pose, ResolvedScenario, RobotParams,
-    RobotSpec, ScenarioError, Task, Timing, World,
+    RobotSpec, ScenarioError, Task, Timing, TrackingSettings, World,
 };
 
 /// Builds [`ScenarioError::Invalid`] for one key.
@@ -69,6 +69,26 @@ pub(super) fn resolve(
         heading_tolerance: p.heading_tolerance,
     };
 
+    let t = &raw.controller.tracking;
+    c.positive("controller.tracking.kp", &t.kp)?;
+    c.positive("controller.tracking.kd", &t.kd)?;
+    c.positive("controller.tracking.switch-distance", &[t.switch_distance])?;
+    c.positive("controller.tracking.speed-margin", &[t.speed_margin])?;
+    if t.speed_margin > 1.0 {
+        return Err(c.fail("controller.tracking.speed-margin", format!("{} is above 1: the reference would exceed the limits", t.speed_margin)));
+    }
+    let pp = &raw.controller.pure_pursuit;
+    c.positive("controller.pure-pursuit.lookahead", &[pp.lookahead])?;
+    c.positive("controller.pure-pursuit.min-speed", &[pp.min_speed])?;
+    let tracking = TrackingSettings {
+        kp: t.kp,
+        kd: t.kd,
+        switch_distance: t.switch_distance,
+        speed_margin: t.speed_margin,
+        lookahead: pp.lookahead,
+        min_speed: pp.min_speed,
+    };
+
     let mut robots = Vec::with_capacity(raw.robots.len());
     for (i, entry) in raw.robots.iter().enumerate() {
         robots.push(explicit_robot(&c, i, entry, &raw.robot)?);
@@ -126,6 +146,7 @@ pub(super) fn resolve(
         timing,
         world,
         parking,
+        tracking,
         robots,
         explicit_robots,
         source: None,
@@ -215,6 +236,62 @@ fn robot_params(c: &Checker, key: &str, r: &RobotSection) -> Result<RobotParams,
     })
 }
 
+/// The one task of a `[[robots]]` entry.
+fn task(c: &Checker, key: &str, e: &RobotEntry, params: &RobotParams) -> Result<Task, ScenarioError> {
+    let given = [e.park.is_some(), e.trajectory.is_some(), e.path.is_some()];
+    match given.iter().filter(|g| **g).count() {
+        0 => return Err(c.fail(key, "has no task: give it one of `park`, `trajectory` or `path`")),
+        1 => {}
+        _ => return Err(c.fail(key, "has more than one task: give it only one of `park`, `trajectory`, `path`")),
+    }
+    let cruise_default = 0.5 * params.v_max;
+    if let Some(goal) = e.park {
+        c.finite(&format!("{key}.park"), &goal)?;
+        return Ok(Task::Park { goal: Pose::from_array(goal) });
+    }
+    if let Some(t) = &e.trajectory {
+        let k = format!("{key}.trajectory");
+        c.finite(&format!("{k}.goal"), &t.goal)?;
+        c.positive(&format!("{k}.duration"), &[t.duration])?;
+        let start_speed = t.start_speed.unwrap_or(cruise_default);
+        let goal_speed = t.goal_speed.unwrap_or(cruise_default);
+        // The heading at each end is that of the velocity: it must not vanish.
+        c.positive(&format!("{k}.start-speed"), &[start_speed])?;
+        c.positive(&format!("{k}.goal-speed"), &[goal_speed])?;
+        return Ok(Task::Trajectory {
+            goal: Pose::from_array(t.goal),
+            duration: t.duration,
+            start_speed,
+            goal_speed,
+        });
+    }
+    let p = e.path.as_ref().expect("one task is given");
+    let k = format!("{key}.path");
+    if p.waypoints.is_empty() {
+        return Err(c.fail(format!("{k}.waypoints"), "needs at least one waypoint"));
+    }
+    let mut previous = [e.start[0], e.start[1]];
+    for (j, w) in p.waypoints.iter().enumerate() {
+        c.finite(&format!("{k}.waypoints[{j}]"), w)?;
+        if (w[0] - previous[0]).hypot(w[1] - previous[1]) < 1e-6 {
+            let what = if j == 0 { "the start position" } else { "the waypoint before it" };
+            return Err(c.fail(format!("{k}.waypoints[{j}]"), format!("repeats {what}")));
+        }
+        previous = *w;
+    }
+    let speed = p.speed.unwrap_or(cruise_default);
+    c.positive(&format!("{k}.speed"), &[speed])?;
+    if let Some(park) = p.park {
+        c.finite(&format!("{k}.park"), &park)?;
+    }
+    Ok(Task::Path {
+        waypoints: p.waypoints.clone(),
+        speed,
+        tracker: p.tracker,
+        park: p.park.map(Pose::from_array),
+    })
+}
+
 fn explicit_robot(
     c: &Checker,
     i: usize,
@@ -233,15 +310,7 @@ fn explicit_robot(
     };
     let params = robot_params(c, &key, &merged)?;
     c.finite(&format!("{key}.start"), &e.start)?;
-    let task = match e.park {
-        Some(goal) => {
-            c.finite(&format!("{key}.park"), &goal)?;
-            Task::Park {
-                goal: Pose::from_array(goal),
-            }
-        }
-        None => return Err(c.fail(&key, "has no task: give it `park = [x, y, theta]`")),
-    };
+    let task = task(c, &key, e, &params)?;
     Ok(RobotSpec {
         id: i,
         params,
@@ -276,6 +345,21 @@ fn check_placement(c: &Checker, world: &World, robots: &[RobotSpec]) -> Result<(
             }
         }
     }
+    for r in robots {
+        let Task::Path { waypoints, .. } = &r.task else { continue };
+        for (j, w) in waypoints.iter().enumerate() {
+            let key = format!("{}.path.waypoints[{j}]", robot_key(r));
+            let at = Pose::new(w[0], w[1], 0.0);
+            let radius = 0.5 * r.params.footprint[1];
+            if w[0].abs() + radius > world.size[0] / 2.0 || w[1].abs() + radius > world.size[1] / 2.0 {
+                return Err(c.fail(key, format!("({}, {}) is outside the arena", w[0], w[1])));
+            }
+            let disc = geometry::disc(at.x, at.y, radius);
+            if let Some(o) = obstacles.iter().position(|o| disc.intersects(o)) {
+                return Err(c.fail(key, format!("({}, {}) is inside world.obstacles[{o}]", w[0], w[1])));
+            }
+        }
+    }
     find_overlap(robots, |r| r.start).map_or(Ok(()), |(a, b)| {
         Err(c.fail(
             format!("{}.start", robot_key(b)),
@@ -290,9 +374,13 @@ fn check_placement(c: &Checker, world: &World, robots: &[RobotSpec]) -> Result<(
     })
 }
 
+/// The key under which a task's end pose is written.
 fn goal_key(task: &Task) -> &'static str {
     match task {
         Task::Park { .. } => "park",
+        Task::Trajectory { .. } => "trajectory.goal",
+        Task::Path { park: Some(_), .. } => "path.park",
+        Task::Path { .. } => "path.waypoints",
     }
 }
 
