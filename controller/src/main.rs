@@ -58,6 +58,7 @@ fn run(args: &Args) -> Result<Stop> {
     let overrides = Overrides {
         robots: args.robots,
         mode: None,
+        ..Default::default()
     };
     let scenario = scenario::load(&args.scenario, &overrides)?;
     node::run(&ControllerConfig {

@@ -5,10 +5,13 @@
 
 use iceoryx2::node::Node;
 use iceoryx2::prelude::*;
-use iceoryx2::service::port_factory::{event, publish_subscribe};
+use iceoryx2::service::port_factory::{event, publish_subscribe, request_response};
 use thiserror::Error;
 
-use crate::wire::{CommandHeader, RobotCommand, RobotState, RunStatus, StateHeader};
+use crate::wire::{
+    CommandHeader, ControlRequest, HandoverHeader, RobotCommand, RobotState, RunStatus, StateHeader,
+    SwapReply, SwapRequest, TaskSnapshot,
+};
 
 /// The iceoryx2 service flavour every fleet process uses: inter-process, single-threaded ports.
 pub type Ipc = ipc::Service;
@@ -23,6 +26,12 @@ pub const STATE_READY_EVENT: &str = "fleet/state-ready";
 pub const COMMANDS_READY_EVENT: &str = "fleet/commands-ready";
 /// Sim → manager: run progress.
 pub const STATUS_SERVICE: &str = "fleet/status";
+/// Manager → sim: activate an epoch.
+pub const CONTROL_SERVICE: &str = "fleet/control";
+/// Old controller → new controller: the frozen task state of a live swap.
+pub const HANDOVER_SERVICE: &str = "fleet/handover";
+/// `fleet swap` → manager: request-response.
+pub const SWAP_SERVICE: &str = "fleet/swap";
 
 /// Publishers the command service admits: the active controller, a standby during a live swap,
 /// and spare room so that a rogue publisher is seen and refused by epoch, not by a full service.
@@ -35,6 +44,9 @@ pub const MAX_NODES: usize = 16;
 pub type StateService = publish_subscribe::PortFactory<Ipc, [RobotState], StateHeader>;
 pub type CommandService = publish_subscribe::PortFactory<Ipc, [RobotCommand], CommandHeader>;
 pub type StatusService = publish_subscribe::PortFactory<Ipc, RunStatus, ()>;
+pub type ControlService = publish_subscribe::PortFactory<Ipc, ControlRequest, ()>;
+pub type HandoverService = publish_subscribe::PortFactory<Ipc, [TaskSnapshot], HandoverHeader>;
+pub type SwapService = request_response::PortFactory<Ipc, SwapRequest, (), SwapReply, ()>;
 pub type EventService = event::PortFactory<Ipc>;
 
 #[derive(Debug, Error)]
@@ -100,6 +112,48 @@ pub fn status_service(node: &Node<Ipc>) -> Result<StatusService, ServiceError> {
         .enable_safe_overflow(true)
         .open_or_create()
         .map_err(|e| open_failed(STATUS_SERVICE)(&e))
+}
+
+/// Manager → sim requests. Small buffer, no overflow loss of a request: the sim drains it
+/// every tick.
+pub fn control_service(node: &Node<Ipc>) -> Result<ControlService, ServiceError> {
+    node.service_builder(&name(CONTROL_SERVICE)?)
+        .publish_subscribe::<ControlRequest>()
+        .max_publishers(2)
+        .max_subscribers(2)
+        .max_nodes(MAX_NODES)
+        .subscriber_max_buffer_size(8)
+        .history_size(0)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .map_err(|e| open_failed(CONTROL_SERVICE)(&e))
+}
+
+/// The handover of a live swap. History 1: the new controller may subscribe after the old one
+/// froze its state.
+pub fn handover_service(node: &Node<Ipc>) -> Result<HandoverService, ServiceError> {
+    node.service_builder(&name(HANDOVER_SERVICE)?)
+        .publish_subscribe::<[TaskSnapshot]>()
+        .user_header::<HandoverHeader>()
+        .max_publishers(MAX_COMMAND_PUBLISHERS)
+        .max_subscribers(MAX_STATE_SUBSCRIBERS)
+        .max_nodes(MAX_NODES)
+        .subscriber_max_buffer_size(2)
+        .history_size(1)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .map_err(|e| open_failed(HANDOVER_SERVICE)(&e))
+}
+
+/// `fleet swap`'s requests to the manager of a run.
+pub fn swap_service(node: &Node<Ipc>) -> Result<SwapService, ServiceError> {
+    node.service_builder(&name(SWAP_SERVICE)?)
+        .request_response::<SwapRequest, SwapReply>()
+        .max_servers(1)
+        .max_clients(4)
+        .max_nodes(MAX_NODES)
+        .open_or_create()
+        .map_err(|e| open_failed(SWAP_SERVICE)(&e))
 }
 
 fn event_service(node: &Node<Ipc>, service: &'static str) -> Result<EventService, ServiceError> {

@@ -186,6 +186,121 @@ pub struct RunStatus {
     pub watchdog_stops: u64,
     /// Simulated seconds per wall-clock second so far.
     pub realtime_factor: f64,
+    /// The epoch whose commands the sim applies now.
+    pub active_epoch: u32,
+    /// The highest epoch from which the sim has received a well-formed command sample (a
+    /// standby controller is ready once this reaches its epoch).
+    pub newest_epoch_seen: u32,
+    /// 1 while the watchdog holds robots stopped for want of commands.
+    pub watchdog_active: u32,
+    pub _reserved: u32,
+}
+
+/// What the manager asks of the sim.
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ControlKind {
+    /// Apply `epoch`'s commands from the first tick ≥ `not_before_tick` at which a sample of
+    /// that epoch has been seen (lockstep: the sim waits there for it).
+    Activate = 1,
+}
+
+/// Manager → sim.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("fleet::ControlRequest")]
+pub struct ControlRequest {
+    pub schema_version: u32,
+    /// A [`ControlKind`] word.
+    pub kind: u32,
+    pub epoch: u32,
+    pub _reserved: u32,
+    pub not_before_tick: u64,
+    /// Increases with every request, so a repeated sample is not applied twice.
+    pub request_id: u64,
+}
+
+/// One robot's controller state that is not a function of the state sample: what a live swap
+/// hands from the old controller to the new one (frozen by the old, thawed by the new).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("fleet::TaskSnapshot")]
+pub struct TaskSnapshot {
+    /// A [`TaskPhase`] word.
+    pub phase: u32,
+    /// 1 when the parked latch is set.
+    pub parked: u32,
+    /// The flatness tracker's integrated V (m/s).
+    pub tracker_v: f64,
+    /// Progress along the path (pure pursuit's index of the closest point).
+    pub progress: f64,
+    /// 1 once the tracking part of the task has handed over to parking.
+    pub tracking_finished: u32,
+    pub _reserved: u32,
+}
+
+/// User header of a handover sample.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("fleet::HandoverHeader")]
+pub struct HandoverHeader {
+    pub schema_version: u32,
+    /// The epoch that froze this state.
+    pub from_epoch: u32,
+    /// The last tick the freezing controller processed.
+    pub tick: u64,
+    pub robot_count: u32,
+    pub _reserved: u32,
+}
+
+/// Length of the text fields of a swap request or reply.
+pub const SWAP_TEXT_LEN: usize = 2048;
+
+/// `fleet swap` → manager: start a controller with these settings and hand control to it.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("fleet::SwapRequest")]
+pub struct SwapRequest {
+    pub schema_version: u32,
+    /// Bytes used in `settings_file` (0: keep the run's scenario for the controller settings).
+    pub settings_file_len: u32,
+    /// Bytes used in `sets` (newline-separated `KEY=VALUE` lines).
+    pub sets_len: u32,
+    pub _reserved: u32,
+    pub settings_file: [u8; SWAP_TEXT_LEN],
+    pub sets: [u8; SWAP_TEXT_LEN],
+}
+
+/// Manager → `fleet swap`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("fleet::SwapReply")]
+pub struct SwapReply {
+    pub schema_version: u32,
+    /// 1 when the new controller is in charge.
+    pub ok: u32,
+    pub from_epoch: u32,
+    pub to_epoch: u32,
+    pub at_tick: u64,
+    pub message_len: u32,
+    pub _reserved: u32,
+    pub message: [u8; SWAP_TEXT_LEN],
+}
+
+/// Copies `text` into a fixed buffer, cutting it at a character boundary if it is too long;
+/// returns the bytes used.
+pub fn put_text(buffer: &mut [u8; SWAP_TEXT_LEN], text: &str) -> u32 {
+    let mut end = text.len().min(SWAP_TEXT_LEN);
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    buffer[..end].copy_from_slice(&text.as_bytes()[..end]);
+    end as u32
+}
+
+/// The text in a fixed buffer (lossy if it is not UTF-8).
+pub fn get_text(buffer: &[u8; SWAP_TEXT_LEN], len: u32) -> String {
+    String::from_utf8_lossy(&buffer[..(len as usize).min(SWAP_TEXT_LEN)]).into_owned()
 }
 
 #[cfg(test)]
@@ -200,7 +315,22 @@ mod tests {
         assert_eq!((size_of::<RobotCommand>(), align_of::<RobotCommand>()), (56, 8));
         assert_eq!((size_of::<StateHeader>(), align_of::<StateHeader>()), (32, 8));
         assert_eq!((size_of::<CommandHeader>(), align_of::<CommandHeader>()), (32, 8));
-        assert_eq!((size_of::<RunStatus>(), align_of::<RunStatus>()), (64, 8));
+        assert_eq!((size_of::<RunStatus>(), align_of::<RunStatus>()), (80, 8));
+        assert_eq!((size_of::<ControlRequest>(), align_of::<ControlRequest>()), (32, 8));
+        assert_eq!((size_of::<TaskSnapshot>(), align_of::<TaskSnapshot>()), (32, 8));
+        assert_eq!((size_of::<HandoverHeader>(), align_of::<HandoverHeader>()), (24, 8));
+        assert_eq!(size_of::<SwapRequest>(), 16 + 2 * SWAP_TEXT_LEN);
+        assert_eq!(size_of::<SwapReply>(), 32 + SWAP_TEXT_LEN);
+    }
+
+    #[test]
+    fn text_fields_round_trip_and_cut_at_character_boundaries() {
+        let mut b = [0u8; SWAP_TEXT_LEN];
+        let n = put_text(&mut b, "controller.parking.k1=0.8");
+        assert_eq!(get_text(&b, n), "controller.parking.k1=0.8");
+        let long = "é".repeat(SWAP_TEXT_LEN);
+        let n = put_text(&mut b, &long);
+        assert!(n as usize <= SWAP_TEXT_LEN && get_text(&b, n).chars().all(|c| c == 'é'));
     }
 
     #[test]

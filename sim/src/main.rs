@@ -84,6 +84,7 @@ fn run(args: &Args) -> Result<()> {
             ModeArg::Lockstep => Mode::Lockstep,
             ModeArg::Realtime => Mode::Realtime,
         }),
+        ..Default::default()
     };
     let scenario = scenario::load(&args.scenario, &overrides)?;
     if let Some(dir) = &args.out {

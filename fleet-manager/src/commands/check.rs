@@ -9,6 +9,7 @@ pub fn execute(args: &CheckArgs) -> Result<u8> {
     let overrides = Overrides {
         robots: args.robots,
         mode: None,
+        ..Default::default()
     };
     let s = scenario::load(&args.scenario, &overrides)?;
     let t = &s.timing;

@@ -43,6 +43,7 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
     let overrides = Overrides {
         robots: args.robots,
         mode: args.mode.map(Into::into),
+        ..Default::default()
     };
     let scenario = scenario::load(&args.scenario, &overrides)?;
     let sim_bin = sibling_binary("fleet-sim")?;

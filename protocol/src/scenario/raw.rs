@@ -19,6 +19,56 @@ pub struct RawScenario {
     #[serde(default)]
     pub robots: Vec<RobotEntry>,
     pub fleet: Option<FleetSection>,
+    #[serde(default)]
+    pub supervision: SupervisionSection,
+    #[serde(default)]
+    pub events: Vec<RawEvent>,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum RestartPolicy {
+    /// Restart a controller that crashed or hung, under a new epoch.
+    #[default]
+    OnFailure,
+    /// A failed controller ends the run (exit 1).
+    Never,
+}
+
+/// `[supervision]`: what the manager does when the controller fails.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case", default)]
+pub struct SupervisionSection {
+    pub restart: RestartPolicy,
+    pub max_restarts: u32,
+    /// Seconds before the first restart; doubled for each further one.
+    pub backoff: f64,
+}
+
+impl Default for SupervisionSection {
+    fn default() -> Self {
+        Self {
+            restart: RestartPolicy::OnFailure,
+            max_restarts: 3,
+            backoff: 0.2,
+        }
+    }
+}
+
+/// `[[events]]`: things that happen at a simulated time.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawEvent {
+    pub at: f64,
+    pub swap_controller: Option<RawSwap>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawSwap {
+    /// Dotted `controller.*` keys and their new values.
+    #[serde(default)]
+    pub set: toml::Table,
 }
 
 #[derive(Debug, Deserialize)]

@@ -144,6 +144,7 @@ fn robots_override_sets_the_total_size() {
     let over = Overrides {
         robots: Some(20),
         mode: Some(Mode::Realtime),
+        ..Default::default()
     };
     let s = parse(&text, "t", "t", &over).unwrap();
     assert_eq!(s.robots.len(), 20);
@@ -151,6 +152,7 @@ fn robots_override_sets_the_total_size() {
     let zero = Overrides {
         robots: Some(0),
         mode: None,
+        ..Default::default()
     };
     let msg = parse(&text, "t", "t", &zero).unwrap_err().to_string();
     assert!(msg.contains("--robots") && msg.contains("fewer"), "{msg}");

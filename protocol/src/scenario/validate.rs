@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use super::raw::{RawObstacle, RawScenario, RobotEntry, RobotSection};
 use super::{
     fleet, geometry, Obstacle, Overrides, ParkingSettings, Pose, ResolvedScenario, RobotParams,
-    RobotSpec, ScenarioError, Task, Timing, TrackingSettings, World,
+    RobotSpec, ScenarioError, Supervision, SwapEvent, Task, Timing, TrackingSettings, World,
 };
 
 /// Builds [`ScenarioError::Invalid`] for one key.
@@ -89,6 +89,36 @@ pub(super) fn resolve(
         min_speed: pp.min_speed,
     };
 
+    let sup = &raw.supervision;
+    c.finite("supervision.backoff", &[sup.backoff])?;
+    if sup.backoff < 0.0 {
+        return Err(c.fail("supervision.backoff", "must not be negative"));
+    }
+    let supervision = Supervision {
+        restart: sup.restart,
+        max_restarts: sup.max_restarts,
+        backoff: sup.backoff,
+    };
+    let mut swaps = Vec::new();
+    for (i, e) in raw.events.iter().enumerate() {
+        let key = format!("events[{i}]");
+        c.finite(&format!("{key}.at"), &[e.at])?;
+        if e.at < 0.0 {
+            return Err(c.fail(format!("{key}.at"), "must not be negative"));
+        }
+        let Some(swap) = &e.swap_controller else {
+            return Err(c.fail(&key, "names no event: give it `swap-controller = { set = { … } }`"));
+        };
+        let mut set = Vec::new();
+        for (k, v) in &swap.set {
+            if !k.starts_with("controller.") {
+                return Err(c.fail(format!("{key}.swap-controller.set"), format!("`{k}`: only controller.* settings can change in a swap")));
+            }
+            set.push(format!("{k}={v}"));
+        }
+        swaps.push(SwapEvent { at: e.at, set });
+    }
+
     let mut robots = Vec::with_capacity(raw.robots.len());
     for (i, entry) in raw.robots.iter().enumerate() {
         robots.push(explicit_robot(&c, i, entry, &raw.robot)?);
@@ -147,6 +177,8 @@ pub(super) fn resolve(
         world,
         parking,
         tracking,
+        supervision,
+        swaps,
         robots,
         explicit_robots,
         source: None,

@@ -1,0 +1,90 @@
+//! Settings laid over a scenario from outside the file: `--set KEY=VALUE` (dotted TOML keys)
+//! and a file whose `[controller]` table replaces the scenario's.
+
+use std::path::Path;
+
+use super::ScenarioError;
+
+fn invalid(key: &str, message: impl Into<String>) -> ScenarioError {
+    ScenarioError::Invalid {
+        path: "--set".into(),
+        key: key.to_owned(),
+        message: message.into(),
+    }
+}
+
+/// Applies one `KEY=VALUE`. VALUE is read as a TOML value (`0.8`, `[2.0, 2.0]`, `"realtime"`,
+/// `true`); a bare word that is not one is taken as a string.
+pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), ScenarioError> {
+    let Some((key, value)) = set.split_once('=') else {
+        return Err(invalid(set, "expected KEY=VALUE, e.g. controller.parking.k1=0.8"));
+    };
+    let key = key.trim();
+    let parts: Vec<&str> = key.split('.').collect();
+    if key.is_empty() || parts.iter().any(|p| p.is_empty()) {
+        return Err(invalid(key, "expected a dotted key, e.g. controller.parking.k1"));
+    }
+    let value = parse_value(value.trim());
+    let mut here = table;
+    for part in &parts[..parts.len() - 1] {
+        let entry = here
+            .entry(part.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        here = entry
+            .as_table_mut()
+            .ok_or_else(|| invalid(key, format!("`{part}` is not a table")))?;
+    }
+    here.insert(parts[parts.len() - 1].to_owned(), value);
+    Ok(())
+}
+
+fn parse_value(text: &str) -> toml::Value {
+    format!("v = {text}")
+        .parse::<toml::Table>()
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(text.to_owned()))
+}
+
+/// Replaces the scenario's `[controller]` table with the one in `path` (absent there: the
+/// defaults).
+pub fn replace_controller(table: &mut toml::Table, path: &Path) -> Result<(), ScenarioError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
+        path: path.to_owned(),
+        source,
+    })?;
+    let mut other: toml::Table = toml::from_str(&text).map_err(|e| ScenarioError::Parse {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    match other.remove("controller") {
+        Some(controller) => table.insert("controller".into(), controller),
+        None => table.remove("controller"),
+    };
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sets_create_nested_tables_and_parse_values() {
+        let mut t = toml::Table::new();
+        apply_set(&mut t, "controller.parking.k1=0.8").unwrap();
+        apply_set(&mut t, "controller.tracking.kp=[3.0, 3.0]").unwrap();
+        apply_set(&mut t, "timing.mode=realtime").unwrap();
+        assert_eq!(t["controller"]["parking"]["k1"].as_float(), Some(0.8));
+        assert_eq!(t["controller"]["tracking"]["kp"].as_array().unwrap().len(), 2);
+        assert_eq!(t["timing"]["mode"].as_str(), Some("realtime"));
+    }
+
+    #[test]
+    fn malformed_sets_are_refused_by_name() {
+        let mut t = toml::Table::new();
+        assert!(apply_set(&mut t, "controller.parking.k1").unwrap_err().to_string().contains("KEY=VALUE"));
+        assert!(apply_set(&mut t, "controller..k1=1").unwrap_err().to_string().contains("dotted"));
+        apply_set(&mut t, "a=1").unwrap();
+        assert!(apply_set(&mut t, "a.b=1").unwrap_err().to_string().contains("not a table"));
+    }
+}
