@@ -59,6 +59,38 @@ pub struct RobotResult {
     pub max_cmd_omega: Option<f64>,
 }
 
+/// Command samples the sim did not apply, by reason.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Ignored {
+    /// Another schema version.
+    pub schema: u64,
+    /// A payload whose robot count is not the fleet's.
+    pub robot_count: u64,
+    /// An answer to a tick that is not the one due (stale or duplicate).
+    pub tick: u64,
+    /// From an epoch that is neither active nor a standby being brought in.
+    pub epoch: u64,
+}
+
+/// The largest change of command at a swap, over all robots.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct CommandJump {
+    pub v: f64,
+    pub omega: f64,
+}
+
+/// One live controller swap (scripted, `fleet swap`, or a restart after a failure).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct SwapRecord {
+    pub at_tick: u64,
+    pub at_s: f64,
+    pub from_epoch: u32,
+    pub to_epoch: u32,
+    /// Ticks from the switch to the first applied command of the new epoch.
+    pub missed_ticks: u64,
+    pub max_command_jump: CommandJump,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     pub scenario: String,
@@ -75,6 +107,15 @@ pub struct Summary {
     /// Realtime ticks whose own physics did not finish within the tick.
     pub sim_overruns: u64,
     pub watchdog_stops: u64,
+    /// Commands with NaN or ±inf: never applied, the robot is stopped instead.
+    pub commands_rejected: u64,
+    /// Commands beyond v-max / omega-max: clamped.
+    pub commands_clamped: u64,
+    pub samples_ignored: Ignored,
+    pub swaps: Vec<SwapRecord>,
+    /// Filled in by the manager.
+    #[serde(default)]
+    pub controller_restarts: u32,
     pub round_trip_us: Percentiles,
     pub all_done: bool,
     /// Why the run ended: "all-done", "duration", "interrupted".

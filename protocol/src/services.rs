@@ -70,6 +70,7 @@ fn open_failed(service: &'static str) -> impl Fn(&dyn core::fmt::Debug) -> Servi
 }
 
 /// The state service. One publisher (the sim): a second sim in the same domain is refused.
+/// History 1: a controller that subscribes late receives the newest state.
 pub fn state_service(node: &Node<Ipc>) -> Result<StateService, ServiceError> {
     node.service_builder(&name(STATE_SERVICE)?)
         .publish_subscribe::<[RobotState]>()
@@ -78,7 +79,8 @@ pub fn state_service(node: &Node<Ipc>) -> Result<StateService, ServiceError> {
         .max_subscribers(MAX_STATE_SUBSCRIBERS)
         .max_nodes(MAX_NODES)
         .subscriber_max_buffer_size(2)
-        .history_size(0)
+        // A controller that starts mid-run (a restart, a standby) gets the newest state at once.
+        .history_size(1)
         .enable_safe_overflow(true)
         .open_or_create()
         .map_err(|e| open_failed(STATE_SERVICE)(&e))

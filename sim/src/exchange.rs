@@ -5,8 +5,10 @@ use std::time::Duration;
 use anyhow::{anyhow, Result};
 use fleet_protocol::clock::monotonic_ns;
 use fleet_protocol::node::create_node;
-use fleet_protocol::services::{self, CommandService, Ipc, StateService, COMMAND_SERVICE, STATE_SERVICE, STATUS_SERVICE};
-use fleet_protocol::wire::{CommandHeader, RobotCommand, RobotState, RunStatus, StateHeader};
+use fleet_protocol::services::{
+    self, CommandService, Ipc, StateService, COMMAND_SERVICE, CONTROL_SERVICE, STATE_SERVICE, STATUS_SERVICE,
+};
+use fleet_protocol::wire::{CommandHeader, ControlRequest, RobotCommand, RobotState, RunStatus, StateHeader};
 use iceoryx2::node::Node;
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
@@ -21,6 +23,7 @@ pub struct SimPorts {
     state_ready: Notifier<Ipc>,
     commands_ready: Listener<Ipc>,
     status_pub: Publisher<Ipc, RunStatus, ()>,
+    control_sub: Subscriber<Ipc, ControlRequest, ()>,
     state_service: StateService,
     command_service: CommandService,
     _node: Node<Ipc>,
@@ -52,7 +55,12 @@ impl SimPorts {
             .publisher_builder()
             .create()
             .map_err(|e| anyhow!("{STATUS_SERVICE}: cannot create publisher: {e:?}"))?;
+        let control_sub = services::control_service(&node)?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| anyhow!("{CONTROL_SERVICE}: cannot create subscriber: {e:?}"))?;
         Ok(Self {
+            control_sub,
             state_pub,
             cmd_sub,
             state_ready,
@@ -107,6 +115,18 @@ impl SimPorts {
             .map_err(|e| anyhow!("{COMMAND_SERVICE}: receive failed: {e:?}"))?
         {
             take(sample.user_header(), sample.payload());
+        }
+        Ok(())
+    }
+
+    /// Hands every waiting manager request to `take`.
+    pub fn drain_control(&self, mut take: impl FnMut(&ControlRequest)) -> Result<()> {
+        while let Some(sample) = self
+            .control_sub
+            .receive()
+            .map_err(|e| anyhow!("{CONTROL_SERVICE}: receive failed: {e:?}"))?
+        {
+            take(sample.payload());
         }
         Ok(())
     }

@@ -4,7 +4,9 @@
 
 pub mod exchange;
 pub mod guard;
+pub mod intake;
 pub mod record;
 pub mod run_loop;
+pub mod summary;
 pub mod wheel;
 pub mod world;

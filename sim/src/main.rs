@@ -104,7 +104,7 @@ fn run(args: &Args) -> Result<()> {
         realtime_factor = format!("{:.2}", summary.realtime_factor),
         all_done = summary.all_done,
         ended_by = %summary.ended_by,
-        ignored = counters.samples_ignored,
+        ignored = ?counters.ignored,
         "sim finished"
     );
     Ok(())
