@@ -2,8 +2,13 @@
 //! pose, its goal and the gains, returning a command.
 
 pub mod angle;
+pub mod cubic;
+pub mod flatness;
 pub mod limits;
 pub mod parking;
+pub mod pure_pursuit;
+pub mod spline;
+pub mod time_scaling;
 pub mod trajectory;
 pub mod unicycle;
 

@@ -39,7 +39,8 @@ impl FlatSample {
         [self.x, self.y, self.vx, self.vy, self.ax, self.ay].iter().all(|v| v.is_finite())
     }
 
-    fn lerp(&self, other: &Self, f: f64) -> Self {
+    /// Linear interpolation: `self` at f = 0, `other` at f = 1.
+    pub fn lerp(&self, other: &Self, f: f64) -> Self {
         let l = |a: f64, b: f64| a + (b - a) * f;
         FlatSample {
             x: l(self.x, other.x),
@@ -164,7 +165,11 @@ impl Reference {
 
     /// Samples `flat(t)` on [0, duration] with a step of at most `max_dt`: the step is shortened
     /// to duration / ⌈duration / max_dt⌉ so that the last sample is exactly at the duration.
-    pub fn from_fn(duration: f64, max_dt: f64, mut flat: impl FnMut(f64) -> FlatSample) -> Result<Self, ReferenceError> {
+    pub fn from_fn(
+        duration: f64,
+        max_dt: f64,
+        mut flat: impl FnMut(f64) -> FlatSample,
+    ) -> Result<Self, ReferenceError> {
         let (n, dt) = grid(duration, max_dt)?;
         let flats: Vec<FlatSample> = (0..=n).map(|k| flat(if k == n { duration } else { k as f64 * dt })).collect();
         Self::from_samples(dt, &flats)

@@ -74,7 +74,7 @@ impl Path {
     /// (segment, fraction) of arc length `s`, clamped to [0, length].
     pub fn segment_at(&self, s: f64) -> (usize, f64) {
         let n = self.points.len();
-        if n == 1 || !(s > 0.0) {
+        if n == 1 || s.is_nan() || s <= 0.0 {
             return (0, 0.0);
         }
         if s >= self.length() {

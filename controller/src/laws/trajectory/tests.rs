@@ -124,7 +124,7 @@ fn path_nearest_between_respects_the_window() {
     assert!(close(window.arc_length, 3.0, 1e-12) && close(window.distance, 1.5, 1e-12), "{window:?}");
     let clipped = path.nearest_between(p, 1.0, 3.0);
     assert!(close(clipped.arc_length, 1.0, 1e-12), "window start (1, 0) is nearest: {clipped:?}");
-    assert!(close(path.point_at(4.5).x, 0.5, 1e-12) && path.point_at(99.0) == pts[3]);
+    assert!(close(path.point_at(5.5).x, 0.5, 1e-12) && path.point_at(99.0) == pts[3]);
     assert_eq!(path.point_at(-1.0), pts[0]);
     // One point, and repeated points.
     let one = Path::try_new(vec![Point2::new(1.0, 1.0)]).unwrap();
