@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 use clap::Parser;
-use fleet_controller::node::{self, ControllerConfig, Stop};
+use fleet_controller::node::{self, ControllerConfig, Stop, Takeover};
 use fleet_protocol::scenario::{self, Overrides};
 use fleet_protocol::shutdown;
 
@@ -27,6 +27,16 @@ struct Args {
     /// Epoch this controller publishes under; the sim applies only the active epoch.
     #[arg(long, default_value_t = 1)]
     epoch: u32,
+    /// Take the [controller] settings from this file instead of the scenario's.
+    #[arg(long, value_name = "FILE")]
+    controller_settings: Option<PathBuf>,
+    /// Override one setting, e.g. --set controller.parking.k1=0.8 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Taking over from a controller that died: rebuild the task state from the measured state
+    /// instead of waiting for a handover.
+    #[arg(long)]
+    no_handover: bool,
 }
 
 fn main() -> ExitCode {
@@ -48,7 +58,8 @@ fn main() -> ExitCode {
         }
         Err(e) => {
             eprintln!("fleet-controller: error: {e:#}");
-            ExitCode::from(if e.is::<scenario::ScenarioError>() { 2 } else { 1 })
+            let bad_input = e.is::<scenario::ScenarioError>() || e.is::<fleet_controller::task::ReferenceError>();
+            ExitCode::from(if bad_input { 2 } else { 1 })
         }
     }
 }
@@ -57,7 +68,8 @@ fn run(args: &Args) -> Result<Stop> {
     fleet_protocol::domain::validate_domain(&args.domain).context("--domain")?;
     let overrides = Overrides {
         robots: args.robots,
-        mode: None,
+        sets: args.sets.clone(),
+        controller_from: args.controller_settings.clone(),
         ..Default::default()
     };
     let scenario = scenario::load(&args.scenario, &overrides)?;
@@ -65,5 +77,6 @@ fn run(args: &Args) -> Result<Stop> {
         scenario,
         domain: args.domain.clone(),
         epoch: args.epoch,
+        takeover: if args.no_handover { Takeover::Rebuild } else { Takeover::Handover },
     })
 }

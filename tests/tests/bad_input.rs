@@ -25,6 +25,7 @@ fn scenario_errors_name_the_key_or_the_line() {
     refused(&[&c("tests/bad-overlapping-starts.toml")], "robots[1].start");
     refused(&[&c("tests/bad-goal-in-obstacle.toml")], "world.obstacles[0]");
     refused(&[&c("tests/bad-syntax.toml")], "line 4");
+    refused(&[&c("tests/bad-reference-leaves-arena.toml")], "robot 2: cannot build its reference: the trajectory leaves the arena");
     refused(&["/nonexistent/scenario.toml"], "/nonexistent/scenario.toml");
     refused(&[&c("tests/park-small.toml"), "--robots", "2"], "--robots");
 }

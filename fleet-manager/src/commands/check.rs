@@ -3,6 +3,7 @@
 use anyhow::Result;
 use fleet_protocol::scenario::{self, Overrides};
 
+use super::BadInput;
 use crate::cli::CheckArgs;
 
 pub fn execute(args: &CheckArgs) -> Result<u8> {
@@ -12,6 +13,7 @@ pub fn execute(args: &CheckArgs) -> Result<u8> {
         ..Default::default()
     };
     let s = scenario::load(&args.scenario, &overrides)?;
+    fleet_controller::task::build_tasks(&s).map_err(|e| BadInput(format!("{}: {e}", args.scenario.display())))?;
     let t = &s.timing;
     println!("{}: ok", args.scenario.display());
     println!("  scenario   {} (seed {}), {} s{}", s.name, s.seed, s.duration, if s.stop_when_done { ", stops when every task is done" } else { "" });

@@ -46,6 +46,7 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
         ..Default::default()
     };
     let scenario = scenario::load(&args.scenario, &overrides)?;
+    fleet_controller::task::build_tasks(&scenario).map_err(|e| BadInput(format!("{}: {e}", args.scenario.display())))?;
     let sim_bin = sibling_binary("fleet-sim")?;
     let controller_bin = sibling_binary("fleet-controller")?;
 

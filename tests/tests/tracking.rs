@@ -1,0 +1,64 @@
+//! Trajectory and path tasks through the real sim (wheel contact, slip): tracked within a few
+//! centimetres at the default gains, then parked.
+
+use std::time::Duration;
+
+use fleet_tests::*;
+
+fn run(scenario: &str) -> serde_json::Value {
+    let dir = scratch("tracking");
+    let out = dir.join("run");
+    let mut cmd = fleet();
+    cmd.arg("run").arg(config(scenario)).arg("--out").arg(&out);
+    let output = run_with_watchdog(cmd, Duration::from_secs(180));
+    assert_eq!(code(output.status), 0, "{}", text(&output.stderr));
+    assert_nothing_left(&run_id(&text(&output.stdout)));
+    let csv = std::fs::read_to_string(out.join("trajectories.csv")).unwrap();
+    assert!(csv.starts_with("t,robot,x,y,theta,v,omega,cmd_v,cmd_omega,ref_x,ref_y\n"));
+    read_json(&out.join("summary.json"))
+}
+
+fn assert_tracked(summary: &serde_json::Value, rms_bound: f64, max_bound: f64) {
+    assert_eq!(summary["all_done"], true, "{summary:#}");
+    for r in summary["per_robot"].as_array().unwrap() {
+        if r["task"] == "park" {
+            continue;
+        }
+        let rms = r["tracking_rms_m"].as_f64().unwrap();
+        let max = r["tracking_max_m"].as_f64().unwrap();
+        assert!(rms > 0.0 && rms < rms_bound, "robot {}: RMS {rms} m", r["id"]);
+        assert!(max < max_bound, "robot {}: max {max} m", r["id"]);
+        assert!(r["position_error_m"].as_f64().unwrap() < 0.1, "{r}");
+        assert!(r["max_cmd_v"].as_f64().unwrap() <= 0.5 + 1e-9);
+        assert!(r["max_cmd_omega"].as_f64().unwrap() <= 1.0 + 1e-9);
+        assert!(r["reference_duration_s"].as_f64().unwrap() > 0.0);
+    }
+}
+
+#[test]
+fn the_course_trajectory_is_tracked_and_parked() {
+    let s = run("course.toml");
+    assert_tracked(&s, 0.02, 0.05);
+    let r = &s["per_robot"][0];
+    assert_eq!(r["task"], "trajectory");
+    // 15 s is infeasible at 0.9 of the limits in places: the reference was slowed there.
+    assert!(r["reference_duration_s"].as_f64().unwrap() > 15.0, "{r}");
+}
+
+#[test]
+fn paths_around_obstacles_are_tracked_by_both_trackers() {
+    let s = run("obstacles.toml");
+    assert_tracked(&s, 0.03, 0.08);
+    let tasks: Vec<_> = s["per_robot"].as_array().unwrap().iter().map(|r| r["task"].clone()).collect();
+    assert_eq!(tasks, ["path", "path", "trajectory"]);
+}
+
+#[test]
+fn a_mixed_fleet_tracks_and_parks() {
+    let s = run("mixed.toml");
+    assert_tracked(&s, 0.03, 0.1);
+    let parks = s["per_robot"].as_array().unwrap().iter().filter(|r| r["task"] == "park").count();
+    assert_eq!(parks, 12);
+    // Parking robots have no tracking fields.
+    assert!(s["per_robot"][4].get("tracking_rms_m").is_none());
+}
