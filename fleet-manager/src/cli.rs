@@ -20,9 +20,28 @@ pub enum Command {
     Run(RunArgs),
     /// Validate a scenario and print what it resolves to, without running anything.
     Check(CheckArgs),
+    /// Hand a live run's control to a new controller process (new settings, or a new build),
+    /// without stopping the simulation.
+    Swap(SwapArgs),
+    /// List the runs alive on this host, with their ids, sizes and active controller epoch.
+    List,
     /// Remove what dead runs left in /dev/shm and iceoryx2's folders (runs clean up after
     /// themselves; this is for processes killed with SIGKILL, e.g. started by hand).
     Clean(CleanArgs),
+}
+
+/// Exit codes: 0 the new controller is in charge; 1 it failed to come up (the old one stays
+/// in charge, and the message says why); 2 bad input (no such run, malformed --set).
+#[derive(Debug, Args)]
+pub struct SwapArgs {
+    /// The run's id, as `fleet run` printed it (`fleet list` shows the live runs).
+    pub run: String,
+    /// Take the new controller's [controller] settings from this file.
+    #[arg(long, value_name = "FILE")]
+    pub scenario: Option<PathBuf>,
+    /// Override one controller setting, e.g. --set controller.parking.k1=0.8 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
 }
 
 #[derive(Debug, Args)]
@@ -53,9 +72,14 @@ pub struct RunArgs {
     /// Record every K-th control tick in trajectories.csv; 0 turns it off.
     #[arg(long, default_value_t = 1, value_name = "K")]
     pub record_every: u64,
-    /// Seconds to wait for the processes to start and the controller to answer its first tick.
+    /// Seconds to wait for the processes to start and a controller to answer its first tick
+    /// (also the time a new controller gets to take over at a swap or restart).
     #[arg(long, default_value_t = 30.0, value_name = "SECONDS")]
     pub startup_timeout: f64,
+    /// The controller program to run (default: fleet-controller beside fleet). It is started
+    /// with fleet-controller's arguments.
+    #[arg(long, value_name = "PATH")]
+    pub controller_bin: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]

@@ -8,3 +8,4 @@ pub mod launch;
 pub mod progress;
 pub mod registry;
 pub mod report;
+pub mod supervise;

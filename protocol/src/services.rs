@@ -116,8 +116,8 @@ pub fn status_service(node: &Node<Ipc>) -> Result<StatusService, ServiceError> {
         .map_err(|e| open_failed(STATUS_SERVICE)(&e))
 }
 
-/// Manager → sim requests. Small buffer, no overflow loss of a request: the sim drains it
-/// every tick.
+/// Manager → sim requests. The sim drains it every tick; history 1 so that a request sent
+/// before the sim subscribed still reaches it (requests carry ids: a repeat is harmless).
 pub fn control_service(node: &Node<Ipc>) -> Result<ControlService, ServiceError> {
     node.service_builder(&name(CONTROL_SERVICE)?)
         .publish_subscribe::<ControlRequest>()
@@ -125,7 +125,7 @@ pub fn control_service(node: &Node<Ipc>) -> Result<ControlService, ServiceError>
         .max_subscribers(2)
         .max_nodes(MAX_NODES)
         .subscriber_max_buffer_size(8)
-        .history_size(0)
+        .history_size(1)
         .enable_safe_overflow(true)
         .open_or_create()
         .map_err(|e| open_failed(CONTROL_SERVICE)(&e))

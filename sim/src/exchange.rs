@@ -14,6 +14,7 @@ use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::PortFactory;
 
 pub struct SimPorts {
@@ -101,6 +102,9 @@ impl SimPorts {
     /// Blocks until a controller says commands are waiting, or `timeout` passes, or a signal
     /// arrives.
     pub fn wait_for_commands(&self, timeout: Duration) -> Result<()> {
+        // A controller that subscribed since the last publish gets the newest state (history)
+        // now, not at the next publish, which may be waiting for its answer.
+        let _ = self.state_pub.update_connections();
         match self.commands_ready.timed_wait(|_| {}, timeout) {
             Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(()),
             Err(e) => Err(anyhow!("waiting on the commands-ready event: {e:?}")),

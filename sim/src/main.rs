@@ -41,6 +41,10 @@ struct Args {
     /// Controller epoch whose commands are applied.
     #[arg(long, default_value_t = 1)]
     epoch: u32,
+    /// Wait at each scripted swap of the scenario ([[events]]) until a manager brings in the
+    /// new controller (`fleet run` passes this; without it the sim ignores [[events]]).
+    #[arg(long)]
+    await_swaps: bool,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -97,6 +101,7 @@ fn run(args: &Args) -> Result<()> {
         record_every: args.record_every,
         startup_timeout: Duration::from_secs_f64(args.startup_timeout),
         active_epoch: args.epoch,
+        await_swaps: args.await_swaps,
     })?;
     tracing::info!(
         ticks = summary.ticks,

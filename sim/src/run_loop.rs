@@ -36,6 +36,10 @@ pub struct SimConfig {
     pub startup_timeout: Duration,
     /// The controller epoch whose commands are applied first.
     pub active_epoch: u32,
+    /// A manager carries out the scenario's scripted swaps: at each one's tick, wait until it
+    /// has asked for the switch (it brings the standby in; over IPC the request can arrive
+    /// after a fast lockstep sim got there).
+    pub await_swaps: bool,
 }
 
 /// Runs the whole simulation and returns (and, with an out dir, writes) its summary.
@@ -62,6 +66,9 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
     info!(robots = n, mode = s.timing.mode.as_str(), "controller connected, running");
 
     let mut intake = Intake::new(s, cfg.active_epoch);
+    // Running from here: the manager brings in scripted standbys once it sees this.
+    status.phase = RunPhase::Running as u32;
+    ports.publish_status(status)?;
     let mut states = vec![RobotState::default(); n];
     let started = Instant::now();
     let mut origin = started; // realtime: wall-clock start of tick 0
@@ -69,6 +76,7 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
     let mut tick = 0u64;
     let mut last_published = 0u64;
     let mut last_request = 0u64;
+    let mut next_script = 0usize;
     let ended_by = loop {
         let t = tick as f64 * dt;
         let realtime = !lockstep && tick > 0;
@@ -85,6 +93,18 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
             }
         }
         take_control(&ports, &mut intake, &mut last_request)?;
+        while cfg.await_swaps && next_script < s.swaps.len() && t >= s.swaps[next_script].at - 1e-9 {
+            if intake.pending.is_none() && intake.swaps.len() == next_script {
+                fill_status(&mut status, tick, &intake, started);
+                ports.publish_status(status)?;
+                let deadline = Instant::now() + cfg.startup_timeout;
+                while intake.pending.is_none() && Instant::now() < deadline && shutdown::requested().is_none() {
+                    std::thread::sleep(Duration::from_micros(500));
+                    take_control(&ports, &mut intake, &mut last_request)?;
+                }
+            }
+            next_script += 1;
+        }
         if let Some((swap, ready)) = intake.swap_due(tick) {
             let ready = ready || (lockstep && wait_for_standby(&ports, &mut intake, swap, cfg.startup_timeout)?);
             if ready {
@@ -188,8 +208,9 @@ fn take_control(ports: &SimPorts, intake: &mut Intake, last_request: &mut u64) -
             return;
         }
         *last_request = req.request_id;
-        if req.kind == ControlKind::Activate as u32 && req.epoch != intake.active_epoch {
-            intake.pending = Some(PendingSwap {
+        if req.kind == ControlKind::Activate as u32 {
+            // Activating the epoch already active withdraws a pending switch.
+            intake.pending = (req.epoch != intake.active_epoch).then_some(PendingSwap {
                 epoch: req.epoch,
                 not_before_tick: req.not_before_tick,
             });

@@ -177,3 +177,66 @@ pub fn wait_for_file(path: &Path, limit: Duration) -> bool {
     }
     false
 }
+
+/// Starts `fleet run SCENARIO --out OUT ARGS…` in its own process group and waits until the
+/// sim and a controller are running and the sim has written its first rows. Returns the
+/// `fleet` child and the run's domain.
+pub fn start_run(scenario: &Path, out: &Path, args: &[&str]) -> (Child, String) {
+    let mut cmd = fleet();
+    cmd.arg("run")
+        .arg(scenario)
+        .arg("--out")
+        .arg(out)
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .process_group(0);
+    let child = cmd.spawn().unwrap();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    loop {
+        if let Some(domain) = domain_of(out) {
+            if processes_of(&domain).len() >= 2 && out.join("trajectories.csv").exists() {
+                std::thread::sleep(Duration::from_millis(500));
+                return (child, domain);
+            }
+        }
+        assert!(Instant::now() < deadline, "the run did not start");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// The registry record of the live run writing to `out`.
+pub fn record_of(out: &Path) -> Option<serde_json::Value> {
+    let dir = std::env::var("FLEET_REGISTRY").unwrap_or_else(|_| "/tmp/fleet-registry".into());
+    for e in fs::read_dir(dir).ok()?.flatten() {
+        let Ok(text) = fs::read_to_string(e.path()) else { continue };
+        let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else { continue };
+        if v["out_dir"].as_str() == Some(&out.display().to_string()) {
+            return Some(v);
+        }
+    }
+    None
+}
+
+/// The domain of the live run writing to `out`, from the host's run registry.
+pub fn domain_of(out: &Path) -> Option<String> {
+    record_of(out).and_then(|v| v["domain"].as_str().map(str::to_owned))
+}
+
+/// The pid of the run's process named `name` (the kernel keeps 15 characters of a name).
+pub fn child_pid(domain: &str, name: &str) -> u32 {
+    let short = &name[..name.len().min(15)];
+    processes_of(domain)
+        .into_iter()
+        .find(|pid| fs::read_to_string(format!("/proc/{pid}/comm")).is_ok_and(|c| c.trim() == short))
+        .unwrap_or_else(|| panic!("no {name} in run {domain}"))
+}
+
+/// Waits until `ready` holds, or panics after `limit` with `what`.
+pub fn wait_until(limit: Duration, what: &str, mut ready: impl FnMut() -> bool) {
+    let deadline = Instant::now() + limit;
+    while !ready() {
+        assert!(Instant::now() < deadline, "timed out waiting for {what}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}

@@ -1,67 +1,15 @@
 //! Interrupting `fleet` or killing one of its processes: the right exit code, results so far
 //! written, nothing left behind.
 
-use std::process::{Child, Stdio};
 use std::time::Duration;
 
-use std::os::unix::process::CommandExt;
-
 use fleet_tests::*;
-
-/// Starts `fleet run` on `scenario` and waits until the sim is running (the run id is known
-/// and both children exist).
-fn start(scenario: &str, out: &std::path::Path) -> (Child, String) {
-    let mut cmd = fleet();
-    cmd.arg("run")
-        .arg(config(scenario))
-        .arg("--out")
-        .arg(out)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .process_group(0);
-    let child = cmd.spawn().unwrap();
-    // The registry entry is written before the children start; find ours by its out dir.
-    let deadline = std::time::Instant::now() + Duration::from_secs(30);
-    loop {
-        if let Some(domain) = domain_of(out) {
-            if processes_of(&domain).len() == 2 && out.join("trajectories.csv").exists() {
-                std::thread::sleep(Duration::from_millis(500));
-                return (child, domain);
-            }
-        }
-        assert!(std::time::Instant::now() < deadline, "the run did not start");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-}
-
-/// The domain of the run writing to `out`, from the host's run registry.
-fn domain_of(out: &std::path::Path) -> Option<String> {
-    let dir = std::env::var("FLEET_REGISTRY").unwrap_or_else(|_| "/tmp/fleet-registry".into());
-    for e in std::fs::read_dir(dir).ok()?.flatten() {
-        let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(e.path()).ok()?).ok()?;
-        if v["out_dir"].as_str() == Some(&out.display().to_string()) {
-            return v["domain"].as_str().map(str::to_owned);
-        }
-    }
-    None
-}
-
-fn child_pid(domain: &str, name: &str) -> u32 {
-    processes_of(domain)
-        .into_iter()
-        .find(|pid| {
-            // The kernel keeps 15 characters of a command name.
-            std::fs::read_to_string(format!("/proc/{pid}/comm"))
-                .is_ok_and(|c| c.trim() == &name[..name.len().min(15)])
-        })
-        .unwrap_or_else(|| panic!("no {name} in run {domain}"))
-}
 
 #[test]
 fn sigterm_to_fleet_stops_both_children_and_keeps_the_results() {
     let dir = scratch("sigterm");
     let out = dir.join("run");
-    let (child, domain) = start("tests/long-realtime.toml", &out);
+    let (child, domain) = start_run(&config("tests/long-realtime.toml"), &out, &[]);
     // SAFETY: kill takes plain integers.
     unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
     let output = wait_with_watchdog(child, Duration::from_secs(60));
@@ -76,7 +24,7 @@ fn sigterm_to_fleet_stops_both_children_and_keeps_the_results() {
 fn sigint_to_fleet_exits_130() {
     let dir = scratch("sigint");
     let out = dir.join("run");
-    let (child, domain) = start("tests/long-lockstep.toml", &out);
+    let (child, domain) = start_run(&config("tests/long-lockstep.toml"), &out, &[]);
     unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
     let output = wait_with_watchdog(child, Duration::from_secs(60));
     assert_eq!(code(output.status), 130, "{}", text(&output.stderr));
@@ -88,7 +36,7 @@ fn sigint_to_fleet_exits_130() {
 fn a_killed_sim_fails_the_run_naming_it_and_leaves_nothing() {
     let dir = scratch("kill-sim");
     let out = dir.join("run");
-    let (child, domain) = start("tests/long-lockstep.toml", &out);
+    let (child, domain) = start_run(&config("tests/long-lockstep.toml"), &out, &[]);
     let sim = child_pid(&domain, "fleet-sim");
     unsafe { libc::kill(sim as i32, libc::SIGKILL) };
     let output = wait_with_watchdog(child, Duration::from_secs(60));
@@ -102,7 +50,7 @@ fn a_killed_sim_fails_the_run_naming_it_and_leaves_nothing() {
 fn a_killed_controller_fails_the_run_naming_it_and_leaves_nothing() {
     let dir = scratch("kill-controller");
     let out = dir.join("run");
-    let (child, domain) = start("tests/long-lockstep.toml", &out);
+    let (child, domain) = start_run(&config("tests/never-restart.toml"), &out, &[]);
     let controller = child_pid(&domain, "fleet-controller");
     unsafe { libc::kill(controller as i32, libc::SIGKILL) };
     let output = wait_with_watchdog(child, Duration::from_secs(60));
@@ -118,7 +66,7 @@ fn a_killed_controller_fails_the_run_naming_it_and_leaves_nothing() {
 fn a_fleet_killed_with_sigkill_is_cleaned_up_by_the_next_run() {
     let dir = scratch("kill-fleet");
     let out = dir.join("run");
-    let (child, domain) = start("tests/long-lockstep.toml", &out);
+    let (child, domain) = start_run(&config("tests/long-lockstep.toml"), &out, &[]);
     unsafe { libc::kill(child.id() as i32, libc::SIGKILL) };
     let _ = wait_with_watchdog(child, Duration::from_secs(10));
     // The children notice their manager is gone and exit.

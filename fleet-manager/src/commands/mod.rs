@@ -2,7 +2,9 @@
 
 mod check;
 mod clean;
+mod list;
 mod run;
+mod swap;
 
 use fleet_protocol::ScenarioError;
 
@@ -23,6 +25,8 @@ pub fn execute(cli: Cli) -> u8 {
         Command::Run(args) => run::execute(&args),
         Command::Check(args) => check::execute(&args),
         Command::Clean(args) => clean::execute(&args),
+        Command::Swap(args) => swap::execute(&args),
+        Command::List => list::execute(),
     };
     match result {
         Ok(code) => code,

@@ -1,39 +1,21 @@
 //! `fleet run`: one supervised run of a scenario.
 
-use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use anyhow::{Context, Result};
-use fleet_protocol::node::create_node;
 use fleet_protocol::results::Summary;
-use fleet_protocol::scenario::{self, Overrides, ResolvedScenario};
-use fleet_protocol::services;
+use fleet_protocol::scenario::{self, Overrides};
 use fleet_protocol::shutdown;
-use fleet_protocol::wire::RunStatus;
 use tracing::warn;
 
 use super::{BadInput, EXIT_FAILED};
 use crate::cleanup::{clean_domain, leftovers};
 use crate::cli::RunArgs;
-use crate::launch::{describe, sibling_binary, ChildProcess};
-use crate::progress::Progress;
+use crate::launch::sibling_binary;
 use crate::registry::{self, process_start_time, RunRecord};
 use crate::report;
-
-/// How long a child gets to stop after SIGTERM before it is killed.
-const STOP_GRACE: Duration = Duration::from_secs(10);
-/// How long the controller gets to notice the end of the run by itself.
-const CONTROLLER_EXIT_GRACE: Duration = Duration::from_secs(3);
-const POLL: Duration = Duration::from_millis(50);
-
-/// How the supervised part of a run ended.
-enum Outcome {
-    SimFinished,
-    SimFailed(String),
-    ControllerFailed(String),
-    Interrupted(i32),
-}
+use crate::supervise::{supervise, Outcome, RunSetup};
 
 pub fn execute(args: &RunArgs) -> Result<u8> {
     // Everything that can be wrong with the input is checked before anything starts.
@@ -48,7 +30,11 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
     let scenario = scenario::load(&args.scenario, &overrides)?;
     fleet_controller::task::build_tasks(&scenario).map_err(|e| BadInput(format!("{}: {e}", args.scenario.display())))?;
     let sim_bin = sibling_binary("fleet-sim")?;
-    let controller_bin = sibling_binary("fleet-controller")?;
+    let controller_bin = match &args.controller_bin {
+        Some(path) if path.is_file() => path.clone(),
+        Some(path) => return Err(BadInput(format!("--controller-bin {}: no such file", path.display())).into()),
+        None => sibling_binary("fleet-controller")?,
+    };
 
     for (record, cleaned) in registry::reap_dead_runs() {
         eprintln!(
@@ -85,8 +71,21 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
         out_dir.display()
     );
 
-    let outcome = supervise(args, &scenario, &domain, &out_dir, &sim_bin, &controller_bin, |children| {
+    let setup = RunSetup {
+        scenario_path: &args.scenario,
+        scenario: &scenario,
+        robots: args.robots,
+        mode: args.mode.map(Into::into),
+        domain: &domain,
+        out_dir: &out_dir,
+        record_every: args.record_every,
+        startup_timeout: Duration::from_secs_f64(args.startup_timeout),
+        sim_bin: &sim_bin,
+        controller_bin: &controller_bin,
+    };
+    let report = supervise(&setup, |children, epoch| {
         record.children = children;
+        record.active_epoch = epoch;
         registration.update(&record)
     });
     // Every child has ended here; the domain's files can go.
@@ -97,12 +96,17 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
     }
     drop(registration);
 
-    let summary = read_summary(&out_dir);
+    let report = report?;
+    let summary = read_summary(&out_dir).map(|mut s| {
+        s.controller_restarts = report.restarts;
+        let _ = std::fs::write(out_dir.join("summary.json"), serde_json::to_string_pretty(&s).unwrap_or_default() + "\n");
+        s
+    });
     if let Some(s) = &summary {
         print!("{}", report::render(s));
         println!("  results: {}", out_dir.display());
     }
-    Ok(match outcome? {
+    Ok(match report.outcome {
         Outcome::SimFinished => match &summary {
             Some(s) if s.ended_by != "interrupted" => 0,
             _ => {
@@ -116,115 +120,6 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
         }
         Outcome::Interrupted(signal) => shutdown::exit_code_for(signal),
     })
-}
-
-/// Starts both children and watches them until the run ends one way or another. Returns
-/// only when neither child is running.
-fn supervise(
-    args: &RunArgs,
-    scenario: &ResolvedScenario,
-    domain: &str,
-    out_dir: &Path,
-    sim_bin: &Path,
-    controller_bin: &Path,
-    mut registered: impl FnMut(Vec<registry::ChildRecord>) -> Result<()>,
-) -> Result<Outcome> {
-    let common = common_args(args, domain);
-    let mut sim_args = common.clone();
-    sim_args.extend(["--out".into(), out_dir.into()]);
-    sim_args.extend(["--record-every".into(), args.record_every.to_string().into()]);
-    sim_args.extend(["--startup-timeout".into(), args.startup_timeout.to_string().into()]);
-    if let Some(mode) = args.mode {
-        let mode: fleet_protocol::scenario::Mode = mode.into();
-        sim_args.extend(["--mode".into(), mode.as_str().into()]);
-    }
-    let mut controller_args = common;
-    controller_args.extend(["--epoch".into(), "1".into()]);
-
-    // The manager's own node reads the sim's progress.
-    let node = create_node(domain, "fleet-manager")?;
-    let status_sub = services::status_service(&node)?
-        .subscriber_builder()
-        .create()
-        .map_err(|e| anyhow::anyhow!("{}: cannot subscribe: {e:?}", services::STATUS_SERVICE))?;
-
-    let mut sim = ChildProcess::spawn("fleet-sim", sim_bin, &sim_args, &out_dir.join("sim.log"))?;
-    let mut controller = ChildProcess::spawn(
-        "fleet-controller",
-        controller_bin,
-        &controller_args,
-        &out_dir.join("controller.log"),
-    )?;
-    registered(vec![sim.record(), controller.record()])?;
-
-    let mut progress = Progress::new();
-    let total = scenario.robots.len();
-    let outcome = loop {
-        if let Some(signal) = shutdown::requested() {
-            break Outcome::Interrupted(signal);
-        }
-        if let Some(status) = sim.try_exit() {
-            break if status.success() {
-                Outcome::SimFinished
-            } else {
-                Outcome::SimFailed(failure(&sim, status))
-            };
-        }
-        if let Some(status) = controller.try_exit() {
-            if !status.success() {
-                break Outcome::ControllerFailed(failure(&controller, status));
-            }
-        }
-        let mut newest: Option<RunStatus> = None;
-        while let Ok(Some(sample)) = status_sub.receive() {
-            newest = Some(*sample.payload());
-        }
-        if let Some(s) = newest {
-            if s.robots_total as usize == total {
-                progress.update(&s);
-            }
-        }
-        std::thread::sleep(POLL);
-    };
-    progress.finish();
-    match &outcome {
-        Outcome::SimFinished => {
-            controller.wait_or_kill(CONTROLLER_EXIT_GRACE);
-        }
-        Outcome::SimFailed(_) => {
-            controller.stop(STOP_GRACE);
-        }
-        Outcome::ControllerFailed(_) | Outcome::Interrupted(_) => {
-            // The sim first: on SIGTERM it ends the run and writes the results so far.
-            sim.stop(STOP_GRACE);
-            controller.stop(STOP_GRACE);
-        }
-    }
-    drop(status_sub);
-    drop(node);
-    Ok(outcome)
-}
-
-fn failure(child: &ChildProcess, status: std::process::ExitStatus) -> String {
-    let tail = child.log_tail(8);
-    let mut msg = format!("{} {}", child.name, describe(status));
-    if !tail.trim().is_empty() {
-        msg.push_str(&format!(" (last lines of {}):\n{tail}\n", child.log.display()));
-    }
-    msg
-}
-
-fn common_args(args: &RunArgs, domain: &str) -> Vec<OsString> {
-    let mut v: Vec<OsString> = vec![
-        "--scenario".into(),
-        args.scenario.clone().into(),
-        "--domain".into(),
-        domain.into(),
-    ];
-    if let Some(n) = args.robots {
-        v.extend(["--robots".into(), n.to_string().into()]);
-    }
-    v
 }
 
 fn read_summary(dir: &Path) -> Option<Summary> {

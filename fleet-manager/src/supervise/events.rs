@@ -1,0 +1,39 @@
+//! `events.jsonl`: the run's timeline of supervision events, one JSON object a line.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use serde_json::{json, Value};
+
+pub struct EventLog {
+    out: BufWriter<File>,
+    started: Instant,
+}
+
+impl EventLog {
+    pub fn create(path: &Path) -> Result<Self> {
+        let file = File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+        Ok(Self {
+            out: BufWriter::new(file),
+            started: Instant::now(),
+        })
+    }
+
+    /// Appends `{"wall_s", "sim_time_s", "event", …fields}` and flushes (the file is read while
+    /// the run goes on, and must survive a crash of the manager).
+    pub fn log(&mut self, sim_time: f64, event: &str, fields: Value) {
+        let mut line = json!({
+            "wall_s": (self.started.elapsed().as_secs_f64() * 1e3).round() / 1e3,
+            "sim_time_s": (sim_time * 1e3).round() / 1e3,
+            "event": event,
+        });
+        if let (Some(obj), Value::Object(extra)) = (line.as_object_mut(), fields) {
+            obj.extend(extra);
+        }
+        let _ = writeln!(self.out, "{line}");
+        let _ = self.out.flush();
+    }
+}

@@ -1,0 +1,456 @@
+//! Supervising a run: the sim, the active controller, and at most one standby being brought
+//! in (a scripted swap, `fleet swap`, or a restart after a failure).
+
+mod events;
+mod swap_server;
+
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use anyhow::{anyhow, Result};
+use fleet_protocol::node::create_node;
+use fleet_protocol::scenario::{self, Mode, Overrides, ResolvedScenario, RestartPolicy};
+use fleet_protocol::services;
+use fleet_protocol::shutdown;
+use fleet_protocol::wire::{ControlKind, ControlRequest, RunPhase, RunStatus, SCHEMA_VERSION};
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::update_connections::UpdateConnections;
+use serde_json::json;
+
+use crate::launch::{describe, ChildProcess};
+use crate::progress::Progress;
+use crate::registry::ChildRecord;
+use events::EventLog;
+use swap_server::{answer, PendingReply, SwapServer};
+
+const STOP_GRACE: Duration = Duration::from_secs(10);
+const CONTROLLER_EXIT_GRACE: Duration = Duration::from_secs(3);
+const POLL: Duration = Duration::from_millis(20);
+/// How long the watchdog may hold the fleet while the active controller is alive before the
+/// manager takes the controller for hung (realtime; in lockstep the sim's own wait already
+/// took lockstep-timeout).
+const HUNG_AFTER: Duration = Duration::from_secs(1);
+/// A pending activation is repeated this often until the sim has switched.
+const RESEND_EVERY: Duration = Duration::from_millis(250);
+
+/// Everything a run is started from.
+pub struct RunSetup<'a> {
+    pub scenario_path: &'a Path,
+    pub scenario: &'a ResolvedScenario,
+    pub robots: Option<usize>,
+    pub mode: Option<Mode>,
+    pub domain: &'a str,
+    pub out_dir: &'a Path,
+    pub record_every: u64,
+    pub startup_timeout: Duration,
+    pub sim_bin: &'a Path,
+    pub controller_bin: &'a Path,
+}
+
+/// How the supervised part of a run ended.
+pub enum Outcome {
+    SimFinished,
+    SimFailed(String),
+    ControllerFailed(String),
+    Interrupted(i32),
+}
+
+pub struct Report {
+    pub outcome: Outcome,
+    pub restarts: u32,
+}
+
+/// Why a standby is being brought in.
+enum Purpose {
+    /// The scenario's `[[events]]` swap number i.
+    Scripted(usize),
+    /// `fleet swap`, answered when done.
+    Cli(Option<PendingReply>),
+    /// The active controller failed.
+    Restart,
+}
+
+struct Standby {
+    epoch: u32,
+    child: ChildProcess,
+    purpose: Purpose,
+    since: Instant,
+}
+
+struct Supervisor<'a> {
+    setup: &'a RunSetup<'a>,
+    events: EventLog,
+    control: Publisher<services::Ipc, ControlRequest, ()>,
+    request_id: u64,
+    next_epoch: u32,
+    active: Option<(u32, ChildProcess)>,
+    standby: Option<Standby>,
+    retiring: Vec<ChildProcess>,
+    next_script: usize,
+    restarts: u32,
+    restart_at: Option<Instant>,
+    status: RunStatus,
+    watchdog_since: Option<Instant>,
+    last_request: ControlRequest,
+    last_sent: Instant,
+}
+
+pub fn supervise(setup: &RunSetup, mut registered: impl FnMut(Vec<ChildRecord>, u32) -> Result<()>) -> Result<Report> {
+    let node = create_node(setup.domain, "fleet-manager")?;
+    let status_sub = services::status_service(&node)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow!("{}: cannot subscribe: {e:?}", services::STATUS_SERVICE))?;
+    let control = services::control_service(&node)?
+        .publisher_builder()
+        .create()
+        .map_err(|e| anyhow!("{}: cannot create publisher: {e:?}", services::CONTROL_SERVICE))?;
+    let swaps = SwapServer::open(&node)?;
+
+    let mut sim = ChildProcess::spawn("fleet-sim", setup.sim_bin, &sim_args(setup), &setup.out_dir.join("sim.log"))?;
+    let mut sup = Supervisor {
+        setup,
+        events: EventLog::create(&setup.out_dir.join("events.jsonl"))?,
+        control,
+        request_id: 0,
+        next_epoch: 2,
+        active: None,
+        standby: None,
+        retiring: Vec::new(),
+        next_script: 0,
+        restarts: 0,
+        restart_at: None,
+        status: RunStatus::default(),
+        watchdog_since: None,
+        last_request: ControlRequest::default(),
+        last_sent: Instant::now(),
+    };
+    let first = sup.spawn_controller(1, &[], false)?;
+    sup.events.log(0.0, "controller-started", json!({ "epoch": 1, "pid": first.pid() }));
+    sup.active = Some((1, first));
+    registered(sup.children(&sim), 1)?;
+
+    let mut progress = Progress::new();
+    let total = setup.scenario.robots.len();
+    let outcome = loop {
+        if let Some(signal) = shutdown::requested() {
+            break Outcome::Interrupted(signal);
+        }
+        if let Some(status) = sim.try_exit() {
+            break if status.success() {
+                Outcome::SimFinished
+            } else {
+                Outcome::SimFailed(failure(&sim, status))
+            };
+        }
+        let mut newest = None;
+        while let Ok(Some(sample)) = status_sub.receive() {
+            newest = Some(*sample.payload());
+        }
+        if let Some(s) = newest.filter(|s| s.robots_total as usize == total) {
+            sup.status = s;
+            progress.update(&s);
+        }
+        let before = sup.active.as_ref().map(|(e, _)| *e);
+        if let Err(why) = sup.watch_controllers() {
+            break Outcome::ControllerFailed(why);
+        }
+        sup.take_swap_requests(&swaps);
+        sup.start_scripted_swap();
+        // Delivers the newest request to a sim that subscribed after it was sent.
+        let _ = sup.control.update_connections();
+        if sup.standby.is_some() && sup.last_sent.elapsed() > RESEND_EVERY {
+            sup.resend_request();
+        }
+        let after = sup.active.as_ref().map(|(e, _)| *e);
+        if before != after {
+            registered(sup.children(&sim), after.unwrap_or(0))?;
+        }
+        std::thread::sleep(POLL);
+    };
+    progress.finish();
+    let sim_time = sup.status.sim_time;
+    match &outcome {
+        Outcome::SimFinished => {}
+        Outcome::SimFailed(why) => sup.events.log(sim_time, "sim-failed", json!({ "why": why })),
+        Outcome::ControllerFailed(why) => sup.events.log(sim_time, "controller-failed", json!({ "why": why })),
+        Outcome::Interrupted(signal) => sup.events.log(sim_time, "interrupted", json!({ "signal": signal })),
+    }
+    if !matches!(outcome, Outcome::SimFinished) {
+        // The sim first: on SIGTERM it ends the run and writes the results so far.
+        sim.stop(STOP_GRACE);
+    }
+    sup.stop_controllers(matches!(outcome, Outcome::SimFinished));
+    drop(swaps);
+    drop(status_sub);
+    drop(node);
+    Ok(Report {
+        outcome,
+        restarts: sup.restarts,
+    })
+}
+
+impl Supervisor<'_> {
+    fn children(&self, sim: &ChildProcess) -> Vec<ChildRecord> {
+        let mut v = vec![sim.record()];
+        v.extend(self.active.iter().map(|(_, c)| c.record()));
+        v.extend(self.standby.iter().map(|s| s.child.record()));
+        v.extend(self.retiring.iter().map(ChildProcess::record));
+        v
+    }
+
+    fn spawn_controller(&self, epoch: u32, sets: &[String], rebuild: bool) -> Result<ChildProcess> {
+        self.spawn_controller_with(epoch, sets, None, rebuild)
+    }
+
+    fn spawn_controller_with(&self, epoch: u32, sets: &[String], settings: Option<&str>, rebuild: bool) -> Result<ChildProcess> {
+        let mut args = common_args(self.setup);
+        args.extend(["--epoch".into(), epoch.to_string().into()]);
+        for set in sets {
+            args.extend(["--set".into(), set.into()]);
+        }
+        if let Some(file) = settings {
+            args.extend(["--controller-settings".into(), file.into()]);
+        }
+        if rebuild {
+            args.push("--no-handover".into());
+        }
+        let log = self.setup.out_dir.join(format!("controller-e{epoch}.log"));
+        ChildProcess::spawn("fleet-controller", self.setup.controller_bin, &args, &log)
+    }
+
+    fn request_activation(&mut self, epoch: u32, not_before_tick: u64) {
+        self.request_id += 1;
+        self.last_request = ControlRequest {
+            schema_version: SCHEMA_VERSION,
+            kind: ControlKind::Activate as u32,
+            epoch,
+            _reserved: 0,
+            not_before_tick,
+            request_id: self.request_id,
+        };
+        self.resend_request();
+    }
+
+    /// Sends the newest request again (same id: the sim applies it once). A request can be
+    /// lost if it goes out before the sim subscribed; while a standby waits, it is repeated.
+    fn resend_request(&mut self) {
+        let _ = self.control.send_copy(self.last_request);
+        self.last_sent = Instant::now();
+    }
+
+    /// Process exits, promotion of a standby the sim switched to, hung and failed controllers.
+    fn watch_controllers(&mut self) -> Result<(), String> {
+        let sim_time = self.status.sim_time;
+        self.retiring.retain_mut(|c| c.try_exit().is_none());
+
+        // The sim switched to the standby: it is the active controller now.
+        if let Some(sb) = self.standby.as_ref().filter(|s| s.epoch == self.status.active_epoch) {
+            let epoch = sb.epoch;
+            let sb = self.standby.take().expect("checked");
+            let from = self.active.as_ref().map_or(0, |(e, _)| *e);
+            if let Some((_, old)) = self.active.take() {
+                self.retiring.push(old);
+            }
+            self.events.log(sim_time, "swap-done", json!({ "from_epoch": from, "to_epoch": epoch, "tick": self.status.tick }));
+            match sb.purpose {
+                Purpose::Cli(Some(reply)) => answer(reply, true, from, epoch, self.status.tick, "swapped"),
+                Purpose::Scripted(i) => self.next_script = i + 1,
+                Purpose::Cli(None) | Purpose::Restart => {}
+            }
+            self.active = Some((epoch, sb.child));
+            self.watchdog_since = None;
+        }
+
+        // A standby that died or never came up: the old controller stays in charge.
+        if let Some(sb) = self.standby.as_mut() {
+            let exited = sb.child.try_exit();
+            let too_slow = sb.since.elapsed() > self.setup.startup_timeout;
+            if exited.is_some() || too_slow {
+                let mut sb = self.standby.take().expect("checked");
+                let why = match exited {
+                    Some(status) => failure(&sb.child, status),
+                    None => {
+                        sb.child.signal(libc::SIGKILL);
+                        format!("the new controller did not take over within {:?}", self.setup.startup_timeout)
+                    }
+                };
+                let active = self.active.as_ref().map_or(0, |(e, _)| *e);
+                self.request_activation(active, 0); // withdraw the pending switch
+                self.events.log(sim_time, "swap-failed", json!({ "epoch": sb.epoch, "why": why }));
+                match sb.purpose {
+                    Purpose::Cli(Some(reply)) => answer(reply, false, active, sb.epoch, 0, &why),
+                    Purpose::Scripted(i) => self.next_script = i + 1,
+                    Purpose::Restart => return Err(format!("the restarted controller failed: {why}")),
+                    Purpose::Cli(None) => {}
+                }
+            }
+        }
+
+        // The active controller: dead, or hung (the sim's watchdog holds the fleet).
+        let mut failed = None;
+        if let Some((epoch, child)) = self.active.as_mut() {
+            if let Some(status) = child.try_exit() {
+                if !status.success() {
+                    failed = Some(failure(child, status));
+                }
+            } else if self.status.watchdog_active != 0 && self.status.active_epoch == *epoch && self.standby.is_none() {
+                let since = *self.watchdog_since.get_or_insert_with(Instant::now);
+                if since.elapsed() > HUNG_AFTER {
+                    child.signal(libc::SIGKILL);
+                    failed = Some(format!("fleet-controller (epoch {epoch}) stopped answering: the sim's watchdog stopped the fleet"));
+                }
+            } else {
+                self.watchdog_since = None;
+            }
+        }
+        if let Some(why) = failed {
+            let (epoch, mut child) = self.active.take().expect("checked");
+            child.wait_or_kill(Duration::from_secs(1));
+            self.events.log(sim_time, "controller-failed", json!({ "epoch": epoch, "why": why }));
+            let policy = &self.setup.scenario.supervision;
+            if policy.restart == RestartPolicy::Never || self.restarts >= policy.max_restarts {
+                return Err(why);
+            }
+            let backoff = policy.backoff * 2f64.powi(self.restarts as i32);
+            self.restart_at = Some(Instant::now() + Duration::from_secs_f64(backoff));
+            if let Some(sb) = self.standby.take() {
+                // A swap in flight loses its old controller: the standby cannot get a handover.
+                let mut child = sb.child;
+                child.signal(libc::SIGKILL);
+                if let Purpose::Cli(Some(reply)) = sb.purpose {
+                    answer(reply, false, epoch, sb.epoch, 0, "the active controller failed during the swap");
+                }
+            }
+        }
+        if self.restart_at.is_some_and(|at| Instant::now() >= at) && self.standby.is_none() {
+            self.restart_at = None;
+            self.restarts += 1;
+            let epoch = self.next_epoch;
+            self.next_epoch += 1;
+            let child = self.spawn_controller(epoch, &[], true).map_err(|e| format!("cannot restart the controller: {e:#}"))?;
+            self.events.log(sim_time, "controller-restarted", json!({ "epoch": epoch, "restart": self.restarts, "pid": child.pid() }));
+            self.request_activation(epoch, 0);
+            self.standby = Some(Standby { epoch, child, purpose: Purpose::Restart, since: Instant::now() });
+        }
+        Ok(())
+    }
+
+    /// Brings in the standby of the next scripted swap, well before its time.
+    fn start_scripted_swap(&mut self) {
+        let swaps = &self.setup.scenario.swaps;
+        let running = self.status.phase == RunPhase::Running as u32 || self.status.tick > 0;
+        if !running || self.standby.is_some() || self.active.is_none() || self.restart_at.is_some() || self.next_script >= swaps.len() {
+            return;
+        }
+        let i = self.next_script;
+        let epoch = self.next_epoch;
+        self.next_epoch += 1;
+        let hz = self.setup.scenario.timing.control_hz as f64;
+        let tick = (swaps[i].at * hz - 1e-9).ceil().max(0.0) as u64;
+        match self.spawn_controller(epoch, &swaps[i].set, false) {
+            Ok(child) => {
+                self.events.log(self.status.sim_time, "swap-requested", json!({ "epoch": epoch, "at": swaps[i].at, "tick": tick, "set": swaps[i].set, "scripted": true }));
+                self.request_activation(epoch, tick);
+                self.standby = Some(Standby { epoch, child, purpose: Purpose::Scripted(i), since: Instant::now() });
+            }
+            Err(e) => {
+                self.events.log(self.status.sim_time, "swap-failed", json!({ "epoch": epoch, "why": format!("{e:#}") }));
+                self.next_script = i + 1;
+            }
+        }
+    }
+
+    /// Takes `fleet swap` requests: checked first (bad settings never start a process).
+    fn take_swap_requests(&mut self, server: &SwapServer) {
+        let Ok(Some(ask)) = server.next() else { return };
+        let active = self.active.as_ref().map_or(0, |(e, _)| *e);
+        if self.standby.is_some() || self.active.is_none() || self.restart_at.is_some() {
+            answer(ask.reply, false, active, 0, 0, "another swap or a restart is in progress: try again");
+            return;
+        }
+        if let Err(why) = self.check_settings(&ask.sets, ask.settings_file.as_deref()) {
+            self.events.log(self.status.sim_time, "swap-refused", json!({ "why": why }));
+            answer(ask.reply, false, active, 0, 0, &why);
+            return;
+        }
+        let epoch = self.next_epoch;
+        self.next_epoch += 1;
+        match self.spawn_controller_with(epoch, &ask.sets, ask.settings_file.as_deref(), false) {
+            Ok(child) => {
+                self.events.log(self.status.sim_time, "swap-requested", json!({ "epoch": epoch, "set": ask.sets, "settings": ask.settings_file, "scripted": false }));
+                self.request_activation(epoch, 0);
+                self.standby = Some(Standby { epoch, child, purpose: Purpose::Cli(Some(ask.reply)), since: Instant::now() });
+            }
+            Err(e) => answer(ask.reply, false, active, epoch, 0, &format!("{e:#}")),
+        }
+    }
+
+    /// The new settings must resolve, change only the controller, and give buildable references.
+    fn check_settings(&self, sets: &[String], settings_file: Option<&str>) -> Result<(), String> {
+        if let Some(bad) = sets.iter().find(|s| !s.trim_start().starts_with("controller.")) {
+            return Err(format!("--set {bad}: only controller.* settings can change in a swap"));
+        }
+        let overrides = Overrides {
+            robots: self.setup.robots,
+            mode: self.setup.mode,
+            sets: sets.to_vec(),
+            controller_from: settings_file.map(PathBuf::from),
+        };
+        let s = scenario::load(self.setup.scenario_path, &overrides).map_err(|e| e.to_string())?;
+        fleet_controller::task::build_tasks(&s).map_err(|e| e.to_string())?;
+        Ok(())
+    }
+
+    fn stop_controllers(&mut self, run_finished: bool) {
+        let grace = if run_finished { CONTROLLER_EXIT_GRACE } else { Duration::ZERO };
+        if let Some((_, c)) = self.active.as_mut() {
+            if run_finished { c.wait_or_kill(grace); } else { c.stop(STOP_GRACE); }
+        }
+        if let Some(mut sb) = self.standby.take() {
+            sb.child.stop(STOP_GRACE);
+            if let Purpose::Cli(Some(reply)) = sb.purpose {
+                answer(reply, false, 0, sb.epoch, 0, "the run ended before the swap");
+            }
+        }
+        for c in &mut self.retiring {
+            c.stop(STOP_GRACE);
+        }
+    }
+}
+
+fn failure(child: &ChildProcess, status: std::process::ExitStatus) -> String {
+    let tail = child.log_tail(8);
+    let mut msg = format!("{} {}", child.name, describe(status));
+    if !tail.trim().is_empty() {
+        msg.push_str(&format!(" (last lines of {}):\n{tail}\n", child.log.display()));
+    }
+    msg
+}
+
+fn common_args(setup: &RunSetup) -> Vec<OsString> {
+    let mut v: Vec<OsString> = vec![
+        "--scenario".into(),
+        setup.scenario_path.into(),
+        "--domain".into(),
+        setup.domain.into(),
+    ];
+    if let Some(n) = setup.robots {
+        v.extend(["--robots".into(), n.to_string().into()]);
+    }
+    v
+}
+
+fn sim_args(setup: &RunSetup) -> Vec<OsString> {
+    let mut v = common_args(setup);
+    v.extend(["--out".into(), setup.out_dir.into()]);
+    v.extend(["--record-every".into(), setup.record_every.to_string().into()]);
+    v.extend(["--startup-timeout".into(), setup.startup_timeout.as_secs_f64().to_string().into()]);
+    // The manager carries out the scenario's scripted swaps: the sim waits for them.
+    v.push("--await-swaps".into());
+    if let Some(mode) = setup.mode {
+        v.extend(["--mode".into(), mode.as_str().into()]);
+    }
+    v
+}

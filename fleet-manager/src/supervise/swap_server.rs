@@ -1,0 +1,66 @@
+//! The manager's end of `fleet swap`: requests come over iceoryx2 request-response in the
+//! run's domain; each is answered when the swap is done or has failed.
+
+use anyhow::{anyhow, Result};
+use fleet_protocol::services::{self, Ipc, SWAP_SERVICE};
+use fleet_protocol::wire::{get_text, put_text, SwapReply, SwapRequest, SCHEMA_VERSION, SWAP_TEXT_LEN};
+use iceoryx2::active_request::ActiveRequest;
+use iceoryx2::node::Node;
+use iceoryx2::port::server::Server;
+
+pub type PendingReply = ActiveRequest<Ipc, SwapRequest, (), SwapReply, ()>;
+
+pub struct SwapServer {
+    server: Server<Ipc, SwapRequest, (), SwapReply, ()>,
+}
+
+/// A swap asked for on the command line.
+pub struct SwapAsk {
+    pub settings_file: Option<String>,
+    pub sets: Vec<String>,
+    pub reply: PendingReply,
+}
+
+impl SwapServer {
+    pub fn open(node: &Node<Ipc>) -> Result<Self> {
+        let server = services::swap_service(node)?
+            .server_builder()
+            .create()
+            .map_err(|e| anyhow!("{SWAP_SERVICE}: cannot create server: {e:?}"))?;
+        Ok(Self { server })
+    }
+
+    pub fn next(&self) -> Result<Option<SwapAsk>> {
+        let Some(request) = self
+            .server
+            .receive()
+            .map_err(|e| anyhow!("{SWAP_SERVICE}: receive failed: {e:?}"))?
+        else {
+            return Ok(None);
+        };
+        let r = *request.payload();
+        let file = get_text(&r.settings_file, r.settings_file_len);
+        let sets = get_text(&r.sets, r.sets_len);
+        Ok(Some(SwapAsk {
+            settings_file: (!file.is_empty()).then_some(file),
+            sets: sets.lines().filter(|l| !l.trim().is_empty()).map(str::to_owned).collect(),
+            reply: request,
+        }))
+    }
+}
+
+/// Answers a swap request.
+pub fn answer(reply: PendingReply, ok: bool, from: u32, to: u32, at_tick: u64, message: &str) {
+    let mut r = SwapReply {
+        schema_version: SCHEMA_VERSION,
+        ok: u32::from(ok),
+        from_epoch: from,
+        to_epoch: to,
+        at_tick,
+        message_len: 0,
+        _reserved: 0,
+        message: [0; SWAP_TEXT_LEN],
+    };
+    r.message_len = put_text(&mut r.message, message);
+    let _ = reply.send_copy(r);
+}
