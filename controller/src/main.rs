@@ -51,7 +51,9 @@ fn main() -> ExitCode {
         .with_target(false)
         .init();
     let args = Args::parse();
-    match run(&args) {
+    let result = run(&args);
+    fleet_protocol::node::release_domain_if_unused(&args.domain);
+    match result {
         Ok(stop) => {
             tracing::info!(?stop, "controller stopped");
             ExitCode::SUCCESS

@@ -42,3 +42,20 @@ pub fn create_node(domain: &str, name: &str) -> Result<Node<Ipc>, NodeError> {
 pub fn quiet_iceoryx2_logs() {
     set_log_level_from_env_or(LogLevel::Error);
 }
+
+/// Called by a process after its node is gone: if no node of `domain` remains (alive or
+/// dead), removes the domain's global management segment, which iceoryx2 keeps one of per
+/// prefix and never removes itself. So a sim and a controller started by hand leave nothing
+/// in /dev/shm once both have stopped. (Under `fleet run` the manager cleans the domain.)
+pub fn release_domain_if_unused(domain: &str) {
+    let Ok(config) = crate::domain::domain_config(domain) else { return };
+    let mut nodes = 0;
+    let _ = iceoryx2::node::Node::<Ipc>::list(&config, |_| {
+        nodes += 1;
+        CallbackProgression::Continue
+    });
+    if nodes == 0 {
+        // SAFETY (iceoryx2's contract): no node of the domain exists, so no process uses it.
+        let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<Ipc>(&config) };
+    }
+}

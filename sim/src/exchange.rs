@@ -9,6 +9,7 @@ use fleet_protocol::services::{
     self, CommandService, Ipc, StateService, COMMAND_SERVICE, CONTROL_SERVICE, STATE_SERVICE, STATUS_SERVICE,
 };
 use fleet_protocol::wire::{CommandHeader, ControlRequest, RobotCommand, RobotState, RunStatus, StateHeader};
+use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::node::Node;
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
@@ -111,14 +112,15 @@ impl SimPorts {
         }
     }
 
-    /// Hands every waiting command sample, oldest first, to `take`.
-    pub fn drain_commands(&self, mut take: impl FnMut(&CommandHeader, &[RobotCommand])) -> Result<()> {
+    /// Hands every waiting command sample, oldest first, to `take`, with the publisher it came
+    /// from (which iceoryx2 vouches for: a process cannot fake it).
+    pub fn drain_commands(&self, mut take: impl FnMut(&CommandHeader, &[RobotCommand], UniquePublisherId)) -> Result<()> {
         while let Some(sample) = self
             .cmd_sub
             .receive()
             .map_err(|e| anyhow!("{COMMAND_SERVICE}: receive failed: {e:?}"))?
         {
-            take(sample.user_header(), sample.payload());
+            take(sample.user_header(), sample.payload(), sample.origin());
         }
         Ok(())
     }

@@ -8,6 +8,7 @@ use fleet_protocol::clock::monotonic_ns;
 use fleet_protocol::results::{CommandJump, Ignored, SwapRecord};
 use fleet_protocol::scenario::ResolvedScenario;
 use fleet_protocol::wire::{CommandHeader, RobotCommand, SCHEMA_VERSION};
+use iceoryx2::identifiers::UniquePublisherId;
 use tracing::info;
 
 use crate::guard::{self, Verdict};
@@ -46,6 +47,8 @@ pub struct Intake<'a> {
     /// The swap in progress: its record waits for the new epoch's first applied sample.
     open_swap: Option<usize>,
     pub last_tick: Option<u64>,
+    /// The publisher whose samples the active epoch's are (pinned at its first applied one).
+    active_origin: Option<UniquePublisherId>,
     pub last_fresh: Instant,
     pub rtt_us: Vec<f64>,
 }
@@ -66,6 +69,7 @@ impl<'a> Intake<'a> {
             swaps: Vec::new(),
             open_swap: None,
             last_tick: None,
+            active_origin: None,
             last_fresh: Instant::now(),
             rtt_us: Vec::with_capacity(scenario.total_ticks() as usize + 1),
         }
@@ -80,6 +84,7 @@ impl<'a> Intake<'a> {
         &mut self,
         h: &CommandHeader,
         payload: &[RobotCommand],
+        origin: UniquePublisherId,
         oldest: u64,
         due_tick: Option<u64>,
         (published_ns, wait_started_ns): (u64, u64),
@@ -103,6 +108,15 @@ impl<'a> Intake<'a> {
                 Some(due) if due >= standby.not_before_tick && h.tick == due => self.switch(due),
                 _ => return,
             }
+        }
+        // The first publisher to answer under the active epoch owns it; another publisher
+        // claiming that epoch is an impostor.
+        match self.active_origin {
+            Some(owner) if owner != origin => {
+                self.counters.ignored.epoch += 1;
+                return;
+            }
+            _ => {}
         }
         self.newest_epoch_seen = self.newest_epoch_seen.max(h.epoch);
         let fresh = self.last_tick.is_none_or(|last| h.tick > last);
@@ -144,6 +158,7 @@ impl<'a> Intake<'a> {
         self.rtt_us.push(held.saturating_sub(published_ns) as f64 / 1e3);
         self.last_tick = Some(h.tick);
         self.last_fresh = Instant::now();
+        self.active_origin = Some(origin);
     }
 
     /// Stops every robot's wheels: no fresh command arrived in time.
@@ -184,6 +199,7 @@ impl<'a> Intake<'a> {
         });
         self.open_swap = Some(self.swaps.len() - 1);
         self.active_epoch = p.epoch;
+        self.active_origin = None;
         // The new epoch answers from this tick: an older answer of it is not due.
         self.last_tick = tick.checked_sub(1);
     }

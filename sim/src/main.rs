@@ -65,7 +65,9 @@ fn main() -> ExitCode {
         .with_target(false)
         .init();
     let args = Args::parse();
-    match run(&args) {
+    let result = run(&args);
+    fleet_protocol::node::release_domain_if_unused(&args.domain);
+    match result {
         Ok(()) => match shutdown::requested() {
             Some(signal) => ExitCode::from(shutdown::exit_code_for(signal)),
             None => ExitCode::SUCCESS,

@@ -83,7 +83,7 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
         if realtime {
             // Tick k−1's answer is due by the start of tick k (it was taken while the sim
             // waited); take what arrived at the very boundary, before state k goes out.
-            ports.drain_commands(|h, p| intake.take(h, p, tick - 1, None, (last_published, u64::MAX)))?;
+            ports.drain_commands(|h, p, o| intake.take(h, p, o, tick - 1, None, (last_published, u64::MAX)))?;
             if intake.last_tick != Some(tick - 1) {
                 intake.counters.deadline_misses += 1;
                 debug!(tick, last = ?intake.last_tick, "deadline miss");
@@ -145,7 +145,7 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
             let got = wait_until(&ports, deadline, |ports| {
                 // A restarted controller can take over while the sim waits for a dead one.
                 take_control(ports, &mut intake, &mut last_request)?;
-                ports.drain_commands(|h, p| intake.take(h, p, tick, Some(tick), (published, published)))?;
+                ports.drain_commands(|h, p, o| intake.take(h, p, o, tick, Some(tick), (published, published)))?;
                 Ok(intake.last_tick == Some(tick))
             })?;
             if !got && shutdown::requested().is_none() {
@@ -172,7 +172,7 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
             }
             let physics_done = monotonic_ns();
             wait_until(&ports, next, |ports| {
-                ports.drain_commands(|h, p| intake.take(h, p, tick, None, (published, physics_done)))?;
+                ports.drain_commands(|h, p, o| intake.take(h, p, o, tick, None, (published, physics_done)))?;
                 Ok(false)
             })?;
         }
@@ -223,7 +223,7 @@ fn take_control(ports: &SimPorts, intake: &mut Intake, last_request: &mut u64) -
 fn wait_for_standby(ports: &SimPorts, intake: &mut Intake, swap: PendingSwap, timeout: Duration) -> Result<bool> {
     let tick = intake.last_tick.unwrap_or(0);
     wait_until(ports, Instant::now() + timeout, |ports| {
-        ports.drain_commands(|h, p| intake.take(h, p, tick + 1, None, (0, 0)))?;
+        ports.drain_commands(|h, p, o| intake.take(h, p, o, tick + 1, None, (0, 0)))?;
         Ok(intake.newest_epoch_seen >= swap.epoch)
     })
 }

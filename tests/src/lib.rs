@@ -240,3 +240,18 @@ pub fn wait_until(limit: Duration, what: &str, mut ready: impl FnMut() -> bool) 
         std::thread::sleep(Duration::from_millis(20));
     }
 }
+
+/// Waits until the sim of `domain` reports a tick ≥ `tick` on its status service (or panics
+/// after `limit`). The test's own iceoryx2 node is gone when this returns.
+pub fn wait_for_tick(domain: &str, tick: u64, limit: Duration) {
+    let node = fleet_protocol::node::create_node(domain, &format!("test-{}", std::process::id())).unwrap();
+    let status = fleet_protocol::services::status_service(&node).unwrap();
+    let sub = status.subscriber_builder().create().unwrap();
+    wait_until(limit, &format!("tick {tick} of run {domain}"), || {
+        let mut reached = false;
+        while let Ok(Some(sample)) = sub.receive() {
+            reached |= sample.payload().tick >= tick;
+        }
+        reached
+    });
+}

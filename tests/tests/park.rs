@@ -66,3 +66,24 @@ fn record_every_thins_the_csv_and_zero_turns_it_off() {
         }
     }
 }
+
+#[test]
+fn sim_and_controller_started_by_hand_park_and_leave_nothing() {
+    let dir = scratch("by-hand");
+    let domain = format!("by-hand-{}", std::process::id());
+    let scenario = config("tests/park-small.toml");
+    let mut sim = std::process::Command::new(bin("fleet-sim"));
+    sim.arg("--scenario").arg(&scenario).args(["--domain", &domain]).arg("--out").arg(dir.join("out"));
+    let sim = {
+        use std::os::unix::process::CommandExt;
+        sim.stdout(std::process::Stdio::null()).stderr(std::process::Stdio::piped()).process_group(0).spawn().unwrap()
+    };
+    let mut ctl = std::process::Command::new(bin("fleet-controller"));
+    ctl.arg("--scenario").arg(&scenario).args(["--domain", &domain]);
+    let ctl_out = run_with_watchdog(ctl, Duration::from_secs(120));
+    let sim_out = wait_with_watchdog(sim, Duration::from_secs(120));
+    assert_eq!(code(sim_out.status), 0, "{}", text(&sim_out.stderr));
+    assert_eq!(code(ctl_out.status), 0, "{}", text(&ctl_out.stderr));
+    assert_eq!(read_json(&dir.join("out/summary.json"))["all_done"], true);
+    assert_nothing_left(&domain);
+}

@@ -86,7 +86,7 @@ fn main() {
         let loan = publisher.loan_slice_uninit(n).unwrap();
         let mut out = loan.write_from_fn(|i| match (mode, i) {
             ("bad-commands", 0) => RobotCommand::parking(f64::NAN, 0.0, false),
-            ("bad-commands", 1) => RobotCommand::parking(5.0, -7.0, false),
+            ("bad-commands", 1) => RobotCommand::parking(5.0, 0.0, false),
             _ => RobotCommand::parking(0.0, 0.0, false),
         });
         *out.user_header_mut() = CommandHeader {

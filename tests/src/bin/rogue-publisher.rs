@@ -1,8 +1,8 @@
 //! A rogue publisher on a run's command service, for the bad-command tests: it floods the
-//! service with samples under a foreign epoch, samples for stale ticks under the active
-//! epoch, and samples with the wrong robot count — as fast as it can, until stopped. Proves
-//! that the sim refuses them by epoch, tick and count (counting each), that a flood cannot
-//! stall it, and that the run is unchanged by it.
+//! service with samples under a foreign epoch, samples claiming the active epoch, and samples
+//! with the wrong robot count — as fast as it can, until stopped. Proves that the sim refuses
+//! them (by epoch, by publisher, by count, counting each), that a flood cannot stall it, and
+//! that the run is unchanged by it.
 //!
 //! Usage: rogue-publisher DOMAIN ROBOTS
 
@@ -23,7 +23,8 @@ fn main() {
     let notifier = services::commands_ready_event(&node).unwrap().notifier_builder().create().unwrap();
     let mut i = 0u64;
     while shutdown::requested().is_none() {
-        // Cycle: foreign epoch (fresh-looking tick), active epoch with a stale tick, wrong count.
+        // Cycle: a foreign epoch; the active epoch (an impostor: another publisher owns it); a
+        // wrong robot count.
         let (epoch, tick, count) = match i % 3 {
             0 => (99, u64::MAX / 2, robots),
             1 => (1, 0, robots),
