@@ -60,7 +60,8 @@ fn main() -> ExitCode {
         }
         Err(e) => {
             eprintln!("fleet-controller: error: {e:#}");
-            let bad_input = e.is::<scenario::ScenarioError>() || e.is::<fleet_controller::task::ReferenceError>();
+            let bad_input = e.is::<scenario::ScenarioError>()
+                || e.is::<fleet_controller::task::ReferenceError>();
             ExitCode::from(if bad_input { 2 } else { 1 })
         }
     }
@@ -79,6 +80,10 @@ fn run(args: &Args) -> Result<Stop> {
         scenario,
         domain: args.domain.clone(),
         epoch: args.epoch,
-        takeover: if args.no_handover { Takeover::Rebuild } else { Takeover::Handover },
+        takeover: if args.no_handover {
+            Takeover::Rebuild
+        } else {
+            Takeover::Handover
+        },
     })
 }

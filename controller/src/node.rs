@@ -12,11 +12,13 @@ use fleet_protocol::node::create_node;
 use fleet_protocol::scenario::ResolvedScenario;
 use fleet_protocol::services::{self, Ipc, COMMAND_SERVICE, HANDOVER_SERVICE, STATE_SERVICE};
 use fleet_protocol::shutdown;
-use fleet_protocol::wire::{CommandHeader, HandoverHeader, TaskSnapshot, SCHEMA_VERSION, STATE_FLAG_END_OF_RUN};
+use fleet_protocol::wire::{
+    CommandHeader, HandoverHeader, TaskSnapshot, SCHEMA_VERSION, STATE_FLAG_END_OF_RUN,
+};
 use iceoryx2::node::Node;
+use iceoryx2::port::listener::ListenerWaitError;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::port::listener::ListenerWaitError;
 use iceoryx2::prelude::PortFactory;
 use tracing::{debug, info};
 
@@ -139,7 +141,10 @@ pub fn run(cfg: &ControllerConfig) -> Result<Stop> {
             let thawed = cfg.takeover == Takeover::Handover
                 && handover.thaw(&mut tasks, header.tick - 1, HANDOVER_TIMEOUT)?;
             if !thawed {
-                info!(tick = header.tick, "no handover: rebuilding the task state from the measured state");
+                info!(
+                    tick = header.tick,
+                    "no handover: rebuilding the task state from the measured state"
+                );
                 for (task, state) in tasks.iter_mut().zip(states) {
                     task.rebuild(state, header.tick);
                 }
@@ -199,7 +204,11 @@ impl Handover {
             .subscriber_builder()
             .create()
             .map_err(|e| anyhow::anyhow!("{HANDOVER_SERVICE}: cannot create subscriber: {e:?}"))?;
-        Ok(Self { publisher, subscriber, robots })
+        Ok(Self {
+            publisher,
+            subscriber,
+            robots,
+        })
     }
 
     fn freeze(&self, tasks: &[RobotTask], epoch: u32, tick: u64) -> Result<()> {
@@ -232,7 +241,10 @@ impl Handover {
                 .map_err(|e| anyhow::anyhow!("{HANDOVER_SERVICE}: receive failed: {e:?}"))?
             {
                 let h = sample.user_header();
-                if h.schema_version == SCHEMA_VERSION && h.tick == tick && h.robot_count as usize == self.robots {
+                if h.schema_version == SCHEMA_VERSION
+                    && h.tick == tick
+                    && h.robot_count as usize == self.robots
+                {
                     for (task, snapshot) in tasks.iter_mut().zip(sample.payload()) {
                         task.thaw(snapshot);
                     }

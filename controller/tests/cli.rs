@@ -5,10 +5,16 @@ use std::process::Command;
 #[test]
 fn refuses_a_bad_domain_and_a_missing_scenario() {
     let ctl = env!("CARGO_BIN_EXE_fleet-controller");
-    let out = Command::new(ctl).args(["--scenario", "x.toml", "--domain", "has space"]).output().unwrap();
+    let out = Command::new(ctl)
+        .args(["--scenario", "x.toml", "--domain", "has space"])
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--domain"));
-    let out = Command::new(ctl).args(["--scenario", "/nonexistent.toml", "--domain", "ok"]).output().unwrap();
+    let out = Command::new(ctl)
+        .args(["--scenario", "/nonexistent.toml", "--domain", "ok"])
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
     let out = Command::new(ctl).arg("--help").output().unwrap();
     assert!(String::from_utf8_lossy(&out.stdout).contains("--epoch"));

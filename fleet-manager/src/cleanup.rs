@@ -66,7 +66,11 @@ pub fn clean_domain(domain: &str) -> Cleaned {
         }
     }
     if cleaned.swept > 0 {
-        debug!(domain, swept = cleaned.swept, "swept files iceoryx2 did not remove");
+        debug!(
+            domain,
+            swept = cleaned.swept,
+            "swept files iceoryx2 did not remove"
+        );
     }
     cleaned
 }

@@ -53,9 +53,11 @@ pub struct CleanArgs {
 }
 
 #[derive(Debug, Args)]
-#[command(after_help = "Exit codes: 0 the run completed (every task done, or the duration \
+#[command(
+    after_help = "Exit codes: 0 the run completed (every task done, or the duration \
     reached); 1 a process failed and the run could not complete; 2 bad input (CLI or scenario), \
-    nothing started; 130 interrupted by Ctrl-C, 143 by SIGTERM (results so far still written).")]
+    nothing started; 130 interrupted by Ctrl-C, 143 by SIGTERM (results so far still written)."
+)]
 pub struct RunArgs {
     /// Scenario file (TOML).
     #[arg(default_value = "configs/demo.toml")]

@@ -44,7 +44,12 @@ impl ChildProcess {
     /// Starts `program` with `args`, its output going to `log`. The child gets its own process
     /// group (a Ctrl-C at the terminal reaches only the manager, which stops the children in
     /// order) and SIGTERM from the kernel if the manager dies.
-    pub fn spawn(name: &'static str, program: &Path, args: &[OsString], log: &Path) -> Result<Self> {
+    pub fn spawn(
+        name: &'static str,
+        program: &Path,
+        args: &[OsString],
+        log: &Path,
+    ) -> Result<Self> {
         let out = File::create(log).with_context(|| format!("cannot create {}", log.display()))?;
         let err = out.try_clone()?;
         let mut cmd = Command::new(program);
@@ -55,7 +60,7 @@ impl ChildProcess {
             .process_group(0);
         // SAFETY: prctl is async-signal-safe; nothing else runs between fork and exec.
         unsafe {
-            cmd.pre_exec(|| fleet_protocol::shutdown::die_with_parent());
+            cmd.pre_exec(fleet_protocol::shutdown::die_with_parent);
         }
         let child = cmd
             .spawn()
@@ -105,7 +110,10 @@ impl ChildProcess {
             std::thread::sleep(Duration::from_millis(5));
         }
         self.signal(libc::SIGKILL);
-        let status = self.child.wait().unwrap_or_else(|_| ExitStatus::from_raw(9));
+        let status = self
+            .child
+            .wait()
+            .unwrap_or_else(|_| ExitStatus::from_raw(9));
         self.exit = Some(status);
         status
     }

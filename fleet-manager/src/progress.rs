@@ -32,8 +32,14 @@ impl Progress {
     pub fn line(s: &RunStatus) -> String {
         format!(
             "tick {:>7}  t {:>7.2}/{:.0} s  {:>6.1}× real time  done {}/{}  misses {}  watchdog {}",
-            s.tick, s.sim_time, s.duration, s.realtime_factor, s.robots_done, s.robots_total,
-            s.deadline_misses, s.watchdog_stops
+            s.tick,
+            s.sim_time,
+            s.duration,
+            s.realtime_factor,
+            s.robots_done,
+            s.robots_total,
+            s.deadline_misses,
+            s.watchdog_stops
         )
     }
 
@@ -43,7 +49,10 @@ impl Progress {
             let _ = write!(err, "\r\x1b[2K{}", Self::line(s));
             let _ = err.flush();
             self.drawn = true;
-        } else if self.last_plain.is_none_or(|t| t.elapsed() >= PLAIN_INTERVAL) {
+        } else if self
+            .last_plain
+            .is_none_or(|t| t.elapsed() >= PLAIN_INTERVAL)
+        {
             self.last_plain = Some(Instant::now());
             let _ = writeln!(err, "{}", Self::line(s));
         }

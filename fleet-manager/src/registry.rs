@@ -60,7 +60,8 @@ impl Drop for Registration {
 
 pub fn register(record: &RunRecord) -> Result<Registration> {
     let dir = registry_dir();
-    fs::create_dir_all(&dir).with_context(|| format!("cannot create the run registry {}", dir.display()))?;
+    fs::create_dir_all(&dir)
+        .with_context(|| format!("cannot create the run registry {}", dir.display()))?;
     let path = dir.join(format!("{}.json", record.id));
     write_atomically(&path, record)?;
     Ok(Registration { path })

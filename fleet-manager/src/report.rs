@@ -26,7 +26,11 @@ pub fn render(s: &Summary) -> String {
         s.robots, s.deadline_misses, s.watchdog_stops, s.round_trip_us.p50, s.round_trip_us.p99
     );
     if s.per_robot.len() <= LIST_UP_TO {
-        let _ = writeln!(out, "  {:>5}  {:<6}  {:>9}  {:>11}  {:>6}  {:>8}", "robot", "task", "pos err m", "head err rad", "done", "done at");
+        let _ = writeln!(
+            out,
+            "  {:>5}  {:<6}  {:>9}  {:>11}  {:>6}  {:>8}",
+            "robot", "task", "pos err m", "head err rad", "done", "done at"
+        );
         for r in &s.per_robot {
             let at = r.done_at_s.map_or("-".to_owned(), |t| format!("{t:.2} s"));
             let _ = writeln!(
@@ -36,12 +40,33 @@ pub fn render(s: &Summary) -> String {
             );
         }
     } else {
-        let worst_pos = s.per_robot.iter().map(|r| r.position_error_m).fold(0.0, f64::max);
-        let worst_head = s.per_robot.iter().map(|r| r.heading_error_rad).fold(0.0, f64::max);
-        let _ = writeln!(out, "  worst position error {worst_pos:.3} m, worst heading error {worst_head:.3} rad");
-        let not_done: Vec<String> = s.per_robot.iter().filter(|r| !r.done).map(|r| r.id.to_string()).collect();
+        let worst_pos = s
+            .per_robot
+            .iter()
+            .map(|r| r.position_error_m)
+            .fold(0.0, f64::max);
+        let worst_head = s
+            .per_robot
+            .iter()
+            .map(|r| r.heading_error_rad)
+            .fold(0.0, f64::max);
+        let _ = writeln!(
+            out,
+            "  worst position error {worst_pos:.3} m, worst heading error {worst_head:.3} rad"
+        );
+        let not_done: Vec<String> = s
+            .per_robot
+            .iter()
+            .filter(|r| !r.done)
+            .map(|r| r.id.to_string())
+            .collect();
         if !not_done.is_empty() {
-            let shown = not_done.iter().take(20).cloned().collect::<Vec<_>>().join(", ");
+            let shown = not_done
+                .iter()
+                .take(20)
+                .cloned()
+                .collect::<Vec<_>>()
+                .join(", ");
             let more = if not_done.len() > 20 { ", …" } else { "" };
             let _ = writeln!(out, "  not done: {shown}{more}");
         }

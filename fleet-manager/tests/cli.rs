@@ -17,7 +17,10 @@ fn help_explains_the_subcommands_and_exit_codes() {
     }
     let out = fleet().args(["run", "--help"]).output().unwrap();
     let help = String::from_utf8_lossy(&out.stdout);
-    assert!(help.contains("--robots") && help.contains("--mode") && help.contains("Exit codes"), "{help}");
+    assert!(
+        help.contains("--robots") && help.contains("--mode") && help.contains("Exit codes"),
+        "{help}"
+    );
 }
 
 #[test]

@@ -26,7 +26,10 @@ pub fn validate_domain(domain: &str) -> Result<(), DomainError> {
     if domain.len() > MAX_DOMAIN_LEN {
         return Err(DomainError::TooLong(domain.to_owned()));
     }
-    if !domain.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
+    if !domain
+        .chars()
+        .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+    {
         return Err(DomainError::BadCharacter(domain.to_owned()));
     }
     Ok(())
@@ -60,9 +63,18 @@ mod tests {
     #[test]
     fn bad_domains_are_refused_with_the_reason() {
         assert_eq!(validate_domain(""), Err(DomainError::Empty));
-        assert!(matches!(validate_domain("a/b"), Err(DomainError::BadCharacter(_))));
-        assert!(matches!(validate_domain("a b"), Err(DomainError::BadCharacter(_))));
+        assert!(matches!(
+            validate_domain("a/b"),
+            Err(DomainError::BadCharacter(_))
+        ));
+        assert!(matches!(
+            validate_domain("a b"),
+            Err(DomainError::BadCharacter(_))
+        ));
         let long = "x".repeat(MAX_DOMAIN_LEN + 1);
-        assert!(matches!(validate_domain(&long), Err(DomainError::TooLong(_))));
+        assert!(matches!(
+            validate_domain(&long),
+            Err(DomainError::TooLong(_))
+        ));
     }
 }

@@ -11,8 +11,8 @@
 
 pub mod clock;
 pub mod domain;
-pub mod results;
 pub mod node;
+pub mod results;
 pub mod rng;
 pub mod scenario;
 pub mod services;

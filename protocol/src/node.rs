@@ -48,7 +48,9 @@ pub fn quiet_iceoryx2_logs() {
 /// prefix and never removes itself. So a sim and a controller started by hand leave nothing
 /// in /dev/shm once both have stopped. (Under `fleet run` the manager cleans the domain.)
 pub fn release_domain_if_unused(domain: &str) {
-    let Ok(config) = crate::domain::domain_config(domain) else { return };
+    let Ok(config) = crate::domain::domain_config(domain) else {
+        return;
+    };
     let mut nodes = 0;
     let _ = iceoryx2::node::Node::<Ipc>::list(&config, |_| {
         nodes += 1;

@@ -19,7 +19,9 @@ impl Percentiles {
             return Self::default();
         }
         samples.sort_by(f64::total_cmp);
-        let at = |q: f64| samples[((q * samples.len() as f64).ceil() as usize).clamp(1, samples.len()) - 1];
+        let at = |q: f64| {
+            samples[((q * samples.len() as f64).ceil() as usize).clamp(1, samples.len()) - 1]
+        };
         Self {
             p50: at(0.50),
             p99: at(0.99),

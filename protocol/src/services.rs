@@ -9,8 +9,8 @@ use iceoryx2::service::port_factory::{event, publish_subscribe, request_response
 use thiserror::Error;
 
 use crate::wire::{
-    CommandHeader, ControlRequest, HandoverHeader, RobotCommand, RobotState, RunStatus, StateHeader,
-    SwapReply, SwapRequest, TaskSnapshot,
+    CommandHeader, ControlRequest, HandoverHeader, RobotCommand, RobotState, RunStatus,
+    StateHeader, SwapReply, SwapRequest, TaskSnapshot,
 };
 
 /// The iceoryx2 service flavour every fleet process uses: inter-process, single-threaded ports.
@@ -52,7 +52,10 @@ pub type EventService = event::PortFactory<Ipc>;
 #[derive(Debug, Error)]
 pub enum ServiceError {
     #[error("cannot open iceoryx2 service '{service}': {reason}")]
-    Open { service: &'static str, reason: String },
+    Open {
+        service: &'static str,
+        reason: String,
+    },
 }
 
 fn name(service: &'static str) -> Result<ServiceName, ServiceError> {
@@ -196,7 +199,10 @@ mod tests {
             let (st, stb) = (sa.static_config(), sb.static_config());
             assert_eq!(st.max_publishers(), 1);
             assert_eq!(st.max_subscribers(), stb.max_subscribers());
-            assert_eq!(ca.static_config().max_publishers(), cb.static_config().max_publishers());
+            assert_eq!(
+                ca.static_config().max_publishers(),
+                cb.static_config().max_publishers()
+            );
             // Active controller, standby, and at least one more to be refused by epoch.
             assert!(ca.static_config().max_publishers() >= 3);
             assert!(st.max_subscribers() >= 2, "active and standby controller");

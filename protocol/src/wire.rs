@@ -111,7 +111,11 @@ impl RobotCommand {
             ref_y: f64::NAN,
             tracking_error: f64::NAN,
             reference_duration: 0.0,
-            task_status: if done { TaskStatus::Done } else { TaskStatus::Active } as u32,
+            task_status: if done {
+                TaskStatus::Done
+            } else {
+                TaskStatus::Active
+            } as u32,
             phase: TaskPhase::Parking as u32,
         }
     }
@@ -312,13 +316,31 @@ mod tests {
     #[test]
     fn layouts_are_pinned() {
         assert_eq!((size_of::<RobotState>(), align_of::<RobotState>()), (64, 8));
-        assert_eq!((size_of::<RobotCommand>(), align_of::<RobotCommand>()), (56, 8));
-        assert_eq!((size_of::<StateHeader>(), align_of::<StateHeader>()), (32, 8));
-        assert_eq!((size_of::<CommandHeader>(), align_of::<CommandHeader>()), (32, 8));
+        assert_eq!(
+            (size_of::<RobotCommand>(), align_of::<RobotCommand>()),
+            (56, 8)
+        );
+        assert_eq!(
+            (size_of::<StateHeader>(), align_of::<StateHeader>()),
+            (32, 8)
+        );
+        assert_eq!(
+            (size_of::<CommandHeader>(), align_of::<CommandHeader>()),
+            (32, 8)
+        );
         assert_eq!((size_of::<RunStatus>(), align_of::<RunStatus>()), (80, 8));
-        assert_eq!((size_of::<ControlRequest>(), align_of::<ControlRequest>()), (32, 8));
-        assert_eq!((size_of::<TaskSnapshot>(), align_of::<TaskSnapshot>()), (32, 8));
-        assert_eq!((size_of::<HandoverHeader>(), align_of::<HandoverHeader>()), (24, 8));
+        assert_eq!(
+            (size_of::<ControlRequest>(), align_of::<ControlRequest>()),
+            (32, 8)
+        );
+        assert_eq!(
+            (size_of::<TaskSnapshot>(), align_of::<TaskSnapshot>()),
+            (32, 8)
+        );
+        assert_eq!(
+            (size_of::<HandoverHeader>(), align_of::<HandoverHeader>()),
+            (24, 8)
+        );
         assert_eq!(size_of::<SwapRequest>(), 16 + 2 * SWAP_TEXT_LEN);
         assert_eq!(size_of::<SwapReply>(), 32 + SWAP_TEXT_LEN);
     }

@@ -6,9 +6,12 @@ use anyhow::{anyhow, Result};
 use fleet_protocol::clock::monotonic_ns;
 use fleet_protocol::node::create_node;
 use fleet_protocol::services::{
-    self, CommandService, Ipc, StateService, COMMAND_SERVICE, CONTROL_SERVICE, STATE_SERVICE, STATUS_SERVICE,
+    self, CommandService, Ipc, StateService, COMMAND_SERVICE, CONTROL_SERVICE, STATE_SERVICE,
+    STATUS_SERVICE,
 };
-use fleet_protocol::wire::{CommandHeader, ControlRequest, RobotCommand, RobotState, RunStatus, StateHeader};
+use fleet_protocol::wire::{
+    CommandHeader, ControlRequest, RobotCommand, RobotState, RunStatus, StateHeader,
+};
 use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::node::Node;
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
@@ -114,7 +117,10 @@ impl SimPorts {
 
     /// Hands every waiting command sample, oldest first, to `take`, with the publisher it came
     /// from (which iceoryx2 vouches for: a process cannot fake it).
-    pub fn drain_commands(&self, mut take: impl FnMut(&CommandHeader, &[RobotCommand], UniquePublisherId)) -> Result<()> {
+    pub fn drain_commands(
+        &self,
+        mut take: impl FnMut(&CommandHeader, &[RobotCommand], UniquePublisherId),
+    ) -> Result<()> {
         while let Some(sample) = self
             .cmd_sub
             .receive()

@@ -51,18 +51,28 @@ mod tests {
 
     #[test]
     fn good_commands_pass_unchanged() {
-        assert_eq!(check(&cmd(0.2, -0.5), &params()), ((0.2, -0.5), Verdict::Applied));
+        assert_eq!(
+            check(&cmd(0.2, -0.5), &params()),
+            ((0.2, -0.5), Verdict::Applied)
+        );
     }
 
     #[test]
     fn non_finite_commands_stop_the_robot() {
-        for c in [cmd(f64::NAN, 0.0), cmd(0.1, f64::INFINITY), cmd(f64::NEG_INFINITY, 0.0)] {
+        for c in [
+            cmd(f64::NAN, 0.0),
+            cmd(0.1, f64::INFINITY),
+            cmd(f64::NEG_INFINITY, 0.0),
+        ] {
             assert_eq!(check(&c, &params()), ((0.0, 0.0), Verdict::Rejected));
         }
     }
 
     #[test]
     fn out_of_range_commands_are_clamped() {
-        assert_eq!(check(&cmd(3.0, -7.0), &params()), ((0.5, -1.0), Verdict::Clamped));
+        assert_eq!(
+            check(&cmd(3.0, -7.0), &params()),
+            ((0.5, -1.0), Verdict::Clamped)
+        );
     }
 }

@@ -144,7 +144,8 @@ impl<'a> Intake<'a> {
                 ref_y: cmd.ref_y,
             };
             self.watchdog[i] = false;
-            self.tracker.report_command(i, cmd, &self.applied[i], h.tick as f64 * dt);
+            self.tracker
+                .report_command(i, cmd, &self.applied[i], h.tick as f64 * dt);
         }
         if let Some(i) = self.open_swap.take() {
             let swap = &mut self.swaps[i];
@@ -154,8 +155,13 @@ impl<'a> Intake<'a> {
         // Held since it was sent if it arrived while the sim was busy; since now if the sim
         // was already waiting (then the wake-up is part of the round trip).
         let now = monotonic_ns();
-        let held = if h.sent_at_ns >= wait_started_ns { now } else { h.sent_at_ns.max(published_ns) };
-        self.rtt_us.push(held.saturating_sub(published_ns) as f64 / 1e3);
+        let held = if h.sent_at_ns >= wait_started_ns {
+            now
+        } else {
+            h.sent_at_ns.max(published_ns)
+        };
+        self.rtt_us
+            .push(held.saturating_sub(published_ns) as f64 / 1e3);
         self.last_tick = Some(h.tick);
         self.last_fresh = Instant::now();
         self.active_origin = Some(origin);
@@ -188,7 +194,12 @@ impl<'a> Intake<'a> {
     /// Switches to the pending epoch from `tick` on.
     pub fn switch(&mut self, tick: u64) {
         let Some(p) = self.pending.take() else { return };
-        info!(tick, from = self.active_epoch, to = p.epoch, "switching controller epoch");
+        info!(
+            tick,
+            from = self.active_epoch,
+            to = p.epoch,
+            "switching controller epoch"
+        );
         self.swaps.push(SwapRecord {
             at_tick: tick,
             at_s: tick as f64 * self.scenario.timing.control_dt(),

@@ -74,7 +74,11 @@ fn main() -> ExitCode {
         },
         Err(e) => {
             eprintln!("fleet-sim: error: {e:#}");
-            ExitCode::from(if e.is::<scenario::ScenarioError>() { 2 } else { 1 })
+            ExitCode::from(if e.is::<scenario::ScenarioError>() {
+                2
+            } else {
+                1
+            })
         }
     }
 }

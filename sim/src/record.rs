@@ -41,14 +41,21 @@ impl TrajectoryCsv {
         if every == 0 {
             return Ok(None);
         }
-        let file = File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+        let file =
+            File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
         let mut out = BufWriter::with_capacity(1 << 20, file);
         writeln!(out, "{CSV_HEADER}")?;
         Ok(Some(Self { out, every }))
     }
 
-    pub fn record(&mut self, tick: u64, t: f64, states: &[RobotState], commands: &[Applied]) -> Result<()> {
-        if tick % self.every != 0 {
+    pub fn record(
+        &mut self,
+        tick: u64,
+        t: f64,
+        states: &[RobotState],
+        commands: &[Applied],
+    ) -> Result<()> {
+        if !tick.is_multiple_of(self.every) {
             return Ok(());
         }
         for (i, (s, c)) in states.iter().zip(commands).enumerate() {
@@ -166,7 +173,10 @@ mod tests {
         assert_eq!(t.done_at(0), None);
         t.report(0, TaskStatus::Done as u32, 4.0);
         t.report(1, TaskStatus::Done as u32, 4.5);
-        assert_eq!((t.done_at(0), t.done_count(), t.all_done()), (Some(4.0), 2, true));
+        assert_eq!(
+            (t.done_at(0), t.done_count(), t.all_done()),
+            (Some(4.0), 2, true)
+        );
     }
 
     #[test]
@@ -175,9 +185,17 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("t.csv");
         let mut csv = TrajectoryCsv::create(&path, 2).unwrap().unwrap();
-        let s = [RobotState { x: 1.0, y: -2.5, ..Default::default() }];
+        let s = [RobotState {
+            x: 1.0,
+            y: -2.5,
+            ..Default::default()
+        }];
         for tick in 0..4 {
-            let c = Applied { v: 0.25, omega: -0.125, ..Applied::STOP };
+            let c = Applied {
+                v: 0.25,
+                omega: -0.125,
+                ..Applied::STOP
+            };
             csv.record(tick, tick as f64 * 0.02, &s, &[c]).unwrap();
         }
         csv.finish().unwrap();
@@ -185,7 +203,10 @@ mod tests {
         let lines: Vec<_> = text.lines().collect();
         assert_eq!(lines[0], CSV_HEADER);
         assert_eq!(lines.len(), 3, "ticks 0 and 2 only: {text}");
-        assert_eq!(lines[1], "0.000,0,1.000000,-2.500000,0.000000,0.000000,0.000000,0.250000,-0.125000,,");
+        assert_eq!(
+            lines[1],
+            "0.000,0,1.000000,-2.500000,0.000000,0.000000,0.000000,0.250000,-0.125000,,"
+        );
         assert!(TrajectoryCsv::create(&path, 0).unwrap().is_none());
         std::fs::remove_dir_all(&dir).unwrap();
     }

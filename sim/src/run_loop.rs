@@ -10,7 +10,8 @@ use fleet_protocol::results::Summary;
 use fleet_protocol::scenario::{Mode, ResolvedScenario};
 use fleet_protocol::shutdown;
 use fleet_protocol::wire::{
-    ControlKind, RobotState, RunPhase, RunStatus, StateHeader, SCHEMA_VERSION, STATE_FLAG_END_OF_RUN,
+    ControlKind, RobotState, RunPhase, RunStatus, StateHeader, SCHEMA_VERSION,
+    STATE_FLAG_END_OF_RUN,
 };
 use tracing::{debug, info, warn};
 
@@ -63,7 +64,11 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
     };
     ports.publish_status(status)?;
     wait_for_controller(&ports, cfg.startup_timeout)?;
-    info!(robots = n, mode = s.timing.mode.as_str(), "controller connected, running");
+    info!(
+        robots = n,
+        mode = s.timing.mode.as_str(),
+        "controller connected, running"
+    );
 
     let mut intake = Intake::new(s, cfg.active_epoch);
     // Running from here: the manager brings in scripted standbys once it sees this.
@@ -83,7 +88,9 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
         if realtime {
             // Tick k−1's answer is due by the start of tick k (it was taken while the sim
             // waited); take what arrived at the very boundary, before state k goes out.
-            ports.drain_commands(|h, p, o| intake.take(h, p, o, tick - 1, None, (last_published, u64::MAX)))?;
+            ports.drain_commands(|h, p, o| {
+                intake.take(h, p, o, tick - 1, None, (last_published, u64::MAX))
+            })?;
             if intake.last_tick != Some(tick - 1) {
                 intake.counters.deadline_misses += 1;
                 debug!(tick, last = ?intake.last_tick, "deadline miss");
@@ -93,12 +100,16 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
             }
         }
         take_control(&ports, &mut intake, &mut last_request)?;
-        while cfg.await_swaps && next_script < s.swaps.len() && t >= s.swaps[next_script].at - 1e-9 {
+        while cfg.await_swaps && next_script < s.swaps.len() && t >= s.swaps[next_script].at - 1e-9
+        {
             if intake.pending.is_none() && intake.swaps.len() == next_script {
                 fill_status(&mut status, tick, &intake, started);
                 ports.publish_status(status)?;
                 let deadline = Instant::now() + cfg.startup_timeout;
-                while intake.pending.is_none() && Instant::now() < deadline && shutdown::requested().is_none() {
+                while intake.pending.is_none()
+                    && Instant::now() < deadline
+                    && shutdown::requested().is_none()
+                {
                     std::thread::sleep(Duration::from_micros(500));
                     take_control(&ports, &mut intake, &mut last_request)?;
                 }
@@ -106,11 +117,15 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
             next_script += 1;
         }
         if let Some((swap, ready)) = intake.swap_due(tick) {
-            let ready = ready || (lockstep && wait_for_standby(&ports, &mut intake, swap, cfg.startup_timeout)?);
+            let ready = ready
+                || (lockstep && wait_for_standby(&ports, &mut intake, swap, cfg.startup_timeout)?);
             if ready {
                 intake.switch(tick);
             } else if lockstep {
-                warn!(epoch = swap.epoch, "the standby controller never answered: keeping the active one");
+                warn!(
+                    epoch = swap.epoch,
+                    "the standby controller never answered: keeping the active one"
+                );
                 intake.pending = None;
             }
         }
@@ -127,7 +142,11 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
         };
         let header = StateHeader {
             schema_version: SCHEMA_VERSION,
-            flags: if end.is_some() { STATE_FLAG_END_OF_RUN } else { 0 },
+            flags: if end.is_some() {
+                STATE_FLAG_END_OF_RUN
+            } else {
+                0
+            },
             tick,
             sim_time: t,
             robot_count: n as u32,
@@ -140,19 +159,31 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
         }
 
         if !realtime {
-            let timeout = if tick == 0 { cfg.startup_timeout } else { Duration::from_secs_f64(s.timing.lockstep_timeout) };
+            let timeout = if tick == 0 {
+                cfg.startup_timeout
+            } else {
+                Duration::from_secs_f64(s.timing.lockstep_timeout)
+            };
             let deadline = Instant::now() + timeout;
             let got = wait_until(&ports, deadline, |ports| {
                 // A restarted controller can take over while the sim waits for a dead one.
                 take_control(ports, &mut intake, &mut last_request)?;
-                ports.drain_commands(|h, p, o| intake.take(h, p, o, tick, Some(tick), (published, published)))?;
+                ports.drain_commands(|h, p, o| {
+                    intake.take(h, p, o, tick, Some(tick), (published, published))
+                })?;
                 Ok(intake.last_tick == Some(tick))
             })?;
             if !got && shutdown::requested().is_none() {
                 if tick == 0 {
-                    bail!("the controller connected but did not answer the first state within {:?}", cfg.startup_timeout);
+                    bail!(
+                        "the controller connected but did not answer the first state within {:?}",
+                        cfg.startup_timeout
+                    );
                 }
-                warn!(tick, "no commands within lockstep-timeout: stopping every robot");
+                warn!(
+                    tick,
+                    "no commands within lockstep-timeout: stopping every robot"
+                );
                 intake.stop_all();
             }
             origin = Instant::now() - Duration::from_secs_f64(tick as f64 * dt);
@@ -172,7 +203,9 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
             }
             let physics_done = monotonic_ns();
             wait_until(&ports, next, |ports| {
-                ports.drain_commands(|h, p, o| intake.take(h, p, o, tick, None, (published, physics_done)))?;
+                ports.drain_commands(|h, p, o| {
+                    intake.take(h, p, o, tick, None, (published, physics_done))
+                })?;
                 Ok(false)
             })?;
         }
@@ -193,7 +226,8 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
     if let Some(dir) = &cfg.out_dir {
         let path = dir.join("summary.json");
         let json = serde_json::to_string_pretty(&summary)?;
-        std::fs::write(&path, json + "\n").with_context(|| format!("cannot write {}", path.display()))?;
+        std::fs::write(&path, json + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))?;
     }
     status.phase = RunPhase::Finished as u32;
     fill_status(&mut status, tick, &intake, started);
@@ -220,7 +254,12 @@ fn take_control(ports: &SimPorts, intake: &mut Intake, last_request: &mut u64) -
 
 /// Lockstep: waits until the standby of `swap` has published (it answers every state it
 /// sees). Returns whether it did within `timeout`.
-fn wait_for_standby(ports: &SimPorts, intake: &mut Intake, swap: PendingSwap, timeout: Duration) -> Result<bool> {
+fn wait_for_standby(
+    ports: &SimPorts,
+    intake: &mut Intake,
+    swap: PendingSwap,
+    timeout: Duration,
+) -> Result<bool> {
     let tick = intake.last_tick.unwrap_or(0);
     wait_until(ports, Instant::now() + timeout, |ports| {
         ports.drain_commands(|h, p, o| intake.take(h, p, o, tick + 1, None, (0, 0)))?;
@@ -243,7 +282,11 @@ fn fill_status(status: &mut RunStatus, tick: u64, intake: &Intake, started: Inst
 
 /// Calls `ready` until it says yes, blocking on the commands-ready event in between, until
 /// `deadline` or a stop request. Returns whether `ready` said yes.
-fn wait_until(ports: &SimPorts, deadline: Instant, mut ready: impl FnMut(&SimPorts) -> Result<bool>) -> Result<bool> {
+fn wait_until(
+    ports: &SimPorts,
+    deadline: Instant,
+    mut ready: impl FnMut(&SimPorts) -> Result<bool>,
+) -> Result<bool> {
     loop {
         if ready(ports)? {
             return Ok(true);

@@ -26,7 +26,11 @@ pub fn summarise(
             let tracks = !matches!(spec.task, Task::Park { .. });
             let stats = intake.tracker.tracking(spec.id);
             let only_tracking = |x: f64| tracks.then_some(x);
-            let heading_error = if spec.task.ends_parked() { d.sin().atan2(d.cos()).abs() } else { 0.0 };
+            let heading_error = if spec.task.ends_parked() {
+                d.sin().atan2(d.cos()).abs()
+            } else {
+                0.0
+            };
             RobotResult {
                 id: spec.id,
                 task: spec.task.kind().to_owned(),

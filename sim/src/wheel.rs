@@ -54,7 +54,10 @@ impl Drive {
     /// Wheel speed set-points (rad/s) for a command: ω_L = (V − ω b/2)/r, ω_R = (V + ω b/2)/r.
     pub fn wheel_setpoints(&self, v: f32, omega: f32) -> [f32; 2] {
         let half = 0.5 * omega * self.wheel_separation;
-        [(v - half) / self.wheel_radius, (v + half) / self.wheel_radius]
+        [
+            (v - half) / self.wheel_radius,
+            (v + half) / self.wheel_radius,
+        ]
     }
 }
 
@@ -106,7 +109,13 @@ enum Tyre {
 /// the two longitudinal forces, switch whichever assumption the solution violates, repeat. The
 /// wheel's own inertia is small, so an explicit motor loop would be unstable while slipping;
 /// solved this way it is stable for any inertia.
-pub fn solve(d: &Drive, motion: BodyMotion, spin: [f32; 2], setpoint: [f32; 2], dt: f32) -> WheelForces {
+pub fn solve(
+    d: &Drive,
+    motion: BodyMotion,
+    spin: [f32; 2],
+    setpoint: [f32; 2],
+    dt: f32,
+) -> WheelForces {
     let half_b = 0.5 * d.wheel_separation;
     let (r, j) = (d.wheel_radius, d.wheel_inertia);
     let patch = [
@@ -117,7 +126,9 @@ pub fn solve(d: &Drive, motion: BodyMotion, spin: [f32; 2], setpoint: [f32; 2], 
     // the friction bound; the longitudinal force gets what remains of the friction circle.
     let lateral_demand = -0.5 * d.mass * motion.lateral / dt;
     let lateral = lateral_demand.clamp(-d.max_patch_force, d.max_patch_force);
-    let capacity = (d.max_patch_force.powi(2) - lateral.powi(2)).max(0.0).sqrt();
+    let capacity = (d.max_patch_force.powi(2) - lateral.powi(2))
+        .max(0.0)
+        .sqrt();
     // Patch speed change per unit force: Δu = dt·M·F, M = [[p, q], [q, p]].
     let p = 1.0 / d.mass + half_b * half_b / d.inertia;
     let q = 1.0 / d.mass - half_b * half_b / d.inertia;
@@ -240,8 +251,16 @@ mod tests {
     fn forces_stay_inside_the_friction_circle_and_torque_inside_its_limit() {
         let d = drive();
         let motions = [
-            BodyMotion { forward: 0.0, lateral: 2.0, yaw_rate: 0.0 },
-            BodyMotion { forward: -1.0, lateral: 0.5, yaw_rate: 3.0 },
+            BodyMotion {
+                forward: 0.0,
+                lateral: 2.0,
+                yaw_rate: 0.0,
+            },
+            BodyMotion {
+                forward: -1.0,
+                lateral: 0.5,
+                yaw_rate: 3.0,
+            },
             BodyMotion::default(),
         ];
         for m in motions {
@@ -260,8 +279,18 @@ mod tests {
     fn a_rolling_wheel_at_its_setpoint_needs_no_force() {
         let d = drive();
         let sp = d.wheel_setpoints(0.5, 0.0);
-        let m = BodyMotion { forward: 0.5, lateral: 0.0, yaw_rate: 0.0 };
+        let m = BodyMotion {
+            forward: 0.5,
+            lateral: 0.0,
+            yaw_rate: 0.0,
+        };
         let f = solve(&d, m, sp, sp, 1.0 / 200.0);
-        assert!(f.longitudinal.iter().chain(&f.lateral).all(|x| x.abs() < 1e-3), "{f:?}");
+        assert!(
+            f.longitudinal
+                .iter()
+                .chain(&f.lateral)
+                .all(|x| x.abs() < 1e-3),
+            "{f:?}"
+        );
     }
 }

@@ -61,9 +61,10 @@ impl FleetWorld {
                 .mass(p.mass as f32)
                 .friction(CHASSIS_FRICTION)
                 .restitution(0.0);
-                let collider = world
-                    .colliders
-                    .insert_with_parent(collider, body, &mut world.bodies);
+                let collider =
+                    world
+                        .colliders
+                        .insert_with_parent(collider, body, &mut world.bodies);
                 Robot {
                     body,
                     collider,
@@ -124,8 +125,13 @@ impl FleetWorld {
                 body.add_force_at_point(force, patch, true);
             }
             let moving = motion.forward.abs() > STALL_SPEED || motion.yaw_rate.abs() > STALL_SPEED;
-            let asked = r.command[0].abs() > 5.0 * STALL_SPEED || r.command[1].abs() > 5.0 * STALL_SPEED;
-            r.still_steps = if asked && !moving { r.still_steps + 1 } else { 0 };
+            let asked =
+                r.command[0].abs() > 5.0 * STALL_SPEED || r.command[1].abs() > 5.0 * STALL_SPEED;
+            r.still_steps = if asked && !moving {
+                r.still_steps + 1
+            } else {
+                0
+            };
         }
         self.world.step();
     }
@@ -189,11 +195,13 @@ fn add_walls(world: &mut PhysicsWorld, size: [f64; 2]) {
 
 fn obstacle_collider(o: &Obstacle) -> ColliderBuilder {
     match *o {
-        Obstacle::Box { center, size, angle } => {
-            ColliderBuilder::cuboid(size[0] as f32 / 2.0, size[1] as f32 / 2.0)
-                .translation(Vector::new(center[0] as f32, center[1] as f32))
-                .rotation(angle as f32)
-        }
+        Obstacle::Box {
+            center,
+            size,
+            angle,
+        } => ColliderBuilder::cuboid(size[0] as f32 / 2.0, size[1] as f32 / 2.0)
+            .translation(Vector::new(center[0] as f32, center[1] as f32))
+            .rotation(angle as f32),
         Obstacle::Circle { center, radius } => ColliderBuilder::ball(radius as f32)
             .translation(Vector::new(center[0] as f32, center[1] as f32)),
     }

@@ -13,19 +13,30 @@ use std::os::unix::process::CommandExt;
 pub fn bin_dir() -> PathBuf {
     let exe = std::env::current_exe().expect("test executable path");
     let dir = exe.parent().expect("deps dir");
-    let dir = if dir.ends_with("deps") { dir.parent().unwrap() } else { dir };
+    let dir = if dir.ends_with("deps") {
+        dir.parent().unwrap()
+    } else {
+        dir
+    };
     dir.to_path_buf()
 }
 
 pub fn bin(name: &str) -> PathBuf {
     let path = bin_dir().join(name);
-    assert!(path.is_file(), "{} is not built (run the tests through cargo)", path.display());
+    assert!(
+        path.is_file(),
+        "{} is not built (run the tests through cargo)",
+        path.display()
+    );
     path
 }
 
 /// The repository root (for the shipped configs).
 pub fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .to_path_buf()
 }
 
 pub fn config(name: &str) -> PathBuf {
@@ -61,7 +72,9 @@ pub fn fleet() -> Command {
 
 /// Runs a command to completion, killing it (and its process group) if it outlives `limit`.
 pub fn run_with_watchdog(mut cmd: Command, limit: Duration) -> Output {
-    cmd.stdout(Stdio::piped()).stderr(Stdio::piped()).process_group(0);
+    cmd.stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .process_group(0);
     let child = cmd.spawn().expect("spawn");
     wait_with_watchdog(child, limit)
 }
@@ -104,7 +117,12 @@ pub fn run_id(stdout: &str) -> String {
 pub fn leftover_files(domain: &str) -> Vec<String> {
     let prefix = format!("fleet_{domain}_");
     let mut found = Vec::new();
-    for dir in ["/dev/shm", "/tmp/iceoryx2", "/tmp/iceoryx2/services", "/tmp/iceoryx2/nodes"] {
+    for dir in [
+        "/dev/shm",
+        "/tmp/iceoryx2",
+        "/tmp/iceoryx2/services",
+        "/tmp/iceoryx2/nodes",
+    ] {
         if let Ok(entries) = fs::read_dir(dir) {
             for e in entries.flatten() {
                 let name = e.file_name().to_string_lossy().into_owned();
@@ -133,12 +151,24 @@ pub fn leftover_files(domain: &str) -> Vec<String> {
 pub fn processes_of(domain: &str) -> Vec<u32> {
     let mut pids = Vec::new();
     for e in fs::read_dir("/proc").into_iter().flatten().flatten() {
-        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else { continue };
-        let Ok(cmdline) = fs::read(format!("/proc/{pid}/cmdline")) else { continue };
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let Ok(cmdline) = fs::read(format!("/proc/{pid}/cmdline")) else {
+            continue;
+        };
         let args: Vec<&[u8]> = cmdline.split(|b| *b == 0).collect();
-        let names_domain = args.windows(2).any(|w| w[0] == b"--domain" && w[1] == domain.as_bytes());
+        let names_domain = args
+            .windows(2)
+            .any(|w| w[0] == b"--domain" && w[1] == domain.as_bytes());
         let zombie = fs::read_to_string(format!("/proc/{pid}/stat"))
-            .map(|s| s.rsplit(')').next().unwrap_or("").trim_start().starts_with('Z'))
+            .map(|s| {
+                s.rsplit(')')
+                    .next()
+                    .unwrap_or("")
+                    .trim_start()
+                    .starts_with('Z')
+            })
             .unwrap_or(true);
         if names_domain && !zombie {
             pids.push(pid);
@@ -163,7 +193,9 @@ pub fn read_json(path: &Path) -> serde_json::Value {
 /// Exit code, or 128 + signal.
 pub fn code(status: ExitStatus) -> i32 {
     use std::os::unix::process::ExitStatusExt;
-    status.code().unwrap_or_else(|| 128 + status.signal().unwrap_or(0))
+    status
+        .code()
+        .unwrap_or_else(|| 128 + status.signal().unwrap_or(0))
 }
 
 /// Waits until `path` exists or `limit` passes.
@@ -181,6 +213,7 @@ pub fn wait_for_file(path: &Path, limit: Duration) -> bool {
 /// Starts `fleet run SCENARIO --out OUT ARGS…` in its own process group and waits until the
 /// sim and a controller are running and the sim has written its first rows. Returns the
 /// `fleet` child and the run's domain.
+#[allow(clippy::zombie_processes)] // the caller waits for the child it gets back
 pub fn start_run(scenario: &Path, out: &Path, args: &[&str]) -> (Child, String) {
     let mut cmd = fleet();
     cmd.arg("run")
@@ -209,8 +242,12 @@ pub fn start_run(scenario: &Path, out: &Path, args: &[&str]) -> (Child, String) 
 pub fn record_of(out: &Path) -> Option<serde_json::Value> {
     let dir = std::env::var("FLEET_REGISTRY").unwrap_or_else(|_| "/tmp/fleet-registry".into());
     for e in fs::read_dir(dir).ok()?.flatten() {
-        let Ok(text) = fs::read_to_string(e.path()) else { continue };
-        let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else { continue };
+        let Ok(text) = fs::read_to_string(e.path()) else {
+            continue;
+        };
+        let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else {
+            continue;
+        };
         if v["out_dir"].as_str() == Some(&out.display().to_string()) {
             return Some(v);
         }
@@ -228,7 +265,9 @@ pub fn child_pid(domain: &str, name: &str) -> u32 {
     let short = &name[..name.len().min(15)];
     processes_of(domain)
         .into_iter()
-        .find(|pid| fs::read_to_string(format!("/proc/{pid}/comm")).is_ok_and(|c| c.trim() == short))
+        .find(|pid| {
+            fs::read_to_string(format!("/proc/{pid}/comm")).is_ok_and(|c| c.trim() == short)
+        })
         .unwrap_or_else(|| panic!("no {name} in run {domain}"))
 }
 
@@ -244,7 +283,8 @@ pub fn wait_until(limit: Duration, what: &str, mut ready: impl FnMut() -> bool) 
 /// Waits until the sim of `domain` reports a tick ≥ `tick` on its status service (or panics
 /// after `limit`). The test's own iceoryx2 node is gone when this returns.
 pub fn wait_for_tick(domain: &str, tick: u64, limit: Duration) {
-    let node = fleet_protocol::node::create_node(domain, &format!("test-{}", std::process::id())).unwrap();
+    let node =
+        fleet_protocol::node::create_node(domain, &format!("test-{}", std::process::id())).unwrap();
     let status = fleet_protocol::services::status_service(&node).unwrap();
     let sub = status.subscriber_builder().create().unwrap();
     wait_until(limit, &format!("tick {tick} of run {domain}"), || {

@@ -14,19 +14,37 @@ fn refused(args: &[&str], needle: &str) {
     let output = run_with_watchdog(cmd, Duration::from_secs(30));
     let stderr = text(&output.stderr);
     assert_eq!(code(output.status), 2, "{args:?}: {stderr}");
-    assert!(stderr.contains(needle), "{args:?}: message should name '{needle}': {stderr}");
-    assert!(!text(&output.stdout).contains("fleet: run "), "a run was started");
+    assert!(
+        stderr.contains(needle),
+        "{args:?}: message should name '{needle}': {stderr}"
+    );
+    assert!(
+        !text(&output.stdout).contains("fleet: run "),
+        "a run was started"
+    );
     assert!(!out.exists(), "an output folder was created");
 }
 
 #[test]
 fn scenario_errors_name_the_key_or_the_line() {
     let c = |name: &str| config(name).display().to_string();
-    refused(&[&c("tests/bad-overlapping-starts.toml")], "robots[1].start");
-    refused(&[&c("tests/bad-goal-in-obstacle.toml")], "world.obstacles[0]");
+    refused(
+        &[&c("tests/bad-overlapping-starts.toml")],
+        "robots[1].start",
+    );
+    refused(
+        &[&c("tests/bad-goal-in-obstacle.toml")],
+        "world.obstacles[0]",
+    );
     refused(&[&c("tests/bad-syntax.toml")], "line 4");
-    refused(&[&c("tests/bad-reference-leaves-arena.toml")], "robot 2: cannot build its reference: the trajectory leaves the arena");
-    refused(&["/nonexistent/scenario.toml"], "/nonexistent/scenario.toml");
+    refused(
+        &[&c("tests/bad-reference-leaves-arena.toml")],
+        "robot 2: cannot build its reference: the trajectory leaves the arena",
+    );
+    refused(
+        &["/nonexistent/scenario.toml"],
+        "/nonexistent/scenario.toml",
+    );
     refused(&[&c("tests/park-small.toml"), "--robots", "2"], "--robots");
 }
 
@@ -34,11 +52,23 @@ fn scenario_errors_name_the_key_or_the_line() {
 fn unknown_keys_and_non_finite_numbers_are_refused() {
     let dir = scratch("bad-keys");
     let base = std::fs::read_to_string(config("tests/park-small.toml")).unwrap();
-    let typo = write_scenario(&dir, "typo.toml", &base.replace("[world]", "[world]\nfricton = 0.5"));
+    let typo = write_scenario(
+        &dir,
+        "typo.toml",
+        &base.replace("[world]", "[world]\nfricton = 0.5"),
+    );
     refused(&[&typo.display().to_string()], "fricton");
-    let nan = write_scenario(&dir, "nan.toml", &base.replace("duration = 30.0", "duration = nan"));
+    let nan = write_scenario(
+        &dir,
+        "nan.toml",
+        &base.replace("duration = 30.0", "duration = nan"),
+    );
     refused(&[&nan.display().to_string()], "scenario.duration");
-    let rates = write_scenario(&dir, "rates.toml", &base.replace("[world]", "[timing]\ncontrol-hz = 70\n[world]"));
+    let rates = write_scenario(
+        &dir,
+        "rates.toml",
+        &base.replace("[world]", "[timing]\ncontrol-hz = 70\n[world]"),
+    );
     refused(&[&rates.display().to_string()], "timing.control-hz");
 }
 
@@ -60,7 +90,8 @@ fn check_prints_the_resolved_scenario_or_the_error() {
     assert!(stdout.contains("physics 200 Hz, control 50 Hz"), "{stdout}");
 
     let mut cmd = fleet();
-    cmd.args(["check"]).arg(config("tests/bad-goal-in-obstacle.toml"));
+    cmd.args(["check"])
+        .arg(config("tests/bad-goal-in-obstacle.toml"));
     let output = run_with_watchdog(cmd, Duration::from_secs(30));
     assert_eq!(code(output.status), 2);
     assert!(text(&output.stderr).contains("robots[0].park"));

@@ -4,7 +4,12 @@ use std::time::Duration;
 
 use fleet_tests::*;
 
-fn run_once(dir: &std::path::Path, name: &str, scenario: &std::path::Path, robots: Option<usize>) -> Vec<u8> {
+fn run_once(
+    dir: &std::path::Path,
+    name: &str,
+    scenario: &std::path::Path,
+    robots: Option<usize>,
+) -> Vec<u8> {
     let out = dir.join(name);
     let mut cmd = fleet();
     cmd.arg("run").arg(scenario).arg("--out").arg(&out);
@@ -22,13 +27,18 @@ fn two_lockstep_runs_give_identical_trajectories() {
     let a = run_once(&dir, "a", &config("tests/park-small.toml"), None);
     let b = run_once(&dir, "b", &config("tests/park-small.toml"), None);
     assert!(!a.is_empty());
-    assert!(a == b, "trajectories.csv differs between two runs of one scenario");
+    assert!(
+        a == b,
+        "trajectories.csv differs between two runs of one scenario"
+    );
 }
 
 #[test]
 fn a_generated_fleet_is_identical_too_and_the_seed_matters() {
     let dir = scratch("determinism-fleet");
-    let text = std::fs::read_to_string(config("demo.toml")).unwrap().replace("duration = 40.0", "duration = 4.0");
+    let text = std::fs::read_to_string(config("demo.toml"))
+        .unwrap()
+        .replace("duration = 40.0", "duration = 4.0");
     let s7 = write_scenario(&dir, "s7.toml", &text);
     let s8 = write_scenario(&dir, "s8.toml", &text.replace("seed = 7", "seed = 8"));
     let a = run_once(&dir, "a", &s7, Some(12));

@@ -29,7 +29,10 @@ fn sigint_to_fleet_exits_130() {
     let output = wait_with_watchdog(child, Duration::from_secs(60));
     assert_eq!(code(output.status), 130, "{}", text(&output.stderr));
     assert_nothing_left(&domain);
-    assert_eq!(read_json(&out.join("summary.json"))["ended_by"], "interrupted");
+    assert_eq!(
+        read_json(&out.join("summary.json"))["ended_by"],
+        "interrupted"
+    );
 }
 
 #[test]
@@ -42,7 +45,10 @@ fn a_killed_sim_fails_the_run_naming_it_and_leaves_nothing() {
     let output = wait_with_watchdog(child, Duration::from_secs(60));
     let stderr = text(&output.stderr);
     assert_eq!(code(output.status), 1, "{stderr}");
-    assert!(stderr.contains("fleet-sim was killed by signal 9"), "{stderr}");
+    assert!(
+        stderr.contains("fleet-sim was killed by signal 9"),
+        "{stderr}"
+    );
     assert_nothing_left(&domain);
 }
 
@@ -56,10 +62,16 @@ fn a_killed_controller_fails_the_run_naming_it_and_leaves_nothing() {
     let output = wait_with_watchdog(child, Duration::from_secs(60));
     let stderr = text(&output.stderr);
     assert_eq!(code(output.status), 1, "{stderr}");
-    assert!(stderr.contains("fleet-controller was killed by signal 9"), "{stderr}");
+    assert!(
+        stderr.contains("fleet-controller was killed by signal 9"),
+        "{stderr}"
+    );
     assert_nothing_left(&domain);
     // The sim was stopped in order and wrote what it had.
-    assert_eq!(read_json(&out.join("summary.json"))["ended_by"], "interrupted");
+    assert_eq!(
+        read_json(&out.join("summary.json"))["ended_by"],
+        "interrupted"
+    );
 }
 
 #[test]
@@ -72,12 +84,18 @@ fn a_fleet_killed_with_sigkill_is_cleaned_up_by_the_next_run() {
     // The children notice their manager is gone and exit.
     let deadline = std::time::Instant::now() + Duration::from_secs(5);
     while !processes_of(&domain).is_empty() {
-        assert!(std::time::Instant::now() < deadline, "children outlived their manager");
+        assert!(
+            std::time::Instant::now() < deadline,
+            "children outlived their manager"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
     // The next run cleans what the dead one left.
     let mut cmd = fleet();
-    cmd.arg("run").arg(config("tests/park-small.toml")).arg("--out").arg(dir.join("next"));
+    cmd.arg("run")
+        .arg(config("tests/park-small.toml"))
+        .arg("--out")
+        .arg(dir.join("next"));
     let output = run_with_watchdog(cmd, Duration::from_secs(120));
     assert_eq!(code(output.status), 0, "{}", text(&output.stderr));
     assert_nothing_left(&domain);

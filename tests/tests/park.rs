@@ -9,10 +9,18 @@ fn a_small_fleet_parks_and_leaves_nothing_behind() {
     let dir = scratch("park");
     let out = dir.join("run");
     let mut cmd = fleet();
-    cmd.arg("run").arg(config("tests/park-small.toml")).arg("--out").arg(&out);
+    cmd.arg("run")
+        .arg(config("tests/park-small.toml"))
+        .arg("--out")
+        .arg(&out);
     let output = run_with_watchdog(cmd, Duration::from_secs(120));
     let stdout = text(&output.stdout);
-    assert_eq!(code(output.status), 0, "stdout:\n{stdout}\nstderr:\n{}", text(&output.stderr));
+    assert_eq!(
+        code(output.status),
+        0,
+        "stdout:\n{stdout}\nstderr:\n{}",
+        text(&output.stderr)
+    );
     let domain = run_id(&stdout);
     assert_nothing_left(&domain);
 
@@ -22,7 +30,10 @@ fn a_small_fleet_parks_and_leaves_nothing_behind() {
     assert_eq!(summary["all_done"], true, "{summary:#}");
     assert_eq!(summary["ended_by"], "all-done");
     assert_eq!(summary["watchdog_stops"], 0);
-    assert!(summary["sim_time_s"].as_f64().unwrap() < 30.0, "stopped when done");
+    assert!(
+        summary["sim_time_s"].as_f64().unwrap() < 30.0,
+        "stopped when done"
+    );
     for r in summary["per_robot"].as_array().unwrap() {
         assert_eq!(r["task"], "park");
         // Parked means within the scenario's default tolerances (0.05 m, 0.1 rad), give or
@@ -37,9 +48,16 @@ fn a_small_fleet_parks_and_leaves_nothing_behind() {
 
     let csv = std::fs::read_to_string(out.join("trajectories.csv")).unwrap();
     let mut lines = csv.lines();
-    assert_eq!(lines.next(), Some("t,robot,x,y,theta,v,omega,cmd_v,cmd_omega,ref_x,ref_y"));
+    assert_eq!(
+        lines.next(),
+        Some("t,robot,x,y,theta,v,omega,cmd_v,cmd_omega,ref_x,ref_y")
+    );
     let ticks = summary["ticks"].as_u64().unwrap() as usize;
-    assert_eq!(lines.count(), ticks * 4, "one row per robot per control tick");
+    assert_eq!(
+        lines.count(),
+        ticks * 4,
+        "one row per robot per control tick"
+    );
     assert!(stdout.contains("tasks done 4/4"), "{stdout}");
 }
 
@@ -73,13 +91,23 @@ fn sim_and_controller_started_by_hand_park_and_leave_nothing() {
     let domain = format!("by-hand-{}", std::process::id());
     let scenario = config("tests/park-small.toml");
     let mut sim = std::process::Command::new(bin("fleet-sim"));
-    sim.arg("--scenario").arg(&scenario).args(["--domain", &domain]).arg("--out").arg(dir.join("out"));
+    sim.arg("--scenario")
+        .arg(&scenario)
+        .args(["--domain", &domain])
+        .arg("--out")
+        .arg(dir.join("out"));
     let sim = {
         use std::os::unix::process::CommandExt;
-        sim.stdout(std::process::Stdio::null()).stderr(std::process::Stdio::piped()).process_group(0).spawn().unwrap()
+        sim.stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .process_group(0)
+            .spawn()
+            .unwrap()
     };
     let mut ctl = std::process::Command::new(bin("fleet-controller"));
-    ctl.arg("--scenario").arg(&scenario).args(["--domain", &domain]);
+    ctl.arg("--scenario")
+        .arg(&scenario)
+        .args(["--domain", &domain]);
     let ctl_out = run_with_watchdog(ctl, Duration::from_secs(120));
     let sim_out = wait_with_watchdog(sim, Duration::from_secs(120));
     assert_eq!(code(sim_out.status), 0, "{}", text(&sim_out.stderr));

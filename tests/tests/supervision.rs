@@ -12,7 +12,10 @@ fn finish(child: std::process::Child, domain: &str) -> serde_json::Value {
     assert_eq!(code(output.status), 0, "{}", text(&output.stderr));
     assert_nothing_left(domain);
     let out = std::path::PathBuf::from(
-        text(&output.stdout).lines().find_map(|l| l.trim().strip_prefix("results: ").map(str::to_owned)).expect("results line"),
+        text(&output.stdout)
+            .lines()
+            .find_map(|l| l.trim().strip_prefix("results: ").map(str::to_owned))
+            .expect("results line"),
     );
     read_json(&out.join("summary.json"))
 }
@@ -26,13 +29,19 @@ fn a_killed_controller_is_restarted_and_the_robots_finish() {
     unsafe { libc::kill(controller as i32, libc::SIGKILL) };
     let s = finish(child, &domain);
     assert_eq!(s["controller_restarts"], 1, "{s:#}");
-    assert!(s["watchdog_stops"].as_u64().unwrap() >= 3, "the watchdog stopped every robot: {s:#}");
+    assert!(
+        s["watchdog_stops"].as_u64().unwrap() >= 3,
+        "the watchdog stopped every robot: {s:#}"
+    );
     assert_eq!(s["all_done"], true, "{s:#}");
     let swaps = s["swaps"].as_array().unwrap();
     assert_eq!(swaps.len(), 1, "the restart is a switch to epoch 2");
     assert_eq!(swaps[0]["to_epoch"], 2);
     let events = std::fs::read_to_string(out.join("events.jsonl")).unwrap();
-    assert!(events.contains("\"controller-failed\"") && events.contains("\"controller-restarted\""), "{events}");
+    assert!(
+        events.contains("\"controller-failed\"") && events.contains("\"controller-restarted\""),
+        "{events}"
+    );
     assert!(events.contains("killed by signal 9"), "{events}");
 }
 
@@ -50,12 +59,19 @@ fn with_fixture(fixture: &str, scenario: &str, test: &str) -> (serde_json::Value
     let output = run_with_watchdog(cmd, Duration::from_secs(120));
     assert_eq!(code(output.status), 0, "{}", text(&output.stderr));
     assert_nothing_left(&run_id(&text(&output.stdout)));
-    (read_json(&out.join("summary.json")), std::fs::read_to_string(out.join("events.jsonl")).unwrap())
+    (
+        read_json(&out.join("summary.json")),
+        std::fs::read_to_string(out.join("events.jsonl")).unwrap(),
+    )
 }
 
 #[test]
 fn a_controller_that_crashes_is_restarted_and_the_robots_finish() {
-    let (s, events) = with_fixture("crash-after:40", "tests/restart-realtime.toml", "restart-crash");
+    let (s, events) = with_fixture(
+        "crash-after:40",
+        "tests/restart-realtime.toml",
+        "restart-crash",
+    );
     assert_eq!(s["controller_restarts"], 1, "{s:#}");
     assert_eq!(s["all_done"], true);
     assert!(events.contains("signal 6"), "aborted: {events}");
@@ -63,7 +79,11 @@ fn a_controller_that_crashes_is_restarted_and_the_robots_finish() {
 
 #[test]
 fn a_hung_controller_is_detected_killed_and_replaced() {
-    let (s, events) = with_fixture("hang-after:40", "tests/restart-realtime.toml", "restart-hang");
+    let (s, events) = with_fixture(
+        "hang-after:40",
+        "tests/restart-realtime.toml",
+        "restart-hang",
+    );
     assert_eq!(s["controller_restarts"], 1, "{s:#}");
     assert!(s["watchdog_stops"].as_u64().unwrap() >= 3);
     assert_eq!(s["all_done"], true);
@@ -74,13 +94,24 @@ fn a_hung_controller_is_detected_killed_and_replaced() {
 fn bad_commands_are_never_applied_as_given_and_are_counted() {
     let (s, _) = with_fixture("bad-commands", "tests/bad-commands.toml", "bad-commands");
     let ticks = s["ticks"].as_u64().unwrap();
-    assert_eq!(s["commands_rejected"].as_u64(), Some(ticks), "robot 0's NaN every tick");
-    assert_eq!(s["commands_clamped"].as_u64(), Some(ticks), "robot 1's overspeed every tick");
+    assert_eq!(
+        s["commands_rejected"].as_u64(),
+        Some(ticks),
+        "robot 0's NaN every tick"
+    );
+    assert_eq!(
+        s["commands_clamped"].as_u64(),
+        Some(ticks),
+        "robot 1's overspeed every tick"
+    );
     let r0 = &s["per_robot"][0];
     let moved = (r0["final"][0].as_f64().unwrap() - r0["start"][0].as_f64().unwrap()).abs();
     assert!(moved < 0.01, "the NaN robot was stopped, not driven: {r0}");
     let r1 = &s["per_robot"][1];
-    assert!(r1["final"][0].as_f64().unwrap() > r1["start"][0].as_f64().unwrap() + 1.0, "clamped, still applied: {r1}");
+    assert!(
+        r1["final"][0].as_f64().unwrap() > r1["start"][0].as_f64().unwrap() + 1.0,
+        "clamped, still applied: {r1}"
+    );
 }
 
 #[test]
@@ -88,13 +119,22 @@ fn rogue_and_flooding_publishers_are_refused_and_change_nothing() {
     let dir = scratch("rogue");
     let scenario = config("tests/rogue.toml");
     let mut plain = fleet();
-    plain.arg("run").arg(&scenario).arg("--out").arg(dir.join("plain"));
+    plain
+        .arg("run")
+        .arg(&scenario)
+        .arg("--out")
+        .arg(dir.join("plain"));
     let output = run_with_watchdog(plain, Duration::from_secs(180));
     assert_eq!(code(output.status), 0, "{}", text(&output.stderr));
 
     let out = dir.join("rogue");
     let mut cmd = fleet();
-    cmd.arg("run").arg(&scenario).arg("--out").arg(&out).stdout(Stdio::piped()).stderr(Stdio::piped());
+    cmd.arg("run")
+        .arg(&scenario)
+        .arg("--out")
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
     let child = cmd.spawn().unwrap();
     // Start the rogue once the run is under way. (The first publisher to answer under the
     // active epoch owns it: a rogue that impersonates it before the controller's first answer
@@ -128,7 +168,10 @@ fn rogue_and_flooding_publishers_are_refused_and_change_nothing() {
     let b = std::fs::read(out.join("trajectories.csv")).unwrap();
     assert!(a == b, "a rogue publisher changed the run");
     // The rogue was a process of the run's domain too: once it is gone, nothing is left.
-    let cleaned = Command::new(bin("fleet")).args(["clean", "--domain", &domain]).output().unwrap();
+    let cleaned = Command::new(bin("fleet"))
+        .args(["clean", "--domain", &domain])
+        .output()
+        .unwrap();
     assert!(cleaned.status.success(), "{}", text(&cleaned.stderr));
     assert_nothing_left(&domain);
 }
@@ -143,7 +186,10 @@ fn two_fleets_side_by_side_never_see_each_other() {
     for s in [&sa, &sb] {
         assert_eq!(s["all_done"], true);
         let ignored = &s["samples_ignored"];
-        assert_eq!(ignored["epoch"], 0, "saw the other fleet's commands: {ignored}");
+        assert_eq!(
+            ignored["epoch"], 0,
+            "saw the other fleet's commands: {ignored}"
+        );
     }
     let ca = std::fs::read(dir.join("a/trajectories.csv")).unwrap();
     let cb = std::fs::read(dir.join("b/trajectories.csv")).unwrap();

@@ -22,16 +22,31 @@ fn an_identical_settings_swap_leaves_a_lockstep_run_byte_identical() {
     let swapped = run("tests/swap-identical.toml", &dir.join("swapped"));
     let swaps = swapped["swaps"].as_array().unwrap();
     assert_eq!(swaps.len(), 1, "{swapped:#}");
-    assert_eq!(swaps[0]["at_tick"], 500, "first tick with t >= 10 s at 50 Hz");
-    assert_eq!((swaps[0]["from_epoch"].as_u64(), swaps[0]["to_epoch"].as_u64()), (Some(1), Some(2)));
+    assert_eq!(
+        swaps[0]["at_tick"], 500,
+        "first tick with t >= 10 s at 50 Hz"
+    );
+    assert_eq!(
+        (
+            swaps[0]["from_epoch"].as_u64(),
+            swaps[0]["to_epoch"].as_u64()
+        ),
+        (Some(1), Some(2))
+    );
     assert_eq!(swaps[0]["missed_ticks"], 0);
     assert_eq!(plain["swaps"].as_array().unwrap().len(), 0);
     let a = std::fs::read(dir.join("plain/trajectories.csv")).unwrap();
     let b = std::fs::read(dir.join("swapped/trajectories.csv")).unwrap();
-    assert!(a == b, "the swap changed the trajectories: the tracker state was not handed over exactly");
+    assert!(
+        a == b,
+        "the swap changed the trajectories: the tracker state was not handed over exactly"
+    );
     // The timeline says what happened.
     let events = std::fs::read_to_string(dir.join("swapped/events.jsonl")).unwrap();
-    assert!(events.contains("\"swap-requested\"") && events.contains("\"swap-done\""), "{events}");
+    assert!(
+        events.contains("\"swap-requested\"") && events.contains("\"swap-done\""),
+        "{events}"
+    );
 }
 
 #[test]
@@ -39,7 +54,10 @@ fn scripted_gain_swaps_take_effect_on_time_with_no_missed_tick() {
     let dir = scratch("swap-gains");
     let s = run("tests/swap-gains.toml", &dir.join("run"));
     let swaps = s["swaps"].as_array().unwrap();
-    let ticks: Vec<_> = swaps.iter().map(|w| w["at_tick"].as_u64().unwrap()).collect();
+    let ticks: Vec<_> = swaps
+        .iter()
+        .map(|w| w["at_tick"].as_u64().unwrap())
+        .collect();
     assert_eq!(ticks, [150, 300]);
     assert!(swaps.iter().all(|w| w["missed_ticks"] == 0), "{swaps:?}");
     assert_eq!(swaps[1]["to_epoch"], 3);
@@ -59,23 +77,54 @@ fn fleet_swap_hands_a_running_realtime_fleet_to_a_new_controller() {
     let out = dir.join("run");
     let (child, domain) = start_run(&config("tests/long-realtime.toml"), &out, &[]);
     // fleet list shows it.
-    let listed = run_with_watchdog({ let mut c = Command::new(bin("fleet")); c.arg("list"); c }, Duration::from_secs(30));
-    assert!(text(&listed.stdout).contains(&domain), "{}", text(&listed.stdout));
+    let listed = run_with_watchdog(
+        {
+            let mut c = Command::new(bin("fleet"));
+            c.arg("list");
+            c
+        },
+        Duration::from_secs(30),
+    );
+    assert!(
+        text(&listed.stdout).contains(&domain),
+        "{}",
+        text(&listed.stdout)
+    );
 
     let ok = swap(&domain, &["--set", "controller.parking.k1=0.8"]);
-    assert_eq!(code(ok.status), 0, "{}{}", text(&ok.stdout), text(&ok.stderr));
-    assert!(text(&ok.stdout).contains("epoch 2 is in charge"), "{}", text(&ok.stdout));
-    wait_until(Duration::from_secs(10), "the registry to show epoch 2", || {
-        record_of(&out).is_some_and(|r| r["active_epoch"] == 2)
-    });
+    assert_eq!(
+        code(ok.status),
+        0,
+        "{}{}",
+        text(&ok.stdout),
+        text(&ok.stderr)
+    );
+    assert!(
+        text(&ok.stdout).contains("epoch 2 is in charge"),
+        "{}",
+        text(&ok.stdout)
+    );
+    wait_until(
+        Duration::from_secs(10),
+        "the registry to show epoch 2",
+        || record_of(&out).is_some_and(|r| r["active_epoch"] == 2),
+    );
 
     // Bad settings never start a controller: refused, epoch 2 stays.
     let bad = swap(&domain, &["--set", "controller.parking.k1=-1"]);
     assert_eq!(code(bad.status), 1);
-    assert!(text(&bad.stderr).contains("controller.parking.k1"), "{}", text(&bad.stderr));
+    assert!(
+        text(&bad.stderr).contains("controller.parking.k1"),
+        "{}",
+        text(&bad.stderr)
+    );
     let not_controller = swap(&domain, &["--set", "world.friction=0.1"]);
     assert_eq!(code(not_controller.status), 1);
-    assert!(text(&not_controller.stderr).contains("only controller.*"), "{}", text(&not_controller.stderr));
+    assert!(
+        text(&not_controller.stderr).contains("only controller.*"),
+        "{}",
+        text(&not_controller.stderr)
+    );
     let no_run = swap("no-such-run", &[]);
     assert_eq!(code(no_run.status), 2);
 
@@ -96,11 +145,18 @@ fn a_swap_to_a_controller_that_fails_to_come_up_keeps_the_old_one() {
     let out = dir.join("run");
     let fixture = bin("fixture-controller");
     std::env::set_var("FLEET_FIXTURE", "crash-on-swap");
-    let (child, domain) = start_run(&config("tests/long-realtime.toml"), &out, &["--controller-bin", fixture.to_str().unwrap()]);
+    let (child, domain) = start_run(
+        &config("tests/long-realtime.toml"),
+        &out,
+        &["--controller-bin", fixture.to_str().unwrap()],
+    );
     let failed = swap(&domain, &[]);
     assert_eq!(code(failed.status), 1, "{}", text(&failed.stdout));
     let stderr = text(&failed.stderr);
-    assert!(stderr.contains("epoch 1 stays in charge") && stderr.contains("failing on purpose"), "{stderr}");
+    assert!(
+        stderr.contains("epoch 1 stays in charge") && stderr.contains("failing on purpose"),
+        "{stderr}"
+    );
     assert_eq!(record_of(&out).unwrap()["active_epoch"], 1);
     unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
     let output = wait_with_watchdog(child, Duration::from_secs(60));
@@ -108,5 +164,8 @@ fn a_swap_to_a_controller_that_fails_to_come_up_keeps_the_old_one() {
     assert_nothing_left(&domain);
     let s = read_json(&out.join("summary.json"));
     assert_eq!(s["swaps"].as_array().unwrap().len(), 0);
-    assert_eq!(s["watchdog_stops"], 0, "the old controller kept the fleet going");
+    assert_eq!(
+        s["watchdog_stops"], 0,
+        "the old controller kept the fleet going"
+    );
 }

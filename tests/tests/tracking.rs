@@ -26,7 +26,11 @@ fn assert_tracked(summary: &serde_json::Value, rms_bound: f64, max_bound: f64) {
         }
         let rms = r["tracking_rms_m"].as_f64().unwrap();
         let max = r["tracking_max_m"].as_f64().unwrap();
-        assert!(rms > 0.0 && rms < rms_bound, "robot {}: RMS {rms} m", r["id"]);
+        assert!(
+            rms > 0.0 && rms < rms_bound,
+            "robot {}: RMS {rms} m",
+            r["id"]
+        );
         assert!(max < max_bound, "robot {}: max {max} m", r["id"]);
         assert!(r["position_error_m"].as_f64().unwrap() < 0.1, "{r}");
         assert!(r["max_cmd_v"].as_f64().unwrap() <= 0.5 + 1e-9);
@@ -49,7 +53,12 @@ fn the_course_trajectory_is_tracked_and_parked() {
 fn paths_around_obstacles_are_tracked_by_both_trackers() {
     let s = run("obstacles.toml");
     assert_tracked(&s, 0.03, 0.08);
-    let tasks: Vec<_> = s["per_robot"].as_array().unwrap().iter().map(|r| r["task"].clone()).collect();
+    let tasks: Vec<_> = s["per_robot"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["task"].clone())
+        .collect();
     assert_eq!(tasks, ["path", "path", "trajectory"]);
 }
 
@@ -57,7 +66,12 @@ fn paths_around_obstacles_are_tracked_by_both_trackers() {
 fn a_mixed_fleet_tracks_and_parks() {
     let s = run("mixed.toml");
     assert_tracked(&s, 0.03, 0.1);
-    let parks = s["per_robot"].as_array().unwrap().iter().filter(|r| r["task"] == "park").count();
+    let parks = s["per_robot"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|r| r["task"] == "park")
+        .count();
     assert_eq!(parks, 12);
     // Parking robots have no tracking fields.
     assert!(s["per_robot"][4].get("tracking_rms_m").is_none());

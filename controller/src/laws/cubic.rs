@@ -34,7 +34,10 @@ pub struct BoundaryState {
 
 impl BoundaryState {
     pub const fn new(x: f64, y: f64, theta: f64, speed: f64) -> Self {
-        Self { pose: Pose::new(x, y, theta), speed }
+        Self {
+            pose: Pose::new(x, y, theta),
+            speed,
+        }
     }
 }
 
@@ -64,7 +67,9 @@ impl fmt::Display for CubicError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::ZeroSpeed(e) => write!(f, "{e:?} speed is zero: the heading is undefined"),
-            Self::NegativeSpeed(e) => write!(f, "{e:?} speed is negative: references drive forward"),
+            Self::NegativeSpeed(e) => {
+                write!(f, "{e:?} speed is negative: references drive forward")
+            }
             Self::BadDuration => write!(f, "the duration must be positive and finite"),
             Self::NonFinite(e) => write!(f, "{e:?} boundary condition is not finite"),
             Self::Singular => write!(f, "the boundary-value system is singular"),
@@ -84,7 +89,11 @@ pub struct CubicTrajectory {
 
 impl CubicTrajectory {
     /// Solves the boundary-value problem from `start` to `end` in `duration` seconds.
-    pub fn solve(start: BoundaryState, end: BoundaryState, duration: f64) -> Result<Self, CubicError> {
+    pub fn solve(
+        start: BoundaryState,
+        end: BoundaryState,
+        duration: f64,
+    ) -> Result<Self, CubicError> {
         check(&start, End::Start)?;
         check(&end, End::Final)?;
         if !(duration > 0.0 && duration.is_finite()) {
@@ -112,7 +121,11 @@ impl CubicTrajectory {
             return Err(CubicError::Singular);
         }
         let col = |j: usize| [sol[(0, j)], sol[(1, j)], sol[(2, j)], sol[(3, j)]];
-        Ok(Self { cx: col(0), cy: col(1), duration })
+        Ok(Self {
+            cx: col(0),
+            cy: col(1),
+            duration,
+        })
     }
 
     /// The flat outputs and their derivatives at time t, evaluated analytically (t is not
@@ -120,7 +133,14 @@ impl CubicTrajectory {
     pub fn flat_at(&self, t: f64) -> FlatSample {
         let (x, vx, ax) = eval(&self.cx, t);
         let (y, vy, ay) = eval(&self.cy, t);
-        FlatSample { x, y, vx, vy, ax, ay }
+        FlatSample {
+            x,
+            y,
+            vx,
+            vy,
+            ax,
+            ay,
+        }
     }
 
     /// Samples the cubic on [0, t_f] with a step of at most `max_dt` (shortened so the grid

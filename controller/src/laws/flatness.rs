@@ -65,7 +65,10 @@ impl FlatnessTracker {
     /// A tracker continuing from a frozen state.
     pub fn from_state(gains: FlatnessGains, state: FlatnessState) -> Self {
         let v = if state.v.is_finite() { state.v } else { 0.0 };
-        Self { gains, state: FlatnessState { v } }
+        Self {
+            gains,
+            state: FlatnessState { v },
+        }
     }
 
     /// The state to freeze (for a live swap).
@@ -75,7 +78,13 @@ impl FlatnessTracker {
 
     /// One control step: the command for the robot at `pose` tracking `reference` (the reference
     /// at the current time), integrating V over `dt`, saturated to `limits`.
-    pub fn update(&mut self, pose: Pose, reference: &RefPoint, dt: f64, limits: &Limits) -> Command {
+    pub fn update(
+        &mut self,
+        pose: Pose,
+        reference: &RefPoint,
+        dt: f64,
+        limits: &Limits,
+    ) -> Command {
         let g = &self.gains;
         let v = self.state.v;
         let (s, c) = pose.theta.sin_cos();

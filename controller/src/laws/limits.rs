@@ -51,7 +51,10 @@ mod tests {
     fn each_component_is_clipped_to_its_own_limit() {
         assert_eq!(L.saturate(Command::new(2.0, 0.5)), Command::new(0.5, 0.5));
         assert_eq!(L.saturate(Command::new(-0.2, 4.0)), Command::new(-0.2, 1.0));
-        assert_eq!(L.saturate(Command::new(-1.0, -3.0)), Command::new(-0.5, -1.0));
+        assert_eq!(
+            L.saturate(Command::new(-1.0, -3.0)),
+            Command::new(-0.5, -1.0)
+        );
     }
 
     #[test]

@@ -77,7 +77,12 @@ pub fn polar_law(p: &Polar, g: &ParkingGains) -> Command {
 /// the position tolerance the polar angles lose their meaning (atan2(0, 0)), so the robot turns
 /// in place on its heading error instead (V = 0, ω = −k2·θ'), which is also what parks a
 /// robot that starts on its goal position facing the wrong way.
-pub fn parking_command(pose: Pose, goal: Pose, g: &ParkingGains, limits: &Limits) -> (Command, ParkingMode) {
+pub fn parking_command(
+    pose: Pose,
+    goal: Pose,
+    g: &ParkingGains,
+    limits: &Limits,
+) -> (Command, ParkingMode) {
     let p = polar(pose, goal);
     if p.rho < g.position_tolerance {
         if p.heading_error.abs() < g.heading_tolerance {

@@ -112,8 +112,15 @@ impl PurePursuit {
 
     /// A controller continuing from a frozen state.
     pub fn from_state(params: PursuitParams, state: PursuitState) -> Self {
-        let progress = if state.progress.is_finite() { state.progress.max(0.0) } else { 0.0 };
-        Self { params, state: PursuitState { progress } }
+        let progress = if state.progress.is_finite() {
+            state.progress.max(0.0)
+        } else {
+            0.0
+        };
+        Self {
+            params,
+            state: PursuitState { progress },
+        }
     }
 
     /// The state to freeze (for a live swap).
@@ -138,7 +145,8 @@ impl PurePursuit {
         let remaining = (path.length() - closest.arc_length).max(0.0);
         // Only on the final stretch: a path may pass near its own end earlier (a loop).
         let at_end = remaining <= p.lookahead && (robot - last).norm() < p.goal_tolerance;
-        let passed_end = remaining < p.goal_tolerance && frame.inverse_transform_point(&last).x <= 0.0;
+        let passed_end =
+            remaining < p.goal_tolerance && frame.inverse_transform_point(&last).x <= 0.0;
         if at_end || passed_end {
             return stopped(closest, target, PursuitStatus::Arrived);
         }
@@ -146,12 +154,24 @@ impl PurePursuit {
         let curvature = if d2 > 0.0 { 2.0 * local.y / d2 } else { 0.0 };
         let v = regulated_speed(p, curvature, remaining, limits);
         let command = limits.saturate(Command::new(v, v * curvature));
-        PursuitOutput { command, status: PursuitStatus::Tracking, closest, lookahead_point: target, curvature }
+        PursuitOutput {
+            command,
+            status: PursuitStatus::Tracking,
+            closest,
+            lookahead_point: target,
+            curvature,
+        }
     }
 }
 
 fn stopped(closest: Nearest, target: Point2<f64>, status: PursuitStatus) -> PursuitOutput {
-    PursuitOutput { command: Command::ZERO, status, closest, lookahead_point: target, curvature: 0.0 }
+    PursuitOutput {
+        command: Command::ZERO,
+        status,
+        closest,
+        lookahead_point: target,
+        curvature: 0.0,
+    }
 }
 
 /// Step 4 of the module documentation.
@@ -172,7 +192,12 @@ fn regulated_speed(p: &PursuitParams, curvature: f64, remaining: f64, limits: &L
 }
 
 /// Step 2 of the module documentation.
-fn lookahead_point(path: &Path, closest: &Nearest, robot: Point2<f64>, lookahead: f64) -> Point2<f64> {
+fn lookahead_point(
+    path: &Path,
+    closest: &Nearest,
+    robot: Point2<f64>,
+    lookahead: f64,
+) -> Point2<f64> {
     if closest.distance >= lookahead {
         return closest.point;
     }
@@ -183,7 +208,11 @@ fn lookahead_point(path: &Path, closest: &Nearest, robot: Point2<f64>, lookahead
         // outside the circle.
         let (f, d) = (a - robot, b - a);
         if (b - robot).norm() >= lookahead {
-            let (qa, qb, qc) = (d.norm_squared(), 2.0 * f.dot(&d), f.norm_squared() - lookahead * lookahead);
+            let (qa, qb, qc) = (
+                d.norm_squared(),
+                2.0 * f.dot(&d),
+                f.norm_squared() - lookahead * lookahead,
+            );
             let t = (-qb + (qb * qb - 4.0 * qa * qc).max(0.0).sqrt()) / (2.0 * qa);
             return a + d * t.clamp(0.0, 1.0);
         }

@@ -63,10 +63,20 @@ impl fmt::Display for SplineError {
 
 impl std::error::Error for SplineError {}
 
-const GAUSS_NODES: [f64; 5] =
-    [-0.906_179_845_938_664, -0.538_469_310_105_683, 0.0, 0.538_469_310_105_683, 0.906_179_845_938_664];
-const GAUSS_WEIGHTS: [f64; 5] =
-    [0.236_926_885_056_189, 0.478_628_670_499_366, 0.568_888_888_888_889, 0.478_628_670_499_366, 0.236_926_885_056_189];
+const GAUSS_NODES: [f64; 5] = [
+    -0.906_179_845_938_664,
+    -0.538_469_310_105_683,
+    0.0,
+    0.538_469_310_105_683,
+    0.906_179_845_938_664,
+];
+const GAUSS_WEIGHTS: [f64; 5] = [
+    0.236_926_885_056_189,
+    0.478_628_670_499_366,
+    0.568_888_888_888_889,
+    0.478_628_670_499_366,
+    0.236_926_885_056_189,
+];
 /// Gauss–Legendre pieces per spline segment for the arc-length table.
 const PIECES: usize = 8;
 
@@ -83,11 +93,17 @@ pub struct Spline {
 
 impl Spline {
     /// The spline from `start` through `waypoints` in order.
-    pub fn through(start: Point2<f64>, waypoints: &[Point2<f64>], tangent: StartTangent) -> Result<Self, SplineError> {
+    pub fn through(
+        start: Point2<f64>,
+        waypoints: &[Point2<f64>],
+        tangent: StartTangent,
+    ) -> Result<Self, SplineError> {
         if waypoints.is_empty() {
             return Err(SplineError::NoWaypoints);
         }
-        let knots: Vec<Point2<f64>> = std::iter::once(start).chain(waypoints.iter().copied()).collect();
+        let knots: Vec<Point2<f64>> = std::iter::once(start)
+            .chain(waypoints.iter().copied())
+            .collect();
         let heading_finite = !matches!(tangent, StartTangent::Heading(h) if !h.is_finite());
         if !heading_finite || knots.iter().any(|p| !(p.x.is_finite() && p.y.is_finite())) {
             return Err(SplineError::NonFinite);
@@ -101,7 +117,12 @@ impl Spline {
             u.push(u[i] + chord);
         }
         let m = moments(&knots, &u, tangent);
-        let mut spline = Spline { knots, u, m, arc: Vec::new() };
+        let mut spline = Spline {
+            knots,
+            u,
+            m,
+            arc: Vec::new(),
+        };
         spline.arc = spline.arc_table();
         Ok(spline)
     }
@@ -119,7 +140,11 @@ impl Spline {
     /// (P(u), P'(u), P''(u)), u clamped to [0, u_max].
     pub fn eval(&self, u: f64) -> (Point2<f64>, Vector2<f64>, Vector2<f64>) {
         let u = u.clamp(0.0, self.parameter_length());
-        let i = self.u.partition_point(|&k| k <= u).saturating_sub(1).min(self.u.len() - 2);
+        let i = self
+            .u
+            .partition_point(|&k| k <= u)
+            .saturating_sub(1)
+            .min(self.u.len() - 2);
         let h = self.u[i + 1] - self.u[i];
         let (a, b) = ((self.u[i + 1] - u) / h, (u - self.u[i]) / h); // a + b = 1
         let (p0, p1) = (self.knots[i].coords, self.knots[i + 1].coords);
@@ -145,7 +170,14 @@ impl Spline {
             let udd = -speed * speed * d.dot(&dd) / norm.powi(4);
             let v = d * ud;
             let a = dd * (ud * ud) + d * udd;
-            FlatSample { x: p.x, y: p.y, vx: v.x, vy: v.y, ax: a.x, ay: a.y }
+            FlatSample {
+                x: p.x,
+                y: p.y,
+                vx: v.x,
+                vy: v.y,
+                ax: a.x,
+                ay: a.y,
+            }
         })
         .map_err(SplineError::Reference)
     }
@@ -153,7 +185,12 @@ impl Spline {
     /// ∫_a^b |P'(u)| du, 5-point Gauss–Legendre (a and b within one segment).
     fn integrate(&self, a: f64, b: f64) -> f64 {
         let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
-        GAUSS_NODES.iter().zip(GAUSS_WEIGHTS).map(|(x, w)| w * self.eval(mid + half * x).1.norm()).sum::<f64>() * half
+        GAUSS_NODES
+            .iter()
+            .zip(GAUSS_WEIGHTS)
+            .map(|(x, w)| w * self.eval(mid + half * x).1.norm())
+            .sum::<f64>()
+            * half
     }
 
     fn arc_table(&self) -> Vec<f64> {
@@ -184,9 +221,17 @@ impl Spline {
         if s >= self.arc_length() {
             return self.parameter_length();
         }
-        let k = self.arc.partition_point(|&a| a <= s).saturating_sub(1).min(self.arc.len() - 2);
+        let k = self
+            .arc
+            .partition_point(|&a| a <= s)
+            .saturating_sub(1)
+            .min(self.arc.len() - 2);
         let mut lo = self.piece_start(k);
-        let mut hi = if k + 1 == self.arc.len() - 1 { self.parameter_length() } else { self.piece_start(k + 1) };
+        let mut hi = if k + 1 == self.arc.len() - 1 {
+            self.parameter_length()
+        } else {
+            self.piece_start(k + 1)
+        };
         let (a, s0) = (lo, self.arc[k]);
         let mut u = lo + (hi - lo) * (s - s0) / (self.arc[k + 1] - s0).max(f64::MIN_POSITIVE);
         for _ in 0..50 {
@@ -200,7 +245,11 @@ impl Spline {
                 lo = u;
             }
             let next = u - f / self.eval(u).1.norm().max(1e-12);
-            u = if next > lo && next < hi { next } else { 0.5 * (lo + hi) };
+            u = if next > lo && next < hi {
+                next
+            } else {
+                0.5 * (lo + hi)
+            };
         }
         u
     }
@@ -212,7 +261,12 @@ fn moments(p: &[Point2<f64>], u: &[f64], tangent: StartTangent) -> Vec<Vector2<f
     let h: Vec<f64> = u.windows(2).map(|w| w[1] - w[0]).collect();
     let slope: Vec<Vector2<f64>> = (0..n - 1).map(|i| (p[i + 1] - p[i]) / h[i]).collect();
     // Row i: sub[i] M_{i−1} + diag[i] M_i + sup[i] M_{i+1} = rhs[i].
-    let (mut sub, mut diag, mut sup, mut rhs) = (vec![0.0; n], vec![1.0; n], vec![0.0; n], vec![Vector2::zeros(); n]);
+    let (mut sub, mut diag, mut sup, mut rhs) = (
+        vec![0.0; n],
+        vec![1.0; n],
+        vec![0.0; n],
+        vec![Vector2::zeros(); n],
+    );
     for i in 1..n - 1 {
         sub[i] = h[i - 1];
         diag[i] = 2.0 * (h[i - 1] + h[i]);

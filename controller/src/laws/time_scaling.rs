@@ -54,7 +54,11 @@ pub struct TimeScaling {
 impl TimeScaling {
     /// `margin`, no acceleration limit, the default floor.
     pub const fn new(margin: f64) -> Self {
-        Self { margin, a_max: None, v_floor: DEFAULT_V_FLOOR }
+        Self {
+            margin,
+            a_max: None,
+            v_floor: DEFAULT_V_FLOOR,
+        }
     }
 }
 
@@ -98,12 +102,21 @@ pub fn feasible_speeds(
         .samples()
         .iter()
         .map(|p| {
-            let turn = if p.omega != 0.0 { m * limits.omega_max * p.v / p.omega.abs() } else { f64::INFINITY };
+            let turn = if p.omega != 0.0 {
+                m * limits.omega_max * p.v / p.omega.abs()
+            } else {
+                f64::INFINITY
+            };
             p.v.min(m * limits.v_max).min(turn)
         })
         .collect();
     if let Some(a_max) = options.a_max {
-        let ds: Vec<f64> = reference.path().arc_lengths().windows(2).map(|w| w[1] - w[0]).collect();
+        let ds: Vec<f64> = reference
+            .path()
+            .arc_lengths()
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .collect();
         let two_a = 2.0 * m * a_max;
         for k in 0..ds.len() {
             speeds[k + 1] = speeds[k + 1].min((speeds[k] * speeds[k] + two_a * ds[k]).sqrt());
@@ -120,7 +133,11 @@ pub fn feasible_speeds(
 
 /// The reference retimed to the limits (see the module documentation); the output grid step is
 /// at most the input's, shortened so the last sample is exactly at the new duration.
-pub fn scale(reference: &Reference, limits: &Limits, options: &TimeScaling) -> Result<Reference, ScalingError> {
+pub fn scale(
+    reference: &Reference,
+    limits: &Limits,
+    options: &TimeScaling,
+) -> Result<Reference, ScalingError> {
     let speeds = feasible_speeds(reference, limits, options)?;
     let samples = reference.samples();
     if samples.len() < 2 {
@@ -136,7 +153,12 @@ pub fn scale(reference: &Reference, limits: &Limits, options: &TimeScaling) -> R
                 return ratio(k);
             }
             let neighbours = [k.checked_sub(1), Some(k + 1).filter(|&j| j < samples.len())];
-            neighbours.into_iter().flatten().filter(|&j| moving(j)).map(ratio).fold(1.0, f64::min)
+            neighbours
+                .into_iter()
+                .flatten()
+                .filter(|&j| moving(j))
+                .map(ratio)
+                .fold(1.0, f64::min)
         })
         .collect();
     let g: Vec<f64> = lambda.iter().map(|l| 1.0 / l).collect();
@@ -151,7 +173,10 @@ pub fn scale(reference: &Reference, limits: &Limits, options: &TimeScaling) -> R
     let flats: Vec<FlatSample> = (0..=n)
         .map(|j| {
             let target = if j == n { total } else { j as f64 * new_dt };
-            let k = tau.partition_point(|&s| s <= target).saturating_sub(1).min(g.len() - 2);
+            let k = tau
+                .partition_point(|&s| s <= target)
+                .saturating_sub(1)
+                .min(g.len() - 2);
             let slope = (g[k + 1] - g[k]) / dt;
             // τ_k + g_k h + slope h²/2 = target, in the form that is stable for any slope.
             let d = (target - tau[k]).max(0.0);

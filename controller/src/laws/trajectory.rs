@@ -36,7 +36,9 @@ pub struct FlatSample {
 
 impl FlatSample {
     fn is_finite(&self) -> bool {
-        [self.x, self.y, self.vx, self.vy, self.ax, self.ay].iter().all(|v| v.is_finite())
+        [self.x, self.y, self.vx, self.vy, self.ax, self.ay]
+            .iter()
+            .all(|v| v.is_finite())
     }
 
     /// Linear interpolation: `self` at f = 0, `other` at f = 1.
@@ -83,12 +85,37 @@ pub struct RefPoint {
 
 impl RefPoint {
     fn new(t: f64, f: &FlatSample, theta: f64, v: f64, omega: f64) -> Self {
-        let FlatSample { x, y, vx, vy, ax, ay } = *f;
-        RefPoint { t, x, y, vx, vy, ax, ay, theta, v, omega }
+        let FlatSample {
+            x,
+            y,
+            vx,
+            vy,
+            ax,
+            ay,
+        } = *f;
+        RefPoint {
+            t,
+            x,
+            y,
+            vx,
+            vy,
+            ax,
+            ay,
+            theta,
+            v,
+            omega,
+        }
     }
 
     pub fn flat(&self) -> FlatSample {
-        FlatSample { x: self.x, y: self.y, vx: self.vx, vy: self.vy, ax: self.ax, ay: self.ay }
+        FlatSample {
+            x: self.x,
+            y: self.y,
+            vx: self.vx,
+            vy: self.vy,
+            ax: self.ax,
+            ay: self.ay,
+        }
     }
 
     pub fn position(&self) -> Point2<f64> {
@@ -157,7 +184,9 @@ impl Reference {
             .zip(&derived)
             .zip(headings)
             .enumerate()
-            .map(|(k, ((f, &(_, v, omega)), theta))| RefPoint::new(k as f64 * dt, f, theta, v, omega))
+            .map(|(k, ((f, &(_, v, omega)), theta))| {
+                RefPoint::new(k as f64 * dt, f, theta, v, omega)
+            })
             .collect();
         let path = Path::new(samples.iter().map(RefPoint::position).collect());
         Ok(Reference { dt, samples, path })
@@ -171,7 +200,9 @@ impl Reference {
         mut flat: impl FnMut(f64) -> FlatSample,
     ) -> Result<Self, ReferenceError> {
         let (n, dt) = grid(duration, max_dt)?;
-        let flats: Vec<FlatSample> = (0..=n).map(|k| flat(if k == n { duration } else { k as f64 * dt })).collect();
+        let flats: Vec<FlatSample> = (0..=n)
+            .map(|k| flat(if k == n { duration } else { k as f64 * dt }))
+            .collect();
         Self::from_samples(dt, &flats)
     }
 
@@ -258,7 +289,16 @@ pub(crate) fn grid(duration: f64, max_dt: f64) -> Result<(usize, f64), Reference
 
 /// The final sample at rest, at time `t`.
 fn hold(p: RefPoint, t: f64) -> RefPoint {
-    RefPoint { t, vx: 0.0, vy: 0.0, ax: 0.0, ay: 0.0, v: 0.0, omega: 0.0, ..p }
+    RefPoint {
+        t,
+        vx: 0.0,
+        vy: 0.0,
+        ax: 0.0,
+        ay: 0.0,
+        v: 0.0,
+        omega: 0.0,
+        ..p
+    }
 }
 
 /// Fills undefined headings from the nearest defined one before (or, for a leading run, after);

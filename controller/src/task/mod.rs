@@ -88,12 +88,20 @@ impl RobotTask {
 /// Every robot's task runner, references computed: this is also the check, before a run
 /// starts, that every reference can be built and stays clear of walls and obstacles.
 pub fn build_tasks(scenario: &ResolvedScenario) -> Result<Vec<RobotTask>, ReferenceError> {
-    scenario.robots.iter().map(|r| RobotTask::new(r, scenario)).collect()
+    scenario
+        .robots
+        .iter()
+        .map(|r| RobotTask::new(r, scenario))
+        .collect()
 }
 
 /// The done word of a command.
 pub(crate) fn status_word(done: bool) -> u32 {
-    (if done { TaskStatus::Done } else { TaskStatus::Active }) as u32
+    (if done {
+        TaskStatus::Done
+    } else {
+        TaskStatus::Active
+    }) as u32
 }
 
 #[cfg(test)]

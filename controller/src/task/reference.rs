@@ -32,12 +32,23 @@ pub fn max_acceleration(spec: &RobotSpec, friction: f64) -> f64 {
 }
 
 /// The time-scaled reference of a tracking task (None for a park task).
-pub fn build(spec: &RobotSpec, scenario: &ResolvedScenario) -> Result<Option<Reference>, ReferenceError> {
-    let fail = |reason: String| ReferenceError { robot: spec.id, reason };
+pub fn build(
+    spec: &RobotSpec,
+    scenario: &ResolvedScenario,
+) -> Result<Option<Reference>, ReferenceError> {
+    let fail = |reason: String| ReferenceError {
+        robot: spec.id,
+        reason,
+    };
     let s = spec.start;
     let raw = match &spec.task {
         Task::Park { .. } => return Ok(None),
-        Task::Trajectory { goal, duration, start_speed, goal_speed } => {
+        Task::Trajectory {
+            goal,
+            duration,
+            start_speed,
+            goal_speed,
+        } => {
             let start = BoundaryState::new(s.x, s.y, s.theta, *start_speed);
             let end = BoundaryState::new(goal.x, goal.y, goal.theta, *goal_speed);
             CubicTrajectory::solve(start, end, *duration)
@@ -45,12 +56,19 @@ pub fn build(spec: &RobotSpec, scenario: &ResolvedScenario) -> Result<Option<Ref
                 .reference(REFERENCE_DT)
                 .map_err(|e| fail(format!("{e:?}")))?
         }
-        Task::Path { waypoints, speed, .. } => {
-            let points: Vec<Point2<f64>> = waypoints.iter().map(|w| Point2::new(w[0], w[1])).collect();
-            Spline::through(Point2::new(s.x, s.y), &points, StartTangent::Heading(s.theta))
-                .map_err(|e| fail(format!("{e:?}")))?
-                .reference(*speed, REFERENCE_DT)
-                .map_err(|e| fail(format!("{e:?}")))?
+        Task::Path {
+            waypoints, speed, ..
+        } => {
+            let points: Vec<Point2<f64>> =
+                waypoints.iter().map(|w| Point2::new(w[0], w[1])).collect();
+            Spline::through(
+                Point2::new(s.x, s.y),
+                &points,
+                StartTangent::Heading(s.theta),
+            )
+            .map_err(|e| fail(format!("{e:?}")))?
+            .reference(*speed, REFERENCE_DT)
+            .map_err(|e| fail(format!("{e:?}")))?
         }
     };
     let limits = Limits {
@@ -69,10 +87,22 @@ pub fn build(spec: &RobotSpec, scenario: &ResolvedScenario) -> Result<Option<Ref
 /// A reference must keep the robot inside the arena and off the obstacles (there is no
 /// collision avoidance: a reference through a wall is a scenario error, not something to
 /// discover by crashing). Checked with a disc of the chassis's half width around each point.
-fn check_clearance(reference: &Reference, spec: &RobotSpec, scenario: &ResolvedScenario) -> Result<(), String> {
+fn check_clearance(
+    reference: &Reference,
+    spec: &RobotSpec,
+    scenario: &ResolvedScenario,
+) -> Result<(), String> {
     let radius = 0.5 * spec.params.footprint[1];
-    let half = [scenario.world.size[0] / 2.0 - radius, scenario.world.size[1] / 2.0 - radius];
-    let obstacles: Vec<_> = scenario.world.obstacles.iter().map(geometry::obstacle).collect();
+    let half = [
+        scenario.world.size[0] / 2.0 - radius,
+        scenario.world.size[1] / 2.0 - radius,
+    ];
+    let obstacles: Vec<_> = scenario
+        .world
+        .obstacles
+        .iter()
+        .map(geometry::obstacle)
+        .collect();
     for p in reference.samples() {
         if p.x.abs() > half[0] || p.y.abs() > half[1] {
             return Err(format!(
@@ -84,7 +114,10 @@ fn check_clearance(reference: &Reference, spec: &RobotSpec, scenario: &ResolvedS
         if let Some(i) = obstacles.iter().position(|o| disc.intersects(o)) {
             return Err(format!(
                 "the {} runs into world.obstacles[{i}] at ({:.2}, {:.2}), t = {:.2} s",
-                spec.task.kind(), p.x, p.y, p.t
+                spec.task.kind(),
+                p.x,
+                p.y,
+                p.t
             ));
         }
     }

@@ -11,7 +11,12 @@ fn scenario(robots: &str) -> ResolvedScenario {
 }
 
 fn at(x: f64, y: f64, theta: f64) -> RobotState {
-    RobotState { x, y, theta, ..Default::default() }
+    RobotState {
+        x,
+        y,
+        theta,
+        ..Default::default()
+    }
 }
 
 /// Runs a task on the ideal unicycle at the control rate; returns the final pose, whether it
@@ -22,10 +27,19 @@ fn drive(task: &mut RobotTask, start: Pose, seconds: f64) -> (Pose, bool, f64, V
     let mut v = 0.0;
     let (mut worst, mut phases) = (0.0f64, Vec::new());
     for tick in 0..(seconds / dt) as u64 {
-        let state = RobotState { x: pose.x, y: pose.y, theta: pose.theta, v, ..Default::default() };
+        let state = RobotState {
+            x: pose.x,
+            y: pose.y,
+            theta: pose.theta,
+            v,
+            ..Default::default()
+        };
         let cmd = task.update(&state, tick);
         assert!(cmd.v.is_finite() && cmd.omega.is_finite());
-        assert!(cmd.v.abs() <= 0.5 + 1e-9 && cmd.omega.abs() <= 1.0 + 1e-9, "{cmd:?}");
+        assert!(
+            cmd.v.abs() <= 0.5 + 1e-9 && cmd.omega.abs() <= 1.0 + 1e-9,
+            "{cmd:?}"
+        );
         if phases.last() != Some(&cmd.phase) {
             phases.push(cmd.phase);
         }
@@ -45,12 +59,26 @@ fn drive(task: &mut RobotTask, start: Pose, seconds: f64) -> (Pose, bool, f64, V
 fn parked_latch_has_hysteresis_and_re_engages() {
     let s = scenario("[[robots]]\nstart = [0.0, 0.0, 0.0]\npark = [1.0, 0.0, 0.0]\n");
     let mut t = RobotTask::new(&s.robots[0], &s).unwrap();
-    assert_eq!(t.update(&at(0.0, 0.0, 0.0), 0).task_status, TaskStatus::Active as u32);
+    assert_eq!(
+        t.update(&at(0.0, 0.0, 0.0), 0).task_status,
+        TaskStatus::Active as u32
+    );
     let c = t.update(&at(0.99, 0.0, 0.0), 1);
-    assert_eq!((c.v, c.omega, c.task_status), (0.0, 0.0, TaskStatus::Done as u32));
-    assert_eq!(t.update(&at(0.93, 0.0, 0.0), 2).task_status, TaskStatus::Done as u32, "a nudge keeps it parked");
+    assert_eq!(
+        (c.v, c.omega, c.task_status),
+        (0.0, 0.0, TaskStatus::Done as u32)
+    );
+    assert_eq!(
+        t.update(&at(0.93, 0.0, 0.0), 2).task_status,
+        TaskStatus::Done as u32,
+        "a nudge keeps it parked"
+    );
     let c = t.update(&at(0.5, 0.0, 0.0), 3);
-    assert_eq!(c.task_status, TaskStatus::Active as u32, "pushed out, it re-engages");
+    assert_eq!(
+        c.task_status,
+        TaskStatus::Active as u32,
+        "pushed out, it re-engages"
+    );
     assert!(c.v > 0.0);
 }
 
@@ -69,10 +97,17 @@ fn the_course_trajectory_is_tracked_then_parked() {
          trajectory = { goal = [5.0, 5.0, -1.5708], duration = 15.0, start-speed = 0.5, goal-speed = 0.5 }\n",
     );
     let mut t = RobotTask::new(&s.robots[0], &s).unwrap();
-    let (end, done, worst, phases) = drive(&mut t, Pose::new(0.0, 0.0, -1.5708), 60.0);
+    let start = s.robots[0].start;
+    let (end, done, worst, phases) = drive(&mut t, Pose::new(start.x, start.y, start.theta), 60.0);
     assert!(done, "not parked: {end:?}");
-    assert!(worst < 0.05, "tracking error up to {worst} m on the ideal unicycle");
-    assert_eq!(phases, [TaskPhase::Tracking as u32, TaskPhase::Parking as u32]);
+    assert!(
+        worst < 0.05,
+        "tracking error up to {worst} m on the ideal unicycle"
+    );
+    assert_eq!(
+        phases,
+        [TaskPhase::Tracking as u32, TaskPhase::Parking as u32]
+    );
     assert!((end.x - 5.0).hypot(end.y - 5.0) < 0.05);
 }
 
@@ -88,8 +123,15 @@ fn paths_are_tracked_by_either_tracker() {
             let (end, done, worst, _) = drive(&mut t, Pose::new(0.0, 0.0, 0.0), 90.0);
             assert!(done, "{tracker} {park}: not done at {end:?}");
             assert!(worst < 0.1, "{tracker}: error up to {worst}");
-            let goal = if park.is_empty() { (0.0, 2.0) } else { (0.0, 0.0) };
-            assert!((end.x - goal.0).hypot(end.y - goal.1) < 0.1, "{tracker} {park}: ended at {end:?}");
+            let goal = if park.is_empty() {
+                (0.0, 2.0)
+            } else {
+                (0.0, 0.0)
+            };
+            assert!(
+                (end.x - goal.0).hypot(end.y - goal.1) < 0.1,
+                "{tracker} {park}: ended at {end:?}"
+            );
         }
     }
 }
@@ -114,7 +156,12 @@ fn a_thawed_task_continues_exactly_like_the_frozen_one() {
         for tick in 150..400 {
             let state = at(pose.x, pose.y, pose.theta);
             let (a, b) = (old.update(&state, tick), new.update(&state, tick));
-            assert_eq!(a.v.to_bits(), b.v.to_bits(), "robot {} tick {tick}", spec.id);
+            assert_eq!(
+                a.v.to_bits(),
+                b.v.to_bits(),
+                "robot {} tick {tick}",
+                spec.id
+            );
             assert_eq!(a.omega.to_bits(), b.omega.to_bits());
             pose = step(pose, Command::new(a.v, a.omega), 0.02);
         }

@@ -42,7 +42,11 @@ pub struct Tracking {
 }
 
 impl Tracking {
-    pub fn new(spec: &RobotSpec, scenario: &ResolvedScenario, parking: Parking) -> Result<Self, ReferenceError> {
+    pub fn new(
+        spec: &RobotSpec,
+        scenario: &ResolvedScenario,
+        parking: Parking,
+    ) -> Result<Self, ReferenceError> {
         let reference = reference::build(spec, scenario)?.expect("a tracking task has a reference");
         let t = &scenario.tracking;
         let limits = Limits {
@@ -51,7 +55,12 @@ impl Tracking {
         };
         let (tracker, speed, park_at_end) = match &spec.task {
             Task::Trajectory { .. } => (Tracker::Flatness, 0.0, true),
-            Task::Path { tracker, speed, park, .. } => (*tracker, *speed, park.is_some()),
+            Task::Path {
+                tracker,
+                speed,
+                park,
+                ..
+            } => (*tracker, *speed, park.is_some()),
             Task::Park { .. } => unreachable!("park tasks do not track"),
         };
         let follower = match tracker {
@@ -113,7 +122,8 @@ impl Tracking {
                 let rp = self.reference.sample(t);
                 let remaining = remaining_at_t;
                 let ended = t >= self.reference.duration();
-                let near_end = remaining < self.switch_distance && to_end < 2.0 * self.switch_distance;
+                let near_end =
+                    remaining < self.switch_distance && to_end < 2.0 * self.switch_distance;
                 if (self.park_at_end && near_end) || (!self.park_at_end && ended) {
                     return None;
                 }
@@ -124,7 +134,9 @@ impl Tracking {
             Follower::Pursuit(pursuit) => {
                 let out = pursuit.update(self.reference.path(), pose, &self.limits);
                 let remaining = self.reference.length() - out.closest.arc_length;
-                if out.status == PursuitStatus::Arrived || (self.park_at_end && remaining < self.switch_distance) {
+                if out.status == PursuitStatus::Arrived
+                    || (self.park_at_end && remaining < self.switch_distance)
+                {
                     return None;
                 }
                 (out.command, out.closest.point, out.closest.distance)
@@ -146,7 +158,11 @@ impl Tracking {
     fn arrive(&mut self, pose: Pose) -> (Command, bool) {
         let tol = self.parking.position_tolerance();
         let distance = (Point2::new(pose.x, pose.y) - self.end).norm();
-        let limit = if self.arrived { REENGAGE_FACTOR * tol } else { tol };
+        let limit = if self.arrived {
+            REENGAGE_FACTOR * tol
+        } else {
+            tol
+        };
         self.arrived = distance < limit;
         if self.arrived {
             return (Command::ZERO, true);
@@ -176,7 +192,11 @@ impl Tracking {
             Follower::Pursuit(p) => (0.0, p.state().progress),
         };
         TaskSnapshot {
-            phase: if self.finished { TaskPhase::Parking } else { TaskPhase::Tracking } as u32,
+            phase: if self.finished {
+                TaskPhase::Parking
+            } else {
+                TaskPhase::Tracking
+            } as u32,
             parked: u32::from(self.parking.is_parked() || self.arrived),
             tracker_v,
             progress,
@@ -193,17 +213,33 @@ impl Tracking {
             self.arrived = s.parked != 0;
         }
         match &mut self.follower {
-            Follower::Flatness(f) => *f = FlatnessTracker::from_state(f.gains, FlatnessState { v: s.tracker_v }),
-            Follower::Pursuit(p) => *p = PurePursuit::from_state(p.params, PursuitState { progress: s.progress }),
+            Follower::Flatness(f) => {
+                *f = FlatnessTracker::from_state(f.gains, FlatnessState { v: s.tracker_v })
+            }
+            Follower::Pursuit(p) => {
+                *p = PurePursuit::from_state(
+                    p.params,
+                    PursuitState {
+                        progress: s.progress,
+                    },
+                )
+            }
         }
     }
 
     pub fn rebuild(&mut self, pose: Pose, measured_v: f64, _tick: u64) {
         match &mut self.follower {
-            Follower::Flatness(f) => *f = FlatnessTracker::from_state(f.gains, FlatnessState { v: measured_v }),
+            Follower::Flatness(f) => {
+                *f = FlatnessTracker::from_state(f.gains, FlatnessState { v: measured_v })
+            }
             Follower::Pursuit(p) => {
                 let nearest = self.reference.path().nearest(Point2::new(pose.x, pose.y));
-                *p = PurePursuit::from_state(p.params, PursuitState { progress: nearest.arc_length });
+                *p = PurePursuit::from_state(
+                    p.params,
+                    PursuitState {
+                        progress: nearest.arc_length,
+                    },
+                );
             }
         }
     }

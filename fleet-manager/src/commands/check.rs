@@ -13,16 +13,51 @@ pub fn execute(args: &CheckArgs) -> Result<u8> {
         ..Default::default()
     };
     let s = scenario::load(&args.scenario, &overrides)?;
-    fleet_controller::task::build_tasks(&s).map_err(|e| BadInput(format!("{}: {e}", args.scenario.display())))?;
+    fleet_controller::task::build_tasks(&s)
+        .map_err(|e| BadInput(format!("{}: {e}", args.scenario.display())))?;
     let t = &s.timing;
     println!("{}: ok", args.scenario.display());
-    println!("  scenario   {} (seed {}), {} s{}", s.name, s.seed, s.duration, if s.stop_when_done { ", stops when every task is done" } else { "" });
-    println!("  robots     {} ({} listed, {} generated)", s.robots.len(), s.explicit_robots, s.robots.len() - s.explicit_robots);
-    println!("  timing     {} mode, physics {} Hz, control {} Hz ({} steps per tick), {} ticks", t.mode.as_str(), t.physics_hz, t.control_hz, t.steps_per_tick(), s.total_ticks());
-    println!("  watchdogs  command-timeout {} s (realtime), lockstep-timeout {} s", t.command_timeout, t.lockstep_timeout);
-    println!("  world      {} × {} m, friction {}, {} obstacles", s.world.size[0], s.world.size[1], s.world.friction, s.world.obstacles.len());
+    println!(
+        "  scenario   {} (seed {}), {} s{}",
+        s.name,
+        s.seed,
+        s.duration,
+        if s.stop_when_done {
+            ", stops when every task is done"
+        } else {
+            ""
+        }
+    );
+    println!(
+        "  robots     {} ({} listed, {} generated)",
+        s.robots.len(),
+        s.explicit_robots,
+        s.robots.len() - s.explicit_robots
+    );
+    println!(
+        "  timing     {} mode, physics {} Hz, control {} Hz ({} steps per tick), {} ticks",
+        t.mode.as_str(),
+        t.physics_hz,
+        t.control_hz,
+        t.steps_per_tick(),
+        s.total_ticks()
+    );
+    println!(
+        "  watchdogs  command-timeout {} s (realtime), lockstep-timeout {} s",
+        t.command_timeout, t.lockstep_timeout
+    );
+    println!(
+        "  world      {} × {} m, friction {}, {} obstacles",
+        s.world.size[0],
+        s.world.size[1],
+        s.world.friction,
+        s.world.obstacles.len()
+    );
     let p = &s.parking;
-    println!("  parking    k1 {} k2 {} k3 {}, tolerances {} m / {} rad", p.k1, p.k2, p.k3, p.position_tolerance, p.heading_tolerance);
+    println!(
+        "  parking    k1 {} k2 {} k3 {}, tolerances {} m / {} rad",
+        p.k1, p.k2, p.k3, p.position_tolerance, p.heading_tolerance
+    );
     let mut kinds: Vec<(&str, usize)> = Vec::new();
     for r in &s.robots {
         match kinds.iter_mut().find(|(k, _)| *k == r.task.kind()) {

@@ -14,7 +14,10 @@ use crate::registry;
 
 pub fn execute(args: &CleanArgs) -> Result<u8> {
     for (record, cleaned) in registry::reap_dead_runs() {
-        println!("cleaned dead run {} ({} dead nodes, {} files)", record.id, cleaned.dead_nodes, cleaned.swept);
+        println!(
+            "cleaned dead run {} ({} dead nodes, {} files)",
+            record.id, cleaned.dead_nodes, cleaned.swept
+        );
     }
     for domain in &args.domain {
         let config = domain_config(domain).map_err(|e| BadInput(format!("--domain: {e}")))?;
@@ -32,7 +35,10 @@ pub fn execute(args: &CleanArgs) -> Result<u8> {
             .into());
         }
         let cleaned = clean_domain(domain);
-        println!("cleaned domain {domain} ({} dead nodes, {} files)", cleaned.dead_nodes, cleaned.swept);
+        println!(
+            "cleaned domain {domain} ({} dead nodes, {} files)",
+            cleaned.dead_nodes, cleaned.swept
+        );
     }
     Ok(0)
 }

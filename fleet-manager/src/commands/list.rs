@@ -10,7 +10,10 @@ pub fn execute() -> Result<u8> {
         println!("no live runs");
         return Ok(0);
     }
-    println!("{:<22} {:>7} {:<9} {:>5}  {:<24} out", "run", "robots", "mode", "epoch", "scenario");
+    println!(
+        "{:<22} {:>7} {:<9} {:>5}  {:<24} out",
+        "run", "robots", "mode", "epoch", "scenario"
+    );
     for r in runs {
         println!(
             "{:<22} {:>7} {:<9} {:>5}  {:<24} {}",

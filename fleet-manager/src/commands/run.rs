@@ -20,7 +20,9 @@ use crate::supervise::{supervise, Outcome, RunSetup};
 pub fn execute(args: &RunArgs) -> Result<u8> {
     // Everything that can be wrong with the input is checked before anything starts.
     if !(args.startup_timeout.is_finite() && args.startup_timeout > 0.0) {
-        return Err(BadInput("--startup-timeout must be a positive number of seconds".into()).into());
+        return Err(
+            BadInput("--startup-timeout must be a positive number of seconds".into()).into(),
+        );
     }
     let overrides = Overrides {
         robots: args.robots,
@@ -28,11 +30,16 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
         ..Default::default()
     };
     let scenario = scenario::load(&args.scenario, &overrides)?;
-    fleet_controller::task::build_tasks(&scenario).map_err(|e| BadInput(format!("{}: {e}", args.scenario.display())))?;
+    fleet_controller::task::build_tasks(&scenario)
+        .map_err(|e| BadInput(format!("{}: {e}", args.scenario.display())))?;
     let sim_bin = sibling_binary("fleet-sim")?;
     let controller_bin = match &args.controller_bin {
         Some(path) if path.is_file() => path.clone(),
-        Some(path) => return Err(BadInput(format!("--controller-bin {}: no such file", path.display())).into()),
+        Some(path) => {
+            return Err(
+                BadInput(format!("--controller-bin {}: no such file", path.display())).into(),
+            )
+        }
         None => sibling_binary("fleet-controller")?,
     };
 
@@ -44,12 +51,15 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
     }
     let id = run_id();
     let domain = id.clone();
-    let out_dir = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-{id}", file_safe(&scenario.name))));
-    std::fs::create_dir_all(&out_dir)
-        .map_err(|e| BadInput(format!("cannot create the output folder {}: {e}", out_dir.display())))?;
+    let out_dir = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from("runs").join(format!("{}-{id}", file_safe(&scenario.name)))
+    });
+    std::fs::create_dir_all(&out_dir).map_err(|e| {
+        BadInput(format!(
+            "cannot create the output folder {}: {e}",
+            out_dir.display()
+        ))
+    })?;
     let mut record = RunRecord {
         id: id.clone(),
         domain: domain.clone(),
@@ -99,7 +109,10 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
     let report = report?;
     let summary = read_summary(&out_dir).map(|mut s| {
         s.controller_restarts = report.restarts;
-        let _ = std::fs::write(out_dir.join("summary.json"), serde_json::to_string_pretty(&s).unwrap_or_default() + "\n");
+        let _ = std::fs::write(
+            out_dir.join("summary.json"),
+            serde_json::to_string_pretty(&s).unwrap_or_default() + "\n",
+        );
         s
     });
     if let Some(s) = &summary {
@@ -128,13 +141,17 @@ fn read_summary(dir: &Path) -> Option<Summary> {
 }
 
 fn now_unix() -> u64 {
-    SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_secs())
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs())
 }
 
 /// `YYYYMMDD-HHMMSS-xxxx` (UTC), unique on the host: sortable by start time, with four hex
 /// digits from the pid and the clock against two runs in one second.
 fn run_id() -> String {
-    let now = SystemTime::now().duration_since(UNIX_EPOCH).unwrap_or_default();
+    let now = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .unwrap_or_default();
     let secs = now.as_secs();
     let (days, rem) = (secs / 86_400, secs % 86_400);
     let (y, m, d) = civil_from_days(days as i64);
@@ -162,7 +179,13 @@ fn civil_from_days(z: i64) -> (i64, u32, u32) {
 
 fn file_safe(name: &str) -> String {
     name.chars()
-        .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
         .collect()
 }
 

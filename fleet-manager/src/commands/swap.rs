@@ -22,13 +22,20 @@ pub fn execute(args: &SwapArgs) -> Result<u8> {
         return Err(BadInput(format!(
             "no live run '{}' on this host (live runs: {}; `fleet list` shows them)",
             args.run,
-            if known.is_empty() { "none".to_owned() } else { known.join(", ") }
+            if known.is_empty() {
+                "none".to_owned()
+            } else {
+                known.join(", ")
+            }
         ))
         .into());
     };
     for set in &args.sets {
         if !set.contains('=') {
-            return Err(BadInput(format!("--set {set}: expected KEY=VALUE, e.g. controller.parking.k1=0.8")).into());
+            return Err(BadInput(format!(
+                "--set {set}: expected KEY=VALUE, e.g. controller.parking.k1=0.8"
+            ))
+            .into());
         }
     }
     let settings = match &args.scenario {
@@ -48,7 +55,10 @@ pub fn execute(args: &SwapArgs) -> Result<u8> {
         settings_file: [0; SWAP_TEXT_LEN],
         sets: [0; SWAP_TEXT_LEN],
     };
-    request.settings_file_len = put_text(&mut request.settings_file, settings.as_deref().unwrap_or(""));
+    request.settings_file_len = put_text(
+        &mut request.settings_file,
+        settings.as_deref().unwrap_or(""),
+    );
     request.sets_len = put_text(&mut request.sets, &args.sets.join("\n"));
 
     let node = create_node(&run.domain, &format!("fleet-swap-{}", std::process::id()))?;
@@ -73,11 +83,17 @@ pub fn execute(args: &SwapArgs) -> Result<u8> {
                 );
                 return Ok(0);
             }
-            eprintln!("fleet swap: the swap failed, epoch {} stays in charge: {message}", reply.from_epoch);
+            eprintln!(
+                "fleet swap: the swap failed, epoch {} stays in charge: {message}",
+                reply.from_epoch
+            );
             return Ok(EXIT_FAILED);
         }
         if Instant::now() > deadline || fleet_protocol::shutdown::requested().is_some() {
-            return Err(anyhow!("no answer from run {} within {ANSWER_TIMEOUT:?}", run.id));
+            return Err(anyhow!(
+                "no answer from run {} within {ANSWER_TIMEOUT:?}",
+                run.id
+            ));
         }
         std::thread::sleep(Duration::from_millis(10));
     }

@@ -14,6 +14,7 @@ use fleet_protocol::scenario::{self, Mode, Overrides, ResolvedScenario, RestartP
 use fleet_protocol::services;
 use fleet_protocol::shutdown;
 use fleet_protocol::wire::{ControlKind, ControlRequest, RunPhase, RunStatus, SCHEMA_VERSION};
+use iceoryx2::node::Node;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::update_connections::UpdateConnections;
 use serde_json::json;
@@ -80,6 +81,7 @@ struct Standby {
 
 struct Supervisor<'a> {
     setup: &'a RunSetup<'a>,
+    node: &'a Node<services::Ipc>,
     events: EventLog,
     control: Publisher<services::Ipc, ControlRequest, ()>,
     request_id: u64,
@@ -96,7 +98,10 @@ struct Supervisor<'a> {
     last_sent: Instant,
 }
 
-pub fn supervise(setup: &RunSetup, mut registered: impl FnMut(Vec<ChildRecord>, u32) -> Result<()>) -> Result<Report> {
+pub fn supervise(
+    setup: &RunSetup,
+    mut registered: impl FnMut(Vec<ChildRecord>, u32) -> Result<()>,
+) -> Result<Report> {
     let node = create_node(setup.domain, "fleet-manager")?;
     let status_sub = services::status_service(&node)?
         .subscriber_builder()
@@ -105,12 +110,23 @@ pub fn supervise(setup: &RunSetup, mut registered: impl FnMut(Vec<ChildRecord>, 
     let control = services::control_service(&node)?
         .publisher_builder()
         .create()
-        .map_err(|e| anyhow!("{}: cannot create publisher: {e:?}", services::CONTROL_SERVICE))?;
+        .map_err(|e| {
+            anyhow!(
+                "{}: cannot create publisher: {e:?}",
+                services::CONTROL_SERVICE
+            )
+        })?;
     let swaps = SwapServer::open(&node)?;
 
-    let mut sim = ChildProcess::spawn("fleet-sim", setup.sim_bin, &sim_args(setup), &setup.out_dir.join("sim.log"))?;
+    let mut sim = ChildProcess::spawn(
+        "fleet-sim",
+        setup.sim_bin,
+        &sim_args(setup),
+        &setup.out_dir.join("sim.log"),
+    )?;
     let mut sup = Supervisor {
         setup,
+        node: &node,
         events: EventLog::create(&setup.out_dir.join("events.jsonl"))?,
         control,
         request_id: 0,
@@ -127,7 +143,11 @@ pub fn supervise(setup: &RunSetup, mut registered: impl FnMut(Vec<ChildRecord>, 
         last_sent: Instant::now(),
     };
     let first = sup.spawn_controller(1, &[], false)?;
-    sup.events.log(0.0, "controller-started", json!({ "epoch": 1, "pid": first.pid() }));
+    sup.events.log(
+        0.0,
+        "controller-started",
+        json!({ "epoch": 1, "pid": first.pid() }),
+    );
     sup.active = Some((1, first));
     registered(sup.children(&sim), 1)?;
 
@@ -173,22 +193,30 @@ pub fn supervise(setup: &RunSetup, mut registered: impl FnMut(Vec<ChildRecord>, 
     let sim_time = sup.status.sim_time;
     match &outcome {
         Outcome::SimFinished => {}
-        Outcome::SimFailed(why) => sup.events.log(sim_time, "sim-failed", json!({ "why": why })),
-        Outcome::ControllerFailed(why) => sup.events.log(sim_time, "controller-failed", json!({ "why": why })),
-        Outcome::Interrupted(signal) => sup.events.log(sim_time, "interrupted", json!({ "signal": signal })),
+        Outcome::SimFailed(why) => sup
+            .events
+            .log(sim_time, "sim-failed", json!({ "why": why })),
+        Outcome::ControllerFailed(why) => {
+            sup.events
+                .log(sim_time, "controller-failed", json!({ "why": why }))
+        }
+        Outcome::Interrupted(signal) => {
+            sup.events
+                .log(sim_time, "interrupted", json!({ "signal": signal }))
+        }
     }
     if !matches!(outcome, Outcome::SimFinished) {
         // The sim first: on SIGTERM it ends the run and writes the results so far.
         sim.stop(STOP_GRACE);
     }
     sup.stop_controllers(matches!(outcome, Outcome::SimFinished));
+    let restarts = sup.restarts;
+    // Ports before the node they belong to.
+    drop(sup);
     drop(swaps);
     drop(status_sub);
     drop(node);
-    Ok(Report {
-        outcome,
-        restarts: sup.restarts,
-    })
+    Ok(Report { outcome, restarts })
 }
 
 impl Supervisor<'_> {
@@ -204,7 +232,13 @@ impl Supervisor<'_> {
         self.spawn_controller_with(epoch, sets, None, rebuild)
     }
 
-    fn spawn_controller_with(&self, epoch: u32, sets: &[String], settings: Option<&str>, rebuild: bool) -> Result<ChildProcess> {
+    fn spawn_controller_with(
+        &self,
+        epoch: u32,
+        sets: &[String],
+        settings: Option<&str>,
+        rebuild: bool,
+    ) -> Result<ChildProcess> {
         let mut args = common_args(self.setup);
         args.extend(["--epoch".into(), epoch.to_string().into()]);
         for set in sets {
@@ -246,16 +280,26 @@ impl Supervisor<'_> {
         self.retiring.retain_mut(|c| c.try_exit().is_none());
 
         // The sim switched to the standby: it is the active controller now.
-        if let Some(sb) = self.standby.as_ref().filter(|s| s.epoch == self.status.active_epoch) {
+        if let Some(sb) = self
+            .standby
+            .as_ref()
+            .filter(|s| s.epoch == self.status.active_epoch)
+        {
             let epoch = sb.epoch;
             let sb = self.standby.take().expect("checked");
             let from = self.active.as_ref().map_or(0, |(e, _)| *e);
             if let Some((_, old)) = self.active.take() {
                 self.retiring.push(old);
             }
-            self.events.log(sim_time, "swap-done", json!({ "from_epoch": from, "to_epoch": epoch, "tick": self.status.tick }));
+            self.events.log(
+                sim_time,
+                "swap-done",
+                json!({ "from_epoch": from, "to_epoch": epoch, "tick": self.status.tick }),
+            );
             match sb.purpose {
-                Purpose::Cli(Some(reply)) => answer(reply, true, from, epoch, self.status.tick, "swapped"),
+                Purpose::Cli(Some(reply)) => {
+                    answer(reply, true, from, epoch, self.status.tick, "swapped")
+                }
                 Purpose::Scripted(i) => self.next_script = i + 1,
                 Purpose::Cli(None) | Purpose::Restart => {}
             }
@@ -273,16 +317,25 @@ impl Supervisor<'_> {
                     Some(status) => failure(&sb.child, status),
                     None => {
                         sb.child.signal(libc::SIGKILL);
-                        format!("the new controller did not take over within {:?}", self.setup.startup_timeout)
+                        format!(
+                            "the new controller did not take over within {:?}",
+                            self.setup.startup_timeout
+                        )
                     }
                 };
                 let active = self.active.as_ref().map_or(0, |(e, _)| *e);
                 self.request_activation(active, 0); // withdraw the pending switch
-                self.events.log(sim_time, "swap-failed", json!({ "epoch": sb.epoch, "why": why }));
+                self.events.log(
+                    sim_time,
+                    "swap-failed",
+                    json!({ "epoch": sb.epoch, "why": why }),
+                );
                 match sb.purpose {
                     Purpose::Cli(Some(reply)) => answer(reply, false, active, sb.epoch, 0, &why),
                     Purpose::Scripted(i) => self.next_script = i + 1,
-                    Purpose::Restart => return Err(format!("the restarted controller failed: {why}")),
+                    Purpose::Restart => {
+                        return Err(format!("the restarted controller failed: {why}"))
+                    }
                     Purpose::Cli(None) => {}
                 }
             }
@@ -295,7 +348,10 @@ impl Supervisor<'_> {
                 if !status.success() {
                     failed = Some(failure(child, status));
                 }
-            } else if self.status.watchdog_active != 0 && self.status.active_epoch == *epoch && self.standby.is_none() {
+            } else if self.status.watchdog_active != 0
+                && self.status.active_epoch == *epoch
+                && self.standby.is_none()
+            {
                 let since = *self.watchdog_since.get_or_insert_with(Instant::now);
                 if since.elapsed() > HUNG_AFTER {
                     child.signal(libc::SIGKILL);
@@ -308,7 +364,18 @@ impl Supervisor<'_> {
         if let Some(why) = failed {
             let (epoch, mut child) = self.active.take().expect("checked");
             child.wait_or_kill(Duration::from_secs(1));
-            self.events.log(sim_time, "controller-failed", json!({ "epoch": epoch, "why": why }));
+            self.events.log(
+                sim_time,
+                "controller-failed",
+                json!({ "epoch": epoch, "why": why }),
+            );
+            // Its iceoryx2 node is dead now: remove its ports and files before a successor comes.
+            let cleaned = self.node.try_cleanup_dead_nodes();
+            self.events.log(
+                sim_time,
+                "dead-nodes-cleaned",
+                json!({ "epoch": epoch, "result": format!("{cleaned:?}") }),
+            );
             let policy = &self.setup.scenario.supervision;
             if policy.restart == RestartPolicy::Never || self.restarts >= policy.max_restarts {
                 return Err(why);
@@ -320,7 +387,14 @@ impl Supervisor<'_> {
                 let mut child = sb.child;
                 child.signal(libc::SIGKILL);
                 if let Purpose::Cli(Some(reply)) = sb.purpose {
-                    answer(reply, false, epoch, sb.epoch, 0, "the active controller failed during the swap");
+                    answer(
+                        reply,
+                        false,
+                        epoch,
+                        sb.epoch,
+                        0,
+                        "the active controller failed during the swap",
+                    );
                 }
             }
         }
@@ -329,10 +403,21 @@ impl Supervisor<'_> {
             self.restarts += 1;
             let epoch = self.next_epoch;
             self.next_epoch += 1;
-            let child = self.spawn_controller(epoch, &[], true).map_err(|e| format!("cannot restart the controller: {e:#}"))?;
-            self.events.log(sim_time, "controller-restarted", json!({ "epoch": epoch, "restart": self.restarts, "pid": child.pid() }));
+            let child = self
+                .spawn_controller(epoch, &[], true)
+                .map_err(|e| format!("cannot restart the controller: {e:#}"))?;
+            self.events.log(
+                sim_time,
+                "controller-restarted",
+                json!({ "epoch": epoch, "restart": self.restarts, "pid": child.pid() }),
+            );
             self.request_activation(epoch, 0);
-            self.standby = Some(Standby { epoch, child, purpose: Purpose::Restart, since: Instant::now() });
+            self.standby = Some(Standby {
+                epoch,
+                child,
+                purpose: Purpose::Restart,
+                since: Instant::now(),
+            });
         }
         Ok(())
     }
@@ -341,7 +426,12 @@ impl Supervisor<'_> {
     fn start_scripted_swap(&mut self) {
         let swaps = &self.setup.scenario.swaps;
         let running = self.status.phase == RunPhase::Running as u32 || self.status.tick > 0;
-        if !running || self.standby.is_some() || self.active.is_none() || self.restart_at.is_some() || self.next_script >= swaps.len() {
+        if !running
+            || self.standby.is_some()
+            || self.active.is_none()
+            || self.restart_at.is_some()
+            || self.next_script >= swaps.len()
+        {
             return;
         }
         let i = self.next_script;
@@ -353,10 +443,19 @@ impl Supervisor<'_> {
             Ok(child) => {
                 self.events.log(self.status.sim_time, "swap-requested", json!({ "epoch": epoch, "at": swaps[i].at, "tick": tick, "set": swaps[i].set, "scripted": true }));
                 self.request_activation(epoch, tick);
-                self.standby = Some(Standby { epoch, child, purpose: Purpose::Scripted(i), since: Instant::now() });
+                self.standby = Some(Standby {
+                    epoch,
+                    child,
+                    purpose: Purpose::Scripted(i),
+                    since: Instant::now(),
+                });
             }
             Err(e) => {
-                self.events.log(self.status.sim_time, "swap-failed", json!({ "epoch": epoch, "why": format!("{e:#}") }));
+                self.events.log(
+                    self.status.sim_time,
+                    "swap-failed",
+                    json!({ "epoch": epoch, "why": format!("{e:#}") }),
+                );
                 self.next_script = i + 1;
             }
         }
@@ -367,11 +466,19 @@ impl Supervisor<'_> {
         let Ok(Some(ask)) = server.next() else { return };
         let active = self.active.as_ref().map_or(0, |(e, _)| *e);
         if self.standby.is_some() || self.active.is_none() || self.restart_at.is_some() {
-            answer(ask.reply, false, active, 0, 0, "another swap or a restart is in progress: try again");
+            answer(
+                ask.reply,
+                false,
+                active,
+                0,
+                0,
+                "another swap or a restart is in progress: try again",
+            );
             return;
         }
         if let Err(why) = self.check_settings(&ask.sets, ask.settings_file.as_deref()) {
-            self.events.log(self.status.sim_time, "swap-refused", json!({ "why": why }));
+            self.events
+                .log(self.status.sim_time, "swap-refused", json!({ "why": why }));
             answer(ask.reply, false, active, 0, 0, &why);
             return;
         }
@@ -381,7 +488,12 @@ impl Supervisor<'_> {
             Ok(child) => {
                 self.events.log(self.status.sim_time, "swap-requested", json!({ "epoch": epoch, "set": ask.sets, "settings": ask.settings_file, "scripted": false }));
                 self.request_activation(epoch, 0);
-                self.standby = Some(Standby { epoch, child, purpose: Purpose::Cli(Some(ask.reply)), since: Instant::now() });
+                self.standby = Some(Standby {
+                    epoch,
+                    child,
+                    purpose: Purpose::Cli(Some(ask.reply)),
+                    since: Instant::now(),
+                });
             }
             Err(e) => answer(ask.reply, false, active, epoch, 0, &format!("{e:#}")),
         }
@@ -389,8 +501,13 @@ impl Supervisor<'_> {
 
     /// The new settings must resolve, change only the controller, and give buildable references.
     fn check_settings(&self, sets: &[String], settings_file: Option<&str>) -> Result<(), String> {
-        if let Some(bad) = sets.iter().find(|s| !s.trim_start().starts_with("controller.")) {
-            return Err(format!("--set {bad}: only controller.* settings can change in a swap"));
+        if let Some(bad) = sets
+            .iter()
+            .find(|s| !s.trim_start().starts_with("controller."))
+        {
+            return Err(format!(
+                "--set {bad}: only controller.* settings can change in a swap"
+            ));
         }
         let overrides = Overrides {
             robots: self.setup.robots,
@@ -404,14 +521,29 @@ impl Supervisor<'_> {
     }
 
     fn stop_controllers(&mut self, run_finished: bool) {
-        let grace = if run_finished { CONTROLLER_EXIT_GRACE } else { Duration::ZERO };
+        let grace = if run_finished {
+            CONTROLLER_EXIT_GRACE
+        } else {
+            Duration::ZERO
+        };
         if let Some((_, c)) = self.active.as_mut() {
-            if run_finished { c.wait_or_kill(grace); } else { c.stop(STOP_GRACE); }
+            if run_finished {
+                c.wait_or_kill(grace);
+            } else {
+                c.stop(STOP_GRACE);
+            }
         }
         if let Some(mut sb) = self.standby.take() {
             sb.child.stop(STOP_GRACE);
             if let Purpose::Cli(Some(reply)) = sb.purpose {
-                answer(reply, false, 0, sb.epoch, 0, "the run ended before the swap");
+                answer(
+                    reply,
+                    false,
+                    0,
+                    sb.epoch,
+                    0,
+                    "the run ended before the swap",
+                );
             }
         }
         for c in &mut self.retiring {
@@ -424,7 +556,10 @@ fn failure(child: &ChildProcess, status: std::process::ExitStatus) -> String {
     let tail = child.log_tail(8);
     let mut msg = format!("{} {}", child.name, describe(status));
     if !tail.trim().is_empty() {
-        msg.push_str(&format!(" (last lines of {}):\n{tail}\n", child.log.display()));
+        msg.push_str(&format!(
+            " (last lines of {}):\n{tail}\n",
+            child.log.display()
+        ));
     }
     msg
 }
@@ -445,8 +580,14 @@ fn common_args(setup: &RunSetup) -> Vec<OsString> {
 fn sim_args(setup: &RunSetup) -> Vec<OsString> {
     let mut v = common_args(setup);
     v.extend(["--out".into(), setup.out_dir.into()]);
-    v.extend(["--record-every".into(), setup.record_every.to_string().into()]);
-    v.extend(["--startup-timeout".into(), setup.startup_timeout.as_secs_f64().to_string().into()]);
+    v.extend([
+        "--record-every".into(),
+        setup.record_every.to_string().into(),
+    ]);
+    v.extend([
+        "--startup-timeout".into(),
+        setup.startup_timeout.as_secs_f64().to_string().into(),
+    ]);
     // The manager carries out the scenario's scripted swaps: the sim waits for them.
     v.push("--await-swaps".into());
     if let Some(mode) = setup.mode {

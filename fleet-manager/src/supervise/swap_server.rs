@@ -3,7 +3,9 @@
 
 use anyhow::{anyhow, Result};
 use fleet_protocol::services::{self, Ipc, SWAP_SERVICE};
-use fleet_protocol::wire::{get_text, put_text, SwapReply, SwapRequest, SCHEMA_VERSION, SWAP_TEXT_LEN};
+use fleet_protocol::wire::{
+    get_text, put_text, SwapReply, SwapRequest, SCHEMA_VERSION, SWAP_TEXT_LEN,
+};
 use iceoryx2::active_request::ActiveRequest;
 use iceoryx2::node::Node;
 use iceoryx2::port::server::Server;
@@ -43,7 +45,11 @@ impl SwapServer {
         let sets = get_text(&r.sets, r.sets_len);
         Ok(Some(SwapAsk {
             settings_file: (!file.is_empty()).then_some(file),
-            sets: sets.lines().filter(|l| !l.trim().is_empty()).map(str::to_owned).collect(),
+            sets: sets
+                .lines()
+                .filter(|l| !l.trim().is_empty())
+                .map(str::to_owned)
+                .collect(),
             reply: request,
         }))
     }

@@ -29,7 +29,10 @@ pub(super) fn generate(
     if spacing < 2.0 * radius {
         return Err(c.fail(
             "fleet.spacing",
-            format!("{spacing} m is less than the robot's diagonal ({:.3} m)", 2.0 * radius),
+            format!(
+                "{spacing} m is less than the robot's diagonal ({:.3} m)",
+                2.0 * radius
+            ),
         ));
     }
     let arena = [
@@ -73,7 +76,10 @@ pub(super) fn generate(
             ));
         }
     }
-    for (key, h) in [("fleet.start-heading", req.section.start_heading), ("fleet.goal-heading", req.section.goal_heading)] {
+    for (key, h) in [
+        ("fleet.start-heading", req.section.start_heading),
+        ("fleet.goal-heading", req.section.goal_heading),
+    ] {
         if let Heading::Fixed(theta) = h {
             c.finite(key, &[theta])?;
         }
@@ -141,7 +147,10 @@ fn free_cells(
     let obstacles: Vec<_> = req.world.obstacles.iter().map(geometry::obstacle).collect();
     let (x0, y0) = (region[0] + margin + offset, region[1] + margin + offset);
     let (x1, y1) = (region[2] - margin, region[3] - margin);
-    let half = [req.world.size[0] / 2.0 - margin, req.world.size[1] / 2.0 - margin];
+    let half = [
+        req.world.size[0] / 2.0 - margin,
+        req.world.size[1] / 2.0 - margin,
+    ];
     let mut cells = Vec::new();
     let mut y = y0;
     while y <= y1 + 1e-9 {

@@ -33,7 +33,11 @@ pub fn robot(params: &RobotParams, pose: Pose) -> Placed {
 
 pub fn obstacle(obstacle: &Obstacle) -> Placed {
     match *obstacle {
-        Obstacle::Box { center, size, angle } => Placed {
+        Obstacle::Box {
+            center,
+            size,
+            angle,
+        } => Placed {
             pose: ParryPose::new(Vec2::new(center[0] as f32, center[1] as f32), angle as f32),
             shape: Box::new(Cuboid::new(Vec2::new(
                 (size[0] / 2.0) as f32,

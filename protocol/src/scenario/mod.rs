@@ -7,8 +7,8 @@
 
 mod fleet;
 pub mod geometry;
-pub mod settings;
 pub mod raw;
+pub mod settings;
 mod validate;
 
 use std::path::{Path, PathBuf};
@@ -67,8 +67,15 @@ impl Timing {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Obstacle {
     /// A box: centre, full size (width along its own x, height along its own y), rotation.
-    Box { center: [f64; 2], size: [f64; 2], angle: f64 },
-    Circle { center: [f64; 2], radius: f64 },
+    Box {
+        center: [f64; 2],
+        size: [f64; 2],
+        angle: f64,
+    },
+    Circle {
+        center: [f64; 2],
+        radius: f64,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -172,7 +179,11 @@ impl Task {
                 let n = waypoints.len();
                 let last = waypoints[n - 1];
                 let before = if n >= 2 { waypoints[n - 2] } else { last };
-                Pose::new(last[0], last[1], (last[1] - before[1]).atan2(last[0] - before[0]))
+                Pose::new(
+                    last[0],
+                    last[1],
+                    (last[1] - before[1]).atan2(last[0] - before[0]),
+                )
             }
         }
     }
@@ -297,7 +308,8 @@ pub fn parse(
         path: origin.to_owned(),
         message: e.to_string(),
     };
-    let raw: raw::RawScenario = if overrides.sets.is_empty() && overrides.controller_from.is_none() {
+    let raw: raw::RawScenario = if overrides.sets.is_empty() && overrides.controller_from.is_none()
+    {
         toml::from_str(text).map_err(parse_error)?
     } else {
         let mut table: toml::Table = toml::from_str(text).map_err(parse_error)?;
@@ -307,11 +319,13 @@ pub fn parse(
         for set in &overrides.sets {
             settings::apply_set(&mut table, set)?;
         }
-        table.try_into().map_err(|e: toml::de::Error| ScenarioError::Invalid {
-            path: origin.to_owned(),
-            key: "--set".into(),
-            message: e.message().to_owned(),
-        })?
+        table
+            .try_into()
+            .map_err(|e: toml::de::Error| ScenarioError::Invalid {
+                path: origin.to_owned(),
+                key: "--set".into(),
+                message: e.message().to_owned(),
+            })?
     };
     validate::resolve(raw, origin, default_name, overrides)
 }

@@ -150,7 +150,10 @@ pub enum RawObstacle {
         #[serde(default)]
         angle: f64,
     },
-    Circle { center: [f64; 2], radius: f64 },
+    Circle {
+        center: [f64; 2],
+        radius: f64,
+    },
 }
 
 /// `[robot]`: physical defaults for every robot.

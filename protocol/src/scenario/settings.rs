@@ -17,12 +17,18 @@ fn invalid(key: &str, message: impl Into<String>) -> ScenarioError {
 /// `true`); a bare word that is not one is taken as a string.
 pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), ScenarioError> {
     let Some((key, value)) = set.split_once('=') else {
-        return Err(invalid(set, "expected KEY=VALUE, e.g. controller.parking.k1=0.8"));
+        return Err(invalid(
+            set,
+            "expected KEY=VALUE, e.g. controller.parking.k1=0.8",
+        ));
     };
     let key = key.trim();
     let parts: Vec<&str> = key.split('.').collect();
     if key.is_empty() || parts.iter().any(|p| p.is_empty()) {
-        return Err(invalid(key, "expected a dotted key, e.g. controller.parking.k1"));
+        return Err(invalid(
+            key,
+            "expected a dotted key, e.g. controller.parking.k1",
+        ));
     }
     let value = parse_value(value.trim());
     let mut here = table;
@@ -75,16 +81,28 @@ mod tests {
         apply_set(&mut t, "controller.tracking.kp=[3.0, 3.0]").unwrap();
         apply_set(&mut t, "timing.mode=realtime").unwrap();
         assert_eq!(t["controller"]["parking"]["k1"].as_float(), Some(0.8));
-        assert_eq!(t["controller"]["tracking"]["kp"].as_array().unwrap().len(), 2);
+        assert_eq!(
+            t["controller"]["tracking"]["kp"].as_array().unwrap().len(),
+            2
+        );
         assert_eq!(t["timing"]["mode"].as_str(), Some("realtime"));
     }
 
     #[test]
     fn malformed_sets_are_refused_by_name() {
         let mut t = toml::Table::new();
-        assert!(apply_set(&mut t, "controller.parking.k1").unwrap_err().to_string().contains("KEY=VALUE"));
-        assert!(apply_set(&mut t, "controller..k1=1").unwrap_err().to_string().contains("dotted"));
+        assert!(apply_set(&mut t, "controller.parking.k1")
+            .unwrap_err()
+            .to_string()
+            .contains("KEY=VALUE"));
+        assert!(apply_set(&mut t, "controller..k1=1")
+            .unwrap_err()
+            .to_string()
+            .contains("dotted"));
         apply_set(&mut t, "a=1").unwrap();
-        assert!(apply_set(&mut t, "a.b=1").unwrap_err().to_string().contains("not a table"));
+        assert!(apply_set(&mut t, "a.b=1")
+            .unwrap_err()
+            .to_string()
+            .contains("not a table"));
     }
 }

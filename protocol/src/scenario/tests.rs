@@ -15,7 +15,9 @@ fn parse_str(text: &str) -> Result<ResolvedScenario, ScenarioError> {
 }
 
 fn error_of(text: &str) -> String {
-    parse_str(text).expect_err("scenario should be refused").to_string()
+    parse_str(text)
+        .expect_err("scenario should be refused")
+        .to_string()
 }
 
 #[test]
@@ -41,10 +43,7 @@ fn defaults_are_the_documented_ones() {
         (10.0, [0.40, 0.36], 0.05, 0.30)
     );
     assert_eq!((p.max_wheel_torque, p.v_max, p.omega_max), (1.5, 0.5, 1.0));
-    assert_eq!(
-        (s.parking.k1, s.parking.k2, s.parking.k3),
-        (0.5, 1.2, 0.8)
-    );
+    assert_eq!((s.parking.k1, s.parking.k2, s.parking.k3), (0.5, 1.2, 0.8));
     assert_eq!(s.total_ticks(), 500);
 }
 
@@ -70,7 +69,10 @@ fn missing_required_keys_are_named() {
 #[test]
 fn non_finite_numbers_are_refused() {
     let msg = error_of(&MINIMAL.replace("duration = 10.0", "duration = nan"));
-    assert!(msg.contains("scenario.duration") && msg.contains("finite"), "{msg}");
+    assert!(
+        msg.contains("scenario.duration") && msg.contains("finite"),
+        "{msg}"
+    );
     let msg = error_of(&MINIMAL.replace("start = [-2.0, 0.0, 0.0]", "start = [-2.0, inf, 0.0]"));
     assert!(msg.contains("robots[0].start"), "{msg}");
 }
@@ -78,21 +80,30 @@ fn non_finite_numbers_are_refused() {
 #[test]
 fn rates_must_divide() {
     let msg = error_of(&MINIMAL.replace("[world]", "[timing]\ncontrol-hz = 30\n[world]"));
-    assert!(msg.contains("timing.control-hz") && msg.contains("divide"), "{msg}");
+    assert!(
+        msg.contains("timing.control-hz") && msg.contains("divide"),
+        "{msg}"
+    );
 }
 
 #[test]
 fn physical_values_must_be_positive() {
     let msg = error_of(&MINIMAL.replace("[world]", "[robot]\nmass = -1.0\n[world]"));
     assert!(msg.contains("robot.mass"), "{msg}");
-    let msg = error_of(&MINIMAL.replace("park = [2.0, 0.0, 0.0]", "park = [2.0, 0.0, 0.0]\nv-max = 0.0"));
+    let msg = error_of(&MINIMAL.replace(
+        "park = [2.0, 0.0, 0.0]",
+        "park = [2.0, 0.0, 0.0]\nv-max = 0.0",
+    ));
     assert!(msg.contains("robots[0].v-max"), "{msg}");
 }
 
 #[test]
 fn starts_and_goals_must_be_in_the_arena() {
     let msg = error_of(&MINIMAL.replace("park = [2.0, 0.0, 0.0]", "park = [4.9, 0.0, 0.0]"));
-    assert!(msg.contains("robots[0].park") && msg.contains("outside"), "{msg}");
+    assert!(
+        msg.contains("robots[0].park") && msg.contains("outside"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -102,21 +113,30 @@ fn a_goal_inside_an_obstacle_is_refused() {
         "size = [10.0, 10.0]\nobstacles = [{ circle = { center = [2.0, 0.3], radius = 0.5 } }]",
     );
     let msg = error_of(&text);
-    assert!(msg.contains("robots[0].park") && msg.contains("world.obstacles[0]"), "{msg}");
+    assert!(
+        msg.contains("robots[0].park") && msg.contains("world.obstacles[0]"),
+        "{msg}"
+    );
 }
 
 #[test]
 fn overlapping_starts_are_refused() {
     let text = format!("{MINIMAL}\n[[robots]]\nstart = [-2.1, 0.2, 0.5]\npark = [0.0, 3.0, 0.0]\n");
     let msg = error_of(&text);
-    assert!(msg.contains("robots[1].start") && msg.contains("robots[0]"), "{msg}");
+    assert!(
+        msg.contains("robots[1].start") && msg.contains("robots[0]"),
+        "{msg}"
+    );
 }
 
 #[test]
 fn overlapping_goals_are_refused() {
     let text = format!("{MINIMAL}\n[[robots]]\nstart = [0.0, 3.0, 0.0]\npark = [2.1, 0.1, 0.0]\n");
     let msg = error_of(&text);
-    assert!(msg.contains("robots[1].park") && msg.contains("goal of robots[0]"), "{msg}");
+    assert!(
+        msg.contains("robots[1].park") && msg.contains("goal of robots[0]"),
+        "{msg}"
+    );
 }
 
 #[test]

@@ -59,8 +59,14 @@ pub(super) fn resolve(
     c.positive("controller.parking.k1", &[p.k1])?;
     c.positive("controller.parking.k2", &[p.k2])?;
     c.positive("controller.parking.k3", &[p.k3])?;
-    c.positive("controller.parking.position-tolerance", &[p.position_tolerance])?;
-    c.positive("controller.parking.heading-tolerance", &[p.heading_tolerance])?;
+    c.positive(
+        "controller.parking.position-tolerance",
+        &[p.position_tolerance],
+    )?;
+    c.positive(
+        "controller.parking.heading-tolerance",
+        &[p.heading_tolerance],
+    )?;
     let parking = ParkingSettings {
         k1: p.k1,
         k2: p.k2,
@@ -75,7 +81,13 @@ pub(super) fn resolve(
     c.positive("controller.tracking.switch-distance", &[t.switch_distance])?;
     c.positive("controller.tracking.speed-margin", &[t.speed_margin])?;
     if t.speed_margin > 1.0 {
-        return Err(c.fail("controller.tracking.speed-margin", format!("{} is above 1: the reference would exceed the limits", t.speed_margin)));
+        return Err(c.fail(
+            "controller.tracking.speed-margin",
+            format!(
+                "{} is above 1: the reference would exceed the limits",
+                t.speed_margin
+            ),
+        ));
     }
     let pp = &raw.controller.pure_pursuit;
     c.positive("controller.pure-pursuit.lookahead", &[pp.lookahead])?;
@@ -107,12 +119,18 @@ pub(super) fn resolve(
             return Err(c.fail(format!("{key}.at"), "must not be negative"));
         }
         let Some(swap) = &e.swap_controller else {
-            return Err(c.fail(&key, "names no event: give it `swap-controller = { set = { … } }`"));
+            return Err(c.fail(
+                &key,
+                "names no event: give it `swap-controller = { set = { … } }`",
+            ));
         };
         let mut set = Vec::new();
         for (k, v) in &swap.set {
             if !k.starts_with("controller.") {
-                return Err(c.fail(format!("{key}.swap-controller.set"), format!("`{k}`: only controller.* settings can change in a swap")));
+                return Err(c.fail(
+                    format!("{key}.swap-controller.set"),
+                    format!("`{k}`: only controller.* settings can change in a swap"),
+                ));
             }
             set.push(format!("{k}={v}"));
         }
@@ -129,9 +147,7 @@ pub(super) fn resolve(
         (Some(total), _) if total < explicit_robots => {
             return Err(c.fail(
                 "--robots",
-                format!(
-                    "{total} is fewer than the {explicit_robots} robots listed in [[robots]]"
-                ),
+                format!("{total} is fewer than the {explicit_robots} robots listed in [[robots]]"),
             ))
         }
         (Some(total), _) => total - explicit_robots,
@@ -196,10 +212,13 @@ fn timing(
     if t.control_hz == 0 {
         return Err(c.fail("timing.control-hz", "must be greater than zero"));
     }
-    if t.physics_hz % t.control_hz != 0 {
+    if !t.physics_hz.is_multiple_of(t.control_hz) {
         return Err(c.fail(
             "timing.control-hz",
-            format!("{} does not divide physics-hz = {}", t.control_hz, t.physics_hz),
+            format!(
+                "{} does not divide physics-hz = {}",
+                t.control_hz, t.physics_hz
+            ),
         ));
     }
     c.positive("timing.command-timeout", &[t.command_timeout])?;
@@ -220,11 +239,19 @@ fn world(c: &Checker, w: &super::raw::WorldSection) -> Result<World, ScenarioErr
     for (i, o) in w.obstacles.iter().enumerate() {
         let key = format!("world.obstacles[{i}]");
         obstacles.push(match *o {
-            RawObstacle::Box { center, size, angle } => {
+            RawObstacle::Box {
+                center,
+                size,
+                angle,
+            } => {
                 c.finite(&format!("{key}.box.center"), &center)?;
                 c.positive(&format!("{key}.box.size"), &size)?;
                 c.finite(&format!("{key}.box.angle"), &[angle])?;
-                Obstacle::Box { center, size, angle }
+                Obstacle::Box {
+                    center,
+                    size,
+                    angle,
+                }
             }
             RawObstacle::Circle { center, radius } => {
                 c.finite(&format!("{key}.circle.center"), &center)?;
@@ -269,17 +296,34 @@ fn robot_params(c: &Checker, key: &str, r: &RobotSection) -> Result<RobotParams,
 }
 
 /// The one task of a `[[robots]]` entry.
-fn task(c: &Checker, key: &str, e: &RobotEntry, params: &RobotParams) -> Result<Task, ScenarioError> {
+fn task(
+    c: &Checker,
+    key: &str,
+    e: &RobotEntry,
+    params: &RobotParams,
+) -> Result<Task, ScenarioError> {
     let given = [e.park.is_some(), e.trajectory.is_some(), e.path.is_some()];
     match given.iter().filter(|g| **g).count() {
-        0 => return Err(c.fail(key, "has no task: give it one of `park`, `trajectory` or `path`")),
+        0 => {
+            return Err(c.fail(
+                key,
+                "has no task: give it one of `park`, `trajectory` or `path`",
+            ))
+        }
         1 => {}
-        _ => return Err(c.fail(key, "has more than one task: give it only one of `park`, `trajectory`, `path`")),
+        _ => {
+            return Err(c.fail(
+                key,
+                "has more than one task: give it only one of `park`, `trajectory`, `path`",
+            ))
+        }
     }
     let cruise_default = 0.5 * params.v_max;
     if let Some(goal) = e.park {
         c.finite(&format!("{key}.park"), &goal)?;
-        return Ok(Task::Park { goal: Pose::from_array(goal) });
+        return Ok(Task::Park {
+            goal: Pose::from_array(goal),
+        });
     }
     if let Some(t) = &e.trajectory {
         let k = format!("{key}.trajectory");
@@ -306,7 +350,11 @@ fn task(c: &Checker, key: &str, e: &RobotEntry, params: &RobotParams) -> Result<
     for (j, w) in p.waypoints.iter().enumerate() {
         c.finite(&format!("{k}.waypoints[{j}]"), w)?;
         if (w[0] - previous[0]).hypot(w[1] - previous[1]) < 1e-6 {
-            let what = if j == 0 { "the start position" } else { "the waypoint before it" };
+            let what = if j == 0 {
+                "the start position"
+            } else {
+                "the waypoint before it"
+            };
             return Err(c.fail(format!("{k}.waypoints[{j}]"), format!("repeats {what}")));
         }
         previous = *w;
@@ -378,17 +426,24 @@ fn check_placement(c: &Checker, world: &World, robots: &[RobotSpec]) -> Result<(
         }
     }
     for r in robots {
-        let Task::Path { waypoints, .. } = &r.task else { continue };
+        let Task::Path { waypoints, .. } = &r.task else {
+            continue;
+        };
         for (j, w) in waypoints.iter().enumerate() {
             let key = format!("{}.path.waypoints[{j}]", robot_key(r));
             let at = Pose::new(w[0], w[1], 0.0);
             let radius = 0.5 * r.params.footprint[1];
-            if w[0].abs() + radius > world.size[0] / 2.0 || w[1].abs() + radius > world.size[1] / 2.0 {
+            if w[0].abs() + radius > world.size[0] / 2.0
+                || w[1].abs() + radius > world.size[1] / 2.0
+            {
                 return Err(c.fail(key, format!("({}, {}) is outside the arena", w[0], w[1])));
             }
             let disc = geometry::disc(at.x, at.y, radius);
             if let Some(o) = obstacles.iter().position(|o| disc.intersects(o)) {
-                return Err(c.fail(key, format!("({}, {}) is inside world.obstacles[{o}]", w[0], w[1])));
+                return Err(c.fail(
+                    key,
+                    format!("({}, {}) is inside world.obstacles[{o}]", w[0], w[1]),
+                ));
             }
         }
     }

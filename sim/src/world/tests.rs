@@ -35,8 +35,15 @@ fn straight_line_at_the_commanded_speed_without_drift() {
     let mut w = FleetWorld::new(&one_robot(0.8, ""));
     let trace = drive(&mut w, 0.5, 0.0, 6.0);
     let end = trace.last().unwrap();
-    assert!((end.v - 0.5).abs() < 0.005, "speed {} not within 1% of 0.5", end.v);
-    assert!(end.y.abs() < 1e-3 && end.theta.abs() < 1e-3, "drifted: {end:?}");
+    assert!(
+        (end.v - 0.5).abs() < 0.005,
+        "speed {} not within 1% of 0.5",
+        end.v
+    );
+    assert!(
+        end.y.abs() < 1e-3 && end.theta.abs() < 1e-3,
+        "drifted: {end:?}"
+    );
     // Wheel speeds match the kinematics: (V ∓ ω b/2)/r = 10 rad/s.
     assert!((end.wheel_left - 10.0).abs() < 0.1 && (end.wheel_right - 10.0).abs() < 0.1);
     // Distance: 6 s at 0.5 m/s less the short spin-up.
@@ -50,7 +57,10 @@ fn spins_in_place_at_the_commanded_rate() {
     let trace = drive(&mut w, 0.0, 1.0, 3.0);
     let end = trace.last().unwrap();
     assert!((end.omega - 1.0).abs() < 0.01, "ω = {}", end.omega);
-    assert!((end.x + 15.0).abs() < 1e-3 && end.y.abs() < 1e-3, "moved: {end:?}");
+    assert!(
+        (end.x + 15.0).abs() < 1e-3 && end.y.abs() < 1e-3,
+        "moved: {end:?}"
+    );
     assert!(end.v.abs() < 1e-3);
 }
 
@@ -69,10 +79,16 @@ fn acceleration_is_bounded_by_mu_g_on_low_friction() {
     let peak = peak_acceleration(&trace);
     let mu_g = mu * 9.81;
     assert!(peak <= mu_g * 1.02, "peak {peak} above μg = {mu_g}");
-    assert!(peak >= mu_g * 0.9, "peak {peak}: friction-limited start should reach μg");
+    assert!(
+        peak >= mu_g * 0.9,
+        "peak {peak}: friction-limited start should reach μg"
+    );
     // The wheels spin faster than the ground moves while they slip.
     let early = &trace[10];
-    assert!(early.wheel_left * 0.05 > early.v + 0.01, "no slip: {early:?}");
+    assert!(
+        early.wheel_left * 0.05 > early.v + 0.01,
+        "no slip: {early:?}"
+    );
     assert!((trace.last().unwrap().v - 0.5).abs() < 0.005);
 }
 
@@ -83,7 +99,10 @@ fn the_torque_limit_bounds_acceleration() {
     let trace = drive(&mut w, 0.5, 0.0, 1.0);
     let peak = peak_acceleration(&trace);
     let torque_limited = 2.0 * 1.5 / (0.05 * 10.0);
-    assert!(peak <= torque_limited * 1.03, "peak {peak} above {torque_limited}");
+    assert!(
+        peak <= torque_limited * 1.03,
+        "peak {peak} above {torque_limited}"
+    );
     // Halving the torque limit halves the acceleration.
     let mut weak = FleetWorld::new(&one_robot(2.0, "[robot]\nmax-wheel-torque = 0.75"));
     let weak_peak = peak_acceleration(&drive(&mut weak, 0.5, 0.0, 1.0));
@@ -100,5 +119,9 @@ fn a_robot_driving_into_a_wall_stops_and_reports_it() {
     }
     let s = state(&w);
     assert!(s.x > -20.0 && s.x < -19.7, "{s:?}");
-    assert_ne!(s.status, fleet_protocol::wire::RobotStatus::Ok as u32, "{s:?}");
+    assert_ne!(
+        s.status,
+        fleet_protocol::wire::RobotStatus::Ok as u32,
+        "{s:?}"
+    );
 }

@@ -24,22 +24,30 @@ use fleet_protocol::shutdown;
 use fleet_protocol::wire::{CommandHeader, RobotCommand, SCHEMA_VERSION};
 
 fn arg(args: &[String], name: &str) -> Option<String> {
-    args.iter().position(|a| a == name).and_then(|i| args.get(i + 1).cloned())
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|i| args.get(i + 1).cloned())
 }
 
 fn main() {
     shutdown::install();
     fleet_protocol::node::quiet_iceoryx2_logs();
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let epoch: u32 = arg(&args, "--epoch").and_then(|e| e.parse().ok()).unwrap_or(1);
+    let epoch: u32 = arg(&args, "--epoch")
+        .and_then(|e| e.parse().ok())
+        .unwrap_or(1);
     let fixture = std::env::var("FLEET_FIXTURE").unwrap_or_default();
-    let (mode, k) = fixture.split_once(':').map_or((fixture.as_str(), 0), |(m, k)| (m, k.parse().unwrap_or(0)));
+    let (mode, k) = fixture
+        .split_once(':')
+        .map_or((fixture.as_str(), 0), |(m, k)| (m, k.parse().unwrap_or(0)));
     let misbehaves = match mode {
         "crash-on-swap" => epoch > 1,
         _ => epoch == 1,
     };
     if !misbehaves {
-        let real = std::env::current_exe().unwrap().with_file_name("fleet-controller");
+        let real = std::env::current_exe()
+            .unwrap()
+            .with_file_name("fleet-controller");
         let err = Command::new(real).args(&args).exec();
         panic!("cannot exec fleet-controller: {err}");
     }
@@ -57,11 +65,23 @@ fn main() {
     let domain = arg(&args, "--domain").expect("--domain");
     let node = create_node(&domain, "fixture-controller").unwrap();
     let commands = services::command_service(&node).unwrap();
-    let publisher = commands.publisher_builder().initial_max_slice_len(n).create().unwrap();
+    let publisher = commands
+        .publisher_builder()
+        .initial_max_slice_len(n)
+        .create()
+        .unwrap();
     let state = services::state_service(&node).unwrap();
     let subscriber = state.subscriber_builder().create().unwrap();
-    let listener = services::state_ready_event(&node).unwrap().listener_builder().create().unwrap();
-    let notifier = services::commands_ready_event(&node).unwrap().notifier_builder().create().unwrap();
+    let listener = services::state_ready_event(&node)
+        .unwrap()
+        .listener_builder()
+        .create()
+        .unwrap();
+    let notifier = services::commands_ready_event(&node)
+        .unwrap()
+        .notifier_builder()
+        .create()
+        .unwrap();
     let mut answered = 0u64;
     while shutdown::requested().is_none() {
         let _ = listener.timed_wait(|_| {}, Duration::from_millis(100));

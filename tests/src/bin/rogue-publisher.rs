@@ -19,8 +19,16 @@ fn main() {
     let (domain, robots): (&str, usize) = (&args[0], args[1].parse().unwrap());
     let node = create_node(domain, "rogue-publisher").unwrap();
     let service = services::command_service(&node).unwrap();
-    let publisher = service.publisher_builder().initial_max_slice_len(robots + 1).create().unwrap();
-    let notifier = services::commands_ready_event(&node).unwrap().notifier_builder().create().unwrap();
+    let publisher = service
+        .publisher_builder()
+        .initial_max_slice_len(robots + 1)
+        .create()
+        .unwrap();
+    let notifier = services::commands_ready_event(&node)
+        .unwrap()
+        .notifier_builder()
+        .create()
+        .unwrap();
     let mut i = 0u64;
     while shutdown::requested().is_none() {
         // Cycle: a foreign epoch; the active epoch (an impostor: another publisher owns it); a
@@ -43,7 +51,7 @@ fn main() {
         let _ = out.send();
         let _ = notifier.notify();
         i += 1;
-        if i % 64 == 0 {
+        if i.is_multiple_of(64) {
             std::thread::yield_now();
         }
     }

@@ -6,8 +6,15 @@ use crate::laws::time_scaling::{scale, TimeScaling};
 use crate::laws::trajectory::{FlatSample, Reference};
 use crate::laws::unicycle::step;
 
-const LIMITS: Limits = Limits { v_max: 0.5, omega_max: 1.0 };
-const GAINS: FlatnessGains = FlatnessGains { kp: [2.0, 2.0], kd: [2.8, 2.8], v_floor: 0.025 };
+const LIMITS: Limits = Limits {
+    v_max: 0.5,
+    omega_max: 1.0,
+};
+const GAINS: FlatnessGains = FlatnessGains {
+    kp: [2.0, 2.0],
+    kd: [2.8, 2.8],
+    v_floor: 0.025,
+};
 const DT: f64 = 0.02;
 
 /// Counter-clockwise circle of radius 1.5 about the origin at 0.3 m/s, from (1.5, 0).
@@ -15,7 +22,14 @@ fn circle() -> Reference {
     let (r, w) = (1.5, 0.2);
     Reference::from_fn(40.0, 0.01, |t| {
         let (s, c) = (w * t).sin_cos();
-        FlatSample { x: r * c, y: r * s, vx: -r * w * s, vy: r * w * c, ax: -r * w * w * c, ay: -r * w * w * s }
+        FlatSample {
+            x: r * c,
+            y: r * s,
+            vx: -r * w * s,
+            vy: r * w * c,
+            ax: -r * w * w * c,
+            ay: -r * w * w * s,
+        }
     })
     .unwrap()
 }
@@ -24,14 +38,21 @@ fn circle() -> Reference {
 fn scaled_cubic() -> Reference {
     let start = BoundaryState::new(0.0, 0.0, -PI / 2.0, 0.5);
     let end = BoundaryState::new(5.0, 5.0, -PI / 2.0, 0.5);
-    let cubic = CubicTrajectory::solve(start, end, 15.0).unwrap().reference(0.01).unwrap();
+    let cubic = CubicTrajectory::solve(start, end, 15.0)
+        .unwrap()
+        .reference(0.01)
+        .unwrap();
     scale(&cubic, &LIMITS, &TimeScaling::new(0.9)).unwrap()
 }
 
 /// The start of `reference` moved `lateral` m to its left and turned by `dtheta`.
 fn offset_start(reference: &Reference, lateral: f64, dtheta: f64) -> Pose {
     let p = reference.first();
-    Pose::new(p.x - lateral * p.theta.sin(), p.y + lateral * p.theta.cos(), p.theta + dtheta)
+    Pose::new(
+        p.x - lateral * p.theta.sin(),
+        p.y + lateral * p.theta.cos(),
+        p.theta + dtheta,
+    )
 }
 
 /// Runs the closed loop on the ideal unicycle (exact integration of each held command) for
@@ -45,7 +66,10 @@ fn run(reference: &Reference, start: Pose, v0: f64, seconds: f64) -> (Vec<f64>, 
         errors.push(((r.x - pose.x).powi(2) + (r.y - pose.y).powi(2)).sqrt());
         let cmd = tracker.update(pose, &r, DT, &LIMITS);
         assert!(cmd.is_finite(), "step {k}: {cmd:?}");
-        assert!(cmd.v.abs() <= LIMITS.v_max && cmd.omega.abs() <= LIMITS.omega_max, "step {k}: {cmd:?}");
+        assert!(
+            cmd.v.abs() <= LIMITS.v_max && cmd.omega.abs() <= LIMITS.omega_max,
+            "step {k}: {cmd:?}"
+        );
         assert!(tracker.state().v.abs() <= LIMITS.v_max);
         commands.push(cmd);
         pose = step(pose, cmd, DT);
@@ -59,14 +83,24 @@ fn tracking_error_from_an_offset_start_decays_below_a_centimetre() {
     // and starts into a turn at ω = 0.9 rad/s: with the offset ω saturates, the robot falls
     // ~0.39 m behind by t = 4 s, and it catches up with only v_max − 0.45 = 0.05 m/s of headroom,
     // so it settles later (below 1 cm from t ≈ 12.5 s).
-    for (name, reference, settle) in [("circle", circle(), 10.0), ("scaled cubic", scaled_cubic(), 14.0)] {
+    for (name, reference, settle) in [
+        ("circle", circle(), 10.0),
+        ("scaled cubic", scaled_cubic(), 14.0),
+    ] {
         let start = offset_start(&reference, 0.3, 0.2);
         let (errors, _) = run(&reference, start, reference.first().v, reference.duration());
         assert!(errors[0] > 0.29);
         let settled = &errors[(settle / DT) as usize..];
         let worst = settled.iter().fold(0.0f64, |a, &b| a.max(b));
-        assert!(worst < 0.01, "{name}: error after {settle} s up to {worst} m");
-        assert!(errors[errors.len() - 1] < 0.005, "{name}: final error {}", errors[errors.len() - 1]);
+        assert!(
+            worst < 0.01,
+            "{name}: error after {settle} s up to {worst} m"
+        );
+        assert!(
+            errors[errors.len() - 1] < 0.005,
+            "{name}: final error {}",
+            errors[errors.len() - 1]
+        );
     }
 }
 
@@ -76,9 +110,16 @@ fn on_the_reference_the_command_is_the_feedforward() {
     let p = reference.first();
     let mut tracker = FlatnessTracker::new(GAINS, p.v);
     let cmd = tracker.update(p.pose(), p, DT, &LIMITS);
-    assert!((cmd.v - 0.3).abs() < 1e-12 && (cmd.omega - 0.2).abs() < 1e-12, "{cmd:?}");
+    assert!(
+        (cmd.v - 0.3).abs() < 1e-12 && (cmd.omega - 0.2).abs() < 1e-12,
+        "{cmd:?}"
+    );
     let (errors, _) = run(&reference, p.pose(), p.v, 20.0);
-    assert!(errors.iter().all(|&e| e < 1e-3), "{:?}", errors.iter().fold(0.0f64, |a, &b| a.max(b)));
+    assert!(
+        errors.iter().all(|&e| e < 1e-3),
+        "{:?}",
+        errors.iter().fold(0.0f64, |a, &b| a.max(b))
+    );
 }
 
 #[test]
@@ -110,10 +151,18 @@ fn starting_from_rest_gives_finite_commands_without_a_jump() {
         );
         previous = *c;
     }
-    assert!(errors.iter().all(|&e| e < 0.01), "{:?}", errors.iter().fold(0.0f64, |a, &b| a.max(b)));
+    assert!(
+        errors.iter().all(|&e| e < 0.01),
+        "{:?}",
+        errors.iter().fold(0.0f64, |a, &b| a.max(b))
+    );
     // At rest with an offset: finite, within limits (run checks), and converging.
     let (errors, _) = run(&reference, Pose::new(-0.2, 0.2, 0.5), 0.0, 10.0);
-    assert!(errors[errors.len() - 1] < 0.02, "{}", errors[errors.len() - 1]);
+    assert!(
+        errors[errors.len() - 1] < 0.02,
+        "{}",
+        errors[errors.len() - 1]
+    );
 }
 
 #[test]
@@ -141,8 +190,12 @@ fn the_integrated_speed_does_not_wind_up() {
     // A reference running at 2 m/s, four times v_max, for 5 s, then held at rest at x = 10 m.
     // V stays within ±v_max (run checks it at every step), so once the robot gets near the
     // held end it brakes from v_max, not from a wound-up speed, and does not overshoot much.
-    let reference =
-        Reference::from_fn(5.0, 0.01, |t| FlatSample { x: 2.0 * t, vx: 2.0, ..Default::default() }).unwrap();
+    let reference = Reference::from_fn(5.0, 0.01, |t| FlatSample {
+        x: 2.0 * t,
+        vx: 2.0,
+        ..Default::default()
+    })
+    .unwrap();
     let mut tracker = FlatnessTracker::new(GAINS, 0.0);
     let mut pose = Pose::default();
     let mut farthest = 0.0f64;
@@ -153,7 +206,10 @@ fn the_integrated_speed_does_not_wind_up() {
         farthest = farthest.max(pose.x);
     }
     assert!(farthest < 10.05, "overshot to {farthest}");
-    assert!((pose.x - 10.0).abs() < 0.02 && pose.y.abs() < 1e-9, "{pose:?}");
+    assert!(
+        (pose.x - 10.0).abs() < 0.02 && pose.y.abs() < 1e-9,
+        "{pose:?}"
+    );
 }
 
 #[test]
@@ -161,17 +217,33 @@ fn non_finite_input_gives_the_zero_command_and_keeps_the_state() {
     let reference = circle();
     let p = *reference.first();
     let mut tracker = FlatnessTracker::new(GAINS, 0.3);
-    for pose in [Pose::new(f64::NAN, 0.0, 0.0), Pose::new(0.0, 0.0, f64::INFINITY)] {
+    for pose in [
+        Pose::new(f64::NAN, 0.0, 0.0),
+        Pose::new(0.0, 0.0, f64::INFINITY),
+    ] {
         assert_eq!(tracker.update(pose, &p, DT, &LIMITS), Command::ZERO);
         assert_eq!(tracker.state().v, 0.3);
     }
     let bad = RefPoint { ax: f64::NAN, ..p };
     assert_eq!(tracker.update(p.pose(), &bad, DT, &LIMITS), Command::ZERO);
-    assert_eq!(tracker.update(p.pose(), &p, f64::NAN, &LIMITS), Command::ZERO);
+    assert_eq!(
+        tracker.update(p.pose(), &p, f64::NAN, &LIMITS),
+        Command::ZERO
+    );
     assert_eq!(tracker.state().v, 0.3);
     assert_eq!(FlatnessTracker::new(GAINS, f64::NAN).state().v, 0.0);
     // V exactly 0 and a reference at rest: no division by zero.
     let mut at_rest = FlatnessTracker::new(GAINS, 0.0);
-    let still = RefPoint { vx: 0.0, vy: 0.0, ax: 0.0, ay: 0.0, v: 0.0, omega: 0.0, ..p };
-    assert!(at_rest.update(Pose::new(1.0, 1.0, 2.0), &still, DT, &LIMITS).is_finite());
+    let still = RefPoint {
+        vx: 0.0,
+        vy: 0.0,
+        ax: 0.0,
+        ay: 0.0,
+        v: 0.0,
+        omega: 0.0,
+        ..p
+    };
+    assert!(at_rest
+        .update(Pose::new(1.0, 1.0, 2.0), &still, DT, &LIMITS)
+        .is_finite());
 }

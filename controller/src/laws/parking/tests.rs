@@ -41,7 +41,15 @@ fn simulate(start: Pose, goal: Pose, limits: &Limits, seconds: f64) -> (Pose, bo
 
 fn spread_of_starts() -> Vec<Pose> {
     let mut starts = Vec::new();
-    for &(x, y) in &[(3.0, 0.0), (-3.0, 0.0), (0.0, 3.0), (0.0, -2.0), (2.0, 2.0), (-1.5, -2.5), (0.3, 0.0)] {
+    for &(x, y) in &[
+        (3.0, 0.0),
+        (-3.0, 0.0),
+        (0.0, 3.0),
+        (0.0, -2.0),
+        (2.0, 2.0),
+        (-1.5, -2.5),
+        (0.3, 0.0),
+    ] {
         for k in 0..8 {
             starts.push(Pose::new(x, y, -PI + k as f64 * PI / 4.0));
         }
@@ -68,7 +76,12 @@ fn lyapunov_never_increases_on_unsaturated_runs() {
         for w in trace.windows(2) {
             // The discrete step's own error is O(dt²); α and δ wrap only far from 0, never on a
             // decreasing run.
-            assert!(w[1] <= w[0] + 1e-6, "L rose from {} to {} starting at {start:?}", w[0], w[1]);
+            assert!(
+                w[1] <= w[0] + 1e-6,
+                "L rose from {} to {} starting at {start:?}",
+                w[0],
+                w[1]
+            );
         }
     }
 }
@@ -77,11 +90,11 @@ fn lyapunov_never_increases_on_unsaturated_runs() {
 fn singular_places_give_no_nan() {
     let goal = Pose::new(1.0, 2.0, 0.3);
     let cases = [
-        goal,                                  // ρ = 0, on the goal pose
-        Pose::new(1.0, 2.0, 0.3 + PI),         // ρ = 0, facing the wrong way
-        Pose::new(2.0, 2.0, PI),               // α = 0 (pointing at the goal along the x axis)
-        Pose::new(0.0, 2.0, PI),               // α = ±π (goal straight behind)
-        Pose::new(1.0 + 1e-300, 2.0, 0.0),     // ρ denormal
+        goal,                              // ρ = 0, on the goal pose
+        Pose::new(1.0, 2.0, 0.3 + PI),     // ρ = 0, facing the wrong way
+        Pose::new(2.0, 2.0, PI),           // α = 0 (pointing at the goal along the x axis)
+        Pose::new(0.0, 2.0, PI),           // α = ±π (goal straight behind)
+        Pose::new(1.0 + 1e-300, 2.0, 0.0), // ρ denormal
     ];
     for pose in cases {
         let (cmd, _) = parking_command(pose, goal, &GAINS, &LIMITS);
@@ -98,7 +111,10 @@ fn alpha_zero_uses_the_limit_of_sin_over_alpha() {
     let p = polar(Pose::new(-1.0, 0.0, 0.0), goal);
     assert!(p.alpha.abs() < 1e-12 && p.delta.abs() < 1e-12, "{p:?}");
     let cmd = polar_law(&p, &GAINS);
-    assert!((cmd.v - 0.5).abs() < 1e-12 && cmd.omega.abs() < 1e-12, "{cmd:?}");
+    assert!(
+        (cmd.v - 0.5).abs() < 1e-12 && cmd.omega.abs() < 1e-12,
+        "{cmd:?}"
+    );
 }
 
 #[test]
@@ -141,5 +157,8 @@ fn polar_coordinates_match_the_definition() {
     assert!((p.delta + PI / 2.0).abs() < 1e-12);
     // A rotated goal frame: goal facing +y at (1, 1); robot at (1, 0) is 1 m behind it.
     let q = polar(Pose::new(1.0, 0.0, PI / 2.0), Pose::new(1.0, 1.0, PI / 2.0));
-    assert!((q.rho - 1.0).abs() < 1e-12 && q.alpha.abs() < 1e-12 && q.heading_error.abs() < 1e-12, "{q:?}");
+    assert!(
+        (q.rho - 1.0).abs() < 1e-12 && q.alpha.abs() < 1e-12 && q.heading_error.abs() < 1e-12,
+        "{q:?}"
+    );
 }

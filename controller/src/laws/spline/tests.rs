@@ -29,7 +29,10 @@ fn is_c2_at_the_interior_knots_and_natural_at_the_ends() {
         let s = spline(tangent);
         for &u in &s.u[1..s.u.len() - 1] {
             let (l, r) = (s.eval(u - 1e-9), s.eval(u + 1e-9));
-            assert!((l.1 - r.1).norm() < 1e-7 && (l.2 - r.2).norm() < 1e-7, "at u = {u}");
+            assert!(
+                (l.1 - r.1).norm() < 1e-7 && (l.2 - r.2).norm() < 1e-7,
+                "at u = {u}"
+            );
         }
         assert!(s.eval(s.parameter_length()).2.norm() < 1e-12);
     }
@@ -40,8 +43,13 @@ fn is_c2_at_the_interior_knots_and_natural_at_the_ends() {
 fn a_heading_start_leaves_along_the_heading() {
     let theta = 2.5; // facing away from the first waypoint
     let d = spline(StartTangent::Heading(theta)).eval(0.0).1;
-    assert!((d - Vector2::new(theta.cos(), theta.sin())).norm() < 1e-12, "{d}");
-    let r = spline(StartTangent::Heading(theta)).reference(0.3, 0.01).unwrap();
+    assert!(
+        (d - Vector2::new(theta.cos(), theta.sin())).norm() < 1e-12,
+        "{d}"
+    );
+    let r = spline(StartTangent::Heading(theta))
+        .reference(0.3, 0.01)
+        .unwrap();
     assert!((r.first().theta - theta).abs() < 1e-9);
 }
 
@@ -63,14 +71,24 @@ fn arc_length_matches_a_dense_polyline_and_inverts() {
             (s.eval(u(k + 1)).0 - s.eval(u(k)).0).norm()
         })
         .sum();
-    assert!((s.arc_length() - dense).abs() < 1e-8, "{} vs {dense}", s.arc_length());
+    assert!(
+        (s.arc_length() - dense).abs() < 1e-8,
+        "{} vs {dense}",
+        s.arc_length()
+    );
     for k in 0..=50 {
         let target = s.arc_length() * k as f64 / 50.0;
         let u = s.parameter_at(target);
         // Integrate back from the start of u's piece of the table.
-        let k = (0..s.arc.len() - 1).rev().find(|&k| s.piece_start(k) <= u).unwrap();
+        let k = (0..s.arc.len() - 1)
+            .rev()
+            .find(|&k| s.piece_start(k) <= u)
+            .unwrap();
         let back = s.arc[k] + s.integrate(s.piece_start(k), u);
-        assert!((back - target).abs() < 1e-10, "s = {target}: u = {u} gives {back}");
+        assert!(
+            (back - target).abs() < 1e-10,
+            "s = {target}: u = {u} gives {back}"
+        );
     }
 }
 
@@ -91,7 +109,10 @@ fn reference_drives_the_path_at_the_cruise_speed() {
     let dt = r.dt();
     for w in r.samples().windows(2) {
         let chord = (w[1].position() - w[0].position()).norm();
-        assert!(chord <= speed * dt + 1e-12 && chord > speed * dt * (1.0 - 1e-4), "{chord}");
+        assert!(
+            chord <= speed * dt + 1e-12 && chord > speed * dt * (1.0 - 1e-4),
+            "{chord}"
+        );
     }
     for wp in waypoints() {
         assert!(r.nearest(wp).distance < 1e-5, "{wp}");
@@ -116,7 +137,10 @@ fn reference_derivatives_are_consistent_with_the_positions() {
 #[test]
 fn invalid_input_is_refused() {
     let o = pt(0.0, 0.0);
-    assert_eq!(Spline::through(o, &[], StartTangent::Natural), Err(SplineError::NoWaypoints));
+    assert_eq!(
+        Spline::through(o, &[], StartTangent::Natural),
+        Err(SplineError::NoWaypoints)
+    );
     assert_eq!(
         Spline::through(o, &[o, pt(1.0, 0.0)], StartTangent::Natural),
         Err(SplineError::DuplicatePoint { index: 1 })
@@ -125,13 +149,22 @@ fn invalid_input_is_refused() {
         Spline::through(o, &[pt(1.0, 0.0), pt(1.0, 0.0)], StartTangent::Natural),
         Err(SplineError::DuplicatePoint { index: 2 })
     );
-    assert_eq!(Spline::through(o, &[pt(f64::NAN, 0.0)], StartTangent::Natural), Err(SplineError::NonFinite));
-    assert_eq!(Spline::through(o, &[pt(1.0, 0.0)], StartTangent::Heading(f64::INFINITY)), Err(SplineError::NonFinite));
+    assert_eq!(
+        Spline::through(o, &[pt(f64::NAN, 0.0)], StartTangent::Natural),
+        Err(SplineError::NonFinite)
+    );
+    assert_eq!(
+        Spline::through(o, &[pt(1.0, 0.0)], StartTangent::Heading(f64::INFINITY)),
+        Err(SplineError::NonFinite)
+    );
     let s = spline(StartTangent::Natural);
     for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
         assert_eq!(s.reference(bad, 0.01), Err(SplineError::BadSpeed));
     }
-    assert_eq!(s.reference(1.0, 0.0), Err(SplineError::Reference(ReferenceError::BadTimeStep)));
+    assert_eq!(
+        s.reference(1.0, 0.0),
+        Err(SplineError::Reference(ReferenceError::BadTimeStep))
+    );
     // A waypoint revisited later (not consecutively) is fine: a loop.
     assert!(Spline::through(o, &[pt(1.0, 0.0), pt(1.0, 1.0), o], StartTangent::Natural).is_ok());
 }

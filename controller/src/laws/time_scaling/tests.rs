@@ -4,14 +4,20 @@ use super::*;
 use crate::laws::cubic::{BoundaryState, CubicTrajectory};
 use crate::laws::trajectory::RefPoint;
 
-const LIMITS: Limits = Limits { v_max: 0.5, omega_max: 1.0 };
+const LIMITS: Limits = Limits {
+    v_max: 0.5,
+    omega_max: 1.0,
+};
 const OPTIONS: TimeScaling = TimeScaling::new(0.9);
 
 /// The homework's cubic: peaks at V ≈ 0.8 m/s and |ω| ≈ 1.5 rad/s, infeasible for LIMITS.
 fn homework() -> Reference {
     let start = BoundaryState::new(0.0, 0.0, -PI / 2.0, 0.5);
     let end = BoundaryState::new(5.0, 5.0, -PI / 2.0, 0.5);
-    CubicTrajectory::solve(start, end, 15.0).unwrap().reference(0.01).unwrap()
+    CubicTrajectory::solve(start, end, 15.0)
+        .unwrap()
+        .reference(0.01)
+        .unwrap()
 }
 
 /// Straight along x with speed V(t) = 0.3 + 0.3 sin(π t / 4) on [0, 4]: above 0.45 in the
@@ -31,15 +37,27 @@ fn bump() -> Reference {
 fn slow_circle() -> Reference {
     Reference::from_fn(20.0, 0.01, |t| {
         let (s, c) = (0.15 * t).sin_cos();
-        FlatSample { x: 2.0 * c, y: 2.0 * s, vx: -0.3 * s, vy: 0.3 * c, ax: -0.045 * c, ay: -0.045 * s }
+        FlatSample {
+            x: 2.0 * c,
+            y: 2.0 * s,
+            vx: -0.3 * s,
+            vy: 0.3 * c,
+            ax: -0.045 * c,
+            ay: -0.045 * s,
+        }
     })
     .unwrap()
 }
 
 /// Largest |V| / (m v_max) and |ω| / (m ω_max) over the samples.
 fn worst_ratios(r: &Reference, o: &TimeScaling) -> (f64, f64) {
-    let f = |g: fn(&RefPoint) -> f64, lim: f64| r.samples().iter().map(g).fold(0.0, f64::max) / (o.margin * lim);
-    (f(|p| p.v, LIMITS.v_max), f(|p| p.omega.abs(), LIMITS.omega_max))
+    let f = |g: fn(&RefPoint) -> f64, lim: f64| {
+        r.samples().iter().map(g).fold(0.0, f64::max) / (o.margin * lim)
+    };
+    (
+        f(|p| p.v, LIMITS.v_max),
+        f(|p| p.omega.abs(), LIMITS.omega_max),
+    )
 }
 
 fn assert_same_geometry(original: &Reference, scaled: &Reference) {
@@ -52,20 +70,33 @@ fn assert_same_geometry(original: &Reference, scaled: &Reference) {
     // The new samples lie on the original segments but between their vertices: the new polyline
     // cuts the original's corners, by the sagitta of a grid step (~1e-6 relative here).
     let shortfall = original.length() - scaled.length();
-    assert!(shortfall > -1e-9 && shortfall < 1e-5 * original.length(), "{} vs {}", scaled.length(), original.length());
+    assert!(
+        shortfall > -1e-9 && shortfall < 1e-5 * original.length(),
+        "{} vs {}",
+        scaled.length(),
+        original.length()
+    );
 }
 
 #[test]
 fn an_infeasible_cubic_is_brought_within_the_limits() {
     let original = homework();
     let (v0, w0) = worst_ratios(&original, &OPTIONS);
-    assert!(v0 > 1.5 && w0 > 1.5, "the example must be infeasible: {v0}, {w0}");
+    assert!(
+        v0 > 1.5 && w0 > 1.5,
+        "the example must be infeasible: {v0}, {w0}"
+    );
     let scaled = scale(&original, &LIMITS, &OPTIONS).unwrap();
     let (v, w) = worst_ratios(&scaled, &OPTIONS);
     // V holds between the grid points exactly; ω up to the interpolation's O(dt²).
     assert!(v <= 1.0 + 1e-12, "V ratio {v}");
     assert!(w <= 1.0 + 1e-4, "ω ratio {w}");
-    assert!(scaled.duration() > original.duration() + 1.0, "{} vs {}", scaled.duration(), original.duration());
+    assert!(
+        scaled.duration() > original.duration() + 1.0,
+        "{} vs {}",
+        scaled.duration(),
+        original.duration()
+    );
     assert!(scaled.dt() <= original.dt());
     assert_same_geometry(&original, &scaled);
 }
@@ -74,12 +105,18 @@ fn an_infeasible_cubic_is_brought_within_the_limits() {
 fn a_feasible_trajectory_keeps_its_timing() {
     for original in [slow_circle(), homework()] {
         // The homework cubic (V ≤ 0.91, |ω| ≤ 1.57) is feasible for limits four times as wide.
-        let wide = Limits { v_max: 2.0, omega_max: 4.0 };
+        let wide = Limits {
+            v_max: 2.0,
+            omega_max: 4.0,
+        };
         let scaled = scale(&original, &wide, &OPTIONS).unwrap();
         assert!((scaled.duration() - original.duration()).abs() < 1e-9);
         assert_eq!(scaled.samples().len(), original.samples().len());
         for (a, b) in original.samples().iter().zip(scaled.samples()) {
-            assert!((a.position() - b.position()).norm() < 1e-9 && (a.velocity() - b.velocity()).norm() < 1e-9);
+            assert!(
+                (a.position() - b.position()).norm() < 1e-9
+                    && (a.velocity() - b.velocity()).norm() < 1e-9
+            );
             assert!((a.ax - b.ax).abs() < 1e-9 && (a.ay - b.ay).abs() < 1e-9);
         }
     }
@@ -96,7 +133,10 @@ fn only_the_infeasible_part_is_slowed() {
     let mut worst = 0.0f64;
     for p in scaled.samples() {
         let n = original.nearest(p.position());
-        let (a, b) = (original.samples()[n.segment], original.samples()[n.segment + 1]);
+        let (a, b) = (
+            original.samples()[n.segment],
+            original.samples()[n.segment + 1],
+        );
         let v = a.v + n.fraction * (b.v - a.v);
         let err = (p.v - v.min(0.45)).abs();
         assert!(err < 1e-3, "{p:?} vs {v}");
@@ -127,15 +167,24 @@ fn derivatives_of_the_scaled_reference_are_consistent() {
     // starts or stops binding, because λ = min(…) has a kink there, so the velocity residual is
     // bounded by that jump × dt, not by O(dt³).
     for w in s.windows(2) {
-        let dx = w[1].position() - w[0].position() - (w[0].velocity() + w[1].velocity()) * (0.5 * dt);
+        let dx =
+            w[1].position() - w[0].position() - (w[0].velocity() + w[1].velocity()) * (0.5 * dt);
         let dv = w[1].velocity() - w[0].velocity() - (acc(&w[0]) + acc(&w[1])) * (0.5 * dt);
-        assert!(dx.norm() < 1e-5 && dv.norm() < 2e-3, "{:?}: {} {}", w[0], dx.norm(), dv.norm());
+        assert!(
+            dx.norm() < 1e-5 && dv.norm() < 2e-3,
+            "{:?}: {} {}",
+            w[0],
+            dx.norm(),
+            dv.norm()
+        );
     }
     // Central differences of the velocity match the acceleration except at those few kinks
     // (and ~1e-3 where the ω bound binds: ġ is constant per original grid step, so λ̇ steps
     // at each original sample).
     let bad = (1..s.len() - 1)
-        .filter(|&k| ((s[k + 1].velocity() - s[k - 1].velocity()) / (2.0 * dt) - acc(&s[k])).norm() > 5e-3)
+        .filter(|&k| {
+            ((s[k + 1].velocity() - s[k - 1].velocity()) / (2.0 * dt) - acc(&s[k])).norm() > 5e-3
+        })
         .count();
     assert!(bad * 100 < s.len(), "{bad} of {} samples", s.len());
 }
@@ -150,12 +199,18 @@ fn a_trajectory_at_rest_at_both_ends_keeps_its_rest_and_timing() {
         ..Default::default()
     })
     .unwrap();
-    let wide = Limits { v_max: 2.0, omega_max: 1.0 };
+    let wide = Limits {
+        v_max: 2.0,
+        omega_max: 1.0,
+    };
     let same = scale(&original, &wide, &OPTIONS).unwrap();
     assert!((same.duration() - 1.0).abs() < 1e-9);
     let slowed = scale(&original, &LIMITS, &OPTIONS).unwrap();
     for r in [&same, &slowed] {
-        assert!(r.samples().iter().all(|p| p.v.is_finite() && p.omega.is_finite() && p.ax.is_finite()));
+        assert!(r
+            .samples()
+            .iter()
+            .all(|p| p.v.is_finite() && p.omega.is_finite() && p.ax.is_finite()));
         assert_eq!((r.first().v, r.last().v), (0.0, 0.0));
         assert_same_geometry(&original, r);
     }
@@ -178,7 +233,13 @@ fn leaving_a_rest_point_on_a_curve_is_finite_and_within_the_bounds() {
     })
     .unwrap();
     let scaled = scale(&original, &LIMITS, &OPTIONS).unwrap();
-    assert!(scaled.duration().is_finite() && scaled.samples().iter().all(|p| p.omega.is_finite() && p.v.is_finite()));
+    assert!(
+        scaled.duration().is_finite()
+            && scaled
+                .samples()
+                .iter()
+                .all(|p| p.omega.is_finite() && p.v.is_finite())
+    );
     assert_same_geometry(&original, &scaled);
     let (v, w) = worst_ratios(&scaled, &OPTIONS);
     assert!(v <= 1.0 + 1e-12 && w <= 1.0 + 1e-4, "{v}, {w}");
@@ -192,33 +253,57 @@ fn the_floor_gives_way_only_on_millimetre_curves() {
         let v = 15.0 * radius;
         let original = Reference::from_fn(1.0, 0.01, |t| {
             let (s, c) = (15.0 * t).sin_cos();
-            FlatSample { x: radius * c, y: radius * s, vx: -v * s, vy: v * c, ax: -15.0 * v * c, ay: -15.0 * v * s }
+            FlatSample {
+                x: radius * c,
+                y: radius * s,
+                vx: -v * s,
+                vy: v * c,
+                ax: -15.0 * v * c,
+                ay: -15.0 * v * s,
+            }
         })
         .unwrap();
         let scaled = scale(&original, &LIMITS, &OPTIONS).unwrap();
-        assert!(scaled.duration().is_finite() && scaled.samples().iter().all(|p| p.omega.is_finite()));
+        assert!(
+            scaled.duration().is_finite() && scaled.samples().iter().all(|p| p.omega.is_finite())
+        );
         let worst_omega = worst_ratios(&scaled, &OPTIONS).1 * 0.9;
         let floor = v.min(OPTIONS.v_floor);
         if radius > OPTIONS.v_floor / 0.9 {
-            assert!(worst_omega <= 0.9 * (1.0 + 1e-4), "r = {radius}: ω up to {worst_omega}");
+            assert!(
+                worst_omega <= 0.9 * (1.0 + 1e-4),
+                "r = {radius}: ω up to {worst_omega}"
+            );
         } else {
             // Slowed to the floor (or not at all below it), ω = 15 · floor / V.
             let expected = 15.0 * floor / v;
-            assert!((worst_omega - expected).abs() < 1e-6 * expected, "r = {radius}: {worst_omega} vs {expected}");
+            assert!(
+                (worst_omega - expected).abs() < 1e-6 * expected,
+                "r = {radius}: {worst_omega} vs {expected}"
+            );
         }
         // Between the original samples the interpolated velocity is a chord of its rotation
         // (0.15 rad per step): shorter by up to 1 − cos(0.075) ≈ 3e-3.
-        assert!(scaled.samples().iter().all(|p| p.v >= floor.min(0.45) * (1.0 - 3e-3)));
+        assert!(scaled
+            .samples()
+            .iter()
+            .all(|p| p.v >= floor.min(0.45) * (1.0 - 3e-3)));
     }
 }
 
 #[test]
 fn acceleration_limit_bounds_the_change_of_speed() {
-    let options = TimeScaling { a_max: Some(0.2), ..OPTIONS };
+    let options = TimeScaling {
+        a_max: Some(0.2),
+        ..OPTIONS
+    };
     for (name, original) in [("bump", bump()), ("homework", homework())] {
         let scaled = scale(&original, &LIMITS, &options).unwrap();
         let s = scaled.samples();
-        let worst = s.windows(2).map(|w| (w[1].v - w[0].v).abs() / scaled.dt()).fold(0.0, f64::max);
+        let worst = s
+            .windows(2)
+            .map(|w| (w[1].v - w[0].v).abs() / scaled.dt())
+            .fold(0.0, f64::max);
         assert!(worst <= 0.9 * 0.2 * 1.02, "dV/dτ up to {worst}");
         let (v, w) = worst_ratios(&scaled, &options);
         assert!(v <= 1.0 + 1e-12 && w <= 1.0 + 1e-4, "{v}, {w}");
@@ -235,12 +320,61 @@ fn acceleration_limit_bounds_the_change_of_speed() {
 #[test]
 fn invalid_options_are_refused() {
     let r = slow_circle();
-    assert_eq!(scale(&r, &LIMITS, &TimeScaling::new(0.0)), Err(ScalingError::BadMargin));
-    assert_eq!(scale(&r, &LIMITS, &TimeScaling::new(1.1)), Err(ScalingError::BadMargin));
-    assert_eq!(scale(&r, &Limits { v_max: 0.0, omega_max: 1.0 }, &OPTIONS), Err(ScalingError::BadLimits));
-    assert_eq!(scale(&r, &LIMITS, &TimeScaling { a_max: Some(-1.0), ..OPTIONS }), Err(ScalingError::BadAcceleration));
-    assert_eq!(scale(&r, &LIMITS, &TimeScaling { v_floor: 0.0, ..OPTIONS }), Err(ScalingError::BadFloor));
-    assert_eq!(scale(&r, &LIMITS, &TimeScaling { v_floor: 0.5, ..OPTIONS }), Err(ScalingError::BadFloor));
-    let unlimited = Limits { v_max: f64::INFINITY, omega_max: f64::INFINITY };
+    assert_eq!(
+        scale(&r, &LIMITS, &TimeScaling::new(0.0)),
+        Err(ScalingError::BadMargin)
+    );
+    assert_eq!(
+        scale(&r, &LIMITS, &TimeScaling::new(1.1)),
+        Err(ScalingError::BadMargin)
+    );
+    assert_eq!(
+        scale(
+            &r,
+            &Limits {
+                v_max: 0.0,
+                omega_max: 1.0
+            },
+            &OPTIONS
+        ),
+        Err(ScalingError::BadLimits)
+    );
+    assert_eq!(
+        scale(
+            &r,
+            &LIMITS,
+            &TimeScaling {
+                a_max: Some(-1.0),
+                ..OPTIONS
+            }
+        ),
+        Err(ScalingError::BadAcceleration)
+    );
+    assert_eq!(
+        scale(
+            &r,
+            &LIMITS,
+            &TimeScaling {
+                v_floor: 0.0,
+                ..OPTIONS
+            }
+        ),
+        Err(ScalingError::BadFloor)
+    );
+    assert_eq!(
+        scale(
+            &r,
+            &LIMITS,
+            &TimeScaling {
+                v_floor: 0.5,
+                ..OPTIONS
+            }
+        ),
+        Err(ScalingError::BadFloor)
+    );
+    let unlimited = Limits {
+        v_max: f64::INFINITY,
+        omega_max: f64::INFINITY,
+    };
     assert!((scale(&r, &unlimited, &OPTIONS).unwrap().duration() - r.duration()).abs() < 1e-9);
 }

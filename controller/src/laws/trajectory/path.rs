@@ -33,7 +33,10 @@ impl Path {
         if points.is_empty() {
             return Err(ReferenceError::Empty);
         }
-        if let Some(index) = points.iter().position(|p| !(p.x.is_finite() && p.y.is_finite())) {
+        if let Some(index) = points
+            .iter()
+            .position(|p| !(p.x.is_finite() && p.y.is_finite()))
+        {
             return Err(ReferenceError::NonFinite { index });
         }
         Ok(Self::new(points))
@@ -81,9 +84,20 @@ impl Path {
             return (n - 2, 1.0);
         }
         // First i with arc[i + 1] > s.
-        let i = self.arc.partition_point(|&a| a <= s).saturating_sub(1).min(n - 2);
+        let i = self
+            .arc
+            .partition_point(|&a| a <= s)
+            .saturating_sub(1)
+            .min(n - 2);
         let len = self.arc[i + 1] - self.arc[i];
-        (i, if len > 0.0 { ((s - self.arc[i]) / len).clamp(0.0, 1.0) } else { 0.0 })
+        (
+            i,
+            if len > 0.0 {
+                ((s - self.arc[i]) / len).clamp(0.0, 1.0)
+            } else {
+                0.0
+            },
+        )
     }
 
     fn on_segment(&self, i: usize, f: f64) -> Point2<f64> {
@@ -127,7 +141,13 @@ impl Path {
             let q = a + (b - a) * f;
             let d = (p - q).norm();
             if d < best.distance {
-                best = Nearest { distance: d, point: q, segment: i, fraction: f, arc_length: self.arc[i] + f * len };
+                best = Nearest {
+                    distance: d,
+                    point: q,
+                    segment: i,
+                    fraction: f,
+                    arc_length: self.arc[i] + f * len,
+                };
             }
         }
         best

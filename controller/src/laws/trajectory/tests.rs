@@ -6,7 +6,14 @@ use super::*;
 fn circle(r: f64, w: f64) -> impl Fn(f64) -> FlatSample {
     move |t| {
         let (s, c) = (w * t).sin_cos();
-        FlatSample { x: r * c, y: r * s, vx: -r * w * s, vy: r * w * c, ax: -r * w * w * c, ay: -r * w * w * s }
+        FlatSample {
+            x: r * c,
+            y: r * s,
+            vx: -r * w * s,
+            vy: r * w * c,
+            ax: -r * w * w * c,
+            ay: -r * w * w * s,
+        }
     }
 }
 
@@ -21,7 +28,10 @@ fn derived_quantities_of_a_circle() {
     for p in reference.samples() {
         assert!(close(p.v, r * w, 1e-12), "{p:?}");
         assert!(close(p.omega, w, 1e-12), "{p:?}");
-        assert!(close(wrap(p.theta - (w * p.t + PI / 2.0)), 0.0, 1e-12), "{p:?}");
+        assert!(
+            close(wrap(p.theta - (w * p.t + PI / 2.0)), 0.0, 1e-12),
+            "{p:?}"
+        );
     }
 }
 
@@ -29,7 +39,10 @@ fn derived_quantities_of_a_circle() {
 fn clockwise_motion_has_negative_omega_and_positive_speed() {
     let reference = Reference::from_fn(5.0, 0.01, circle(1.0, -0.5)).unwrap();
     for p in reference.samples() {
-        assert!(close(p.v, 0.5, 1e-12) && close(p.omega, -0.5, 1e-12), "{p:?}");
+        assert!(
+            close(p.v, 0.5, 1e-12) && close(p.omega, -0.5, 1e-12),
+            "{p:?}"
+        );
     }
 }
 
@@ -56,15 +69,28 @@ fn rest_samples_have_no_nan_and_carry_the_heading() {
     })
     .unwrap();
     for p in reference.samples() {
-        assert!(p.theta.is_finite() && p.v.is_finite() && p.omega.is_finite(), "{p:?}");
+        assert!(
+            p.theta.is_finite() && p.v.is_finite() && p.omega.is_finite(),
+            "{p:?}"
+        );
         assert!(close(p.theta, PI / 2.0, 1e-12), "{p:?}");
         assert!(close(p.omega, 0.0, 1e-12));
     }
     assert_eq!(reference.first().v, 0.0);
     assert!(reference.last().v < 1e-12);
     // All at rest: heading 0, everything finite.
-    let still = Reference::from_samples(0.1, &[FlatSample { x: 1.0, ..Default::default() }; 3]).unwrap();
-    assert!(still.samples().iter().all(|p| p.theta == 0.0 && p.v == 0.0 && p.omega == 0.0));
+    let still = Reference::from_samples(
+        0.1,
+        &[FlatSample {
+            x: 1.0,
+            ..Default::default()
+        }; 3],
+    )
+    .unwrap();
+    assert!(still
+        .samples()
+        .iter()
+        .all(|p| p.theta == 0.0 && p.v == 0.0 && p.omega == 0.0));
     let s = still.sample(0.15);
     assert!(s.theta == 0.0 && s.v == 0.0 && s.x == 1.0);
 }
@@ -79,7 +105,10 @@ fn sample_interpolates_linearly_between_grid_points() {
     // θ, V, ω are derived from the interpolated values, and near the exact ones.
     let exact = circle(1.0, 1.0)(m.t);
     assert!(close(m.x, exact.x, 0.1 * 0.1 / 8.0 + 1e-12));
-    assert!(close(m.theta, wrap(m.t + PI / 2.0), 1e-2) && close(m.omega, 1.0, 1e-2), "{m:?}");
+    assert!(
+        close(m.theta, wrap(m.t + PI / 2.0), 1e-2) && close(m.omega, 1.0, 1e-2),
+        "{m:?}"
+    );
     // On a grid point: that sample.
     let g = reference.sample(a.t);
     assert!(close(g.x, a.x, 1e-12) && close(g.theta, a.theta, 1e-12));
@@ -92,18 +121,32 @@ fn sample_before_the_start_and_after_the_end() {
     assert_eq!(reference.sample(f64::NAN), *reference.first());
     let end = reference.sample(5.0);
     let last = reference.last();
-    assert_eq!((end.t, end.x, end.y, end.theta), (5.0, last.x, last.y, last.theta));
-    assert_eq!((end.vx, end.vy, end.ax, end.ay, end.v, end.omega), (0.0, 0.0, 0.0, 0.0, 0.0, 0.0));
+    assert_eq!(
+        (end.t, end.x, end.y, end.theta),
+        (5.0, last.x, last.y, last.theta)
+    );
+    assert_eq!(
+        (end.vx, end.vy, end.ax, end.ay, end.v, end.omega),
+        (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    );
     assert_eq!(reference.sample(reference.duration()).v, 0.0);
 }
 
 #[test]
 fn length_and_nearest_of_a_polyline() {
     // Straight line along x at 1 m/s for 3 s.
-    let reference = Reference::from_fn(3.0, 0.5, |t| FlatSample { x: t, vx: 1.0, ..Default::default() }).unwrap();
+    let reference = Reference::from_fn(3.0, 0.5, |t| FlatSample {
+        x: t,
+        vx: 1.0,
+        ..Default::default()
+    })
+    .unwrap();
     assert!(close(reference.length(), 3.0, 1e-12));
     let n = reference.nearest(Point2::new(1.2, -0.4));
-    assert!(close(n.distance, 0.4, 1e-12) && close(n.arc_length, 1.2, 1e-12), "{n:?}");
+    assert!(
+        close(n.distance, 0.4, 1e-12) && close(n.arc_length, 1.2, 1e-12),
+        "{n:?}"
+    );
     assert_eq!(n.segment, 2);
     let beyond = reference.nearest(Point2::new(5.0, 0.0));
     assert!(close(beyond.distance, 2.0, 1e-12) && close(beyond.arc_length, 3.0, 1e-12));
@@ -117,32 +160,71 @@ fn path_nearest_between_respects_the_window() {
     assert!(close(path.length(), 6.0, 1e-12));
     let p = Point2::new(0.5, 1.0); // 1 m from the first and the last segment
     let whole = path.nearest(p);
-    assert!(close(whole.distance, 1.0, 1e-12) && close(whole.arc_length, 0.5, 1e-12), "tie → smaller s");
+    assert!(
+        close(whole.distance, 1.0, 1e-12) && close(whole.arc_length, 0.5, 1e-12),
+        "tie → smaller s"
+    );
     let later = path.nearest_between(p, 1.0, 6.0);
-    assert!(close(later.distance, 1.0, 1e-12) && close(later.arc_length, 5.5, 1e-12), "{later:?}");
+    assert!(
+        close(later.distance, 1.0, 1e-12) && close(later.arc_length, 5.5, 1e-12),
+        "{later:?}"
+    );
     let window = path.nearest_between(p, 2.5, 3.5);
-    assert!(close(window.arc_length, 3.0, 1e-12) && close(window.distance, 1.5, 1e-12), "{window:?}");
+    assert!(
+        close(window.arc_length, 3.0, 1e-12) && close(window.distance, 1.5, 1e-12),
+        "{window:?}"
+    );
     let clipped = path.nearest_between(p, 1.0, 3.0);
-    assert!(close(clipped.arc_length, 1.0, 1e-12), "window start (1, 0) is nearest: {clipped:?}");
+    assert!(
+        close(clipped.arc_length, 1.0, 1e-12),
+        "window start (1, 0) is nearest: {clipped:?}"
+    );
     assert!(close(path.point_at(5.5).x, 0.5, 1e-12) && path.point_at(99.0) == pts[3]);
     assert_eq!(path.point_at(-1.0), pts[0]);
     // One point, and repeated points.
     let one = Path::try_new(vec![Point2::new(1.0, 1.0)]).unwrap();
-    assert!(close(one.nearest(Point2::origin()).distance, 2f64.sqrt(), 1e-12) && one.length() == 0.0);
+    assert!(
+        close(one.nearest(Point2::origin()).distance, 2f64.sqrt(), 1e-12) && one.length() == 0.0
+    );
     let rep = Path::try_new(vec![pts[0], pts[0], pts[1]]).unwrap();
-    assert!(close(rep.nearest(Point2::new(1.0, 1.0)).arc_length, 1.0, 1e-12));
+    assert!(close(
+        rep.nearest(Point2::new(1.0, 1.0)).arc_length,
+        1.0,
+        1e-12
+    ));
 }
 
 #[test]
 fn invalid_input_is_refused() {
     let f = FlatSample::default();
-    assert_eq!(Reference::from_samples(0.0, &[f]), Err(ReferenceError::BadTimeStep));
-    assert_eq!(Reference::from_samples(f64::NAN, &[f]), Err(ReferenceError::BadTimeStep));
-    assert_eq!(Reference::from_samples(0.1, &[]), Err(ReferenceError::Empty));
-    let bad = FlatSample { ax: f64::INFINITY, ..f };
-    assert_eq!(Reference::from_samples(0.1, &[f, bad]), Err(ReferenceError::NonFinite { index: 1 }));
-    assert_eq!(Reference::from_fn(-1.0, 0.1, |_| f), Err(ReferenceError::BadDuration));
-    assert_eq!(Reference::from_fn(1.0, 0.0, |_| f), Err(ReferenceError::BadTimeStep));
+    assert_eq!(
+        Reference::from_samples(0.0, &[f]),
+        Err(ReferenceError::BadTimeStep)
+    );
+    assert_eq!(
+        Reference::from_samples(f64::NAN, &[f]),
+        Err(ReferenceError::BadTimeStep)
+    );
+    assert_eq!(
+        Reference::from_samples(0.1, &[]),
+        Err(ReferenceError::Empty)
+    );
+    let bad = FlatSample {
+        ax: f64::INFINITY,
+        ..f
+    };
+    assert_eq!(
+        Reference::from_samples(0.1, &[f, bad]),
+        Err(ReferenceError::NonFinite { index: 1 })
+    );
+    assert_eq!(
+        Reference::from_fn(-1.0, 0.1, |_| f),
+        Err(ReferenceError::BadDuration)
+    );
+    assert_eq!(
+        Reference::from_fn(1.0, 0.0, |_| f),
+        Err(ReferenceError::BadTimeStep)
+    );
     assert_eq!(Path::try_new(vec![]), Err(ReferenceError::Empty));
     // A single sample is a valid (zero-length) reference.
     let one = Reference::from_samples(0.1, &[f]).unwrap();
