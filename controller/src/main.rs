@@ -7,7 +7,6 @@ use anyhow::{Context, Result};
 use clap::Parser;
 use fleet_controller::node::{self, ControllerConfig, Stop, Takeover};
 use fleet_protocol::scenario::{self, Overrides};
-use fleet_protocol::shutdown;
 
 /// Controller process of a fleet run: subscribes to the sim's state, runs the parking law for
 /// every robot, and publishes one command sample per control tick. Usually started by `fleet
@@ -40,16 +39,7 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    shutdown::install();
-    fleet_protocol::node::quiet_iceoryx2_logs();
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_env("FLEET_LOG")
-                .unwrap_or_else(|_| "info".into()),
-        )
-        .with_writer(std::io::stderr)
-        .with_target(false)
-        .init();
+    fleet_protocol::process::start("info");
     let args = Args::parse();
     let result = run(&args);
     fleet_protocol::node::release_domain_if_unused(&args.domain);

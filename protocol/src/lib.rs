@@ -12,6 +12,7 @@
 pub mod clock;
 pub mod domain;
 pub mod node;
+pub mod process;
 pub mod results;
 pub mod rng;
 pub mod scenario;

@@ -54,16 +54,7 @@ enum ModeArg {
 }
 
 fn main() -> ExitCode {
-    shutdown::install();
-    fleet_protocol::node::quiet_iceoryx2_logs();
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_env("FLEET_LOG")
-                .unwrap_or_else(|_| "info".into()),
-        )
-        .with_writer(std::io::stderr)
-        .with_target(false)
-        .init();
+    fleet_protocol::process::start("info");
     let args = Args::parse();
     let result = run(&args);
     fleet_protocol::node::release_domain_if_unused(&args.domain);

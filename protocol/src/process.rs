@@ -1,0 +1,16 @@
+//! What every fleet binary does first: the stop flag for SIGINT/SIGTERM, quiet iceoryx2 logs,
+//! and log output on stderr (`FLEET_LOG` sets the filter, e.g. `FLEET_LOG=debug`).
+
+/// Sets up a fleet process; `default_log` is the filter when `FLEET_LOG` is unset.
+pub fn start(default_log: &str) {
+    crate::shutdown::install();
+    crate::node::quiet_iceoryx2_logs();
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_env("FLEET_LOG")
+                .unwrap_or_else(|_| default_log.into()),
+        )
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .init();
+}
