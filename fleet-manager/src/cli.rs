@@ -25,6 +25,10 @@ pub enum Command {
     Swap(SwapArgs),
     /// List the runs alive on this host, with their ids, sizes and active controller epoch.
     List,
+    /// Run a scenario in realtime at growing fleet sizes (a doubling ramp from 1000, then
+    /// bisection) and find the largest that holds with zero deadline misses; writes
+    /// DIR/stress.json.
+    Stress(StressArgs),
     /// Remove what dead runs left in /dev/shm and iceoryx2's folders (runs clean up after
     /// themselves; this is for processes killed with SIGKILL, e.g. started by hand).
     Clean(CleanArgs),
@@ -42,6 +46,25 @@ pub struct SwapArgs {
     /// Override one controller setting, e.g. --set controller.parking.k1=0.8 (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
+}
+
+#[derive(Debug, Args)]
+pub struct StressArgs {
+    /// Scenario file (TOML); its fleet is resized with --robots.
+    #[arg(default_value = "configs/stress.toml")]
+    pub scenario: PathBuf,
+    /// Fleet sizes to run, instead of the ramp (comma-separated total sizes, as in fleet run).
+    #[arg(long, value_delimiter = ',', value_name = "N,N,...")]
+    pub robots: Vec<usize>,
+    /// Simulated (= wall-clock) seconds per size.
+    #[arg(long, default_value_t = 10.0)]
+    pub seconds: f64,
+    /// Folder for stress.json and each size's run (default: a new folder under runs/).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Core placement of the sim and the controller.
+    #[arg(long, value_enum, default_value_t = Pin::None)]
+    pub pin: Pin,
 }
 
 #[derive(Debug, Args)]
@@ -82,6 +105,42 @@ pub struct RunArgs {
     /// with fleet-controller's arguments.
     #[arg(long, value_name = "PATH")]
     pub controller_bin: Option<PathBuf>,
+    /// Override one scenario setting for this run, e.g. --set scenario.duration=20 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    /// Pin the sim and the controller to one core (`same`: core 0; the cheapest handoff for a
+    /// lockstep exchange) or to two (`split`: sim on core 0, controller on core 1).
+    #[arg(long, value_enum, default_value_t = Pin::None)]
+    pub pin: Pin,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Pin {
+    /// Leave placement to the scheduler.
+    None,
+    /// Both on core 0.
+    Same,
+    /// Sim on core 0, controllers on core 1.
+    Split,
+}
+
+impl Pin {
+    /// The cores of the sim and of the controllers.
+    pub fn cores(self) -> (Option<usize>, Option<usize>) {
+        match self {
+            Pin::None => (None, None),
+            Pin::Same => (Some(0), Some(0)),
+            Pin::Split => (Some(0), Some(1)),
+        }
+    }
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Pin::None => "none",
+            Pin::Same => "same",
+            Pin::Split => "split",
+        }
+    }
 }
 
 #[derive(Debug, Args)]

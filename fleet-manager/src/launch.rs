@@ -44,11 +44,13 @@ impl ChildProcess {
     /// Starts `program` with `args`, its output going to `log`. The child gets its own process
     /// group (a Ctrl-C at the terminal reaches only the manager, which stops the children in
     /// order) and SIGTERM from the kernel if the manager dies.
+    /// With `cpu`, the process is pinned to that core.
     pub fn spawn(
         name: &'static str,
         program: &Path,
         args: &[OsString],
         log: &Path,
+        cpu: Option<usize>,
     ) -> Result<Self> {
         let out = File::create(log).with_context(|| format!("cannot create {}", log.display()))?;
         let err = out.try_clone()?;
@@ -58,9 +60,21 @@ impl ChildProcess {
             .stdout(out)
             .stderr(err)
             .process_group(0);
-        // SAFETY: prctl is async-signal-safe; nothing else runs between fork and exec.
+        // SAFETY: prctl and sched_setaffinity are async-signal-safe system calls; nothing else
+        // runs between fork and exec.
         unsafe {
-            cmd.pre_exec(fleet_protocol::shutdown::die_with_parent);
+            cmd.pre_exec(move || {
+                fleet_protocol::shutdown::die_with_parent()?;
+                if let Some(cpu) = cpu {
+                    let mut set: libc::cpu_set_t = std::mem::zeroed();
+                    libc::CPU_SET(cpu, &mut set);
+                    if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0
+                    {
+                        return Err(std::io::Error::last_os_error());
+                    }
+                }
+                Ok(())
+            });
         }
         let child = cmd
             .spawn()

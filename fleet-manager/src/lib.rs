@@ -8,4 +8,5 @@ pub mod launch;
 pub mod progress;
 pub mod registry;
 pub mod report;
+pub mod resources;
 pub mod supervise;

@@ -3,6 +3,9 @@
 
 /// Sets up a fleet process; `default_log` is the filter when `FLEET_LOG` is unset.
 pub fn start(default_log: &str) {
+    // Output piped into `head` and closed: end quietly, as command-line tools do.
+    // SAFETY: resetting a signal's disposition to the default touches no memory of ours.
+    unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
     crate::shutdown::install();
     crate::node::quiet_iceoryx2_logs();
     tracing_subscriber::fmt()

@@ -93,6 +93,27 @@ pub struct SwapRecord {
     pub max_command_jump: CommandJump,
 }
 
+/// CPU and memory of the run's processes, sampled by the manager from /proc.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Resources {
+    /// CPU time over wall time of the sim and of the controllers (all epochs together), %.
+    pub cpu_percent_sim: f64,
+    pub cpu_percent_controller: f64,
+    /// Peak resident memory of the sim, of the controller (the largest epoch), of the manager.
+    pub peak_rss_mb_sim: f64,
+    pub peak_rss_mb_controller: f64,
+    pub peak_rss_mb_manager: f64,
+    /// Peak size of the run's shared-memory files in /dev/shm (pages touched).
+    pub shm_mb: f64,
+}
+
+impl Resources {
+    /// RSS of every process plus the shared memory (MB).
+    pub fn total_mb(&self) -> f64 {
+        self.peak_rss_mb_sim + self.peak_rss_mb_controller + self.peak_rss_mb_manager + self.shm_mb
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     pub scenario: String,
@@ -119,6 +140,11 @@ pub struct Summary {
     #[serde(default)]
     pub controller_restarts: u32,
     pub round_trip_us: Percentiles,
+    /// Realtime: how late each tick started against its wall-clock slot (µs).
+    pub tick_jitter_us: Percentiles,
+    /// Filled in by the manager: what the run's processes used.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub resources: Option<Resources>,
     pub all_done: bool,
     /// Why the run ended: "all-done", "duration", "interrupted".
     pub ended_by: String,

@@ -41,6 +41,9 @@ struct Args {
     /// Controller epoch whose commands are applied.
     #[arg(long, default_value_t = 1)]
     epoch: u32,
+    /// Override one scenario setting, e.g. --set scenario.duration=20 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
     /// Wait at each scripted swap of the scenario ([[events]]) until a manager brings in the
     /// new controller (`fleet run` passes this; without it the sim ignores [[events]]).
     #[arg(long)]
@@ -85,6 +88,7 @@ fn run(args: &Args) -> Result<()> {
             ModeArg::Lockstep => Mode::Lockstep,
             ModeArg::Realtime => Mode::Realtime,
         }),
+        sets: args.sets.clone(),
         ..Default::default()
     };
     let scenario = scenario::load(&args.scenario, &overrides)?;

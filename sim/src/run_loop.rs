@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
 use fleet_protocol::clock::monotonic_ns;
-use fleet_protocol::results::Summary;
+use fleet_protocol::results::{Percentiles, Summary};
 use fleet_protocol::scenario::{Mode, ResolvedScenario};
 use fleet_protocol::shutdown;
 use fleet_protocol::wire::{
@@ -82,10 +82,14 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
     let mut last_published = 0u64;
     let mut last_request = 0u64;
     let mut next_script = 0usize;
+    let mut jitter_us: Vec<f64> = Vec::with_capacity(s.total_ticks() as usize + 1);
     let ended_by = loop {
         let t = tick as f64 * dt;
         let realtime = !lockstep && tick > 0;
         if realtime {
+            // How late this tick starts against its wall-clock slot.
+            let slot = origin + Duration::from_secs_f64(t);
+            jitter_us.push(Instant::now().saturating_duration_since(slot).as_secs_f64() * 1e6);
             // Tick k−1's answer is due by the start of tick k (it was taken while the sim
             // waited); take what arrived at the very boundary, before state k goes out.
             ports.drain_commands(|h, p, o| {
@@ -222,7 +226,8 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
     if let Some(csv) = csv {
         csv.finish()?;
     }
-    let summary = summarise(s, &states, &mut intake, tick, wall, ended_by);
+    let mut summary = summarise(s, &states, &mut intake, tick, wall, ended_by);
+    summary.tick_jitter_us = Percentiles::of(&mut jitter_us);
     if let Some(dir) = &cfg.out_dir {
         let path = dir.join("summary.json");
         let json = serde_json::to_string_pretty(&summary)?;

@@ -69,6 +69,8 @@ pub fn summarise(
         swaps: intake.swaps.clone(),
         controller_restarts: 0,
         round_trip_us: Percentiles::of(&mut intake.rtt_us),
+        tick_jitter_us: Percentiles::default(),
+        resources: None,
         all_done: per_robot.iter().all(|r| r.done),
         ended_by: ended_by.to_owned(),
         per_robot,

@@ -4,6 +4,7 @@ mod check;
 mod clean;
 mod list;
 mod run;
+mod stress;
 mod swap;
 
 use fleet_protocol::ScenarioError;
@@ -27,6 +28,7 @@ pub fn execute(cli: Cli) -> u8 {
         Command::Clean(args) => clean::execute(&args),
         Command::Swap(args) => swap::execute(&args),
         Command::List => list::execute(),
+        Command::Stress(args) => stress::execute(&args),
     };
     match result {
         Ok(code) => code,

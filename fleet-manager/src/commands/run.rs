@@ -27,6 +27,7 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
     let overrides = Overrides {
         robots: args.robots,
         mode: args.mode.map(Into::into),
+        sets: args.sets.clone(),
         ..Default::default()
     };
     let scenario = scenario::load(&args.scenario, &overrides)?;
@@ -92,6 +93,8 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
         startup_timeout: Duration::from_secs_f64(args.startup_timeout),
         sim_bin: &sim_bin,
         controller_bin: &controller_bin,
+        sets: &args.sets,
+        pin: args.pin,
     };
     let report = supervise(&setup, |children, epoch| {
         record.children = children;
@@ -109,6 +112,7 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
     let report = report?;
     let summary = read_summary(&out_dir).map(|mut s| {
         s.controller_restarts = report.restarts;
+        s.resources = Some(report.resources);
         let _ = std::fs::write(
             out_dir.join("summary.json"),
             serde_json::to_string_pretty(&s).unwrap_or_default() + "\n",

@@ -10,6 +10,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Result};
 use fleet_protocol::node::create_node;
+use fleet_protocol::results::Resources;
 use fleet_protocol::scenario::{self, Mode, Overrides, ResolvedScenario, RestartPolicy};
 use fleet_protocol::services;
 use fleet_protocol::shutdown;
@@ -19,9 +20,11 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::update_connections::UpdateConnections;
 use serde_json::json;
 
+use crate::cli::Pin;
 use crate::launch::{describe, ChildProcess};
 use crate::progress::Progress;
 use crate::registry::ChildRecord;
+use crate::resources::Monitor;
 use events::EventLog;
 use swap_server::{answer, PendingReply, SwapServer};
 
@@ -32,6 +35,8 @@ const POLL: Duration = Duration::from_millis(20);
 /// manager takes the controller for hung (realtime; in lockstep the sim's own wait already
 /// took lockstep-timeout).
 const HUNG_AFTER: Duration = Duration::from_secs(1);
+/// How often the processes' CPU and memory are sampled.
+const SAMPLE_EVERY: Duration = Duration::from_millis(100);
 /// A pending activation is repeated this often until the sim has switched.
 const RESEND_EVERY: Duration = Duration::from_millis(250);
 
@@ -47,6 +52,9 @@ pub struct RunSetup<'a> {
     pub startup_timeout: Duration,
     pub sim_bin: &'a Path,
     pub controller_bin: &'a Path,
+    /// `--set` overrides of the whole run (both processes get them).
+    pub sets: &'a [String],
+    pub pin: Pin,
 }
 
 /// How the supervised part of a run ended.
@@ -60,6 +68,7 @@ pub enum Outcome {
 pub struct Report {
     pub outcome: Outcome,
     pub restarts: u32,
+    pub resources: Resources,
 }
 
 /// Why a standby is being brought in.
@@ -118,12 +127,16 @@ pub fn supervise(
         })?;
     let swaps = SwapServer::open(&node)?;
 
+    let (sim_core, _) = setup.pin.cores();
     let mut sim = ChildProcess::spawn(
         "fleet-sim",
         setup.sim_bin,
         &sim_args(setup),
         &setup.out_dir.join("sim.log"),
+        sim_core,
     )?;
+    let mut monitor = Monitor::new(setup.domain);
+    let mut last_sample = Instant::now();
     let mut sup = Supervisor {
         setup,
         node: &node,
@@ -172,6 +185,10 @@ pub fn supervise(
             sup.status = s;
             progress.update(&s);
         }
+        if last_sample.elapsed() >= SAMPLE_EVERY {
+            last_sample = Instant::now();
+            monitor.sample(sim.pid(), &sup.controller_pids());
+        }
         let before = sup.active.as_ref().map(|(e, _)| *e);
         if let Err(why) = sup.watch_controllers() {
             break Outcome::ControllerFailed(why);
@@ -216,10 +233,21 @@ pub fn supervise(
     drop(swaps);
     drop(status_sub);
     drop(node);
-    Ok(Report { outcome, restarts })
+    Ok(Report {
+        outcome,
+        restarts,
+        resources: monitor.finish(),
+    })
 }
 
 impl Supervisor<'_> {
+    fn controller_pids(&self) -> Vec<u32> {
+        let mut v: Vec<u32> = self.active.iter().map(|(_, c)| c.pid()).collect();
+        v.extend(self.standby.iter().map(|s| s.child.pid()));
+        v.extend(self.retiring.iter().map(ChildProcess::pid));
+        v
+    }
+
     fn children(&self, sim: &ChildProcess) -> Vec<ChildRecord> {
         let mut v = vec![sim.record()];
         v.extend(self.active.iter().map(|(_, c)| c.record()));
@@ -251,7 +279,14 @@ impl Supervisor<'_> {
             args.push("--no-handover".into());
         }
         let log = self.setup.out_dir.join(format!("controller-e{epoch}.log"));
-        ChildProcess::spawn("fleet-controller", self.setup.controller_bin, &args, &log)
+        let (_, core) = self.setup.pin.cores();
+        ChildProcess::spawn(
+            "fleet-controller",
+            self.setup.controller_bin,
+            &args,
+            &log,
+            core,
+        )
     }
 
     fn request_activation(&mut self, epoch: u32, not_before_tick: u64) {
@@ -512,7 +547,7 @@ impl Supervisor<'_> {
         let overrides = Overrides {
             robots: self.setup.robots,
             mode: self.setup.mode,
-            sets: sets.to_vec(),
+            sets: self.setup.sets.iter().chain(sets).cloned().collect(),
             controller_from: settings_file.map(PathBuf::from),
         };
         let s = scenario::load(self.setup.scenario_path, &overrides).map_err(|e| e.to_string())?;
@@ -573,6 +608,9 @@ fn common_args(setup: &RunSetup) -> Vec<OsString> {
     ];
     if let Some(n) = setup.robots {
         v.extend(["--robots".into(), n.to_string().into()]);
+    }
+    for set in setup.sets {
+        v.extend(["--set".into(), set.into()]);
     }
     v
 }

@@ -62,7 +62,11 @@ pub(super) fn generate(
     let starts = free_cells(req, start_region, spacing, 0.0, &explicit_starts);
     let goals = free_cells(req, goal_region, spacing, goal_offset, &explicit_goals);
     let key = "fleet.count";
+    let offset_goals = req.section.goals == GoalAssignment::Offset;
     for (what, cells) in [("start", &starts), ("goal", &goals)] {
+        if what == "goal" && offset_goals {
+            continue; // goals follow the starts; the placement check tests them
+        }
         if cells.len() < req.count {
             return Err(c.fail(
                 key,
@@ -87,8 +91,19 @@ pub(super) fn generate(
     let mut starts = spread(&starts, req.count);
     let mut goals = spread(&goals, req.count);
     let mut rng = SplitMix64::new(req.seed);
-    if req.section.goals == GoalAssignment::Shuffle {
-        rng.shuffle(&mut goals);
+    match req.section.goals {
+        GoalAssignment::Shuffle => rng.shuffle(&mut goals),
+        GoalAssignment::Ordered => {}
+        GoalAssignment::Offset => {
+            let Some(d) = req.section.goal_offset else {
+                return Err(c.fail(
+                    "fleet.goal-offset",
+                    "goals = \"offset\" needs goal-offset = [dx, dy]",
+                ));
+            };
+            c.finite("fleet.goal-offset", &d)?;
+            goals = starts.iter().map(|s| (s.0 + d[0], s.1 + d[1])).collect();
+        }
     }
     Ok(starts
         .drain(..)

@@ -324,6 +324,8 @@ pub enum GoalAssignment {
     Shuffle,
     /// The i-th generated robot gets the i-th goal cell: neighbours stay neighbours.
     Ordered,
+    /// Each robot's goal is its start moved by `goal-offset`: the whole formation translates.
+    Offset,
 }
 
 /// `[fleet]`: robots generated after the explicit ones.
@@ -342,6 +344,8 @@ pub struct FleetSection {
     pub start_region: Option<[f64; 4]>,
     /// [x_min, y_min, x_max, y_max] of the goal cells; default: the whole arena.
     pub goal_region: Option<[f64; 4]>,
+    /// With `goals = "offset"`: [dx, dy] from each start to its goal (m).
+    pub goal_offset: Option<[f64; 2]>,
     /// Heading of every start: a number (rad) or "random" (default, seeded).
     #[serde(default)]
     pub start_heading: Heading,

@@ -162,6 +162,7 @@ pub(super) fn resolve(
             spacing: None,
             start_region: None,
             goal_region: None,
+            goal_offset: None,
             start_heading: Default::default(),
             goal_heading: Default::default(),
         };

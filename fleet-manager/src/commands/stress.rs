@@ -1,0 +1,226 @@
+//! `fleet stress`: run a scenario in realtime at growing fleet sizes and find the largest one
+//! that holds with zero deadline misses.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+use anyhow::{Context, Result};
+use fleet_protocol::results::Summary;
+use fleet_protocol::shutdown;
+use serde::Serialize;
+
+use super::BadInput;
+use crate::cli::StressArgs;
+
+/// The doubling ramp starts here and stops at the first size with misses (or this cap).
+const RAMP_START: usize = 1000;
+const RAMP_CAP: usize = 64_000;
+
+#[derive(Debug, Serialize)]
+struct RoundTrip {
+    p50: f64,
+    p99: f64,
+    max: f64,
+}
+
+#[derive(Debug, Serialize)]
+struct Jitter {
+    p99: f64,
+}
+
+#[derive(Debug, Serialize)]
+struct Cpu {
+    sim: f64,
+    controller: f64,
+}
+
+#[derive(Debug, Serialize)]
+struct SizeResult {
+    robots: usize,
+    deadline_misses: u64,
+    sim_overruns: u64,
+    round_trip_us: RoundTrip,
+    tick_jitter_us: Jitter,
+    cpu_percent: Cpu,
+    /// Peak RSS of the sim, the controller and the manager, added up.
+    peak_rss_mb: f64,
+    shm_mb: f64,
+    realtime_factor: f64,
+    run_dir: String,
+}
+
+#[derive(Debug, Serialize)]
+struct StressReport {
+    scenario: String,
+    seconds: f64,
+    pin: String,
+    sizes: Vec<SizeResult>,
+    /// The largest size that ran with zero deadline misses (0 if none did).
+    max_robots: usize,
+}
+
+pub fn execute(args: &StressArgs) -> Result<u8> {
+    if !(args.seconds.is_finite() && args.seconds > 0.0) {
+        return Err(BadInput("--seconds must be a positive number".into()).into());
+    }
+    if args.robots.contains(&0) {
+        return Err(BadInput("--robots: fleet sizes must be at least 1".into()).into());
+    }
+    // The scenario must be good before anything runs.
+    fleet_protocol::scenario::load(&args.scenario, &Default::default())?;
+    let out = args.out.clone().unwrap_or_else(|| {
+        let stamp = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs());
+        PathBuf::from("runs").join(format!("stress-{stamp}"))
+    });
+    std::fs::create_dir_all(&out)
+        .map_err(|e| BadInput(format!("cannot create {}: {e}", out.display())))?;
+    println!(
+        "{:>8} {:>7} {:>8} {:>10} {:>10} {:>10} {:>10} {:>7} {:>7} {:>8} {:>7} {:>6}",
+        "robots",
+        "misses",
+        "overruns",
+        "rtt p50",
+        "rtt p99",
+        "rtt max",
+        "jit p99",
+        "sim %",
+        "ctl %",
+        "rss MB",
+        "shm MB",
+        "rtf"
+    );
+    let mut report = StressReport {
+        scenario: args.scenario.display().to_string(),
+        seconds: args.seconds,
+        pin: args.pin.as_str().to_owned(),
+        sizes: Vec::new(),
+        max_robots: 0,
+    };
+    let run = |n: usize, report: &mut StressReport| -> Result<Option<bool>> {
+        let Some(r) = run_size(args, &out, n)? else {
+            return Ok(None);
+        };
+        println!(
+            "{:>8} {:>7} {:>8} {:>8.1}µs {:>8.1}µs {:>8.1}µs {:>8.1}µs {:>7.1} {:>7.1} {:>8.1} {:>7.1} {:>6.2}",
+            r.robots, r.deadline_misses, r.sim_overruns, r.round_trip_us.p50, r.round_trip_us.p99, r.round_trip_us.max,
+            r.tick_jitter_us.p99, r.cpu_percent.sim, r.cpu_percent.controller, r.peak_rss_mb, r.shm_mb, r.realtime_factor
+        );
+        let held = r.deadline_misses == 0;
+        if held {
+            report.max_robots = report.max_robots.max(n);
+        }
+        report.sizes.push(r);
+        write_report(&out, report)?;
+        Ok(Some(held))
+    };
+    if !args.robots.is_empty() {
+        for &n in &args.robots {
+            if shutdown::requested().is_some() || run(n, &mut report)?.is_none() {
+                break;
+            }
+        }
+    } else {
+        // Doubling ramp, then bisection between the last size that held and the first that
+        // did not, to within 5%.
+        let (mut good, mut bad) = (0usize, None);
+        let mut n = RAMP_START;
+        while n <= RAMP_CAP && shutdown::requested().is_none() {
+            match run(n, &mut report)? {
+                Some(true) => good = n,
+                Some(false) => {
+                    bad = Some(n);
+                    break;
+                }
+                None => {
+                    bad = Some(n);
+                    break;
+                }
+            }
+            n *= 2;
+        }
+        if let Some(mut hi) = bad {
+            let mut lo = good;
+            while hi - lo > (lo / 20).max(100) && shutdown::requested().is_none() {
+                let mid = (lo + hi) / 2;
+                match run(mid, &mut report)? {
+                    Some(true) => lo = mid,
+                    _ => hi = mid,
+                }
+            }
+        }
+    }
+    write_report(&out, &report)?;
+    println!(
+        "largest fleet with zero deadline misses: {} robots ({})",
+        report.max_robots,
+        out.join("stress.json").display()
+    );
+    Ok(shutdown::requested().map_or(0, shutdown::exit_code_for))
+}
+
+fn write_report(out: &Path, report: &StressReport) -> Result<()> {
+    let path = out.join("stress.json");
+    std::fs::write(&path, serde_json::to_string_pretty(report)? + "\n")
+        .with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// One realtime run of `n` robots through `fleet run`; None when that size cannot run (e.g.
+/// the arena holds fewer robots).
+fn run_size(args: &StressArgs, out: &Path, n: usize) -> Result<Option<SizeResult>> {
+    let dir = out.join(format!("robots-{n}"));
+    let log = std::fs::File::create(out.join(format!("robots-{n}.log")))?;
+    let status = Command::new(std::env::current_exe()?)
+        .arg("run")
+        .arg(&args.scenario)
+        .args([
+            "--robots",
+            &n.to_string(),
+            "--mode",
+            "realtime",
+            "--record-every",
+            "0",
+        ])
+        .args(["--set", &format!("scenario.duration={}", args.seconds)])
+        .args(["--set", "scenario.stop-when-done=false"])
+        .args(["--pin", args.pin.as_str()])
+        .arg("--out")
+        .arg(&dir)
+        .stdin(Stdio::null())
+        .stdout(log.try_clone()?)
+        .stderr(log)
+        .status()
+        .context("cannot start fleet run")?;
+    let Ok(text) = std::fs::read_to_string(dir.join("summary.json")) else {
+        eprintln!(
+            "fleet stress: {n} robots did not run (fleet run {}; see {})",
+            crate::launch::describe(status),
+            out.join(format!("robots-{n}.log")).display()
+        );
+        return Ok(None);
+    };
+    let s: Summary = serde_json::from_str(&text).context("summary.json")?;
+    let res = s.resources.unwrap_or_default();
+    Ok(Some(SizeResult {
+        robots: n,
+        deadline_misses: s.deadline_misses,
+        sim_overruns: s.sim_overruns,
+        round_trip_us: RoundTrip {
+            p50: s.round_trip_us.p50,
+            p99: s.round_trip_us.p99,
+            max: s.round_trip_us.max,
+        },
+        tick_jitter_us: Jitter {
+            p99: s.tick_jitter_us.p99,
+        },
+        cpu_percent: Cpu {
+            sim: res.cpu_percent_sim,
+            controller: res.cpu_percent_controller,
+        },
+        peak_rss_mb: res.peak_rss_mb_sim + res.peak_rss_mb_controller + res.peak_rss_mb_manager,
+        shm_mb: res.shm_mb,
+        realtime_factor: s.realtime_factor,
+        run_dir: dir.display().to_string(),
+    }))
+}

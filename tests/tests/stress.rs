@@ -1,0 +1,85 @@
+//! `fleet stress` on a tiny ramp writes a well-formed stress.json: a test of the tool, not of
+//! the machine's speed (no timing is asserted).
+
+use std::time::Duration;
+
+use fleet_tests::*;
+
+#[test]
+fn a_tiny_stress_ramp_writes_a_well_formed_report() {
+    let dir = scratch("stress");
+    let out = dir.join("stress");
+    let mut cmd = fleet();
+    cmd.args([
+        "stress",
+        "--robots",
+        "10,50",
+        "--seconds",
+        "2",
+        "--pin",
+        "same",
+        "--out",
+    ])
+    .arg(&out);
+    let output = run_with_watchdog(cmd, Duration::from_secs(120));
+    let stdout = text(&output.stdout);
+    assert_eq!(code(output.status), 0, "{stdout}{}", text(&output.stderr));
+    assert!(
+        stdout.contains("robots") && stdout.contains("misses"),
+        "a table: {stdout}"
+    );
+    let report = read_json(&out.join("stress.json"));
+    let sizes = report["sizes"].as_array().unwrap();
+    assert_eq!(sizes.len(), 2, "{report:#}");
+    for (size, n) in sizes.iter().zip([10, 50]) {
+        assert_eq!(size["robots"], n);
+        for key in [
+            "deadline_misses",
+            "peak_rss_mb",
+            "shm_mb",
+            "realtime_factor",
+        ] {
+            assert!(size[key].is_number(), "{key} in {size}");
+        }
+        for (group, keys) in [
+            ("round_trip_us", &["p50", "p99", "max"][..]),
+            ("tick_jitter_us", &["p99"]),
+            ("cpu_percent", &["sim", "controller"]),
+        ] {
+            for key in keys {
+                assert!(
+                    size[group][key].as_f64().is_some_and(|v| v >= 0.0),
+                    "{group}.{key} in {size}"
+                );
+            }
+        }
+        assert!(
+            size["peak_rss_mb"].as_f64().unwrap() > 1.0,
+            "three processes use some memory: {size}"
+        );
+        assert!(size["shm_mb"].as_f64().unwrap() > 0.0, "{size}");
+        // Each size ran as a real realtime run with its own results.
+        let run = read_json(
+            &std::path::Path::new(size["run_dir"].as_str().unwrap()).join("summary.json"),
+        );
+        assert_eq!(run["robots"], n);
+        assert_eq!(run["mode"], "realtime");
+    }
+    let max = report["max_robots"].as_u64().unwrap();
+    assert!(max == 0 || max == 10 || max == 50, "{report:#}");
+}
+
+#[test]
+fn stress_refuses_bad_input() {
+    let mut cmd = fleet();
+    cmd.args(["stress", "--robots", "10,0"]);
+    let output = run_with_watchdog(cmd, Duration::from_secs(30));
+    assert_eq!(code(output.status), 2);
+    assert!(text(&output.stderr).contains("--robots"));
+    let mut cmd = fleet();
+    cmd.args(["stress", "--seconds=-1"]);
+    assert_eq!(
+        code(run_with_watchdog(cmd, Duration::from_secs(30)).status),
+        2
+    );
+}
