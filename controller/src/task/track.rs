@@ -11,17 +11,26 @@ use super::status_word;
 use crate::laws::flatness::{FlatnessGains, FlatnessState, FlatnessTracker};
 use crate::laws::limits::Limits;
 use crate::laws::pure_pursuit::{PurePursuit, PursuitParams, PursuitState, PursuitStatus};
-use crate::laws::trajectory::Reference;
+use crate::laws::trajectory::{Path, Reference};
 use crate::laws::unicycle::Pose;
 use crate::laws::Command;
 
 /// The flatness law divides by V; below this fraction of v-max it uses the floor instead.
 const V_FLOOR_FRACTION: f64 = 0.05;
 
+/// Pure pursuit follows the reference's path thinned to points this far apart (m): the
+/// closest-point search then scans a few dozen segments a tick instead of hundreds (the
+/// reference has a point every 10 ms), and the chord error of 2 cm chords is below a
+/// tenth of a millimetre on the curves a robot can drive.
+const PURSUIT_POINT_SPACING: f64 = 0.02;
+/// How far ahead of its progress pure pursuit looks for the closest point (m): far more than a
+/// robot covers in a tick.
+const PURSUIT_SEARCH: f64 = 0.5;
+
 #[derive(Debug, Clone)]
 enum Follower {
     Flatness(FlatnessTracker),
-    Pursuit(PurePursuit),
+    Pursuit(PurePursuit, Path),
 }
 
 #[derive(Debug, Clone)]
@@ -70,11 +79,9 @@ impl Tracking {
             )),
             Tracker::PurePursuit => {
                 let start = Pose::new(spec.start.x, spec.start.y, spec.start.theta);
-                Follower::Pursuit(PurePursuit::starting_at(
-                    pursuit_params(scenario, speed, parking.position_tolerance()),
-                    reference.path(),
-                    start,
-                ))
+                let path = thinned(&reference);
+                let pursuit = PurePursuit::starting_at(pursuit_params(scenario, speed, parking.position_tolerance()), &path, start);
+                Follower::Pursuit(pursuit, path)
             }
         };
         let last = reference.last();
@@ -131,9 +138,9 @@ impl Tracking {
                 let p = Point2::new(rp.x, rp.y);
                 (cmd, p, (here - p).norm())
             }
-            Follower::Pursuit(pursuit) => {
-                let out = pursuit.update(self.reference.path(), pose, &self.limits);
-                let remaining = self.reference.length() - out.closest.arc_length;
+            Follower::Pursuit(pursuit, path) => {
+                let out = pursuit.update(path, pose, &self.limits);
+                let remaining = path.length() - out.closest.arc_length;
                 if out.status == PursuitStatus::Arrived
                     || (self.park_at_end && remaining < self.switch_distance)
                 {
@@ -189,7 +196,7 @@ impl Tracking {
     pub fn freeze(&self) -> TaskSnapshot {
         let (tracker_v, progress) = match &self.follower {
             Follower::Flatness(f) => (f.state().v, 0.0),
-            Follower::Pursuit(p) => (0.0, p.state().progress),
+            Follower::Pursuit(p, _) => (0.0, p.state().progress),
         };
         TaskSnapshot {
             phase: if self.finished {
@@ -216,7 +223,7 @@ impl Tracking {
             Follower::Flatness(f) => {
                 *f = FlatnessTracker::from_state(f.gains, FlatnessState { v: s.tracker_v })
             }
-            Follower::Pursuit(p) => {
+            Follower::Pursuit(p, _) => {
                 *p = PurePursuit::from_state(
                     p.params,
                     PursuitState {
@@ -232,8 +239,8 @@ impl Tracking {
             Follower::Flatness(f) => {
                 *f = FlatnessTracker::from_state(f.gains, FlatnessState { v: measured_v })
             }
-            Follower::Pursuit(p) => {
-                let nearest = self.reference.path().nearest(Point2::new(pose.x, pose.y));
+            Follower::Pursuit(p, path) => {
+                let nearest = path.nearest(Point2::new(pose.x, pose.y));
                 *p = PurePursuit::from_state(
                     p.params,
                     PursuitState {
@@ -259,6 +266,22 @@ fn pursuit_params(s: &ResolvedScenario, speed: f64, goal_tolerance: f64) -> Purs
         cruise_speed: speed,
         min_speed: s.tracking.min_speed,
         goal_tolerance,
+        search_distance: PURSUIT_SEARCH,
         ..PursuitParams::default()
     }
+}
+
+/// The reference's path with points at least [`PURSUIT_POINT_SPACING`] apart (ends kept).
+fn thinned(reference: &Reference) -> Path {
+    let points = reference.points();
+    let mut kept = vec![points[0]];
+    for p in &points[1..points.len() - 1] {
+        if (p - kept[kept.len() - 1]).norm() >= PURSUIT_POINT_SPACING {
+            kept.push(*p);
+        }
+    }
+    if points.len() > 1 {
+        kept.push(points[points.len() - 1]);
+    }
+    Path::try_new(kept).expect("a reference's points are finite and not empty")
 }
