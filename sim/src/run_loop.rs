@@ -24,6 +24,11 @@ use crate::summary::summarise;
 const STATUS_INTERVAL: Duration = Duration::from_millis(100);
 /// Longest single wait, so that a stop request is seen promptly.
 const MAX_WAIT: Duration = Duration::from_millis(50);
+/// Realtime: the last part of the wait for the next tick is slept precisely (nanosleep), in
+/// steps of FINE_STEP, instead of on the event's socket timeout, which the kernel rounds up
+/// to its own tick.
+const FINE_APPROACH: Duration = Duration::from_millis(6);
+const FINE_STEP: Duration = Duration::from_millis(1);
 
 pub struct SimConfig {
     pub scenario: ResolvedScenario,
@@ -206,12 +211,26 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
                 intake.counters.sim_overruns += 1;
             }
             let physics_done = monotonic_ns();
-            wait_until(&ports, next, |ports| {
+            // Block on the commands-ready event until shortly before the next tick; a socket
+            // timeout is only as fine as the kernel's tick (4 ms here), so the last stretch is
+            // slept with nanosleep, looking at the commands every FINE_STEP.
+            let coarse_until = next.checked_sub(FINE_APPROACH).unwrap_or(next);
+            wait_until(&ports, coarse_until, |ports| {
                 ports.drain_commands(|h, p, o| {
                     intake.take(h, p, o, tick, None, (published, physics_done))
                 })?;
                 Ok(false)
             })?;
+            loop {
+                ports.drain_commands(|h, p, o| {
+                    intake.take(h, p, o, tick, None, (published, physics_done))
+                })?;
+                let now = Instant::now();
+                if now >= next || shutdown::requested().is_some() {
+                    break;
+                }
+                std::thread::sleep((next - now).min(FINE_STEP));
+            }
         }
 
         tick += 1;
