@@ -259,7 +259,7 @@ pub fn run_peer() -> Res<()> {
                 Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
                 Err(e) => return Err(err("state-ready wait")(&e)),
             }
-            if shutdown::requested().is_some() || std::os::unix::process::parent_id() != parent {
+            if shutdown::requested().is_some() {
                 break;
             }
             // Newest sample only, like the controller.
@@ -267,7 +267,13 @@ pub fn run_peer() -> Res<()> {
             while let Some(sample) = subscriber.receive().map_err(|e| err("state receive")(&e))? {
                 newest = Some(sample);
             }
-            let Some(sample) = newest else { continue };
+            let Some(sample) = newest else {
+                // A timeout: is the bench still there? (Not asked per tick: it is a syscall.)
+                if std::os::unix::process::parent_id() != parent {
+                    break;
+                }
+                continue;
+            };
             let header = *sample.user_header();
             if header.flags & STATE_FLAG_END_OF_RUN != 0 {
                 break;

@@ -242,6 +242,12 @@ fn print_tables(results: &[(usize, &str, Stats)], pin: Pin) {
         };
         println!("{:>6}  {:<24} {:<24}", n, ratio(i, u), ratio(i, t));
     }
+    println!();
+    println!(
+        "iceoryx2: the fleet's services, 2 processes, Listener::timed_wait on both sides.\n\
+         unix-socket: 2 processes, one blocking write_all / read_exact per message.\n\
+         threads: 1 process, crossbeam bounded(1); recv spins and yields briefly, then parks."
+    );
 }
 
 fn loadavg() -> String {
