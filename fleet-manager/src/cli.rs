@@ -26,8 +26,8 @@ pub enum Command {
     /// List the runs alive on this host, with their ids, sizes and active controller epoch.
     List,
     /// Run a scenario in realtime at growing fleet sizes (a doubling ramp from 1000, then
-    /// bisection) and find the largest that holds with zero deadline misses; writes
-    /// DIR/stress.json.
+    /// bisection) and find the largest that holds real time (zero deadline misses, zero sim
+    /// overruns); writes DIR/stress.json.
     Stress(StressArgs),
     /// Remove what dead runs left in /dev/shm and iceoryx2's folders (runs clean up after
     /// themselves; this is for processes killed with SIGKILL, e.g. started by hand).

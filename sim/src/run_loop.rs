@@ -27,7 +27,7 @@ const MAX_WAIT: Duration = Duration::from_millis(50);
 /// Realtime: the last part of the wait for the next tick is slept precisely (nanosleep), in
 /// steps of FINE_STEP, instead of on the event's socket timeout, which the kernel rounds up
 /// to its own tick.
-const FINE_APPROACH: Duration = Duration::from_millis(6);
+const FINE_APPROACH: Duration = Duration::from_millis(10);
 const FINE_STEP: Duration = Duration::from_millis(1);
 
 pub struct SimConfig {
@@ -211,16 +211,9 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
                 intake.counters.sim_overruns += 1;
             }
             let physics_done = monotonic_ns();
-            // Block on the commands-ready event until shortly before the next tick; a socket
-            // timeout is only as fine as the kernel's tick (4 ms here), so the last stretch is
-            // slept with nanosleep, looking at the commands every FINE_STEP.
-            let coarse_until = next.checked_sub(FINE_APPROACH).unwrap_or(next);
-            wait_until(&ports, coarse_until, |ports| {
-                ports.drain_commands(|h, p, o| {
-                    intake.take(h, p, o, tick, None, (published, physics_done))
-                })?;
-                Ok(false)
-            })?;
+            // Block on the commands-ready event while the next tick is far; a socket timeout is
+            // rounded up to the kernel's tick (4 ms here, so up to 8 ms late), so the last
+            // FINE_APPROACH is slept with nanosleep, looking at the commands every FINE_STEP.
             loop {
                 ports.drain_commands(|h, p, o| {
                     intake.take(h, p, o, tick, None, (published, physics_done))
@@ -229,7 +222,12 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
                 if now >= next || shutdown::requested().is_some() {
                     break;
                 }
-                std::thread::sleep((next - now).min(FINE_STEP));
+                let remaining = next - now;
+                if remaining > FINE_APPROACH {
+                    ports.wait_for_commands((remaining - FINE_APPROACH).min(MAX_WAIT))?;
+                } else {
+                    std::thread::sleep(remaining.min(FINE_STEP));
+                }
             }
         }
 

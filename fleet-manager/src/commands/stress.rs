@@ -55,7 +55,9 @@ struct StressReport {
     seconds: f64,
     pin: String,
     sizes: Vec<SizeResult>,
-    /// The largest size that ran with zero deadline misses (0 if none did).
+    /// The largest size that held real time: zero deadline misses and zero sim overruns (a sim
+    /// that cannot finish a tick's physics within the tick is not real time either, whatever
+    /// its controller does). 0 if none did.
     max_robots: usize,
 }
 
@@ -107,7 +109,8 @@ pub fn execute(args: &StressArgs) -> Result<u8> {
             r.robots, r.deadline_misses, r.sim_overruns, r.round_trip_us.p50, r.round_trip_us.p99, r.round_trip_us.max,
             r.tick_jitter_us.p99, r.cpu_percent.sim, r.cpu_percent.controller, r.peak_rss_mb, r.shm_mb, r.realtime_factor
         );
-        let held = r.deadline_misses == 0;
+        // Real time held: every tick's commands on time, and the sim never behind its clock.
+        let held = r.deadline_misses == 0 && r.sim_overruns == 0;
         if held {
             report.max_robots = report.max_robots.max(n);
         }
@@ -153,7 +156,7 @@ pub fn execute(args: &StressArgs) -> Result<u8> {
     }
     write_report(&out, &report)?;
     println!(
-        "largest fleet with zero deadline misses: {} robots ({})",
+        "largest fleet in real time (zero deadline misses, zero overruns): {} robots ({})",
         report.max_robots,
         out.join("stress.json").display()
     );
