@@ -105,6 +105,8 @@ struct Supervisor<'a> {
     watchdog_since: Option<Instant>,
     last_request: ControlRequest,
     last_sent: Instant,
+    /// The epoch of the controller that failed last (what a restart replaces).
+    failed_epoch: u32,
 }
 
 pub fn supervise(
@@ -154,6 +156,7 @@ pub fn supervise(
         watchdog_since: None,
         last_request: ControlRequest::default(),
         last_sent: Instant::now(),
+        failed_epoch: 0,
     };
     let first = sup.spawn_controller(1, &[], false)?;
     sup.events.log(
@@ -322,7 +325,7 @@ impl Supervisor<'_> {
         {
             let epoch = sb.epoch;
             let sb = self.standby.take().expect("checked");
-            let from = self.active.as_ref().map_or(0, |(e, _)| *e);
+            let from = self.active.as_ref().map_or(self.failed_epoch, |(e, _)| *e);
             if let Some((_, old)) = self.active.take() {
                 self.retiring.push(old);
             }
@@ -398,6 +401,7 @@ impl Supervisor<'_> {
         }
         if let Some(why) = failed {
             let (epoch, mut child) = self.active.take().expect("checked");
+            self.failed_epoch = epoch;
             child.wait_or_kill(Duration::from_secs(1));
             self.events.log(
                 sim_time,
