@@ -24,7 +24,10 @@ const SIZES: &[usize] = &[1000, 5000, 10000];
 /// (accelerated, wheels at speed).
 fn moving_world(n: usize) -> FleetWorld {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/stress.toml");
-    let overrides = Overrides { robots: Some(n), ..Default::default() };
+    let overrides = Overrides {
+        robots: Some(n),
+        ..Default::default()
+    };
     let s = scenario::load(path.as_ref(), &overrides).expect("configs/stress.toml");
     let mut world = FleetWorld::new(&s);
     for i in 0..n {
@@ -39,7 +42,9 @@ fn moving_world(n: usize) -> FleetWorld {
 #[divan::bench(args = SIZES, sample_count = 30, sample_size = 4)]
 fn physics_step(bencher: Bencher, n: usize) {
     let mut world = moving_world(n);
-    bencher.counter(ItemsCount::new(n)).bench_local(|| world.step());
+    bencher
+        .counter(ItemsCount::new(n))
+        .bench_local(|| world.step());
 }
 
 #[divan::bench(args = SIZES, sample_count = 30)]
@@ -58,13 +63,29 @@ fn wheel_model(bencher: Bencher) {
     let inputs: Vec<(BodyMotion, [f32; 2], [f32; 2])> = (0..1000)
         .map(|i| {
             let f = i as f32 / 1000.0;
-            let motion = BodyMotion { forward: 0.5 * f, lateral: 0.01 * (f - 0.5), yaw_rate: f - 0.5 };
-            (motion, [9.0 * f, 10.0 * f], drive.wheel_setpoints(0.5, 1.0 - 2.0 * f))
+            let motion = BodyMotion {
+                forward: 0.5 * f,
+                lateral: 0.01 * (f - 0.5),
+                yaw_rate: f - 0.5,
+            };
+            (
+                motion,
+                [9.0 * f, 10.0 * f],
+                drive.wheel_setpoints(0.5, 1.0 - 2.0 * f),
+            )
         })
         .collect();
-    bencher.counter(ItemsCount::new(inputs.len())).bench_local(|| {
-        for (motion, spin, setpoint) in &inputs {
-            black_box(wheel::solve(&drive, black_box(*motion), *spin, *setpoint, 1.0 / 200.0));
-        }
-    });
+    bencher
+        .counter(ItemsCount::new(inputs.len()))
+        .bench_local(|| {
+            for (motion, spin, setpoint) in &inputs {
+                black_box(wheel::solve(
+                    &drive,
+                    black_box(*motion),
+                    *spin,
+                    *setpoint,
+                    1.0 / 200.0,
+                ));
+            }
+        });
 }

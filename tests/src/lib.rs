@@ -215,7 +215,19 @@ pub fn wait_for_file(path: &Path, limit: Duration) -> bool {
 /// `fleet` child and the run's domain.
 #[allow(clippy::zombie_processes)] // the caller waits for the child it gets back
 pub fn start_run(scenario: &Path, out: &Path, args: &[&str]) -> (Child, String) {
+    start_run_with_env(scenario, out, args, &[])
+}
+
+/// [`start_run`] with extra environment variables for `fleet` (and so for its children).
+#[allow(clippy::zombie_processes)] // the caller waits for the child it gets back
+pub fn start_run_with_env(
+    scenario: &Path,
+    out: &Path,
+    args: &[&str],
+    env: &[(&str, &str)],
+) -> (Child, String) {
     let mut cmd = fleet();
+    cmd.envs(env.iter().copied());
     cmd.arg("run")
         .arg(scenario)
         .arg("--out")

@@ -80,7 +80,11 @@ impl Tracking {
             Tracker::PurePursuit => {
                 let start = Pose::new(spec.start.x, spec.start.y, spec.start.theta);
                 let path = thinned(&reference);
-                let pursuit = PurePursuit::starting_at(pursuit_params(scenario, speed, parking.position_tolerance()), &path, start);
+                let pursuit = PurePursuit::starting_at(
+                    pursuit_params(scenario, speed, parking.position_tolerance()),
+                    &path,
+                    start,
+                );
                 Follower::Pursuit(pursuit, path)
             }
         };
