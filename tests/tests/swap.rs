@@ -144,11 +144,11 @@ fn a_swap_to_a_controller_that_fails_to_come_up_keeps_the_old_one() {
     let dir = scratch("swap-fails");
     let out = dir.join("run");
     let fixture = bin("fixture-controller");
-    std::env::set_var("FLEET_FIXTURE", "crash-on-swap");
-    let (child, domain) = start_run(
+    let (child, domain) = start_run_with_env(
         &config("tests/long-realtime.toml"),
         &out,
         &["--controller-bin", fixture.to_str().unwrap()],
+        &[("FLEET_FIXTURE", "crash-on-swap")],
     );
     let failed = swap(&domain, &[]);
     assert_eq!(code(failed.status), 1, "{}", text(&failed.stdout));
