@@ -35,6 +35,8 @@ const POLL: Duration = Duration::from_millis(20);
 /// manager takes the controller for hung (realtime; in lockstep the sim's own wait already
 /// took lockstep-timeout).
 const HUNG_AFTER: Duration = Duration::from_secs(1);
+/// A scripted swap's standby is started this many simulated seconds before its time.
+const SCRIPTED_LEAD: f64 = 2.0;
 /// How often the processes' CPU and memory are sampled.
 const SAMPLE_EVERY: Duration = Duration::from_millis(100);
 /// A pending activation is repeated this often until the sim has switched.
@@ -461,7 +463,7 @@ impl Supervisor<'_> {
         Ok(())
     }
 
-    /// Brings in the standby of the next scripted swap, well before its time.
+    /// Brings in the standby of the next scripted swap, shortly before its time.
     fn start_scripted_swap(&mut self) {
         let swaps = &self.setup.scenario.swaps;
         let running = self.status.phase == RunPhase::Running as u32 || self.status.tick > 0;
@@ -474,6 +476,11 @@ impl Supervisor<'_> {
             return;
         }
         let i = self.next_script;
+        // Not long before its time: a standby in flight holds off `fleet swap` and restarts.
+        // (A lockstep sim that gets there first waits for it.)
+        if self.status.sim_time < swaps[i].at - SCRIPTED_LEAD {
+            return;
+        }
         let epoch = self.next_epoch;
         self.next_epoch += 1;
         let hz = self.setup.scenario.timing.control_hz as f64;
