@@ -21,6 +21,9 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::PortFactory;
 
+/// The shortest wait handed to iceoryx2 (see [`SimPorts::wait_for_commands`]).
+const MIN_WAIT: Duration = Duration::from_millis(1);
+
 pub struct SimPorts {
     // Ports first: they drop before the services and the node they belong to.
     state_pub: Publisher<Ipc, [RobotState], StateHeader>,
@@ -106,6 +109,10 @@ impl SimPorts {
     /// Blocks until a controller says commands are waiting, or `timeout` passes, or a signal
     /// arrives.
     pub fn wait_for_commands(&self, timeout: Duration) -> Result<()> {
+        // iceoryx2 waits with the socket's SO_RCVTIMEO, and a timeout that truncates to zero
+        // microseconds there means "block forever": a wait of a few hundred nanoseconds before
+        // a deadline hung the sim. Never ask for less than a millisecond.
+        let timeout = timeout.max(MIN_WAIT);
         // A controller that subscribed since the last publish gets the newest state (history)
         // now, not at the next publish, which may be waiting for its answer.
         let _ = self.state_pub.update_connections();
@@ -148,5 +155,34 @@ impl SimPorts {
             .send_copy(status)
             .map_err(|e| anyhow!("{STATUS_SERVICE}: send failed: {e:?}"))?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A wait of less than a microsecond once blocked forever (SO_RCVTIMEO of zero): every
+    /// wait must end, whatever its length.
+    #[test]
+    fn a_tiny_wait_returns() {
+        let domain = format!("sim-wait-test-{}", std::process::id());
+        let (done_tx, done_rx) = std::sync::mpsc::channel();
+        let d = domain.clone();
+        std::thread::spawn(move || {
+            let ports = SimPorts::open(&d, 1).unwrap();
+            for nanos in [0, 1, 500, 999_999] {
+                ports
+                    .wait_for_commands(Duration::from_nanos(nanos))
+                    .unwrap();
+            }
+            drop(ports);
+            done_tx.send(()).unwrap();
+        });
+        assert!(
+            done_rx.recv_timeout(Duration::from_secs(10)).is_ok(),
+            "a sub-millisecond wait did not return"
+        );
+        fleet_protocol::node::release_domain_if_unused(&domain);
     }
 }

@@ -186,7 +186,11 @@ impl Link {
             if shutdown::requested().is_some() {
                 return Err("interrupted".into());
             }
-            match sim.commands_ready.timed_wait(|_| {}, deadline - now) {
+            // A timeout that truncates to 0 µs in SO_RCVTIMEO blocks forever: at least 1 ms.
+            match sim
+                .commands_ready
+                .timed_wait(|_| {}, (deadline - now).max(Duration::from_millis(1)))
+            {
                 Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
                 Err(e) => return Err(err("commands-ready wait")(&e)),
             }
