@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use clap::Parser;
 use fleet_controller::node::{self, ControllerConfig, Stop, Takeover};
+use fleet_protocol::cli::RunTarget;
 use fleet_protocol::scenario::{self, Overrides};
 
 /// Controller process of a fleet run: subscribes to the sim's state, runs the parking law for
@@ -14,24 +15,14 @@ use fleet_protocol::scenario::{self, Overrides};
 #[derive(Debug, Parser)]
 #[command(version)]
 struct Args {
-    /// Scenario file (TOML) — the same one the sim runs.
-    #[arg(long)]
-    scenario: PathBuf,
-    /// iceoryx2 domain of the run (the sim's --domain).
-    #[arg(long)]
-    domain: String,
-    /// Fleet size, as given to the sim.
-    #[arg(long)]
-    robots: Option<usize>,
+    #[command(flatten)]
+    target: RunTarget,
     /// Epoch this controller publishes under; the sim applies only the active epoch.
     #[arg(long, default_value_t = 1)]
     epoch: u32,
     /// Take the [controller] settings from this file instead of the scenario's.
     #[arg(long, value_name = "FILE")]
     controller_settings: Option<PathBuf>,
-    /// Override one setting, e.g. --set controller.parking.k1=0.8 (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    sets: Vec<String>,
     /// Taking over from a controller that died: rebuild the task state from the measured state
     /// instead of waiting for a handover.
     #[arg(long)]
@@ -42,7 +33,7 @@ fn main() -> ExitCode {
     fleet_protocol::process::start("info");
     let args = Args::parse();
     let result = run(&args);
-    fleet_protocol::node::release_domain_if_unused(&args.domain);
+    fleet_protocol::node::release_domain_if_unused(&args.target.domain);
     match result {
         Ok(stop) => {
             tracing::info!(?stop, "controller stopped");
@@ -58,17 +49,15 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> Result<Stop> {
-    fleet_protocol::domain::validate_domain(&args.domain).context("--domain")?;
+    args.target.check_domain().context("--domain")?;
     let overrides = Overrides {
-        robots: args.robots,
-        sets: args.sets.clone(),
         controller_from: args.controller_settings.clone(),
-        ..Default::default()
+        ..args.target.overrides()
     };
-    let scenario = scenario::load(&args.scenario, &overrides)?;
+    let scenario = scenario::load(&args.target.scenario, &overrides)?;
     node::run(&ControllerConfig {
         scenario,
-        domain: args.domain.clone(),
+        domain: args.target.domain.clone(),
         epoch: args.epoch,
         takeover: if args.no_handover {
             Takeover::Rebuild

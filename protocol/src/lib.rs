@@ -9,6 +9,7 @@
 //!
 //! Nothing here runs: no threads, no loops, no physics.
 
+pub mod cli;
 pub mod clock;
 pub mod domain;
 pub mod node;

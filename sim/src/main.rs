@@ -6,6 +6,7 @@ use std::time::Duration;
 
 use anyhow::{Context, Result};
 use clap::{Parser, ValueEnum};
+use fleet_protocol::cli::RunTarget;
 use fleet_protocol::scenario::{self, Mode, Overrides};
 use fleet_protocol::shutdown;
 use fleet_sim::run_loop::{self, SimConfig};
@@ -17,15 +18,8 @@ use fleet_sim::run_loop::{self, SimConfig};
 #[derive(Debug, Parser)]
 #[command(version)]
 struct Args {
-    /// Scenario file (TOML).
-    #[arg(long)]
-    scenario: PathBuf,
-    /// iceoryx2 domain of the run: processes in one domain see each other, no others.
-    #[arg(long)]
-    domain: String,
-    /// Fleet size: the explicit robots stay, [fleet] generates the rest.
-    #[arg(long)]
-    robots: Option<usize>,
+    #[command(flatten)]
+    target: RunTarget,
     /// Timing mode (default: the scenario's).
     #[arg(long, value_enum)]
     mode: Option<ModeArg>,
@@ -41,9 +35,6 @@ struct Args {
     /// Controller epoch whose commands are applied.
     #[arg(long, default_value_t = 1)]
     epoch: u32,
-    /// Override one scenario setting, e.g. --set scenario.duration=20 (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    sets: Vec<String>,
     /// Wait at each scripted swap of the scenario ([[events]]) until a manager brings in the
     /// new controller (`fleet run` passes this; without it the sim ignores [[events]]).
     #[arg(long)]
@@ -60,7 +51,7 @@ fn main() -> ExitCode {
     fleet_protocol::process::start("info");
     let args = Args::parse();
     let result = run(&args);
-    fleet_protocol::node::release_domain_if_unused(&args.domain);
+    fleet_protocol::node::release_domain_if_unused(&args.target.domain);
     match result {
         Ok(()) => match shutdown::requested() {
             Some(signal) => ExitCode::from(shutdown::exit_code_for(signal)),
@@ -78,26 +69,24 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> Result<()> {
-    fleet_protocol::domain::validate_domain(&args.domain).context("--domain")?;
+    args.target.check_domain().context("--domain")?;
     if !(args.startup_timeout.is_finite() && args.startup_timeout > 0.0) {
         anyhow::bail!("--startup-timeout must be a positive number of seconds");
     }
     let overrides = Overrides {
-        robots: args.robots,
         mode: args.mode.map(|m| match m {
             ModeArg::Lockstep => Mode::Lockstep,
             ModeArg::Realtime => Mode::Realtime,
         }),
-        sets: args.sets.clone(),
-        ..Default::default()
+        ..args.target.overrides()
     };
-    let scenario = scenario::load(&args.scenario, &overrides)?;
+    let scenario = scenario::load(&args.target.scenario, &overrides)?;
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
     let (summary, counters) = run_loop::run(&SimConfig {
         scenario,
-        domain: args.domain.clone(),
+        domain: args.target.domain.clone(),
         out_dir: args.out.clone(),
         record_every: args.record_every,
         startup_timeout: Duration::from_secs_f64(args.startup_timeout),
