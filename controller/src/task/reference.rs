@@ -13,7 +13,7 @@ use crate::laws::time_scaling::{scale, TimeScaling};
 use crate::laws::trajectory::Reference;
 
 /// Grid step of every reference (s).
-pub const REFERENCE_DT: f64 = 0.01;
+pub const REFERENCE_DT: f64 = 0.02;
 /// Standard gravity, for the friction bound on acceleration.
 const GRAVITY: f64 = 9.81;
 
