@@ -20,7 +20,7 @@ const V_FLOOR_FRACTION: f64 = 0.05;
 
 /// Pure pursuit follows the reference's path thinned to points this far apart (m): the
 /// closest-point search then scans a few dozen segments a tick instead of hundreds (the
-/// reference has a point every 10 ms), and the chord error of 2 cm chords is below a
+/// reference has a point every 20 ms), and the chord error of 2 cm chords is below a
 /// tenth of a millimetre on the curves a robot can drive.
 const PURSUIT_POINT_SPACING: f64 = 0.02;
 /// How far ahead of its progress pure pursuit looks for the closest point (m): far more than a
