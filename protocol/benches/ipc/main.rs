@@ -23,7 +23,9 @@
 //! FLEET_BENCH_PIN=split cargo bench -p fleet-protocol --bench ipc  # bench on cpu 0, peer on 1
 //! FLEET_BENCH_PIN=none  cargo bench -p fleet-protocol --bench ipc  # the scheduler decides
 //! ```
-//! Other knobs: `FLEET_BENCH_ROUNDS` (default 20), `FLEET_BENCH_SIZES` (default `1,1000,10000`).
+//! Other knobs: `FLEET_BENCH_ROUNDS` (default 20), `FLEET_BENCH_SIZES` (default `1,1000,10000`),
+//! `FLEET_BENCH_PACE_HZ=50` (a pause of one period before each round trip, as in a 50 Hz
+//! realtime run: both sides idle, every round trip pays a wake-up; 25 samples per round).
 //!
 //! Afterwards nothing of the bench is left in /dev/shm (domains `bench-<pid>-n<N>`): the bench
 //! checks that itself and says so. The machine has 2 cores; anything else running (a build)
@@ -95,6 +97,18 @@ fn run_bench() -> Res<()> {
             .collect::<Res<_>>()?,
         Err(_) => vec![1, 1000, 10000],
     };
+    // Paced (the realtime case): a pause of one control period before every round trip, so
+    // that both sides have gone idle and each round trip pays a wake-up, as in a 50 Hz run.
+    let pace: Option<Duration> = match std::env::var("FLEET_BENCH_PACE_HZ") {
+        Ok(hz) => {
+            let hz: f64 = hz.parse().map_err(|_| format!("FLEET_BENCH_PACE_HZ: bad '{hz}'"))?;
+            if !(hz > 0.0 && hz.is_finite()) {
+                return Err("FLEET_BENCH_PACE_HZ must be positive".into());
+            }
+            Some(Duration::from_secs_f64(1.0 / hz))
+        }
+        Err(_) => None,
+    };
     // Ctrl-C ends the run through the normal cleanup path (peers live in their own process
     // group, so only the bench gets it and stops them).
     fleet_protocol::shutdown::install();
@@ -105,8 +119,9 @@ fn run_bench() -> Res<()> {
 
     println!(
         "fleet ipc bench: state→commands round trip, pin={} (bench cpu {}, peer cpu {}), \
-         {rounds} rounds, blocking waits",
+         {rounds} rounds, blocking waits, {}",
         pin.name(),
+        pace.map_or("back to back".to_owned(), |p| format!("paced every {:.1} ms", p.as_secs_f64() * 1e3)),
         pin.bench_cpu().map_or("any".into(), |c| c.to_string()),
         pin.peer_cpu().map_or("any".into(), |c| c.to_string()),
     );
@@ -115,6 +130,8 @@ fn run_bench() -> Res<()> {
     let mut results: Vec<(usize, &str, Stats)> = Vec::new();
     for &n in &sizes {
         let (batch, warmup) = batch_for(n);
+        // Paced, every sample costs a period: fewer of them.
+        let (batch, warmup) = if pace.is_some() { (batch.min(25), warmup.min(2)) } else { (batch, warmup) };
         let domain = format!("bench-{}-n{n}", std::process::id());
         let started = Instant::now();
         let mut links: Vec<Box<dyn Transport>> = vec![
@@ -141,6 +158,9 @@ fn run_bench() -> Res<()> {
                 }
                 let mut batch_ns = Vec::with_capacity(batch);
                 for _ in 0..batch {
+                    if let Some(period) = pace {
+                        std::thread::sleep(period);
+                    }
                     batch_ns.push(round_trip(link, &mut states, &mut tick)?);
                 }
                 samples[t].extend_from_slice(&batch_ns);
