@@ -180,11 +180,6 @@ pub fn run(cfg: &ControllerConfig) -> Result<Stop> {
     }
 }
 
-/// Number of robots whose task is done (for logs).
-pub fn done_count(tasks: &[RobotTask]) -> usize {
-    tasks.iter().filter(|t| t.is_done()).count()
-}
-
 /// The handover service of a live swap: the old controller freezes, the new one thaws.
 struct Handover {
     publisher: Publisher<Ipc, [TaskSnapshot], HandoverHeader>,

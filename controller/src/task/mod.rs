@@ -45,7 +45,7 @@ impl RobotTask {
                 let (cmd, done) = p.update(pose);
                 RobotCommand::parking(cmd.v, cmd.omega, done)
             }
-            RobotTask::Track(t) => t.update(pose, state.v, tick),
+            RobotTask::Track(t) => t.update(pose, tick),
         }
     }
 

@@ -103,7 +103,7 @@ impl Tracking {
         })
     }
 
-    pub fn update(&mut self, pose: Pose, _measured_v: f64, tick: u64) -> RobotCommand {
+    pub fn update(&mut self, pose: Pose, tick: u64) -> RobotCommand {
         let t = tick as f64 * self.dt;
         if !self.finished {
             if let Some(cmd) = self.track(pose, t) {
@@ -127,11 +127,10 @@ impl Tracking {
     fn track(&mut self, pose: Pose, t: f64) -> Option<RobotCommand> {
         let here = Point2::new(pose.x, pose.y);
         let to_end = (here - self.end).norm();
-        let remaining_at_t = self.remaining_at(t);
         let (cmd, reference_point, error) = match &mut self.follower {
             Follower::Flatness(tracker) => {
                 let rp = self.reference.sample(t);
-                let remaining = remaining_at_t;
+                let remaining = remaining_at(&self.reference, t);
                 let ended = t >= self.reference.duration();
                 let near_end =
                     remaining < self.switch_distance && to_end < 2.0 * self.switch_distance;
@@ -183,12 +182,6 @@ impl Tracking {
     }
 
     /// Arc length of the reference left after time `t`.
-    fn remaining_at(&self, t: f64) -> f64 {
-        let arcs = self.reference.path().arc_lengths();
-        let i = ((t / self.reference.dt()).floor().max(0.0) as usize).min(arcs.len() - 1);
-        self.reference.length() - arcs[i]
-    }
-
     pub fn is_done(&self) -> bool {
         if self.park_at_end {
             self.finished && self.parking.is_parked()
@@ -254,6 +247,13 @@ impl Tracking {
             }
         }
     }
+}
+
+/// Arc length of `reference` left after time `t`.
+fn remaining_at(reference: &Reference, t: f64) -> f64 {
+    let arcs = reference.path().arc_lengths();
+    let i = ((t / reference.dt()).floor().max(0.0) as usize).min(arcs.len() - 1);
+    reference.length() - arcs[i]
 }
 
 fn flatness_gains(s: &ResolvedScenario, limits: &Limits) -> FlatnessGains {

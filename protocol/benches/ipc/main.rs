@@ -101,7 +101,9 @@ fn run_bench() -> Res<()> {
     // that both sides have gone idle and each round trip pays a wake-up, as in a 50 Hz run.
     let pace: Option<Duration> = match std::env::var("FLEET_BENCH_PACE_HZ") {
         Ok(hz) => {
-            let hz: f64 = hz.parse().map_err(|_| format!("FLEET_BENCH_PACE_HZ: bad '{hz}'"))?;
+            let hz: f64 = hz
+                .parse()
+                .map_err(|_| format!("FLEET_BENCH_PACE_HZ: bad '{hz}'"))?;
             if !(hz > 0.0 && hz.is_finite()) {
                 return Err("FLEET_BENCH_PACE_HZ must be positive".into());
             }
@@ -121,7 +123,10 @@ fn run_bench() -> Res<()> {
         "fleet ipc bench: state→commands round trip, pin={} (bench cpu {}, peer cpu {}), \
          {rounds} rounds, blocking waits, {}",
         pin.name(),
-        pace.map_or("back to back".to_owned(), |p| format!("paced every {:.1} ms", p.as_secs_f64() * 1e3)),
+        pace.map_or("back to back".to_owned(), |p| format!(
+            "paced every {:.1} ms",
+            p.as_secs_f64() * 1e3
+        )),
         pin.bench_cpu().map_or("any".into(), |c| c.to_string()),
         pin.peer_cpu().map_or("any".into(), |c| c.to_string()),
     );
@@ -131,7 +136,11 @@ fn run_bench() -> Res<()> {
     for &n in &sizes {
         let (batch, warmup) = batch_for(n);
         // Paced, every sample costs a period: fewer of them.
-        let (batch, warmup) = if pace.is_some() { (batch.min(25), warmup.min(2)) } else { (batch, warmup) };
+        let (batch, warmup) = if pace.is_some() {
+            (batch.min(25), warmup.min(2))
+        } else {
+            (batch, warmup)
+        };
         let domain = format!("bench-{}-n{n}", std::process::id());
         let started = Instant::now();
         let mut links: Vec<Box<dyn Transport>> = vec![

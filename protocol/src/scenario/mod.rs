@@ -164,11 +164,6 @@ impl Task {
         }
     }
 
-    /// The key of the task in a `[[robots]]` entry.
-    pub fn key(&self) -> &'static str {
-        self.kind()
-    }
-
     /// The pose the robot should end at. A path without `park` ends at its last waypoint,
     /// heading along its last leg.
     pub fn final_goal(&self) -> Pose {
