@@ -29,6 +29,10 @@ pub enum Command {
     /// bisection) and find the largest that holds real time (zero deadline misses, zero sim
     /// overruns); writes DIR/stress.json.
     Stress(StressArgs),
+    /// Draw a finished run: RUN_DIR/trajectories.png (arena, paths, goals, failures) and
+    /// RUN_DIR/errors.png (error to goal or reference over time). `fleet run` does this itself
+    /// at the end unless --no-plot.
+    Plot(PlotArgs),
     /// Remove what dead runs left in /dev/shm and iceoryx2's folders (runs clean up after
     /// themselves; this is for processes killed with SIGKILL, e.g. started by hand).
     Clean(CleanArgs),
@@ -68,6 +72,12 @@ pub struct StressArgs {
 }
 
 #[derive(Debug, Args)]
+pub struct PlotArgs {
+    /// A run's results folder (with summary.json and trajectories.csv).
+    pub run_dir: PathBuf,
+}
+
+#[derive(Debug, Args)]
 pub struct CleanArgs {
     /// Also clean this domain (as given to fleet-sim / fleet-controller --domain); refused
     /// while a process of the domain is alive.
@@ -97,6 +107,23 @@ pub struct RunArgs {
     /// Record every K-th control tick in trajectories.csv; 0 turns it off.
     #[arg(long, default_value_t = 1, value_name = "K")]
     pub record_every: u64,
+    /// Also record the run as an MCAP file for Foxglove: the arena, obstacles and robots as a
+    /// 3D scene, poses, goals, commands and per-robot status, in simulated time.
+    #[arg(long, value_name = "FILE.mcap")]
+    pub record: Option<PathBuf>,
+    /// Record every K-th control tick in the MCAP file (independent of --record-every).
+    #[arg(long, default_value_t = 1, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
+    pub mcap_every: u64,
+    /// Serve the same messages live over the Foxglove WebSocket protocol (open
+    /// ws://ADDR in Foxglove: "Open connection" → "Foxglove WebSocket").
+    #[arg(long)]
+    pub live: bool,
+    /// Address of the live view's server.
+    #[arg(long, default_value = "127.0.0.1:8765", value_name = "HOST:PORT")]
+    pub live_addr: std::net::SocketAddr,
+    /// Do not draw trajectories.png and errors.png at the end of the run.
+    #[arg(long)]
+    pub no_plot: bool,
     /// Seconds to wait for the processes to start and a controller to answer its first tick
     /// (also the time a new controller gets to take over at a swap or restart).
     #[arg(long, default_value_t = 30.0, value_name = "SECONDS")]

@@ -4,6 +4,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::scenario::Obstacle;
+
 /// Percentiles of the state → commands round trip, in microseconds.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Percentiles {
@@ -114,6 +116,14 @@ impl Resources {
     }
 }
 
+/// The arena of the run, for whoever draws it (`fleet plot`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WorldLayout {
+    /// Arena width and height (m), centred on the origin.
+    pub size: [f64; 2],
+    pub obstacles: Vec<Obstacle>,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     pub scenario: String,
@@ -148,6 +158,9 @@ pub struct Summary {
     pub all_done: bool,
     /// Why the run ended: "all-done", "duration", "interrupted".
     pub ended_by: String,
+    /// The arena and its obstacles (absent in summaries of older runs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub world: Option<WorldLayout>,
     pub per_robot: Vec<RobotResult>,
 }
 

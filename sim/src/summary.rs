@@ -1,6 +1,6 @@
 //! The run's `summary.json`, from what the loop measured.
 
-use fleet_protocol::results::{Percentiles, RobotResult, Summary};
+use fleet_protocol::results::{Percentiles, RobotResult, Summary, WorldLayout};
 use fleet_protocol::scenario::{ResolvedScenario, Task};
 use fleet_protocol::wire::RobotState;
 
@@ -73,6 +73,10 @@ pub fn summarise(
         resources: None,
         all_done: per_robot.iter().all(|r| r.done),
         ended_by: ended_by.to_owned(),
+        world: Some(WorldLayout {
+            size: s.world.size,
+            obstacles: s.world.obstacles.clone(),
+        }),
         per_robot,
     }
 }

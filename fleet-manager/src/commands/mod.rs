@@ -3,6 +3,7 @@
 mod check;
 mod clean;
 mod list;
+pub mod plot;
 mod run;
 mod stress;
 mod swap;
@@ -29,6 +30,7 @@ pub fn execute(cli: Cli) -> u8 {
         Command::Swap(args) => swap::execute(&args),
         Command::List => list::execute(),
         Command::Stress(args) => stress::execute(&args),
+        Command::Plot(args) => plot::execute(&args),
     };
     match result {
         Ok(code) => code,

@@ -64,7 +64,8 @@ impl Timing {
     }
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "shape", rename_all = "kebab-case")]
 pub enum Obstacle {
     /// A box: centre, full size (width along its own x, height along its own y), rotation.
     Box {
