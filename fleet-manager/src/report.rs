@@ -71,5 +71,24 @@ pub fn render(s: &Summary) -> String {
             let _ = writeln!(out, "  not done: {shown}{more}");
         }
     }
+    if let Some(r) = &s.recording {
+        let thinned = if r.ticks_dropped > 0 {
+            format!(
+                ", {} more not recorded (the recorder fell behind)",
+                r.ticks_dropped
+            )
+        } else {
+            String::new()
+        };
+        let every = if r.every > 1 {
+            format!(" (every {})", r.every)
+        } else {
+            String::new()
+        };
+        let _ = writeln!(out, "  recorded {} ticks{every}{thinned}", r.ticks_recorded);
+        if let Some(file) = &r.mcap {
+            let _ = writeln!(out, "  recording: {file}");
+        }
+    }
     out
 }

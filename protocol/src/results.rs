@@ -116,6 +116,21 @@ impl Resources {
     }
 }
 
+/// What the sim recorded for Foxglove (`--mcap`) or served live (`--live`).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Recording {
+    /// The MCAP file, if one was written.
+    pub mcap: Option<String>,
+    /// The live view's address, if it was served.
+    pub live: Option<String>,
+    /// Every K-th control tick was due for recording.
+    pub every: u64,
+    /// Ticks written (to the file and to subscribed live clients).
+    pub ticks_recorded: u64,
+    /// Ticks due but not recorded: the recorder was behind the sim (the sim never waits).
+    pub ticks_dropped: u64,
+}
+
 /// The arena of the run, for whoever draws it (`fleet plot`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct WorldLayout {
@@ -158,6 +173,9 @@ pub struct Summary {
     pub all_done: bool,
     /// Why the run ended: "all-done", "duration", "interrupted".
     pub ended_by: String,
+    /// The MCAP recording and live view, when asked for.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recording: Option<Recording>,
     /// The arena and its obstacles (absent in summaries of older runs).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub world: Option<WorldLayout>,

@@ -35,6 +35,15 @@ impl RobotStatus {
             _ => None,
         }
     }
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Ok => "ok",
+            Self::Colliding => "colliding",
+            Self::Stalled => "stalled",
+            Self::WatchdogStopped => "watchdog-stopped",
+        }
+    }
 }
 
 /// One robot's state at a control tick, as measured in the physics world.

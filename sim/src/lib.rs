@@ -8,5 +8,6 @@ pub mod intake;
 pub mod record;
 pub mod run_loop;
 pub mod summary;
+pub mod view;
 pub mod wheel;
 pub mod world;

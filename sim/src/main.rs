@@ -10,6 +10,7 @@ use fleet_protocol::cli::RunTarget;
 use fleet_protocol::scenario::{self, Mode, Overrides};
 use fleet_protocol::shutdown;
 use fleet_sim::run_loop::{self, SimConfig};
+use fleet_sim::view::ViewConfig;
 
 /// Physics process of a fleet run: steps the rapier2d world, publishes the fleet's state over
 /// iceoryx2 at every control tick and applies the controller's commands. Usually started by
@@ -29,6 +30,15 @@ struct Args {
     /// Record every K-th control tick in trajectories.csv; 0 turns it off.
     #[arg(long, default_value_t = 1)]
     record_every: u64,
+    /// Record the run as an MCAP file for Foxglove (refused if the file exists).
+    #[arg(long, value_name = "FILE.mcap")]
+    mcap: Option<PathBuf>,
+    /// Record every K-th control tick in the MCAP file and the live view.
+    #[arg(long, default_value_t = 1, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
+    mcap_every: u64,
+    /// Serve the run live over the Foxglove WebSocket protocol on this address.
+    #[arg(long, value_name = "HOST:PORT")]
+    live: Option<std::net::SocketAddr>,
     /// Seconds to wait for a controller to connect and answer the first tick.
     #[arg(long, default_value_t = 60.0)]
     startup_timeout: f64,
@@ -89,6 +99,11 @@ fn run(args: &Args) -> Result<()> {
         domain: args.target.domain.clone(),
         out_dir: args.out.clone(),
         record_every: args.record_every,
+        view: ViewConfig {
+            mcap: args.mcap.clone(),
+            every: args.mcap_every,
+            live: args.live,
+        },
         startup_timeout: Duration::from_secs_f64(args.startup_timeout),
         active_epoch: args.epoch,
         await_swaps: args.await_swaps,

@@ -104,6 +104,16 @@ impl TrackingStats {
 pub struct TaskTracker {
     done_at: Vec<Option<f64>>,
     tracking: Vec<TrackingStats>,
+    /// What the controller last said: tracking a reference, and the error to it (m).
+    last: Vec<Reported>,
+}
+
+/// A robot's law and tracking error, as its controller last reported them.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Reported {
+    pub tracking: bool,
+    /// NaN when not tracking.
+    pub tracking_error: f64,
 }
 
 impl TaskTracker {
@@ -111,6 +121,13 @@ impl TaskTracker {
         Self {
             done_at: vec![None; robots],
             tracking: vec![TrackingStats::default(); robots],
+            last: vec![
+                Reported {
+                    tracking: false,
+                    tracking_error: f64::NAN,
+                };
+                robots
+            ],
         }
     }
 
@@ -123,12 +140,25 @@ impl TaskTracker {
         if cmd.reference_duration.is_finite() && cmd.reference_duration > 0.0 {
             s.reference_duration = cmd.reference_duration;
         }
-        if cmd.phase == TaskPhase::Tracking as u32 && cmd.tracking_error.is_finite() {
+        let tracking = cmd.phase == TaskPhase::Tracking as u32;
+        self.last[i] = Reported {
+            tracking,
+            tracking_error: if tracking {
+                cmd.tracking_error
+            } else {
+                f64::NAN
+            },
+        };
+        if tracking && cmd.tracking_error.is_finite() {
             s.sum_sq += cmd.tracking_error * cmd.tracking_error;
             s.samples += 1;
             s.max = s.max.max(cmd.tracking_error);
         }
         self.report(i, cmd.task_status, t);
+    }
+
+    pub fn reported(&self, i: usize) -> Reported {
+        self.last[i]
     }
 
     pub fn tracking(&self, i: usize) -> &TrackingStats {

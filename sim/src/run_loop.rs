@@ -19,6 +19,7 @@ use crate::exchange::SimPorts;
 use crate::intake::{Counters, Intake, PendingSwap};
 use crate::record::TrajectoryCsv;
 use crate::summary::summarise;
+use crate::view::{View, ViewConfig};
 
 /// How often the sim tells the manager how far it is.
 const STATUS_INTERVAL: Duration = Duration::from_millis(100);
@@ -37,6 +38,8 @@ pub struct SimConfig {
     pub out_dir: Option<PathBuf>,
     /// Record every K-th control tick in the CSV (0: no CSV).
     pub record_every: u64,
+    /// The MCAP recording and the live view.
+    pub view: ViewConfig,
     /// How long to wait for a controller to connect and answer the first tick, and for a
     /// standby controller to be ready at a lockstep swap.
     pub startup_timeout: Duration,
@@ -57,6 +60,7 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
         Some(dir) => TrajectoryCsv::create(&dir.join("trajectories.csv"), cfg.record_every)?,
         None => None,
     };
+    let mut view = View::start(&cfg.view, s)?;
     let dt = s.timing.control_dt();
     let lockstep = s.timing.mode == Mode::Lockstep;
     let mut status = RunStatus {
@@ -201,6 +205,9 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
         if let Some(csv) = csv.as_mut() {
             csv.record(tick, t, &states, &intake.applied)?;
         }
+        if let Some(view) = view.as_mut() {
+            view.offer(tick, t, &states, &intake);
+        }
         for _ in 0..s.timing.steps_per_tick() {
             intake.world.step();
         }
@@ -245,6 +252,17 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
     }
     let mut summary = summarise(s, &states, &mut intake, tick, wall, ended_by);
     summary.tick_jitter_us = Percentiles::of(&mut jitter_us);
+    if let Some(view) = view {
+        view.note(
+            format!(
+                "run ended ({ended_by}) at t = {:.2} s: {}/{n} robots done",
+                summary.sim_time_s,
+                intake.tracker.done_count()
+            ),
+            summary.sim_time_s,
+        );
+        summary.recording = Some(view.finish()?);
+    }
     if let Some(dir) = &cfg.out_dir {
         let path = dir.join("summary.json");
         let json = serde_json::to_string_pretty(&summary)?;

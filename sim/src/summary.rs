@@ -73,6 +73,7 @@ pub fn summarise(
         resources: None,
         all_done: per_robot.iter().all(|r| r.done),
         ended_by: ended_by.to_owned(),
+        recording: None,
         world: Some(WorldLayout {
             size: s.world.size,
             obstacles: s.world.obstacles.clone(),

@@ -33,6 +33,7 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
     let scenario = scenario::load(&args.scenario, &overrides)?;
     fleet_controller::task::build_tasks(&scenario)
         .map_err(|e| BadInput(format!("{}: {e}", args.scenario.display())))?;
+    check_view_args(args)?;
     let sim_bin = sibling_binary("fleet-sim")?;
     let controller_bin = match &args.controller_bin {
         Some(path) if path.is_file() => path.clone(),
@@ -81,6 +82,18 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
         scenario.timing.mode.as_str(),
         out_dir.display()
     );
+    if let Some(file) = &args.record {
+        println!(
+            "fleet: recording to {} (open it in Foxglove)",
+            file.display()
+        );
+    }
+    if args.live {
+        println!(
+            "fleet: live view on ws://{} (Foxglove: Open connection → Foxglove WebSocket)",
+            args.live_addr
+        );
+    }
 
     let setup = RunSetup {
         scenario_path: &args.scenario,
@@ -90,6 +103,9 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
         domain: &domain,
         out_dir: &out_dir,
         record_every: args.record_every,
+        mcap: args.record.as_deref(),
+        mcap_every: args.mcap_every,
+        live: args.live.then_some(args.live_addr),
         startup_timeout: Duration::from_secs_f64(args.startup_timeout),
         sim_bin: &sim_bin,
         controller_bin: &controller_bin,
@@ -137,6 +153,41 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
         }
         Outcome::Interrupted(signal) => shutdown::exit_code_for(signal),
     })
+}
+
+/// The recording's file must be new and its folder exist; the live view's address must be
+/// free. Checked before anything starts, so that a mistake costs nothing.
+fn check_view_args(args: &RunArgs) -> Result<()> {
+    if let Some(file) = &args.record {
+        if file.exists() {
+            return Err(BadInput(format!(
+                "--record {}: the file exists; remove it or choose another name",
+                file.display()
+            ))
+            .into());
+        }
+        let parent = file.parent().filter(|p| !p.as_os_str().is_empty());
+        if parent.is_some_and(|p| !p.is_dir()) {
+            return Err(BadInput(format!(
+                "--record {}: no such folder {}",
+                file.display(),
+                parent.unwrap_or(Path::new(".")).display()
+            ))
+            .into());
+        }
+    }
+    if args.live {
+        if args.live_addr.port() == 0 {
+            return Err(BadInput("--live-addr needs a port (not 0)".into()).into());
+        }
+        std::net::TcpListener::bind(args.live_addr).map_err(|e| {
+            BadInput(format!(
+                "--live-addr {}: cannot listen there: {e}",
+                args.live_addr
+            ))
+        })?;
+    }
+    Ok(())
 }
 
 fn read_summary(dir: &Path) -> Option<Summary> {

@@ -51,6 +51,10 @@ pub struct RunSetup<'a> {
     pub domain: &'a str,
     pub out_dir: &'a Path,
     pub record_every: u64,
+    /// The sim's MCAP recording (`--record`), its thinning, and the live view's address.
+    pub mcap: Option<&'a Path>,
+    pub mcap_every: u64,
+    pub live: Option<std::net::SocketAddr>,
     pub startup_timeout: Duration,
     pub sim_bin: &'a Path,
     pub controller_bin: &'a Path,
@@ -637,6 +641,13 @@ fn sim_args(setup: &RunSetup) -> Vec<OsString> {
         "--startup-timeout".into(),
         setup.startup_timeout.as_secs_f64().to_string().into(),
     ]);
+    if let Some(file) = setup.mcap {
+        v.extend(["--mcap".into(), file.into()]);
+    }
+    if let Some(addr) = setup.live {
+        v.extend(["--live".into(), addr.to_string().into()]);
+    }
+    v.extend(["--mcap-every".into(), setup.mcap_every.to_string().into()]);
     // The manager carries out the scenario's scripted swaps: the sim waits for them.
     v.push("--await-swaps".into());
     if let Some(mode) = setup.mode {

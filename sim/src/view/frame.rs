@@ -1,0 +1,31 @@
+//! One recorded control tick, as the sim hands it to the recorder: a copy, so the sim goes on
+//! at once. Frames are recycled through a return channel, so recording allocates only at the
+//! start.
+
+use fleet_protocol::wire::RobotState;
+
+use crate::record::{Applied, Reported};
+
+#[derive(Debug, Clone, Default)]
+pub struct Frame {
+    pub tick: u64,
+    /// Simulated time (s).
+    pub t: f64,
+    pub states: Vec<RobotState>,
+    /// The command the sim applied to each robot, with the reference the controller reported.
+    pub applied: Vec<Applied>,
+    pub reported: Vec<Reported>,
+    /// Whether each robot's task is done.
+    pub done: Vec<bool>,
+}
+
+impl Frame {
+    /// Simulated time in nanoseconds: the recording's clock.
+    pub fn time_ns(&self) -> u64 {
+        seconds_to_ns(self.t)
+    }
+}
+
+pub fn seconds_to_ns(t: f64) -> u64 {
+    (t * 1e9).round().max(0.0) as u64
+}

@@ -1,0 +1,51 @@
+//! The messages of a recording that Foxglove has no schema for: per-robot commands and status.
+//! Their schemas are derived (protobuf), named after these structs.
+
+use foxglove::Encode;
+
+/// `/robots/commands`: what the sim applied to each robot at a tick.
+#[derive(Debug, Clone, Encode)]
+pub struct FleetCommands {
+    pub tick: u64,
+    pub sim_time: f64,
+    pub commands: Vec<RobotCommandView>,
+}
+
+#[derive(Debug, Clone, Encode)]
+pub struct RobotCommandView {
+    pub robot: u32,
+    /// Forward speed (m/s) and turn rate (rad/s) as applied, after the sim's guard.
+    pub v: f64,
+    pub omega: f64,
+    /// Whether the robot follows a reference, and that reference point (m).
+    pub has_reference: bool,
+    pub ref_x: f64,
+    pub ref_y: f64,
+}
+
+/// `/robots/status`: each robot's progress at a tick.
+#[derive(Debug, Clone, Encode)]
+pub struct FleetStatus {
+    pub tick: u64,
+    pub sim_time: f64,
+    pub robots_done: u32,
+    pub robots: Vec<RobotStatusView>,
+}
+
+#[derive(Debug, Clone, Encode)]
+pub struct RobotStatusView {
+    pub robot: u32,
+    /// "park", "trajectory" or "path".
+    pub task: String,
+    pub done: bool,
+    /// "parking" or "tracking": the law that drives the robot now.
+    pub phase: String,
+    /// "ok", "stalled", "colliding" or "watchdog-stopped", as the sim sees the body.
+    pub body: String,
+    /// Distance to the task's final goal (m).
+    pub distance_to_goal: f64,
+    /// Error to the reference while tracking (m); 0 otherwise.
+    pub tracking_error: f64,
+    pub v: f64,
+    pub omega: f64,
+}

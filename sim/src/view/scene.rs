@@ -1,0 +1,236 @@
+//! The 3D scene of a run in Foxglove's schemas: the arena and obstacles and the goals (once),
+//! and the robots at each recorded tick. The world is the x-y plane, z up, frame "world".
+
+use fleet_protocol::scenario::{Obstacle, ResolvedScenario};
+use fleet_protocol::wire::RobotStatus;
+use foxglove::messages::{
+    ArrowPrimitive, Color, CubePrimitive, CylinderPrimitive, LinePrimitive, Point3, Pose,
+    PosesInFrame, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, TextPrimitive, Timestamp,
+    Vector3,
+};
+
+use super::frame::Frame;
+
+pub const FRAME_ID: &str = "world";
+/// Robots are labelled with their id in fleets up to this size.
+const LABELLED_ROBOTS: usize = 64;
+const OBSTACLE_HEIGHT: f64 = 0.4;
+const ROBOT_HEIGHT: f64 = 0.15;
+
+const FLOOR: Color = rgba(0.93, 0.93, 0.90, 1.0);
+const WALL: Color = rgba(0.25, 0.25, 0.28, 1.0);
+const OBSTACLE: Color = rgba(0.55, 0.55, 0.58, 1.0);
+const GOAL: Color = rgba(0.15, 0.65, 0.25, 0.6);
+const ACTIVE: Color = rgba(0.16, 0.45, 0.85, 1.0);
+const DONE: Color = rgba(0.15, 0.65, 0.25, 1.0);
+const TROUBLE: Color = rgba(0.85, 0.2, 0.15, 1.0);
+const HEADING: Color = rgba(1.0, 1.0, 1.0, 1.0);
+const REFERENCE: Color = rgba(0.95, 0.55, 0.1, 1.0);
+
+const fn rgba(r: f64, g: f64, b: f64, a: f64) -> Color {
+    Color { r, g, b, a }
+}
+
+pub fn stamp(ns: u64) -> Timestamp {
+    Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32)
+}
+
+/// A pose in the plane: at (x, y, z), turned by `theta` about z.
+fn pose(x: f64, y: f64, z: f64, theta: f64) -> Pose {
+    let half = 0.5 * theta;
+    Pose {
+        position: Some(Vector3 { x, y, z }),
+        orientation: Some(Quaternion {
+            x: 0.0,
+            y: 0.0,
+            z: half.sin(),
+            w: half.cos(),
+        }),
+    }
+}
+
+fn entity(id: &str, ns: u64) -> SceneEntity {
+    SceneEntity {
+        timestamp: Some(stamp(ns)),
+        frame_id: FRAME_ID.into(),
+        id: id.into(),
+        ..Default::default()
+    }
+}
+
+/// `/arena`: the floor, the walls' outline and the obstacles.
+pub fn arena(s: &ResolvedScenario) -> SceneUpdate {
+    let [w, h] = s.world.size;
+    let mut e = entity("arena", 0);
+    e.cubes.push(CubePrimitive {
+        pose: Some(pose(0.0, 0.0, -0.01, 0.0)),
+        size: Some(Vector3 {
+            x: w,
+            y: h,
+            z: 0.02,
+        }),
+        color: Some(FLOOR),
+    });
+    let corner = |x: f64, y: f64| Point3 { x, y, z: 0.0 };
+    let (hw, hh) = (0.5 * w, 0.5 * h);
+    e.lines.push(LinePrimitive {
+        r#type: foxglove::messages::line_primitive::Type::LineLoop as i32,
+        pose: Some(pose(0.0, 0.0, 0.0, 0.0)),
+        thickness: 0.08,
+        points: vec![
+            corner(-hw, -hh),
+            corner(hw, -hh),
+            corner(hw, hh),
+            corner(-hw, hh),
+        ],
+        color: Some(WALL),
+        ..Default::default()
+    });
+    for o in &s.world.obstacles {
+        match *o {
+            Obstacle::Box {
+                center,
+                size,
+                angle,
+            } => e.cubes.push(CubePrimitive {
+                pose: Some(pose(center[0], center[1], 0.5 * OBSTACLE_HEIGHT, angle)),
+                size: Some(Vector3 {
+                    x: size[0],
+                    y: size[1],
+                    z: OBSTACLE_HEIGHT,
+                }),
+                color: Some(OBSTACLE),
+            }),
+            Obstacle::Circle { center, radius } => e.cylinders.push(CylinderPrimitive {
+                pose: Some(pose(center[0], center[1], 0.5 * OBSTACLE_HEIGHT, 0.0)),
+                size: Some(Vector3 {
+                    x: 2.0 * radius,
+                    y: 2.0 * radius,
+                    z: OBSTACLE_HEIGHT,
+                }),
+                bottom_scale: 1.0,
+                top_scale: 1.0,
+                color: Some(OBSTACLE),
+            }),
+        }
+    }
+    SceneUpdate {
+        entities: vec![e],
+        ..Default::default()
+    }
+}
+
+/// `/goals`: an arrow at each robot's final goal, pointing along the goal heading.
+pub fn goals(s: &ResolvedScenario) -> SceneUpdate {
+    let mut e = entity("goals", 0);
+    for spec in &s.robots {
+        let g = spec.task.final_goal();
+        let l = spec.params.footprint[0];
+        e.arrows.push(ArrowPrimitive {
+            pose: Some(pose(g.x, g.y, 0.01, g.theta)),
+            shaft_length: 0.6 * l,
+            shaft_diameter: 0.08 * l,
+            head_length: 0.3 * l,
+            head_diameter: 0.25 * l,
+            color: Some(GOAL),
+        });
+    }
+    SceneUpdate {
+        entities: vec![e],
+        ..Default::default()
+    }
+}
+
+/// `/robots/goals`: the goals as poses (for plots and for tools that take poses).
+pub fn goal_poses(s: &ResolvedScenario) -> PosesInFrame {
+    PosesInFrame {
+        timestamp: Some(stamp(0)),
+        frame_id: FRAME_ID.into(),
+        poses: s
+            .robots
+            .iter()
+            .map(|spec| {
+                let g = spec.task.final_goal();
+                pose(g.x, g.y, 0.0, g.theta)
+            })
+            .collect(),
+    }
+}
+
+/// `/robots/poses`: every robot's pose at the frame's tick.
+pub fn poses(f: &Frame) -> PosesInFrame {
+    PosesInFrame {
+        timestamp: Some(stamp(f.time_ns())),
+        frame_id: FRAME_ID.into(),
+        poses: f
+            .states
+            .iter()
+            .map(|r| pose(r.x, r.y, 0.0, r.theta))
+            .collect(),
+    }
+}
+
+/// `/robots`: each robot's footprint (blue driving, green done, red stalled or stopped by the
+/// watchdog), a heading arrow, its reference point while it tracks one, and its id in small
+/// fleets.
+pub fn robots(s: &ResolvedScenario, f: &Frame) -> SceneUpdate {
+    let ns = f.time_ns();
+    let mut e = entity("robots", ns);
+    let n = f.states.len();
+    e.cubes.reserve(n);
+    e.arrows.reserve(n);
+    for (i, (r, spec)) in f.states.iter().zip(&s.robots).enumerate() {
+        let [l, w] = spec.params.footprint;
+        let trouble = matches!(
+            RobotStatus::from_wire(r.status),
+            Some(RobotStatus::Stalled | RobotStatus::WatchdogStopped)
+        );
+        let color = if trouble {
+            TROUBLE
+        } else if f.done[i] {
+            DONE
+        } else {
+            ACTIVE
+        };
+        e.cubes.push(CubePrimitive {
+            pose: Some(pose(r.x, r.y, 0.5 * ROBOT_HEIGHT, r.theta)),
+            size: Some(Vector3 {
+                x: l,
+                y: w,
+                z: ROBOT_HEIGHT,
+            }),
+            color: Some(color),
+        });
+        e.arrows.push(ArrowPrimitive {
+            pose: Some(pose(r.x, r.y, ROBOT_HEIGHT + 0.01, r.theta)),
+            shaft_length: 0.3 * l,
+            shaft_diameter: 0.1 * w,
+            head_length: 0.2 * l,
+            head_diameter: 0.3 * w,
+            color: Some(HEADING),
+        });
+        let a = f.applied[i];
+        if a.ref_x.is_finite() && a.ref_y.is_finite() {
+            let d = 0.3 * w;
+            e.spheres.push(SpherePrimitive {
+                pose: Some(pose(a.ref_x, a.ref_y, 0.5 * ROBOT_HEIGHT, 0.0)),
+                size: Some(Vector3 { x: d, y: d, z: d }),
+                color: Some(REFERENCE),
+            });
+        }
+        if n <= LABELLED_ROBOTS {
+            e.texts.push(TextPrimitive {
+                pose: Some(pose(r.x, r.y, ROBOT_HEIGHT + 0.3, 0.0)),
+                billboard: true,
+                font_size: 14.0,
+                scale_invariant: true,
+                color: Some(rgba(0.1, 0.1, 0.1, 1.0)),
+                text: i.to_string(),
+            });
+        }
+    }
+    SceneUpdate {
+        entities: vec![e],
+        ..Default::default()
+    }
+}

@@ -1,0 +1,191 @@
+//! The recorder's thread: turns frames into Foxglove messages on the recording's channels,
+//! and flushes the MCAP file's chunk every FLUSH_INTERVAL, so a process killed outright
+//! leaves all but the last moments readable.
+
+use std::fs::File;
+use std::io::BufWriter;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use crossbeam::channel::{Receiver, RecvTimeoutError, Sender};
+use fleet_protocol::scenario::ResolvedScenario;
+use fleet_protocol::wire::RobotStatus;
+use foxglove::messages::{log::Level, Log};
+use foxglove::{McapWriterHandle, WebSocketServerHandle};
+use tracing::warn;
+
+use super::channels::Channels;
+use super::frame::{seconds_to_ns, Frame};
+use super::messages::{FleetCommands, FleetStatus, RobotCommandView, RobotStatusView};
+use super::scene::{self, stamp};
+
+const FLUSH_INTERVAL: Duration = Duration::from_secs(1);
+
+/// What the sim sends the recorder.
+pub enum Item {
+    /// A tick, after `dropped_before` ticks that were due but not recorded (the recorder was
+    /// behind).
+    Frame { frame: Frame, dropped_before: u64 },
+    /// A line for `/log` at simulated time `t`.
+    Note {
+        level: Level,
+        message: String,
+        t: f64,
+    },
+}
+
+pub struct Writer {
+    pub scenario: ResolvedScenario,
+    pub channels: Arc<Channels>,
+    pub mcap: Option<McapWriterHandle<BufWriter<File>>>,
+    pub live: Option<WebSocketServerHandle>,
+    pub items: Receiver<Item>,
+    pub recycle: Sender<Frame>,
+}
+
+impl Writer {
+    /// Runs until the sim drops its sender, then closes the file: returns the ticks written.
+    pub fn run(mut self) -> anyhow::Result<u64> {
+        let mut written = 0u64;
+        let mut last_flush = Instant::now();
+        loop {
+            match self.items.recv_timeout(FLUSH_INTERVAL) {
+                Ok(Item::Frame {
+                    frame,
+                    dropped_before,
+                }) => {
+                    if dropped_before > 0 {
+                        self.note(
+                            Level::Warning,
+                            &format!(
+                                "recorder fell behind: {dropped_before} ticks not recorded \
+                                 before t = {:.2} s",
+                                frame.t
+                            ),
+                            frame.t,
+                        );
+                    }
+                    self.write(&frame);
+                    written += 1;
+                    let _ = self.recycle.try_send(frame);
+                }
+                Ok(Item::Note { level, message, t }) => self.note(level, &message, t),
+                Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => break,
+            }
+            if last_flush.elapsed() >= FLUSH_INTERVAL {
+                last_flush = Instant::now();
+                if let Some(mcap) = &self.mcap {
+                    if let Err(e) = mcap.flush() {
+                        warn!("cannot flush the MCAP recording: {e}");
+                    }
+                }
+            }
+        }
+        if let Some(server) = self.live.take() {
+            server.stop().wait_blocking();
+        }
+        if let Some(mcap) = self.mcap.take() {
+            mcap.close()
+                .map_err(|e| anyhow::anyhow!("cannot finish the MCAP recording: {e}"))?;
+        }
+        Ok(written)
+    }
+
+    fn note(&self, level: Level, message: &str, t: f64) {
+        let ns = seconds_to_ns(t);
+        self.channels.log.log_with_time(
+            &Log {
+                timestamp: Some(stamp(ns)),
+                level: level as i32,
+                message: message.to_owned(),
+                name: "fleet-sim".into(),
+                ..Default::default()
+            },
+            ns,
+        );
+    }
+
+    fn write(&self, f: &Frame) {
+        let (c, s, ns) = (&self.channels, &self.scenario, f.time_ns());
+        if let Some(server) = &self.live {
+            server.broadcast_time(ns);
+        }
+        if c.robots.has_sinks() {
+            c.robots.log_with_time(&scene::robots(s, f), ns);
+        }
+        if c.poses.has_sinks() {
+            c.poses.log_with_time(&scene::poses(f), ns);
+        }
+        if c.commands.has_sinks() {
+            c.commands.log_with_time(&commands(f), ns);
+        }
+        if c.status.has_sinks() {
+            c.status.log_with_time(&status(s, f), ns);
+        }
+    }
+}
+
+fn commands(f: &Frame) -> FleetCommands {
+    FleetCommands {
+        tick: f.tick,
+        sim_time: f.t,
+        commands: f
+            .applied
+            .iter()
+            .enumerate()
+            .map(|(i, a)| {
+                let has_reference = a.ref_x.is_finite() && a.ref_y.is_finite();
+                RobotCommandView {
+                    robot: i as u32,
+                    v: a.v,
+                    omega: a.omega,
+                    has_reference,
+                    ref_x: if has_reference { a.ref_x } else { 0.0 },
+                    ref_y: if has_reference { a.ref_y } else { 0.0 },
+                }
+            })
+            .collect(),
+    }
+}
+
+fn status(s: &ResolvedScenario, f: &Frame) -> FleetStatus {
+    let robots: Vec<RobotStatusView> = f
+        .states
+        .iter()
+        .zip(&s.robots)
+        .enumerate()
+        .map(|(i, (r, spec))| {
+            let goal = spec.task.final_goal();
+            let reported = f.reported[i];
+            RobotStatusView {
+                robot: i as u32,
+                task: spec.task.kind().into(),
+                done: f.done[i],
+                phase: if reported.tracking {
+                    "tracking"
+                } else {
+                    "parking"
+                }
+                .into(),
+                body: RobotStatus::from_wire(r.status)
+                    .map_or("unknown", RobotStatus::as_str)
+                    .into(),
+                distance_to_goal: (r.x - goal.x).hypot(r.y - goal.y),
+                tracking_error: if reported.tracking_error.is_finite() {
+                    reported.tracking_error
+                } else {
+                    0.0
+                },
+                v: r.v,
+                omega: r.omega,
+            }
+        })
+        .collect();
+    FleetStatus {
+        tick: f.tick,
+        sim_time: f.t,
+        robots_done: f.done.iter().filter(|d| **d).count() as u32,
+        robots,
+    }
+}

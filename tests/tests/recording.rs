@@ -1,0 +1,236 @@
+//! `fleet run --record FILE.mcap`: the file is read back with the `mcap` crate: its topics,
+//! schemas, message counts and clock; an interrupted run still leaves a complete file.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::Duration;
+
+use fleet_tests::*;
+use foxglove::messages::SceneUpdate;
+use foxglove::Decode;
+
+/// Topic → (schema name, message encoding, log times in order).
+type Topics = BTreeMap<String, (String, String, Vec<u64>)>;
+
+fn read_topics(file: &Path) -> Topics {
+    let bytes = std::fs::read(file).unwrap();
+    let mut topics = Topics::new();
+    for m in mcap::MessageStream::new(&bytes).expect("a valid MCAP file") {
+        let m = m.expect("every message readable");
+        let schema = m.channel.schema.as_ref().map_or("", |s| &s.name).to_owned();
+        topics
+            .entry(m.channel.topic.clone())
+            .or_insert_with(|| (schema, m.channel.message_encoding.clone(), Vec::new()))
+            .2
+            .push(m.log_time);
+    }
+    topics
+}
+
+fn first_scene(file: &Path, topic: &str) -> SceneUpdate {
+    let bytes = std::fs::read(file).unwrap();
+    let m = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .find(|m| m.channel.topic == topic)
+        .unwrap_or_else(|| panic!("no {topic} message"));
+    SceneUpdate::decode(&m.data[..]).unwrap()
+}
+
+fn run_recorded(test: &str, extra: &[&str]) -> (std::path::PathBuf, std::path::PathBuf) {
+    let dir = scratch(test);
+    let out = dir.join("run");
+    let file = dir.join("run.mcap");
+    let mut cmd = fleet();
+    cmd.arg("run")
+        .arg(config("tests/park-small.toml"))
+        .arg("--out")
+        .arg(&out)
+        .arg("--record")
+        .arg(&file)
+        .arg("--no-plot")
+        .args(extra);
+    let output = run_with_watchdog(cmd, Duration::from_secs(120));
+    assert_eq!(code(output.status), 0, "{}", text(&output.stderr));
+    assert_nothing_left(&run_id(&text(&output.stdout)));
+    (out, file)
+}
+
+#[test]
+fn a_recording_has_the_scene_poses_commands_and_status_in_simulated_time() {
+    let (out, file) = run_recorded("mcap", &[]);
+    let summary = read_json(&out.join("summary.json"));
+    let ticks = summary["ticks"].as_u64().unwrap();
+    let rec = &summary["recording"];
+    assert_eq!(
+        rec["ticks_recorded"].as_u64().unwrap() + rec["ticks_dropped"].as_u64().unwrap(),
+        ticks
+    );
+    let recorded = rec["ticks_recorded"].as_u64().unwrap() as usize;
+
+    let topics = read_topics(&file);
+    let expect = [
+        ("/arena", "foxglove.SceneUpdate"),
+        ("/goals", "foxglove.SceneUpdate"),
+        ("/robots", "foxglove.SceneUpdate"),
+        ("/robots/goals", "foxglove.PosesInFrame"),
+        ("/robots/poses", "foxglove.PosesInFrame"),
+        ("/log", "foxglove.Log"),
+    ];
+    for (topic, schema) in expect {
+        let (name, encoding, _) = &topics[topic];
+        assert_eq!(
+            (name.as_str(), encoding.as_str()),
+            (schema, "protobuf"),
+            "{topic}"
+        );
+    }
+    for (topic, schema) in [
+        ("/robots/commands", "FleetCommands"),
+        ("/robots/status", "FleetStatus"),
+    ] {
+        let (name, encoding, _) = &topics[topic];
+        assert_eq!(encoding, "protobuf", "{topic}");
+        assert!(name.ends_with(schema), "{topic}: schema {name}");
+    }
+    assert_eq!(topics.len(), 8, "{:?}", topics.keys());
+    for topic in ["/arena", "/goals", "/robots/goals"] {
+        assert_eq!(topics[topic].2, vec![0], "{topic}: once, at t = 0");
+    }
+    let dt_ns = 1_000_000_000 / summary["control_hz"].as_u64().unwrap();
+    for topic in [
+        "/robots",
+        "/robots/poses",
+        "/robots/commands",
+        "/robots/status",
+    ] {
+        let times = &topics[topic].2;
+        assert_eq!(
+            times.len(),
+            recorded,
+            "{topic}: one message per recorded tick"
+        );
+        assert!(
+            times.windows(2).all(|w| w[0] < w[1]),
+            "{topic}: time increases"
+        );
+        assert_eq!(times[0], 0, "{topic}: simulated time starts at 0");
+        assert!(
+            times.iter().all(|t| t % dt_ns == 0),
+            "{topic}: on control ticks"
+        );
+        assert_eq!(
+            *times.last().unwrap(),
+            (ticks - 1) * dt_ns,
+            "{topic}: to the last tick"
+        );
+    }
+    assert!(!topics["/log"].2.is_empty());
+
+    let robots = first_scene(&file, "/robots");
+    assert_eq!(robots.entities.len(), 1);
+    assert_eq!(robots.entities[0].cubes.len(), 4, "a footprint per robot");
+    assert_eq!(robots.entities[0].arrows.len(), 4, "a heading per robot");
+    let arena = first_scene(&file, "/arena");
+    assert!(!arena.entities[0].cubes.is_empty(), "the floor");
+    assert_eq!(arena.entities[0].lines.len(), 1, "the walls' outline");
+
+    let bytes = std::fs::read(&file).unwrap();
+    let mcap_summary = mcap::Summary::read(&bytes)
+        .unwrap()
+        .expect("a closed file has a summary");
+    assert!(!mcap_summary.chunk_indexes.is_empty());
+    std::fs::remove_dir_all(file.parent().unwrap()).ok();
+}
+
+#[test]
+fn mcap_every_thins_the_recording_but_not_the_csv() {
+    let (out, file) = run_recorded("mcap-every", &["--mcap-every", "5"]);
+    let summary = read_json(&out.join("summary.json"));
+    let ticks = summary["ticks"].as_u64().unwrap();
+    let topics = read_topics(&file);
+    let rec = &summary["recording"];
+    assert_eq!(rec["every"], 5);
+    let due = ticks.div_ceil(5);
+    assert_eq!(
+        rec["ticks_recorded"].as_u64().unwrap() + rec["ticks_dropped"].as_u64().unwrap(),
+        due
+    );
+    assert_eq!(
+        topics["/robots"].2.len() as u64,
+        rec["ticks_recorded"].as_u64().unwrap()
+    );
+    let dt_ns = 1_000_000_000 / summary["control_hz"].as_u64().unwrap();
+    assert!(topics["/robots"].2.iter().all(|t| t % (5 * dt_ns) == 0));
+    let rows = std::fs::read_to_string(out.join("trajectories.csv"))
+        .unwrap()
+        .lines()
+        .count();
+    assert_eq!(rows as u64, 1 + ticks * 4, "the CSV keeps every tick");
+    std::fs::remove_dir_all(file.parent().unwrap()).ok();
+}
+
+#[test]
+fn an_interrupted_run_leaves_a_complete_recording() {
+    let dir = scratch("mcap-sigterm");
+    let out = dir.join("run");
+    let file = dir.join("run.mcap");
+    let file_arg = file.display().to_string();
+    let (child, domain) = start_run(
+        &config("tests/long-realtime.toml"),
+        &out,
+        &["--record", &file_arg, "--no-plot"],
+    );
+    wait_for_tick(&domain, 50, Duration::from_secs(30));
+    // SAFETY: kill takes plain integers.
+    unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+    let output = wait_with_watchdog(child, Duration::from_secs(60));
+    assert_eq!(code(output.status), 143, "{}", text(&output.stderr));
+    assert_nothing_left(&domain);
+    let topics = read_topics(&file);
+    assert!(
+        topics["/robots"].2.len() >= 50,
+        "{}",
+        topics["/robots"].2.len()
+    );
+    let bytes = std::fs::read(&file).unwrap();
+    assert!(
+        mcap::Summary::read(&bytes).unwrap().is_some(),
+        "closed properly: summary and footer written"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bad_recording_arguments_are_refused_before_anything_starts() {
+    let dir = scratch("mcap-bad");
+    let existing = dir.join("old.mcap");
+    std::fs::write(&existing, b"precious").unwrap();
+    let cases: [(&[&str], &str); 4] = [
+        (&["--record", existing.to_str().unwrap()], "exists"),
+        (
+            &["--record", "/nonexistent-folder/x.mcap"],
+            "no such folder",
+        ),
+        (&["--mcap-every", "0"], "--mcap-every"),
+        (&["--live", "--live-addr", "127.0.0.1:0"], "--live-addr"),
+    ];
+    for (args, says) in cases {
+        let mut cmd = fleet();
+        cmd.arg("run")
+            .arg(config("tests/park-small.toml"))
+            .arg("--out")
+            .arg(dir.join("run"))
+            .args(args);
+        let output = run_with_watchdog(cmd, Duration::from_secs(30));
+        let stderr = text(&output.stderr);
+        assert_eq!(code(output.status), 2, "{args:?}: {stderr}");
+        assert!(stderr.contains(says), "{args:?}: {stderr}");
+    }
+    assert_eq!(
+        std::fs::read(&existing).unwrap(),
+        b"precious",
+        "nothing overwritten"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
