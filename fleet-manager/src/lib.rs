@@ -5,6 +5,7 @@ pub mod cleanup;
 pub mod cli;
 pub mod commands;
 pub mod launch;
+pub mod plot;
 pub mod progress;
 pub mod registry;
 pub mod report;

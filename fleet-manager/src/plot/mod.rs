@@ -1,0 +1,76 @@
+//! `fleet plot`: draws a finished run from its results folder — `trajectories.png` (the arena,
+//! obstacles, paths, goals, references, robots not done) and `errors.png` (error to the
+//! reference or goal over time).
+//!
+//! The CSV is streamed and each series decimated as it is read (`decimate.rs`), so a fleet of
+//! 10,000 robots over 1,500 ticks is read in one pass with memory bounded by the budget below,
+//! not by the file.
+
+mod axes;
+mod bands;
+mod csv;
+mod decimate;
+mod errors;
+mod font;
+mod legend;
+mod palette;
+mod run_data;
+mod trajectories;
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use fleet_protocol::results::Summary;
+
+use run_data::Budget;
+
+/// The images `plot_run` wrote.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PlotFiles {
+    pub trajectories: PathBuf,
+    pub errors: PathBuf,
+}
+
+/// Pixel sizes of the two images (width, height).
+pub const TRAJECTORIES_SIZE: (u32, u32) = trajectories::SIZE;
+pub const ERRORS_SIZE: (u32, u32) = errors::SIZE;
+
+const BUDGET: Budget = Budget {
+    points_per_series: 1_500,
+    // 16 bytes a point, twice (path and reference): ≤ 48 MB for any fleet.
+    path_points: 1_500_000,
+    error_lines: 50,
+};
+
+/// Reads `dir/summary.json` and `dir/trajectories.csv` and writes `dir/trajectories.png` and
+/// `dir/errors.png`. Errors that are the user's input (no such folder, a missing file,
+/// malformed CSV, a robot the summary lacks) are `commands::BadInput`.
+pub fn plot_run(dir: &Path) -> Result<PlotFiles> {
+    font::register()?;
+    let run = run_data::read_run(dir, BUDGET)?;
+    let files = PlotFiles {
+        trajectories: dir.join("trajectories.png"),
+        errors: dir.join("errors.png"),
+    };
+    trajectories::draw(&run, &files.trajectories)
+        .with_context(|| format!("cannot draw {}", files.trajectories.display()))?;
+    errors::draw(&run, &files.errors)
+        .with_context(|| format!("cannot draw {}", files.errors.display()))?;
+    Ok(files)
+}
+
+/// "12 robots, 11/12 done, duration, 60.0 s"
+fn outcome(s: &Summary) -> String {
+    let done = s.per_robot.iter().filter(|r| r.done).count();
+    let n = s.per_robot.len();
+    let robots = if n == 1 { "robot" } else { "robots" };
+    format!(
+        "{n} {robots}, {done}/{n} done, {}, {:.1} s",
+        s.ended_by, s.sim_time_s
+    )
+}
+
+/// trajectories.png's title: "park-small — 4 robots, 4/4 done, all-done, 12.3 s"
+fn title(s: &Summary) -> String {
+    format!("{} — {}", s.scenario, outcome(s))
+}

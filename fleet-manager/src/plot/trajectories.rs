@@ -1,0 +1,381 @@
+//! trajectories.png: the arena, its obstacles, and every robot's path from start to final
+//! pose, with its goal, its reference when it tracked one, and the robots not done in red.
+
+use std::f64::consts::TAU;
+use std::ops::Range;
+use std::path::Path;
+
+use anyhow::Result;
+use fleet_protocol::scenario::Obstacle;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::axes;
+use super::font::{self, Anchor};
+use super::legend::{self, Entry, Key};
+use super::palette;
+use super::run_data::RunData;
+
+pub const SIZE: (u32, u32) = (1200, 1000);
+const LEGEND_W: u32 = 260;
+const TITLE_H: u32 = 46;
+/// Fleets up to this size get an id beside each start and a legend line per robot.
+const NAMED: usize = 12;
+
+/// Marker sizes and line widths for the fleet's size: a 2,000-robot fleet must not be a blot.
+struct Sizes {
+    path: u32,
+    marker: i32,
+    heading_ticks: bool,
+}
+
+impl Sizes {
+    fn for_fleet(n: usize) -> Self {
+        match n {
+            0..=50 => Self {
+                path: 2,
+                marker: 6,
+                heading_ticks: true,
+            },
+            51..=500 => Self {
+                path: 1,
+                marker: 3,
+                heading_ticks: true,
+            },
+            _ => Self {
+                path: 1,
+                marker: 1,
+                heading_ticks: false,
+            },
+        }
+    }
+}
+
+pub fn draw(run: &RunData, out: &Path) -> Result<()> {
+    let s = &run.summary;
+    let root = BitMapBackend::new(out, SIZE).into_drawing_area();
+    root.fill(&WHITE)?;
+    let centre = (SIZE.0 / 2) as i32;
+    font::draw(
+        &root,
+        &super::title(s),
+        (centre, 12),
+        Anchor::TopCentre,
+        axes::TITLE,
+    )?;
+    let (_, body) = root.split_vertically(TITLE_H);
+    let (chart_area, legend_area) = body.split_horizontally(SIZE.0 - LEGEND_W);
+
+    let (x, y) = equal_aspect(bounds(run), plot_size(&chart_area)?);
+    // The same step along both axes: a square grid.
+    let step = axes::round_step((x.end - x.start).max(y.end - y.start), 10);
+    let (x_ticks, y_ticks) = (axes::ticks_every(&x, step), axes::ticks_every(&y, step));
+    let mut chart = builder(&chart_area).build_cartesian_2d(x.clone(), y.clone())?;
+    let frame = axes::Frame::new(
+        chart.plotting_area().get_pixel_range(),
+        &x_ticks,
+        &y_ticks,
+        |x, y| chart.backend_coord(&(x, y)),
+    );
+    frame.draw_grid(&root, palette::GRID)?;
+    let span = (x.end - x.start).max(y.end - y.start);
+
+    if let Some(world) = &s.world {
+        let (w, h) = (world.size[0] / 2.0, world.size[1] / 2.0);
+        chart.draw_series(std::iter::once(PathElement::new(
+            vec![(-w, -h), (w, -h), (w, h), (-w, h), (-w, -h)],
+            palette::ARENA.stroke_width(2),
+        )))?;
+        for obstacle in &world.obstacles {
+            let outline = obstacle_outline(obstacle);
+            chart.draw_series(std::iter::once(Polygon::new(
+                outline.clone(),
+                palette::OBSTACLE.filled(),
+            )))?;
+            let mut edge = outline;
+            edge.push(edge[0]);
+            chart.draw_series(std::iter::once(PathElement::new(
+                edge,
+                palette::OBSTACLE_EDGE.stroke_width(1),
+            )))?;
+        }
+    }
+
+    let n = s.per_robot.len();
+    let sizes = Sizes::for_fleet(n);
+    let point = |p: &[f64; 2]| (p[0], p[1]);
+    // Paths, then references over them (the path of a good tracker hides its reference).
+    for (i, (r, track)) in s.per_robot.iter().zip(&run.tracks).enumerate() {
+        let colour = palette::robot(i, n);
+        let style = if r.done {
+            colour.stroke_width(sizes.path)
+        } else {
+            palette::FAILED.stroke_width(3)
+        };
+        chart.draw_series(LineSeries::new(track.path.iter().map(point), style))?;
+    }
+    for (i, track) in run.tracks.iter().enumerate() {
+        if track.reference.len() > 1 {
+            let colour = palette::darker(palette::robot(i, n), 0.45);
+            chart.draw_series(DashedLineSeries::new(
+                track.reference.iter().map(point),
+                7,
+                5,
+                colour.stroke_width(1),
+            ))?;
+        }
+    }
+    // Goals with their heading, starts, and a ring at the final pose of each robot not done.
+    let tick = 0.03 * span;
+    for (i, r) in s.per_robot.iter().enumerate() {
+        let colour = palette::robot(i, n);
+        let [gx, gy, gth] = r.goal;
+        if sizes.heading_ticks {
+            chart.draw_series(std::iter::once(PathElement::new(
+                vec![(gx, gy), (gx + tick * gth.cos(), gy + tick * gth.sin())],
+                palette::darker(colour, 0.5).stroke_width(2),
+            )))?;
+        }
+        chart.draw_series(std::iter::once(Cross::new(
+            (gx, gy),
+            sizes.marker,
+            colour.stroke_width(2),
+        )))?;
+        let start = (r.start[0], r.start[1]);
+        chart.draw_series(std::iter::once(Circle::new(
+            start,
+            sizes.marker,
+            colour.filled(),
+        )))?;
+        if sizes.marker > 1 {
+            chart.draw_series(std::iter::once(Circle::new(
+                start,
+                sizes.marker,
+                BLACK.stroke_width(1),
+            )))?;
+        }
+        if n <= NAMED {
+            let (px, py) = chart.backend_coord(&start);
+            let at = (px + 6, py - 20);
+            font::draw(
+                &root,
+                &r.id.to_string(),
+                at,
+                Anchor::TopLeft,
+                axes::TICK_LABEL,
+            )?;
+        }
+        if !r.done {
+            let end = (r.final_pose[0], r.final_pose[1]);
+            chart.draw_series(std::iter::once(Circle::new(
+                end,
+                9,
+                palette::FAILED.stroke_width(2),
+            )))?;
+        }
+    }
+
+    frame.draw_axes(&root, ("x (m)", "y (m)"))?;
+    legend::draw(&legend_area, 10, &entries(run))?;
+    root.present()?;
+    Ok(())
+}
+
+fn entries(run: &RunData) -> Vec<Entry> {
+    let s = &run.summary;
+    let n = s.per_robot.len();
+    let first = palette::robot(0, n);
+    let mut e = vec![
+        Entry::new(Key::Heading, "Key"),
+        Entry::new(
+            Key::Line(first, 2),
+            if n > 1 {
+                "path (a colour per robot)"
+            } else {
+                "path"
+            },
+        ),
+    ];
+    if run.tracks.iter().any(|t| t.reference.len() > 1) {
+        e.push(Entry::new(
+            Key::Dashed(palette::darker(first, 0.45)),
+            "reference",
+        ));
+    }
+    e.push(Entry::new(Key::Dot(first), "start"));
+    e.push(Entry::new(Key::Goal(first), "goal, heading"));
+    if s.world.as_ref().is_some_and(|w| !w.obstacles.is_empty()) {
+        e.push(Entry::new(
+            Key::Fill(palette::OBSTACLE.to_rgba()),
+            "obstacle",
+        ));
+    }
+    let failed: Vec<usize> = s
+        .per_robot
+        .iter()
+        .filter(|r| !r.done)
+        .map(|r| r.id)
+        .collect();
+    if !failed.is_empty() {
+        e.push(Entry::new(Key::Line(palette::FAILED, 3), "path, not done"));
+        e.push(Entry::new(
+            Key::Ring(palette::FAILED),
+            "final pose, not done",
+        ));
+    }
+    if n <= NAMED {
+        e.push(Entry::new(Key::Note, ""));
+        e.push(Entry::new(Key::Heading, "Robots"));
+        for (i, r) in s.per_robot.iter().enumerate() {
+            let colour = if r.done {
+                palette::robot(i, n)
+            } else {
+                palette::FAILED
+            };
+            let outcome = if r.done { "done" } else { "NOT DONE" };
+            e.push(Entry::new(
+                Key::Line(colour, 3),
+                format!(
+                    "{} {}: {outcome}, {:.3} m",
+                    r.id, r.task, r.position_error_m
+                ),
+            ));
+        }
+    }
+    if !failed.is_empty() {
+        e.push(Entry::new(Key::Note, ""));
+        e.push(Entry::new(
+            Key::Heading,
+            format!("Not done: {} of {n}", failed.len()),
+        ));
+        for line in legend::id_lines(&failed, 8, 10) {
+            e.push(Entry::new(Key::Note, line));
+        }
+    }
+    e
+}
+
+/// The corners of a box, or a circle as a polygon (64 sides: smooth at any zoom here).
+pub fn obstacle_outline(obstacle: &Obstacle) -> Vec<(f64, f64)> {
+    match *obstacle {
+        Obstacle::Box {
+            center,
+            size,
+            angle,
+        } => {
+            let (sin, cos) = angle.sin_cos();
+            let (hx, hy) = (size[0] / 2.0, size[1] / 2.0);
+            [(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy)]
+                .iter()
+                .map(|&(dx, dy)| {
+                    (
+                        center[0] + dx * cos - dy * sin,
+                        center[1] + dx * sin + dy * cos,
+                    )
+                })
+                .collect()
+        }
+        Obstacle::Circle { center, radius } => (0..64)
+            .map(|k| {
+                let a = TAU * k as f64 / 64.0;
+                (center[0] + radius * a.cos(), center[1] + radius * a.sin())
+            })
+            .collect(),
+    }
+}
+
+/// What must be in view: the arena, or (older runs without it) everything drawn.
+fn bounds(run: &RunData) -> [Range<f64>; 2] {
+    let (mut x, mut y) = match &run.summary.world {
+        Some(w) => (
+            -w.size[0] / 2.0..w.size[0] / 2.0,
+            -w.size[1] / 2.0..w.size[1] / 2.0,
+        ),
+        None => (
+            f64::INFINITY..f64::NEG_INFINITY,
+            f64::INFINITY..f64::NEG_INFINITY,
+        ),
+    };
+    let robots = run.summary.per_robot.iter();
+    let poses = robots
+        .flat_map(|r| [r.start, r.goal, r.final_pose])
+        .map(|p| [p[0], p[1]]);
+    let tracks = run
+        .tracks
+        .iter()
+        .flat_map(|t| t.path.iter().chain(&t.reference).copied());
+    for [px, py] in poses
+        .chain(tracks)
+        .filter(|p| p[0].is_finite() && p[1].is_finite())
+    {
+        x = x.start.min(px)..x.end.max(px);
+        y = y.start.min(py)..y.end.max(py);
+    }
+    if !(x.start <= x.end && y.start <= y.end) {
+        return [-1.0..1.0, -1.0..1.0];
+    }
+    // A margin, and at least a metre of view.
+    let pad = 0.03 * (x.end - x.start).max(y.end - y.start).max(1.0);
+    [x.start - pad..x.end + pad, y.start - pad..y.end + pad]
+}
+
+/// Widens the narrower range so that a metre is as many pixels along x as along y.
+pub fn equal_aspect([x, y]: [Range<f64>; 2], (w, h): (u32, u32)) -> (Range<f64>, Range<f64>) {
+    let (w, h) = (f64::from(w.max(1)), f64::from(h.max(1)));
+    let per_pixel = ((x.end - x.start) / w).max((y.end - y.start) / h);
+    let widen = |r: Range<f64>, pixels: f64| {
+        let (mid, half) = ((r.start + r.end) / 2.0, per_pixel * pixels / 2.0);
+        mid - half..mid + half
+    };
+    (widen(x, w), widen(y, h))
+}
+
+fn builder<'a, 'b>(
+    area: &'a DrawingArea<BitMapBackend<'b>, Shift>,
+) -> ChartBuilder<'a, 'b, BitMapBackend<'b>> {
+    let mut b = ChartBuilder::on(area);
+    b.margin(10)
+        .margin_right(24)
+        .x_label_area_size(50)
+        .y_label_area_size(64);
+    b
+}
+
+/// The plotting area's size in pixels, from a chart laid out the same way and not drawn.
+fn plot_size(area: &DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(u32, u32)> {
+    let probe = builder(area).build_cartesian_2d(0.0..1.0, 0.0..1.0)?;
+    Ok(probe.plotting_area().dim_in_pixel())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn equal_aspect_gives_both_axes_the_same_scale_and_keeps_the_view() {
+        let (x, y) = equal_aspect([-5.0..5.0, -1.0..1.0], (800, 600));
+        assert!(((x.end - x.start) / 800.0 - (y.end - y.start) / 600.0).abs() < 1e-12);
+        assert_eq!(x, -5.0..5.0);
+        assert!(y.start < -1.0 && y.end > 1.0 && (y.start + y.end).abs() < 1e-12);
+        let (x, y) = equal_aspect([0.0..1.0, 10.0..30.0], (800, 600));
+        assert_eq!(y, 10.0..30.0);
+        assert!(((x.end - x.start) - 20.0 * 800.0 / 600.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_rotated_box_has_its_corners_turned_about_its_centre() {
+        let b = Obstacle::Box {
+            center: [1.0, 2.0],
+            size: [4.0, 2.0],
+            angle: std::f64::consts::FRAC_PI_2,
+        };
+        let corners = obstacle_outline(&b);
+        let expect = [(2.0, 0.0), (2.0, 4.0), (0.0, 4.0), (0.0, 0.0)];
+        for (c, e) in corners.iter().zip(expect) {
+            assert!(
+                (c.0 - e.0).abs() < 1e-12 && (c.1 - e.1).abs() < 1e-12,
+                "{corners:?}"
+            );
+        }
+    }
+}
