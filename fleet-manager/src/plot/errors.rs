@@ -11,6 +11,7 @@ use super::axes;
 use super::bands::Band;
 use super::font::{self, Anchor};
 use super::legend::{self, Entry, Key};
+use super::lines;
 use super::palette;
 use super::run_data::RunData;
 
@@ -105,7 +106,7 @@ pub fn draw(run: &RunData, out: &Path) -> Result<()> {
                 (false, true) => palette::FAILED.stroke_width(3),
                 (false, false) => palette::FAILED.mix(0.8).stroke_width(1),
             };
-            chart.draw_series(LineSeries::new(line.iter().map(at), style))?;
+            lines::draw(&mut chart, line.iter().map(at), style)?;
         }
     }
 

@@ -67,8 +67,8 @@ pub fn draw(
                 ))?;
             }
             Key::Dashed(c) => {
-                for x in (x0..x1).step_by(10) {
-                    let end = (x + 6).min(x1);
+                for x in (x0..x1).step_by(13) {
+                    let end = (x + 8).min(x1);
                     area.draw(&PathElement::new(
                         vec![(x, mid), (end, mid)],
                         c.stroke_width(2),

@@ -13,6 +13,7 @@ mod decimate;
 mod errors;
 mod font;
 mod legend;
+mod lines;
 mod palette;
 mod run_data;
 mod trajectories;

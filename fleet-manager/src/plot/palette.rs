@@ -42,3 +42,9 @@ pub fn darker(colour: RGBColor, amount: f64) -> RGBColor {
     let mix = |c: u8| (f64::from(c) * (1.0 - amount)).round() as u8;
     RGBColor(mix(colour.0), mix(colour.1), mix(colour.2))
 }
+
+/// `colour` mixed with white (`amount` 0..1), for a wide line under one of its own colour.
+pub fn lighter(colour: RGBColor, amount: f64) -> RGBColor {
+    let mix = |c: u8| (f64::from(c) + (255.0 - f64::from(c)) * amount).round() as u8;
+    RGBColor(mix(colour.0), mix(colour.1), mix(colour.2))
+}

@@ -13,8 +13,9 @@ use plotters::prelude::*;
 use super::axes;
 use super::font::{self, Anchor};
 use super::legend::{self, Entry, Key};
+use super::lines;
 use super::palette;
-use super::run_data::RunData;
+use super::run_data::{RunData, Track};
 
 pub const SIZE: (u32, u32) = (1200, 1000);
 const LEGEND_W: u32 = 260;
@@ -27,29 +28,29 @@ struct Sizes {
     path: u32,
     marker: i32,
     heading_ticks: bool,
+    failed_path: u32,
+    ring: i32,
 }
 
 impl Sizes {
     fn for_fleet(n: usize) -> Self {
-        match n {
-            0..=50 => Self {
-                path: 2,
-                marker: 6,
-                heading_ticks: true,
-            },
-            51..=500 => Self {
-                path: 1,
-                marker: 3,
-                heading_ticks: true,
-            },
-            _ => Self {
-                path: 1,
-                marker: 1,
-                heading_ticks: false,
-            },
+        let (path, marker, heading_ticks, failed_path, ring) = match n {
+            0..=50 => (2, 6, true, 3, 9),
+            51..=500 => (1, 3, true, 2, 6),
+            _ => (1, 1, false, 2, 4),
+        };
+        Self {
+            path,
+            marker,
+            heading_ticks,
+            failed_path,
+            ring,
         }
     }
 }
+
+/// More robots not done than this, and their red paths say it without rings.
+const RINGS_UP_TO: usize = 100;
 
 pub fn draw(run: &RunData, out: &Path) -> Result<()> {
     let s = &run.summary;
@@ -104,26 +105,30 @@ pub fn draw(run: &RunData, out: &Path) -> Result<()> {
     let n = s.per_robot.len();
     let sizes = Sizes::for_fleet(n);
     let point = |p: &[f64; 2]| (p[0], p[1]);
-    // Paths, then references over them (the path of a good tracker hides its reference).
-    for (i, (r, track)) in s.per_robot.iter().zip(&run.tracks).enumerate() {
-        let colour = palette::robot(i, n);
-        let style = if r.done {
-            colour.stroke_width(sizes.path)
+    // Paths, then references dashed over them; a path that has a reference is drawn wide and
+    // light, so that the reference shows on it (a good tracker's path lies on its reference)
+    // and where they part. Then the robots not done over everything.
+    let robots = || s.per_robot.iter().zip(&run.tracks).enumerate();
+    let tracked = |t: &Track| t.reference.len() > 1;
+    for (i, (_, track)) in robots().filter(|(_, (r, _))| r.done) {
+        let style = if tracked(track) {
+            tracked_path_colour(i, n).stroke_width(sizes.path + 3)
         } else {
-            palette::FAILED.stroke_width(3)
+            palette::robot(i, n).stroke_width(sizes.path)
         };
-        chart.draw_series(LineSeries::new(track.path.iter().map(point), style))?;
+        lines::draw(&mut chart, track.path.iter().map(point), style)?;
     }
-    for (i, track) in run.tracks.iter().enumerate() {
-        if track.reference.len() > 1 {
-            let colour = palette::darker(palette::robot(i, n), 0.45);
-            chart.draw_series(DashedLineSeries::new(
-                track.reference.iter().map(point),
-                7,
-                5,
-                colour.stroke_width(1),
-            ))?;
-        }
+    for (i, (_, track)) in robots().filter(|(_, (_, t))| tracked(t)) {
+        chart.draw_series(DashedLineSeries::new(
+            track.reference.iter().map(point),
+            8,
+            5,
+            palette::robot(i, n).stroke_width(sizes.path),
+        ))?;
+    }
+    for (_, (_, track)) in robots().filter(|(_, (r, _))| !r.done) {
+        let style = palette::FAILED.stroke_width(sizes.failed_path);
+        lines::draw(&mut chart, track.path.iter().map(point), style)?;
     }
     // Goals with their heading, starts, and a ring at the final pose of each robot not done.
     let tick = 0.03 * span;
@@ -165,14 +170,13 @@ pub fn draw(run: &RunData, out: &Path) -> Result<()> {
                 axes::TICK_LABEL,
             )?;
         }
-        if !r.done {
-            let end = (r.final_pose[0], r.final_pose[1]);
-            chart.draw_series(std::iter::once(Circle::new(
-                end,
-                9,
-                palette::FAILED.stroke_width(2),
-            )))?;
-        }
+    }
+    if failed_count(run) <= RINGS_UP_TO {
+        let ends = s.per_robot.iter().filter(|r| !r.done);
+        let ring = palette::FAILED.stroke_width(2);
+        chart.draw_series(
+            ends.map(|r| Circle::new((r.final_pose[0], r.final_pose[1]), sizes.ring, ring)),
+        )?;
     }
 
     frame.draw_axes(&root, ("x (m)", "y (m)"))?;
@@ -197,9 +201,10 @@ fn entries(run: &RunData) -> Vec<Entry> {
         ),
     ];
     if run.tracks.iter().any(|t| t.reference.len() > 1) {
+        e.push(Entry::new(Key::Dashed(first), "reference"));
         e.push(Entry::new(
-            Key::Dashed(palette::darker(first, 0.45)),
-            "reference",
+            Key::Line(tracked_path_colour(0, n), 5),
+            "path of a tracking task",
         ));
     }
     e.push(Entry::new(Key::Dot(first), "start"));
@@ -218,10 +223,12 @@ fn entries(run: &RunData) -> Vec<Entry> {
         .collect();
     if !failed.is_empty() {
         e.push(Entry::new(Key::Line(palette::FAILED, 3), "path, not done"));
-        e.push(Entry::new(
-            Key::Ring(palette::FAILED),
-            "final pose, not done",
-        ));
+        if failed.len() <= RINGS_UP_TO {
+            e.push(Entry::new(
+                Key::Ring(palette::FAILED),
+                "final pose, not done",
+            ));
+        }
     }
     if n <= NAMED {
         e.push(Entry::new(Key::Note, ""));
@@ -253,6 +260,14 @@ fn entries(run: &RunData) -> Vec<Entry> {
         }
     }
     e
+}
+
+fn failed_count(run: &RunData) -> usize {
+    run.summary.per_robot.iter().filter(|r| !r.done).count()
+}
+
+fn tracked_path_colour(i: usize, n: usize) -> RGBColor {
+    palette::lighter(palette::robot(i, n), 0.6)
 }
 
 /// The corners of a box, or a circle as a polygon (64 sides: smooth at any zoom here).
