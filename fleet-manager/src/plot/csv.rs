@@ -18,24 +18,30 @@ pub struct Row {
     pub reference: Option<[f64; 2]>,
 }
 
-/// Positions of the wanted columns in a row.
-#[derive(Debug, Clone, Copy)]
-struct Columns {
-    t: usize,
-    robot: usize,
-    x: usize,
-    y: usize,
-    reference: Option<(usize, usize)>,
-    fields: usize,
-}
+/// The columns read, in the order of `Slots`.
+const T: usize = 0;
+const ROBOT: usize = 1;
+const X: usize = 2;
+const Y: usize = 3;
+const REF_X: usize = 4;
+const REF_Y: usize = 5;
+const NAMES: [&str; 6] = ["t", "robot", "x", "y", "ref_x", "ref_y"];
+/// A column that is not read.
+const SKIP: u8 = u8::MAX;
 
 pub struct Rows<R> {
     input: R,
     /// What the messages call the file.
     name: String,
-    columns: Columns,
+    /// For each column of the file, which of `NAMES` it is (or `SKIP`).
+    slots: Vec<u8>,
+    has_reference: bool,
     line: u64,
     buf: Vec<u8>,
+    /// The previous row's time, as text and as read: rows of one tick share it, so it is
+    /// parsed once a tick.
+    t_text: String,
+    t: f64,
 }
 
 impl<R: BufRead> Rows<R> {
@@ -51,27 +57,34 @@ impl<R: BufRead> Rows<R> {
         }
         let names: Vec<&str> = header.split(',').map(str::trim).collect();
         let find = |col: &str| names.iter().position(|n| *n == col);
-        let need = |col: &str| {
-            find(col).ok_or_else(|| {
-                BadInput(format!(
+        for col in &NAMES[..4] {
+            if find(col).is_none() {
+                return Err(BadInput(format!(
                     "{name} line 1: the header has no column `{col}` (header: {header})"
                 ))
-            })
+                .into());
+            }
+        }
+        let has_reference = find("ref_x").is_some() && find("ref_y").is_some();
+        let wanted = if has_reference {
+            &NAMES[..]
+        } else {
+            &NAMES[..4]
         };
-        let columns = Columns {
-            t: need("t")?,
-            robot: need("robot")?,
-            x: need("x")?,
-            y: need("y")?,
-            reference: find("ref_x").zip(find("ref_y")),
-            fields: names.len(),
-        };
+        let slots = names
+            .iter()
+            .map(|n| wanted.iter().position(|w| w == n).map_or(SKIP, |i| i as u8))
+            .collect();
         Ok(Self {
             input,
             name: name.to_owned(),
-            columns,
+            slots,
+            has_reference,
             line: 1,
             buf,
+            // No field holds a newline: the first row's time is always read.
+            t_text: "\n".into(),
+            t: f64::NAN,
         })
     }
 
@@ -98,49 +111,68 @@ impl<R: BufRead> Rows<R> {
         }
     }
 
-    fn parse(&self) -> Result<Row> {
-        let c = &self.columns;
-        let (rx, ry) = c.reference.unwrap_or((usize::MAX, usize::MAX));
-        let wanted = [c.t, c.robot, c.x, c.y, rx, ry];
-        let mut got: [&[u8]; 6] = [&[]; 6];
-        let mut count = 0;
-        for (i, field) in trim_eol(&self.buf).split(|b| *b == b',').enumerate() {
-            for (w, g) in wanted.iter().zip(&mut got) {
-                if *w == i {
-                    *g = field;
+    fn parse(&mut self) -> Result<Row> {
+        let line = std::str::from_utf8(trim_eol(&self.buf))
+            .map_err(|_| self.bad("not UTF-8 text".into()))?;
+        // One pass over the bytes (str::split's searcher costs more than the parsing here).
+        let mut got = [""; 6];
+        let (mut count, mut start) = (0, 0);
+        let slots = &self.slots;
+        let mut field = |start: usize, end: usize, count: usize| {
+            if let Some(&slot) = slots.get(count) {
+                if slot != SKIP {
+                    // Commas are ASCII: both ends are character boundaries.
+                    got[slot as usize] = &line[start..end];
                 }
             }
-            count = i + 1;
-        }
-        if count != c.fields {
-            return Err(self.bad(format!("{count} fields where the header has {}", c.fields)));
-        }
-        let [t, robot, x, y, rx, ry] = got;
-        let text = |field: &[u8]| String::from_utf8_lossy(field).trim().to_owned();
-        let number = |field: &[u8], col: &str| -> Result<f64> {
-            std::str::from_utf8(field)
-                .ok()
-                .and_then(|s| s.trim().parse::<f64>().ok())
-                .ok_or_else(|| self.bad(format!("column {col}: `{}` is not a number", text(field))))
         };
-        let robot = std::str::from_utf8(robot)
-            .ok()
-            .and_then(|s| s.trim().parse::<usize>().ok())
-            .ok_or_else(|| {
-                self.bad(format!("column robot: `{}` is not a robot id", text(robot)))
-            })?;
+        for (i, b) in line.bytes().enumerate() {
+            if b == b',' {
+                field(start, i, count);
+                count += 1;
+                start = i + 1;
+            }
+        }
+        field(start, line.len(), count);
+        let count = count + 1;
+        if count != self.slots.len() {
+            let fields = self.slots.len();
+            return Err(self.bad(format!("{count} fields where the header has {fields}")));
+        }
+        let number = |slot: usize| -> Result<f64> {
+            let field = got[slot];
+            field
+                .parse::<f64>()
+                .or_else(|_| field.trim().parse::<f64>())
+                .map_err(|_| {
+                    let col = NAMES[slot];
+                    self.bad(format!("column {col}: `{}` is not a number", field.trim()))
+                })
+        };
+        let robot = got[ROBOT].trim().parse::<usize>().map_err(|_| {
+            self.bad(format!(
+                "column robot: `{}` is not a robot id",
+                got[ROBOT].trim()
+            ))
+        })?;
         // Both empty: no reference at this tick.
-        let reference = if c.reference.is_none() || (rx.is_empty() && ry.is_empty()) {
+        let reference = if !self.has_reference || (got[REF_X].is_empty() && got[REF_Y].is_empty()) {
             None
         } else {
-            Some([number(rx, "ref_x")?, number(ry, "ref_y")?])
-                .filter(|r| r[0].is_finite() && r[1].is_finite())
+            Some([number(REF_X)?, number(REF_Y)?]).filter(|r| r[0].is_finite() && r[1].is_finite())
         };
+        let (x, y) = (number(X)?, number(Y)?);
+        if got[T] != self.t_text {
+            let t = number(T)?;
+            self.t_text.clear();
+            self.t_text.push_str(got[T]);
+            self.t = t;
+        }
         Ok(Row {
-            t: number(t, "t")?,
+            t: self.t,
             robot,
-            x: number(x, "x")?,
-            y: number(y, "y")?,
+            x,
+            y,
             reference,
         })
     }
@@ -222,6 +254,10 @@ mod tests {
             m.contains("line 3") && m.contains("column x") && m.contains("abc"),
             "{m}"
         );
+        let m = error(&format!(
+            "{HEADER}0,0,1,2,0,0,0,0,0,,\n,0,1,2,0,0,0,0,0,,\n"
+        ));
+        assert!(m.contains("line 3") && m.contains("column t"), "{m}");
         let m = error(&format!("{HEADER}0,0,1,2,0\n"));
         assert!(
             m.contains("line 2") && m.contains("5 fields") && m.contains("11"),

@@ -11,6 +11,9 @@ pub struct Decimator<T> {
     last: Option<T>,
     stride: u64,
     seen: u64,
+    /// The index of the next point to keep: the next multiple of `stride` (no division per
+    /// point: this runs for every row of the CSV).
+    next: u64,
     cap: usize,
 }
 
@@ -22,13 +25,15 @@ impl<T: Copy> Decimator<T> {
             last: None,
             stride: 1,
             seen: 0,
+            next: 0,
             cap: cap.max(3),
         }
     }
 
     pub fn push(&mut self, point: T) {
-        if self.seen.is_multiple_of(self.stride) {
+        if self.seen == self.next {
             self.kept.push(point);
+            self.next += self.stride;
             self.last = None;
             // Leave a place for the last point.
             if self.kept.len() >= self.cap {
@@ -58,6 +63,7 @@ impl<T: Copy> Decimator<T> {
             i % 2 == 1
         });
         self.stride *= 2;
+        self.next = (self.seen / self.stride + 1) * self.stride;
     }
 }
 

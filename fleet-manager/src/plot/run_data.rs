@@ -159,11 +159,11 @@ pub fn read_tracks(
         let error = match row.reference {
             Some(r) => {
                 references[i].push(r);
-                (row.x - r[0]).hypot(row.y - r[1])
+                distance([row.x, row.y], r)
             }
             None => {
                 let goal = robots[i].goal;
-                (row.x - goal[0]).hypot(row.y - goal[1])
+                distance([row.x, row.y], [goal[0], goal[1]])
             }
         };
         tick_errors.push(error);
@@ -188,6 +188,13 @@ pub fn read_tracks(
         bands: bands.finish(),
         every_robot_has_error_line,
     })
+}
+
+/// The distance between two points: `hypot` guards against overflow, which positions in
+/// metres do not need, and is slower (it showed in profiles of reading 15 M rows).
+fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
+    let (dx, dy) = (a[0] - b[0], a[1] - b[1]);
+    (dx * dx + dy * dy).sqrt()
 }
 
 #[cfg(test)]
@@ -280,7 +287,7 @@ mod tests {
         // At tick k robot i is at (k, i), its goal at (i, 0).
         let k = last.t;
         let mut e: Vec<f64> = (0..robots)
-            .map(|i| (k - i as f64).hypot(i as f64))
+            .map(|i| distance([k, i as f64], [i as f64, 0.0]))
             .collect();
         e.sort_by(f64::total_cmp);
         assert_eq!(last.max, e[robots - 1]);
