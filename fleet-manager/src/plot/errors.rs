@@ -83,7 +83,7 @@ pub fn draw(run: &RunData, out: &Path) -> Result<()> {
         let inner = spread(|b| b.p10, |b| b.p90);
         chart.draw_series(std::iter::once(Polygon::new(
             outer,
-            palette::SPREAD.mix(0.15).filled(),
+            palette::SPREAD.mix(0.2).filled(),
         )))?;
         chart.draw_series(std::iter::once(Polygon::new(
             inner,
@@ -111,7 +111,7 @@ pub fn draw(run: &RunData, out: &Path) -> Result<()> {
     }
 
     frame.draw_axes(&root, ("time (s)", "error (m)"))?;
-    let mut e = entries(run);
+    let mut e = entries(run)?;
     if clamped {
         e.push(Entry::new(
             Key::Note,
@@ -123,7 +123,7 @@ pub fn draw(run: &RunData, out: &Path) -> Result<()> {
     Ok(())
 }
 
-fn entries(run: &RunData) -> Vec<Entry> {
+fn entries(run: &RunData) -> Result<Vec<Entry>> {
     let s = &run.summary;
     let n = s.per_robot.len();
     let failed: Vec<usize> = s
@@ -173,17 +173,14 @@ fn entries(run: &RunData) -> Vec<Entry> {
             "10th–90th percentile",
         ));
         e.push(Entry::new(
-            Key::Fill(palette::SPREAD.mix(0.15)),
+            Key::Fill(palette::SPREAD.mix(0.2)),
             "90th percentile–max",
         ));
-        let drawn = run.tracks.iter().filter(|t| !t.errors.is_empty()).count();
-        if drawn > 0 {
-            let which = if drawn < failed.len() {
-                format!("not done (first {drawn})")
-            } else {
-                "not done".into()
-            };
-            e.push(Entry::new(Key::Line(palette::FAILED, 1), which));
+        if run.tracks.iter().any(|t| !t.errors.is_empty()) {
+            e.push(Entry::new(
+                Key::Line(palette::FAILED, 1),
+                "a robot not done",
+            ));
         }
     }
     if !failed.is_empty() && n > NAMED {
@@ -192,11 +189,11 @@ fn entries(run: &RunData) -> Vec<Entry> {
             Key::Heading,
             format!("Not done: {} of {n}", failed.len()),
         ));
-        for line in legend::id_lines(&failed, 8, 8) {
+        for line in legend::id_lines(&failed, legend::text_width(LEGEND_W), 8)? {
             e.push(Entry::new(Key::Note, line));
         }
     }
-    e
+    Ok(e)
 }
 
 /// The log axis's range over `values`: whole decades around them, the bottom no lower than

@@ -38,9 +38,16 @@ impl Entry {
     }
 }
 
+const TEXT: Style = Style::new(15.0);
+const HEADING: Style = Style::new(16.5);
 const ROW: i32 = 24;
 const KEY_W: i32 = 34;
 const LEFT: i32 = 8;
+
+/// The width left for a note's text in a panel `panel` pixels wide.
+pub fn text_width(panel: u32) -> f32 {
+    panel as f32 - LEFT as f32 - 8.0
+}
 
 /// Draws `entries` top to bottom from `top` pixels down in `area`; rows that do not fit are
 /// left out.
@@ -50,7 +57,7 @@ pub fn draw(
     entries: &[Entry],
 ) -> Result<()> {
     let (_, height) = area.dim_in_pixel();
-    let (text, heading) = (Style::new(15.0), Style::new(16.5));
+    let (text, heading) = (TEXT, HEADING);
     let mut y = top;
     for entry in entries {
         if y + ROW > height as i32 {
@@ -106,23 +113,38 @@ pub fn draw(
     Ok(())
 }
 
-/// Robot ids as lines of text: `per_line` ids a line, at most `max_lines` lines, the rest
-/// counted ("… and 12 more").
-pub fn id_lines(ids: &[usize], per_line: usize, max_lines: usize) -> Vec<String> {
-    let shown = ids.len().min(per_line * max_lines);
-    let mut lines: Vec<String> = ids[..shown]
-        .chunks(per_line)
-        .map(|c| {
-            c.iter()
-                .map(usize::to_string)
-                .collect::<Vec<_>>()
-                .join(", ")
-        })
-        .collect();
-    if shown < ids.len() {
-        lines.push(format!("… and {} more", ids.len() - shown));
+/// Robot ids as lines of text no wider than `width` pixels (in the legend's text), at most
+/// `max_lines` lines, the rest counted ("… and 12 more").
+pub fn id_lines(ids: &[usize], width: f32, max_lines: usize) -> Result<Vec<String>> {
+    let size = TEXT.size;
+    let mut lines: Vec<String> = Vec::new();
+    let mut line = String::new();
+    for (k, id) in ids.iter().enumerate() {
+        let last = k + 1 == ids.len();
+        let item = if last {
+            id.to_string()
+        } else {
+            format!("{id},")
+        };
+        let candidate = if line.is_empty() {
+            item.clone()
+        } else {
+            format!("{line} {item}")
+        };
+        if line.is_empty() || font::width(&candidate, size)? <= width {
+            line = candidate;
+            continue;
+        }
+        lines.push(std::mem::replace(&mut line, item));
+        if lines.len() == max_lines {
+            lines.push(format!("… and {} more", ids.len() - k));
+            return Ok(lines);
+        }
     }
-    lines
+    if !line.is_empty() {
+        lines.push(line);
+    }
+    Ok(lines)
 }
 
 #[cfg(test)]
@@ -130,12 +152,18 @@ mod tests {
     use super::*;
 
     #[test]
-    fn ids_are_wrapped_and_the_rest_counted() {
-        assert_eq!(id_lines(&[1, 2, 3], 2, 5), vec!["1, 2", "3"]);
+    fn ids_are_wrapped_to_the_width_and_the_rest_counted() {
+        let one = font::width("1000, 1001,", TEXT.size).unwrap();
+        let ids: Vec<usize> = (1000..1010).collect();
+        let lines = id_lines(&ids, one + 1.0, 3).unwrap();
         assert_eq!(
-            id_lines(&[1, 2, 3, 4, 5], 2, 2),
-            vec!["1, 2", "3, 4", "… and 1 more"]
+            lines,
+            ["1000, 1001,", "1002, 1003,", "1004, 1005,", "… and 4 more"]
         );
-        assert!(id_lines(&[], 2, 2).is_empty());
+        let lines = id_lines(&ids[..3], 1000.0, 3).unwrap();
+        assert_eq!(lines, ["1000, 1001, 1002"]);
+        let lines = id_lines(&ids[..5], one + 1.0, 3).unwrap();
+        assert_eq!(lines, ["1000, 1001,", "1002, 1003,", "1004"]);
+        assert!(id_lines(&[], 100.0, 2).unwrap().is_empty());
     }
 }

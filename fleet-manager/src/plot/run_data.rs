@@ -22,7 +22,7 @@ pub struct Budget {
     /// Path points over the whole fleet at most: a large fleet keeps fewer per robot.
     pub path_points: usize,
     /// Robots drawn as their own line in the error plot: every robot of a fleet this small,
-    /// else the robots not done, up to this many.
+    /// else the robots not done if there are no more than this many.
     pub error_lines: usize,
 }
 
@@ -95,21 +95,17 @@ pub fn read_tracks(
     let n = robots.len();
     let path_cap = (budget.path_points / n.max(1)).clamp(16, budget.points_per_series);
     let every_robot_has_error_line = n <= budget.error_lines;
-    let mut failed_with_line = 0;
+    // The robots not done get their own line when they are few enough to tell apart; more,
+    // and the bands say it.
+    let failed = robots.iter().filter(|r| !r.done).count();
+    let failed_have_lines = failed <= budget.error_lines;
     let mut paths = Vec::with_capacity(n);
     let mut references = Vec::with_capacity(n);
     let mut errors = Vec::with_capacity(n);
     for r in robots {
         paths.push(Decimator::new(path_cap));
         references.push(Decimator::new(path_cap));
-        let own_line = if every_robot_has_error_line {
-            true
-        } else if !r.done && failed_with_line < budget.error_lines {
-            failed_with_line += 1;
-            true
-        } else {
-            false
-        };
+        let own_line = every_robot_has_error_line || (!r.done && failed_have_lines);
         errors.push(own_line.then(|| Decimator::new(budget.points_per_series)));
     }
     // Ids are normally 0..n in order; anything else goes through a map.
@@ -292,6 +288,25 @@ mod tests {
         e.sort_by(f64::total_cmp);
         assert_eq!(last.max, e[robots - 1]);
         assert_eq!(last.median, e[robots / 2 - 1]);
+    }
+
+    #[test]
+    fn robots_not_done_get_no_line_of_their_own_when_too_many() {
+        let mut csv = String::from(HEADER);
+        for i in 0..5 {
+            csv.push_str(&format!("0,{i},0,0,0,0,0,0,0,,\n"));
+        }
+        // 5 robots, more than the 3 lines of the budget: only the failed ones have lines,
+        // and only while they are no more than 3.
+        let lines = |failed: &[usize]| {
+            let run = read(summary(5, failed), &csv).unwrap();
+            (0..5)
+                .filter(|&i| !run.tracks[i].errors.is_empty())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(lines(&[0, 3]), [0, 3]);
+        assert_eq!(lines(&[0, 1, 3]), [0, 1, 3]);
+        assert!(lines(&[0, 1, 2, 3]).is_empty());
     }
 
     #[test]

@@ -37,7 +37,8 @@ impl Sizes {
         let (path, marker, heading_ticks, failed_path, ring) = match n {
             0..=50 => (2, 6, true, 3, 9),
             51..=500 => (1, 3, true, 2, 6),
-            _ => (1, 1, false, 2, 4),
+            501..=2000 => (1, 1, false, 2, 4),
+            _ => (1, 1, false, 1, 3),
         };
         Self {
             path,
@@ -131,14 +132,18 @@ pub fn draw(run: &RunData, out: &Path) -> Result<()> {
         lines::draw(&mut chart, track.path.iter().map(point), style)?;
     }
     // Goals with their heading, starts, and a ring at the final pose of each robot not done.
-    let tick = 0.03 * span;
+    let (tick, tick_width) = if n <= 50 {
+        (0.03 * span, 2)
+    } else {
+        (0.015 * span, 1)
+    };
     for (i, r) in s.per_robot.iter().enumerate() {
         let colour = palette::robot(i, n);
         let [gx, gy, gth] = r.goal;
         if sizes.heading_ticks {
             chart.draw_series(std::iter::once(PathElement::new(
                 vec![(gx, gy), (gx + tick * gth.cos(), gy + tick * gth.sin())],
-                palette::darker(colour, 0.5).stroke_width(2),
+                palette::darker(colour, 0.5).stroke_width(tick_width),
             )))?;
         }
         chart.draw_series(std::iter::once(Cross::new(
@@ -180,12 +185,12 @@ pub fn draw(run: &RunData, out: &Path) -> Result<()> {
     }
 
     frame.draw_axes(&root, ("x (m)", "y (m)"))?;
-    legend::draw(&legend_area, 10, &entries(run))?;
+    legend::draw(&legend_area, 10, &entries(run)?)?;
     root.present()?;
     Ok(())
 }
 
-fn entries(run: &RunData) -> Vec<Entry> {
+fn entries(run: &RunData) -> Result<Vec<Entry>> {
     let s = &run.summary;
     let n = s.per_robot.len();
     let first = palette::robot(0, n);
@@ -255,11 +260,11 @@ fn entries(run: &RunData) -> Vec<Entry> {
             Key::Heading,
             format!("Not done: {} of {n}", failed.len()),
         ));
-        for line in legend::id_lines(&failed, 8, 10) {
+        for line in legend::id_lines(&failed, legend::text_width(LEGEND_W), 10)? {
             e.push(Entry::new(Key::Note, line));
         }
     }
-    e
+    Ok(e)
 }
 
 fn failed_count(run: &RunData) -> usize {
