@@ -194,7 +194,7 @@ fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// A summary of `robots` robots; robot i parks at goal (i, 0) unless listed in `failed`.
