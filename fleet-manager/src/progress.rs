@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 use fleet_protocol::wire::RunStatus;
 
 const PLAIN_INTERVAL: Duration = Duration::from_secs(2);
+const BAR_WIDTH: usize = 20;
 
 pub struct Progress {
     terminal: bool,
@@ -43,10 +44,26 @@ impl Progress {
         )
     }
 
+    /// `[#######-------------]  35%`: simulated time against the run's duration.
+    pub fn bar(s: &RunStatus) -> String {
+        let fraction = if s.duration > 0.0 {
+            (s.sim_time / s.duration).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let filled = (fraction * BAR_WIDTH as f64).round() as usize;
+        format!(
+            "[{}{}] {:>3.0}%",
+            "#".repeat(filled),
+            "-".repeat(BAR_WIDTH - filled),
+            fraction * 100.0
+        )
+    }
+
     pub fn update(&mut self, s: &RunStatus) {
         let mut err = std::io::stderr();
         if self.terminal {
-            let _ = write!(err, "\r\x1b[2K{}", Self::line(s));
+            let _ = write!(err, "\r\x1b[2K{} {}", Self::bar(s), Self::line(s));
             let _ = err.flush();
             self.drawn = true;
         } else if self
@@ -63,6 +80,48 @@ impl Progress {
         if self.drawn {
             let _ = writeln!(std::io::stderr());
             self.drawn = false;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn status(sim_time: f64, duration: f64) -> RunStatus {
+        RunStatus {
+            tick: 150,
+            sim_time,
+            duration,
+            realtime_factor: 2.5,
+            robots_done: 3,
+            robots_total: 8,
+            deadline_misses: 1,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn the_bar_fills_with_simulated_time() {
+        assert_eq!(
+            Progress::bar(&status(0.0, 60.0)),
+            format!("[{}]   0%", "-".repeat(20))
+        );
+        assert_eq!(
+            Progress::bar(&status(15.0, 60.0)),
+            format!("[{}{}]  25%", "#".repeat(5), "-".repeat(15))
+        );
+        assert_eq!(
+            Progress::bar(&status(99.0, 60.0)),
+            format!("[{}] 100%", "#".repeat(20))
+        );
+    }
+
+    #[test]
+    fn the_line_says_time_speed_done_and_misses() {
+        let line = Progress::line(&status(3.0, 60.0));
+        for part in ["t    3.00/60 s", "2.5× real time", "done 3/8", "misses 1"] {
+            assert!(line.contains(part), "{part:?} in {line:?}");
         }
     }
 }

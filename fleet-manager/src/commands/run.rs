@@ -13,6 +13,7 @@ use super::{BadInput, EXIT_FAILED};
 use crate::cleanup::{clean_domain, leftovers};
 use crate::cli::RunArgs;
 use crate::launch::sibling_binary;
+use crate::plot::plot_run;
 use crate::registry::{self, process_start_time, RunRecord};
 use crate::report;
 use crate::supervise::{supervise, Outcome, RunSetup};
@@ -137,6 +138,9 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
     });
     if let Some(s) = &summary {
         print!("{}", report::render(s));
+        if !args.no_plot {
+            draw_plots(&out_dir, args.record_every);
+        }
         println!("  results: {}", out_dir.display());
     }
     Ok(match report.outcome {
@@ -188,6 +192,22 @@ fn check_view_args(args: &RunArgs) -> Result<()> {
         })?;
     }
     Ok(())
+}
+
+/// The run's plots; a run that cannot be plotted is still a good run, so this only says why.
+fn draw_plots(out_dir: &Path, record_every: u64) {
+    if record_every == 0 {
+        println!("  plots: none (--record-every 0 wrote no trajectories.csv)");
+        return;
+    }
+    match plot_run(out_dir) {
+        Ok(files) => println!(
+            "  plots: {}, {}",
+            files.trajectories.display(),
+            files.errors.display()
+        ),
+        Err(e) => eprintln!("fleet: warning: no plots: {e:#}"),
+    }
 }
 
 fn read_summary(dir: &Path) -> Option<Summary> {
