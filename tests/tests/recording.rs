@@ -234,3 +234,42 @@ fn bad_recording_arguments_are_refused_before_anything_starts() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_killed_sim_leaves_a_recording_readable_up_to_its_last_second() {
+    let dir = scratch("mcap-kill");
+    let out = dir.join("run");
+    let file = dir.join("run.mcap");
+    let file_arg = file.display().to_string();
+    let (child, domain) = start_run(
+        &config("tests/long-realtime.toml"),
+        &out,
+        &["--record", &file_arg, "--no-plot"],
+    );
+    // Realtime at 50 Hz: tick 150 is 3 s in, so at least two of the recorder's
+    // once-a-second flushes are on disk.
+    wait_for_tick(&domain, 150, Duration::from_secs(30));
+    let sim = child_pid(&domain, "fleet-sim");
+    // SAFETY: kill takes plain integers.
+    unsafe { libc::kill(sim as i32, libc::SIGKILL) };
+    let output = wait_with_watchdog(child, Duration::from_secs(60));
+    assert_eq!(code(output.status), 1, "{}", text(&output.stderr));
+    assert_nothing_left(&domain);
+
+    let bytes = std::fs::read(&file).unwrap();
+    assert!(
+        mcap::Summary::read(&bytes).is_err() || mcap::Summary::read(&bytes).unwrap().is_none(),
+        "no footer after kill -9"
+    );
+    let options = enumset::EnumSet::only(mcap::read::Options::IgnoreEndMagic);
+    let mut robots = 0;
+    for m in mcap::MessageStream::new_with_options(&bytes, options).unwrap() {
+        match m {
+            Ok(m) if m.channel.topic == "/robots" => robots += 1,
+            Ok(_) => {}
+            Err(e) => panic!("after {robots} /robots messages: {e}"),
+        }
+    }
+    assert!(robots >= 50, "only {robots} ticks readable");
+    std::fs::remove_dir_all(&dir).ok();
+}
