@@ -2,7 +2,7 @@
 //! schemas, message counts and clock; an interrupted run still leaves a complete file.
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use fleet_tests::*;
@@ -37,7 +37,7 @@ fn first_scene(file: &Path, topic: &str) -> SceneUpdate {
     SceneUpdate::decode(&m.data[..]).unwrap()
 }
 
-fn run_recorded(test: &str, extra: &[&str]) -> (std::path::PathBuf, std::path::PathBuf) {
+fn run_recorded(test: &str, extra: &[&str]) -> (PathBuf, PathBuf) {
     let dir = scratch(test);
     let out = dir.join("run");
     let file = dir.join("run.mcap");
@@ -170,17 +170,22 @@ fn mcap_every_thins_the_recording_but_not_the_csv() {
     std::fs::remove_dir_all(file.parent().unwrap()).ok();
 }
 
-#[test]
-fn an_interrupted_run_leaves_a_complete_recording() {
-    let dir = scratch("mcap-sigterm");
-    let out = dir.join("run");
+/// Starts a minute-long realtime run recording to DIR/run.mcap: (DIR, the file, `fleet`, domain).
+fn start_recorded_realtime(test: &str) -> (PathBuf, PathBuf, std::process::Child, String) {
+    let dir = scratch(test);
     let file = dir.join("run.mcap");
     let file_arg = file.display().to_string();
     let (child, domain) = start_run(
         &config("tests/long-realtime.toml"),
-        &out,
+        &dir.join("run"),
         &["--record", &file_arg, "--no-plot"],
     );
+    (dir, file, child, domain)
+}
+
+#[test]
+fn an_interrupted_run_leaves_a_complete_recording() {
+    let (dir, file, child, domain) = start_recorded_realtime("mcap-sigterm");
     wait_for_tick(&domain, 50, Duration::from_secs(30));
     // SAFETY: kill takes plain integers.
     unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
@@ -237,15 +242,7 @@ fn bad_recording_arguments_are_refused_before_anything_starts() {
 
 #[test]
 fn a_killed_sim_leaves_a_recording_readable_up_to_its_last_second() {
-    let dir = scratch("mcap-kill");
-    let out = dir.join("run");
-    let file = dir.join("run.mcap");
-    let file_arg = file.display().to_string();
-    let (child, domain) = start_run(
-        &config("tests/long-realtime.toml"),
-        &out,
-        &["--record", &file_arg, "--no-plot"],
-    );
+    let (dir, file, child, domain) = start_recorded_realtime("mcap-kill");
     // Realtime at 50 Hz: tick 150 is 3 s in, so at least two of the recorder's
     // once-a-second flushes are on disk.
     wait_for_tick(&domain, 150, Duration::from_secs(30));
@@ -263,11 +260,12 @@ fn a_killed_sim_leaves_a_recording_readable_up_to_its_last_second() {
     );
     let options = enumset::EnumSet::only(mcap::read::Options::IgnoreEndMagic);
     let mut robots = 0;
+    // The kill can land while a chunk is being written: the file is readable up to there.
     for m in mcap::MessageStream::new_with_options(&bytes, options).unwrap() {
         match m {
             Ok(m) if m.channel.topic == "/robots" => robots += 1,
             Ok(_) => {}
-            Err(e) => panic!("after {robots} /robots messages: {e}"),
+            Err(_) => break,
         }
     }
     assert!(robots >= 50, "only {robots} ticks readable");

@@ -126,12 +126,7 @@ pub fn draw(run: &RunData, out: &Path) -> Result<()> {
 fn entries(run: &RunData) -> Result<Vec<Entry>> {
     let s = &run.summary;
     let n = s.per_robot.len();
-    let failed: Vec<usize> = s
-        .per_robot
-        .iter()
-        .filter(|r| !r.done)
-        .map(|r| r.id)
-        .collect();
+    let failed = run.not_done();
     let mut e = vec![
         Entry::new(Key::Heading, "Error of a robot:"),
         Entry::new(Key::Note, "to its reference while tracking,"),
@@ -184,14 +179,7 @@ fn entries(run: &RunData) -> Result<Vec<Entry>> {
         }
     }
     if !failed.is_empty() && n > NAMED {
-        e.push(Entry::new(Key::Note, ""));
-        e.push(Entry::new(
-            Key::Heading,
-            format!("Not done: {} of {n}", failed.len()),
-        ));
-        for line in legend::id_lines(&failed, legend::text_width(LEGEND_W), 8)? {
-            e.push(Entry::new(Key::Note, line));
-        }
+        e.extend(legend::not_done(&failed, n, LEGEND_W, 8)?);
     }
     Ok(e)
 }

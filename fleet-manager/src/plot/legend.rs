@@ -113,6 +113,19 @@ pub fn draw(
     Ok(())
 }
 
+/// "Not done: K of N" and the ids of those robots, wrapped to a legend panel `panel` pixels
+/// wide, at most `max_lines` lines of ids.
+pub fn not_done(failed: &[usize], n: usize, panel: u32, max_lines: usize) -> Result<Vec<Entry>> {
+    let mut e = vec![
+        Entry::new(Key::Note, ""),
+        Entry::new(Key::Heading, format!("Not done: {} of {n}", failed.len())),
+    ];
+    for line in id_lines(failed, text_width(panel), max_lines)? {
+        e.push(Entry::new(Key::Note, line));
+    }
+    Ok(e)
+}
+
 /// Robot ids as lines of text no wider than `width` pixels (in the legend's text), at most
 /// `max_lines` lines, the rest counted ("… and 12 more").
 pub fn id_lines(ids: &[usize], width: f32, max_lines: usize) -> Result<Vec<String>> {

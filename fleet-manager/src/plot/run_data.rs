@@ -48,6 +48,18 @@ pub struct RunData {
     pub every_robot_has_error_line: bool,
 }
 
+impl RunData {
+    /// The ids of the robots whose task is not done.
+    pub fn not_done(&self) -> Vec<usize> {
+        self.summary
+            .per_robot
+            .iter()
+            .filter(|r| !r.done)
+            .map(|r| r.id)
+            .collect()
+    }
+}
+
 /// Reads `dir/summary.json` and `dir/trajectories.csv`. Bad input (exit 2): no such folder, a
 /// missing or unreadable file, malformed CSV (the message gives the line), a robot in the CSV
 /// that the summary does not have.

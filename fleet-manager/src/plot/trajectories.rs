@@ -174,7 +174,7 @@ pub fn draw(run: &RunData, out: &Path) -> Result<()> {
             )?;
         }
     }
-    if failed_count(run) <= RINGS_UP_TO {
+    if run.not_done().len() <= RINGS_UP_TO {
         let ends = s.per_robot.iter().filter(|r| !r.done);
         let ring = palette::FAILED.stroke_width(2);
         chart.draw_series(
@@ -218,12 +218,7 @@ fn entries(run: &RunData) -> Result<Vec<Entry>> {
             "obstacle",
         ));
     }
-    let failed: Vec<usize> = s
-        .per_robot
-        .iter()
-        .filter(|r| !r.done)
-        .map(|r| r.id)
-        .collect();
+    let failed = run.not_done();
     if !failed.is_empty() {
         e.push(Entry::new(Key::Line(palette::FAILED, 3), "path, not done"));
         if failed.len() <= RINGS_UP_TO {
@@ -253,20 +248,9 @@ fn entries(run: &RunData) -> Result<Vec<Entry>> {
         }
     }
     if !failed.is_empty() {
-        e.push(Entry::new(Key::Note, ""));
-        e.push(Entry::new(
-            Key::Heading,
-            format!("Not done: {} of {n}", failed.len()),
-        ));
-        for line in legend::id_lines(&failed, legend::text_width(LEGEND_W), 10)? {
-            e.push(Entry::new(Key::Note, line));
-        }
+        e.extend(legend::not_done(&failed, n, LEGEND_W, 10)?);
     }
     Ok(e)
-}
-
-fn failed_count(run: &RunData) -> usize {
-    run.summary.per_robot.iter().filter(|r| !r.done).count()
 }
 
 fn tracked_path_colour(i: usize, n: usize) -> RGBColor {
