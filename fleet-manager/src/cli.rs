@@ -89,7 +89,8 @@ pub struct CleanArgs {
 #[command(
     after_help = "Exit codes: 0 the run completed (every task done, or the duration \
     reached); 1 a process failed and the run could not complete; 2 bad input (CLI or scenario), \
-    nothing started; 130 interrupted by Ctrl-C, 143 by SIGTERM (results so far still written)."
+    nothing started; 130 interrupted by Ctrl-C, 143 by SIGTERM (results so far still written).",
+    group(clap::ArgGroup::new("view").args(["record", "live"]).multiple(true))
 )]
 pub struct RunArgs {
     /// Scenario file (TOML).
@@ -104,22 +105,31 @@ pub struct RunArgs {
     /// Timing mode (default: the scenario's, itself lockstep by default).
     #[arg(long, value_enum)]
     pub mode: Option<ModeArg>,
-    /// Record every K-th control tick in trajectories.csv; 0 turns it off.
+    /// Write every K-th control tick to trajectories.csv (the CSV only; --mcap-every thins
+    /// --record and --live); 0 writes no CSV.
     #[arg(long, default_value_t = 1, value_name = "K")]
     pub record_every: u64,
     /// Also record the run as an MCAP file for Foxglove: the arena, obstacles and robots as a
-    /// 3D scene, poses, goals, commands and per-robot status, in simulated time.
+    /// 3D scene, poses, goals, commands and per-robot status, in simulated time. The file must
+    /// not exist yet.
     #[arg(long, value_name = "FILE.mcap")]
     pub record: Option<PathBuf>,
-    /// Record every K-th control tick in the MCAP file (independent of --record-every).
-    #[arg(long, default_value_t = 1, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
+    /// Send every K-th control tick (and the last) to --record and --live (independent of
+    /// --record-every).
+    #[arg(long, default_value_t = 1, value_name = "K", requires = "view",
+          value_parser = clap::value_parser!(u64).range(1..))]
     pub mcap_every: u64,
-    /// Serve the same messages live over the Foxglove WebSocket protocol (open
-    /// ws://ADDR in Foxglove: "Open connection" → "Foxglove WebSocket").
+    /// Serve the same messages live over the Foxglove WebSocket protocol on --live-addr (in
+    /// Foxglove: "Open connection" → "Foxglove WebSocket" → ws://127.0.0.1:8765).
     #[arg(long)]
     pub live: bool,
-    /// Address of the live view's server.
-    #[arg(long, default_value = "127.0.0.1:8765", value_name = "HOST:PORT")]
+    /// Address of the live view's server (with --live).
+    #[arg(
+        long,
+        default_value = "127.0.0.1:8765",
+        value_name = "HOST:PORT",
+        requires = "live"
+    )]
     pub live_addr: std::net::SocketAddr,
     /// Do not draw trajectories.png and errors.png at the end of the run.
     #[arg(long)]

@@ -125,10 +125,14 @@ pub struct Recording {
     pub live: Option<String>,
     /// Every K-th control tick was due for recording.
     pub every: u64,
-    /// Ticks written (to the file and to subscribed live clients).
+    /// Ticks written: to the file, or (live only) to the subscribed clients. Due are every
+    /// K-th tick and the last; without a file, only those while a client was subscribed.
     pub ticks_recorded: u64,
     /// Ticks due but not recorded: the recorder was behind the sim (the sim never waits).
     pub ticks_dropped: u64,
+    /// Why the recording failed, if it did (the run's results stand).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
 }
 
 /// The arena of the run, for whoever draws it (`fleet plot`).

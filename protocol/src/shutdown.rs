@@ -28,6 +28,25 @@ pub fn install() {
     }
 }
 
+/// Runs `f` (which starts threads) with SIGINT and SIGTERM blocked in the calling thread, so
+/// that every thread it starts inherits the block and the signals keep landing on the threads
+/// that wait for them (the process's main loop), interrupting their waits; restores the mask.
+pub fn with_stop_signals_blocked<T>(f: impl FnOnce() -> T) -> T {
+    // SAFETY: sigset_t is plain data, initialised by sigemptyset; pthread_sigmask only reads
+    // `set` and writes `old`.
+    unsafe {
+        let mut set: libc::sigset_t = std::mem::zeroed();
+        let mut old: libc::sigset_t = std::mem::zeroed();
+        libc::sigemptyset(&mut set);
+        libc::sigaddset(&mut set, libc::SIGINT);
+        libc::sigaddset(&mut set, libc::SIGTERM);
+        libc::pthread_sigmask(libc::SIG_BLOCK, &set, &mut old);
+        let out = f();
+        libc::pthread_sigmask(libc::SIG_SETMASK, &old, std::ptr::null_mut());
+        out
+    }
+}
+
 /// The signal that asked this process to stop, if one did.
 pub fn requested() -> Option<i32> {
     match SIGNAL.load(Ordering::SeqCst) {

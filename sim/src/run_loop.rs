@@ -168,6 +168,10 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
         let published = ports.publish_state(header, &states)?;
         last_published = published;
         if let Some(why) = end {
+            // The final pose goes into the recording too.
+            if let Some(view) = view.as_mut() {
+                view.offer(tick, t, &states, &intake, true);
+            }
             break why;
         }
 
@@ -206,7 +210,7 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
             csv.record(tick, t, &states, &intake.applied)?;
         }
         if let Some(view) = view.as_mut() {
-            view.offer(tick, t, &states, &intake);
+            view.offer(tick, t, &states, &intake, false);
         }
         for _ in 0..s.timing.steps_per_tick() {
             intake.world.step();
@@ -261,7 +265,7 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
             ),
             summary.sim_time_s,
         );
-        summary.recording = Some(view.finish()?);
+        summary.recording = Some(view.finish(summary.sim_time_s));
     }
     if let Some(dir) = &cfg.out_dir {
         let path = dir.join("summary.json");

@@ -128,3 +128,64 @@ fn a_live_client_receives_the_arena_and_the_moving_robots() {
     assert!(summary["recording"]["ticks_recorded"].as_u64().unwrap() >= 10);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_client_that_stops_reading_does_not_hold_up_the_end_of_the_run() {
+    let dir = scratch("live-stalled");
+    let out = dir.join("run");
+    let file = dir.join("run.mcap");
+    let addr = format!("127.0.0.1:{}", free_port());
+    let mut cmd = fleet();
+    // 300 driving robots for 4 s: far more than the socket buffers hold.
+    cmd.arg("run")
+        .arg(config("stress.toml"))
+        .args(["--robots", "300", "--set", "scenario.duration=4"])
+        .args([
+            "--record-every",
+            "0",
+            "--no-plot",
+            "--live",
+            "--live-addr",
+            &addr,
+        ])
+        .arg("--record")
+        .arg(&file)
+        .arg("--out")
+        .arg(&out)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped());
+    let child = cmd.spawn().unwrap();
+    let mut ws = {
+        let deadline = Instant::now() + Duration::from_secs(60);
+        loop {
+            if TcpStream::connect(&addr).is_ok() {
+                break connect(&addr);
+            }
+            assert!(Instant::now() < deadline, "the live view never came up");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    };
+    let ids = advertised(&mut ws, &["/robots", "/robots/status", "/robots/commands"]);
+    let subscriptions: Vec<_> = ids
+        .values()
+        .enumerate()
+        .map(|(i, id)| serde_json::json!({"id": i, "channelId": id}))
+        .collect();
+    let subscribe = serde_json::json!({"op": "subscribe", "subscriptions": subscriptions});
+    ws.send(Message::Text(subscribe.to_string().into()))
+        .unwrap();
+    // From here on the client reads nothing, and keeps its connection open until the run ends.
+    let output = wait_with_watchdog(child, Duration::from_secs(120));
+    drop(ws);
+    let stdout = text(&output.stdout);
+    assert_eq!(code(output.status), 0, "{}", text(&output.stderr));
+    assert_nothing_left(&run_id(&stdout));
+    let summary = read_json(&out.join("summary.json"));
+    assert!(summary["recording"]["error"].is_null(), "{summary:#}");
+    let bytes = std::fs::read(&file).unwrap();
+    assert!(
+        mcap::Summary::read(&bytes).unwrap().is_some(),
+        "the file is closed although the client hung"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -62,11 +62,13 @@ fn a_recording_has_the_scene_poses_commands_and_status_in_simulated_time() {
     let summary = read_json(&out.join("summary.json"));
     let ticks = summary["ticks"].as_u64().unwrap();
     let rec = &summary["recording"];
+    let recorded = rec["ticks_recorded"].as_u64().unwrap();
     assert_eq!(
-        rec["ticks_recorded"].as_u64().unwrap() + rec["ticks_dropped"].as_u64().unwrap(),
-        ticks
+        recorded + rec["ticks_dropped"].as_u64().unwrap(),
+        ticks + 1,
+        "every tick and the final state are due"
     );
-    let recorded = rec["ticks_recorded"].as_u64().unwrap() as usize;
+    let recorded = recorded as usize;
 
     let topics = read_topics(&file);
     let expect = [
@@ -121,8 +123,8 @@ fn a_recording_has_the_scene_poses_commands_and_status_in_simulated_time() {
         );
         assert_eq!(
             *times.last().unwrap(),
-            (ticks - 1) * dt_ns,
-            "{topic}: to the last tick"
+            ticks * dt_ns,
+            "{topic}: to the final state"
         );
     }
     assert!(!topics["/log"].2.is_empty());
@@ -151,7 +153,7 @@ fn mcap_every_thins_the_recording_but_not_the_csv() {
     let topics = read_topics(&file);
     let rec = &summary["recording"];
     assert_eq!(rec["every"], 5);
-    let due = ticks.div_ceil(5);
+    let due = ticks.div_ceil(5) + 1; // every 5th tick of 0..ticks, and the final state
     assert_eq!(
         rec["ticks_recorded"].as_u64().unwrap() + rec["ticks_dropped"].as_u64().unwrap(),
         due
@@ -161,7 +163,9 @@ fn mcap_every_thins_the_recording_but_not_the_csv() {
         rec["ticks_recorded"].as_u64().unwrap()
     );
     let dt_ns = 1_000_000_000 / summary["control_hz"].as_u64().unwrap();
-    assert!(topics["/robots"].2.iter().all(|t| t % (5 * dt_ns) == 0));
+    let (last, every_fifth) = topics["/robots"].2.split_last().unwrap();
+    assert!(every_fifth.iter().all(|t| t % (5 * dt_ns) == 0));
+    assert_eq!(*last, ticks * dt_ns, "and the final state");
     let rows = std::fs::read_to_string(out.join("trajectories.csv"))
         .unwrap()
         .lines()
@@ -211,14 +215,21 @@ fn bad_recording_arguments_are_refused_before_anything_starts() {
     let dir = scratch("mcap-bad");
     let existing = dir.join("old.mcap");
     std::fs::write(&existing, b"precious").unwrap();
-    let cases: [(&[&str], &str); 4] = [
+    // A port in use: this test holds it.
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let taken = taken.local_addr().unwrap().to_string();
+    let cases: [(&[&str], &str); 8] = [
         (&["--record", existing.to_str().unwrap()], "exists"),
         (
             &["--record", "/nonexistent-folder/x.mcap"],
-            "no such folder",
+            "cannot create it",
         ),
-        (&["--mcap-every", "0"], "--mcap-every"),
+        (&["--record", "/proc/x.mcap"], "cannot create it"),
+        (&["--mcap-every", "0", "--live"], "--mcap-every"),
+        (&["--mcap-every", "5"], "--record"),
+        (&["--live-addr", "127.0.0.1:9"], "--live"),
         (&["--live", "--live-addr", "127.0.0.1:0"], "--live-addr"),
+        (&["--live", "--live-addr", &taken], "cannot listen"),
     ];
     for (args, says) in cases {
         let mut cmd = fleet();
@@ -269,5 +280,53 @@ fn a_killed_sim_leaves_a_recording_readable_up_to_its_last_second() {
         }
     }
     assert!(robots >= 50, "only {robots} ticks readable");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_recorder_that_falls_behind_thins_the_recording_and_says_so() {
+    let dir = scratch("mcap-behind");
+    let out = dir.join("run");
+    let file = dir.join("run.mcap");
+    let mut cmd = fleet();
+    // The recorder sleeps 20 ms a tick; the lockstep sim does not wait for it.
+    cmd.env("FLEET_TEST_RECORDER_DELAY_MS", "20")
+        .arg("run")
+        .arg(config("tests/park-small.toml"))
+        .arg("--out")
+        .arg(&out)
+        .arg("--record")
+        .arg(&file)
+        .arg("--no-plot");
+    let output = run_with_watchdog(cmd, Duration::from_secs(120));
+    let stdout = text(&output.stdout);
+    assert_eq!(code(output.status), 0, "{}", text(&output.stderr));
+    assert_nothing_left(&run_id(&stdout));
+    let summary = read_json(&out.join("summary.json"));
+    let (ticks, rec) = (summary["ticks"].as_u64().unwrap(), &summary["recording"]);
+    let (recorded, dropped) = (
+        rec["ticks_recorded"].as_u64().unwrap(),
+        rec["ticks_dropped"].as_u64().unwrap(),
+    );
+    assert!(dropped > 0, "{rec}");
+    assert_eq!(recorded + dropped, ticks + 1, "{rec}");
+    assert!(
+        stdout.contains("not recorded (the recorder fell behind)"),
+        "{stdout}"
+    );
+
+    let topics = read_topics(&file);
+    assert_eq!(topics["/robots"].2.len() as u64, recorded);
+    let bytes = std::fs::read(&file).unwrap();
+    let warnings = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .filter(|m| m.channel.topic == "/log")
+        .filter(|m| {
+            let log = foxglove::messages::Log::decode(&m.data[..]).unwrap();
+            log.message.contains("recorder fell behind")
+        })
+        .count();
+    assert!(warnings > 0, "the recording says where it thinned");
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -170,15 +170,15 @@ fn check_view_args(args: &RunArgs) -> Result<()> {
             ))
             .into());
         }
-        let parent = file.parent().filter(|p| !p.as_os_str().is_empty());
-        if parent.is_some_and(|p| !p.is_dir()) {
-            return Err(BadInput(format!(
-                "--record {}: no such folder {}",
-                file.display(),
-                parent.unwrap_or(Path::new(".")).display()
-            ))
-            .into());
-        }
+        // Make it and take it away again: the folder exists and can be written to.
+        std::fs::File::create_new(file)
+            .and_then(|_| std::fs::remove_file(file))
+            .map_err(|e| {
+                BadInput(format!(
+                    "--record {}: cannot create it: {e}",
+                    file.display()
+                ))
+            })?;
     }
     if args.live {
         if args.live_addr.port() == 0 {

@@ -1,6 +1,6 @@
 //! One recorded control tick, as the sim hands it to the recorder: a copy, so the sim goes on
-//! at once. Frames are recycled through a return channel, so recording allocates only at the
-//! start.
+//! at once. Frames are recycled through a return channel, so recording allocates no more
+//! frames than can be in flight at once.
 
 use fleet_protocol::wire::RobotState;
 

@@ -20,6 +20,7 @@ use anyhow::{Context as _, Result};
 use crossbeam::channel::{bounded, Receiver, Sender, TrySendError};
 use fleet_protocol::results::Recording;
 use fleet_protocol::scenario::ResolvedScenario;
+use fleet_protocol::shutdown;
 use fleet_protocol::wire::RobotState;
 use foxglove::messages::log::Level;
 use foxglove::{Context, McapCompression, McapWriteOptions};
@@ -62,6 +63,8 @@ pub struct View {
     /// one it took.
     dropped: u64,
     dropped_since: u64,
+    /// The recorder thread has ended early (its error comes out of `finish`).
+    recorder_gone: bool,
 }
 
 impl View {
@@ -78,6 +81,13 @@ impl View {
             goals: scene::goals(s),
             goal_poses: scene::goal_poses(s),
         });
+        // The server first: if its address is taken, no file has been made.
+        let live = match cfg.live {
+            Some(addr) => Some(shutdown::with_stop_signals_blocked(|| {
+                live::serve(&ctx, addr, channels.clone(), statics.clone())
+            })?),
+            None => None,
+        };
         let mcap = match &cfg.mcap {
             Some(path) => Some(
                 ctx.mcap_writer_with_options(
@@ -94,13 +104,11 @@ impl View {
         channels.arena.log_with_time(&statics.arena, 0u64);
         channels.goals.log_with_time(&statics.goals, 0u64);
         channels.goal_poses.log_with_time(&statics.goal_poses, 0u64);
-        let live = match cfg.live {
-            Some(addr) => Some(live::serve(&ctx, addr, channels.clone(), statics)?),
-            None => None,
-        };
         let frame_bytes = s.robots.len().max(1) * (size_of::<RobotState>() + 64);
-        let (items, items_rx) = bounded((QUEUE_BYTES / frame_bytes).clamp(2, 256));
-        let (recycle, recycled) = bounded(4);
+        let capacity = (QUEUE_BYTES / frame_bytes).clamp(2, 256);
+        let (items, items_rx) = bounded(capacity);
+        // Room for every frame in flight: a recorder that catches up returns them all.
+        let (recycle, recycled) = bounded(capacity + 1);
         let writer = Writer {
             scenario: s.clone(),
             channels: channels.clone(),
@@ -109,13 +117,15 @@ impl View {
             items: items_rx,
             recycle,
         };
-        let thread = std::thread::Builder::new()
-            .name("recorder".into())
-            .spawn(move || {
-                let _ctx = ctx; // the sinks live as long as the context
-                writer.run()
-            })
-            .context("cannot start the recorder thread")?;
+        let thread = shutdown::with_stop_signals_blocked(|| {
+            std::thread::Builder::new()
+                .name("recorder".into())
+                .spawn(move || {
+                    let _ctx = ctx; // the sinks live as long as the context
+                    writer.run()
+                })
+        })
+        .context("cannot start the recorder thread")?;
         Ok(Some(View {
             channels,
             items: Some(items),
@@ -124,12 +134,15 @@ impl View {
             cfg: cfg.clone(),
             dropped: 0,
             dropped_since: 0,
+            recorder_gone: false,
         }))
     }
 
-    /// Hands tick `tick` to the recorder if it is one to record and someone takes it.
-    pub fn offer(&mut self, tick: u64, t: f64, states: &[RobotState], intake: &Intake) {
-        if !tick.is_multiple_of(self.cfg.every) || !self.channels.per_tick_wanted() {
+    /// Hands tick `tick` to the recorder if it is one to record (every K-th, and the run's
+    /// last, `last`) and someone takes it.
+    pub fn offer(&mut self, tick: u64, t: f64, states: &[RobotState], intake: &Intake, last: bool) {
+        let due = last || tick.is_multiple_of(self.cfg.every);
+        if !due || self.recorder_gone || !self.channels.per_tick_wanted() {
             return;
         }
         let Some(items) = &self.items else { return };
@@ -157,7 +170,11 @@ impl View {
         };
         match items.try_send(item) {
             Ok(()) => self.dropped_since = 0,
-            Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) => self.drop_tick(),
+            Err(TrySendError::Full(_)) => self.drop_tick(),
+            Err(TrySendError::Disconnected(_)) => {
+                tracing::warn!("the recorder has stopped: recording no more ticks");
+                self.recorder_gone = true;
+            }
         }
     }
 
@@ -169,10 +186,10 @@ impl View {
         self.dropped_since += 1;
     }
 
-    /// A line in the recording's `/log` (waits for room: notes are few).
+    /// A line in the recording's `/log` (dropped, like a tick, if the recorder is behind).
     pub fn note(&self, message: String, t: f64) {
         if let Some(items) = &self.items {
-            let _ = items.send(Item::Note {
+            let _ = items.try_send(Item::Note {
                 level: Level::Info,
                 message,
                 t,
@@ -180,16 +197,37 @@ impl View {
         }
     }
 
-    /// Lets the recorder write what it has, closes the file and stops the server.
-    pub fn finish(mut self) -> Result<Recording> {
-        let written = self.stop()?;
-        Ok(Recording {
+    /// Lets the recorder write what it has, closes the file and stops the server. A recorder
+    /// that failed is reported in the result, not as an error: the run's results stand.
+    pub fn finish(mut self, t: f64) -> Recording {
+        if self.dropped_since > 0 {
+            if let Some(items) = &self.items {
+                // The end is worth waiting for: the drops since the last recorded tick.
+                let _ = items.send(Item::Note {
+                    level: Level::Warning,
+                    message: format!(
+                        "recorder fell behind: the last {} ticks due were not recorded",
+                        self.dropped_since
+                    ),
+                    t,
+                });
+            }
+        }
+        let (written, error) = match self.stop() {
+            Ok(n) => (n, None),
+            Err(e) => {
+                tracing::warn!("{e:#}");
+                (0, Some(format!("{e:#}")))
+            }
+        };
+        Recording {
             mcap: self.cfg.mcap.as_ref().map(|p| p.display().to_string()),
             live: self.cfg.live.map(|a| a.to_string()),
             every: self.cfg.every,
             ticks_recorded: written,
             ticks_dropped: self.dropped,
-        })
+            error,
+        }
     }
 
     fn stop(&mut self) -> Result<u64> {

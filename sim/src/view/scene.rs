@@ -75,7 +75,8 @@ pub fn arena(s: &ResolvedScenario) -> SceneUpdate {
     let (hw, hh) = (0.5 * w, 0.5 * h);
     e.lines.push(LinePrimitive {
         r#type: foxglove::messages::line_primitive::Type::LineLoop as i32,
-        pose: Some(pose(0.0, 0.0, 0.0, 0.0)),
+        // Just above the floor's top face (z = 0), so the two do not flicker.
+        pose: Some(pose(0.0, 0.0, 0.005, 0.0)),
         thickness: 0.08,
         points: vec![
             corner(-hw, -hh),

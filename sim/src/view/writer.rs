@@ -3,7 +3,7 @@
 //! leaves all but the last moments readable.
 
 use std::fs::File;
-use std::io::BufWriter;
+use std::io::{BufWriter, Write};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -20,6 +20,14 @@ use super::messages::{FleetCommands, FleetStatus, RobotCommandView, RobotStatusV
 use super::scene::{self, stamp};
 
 const FLUSH_INTERVAL: Duration = Duration::from_secs(1);
+/// Live clients get the simulated clock at most this often (wall clock): every tick of a fast
+/// lockstep run would fill the server's control queue, and the SDK drops a client then.
+const TIME_BROADCAST_INTERVAL: Duration = Duration::from_millis(33);
+/// How long the live server gets to say goodbye to its clients at the end; a client that has
+/// stopped reading would otherwise hold the sim forever.
+const SERVER_STOP_GRACE: Duration = Duration::from_secs(1);
+/// Test hook: the recorder sleeps this many milliseconds per tick, to make it fall behind.
+pub const DELAY_ENV: &str = "FLEET_TEST_RECORDER_DELAY_MS";
 
 /// What the sim sends the recorder.
 pub enum Item {
@@ -48,6 +56,11 @@ impl Writer {
     pub fn run(mut self) -> anyhow::Result<u64> {
         let mut written = 0u64;
         let mut last_flush = Instant::now();
+        let mut last_time_sent: Option<Instant> = None;
+        let delay = std::env::var(DELAY_ENV)
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .map(Duration::from_millis);
         loop {
             match self.items.recv_timeout(FLUSH_INTERVAL) {
                 Ok(Item::Frame {
@@ -65,8 +78,17 @@ impl Writer {
                             frame.t,
                         );
                     }
+                    if let Some(d) = delay {
+                        std::thread::sleep(d);
+                    }
                     self.write(&frame);
                     written += 1;
+                    if let Some(server) = &self.live {
+                        if last_time_sent.is_none_or(|t| t.elapsed() >= TIME_BROADCAST_INTERVAL) {
+                            last_time_sent = Some(Instant::now());
+                            server.broadcast_time(frame.time_ns());
+                        }
+                    }
                     let _ = self.recycle.try_send(frame);
                 }
                 Ok(Item::Note { level, message, t }) => self.note(level, &message, t),
@@ -82,14 +104,19 @@ impl Writer {
                 }
             }
         }
+        // The file first: nothing the live clients do may keep it from being closed.
+        let closed = match self.mcap.take() {
+            Some(mcap) => mcap
+                .close()
+                .map_err(anyhow::Error::from)
+                .and_then(|mut file| Ok(file.flush()?))
+                .map_err(|e| anyhow::anyhow!("cannot finish the MCAP recording: {e}")),
+            None => Ok(()),
+        };
         if let Some(server) = self.live.take() {
-            server.stop().wait_blocking();
+            stop_within(server, SERVER_STOP_GRACE);
         }
-        if let Some(mcap) = self.mcap.take() {
-            mcap.close()
-                .map_err(|e| anyhow::anyhow!("cannot finish the MCAP recording: {e}"))?;
-        }
-        Ok(written)
+        closed.map(|()| written)
     }
 
     fn note(&self, level: Level, message: &str, t: f64) {
@@ -108,9 +135,6 @@ impl Writer {
 
     fn write(&self, f: &Frame) {
         let (c, s, ns) = (&self.channels, &self.scenario, f.time_ns());
-        if let Some(server) = &self.live {
-            server.broadcast_time(ns);
-        }
         if c.robots.has_sinks() {
             c.robots.log_with_time(&scene::robots(s, f), ns);
         }
@@ -123,6 +147,22 @@ impl Writer {
         if c.status.has_sinks() {
             c.status.log_with_time(&status(s, f), ns);
         }
+    }
+}
+
+/// Stops the live server, waiting at most `grace` for its clients to be told; after that its
+/// tasks are left to end with the process.
+fn stop_within(server: WebSocketServerHandle, grace: Duration) {
+    let shutdown = server.stop();
+    let (done, stopped) = crossbeam::channel::bounded(1);
+    let waiter = std::thread::Builder::new()
+        .name("live-stop".into())
+        .spawn(move || {
+            shutdown.wait_blocking();
+            let _ = done.send(());
+        });
+    if waiter.is_ok() && stopped.recv_timeout(grace).is_err() {
+        warn!("a live client did not take the server's goodbye within {grace:?}; leaving it");
     }
 }
 
