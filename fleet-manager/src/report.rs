@@ -85,9 +85,17 @@ pub fn render(s: &Summary) -> String {
         } else {
             String::new()
         };
-        let _ = writeln!(out, "  recorded {} ticks{every}{thinned}", r.ticks_recorded);
+        let what = if r.mcap.is_some() {
+            "recorded"
+        } else {
+            "sent live"
+        };
+        let _ = writeln!(out, "  {what} {} ticks{every}{thinned}", r.ticks_recorded);
         if let Some(file) = &r.mcap {
             let _ = writeln!(out, "  recording: {file}");
+        }
+        if let Some(e) = &r.error {
+            let _ = writeln!(out, "  recording failed: {e}");
         }
     }
     out

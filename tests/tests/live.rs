@@ -14,6 +14,8 @@ use tungstenite::{Message, WebSocket};
 
 /// The Foxglove WebSocket protocol's binary opcode for a message on a subscription.
 const MESSAGE_DATA: u8 = 0x01;
+/// ... and for the server's time.
+const TIME: u8 = 0x02;
 
 fn free_port() -> u16 {
     TcpListener::bind("127.0.0.1:0")
@@ -85,9 +87,10 @@ fn a_live_client_receives_the_arena_and_the_moving_robots() {
         .unwrap();
 
     let mut robot_times = Vec::new();
+    let mut clock = Vec::new();
     let mut arena = None;
     let deadline = Instant::now() + Duration::from_secs(30);
-    while robot_times.len() < 10 || arena.is_none() {
+    while robot_times.len() < 10 || arena.is_none() || clock.is_empty() {
         assert!(
             Instant::now() < deadline,
             "got {} robot scenes",
@@ -96,8 +99,12 @@ fn a_live_client_receives_the_arena_and_the_moving_robots() {
         let Message::Binary(b) = ws.read().unwrap() else {
             continue;
         };
+        if b[0] == TIME {
+            clock.push(u64::from_le_bytes(b[1..9].try_into().unwrap()));
+            continue;
+        }
         if b[0] != MESSAGE_DATA {
-            continue; // e.g. the server's time
+            continue;
         }
         let sub = u32::from_le_bytes(b[1..5].try_into().unwrap());
         let time = u64::from_le_bytes(b[5..13].try_into().unwrap());
@@ -116,6 +123,11 @@ fn a_live_client_receives_the_arena_and_the_moving_robots() {
         "simulated time goes on: {robot_times:?}"
     );
     assert_eq!(arena.unwrap().entities[0].id, "arena");
+    let dt_ns = 20_000_000; // 50 Hz control
+    assert!(
+        clock.iter().all(|t| t % dt_ns == 0) && clock.windows(2).all(|w| w[0] <= w[1]),
+        "the server's clock is simulated time, on ticks: {clock:?}"
+    );
     drop(ws);
 
     // SAFETY: kill takes plain integers.
