@@ -111,7 +111,8 @@ fn a_live_client_receives_the_arena_and_the_moving_robots() {
         let scene = SceneUpdate::decode(&b[13..]).unwrap();
         match sub {
             1 => {
-                assert_eq!(scene.entities[0].cubes.len(), 8, "a footprint per robot");
+                assert_eq!(scene.entities.len(), 8, "an entity per robot");
+                assert!(scene.entities.iter().all(|e| e.cubes.len() == 1));
                 robot_times.push(time);
             }
             2 => arena = Some(scene),

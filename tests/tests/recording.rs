@@ -130,9 +130,23 @@ fn a_recording_has_the_scene_poses_commands_and_status_in_simulated_time() {
     assert!(!topics["/log"].2.is_empty());
 
     let robots = first_scene(&file, "/robots");
-    assert_eq!(robots.entities.len(), 1);
-    assert_eq!(robots.entities[0].cubes.len(), 4, "a footprint per robot");
-    assert_eq!(robots.entities[0].arrows.len(), 4, "a heading per robot");
+    let ids: Vec<&str> = robots.entities.iter().map(|e| e.id.as_str()).collect();
+    assert_eq!(
+        ids,
+        ["robot-0", "robot-1", "robot-2", "robot-3"],
+        "an entity per robot"
+    );
+    for e in &robots.entities {
+        assert_eq!(
+            (e.cubes.len(), e.arrows.len(), e.texts.len()),
+            (1, 1, 1),
+            "{}",
+            e.id
+        );
+        assert_eq!(e.frame_id, "world");
+        let task = e.metadata.iter().find(|kv| kv.key == "task").unwrap();
+        assert_eq!(task.value, "park");
+    }
     let arena = first_scene(&file, "/arena");
     assert!(!arena.entities[0].cubes.is_empty(), "the floor");
     assert_eq!(arena.entities[0].lines.len(), 1, "the walls' outline");

@@ -4,16 +4,16 @@
 use fleet_protocol::scenario::{Obstacle, ResolvedScenario};
 use fleet_protocol::wire::RobotStatus;
 use foxglove::messages::{
-    ArrowPrimitive, Color, CubePrimitive, CylinderPrimitive, LinePrimitive, Point3, Pose,
-    PosesInFrame, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, TextPrimitive, Timestamp,
-    Vector3,
+    ArrowPrimitive, Color, CubePrimitive, CylinderPrimitive, KeyValuePair, LinePrimitive, Point3,
+    Pose, PosesInFrame, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, TextPrimitive,
+    Timestamp, Vector3,
 };
 
 use super::frame::Frame;
 
 pub const FRAME_ID: &str = "world";
-/// Robots are labelled with their id in fleets up to this size.
-const LABELLED_ROBOTS: usize = 64;
+/// Fleets up to this size get an entity per robot, labelled with its id.
+const ENTITY_PER_ROBOT_UP_TO: usize = 64;
 const OBSTACLE_HEIGHT: f64 = 0.4;
 const ROBOT_HEIGHT: f64 = 0.15;
 
@@ -173,65 +173,166 @@ pub fn poses(f: &Frame) -> PosesInFrame {
 
 /// `/robots`: each robot's footprint (blue driving, green done, red stalled or stopped by the
 /// watchdog), a heading arrow, its reference point while it tracks one, and its id in small
-/// fleets.
+/// fleets. Small fleets get an entity per robot (`robot-<id>`, selectable in Foxglove, with its
+/// task and state as metadata); large ones one entity for all, which is cheaper to encode.
 pub fn robots(s: &ResolvedScenario, f: &Frame) -> SceneUpdate {
     let ns = f.time_ns();
-    let mut e = entity("robots", ns);
     let n = f.states.len();
-    e.cubes.reserve(n);
-    e.arrows.reserve(n);
-    for (i, (r, spec)) in f.states.iter().zip(&s.robots).enumerate() {
-        let [l, w] = spec.params.footprint;
-        let trouble = matches!(
-            RobotStatus::from_wire(r.status),
-            Some(RobotStatus::Stalled | RobotStatus::WatchdogStopped)
-        );
-        let color = if trouble {
-            TROUBLE
-        } else if f.done[i] {
-            DONE
-        } else {
-            ACTIVE
-        };
-        e.cubes.push(CubePrimitive {
-            pose: Some(pose(r.x, r.y, 0.5 * ROBOT_HEIGHT, r.theta)),
-            size: Some(Vector3 {
-                x: l,
-                y: w,
-                z: ROBOT_HEIGHT,
-            }),
-            color: Some(color),
-        });
-        e.arrows.push(ArrowPrimitive {
-            pose: Some(pose(r.x, r.y, ROBOT_HEIGHT + 0.01, r.theta)),
-            shaft_length: 0.3 * l,
-            shaft_diameter: 0.1 * w,
-            head_length: 0.2 * l,
-            head_diameter: 0.3 * w,
-            color: Some(HEADING),
-        });
-        let a = f.applied[i];
-        if a.ref_x.is_finite() && a.ref_y.is_finite() {
-            let d = 0.3 * w;
-            e.spheres.push(SpherePrimitive {
-                pose: Some(pose(a.ref_x, a.ref_y, 0.5 * ROBOT_HEIGHT, 0.0)),
-                size: Some(Vector3 { x: d, y: d, z: d }),
-                color: Some(REFERENCE),
-            });
+    let entities = if n <= ENTITY_PER_ROBOT_UP_TO {
+        (0..n)
+            .map(|i| {
+                let mut e = entity(&format!("robot-{i}"), ns);
+                add_robot(&mut e, s, f, i, true);
+                e.metadata = robot_metadata(s, f, i);
+                e
+            })
+            .collect()
+    } else {
+        let mut e = entity("robots", ns);
+        e.cubes.reserve(n);
+        e.arrows.reserve(n);
+        for i in 0..n {
+            add_robot(&mut e, s, f, i, false);
         }
-        if n <= LABELLED_ROBOTS {
-            e.texts.push(TextPrimitive {
-                pose: Some(pose(r.x, r.y, ROBOT_HEIGHT + 0.3, 0.0)),
-                billboard: true,
-                font_size: 14.0,
-                scale_invariant: true,
-                color: Some(rgba(0.1, 0.1, 0.1, 1.0)),
-                text: i.to_string(),
-            });
-        }
-    }
+        vec![e]
+    };
     SceneUpdate {
-        entities: vec![e],
+        entities,
         ..Default::default()
+    }
+}
+
+fn robot_metadata(s: &ResolvedScenario, f: &Frame, i: usize) -> Vec<KeyValuePair> {
+    let body = RobotStatus::from_wire(f.states[i].status).map_or("unknown", RobotStatus::as_str);
+    let pair = |key: &str, value: &str| KeyValuePair {
+        key: key.into(),
+        value: value.into(),
+    };
+    vec![
+        pair("task", s.robots[i].task.kind()),
+        pair("done", if f.done[i] { "yes" } else { "no" }),
+        pair("body", body),
+    ]
+}
+
+/// Robot `i`'s primitives, added to `e`; `labelled`: with its id above it.
+fn add_robot(e: &mut SceneEntity, s: &ResolvedScenario, f: &Frame, i: usize, labelled: bool) {
+    let (r, spec) = (&f.states[i], &s.robots[i]);
+    let [l, w] = spec.params.footprint;
+    let trouble = matches!(
+        RobotStatus::from_wire(r.status),
+        Some(RobotStatus::Stalled | RobotStatus::WatchdogStopped)
+    );
+    let color = if trouble {
+        TROUBLE
+    } else if f.done[i] {
+        DONE
+    } else {
+        ACTIVE
+    };
+    e.cubes.push(CubePrimitive {
+        pose: Some(pose(r.x, r.y, 0.5 * ROBOT_HEIGHT, r.theta)),
+        size: Some(Vector3 {
+            x: l,
+            y: w,
+            z: ROBOT_HEIGHT,
+        }),
+        color: Some(color),
+    });
+    e.arrows.push(ArrowPrimitive {
+        pose: Some(pose(r.x, r.y, ROBOT_HEIGHT + 0.01, r.theta)),
+        shaft_length: 0.3 * l,
+        shaft_diameter: 0.1 * w,
+        head_length: 0.2 * l,
+        head_diameter: 0.3 * w,
+        color: Some(HEADING),
+    });
+    let a = f.applied[i];
+    if a.ref_x.is_finite() && a.ref_y.is_finite() {
+        let d = 0.3 * w;
+        e.spheres.push(SpherePrimitive {
+            pose: Some(pose(a.ref_x, a.ref_y, 0.5 * ROBOT_HEIGHT, 0.0)),
+            size: Some(Vector3 { x: d, y: d, z: d }),
+            color: Some(REFERENCE),
+        });
+    }
+    if labelled {
+        e.texts.push(TextPrimitive {
+            pose: Some(pose(r.x, r.y, ROBOT_HEIGHT + 0.3, 0.0)),
+            billboard: true,
+            font_size: 14.0,
+            scale_invariant: true,
+            color: Some(rgba(0.1, 0.1, 0.1, 1.0)),
+            text: i.to_string(),
+        });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::record::{Applied, Reported};
+    use fleet_protocol::scenario::{self, Overrides};
+    use fleet_protocol::wire::RobotState;
+
+    fn fleet(n: usize) -> (ResolvedScenario, Frame) {
+        let text = format!(
+            "[scenario]\nduration = 10.0\n[world]\nsize = [80.0, 80.0]\n[fleet]\ncount = {n}\n"
+        );
+        let s = scenario::parse(&text, "test", "test", &Overrides::default()).unwrap();
+        let mut f = Frame {
+            tick: 3,
+            t: 0.06,
+            states: vec![RobotState::default(); n],
+            applied: vec![Applied::STOP; n],
+            reported: vec![Reported::default(); n],
+            done: vec![false; n],
+        };
+        f.states[1].status = RobotStatus::Stalled as u32;
+        f.done[0] = true;
+        f.applied[2].ref_x = 1.0;
+        f.applied[2].ref_y = 2.0;
+        (s, f)
+    }
+
+    #[test]
+    fn small_fleets_get_an_entity_per_robot_coloured_by_state() {
+        let (s, f) = fleet(4);
+        let scene = robots(&s, &f);
+        assert_eq!(scene.entities.len(), 4);
+        let colour = |i: usize| scene.entities[i].cubes[0].color.unwrap();
+        assert_eq!((colour(0), colour(1), colour(3)), (DONE, TROUBLE, ACTIVE));
+        assert_eq!(scene.entities[2].spheres.len(), 1, "its reference point");
+        assert!(scene.entities[3].spheres.is_empty());
+        let stamp = scene.entities[0].timestamp.unwrap();
+        assert_eq!(
+            (stamp.sec(), stamp.nsec()),
+            (0, 60_000_000),
+            "simulated time"
+        );
+    }
+
+    #[test]
+    fn large_fleets_share_one_entity_without_labels() {
+        let (s, f) = fleet(ENTITY_PER_ROBOT_UP_TO + 1);
+        let scene = robots(&s, &f);
+        assert_eq!(scene.entities.len(), 1);
+        let e = &scene.entities[0];
+        assert_eq!(
+            (
+                e.cubes.len(),
+                e.arrows.len(),
+                e.texts.len(),
+                e.spheres.len()
+            ),
+            (ENTITY_PER_ROBOT_UP_TO + 1, ENTITY_PER_ROBOT_UP_TO + 1, 0, 1)
+        );
+    }
+
+    #[test]
+    fn headings_are_rotations_about_z() {
+        let p = pose(1.0, 2.0, 0.0, std::f64::consts::PI);
+        let q = p.orientation.unwrap();
+        assert!((q.z - 1.0).abs() < 1e-12 && q.w.abs() < 1e-12 && q.x == 0.0 && q.y == 0.0);
     }
 }
