@@ -1,68 +1,12 @@
-//! `fleet-controller`: runs every robot's control law against the sim's state, over iceoryx2.
+//! `fleet-controller`: runs every robot's control law against the sim's state, over iceoryx2
+//! (the CLI lives in `fleet_controller::cli`, shared with `fleet __controller`).
 
-use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{Context, Result};
 use clap::Parser;
-use fleet_controller::node::{self, ControllerConfig, Stop, Takeover};
-use fleet_protocol::cli::RunTarget;
-use fleet_protocol::scenario::{self, Overrides};
-
-/// Controller process of a fleet run: subscribes to the sim's state, runs the parking law for
-/// every robot, and publishes one command sample per control tick. Usually started by `fleet
-/// run`; start it by hand beside `fleet-sim` with the same --scenario, --robots and --domain.
-#[derive(Debug, Parser)]
-#[command(version)]
-struct Args {
-    #[command(flatten)]
-    target: RunTarget,
-    /// Epoch this controller publishes under; the sim applies only the active epoch.
-    #[arg(long, default_value_t = 1)]
-    epoch: u32,
-    /// Take the [controller] settings from this file instead of the scenario's.
-    #[arg(long, value_name = "FILE")]
-    controller_settings: Option<PathBuf>,
-    /// Taking over from a controller that died: rebuild the task state from the measured state
-    /// instead of waiting for a handover.
-    #[arg(long)]
-    no_handover: bool,
-}
+use fleet_controller::cli::{execute, Args};
 
 fn main() -> ExitCode {
     fleet_protocol::process::start("info");
-    let args = Args::parse();
-    let result = run(&args);
-    fleet_protocol::node::release_domain_if_unused(&args.target.domain);
-    match result {
-        Ok(stop) => {
-            tracing::info!(?stop, "controller stopped");
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            eprintln!("fleet-controller: error: {e:#}");
-            let bad_input = e.is::<scenario::ScenarioError>()
-                || e.is::<fleet_controller::task::ReferenceError>();
-            ExitCode::from(if bad_input { 2 } else { 1 })
-        }
-    }
-}
-
-fn run(args: &Args) -> Result<Stop> {
-    args.target.check_domain().context("--domain")?;
-    let overrides = Overrides {
-        controller_from: args.controller_settings.clone(),
-        ..args.target.overrides()
-    };
-    let scenario = scenario::load(&args.target.scenario, &overrides)?;
-    node::run(&ControllerConfig {
-        scenario,
-        domain: args.target.domain.clone(),
-        epoch: args.epoch,
-        takeover: if args.no_handover {
-            Takeover::Rebuild
-        } else {
-            Takeover::Handover
-        },
-    })
+    execute(&Args::parse())
 }

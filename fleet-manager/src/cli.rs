@@ -138,8 +138,8 @@ pub struct RunArgs {
     /// (also the time a new controller gets to take over at a swap or restart).
     #[arg(long, default_value_t = 30.0, value_name = "SECONDS")]
     pub startup_timeout: f64,
-    /// The controller program to run (default: fleet-controller beside fleet). It is started
-    /// with fleet-controller's arguments.
+    /// The controller program to run (default: the built-in one, which fleet runs from its own
+    /// executable). It is started with fleet-controller's arguments.
     #[arg(long, value_name = "PATH")]
     pub controller_bin: Option<PathBuf>,
     /// Override one scenario setting for this run, e.g. --set scenario.duration=20 (repeatable).

@@ -7,29 +7,49 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 
-use crate::registry::{process_start_time, ChildRecord};
+use crate::registry::ChildRecord;
 
-/// The path of a fleet binary: `$FLEET_BIN_DIR/NAME`, else beside the running `fleet`.
-pub fn sibling_binary(name: &str) -> Result<PathBuf> {
-    let dir = match std::env::var_os("FLEET_BIN_DIR") {
-        Some(d) => PathBuf::from(d),
-        None => std::env::current_exe()
-            .context("cannot find the running fleet binary")?
-            .parent()
-            .map(Path::to_path_buf)
-            .unwrap_or_default(),
-    };
-    let path = dir.join(name);
-    if !path.is_file() {
-        bail!(
-            "{name} not found at {} (it is built with fleet: run `cargo build --release` in the \
-             repository, or set FLEET_BIN_DIR)",
-            path.display()
-        );
+/// A program to start: an executable, the name it is shown under (`argv[0]`), and the
+/// arguments that come before the run's own.
+#[derive(Debug, Clone)]
+pub struct Program {
+    pub path: PathBuf,
+    pub arg0: OsString,
+    pub leading: Vec<OsString>,
+}
+
+impl Program {
+    /// The sim: this executable's hidden `__sim` subcommand (see [`crate::embedded`]).
+    pub fn sim() -> Result<Self> {
+        Self::embedded(crate::embedded::SIM)
     }
-    Ok(path)
+
+    /// The built-in controller: this executable's hidden `__controller` subcommand.
+    pub fn builtin_controller() -> Result<Self> {
+        Self::embedded(crate::embedded::CONTROLLER)
+    }
+
+    /// Another program, started with fleet-controller's arguments and nothing before them.
+    pub fn external(path: &Path) -> Self {
+        Self {
+            path: path.to_owned(),
+            arg0: path.as_os_str().to_owned(),
+            leading: Vec::new(),
+        }
+    }
+
+    /// Through `/proc/self/exe`, which the forked child resolves to the very file the manager
+    /// runs from, even if it was rebuilt or deleted since: every process of a run is one build.
+    fn embedded(subcommand: &str) -> Result<Self> {
+        let exe = std::env::current_exe().context("cannot find the running fleet executable")?;
+        Ok(Self {
+            path: PathBuf::from("/proc/self/exe"),
+            arg0: exe.into_os_string(),
+            leading: vec![subcommand.into()],
+        })
+    }
 }
 
 /// A child process of the run, killed if it is still running when this is dropped.
@@ -41,21 +61,23 @@ pub struct ChildProcess {
 }
 
 impl ChildProcess {
-    /// Starts `program` with `args`, its output going to `log`. The child gets its own process
+    /// Starts `program` (its leading arguments, then `args`), its output going to `log`. The child gets its own process
     /// group (a Ctrl-C at the terminal reaches only the manager, which stops the children in
     /// order) and SIGTERM from the kernel if the manager dies.
     /// With `cpu`, the process is pinned to that core.
     pub fn spawn(
         name: &'static str,
-        program: &Path,
+        program: &Program,
         args: &[OsString],
         log: &Path,
         cpu: Option<usize>,
     ) -> Result<Self> {
         let out = File::create(log).with_context(|| format!("cannot create {}", log.display()))?;
         let err = out.try_clone()?;
-        let mut cmd = Command::new(program);
-        cmd.args(args)
+        let mut cmd = Command::new(&program.path);
+        cmd.arg0(&program.arg0)
+            .args(&program.leading)
+            .args(args)
             .stdin(Stdio::null())
             .stdout(out)
             .stderr(err)
@@ -78,7 +100,7 @@ impl ChildProcess {
         }
         let child = cmd
             .spawn()
-            .with_context(|| format!("cannot start {}", program.display()))?;
+            .with_context(|| format!("cannot start {}", Path::new(&program.arg0).display()))?;
         Ok(Self {
             name,
             child,
@@ -92,11 +114,7 @@ impl ChildProcess {
     }
 
     pub fn record(&self) -> ChildRecord {
-        ChildRecord {
-            name: self.name.to_owned(),
-            pid: self.pid(),
-            start_time: process_start_time(self.pid()).unwrap_or(0),
-        }
+        ChildRecord::of(self.name, self.pid())
     }
 
     /// The exit status, if the process has ended.

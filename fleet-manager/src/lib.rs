@@ -4,8 +4,11 @@
 pub mod cleanup;
 pub mod cli;
 pub mod commands;
+pub mod escape;
+pub mod embedded;
 pub mod launch;
 pub mod plot;
+pub mod process_info;
 pub mod progress;
 pub mod registry;
 pub mod report;

@@ -1,4 +1,5 @@
-//! `fleet`: the fleet manager's command line.
+//! `fleet`: the fleet manager's command line; started as `fleet __sim …` or
+//! `fleet __controller …`, the sim or the built-in controller of a run instead.
 
 use std::process::ExitCode;
 
@@ -6,6 +7,9 @@ use clap::Parser;
 use fleet_manager::cli::Cli;
 
 fn main() -> ExitCode {
+    if let Some(code) = fleet_manager::embedded::run_if_child() {
+        return code;
+    }
     fleet_protocol::process::start("warn");
     let cli = Cli::parse();
     ExitCode::from(fleet_manager::commands::execute(cli))

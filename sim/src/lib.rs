@@ -2,8 +2,10 @@
 //! through the forces of their wheels' contact patches ([`wheel`]), stepped at a fixed rate and
 //! exchanging state and commands with a controller over iceoryx2 ([`exchange`], [`run_loop`]).
 
+pub mod cli;
 pub mod exchange;
 pub mod guard;
+pub mod heartbeat;
 pub mod intake;
 pub mod record;
 pub mod run_loop;

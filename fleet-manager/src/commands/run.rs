@@ -12,7 +12,7 @@ use tracing::warn;
 use super::{BadInput, EXIT_FAILED};
 use crate::cleanup::{clean_domain, leftovers};
 use crate::cli::RunArgs;
-use crate::launch::sibling_binary;
+use crate::launch::Program;
 use crate::plot::plot_run;
 use crate::registry::{self, process_start_time, RunRecord};
 use crate::report;
@@ -35,22 +35,19 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
     fleet_controller::task::build_tasks(&scenario)
         .map_err(|e| BadInput(format!("{}: {e}", args.scenario.display())))?;
     check_view_args(args)?;
-    let sim_bin = sibling_binary("fleet-sim")?;
+    let sim_bin = Program::sim()?;
     let controller_bin = match &args.controller_bin {
-        Some(path) if path.is_file() => path.clone(),
+        Some(path) if path.is_file() => Program::external(path),
         Some(path) => {
             return Err(
                 BadInput(format!("--controller-bin {}: no such file", path.display())).into(),
             )
         }
-        None => sibling_binary("fleet-controller")?,
+        None => Program::builtin_controller()?,
     };
 
-    for (record, cleaned) in registry::reap_dead_runs() {
-        eprintln!(
-            "fleet: cleaned up after dead run {} ({} dead nodes, {} files)",
-            record.id, cleaned.dead_nodes, cleaned.swept
-        );
+    for reaped in registry::reap_dead_runs()? {
+        eprintln!("fleet: {}", reaped.describe());
     }
     let id = run_id();
     let domain = id.clone();
@@ -68,6 +65,7 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
         domain: domain.clone(),
         pid: std::process::id(),
         start_time: process_start_time(std::process::id()).unwrap_or(0),
+        exe: crate::process_info::own_executable(),
         scenario: args.scenario.display().to_string(),
         robots: scenario.robots.len(),
         mode: scenario.timing.mode.as_str().to_owned(),

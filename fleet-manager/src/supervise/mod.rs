@@ -2,6 +2,7 @@
 //! in (a scripted swap, `fleet swap`, or a restart after a failure).
 
 mod events;
+mod sim_watch;
 mod swap_server;
 
 use std::ffi::OsString;
@@ -10,6 +11,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Result};
 use fleet_protocol::node::create_node;
+use fleet_protocol::ranges;
 use fleet_protocol::results::Resources;
 use fleet_protocol::scenario::{self, Mode, Overrides, ResolvedScenario, RestartPolicy};
 use fleet_protocol::services;
@@ -21,11 +23,12 @@ use iceoryx2::port::update_connections::UpdateConnections;
 use serde_json::json;
 
 use crate::cli::Pin;
-use crate::launch::{describe, ChildProcess};
+use crate::launch::{describe, ChildProcess, Program};
 use crate::progress::Progress;
 use crate::registry::ChildRecord;
 use crate::resources::Monitor;
 use events::EventLog;
+use sim_watch::SimWatch;
 use swap_server::{answer, PendingReply, SwapServer};
 
 const STOP_GRACE: Duration = Duration::from_secs(10);
@@ -41,6 +44,10 @@ const SCRIPTED_LEAD: f64 = 2.0;
 const SAMPLE_EVERY: Duration = Duration::from_millis(100);
 /// A pending activation is repeated this often until the sim has switched.
 const RESEND_EVERY: Duration = Duration::from_millis(250);
+/// An active controller that exited with 0 is held this long for the sim's word that it was
+/// asked to (the end of the run, or a swap that retired it); the sim says so before the state
+/// that makes the controller exit, so the word is normally there at the next poll.
+const EXIT_ZERO_HOLD: Duration = Duration::from_secs(2);
 
 /// Everything a run is started from.
 pub struct RunSetup<'a> {
@@ -56,8 +63,8 @@ pub struct RunSetup<'a> {
     pub mcap_every: u64,
     pub live: Option<std::net::SocketAddr>,
     pub startup_timeout: Duration,
-    pub sim_bin: &'a Path,
-    pub controller_bin: &'a Path,
+    pub sim_bin: &'a Program,
+    pub controller_bin: &'a Program,
     /// `--set` overrides of the whole run (both processes get them).
     pub sets: &'a [String],
     pub pin: Pin,
@@ -113,6 +120,8 @@ struct Supervisor<'a> {
     last_sent: Instant,
     /// The epoch of the controller that failed last (what a restart replaces).
     failed_epoch: u32,
+    /// Since when the active controller has been seen exited with 0, before the sim said why.
+    exit_zero_since: Option<Instant>,
 }
 
 pub fn supervise(
@@ -163,7 +172,10 @@ pub fn supervise(
         last_request: ControlRequest::default(),
         last_sent: Instant::now(),
         failed_epoch: 0,
+        exit_zero_since: None,
     };
+    let lockstep_timeout = Duration::from_secs_f64(setup.scenario.timing.lockstep_timeout);
+    let mut sim_watch = SimWatch::new(setup.startup_timeout, lockstep_timeout);
     let first = sup.spawn_controller(1, &[], false)?;
     sup.events.log(
         0.0,
@@ -192,7 +204,11 @@ pub fn supervise(
         }
         if let Some(s) = newest.filter(|s| s.robots_total as usize == total) {
             sup.status = s;
+            sim_watch.heard(&s);
             progress.update(&s);
+        }
+        if let Some(why) = sim_watch.check(sim.pid()) {
+            break Outcome::SimFailed(why);
         }
         if last_sample.elapsed() >= SAMPLE_EVERY {
             last_sample = Instant::now();
@@ -232,7 +248,9 @@ pub fn supervise(
         }
     }
     if !matches!(outcome, Outcome::SimFinished) {
-        // The sim first: on SIGTERM it ends the run and writes the results so far.
+        // The sim first: on SIGTERM it ends the run and writes the results so far (a stopped
+        // sim is continued first, or the SIGTERM would wait for it).
+        sim.signal(libc::SIGCONT);
         sim.stop(STOP_GRACE);
     }
     sup.stop_controllers(matches!(outcome, Outcome::SimFinished));
@@ -349,6 +367,7 @@ impl Supervisor<'_> {
             }
             self.active = Some((epoch, sb.child));
             self.watchdog_since = None;
+            self.exit_zero_since = None;
         }
 
         // A standby that died or never came up: the old controller stays in charge.
@@ -389,8 +408,21 @@ impl Supervisor<'_> {
         let mut failed = None;
         if let Some((epoch, child)) = self.active.as_mut() {
             if let Some(status) = child.try_exit() {
+                let run_ending = [RunPhase::Ending as u32, RunPhase::Finished as u32]
+                    .contains(&self.status.phase);
                 if !status.success() {
                     failed = Some(failure(child, status));
+                } else if !run_ending {
+                    // Exit 0 is asked for only at the end of the run and when a swap retires
+                    // the controller: the sim says either before the state that causes it.
+                    let since = *self.exit_zero_since.get_or_insert_with(Instant::now);
+                    if since.elapsed() > EXIT_ZERO_HOLD {
+                        failed = Some(format!(
+                            "{} at tick {}, while the run went on (nobody asked it to stop)",
+                            failure(child, status).trim_end(),
+                            self.status.tick
+                        ));
+                    }
                 }
             } else if self.status.watchdog_active != 0
                 && self.status.active_epoch == *epoch
@@ -408,6 +440,7 @@ impl Supervisor<'_> {
         if let Some(why) = failed {
             let (epoch, mut child) = self.active.take().expect("checked");
             self.failed_epoch = epoch;
+            self.exit_zero_since = None;
             child.wait_or_kill(Duration::from_secs(1));
             self.events.log(
                 sim_time,
@@ -425,7 +458,9 @@ impl Supervisor<'_> {
             if policy.restart == RestartPolicy::Never || self.restarts >= policy.max_restarts {
                 return Err(why);
             }
-            let backoff = policy.backoff * 2f64.powi(self.restarts as i32);
+            // Doubled per restart, at most the longest backoff allowed (no overflow).
+            let doublings = self.restarts.min(32) as i32;
+            let backoff = (policy.backoff * 2f64.powi(doublings)).min(ranges::MAX_BACKOFF_S);
             self.restart_at = Some(Instant::now() + Duration::from_secs_f64(backoff));
             if let Some(sb) = self.standby.take() {
                 // A swap in flight loses its old controller: the standby cannot get a handover.
@@ -605,6 +640,11 @@ impl Supervisor<'_> {
 fn failure(child: &ChildProcess, status: std::process::ExitStatus) -> String {
     let tail = child.log_tail(8);
     let mut msg = format!("{} {}", child.name, describe(status));
+    match status.code().map(|c| c - 128) {
+        Some(libc::SIGTERM) => msg.push_str(" (it was sent SIGTERM)"),
+        Some(libc::SIGINT) => msg.push_str(" (it was sent SIGINT)"),
+        _ => {}
+    }
     if !tail.trim().is_empty() {
         msg.push_str(&format!(
             " (last lines of {}):\n{tail}\n",
