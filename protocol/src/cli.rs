@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use crate::domain::{validate_domain, DomainError};
-use crate::scenario::Overrides;
+use crate::scenario::{self, Overrides, ResolvedScenario, ScenarioError};
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct RunTarget {
@@ -20,11 +20,25 @@ pub struct RunTarget {
     /// Override one scenario setting, e.g. --set controller.parking.k1=0.8 (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
+    /// The scenario is a frozen copy written by `fleet run` (`<out>/scenario.toml`): read
+    /// with the larger bound of a frozen file. Only the manager passes this.
+    #[arg(long, hide = true)]
+    pub frozen: bool,
 }
 
 impl RunTarget {
     pub fn check_domain(&self) -> Result<(), DomainError> {
         validate_domain(&self.domain)
+    }
+
+    /// Reads, checks and resolves the scenario with `overrides` (a user's file: regular,
+    /// bounded, never blocking; a frozen one: the same with a larger bound).
+    pub fn load(&self, overrides: &Overrides) -> Result<ResolvedScenario, ScenarioError> {
+        if self.frozen {
+            scenario::load_frozen(&self.scenario, overrides)
+        } else {
+            scenario::load(&self.scenario, overrides)
+        }
     }
 
     /// The overrides these arguments lay over the scenario file.

@@ -6,8 +6,10 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-/// Version of every layout in this file. A process refuses samples of another version.
-pub const SCHEMA_VERSION: u32 = 1;
+/// Version of every layout in this file, and of what its fields mean. A process refuses
+/// samples of another version. 2: a swap request carries the new `[controller]` table's TOML
+/// text (`controller`), not the path of a file for the manager to read.
+pub const SCHEMA_VERSION: u32 = 2;
 
 /// What the sim reports about one robot.
 #[repr(u32)]
@@ -180,6 +182,56 @@ pub enum RunPhase {
     Running = 1,
     /// The sim has written its results and is about to exit.
     Finished = 2,
+    /// The last state sample (end-of-run flag) is out: the controllers exit, the sim writes its
+    /// results. Published before that sample, so a controller's exit 0 after it is expected.
+    Ending = 3,
+}
+
+/// What the sim is waiting for, published in [`RunStatus::waiting_for`] a few times a second
+/// during every wait (so that silence on the status service means a stopped or stuck sim, and
+/// a long wait can be told from a stuck one by its reason and its bound).
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum WaitReason {
+    /// Not waiting: stepping physics, or paced by the wall clock (realtime).
+    #[default]
+    Nothing = 0,
+    /// Tick 0: for a controller to connect (bounded by the startup timeout).
+    ControllerConnect = 1,
+    /// Tick 0: for the first commands (bounded by the startup timeout).
+    FirstCommands = 2,
+    /// Lockstep: for a tick's commands (bounded by `lockstep-timeout`).
+    Commands = 3,
+    /// A swap's tick: for the standby controller to be ready (bounded by the startup timeout).
+    Standby = 4,
+    /// A scripted swap's tick: for the manager's activation request (the startup timeout).
+    SwapRequest = 5,
+}
+
+impl WaitReason {
+    /// Decodes a wait word from the wire; unknown words are `None`.
+    pub fn from_wire(word: u32) -> Option<Self> {
+        match word {
+            0 => Some(Self::Nothing),
+            1 => Some(Self::ControllerConnect),
+            2 => Some(Self::FirstCommands),
+            3 => Some(Self::Commands),
+            4 => Some(Self::Standby),
+            5 => Some(Self::SwapRequest),
+            _ => None,
+        }
+    }
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Nothing => "nothing",
+            Self::ControllerConnect => "a controller to connect",
+            Self::FirstCommands => "the first commands",
+            Self::Commands => "the tick's commands",
+            Self::Standby => "the standby controller",
+            Self::SwapRequest => "the manager's swap request",
+        }
+    }
 }
 
 /// Progress of a run, published by the sim a few times a second for the manager.
@@ -206,7 +258,9 @@ pub struct RunStatus {
     pub newest_epoch_seen: u32,
     /// 1 while the watchdog holds robots stopped for want of commands.
     pub watchdog_active: u32,
-    pub _reserved: u32,
+    /// A [`WaitReason`] word: what the sim waits for as it publishes this (0: nothing). It was
+    /// a reserved zero word before, so the layout and the schema version are unchanged.
+    pub waiting_for: u32,
 }
 
 /// What the manager asks of the sim.
@@ -275,12 +329,15 @@ pub const SWAP_TEXT_LEN: usize = 2048;
 #[type_name("fleet::SwapRequest")]
 pub struct SwapRequest {
     pub schema_version: u32,
-    /// Bytes used in `settings_file` (0: keep the run's scenario for the controller settings).
-    pub settings_file_len: u32,
+    /// Bytes used in `controller` (0: keep the run's controller settings).
+    pub controller_len: u32,
     /// Bytes used in `sets` (newline-separated `KEY=VALUE` lines).
     pub sets_len: u32,
     pub _reserved: u32,
-    pub settings_file: [u8; SWAP_TEXT_LEN],
+    /// TOML text of a `[controller]` table that replaces the run's (`fleet swap --scenario
+    /// FILE`: the client reads and checks the file and sends this, so the manager never reads
+    /// a user's file during a run); `[controller]` alone means the defaults.
+    pub controller: [u8; SWAP_TEXT_LEN],
     pub sets: [u8; SWAP_TEXT_LEN],
 }
 
@@ -300,15 +357,36 @@ pub struct SwapReply {
     pub message: [u8; SWAP_TEXT_LEN],
 }
 
-/// Copies `text` into a fixed buffer, cutting it at a character boundary if it is too long;
-/// returns the bytes used.
-pub fn put_text(buffer: &mut [u8; SWAP_TEXT_LEN], text: &str) -> u32 {
-    let mut end = text.len().min(SWAP_TEXT_LEN);
+/// A text that does not fit a [`SWAP_TEXT_LEN`] field.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("{len} bytes do not fit the {SWAP_TEXT_LEN}-byte limit of a swap's text")]
+pub struct TextTooLong {
+    pub len: usize,
+}
+
+/// Copies `text` into a fixed buffer and returns the bytes used; a text that does not fit is
+/// refused, never cut (a cut setting would be a different setting).
+pub fn put_text(buffer: &mut [u8; SWAP_TEXT_LEN], text: &str) -> Result<u32, TextTooLong> {
+    if text.len() > SWAP_TEXT_LEN {
+        return Err(TextTooLong { len: text.len() });
+    }
+    buffer[..text.len()].copy_from_slice(text.as_bytes());
+    Ok(text.len() as u32)
+}
+
+/// Copies a message for a human into a fixed buffer, shortened visibly if it is too long (it
+/// then ends in "…" and says so); returns the bytes used.
+pub fn put_message(buffer: &mut [u8; SWAP_TEXT_LEN], text: &str) -> u32 {
+    if let Ok(n) = put_text(buffer, text) {
+        return n;
+    }
+    const CUT: &str = " … (message shortened)";
+    let mut end = SWAP_TEXT_LEN - CUT.len();
     while !text.is_char_boundary(end) {
         end -= 1;
     }
-    buffer[..end].copy_from_slice(&text.as_bytes()[..end]);
-    end as u32
+    let shortened = format!("{}{CUT}", &text[..end]);
+    put_text(buffer, &shortened).expect("shortened to fit")
 }
 
 /// The text in a fixed buffer (lossy if it is not UTF-8).
@@ -357,11 +435,27 @@ mod tests {
     #[test]
     fn text_fields_round_trip_and_cut_at_character_boundaries() {
         let mut b = [0u8; SWAP_TEXT_LEN];
-        let n = put_text(&mut b, "controller.parking.k1=0.8");
+        let n = put_text(&mut b, "controller.parking.k1=0.8").unwrap();
         assert_eq!(get_text(&b, n), "controller.parking.k1=0.8");
-        let long = "é".repeat(SWAP_TEXT_LEN);
-        let n = put_text(&mut b, &long);
-        assert!(n as usize <= SWAP_TEXT_LEN && get_text(&b, n).chars().all(|c| c == 'é'));
+        let exact = "x".repeat(SWAP_TEXT_LEN);
+        assert_eq!(put_text(&mut b, &exact), Ok(SWAP_TEXT_LEN as u32));
+        // One byte over is refused, not cut.
+        let long = "é".repeat(SWAP_TEXT_LEN / 2) + "x";
+        assert_eq!(
+            put_text(&mut b, &long),
+            Err(TextTooLong {
+                len: SWAP_TEXT_LEN + 1
+            })
+        );
+        // A message is shortened visibly, at a character boundary.
+        let n = put_message(&mut b, &long);
+        let m = get_text(&b, n);
+        assert!(
+            n as usize <= SWAP_TEXT_LEN && m.ends_with("(message shortened)"),
+            "{m}"
+        );
+        let kept = m.trim_end_matches(" … (message shortened)");
+        assert!(kept.chars().all(|c| c == 'é'), "{m}");
     }
 
     #[test]
@@ -375,5 +469,16 @@ mod tests {
             assert_eq!(RobotStatus::from_wire(s as u32), Some(s));
         }
         assert_eq!(RobotStatus::from_wire(99), None);
+        for w in [
+            WaitReason::Nothing,
+            WaitReason::ControllerConnect,
+            WaitReason::FirstCommands,
+            WaitReason::Commands,
+            WaitReason::Standby,
+            WaitReason::SwapRequest,
+        ] {
+            assert_eq!(WaitReason::from_wire(w as u32), Some(w));
+        }
+        assert_eq!(WaitReason::from_wire(99), None);
     }
 }

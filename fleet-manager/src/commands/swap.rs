@@ -4,6 +4,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Result};
 use fleet_protocol::node::create_node;
+use fleet_protocol::scenario::{raw::ControllerSection, settings};
 use fleet_protocol::services;
 use fleet_protocol::wire::{get_text, put_text, SwapRequest, SCHEMA_VERSION, SWAP_TEXT_LEN};
 
@@ -16,7 +17,10 @@ use crate::registry;
 const ANSWER_TIMEOUT: Duration = Duration::from_secs(120);
 
 pub fn execute(args: &SwapArgs) -> Result<u8> {
-    let runs = registry::live_runs();
+    // The input is checked (and the file read) before the run is looked up or asked anything:
+    // the manager only ever gets text that fits, never a path to read.
+    let request = request(args)?;
+    let runs = registry::live_runs()?;
     let Some(run) = runs.iter().find(|r| r.id == args.run) else {
         let known: Vec<&str> = runs.iter().map(|r| r.id.as_str()).collect();
         return Err(BadInput(format!(
@@ -30,36 +34,6 @@ pub fn execute(args: &SwapArgs) -> Result<u8> {
         ))
         .into());
     };
-    for set in &args.sets {
-        if !set.contains('=') {
-            return Err(BadInput(format!(
-                "--set {set}: expected KEY=VALUE, e.g. controller.parking.k1=0.8"
-            ))
-            .into());
-        }
-    }
-    let settings = match &args.scenario {
-        Some(path) => Some(
-            std::fs::canonicalize(path)
-                .map_err(|e| BadInput(format!("--scenario {}: {e}", path.display())))?
-                .display()
-                .to_string(),
-        ),
-        None => None,
-    };
-    let mut request = SwapRequest {
-        schema_version: SCHEMA_VERSION,
-        settings_file_len: 0,
-        sets_len: 0,
-        _reserved: 0,
-        settings_file: [0; SWAP_TEXT_LEN],
-        sets: [0; SWAP_TEXT_LEN],
-    };
-    request.settings_file_len = put_text(
-        &mut request.settings_file,
-        settings.as_deref().unwrap_or(""),
-    );
-    request.sets_len = put_text(&mut request.sets, &args.sets.join("\n"));
 
     let node = create_node(&run.domain, &format!("fleet-swap-{}", std::process::id()))?;
     let client = services::swap_service(&node)?
@@ -84,8 +58,9 @@ pub fn execute(args: &SwapArgs) -> Result<u8> {
                 return Ok(0);
             }
             eprintln!(
-                "fleet swap: the swap failed, epoch {} stays in charge: {message}",
-                reply.from_epoch
+                "fleet swap: the swap failed, epoch {} stays in charge: {}",
+                reply.from_epoch,
+                crate::escape::escaped_lines(&message)
             );
             return Ok(EXIT_FAILED);
         }
@@ -97,4 +72,63 @@ pub fn execute(args: &SwapArgs) -> Result<u8> {
         }
         std::thread::sleep(Duration::from_millis(10));
     }
+}
+
+/// The swap request: `--set` lines and the `[controller]` table of `--scenario FILE` (read
+/// here, a regular file of bounded size, checked against the schema), each within the wire's
+/// [`SWAP_TEXT_LEN`] bytes: what does not fit is refused, never cut.
+fn request(args: &SwapArgs) -> Result<SwapRequest, BadInput> {
+    for set in &args.sets {
+        if !set.contains('=') {
+            return Err(BadInput(format!(
+                "--set {set}: expected KEY=VALUE, e.g. controller.parking.k1=0.8"
+            )));
+        }
+        if set.contains(['\n', '\r']) {
+            return Err(BadInput(format!("--set {set:?}: must be one line")));
+        }
+        if !set.trim_start().starts_with("controller.") {
+            return Err(BadInput(format!(
+                "--set {set}: only controller.* settings can change in a swap"
+            )));
+        }
+    }
+    let controller = match &args.scenario {
+        Some(path) => {
+            let bad = |e: &dyn std::fmt::Display| BadInput(format!("--scenario {e}"));
+            let table = settings::read_controller_table(path).map_err(|e| bad(&e))?;
+            let checked = toml::Value::Table(table.clone()).try_into::<ControllerSection>();
+            let at = path.display();
+            checked.map_err(|e| bad(&format!("{at}: [controller]: {}", e.message())))?;
+            let mut doc = toml::Table::new();
+            doc.insert("controller".into(), toml::Value::Table(table));
+            Some(toml::to_string(&doc).map_err(|e| bad(&e))?)
+        }
+        None => None,
+    };
+    let mut request = SwapRequest {
+        schema_version: SCHEMA_VERSION,
+        controller_len: 0,
+        sets_len: 0,
+        _reserved: 0,
+        controller: [0; SWAP_TEXT_LEN],
+        sets: [0; SWAP_TEXT_LEN],
+    };
+    if let Some(text) = &controller {
+        request.controller_len = put_text(&mut request.controller, text).map_err(|e| {
+            BadInput(format!(
+                "--scenario: its [controller] table is {} bytes as TOML, over the {SWAP_TEXT_LEN}-byte \
+                 limit of a swap request: give fewer settings",
+                e.len
+            ))
+        })?;
+    }
+    request.sets_len = put_text(&mut request.sets, &args.sets.join("\n")).map_err(|e| {
+        BadInput(format!(
+            "--set: the settings are {} bytes, over the {SWAP_TEXT_LEN}-byte limit of a swap \
+             request (nothing was sent): give fewer or shorter settings",
+            e.len
+        ))
+    })?;
+    Ok(request)
 }

@@ -4,7 +4,7 @@
 use anyhow::{anyhow, Result};
 use fleet_protocol::services::{self, Ipc, SWAP_SERVICE};
 use fleet_protocol::wire::{
-    get_text, put_text, SwapReply, SwapRequest, SCHEMA_VERSION, SWAP_TEXT_LEN,
+    get_text, put_message, SwapReply, SwapRequest, SCHEMA_VERSION, SWAP_TEXT_LEN,
 };
 use iceoryx2::active_request::ActiveRequest;
 use iceoryx2::node::Node;
@@ -18,7 +18,8 @@ pub struct SwapServer {
 
 /// A swap asked for on the command line.
 pub struct SwapAsk {
-    pub settings_file: Option<String>,
+    /// TOML text of a `[controller]` table to replace the run's (the client read the file).
+    pub controller: Option<String>,
     pub sets: Vec<String>,
     pub reply: PendingReply,
 }
@@ -41,10 +42,10 @@ impl SwapServer {
             return Ok(None);
         };
         let r = *request.payload();
-        let file = get_text(&r.settings_file, r.settings_file_len);
+        let controller = get_text(&r.controller, r.controller_len);
         let sets = get_text(&r.sets, r.sets_len);
         Ok(Some(SwapAsk {
-            settings_file: (!file.is_empty()).then_some(file),
+            controller: (!controller.is_empty()).then_some(controller),
             sets: sets
                 .lines()
                 .filter(|l| !l.trim().is_empty())
@@ -67,6 +68,6 @@ pub fn answer(reply: PendingReply, ok: bool, from: u32, to: u32, at_tick: u64, m
         _reserved: 0,
         message: [0; SWAP_TEXT_LEN],
     };
-    r.message_len = put_text(&mut r.message, message);
+    r.message_len = put_message(&mut r.message, message);
     let _ = reply.send_copy(r);
 }

@@ -59,6 +59,9 @@ pub(super) fn generate(
         && start_region[1] < goal_region[3]
         && goal_region[1] < start_region[3];
     let goal_offset = if overlap { 0.5 * spacing } else { 0.0 };
+    let shapes = req.world.obstacles.len() + explicit.len();
+    super::limits::check_grid(c, "fleet.start-region", start_region, spacing, shapes)?;
+    super::limits::check_grid(c, "fleet.goal-region", goal_region, spacing, shapes)?;
     let starts = free_cells(req, start_region, spacing, 0.0, &explicit_starts);
     let goals = free_cells(req, goal_region, spacing, goal_offset, &explicit_goals);
     let key = "fleet.count";

@@ -6,8 +6,11 @@
 //! goals agree between the sim and the controller without being sent over the wire.
 
 mod fleet;
+pub mod freeze;
 pub mod geometry;
+pub mod limits;
 pub mod raw;
+pub mod read;
 pub mod settings;
 mod validate;
 
@@ -247,11 +250,12 @@ impl ResolvedScenario {
 /// Why a scenario was refused.
 #[derive(Debug, Error)]
 pub enum ScenarioError {
-    #[error("cannot read scenario {path}: {source}")]
-    Read {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    /// The file could not be read, is not a regular file, or is over its size limit.
+    #[error(transparent)]
+    Read(#[from] read::ReadError),
+    /// The frozen form could not be written (a value TOML cannot hold).
+    #[error("cannot write the resolved scenario: {0}")]
+    Freeze(#[from] toml::ser::Error),
     /// Syntax and type errors: toml's message carries the line, column and the offending text.
     #[error("{path}: {message}")]
     Parse { path: String, message: String },
@@ -273,21 +277,38 @@ pub struct Overrides {
     pub mode: Option<Mode>,
     /// `KEY=VALUE` settings laid over the file (`--set`), dotted TOML keys.
     pub sets: Vec<String>,
-    /// A file whose `[controller]` table replaces the scenario's (`fleet swap --scenario`).
+    /// A file whose `[controller]` table replaces the scenario's (`fleet-controller
+    /// --controller-settings`).
     pub controller_from: Option<PathBuf>,
+    /// A `[controller]` table that replaces the scenario's (`fleet swap --scenario`, whose
+    /// client reads the file and sends the table); empty: the defaults.
+    pub controller: Option<toml::Table>,
 }
 
-/// Reads, checks and resolves a scenario file.
+/// Reads, checks and resolves a scenario file a user gives (a regular file of at most
+/// [`limits::MAX_USER_FILE_BYTES`], read without blocking: [`read`]).
 pub fn load(path: &Path, overrides: &Overrides) -> Result<ResolvedScenario, ScenarioError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
-        path: path.to_owned(),
-        source,
-    })?;
+    let text = read::read_user_file(path)?;
+    from_text(&text, path, overrides)
+}
+
+/// Reads, checks and resolves a frozen scenario the manager wrote for its processes
+/// ([`freeze`]): the same checks, a larger size bound ([`limits::MAX_FROZEN_FILE_BYTES`]).
+pub fn load_frozen(path: &Path, overrides: &Overrides) -> Result<ResolvedScenario, ScenarioError> {
+    let text = read::read_bounded(path, limits::MAX_FROZEN_FILE_BYTES, "a frozen scenario")?;
+    from_text(&text, path, overrides)
+}
+
+fn from_text(
+    text: &str,
+    path: &Path,
+    overrides: &Overrides,
+) -> Result<ResolvedScenario, ScenarioError> {
     let stem = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "scenario".into());
-    let mut resolved = parse(&text, &path.display().to_string(), &stem, overrides)?;
+    let mut resolved = parse(text, &path.display().to_string(), &stem, overrides)?;
     resolved.source = Some(path.to_owned());
     Ok(resolved)
 }
@@ -304,13 +325,19 @@ pub fn parse(
         path: origin.to_owned(),
         message: e.to_string(),
     };
-    let raw: raw::RawScenario = if overrides.sets.is_empty() && overrides.controller_from.is_none()
-    {
+    let plain = overrides.sets.is_empty()
+        && overrides.controller_from.is_none()
+        && overrides.controller.is_none();
+    let raw: raw::RawScenario = if plain {
         toml::from_str(text).map_err(parse_error)?
     } else {
         let mut table: toml::Table = toml::from_str(text).map_err(parse_error)?;
         if let Some(path) = &overrides.controller_from {
-            settings::replace_controller(&mut table, path)?;
+            let controller = settings::read_controller_table(path)?;
+            settings::replace_controller(&mut table, controller);
+        }
+        if let Some(controller) = &overrides.controller {
+            settings::replace_controller(&mut table, controller.clone());
         }
         for set in &overrides.sets {
             settings::apply_set(&mut table, set)?;

@@ -3,9 +3,9 @@
 //! Keys are kebab-case and unknown keys are rejected. Defaults live here (`#[serde(default)]`);
 //! checks live in `validate.rs`.
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct RawScenario {
     pub scenario: ScenarioSection,
@@ -18,14 +18,15 @@ pub struct RawScenario {
     pub controller: ControllerSection,
     #[serde(default)]
     pub robots: Vec<RobotEntry>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub fleet: Option<FleetSection>,
     #[serde(default)]
     pub supervision: SupervisionSection,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub events: Vec<RawEvent>,
 }
 
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum RestartPolicy {
     /// Restart a controller that crashed or hung, under a new epoch.
@@ -36,7 +37,7 @@ pub enum RestartPolicy {
 }
 
 /// `[supervision]`: what the manager does when the controller fails.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case", default)]
 pub struct SupervisionSection {
     pub restart: RestartPolicy,
@@ -56,14 +57,15 @@ impl Default for SupervisionSection {
 }
 
 /// `[[events]]`: things that happen at a simulated time.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct RawEvent {
     pub at: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub swap_controller: Option<RawSwap>,
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct RawSwap {
     /// Dotted `controller.*` keys and their new values.
@@ -71,9 +73,10 @@ pub struct RawSwap {
     pub set: toml::Table,
 }
 
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct ScenarioSection {
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub name: Option<String>,
     #[serde(default)]
     pub seed: u64,
@@ -86,7 +89,7 @@ fn yes() -> bool {
     true
 }
 
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum Mode {
     /// The sim waits for each tick's commands: deterministic, as fast as the processes allow.
@@ -105,7 +108,7 @@ impl Mode {
     }
 }
 
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case", default)]
 pub struct TimingSection {
     pub physics_hz: u32,
@@ -127,13 +130,13 @@ impl Default for TimingSection {
     }
 }
 
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct WorldSection {
     pub size: [f64; 2],
     #[serde(default = "default_friction")]
     pub friction: f64,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub obstacles: Vec<RawObstacle>,
 }
 
@@ -141,7 +144,7 @@ fn default_friction() -> f64 {
     0.8
 }
 
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub enum RawObstacle {
     Box {
@@ -157,7 +160,7 @@ pub enum RawObstacle {
 }
 
 /// `[robot]`: physical defaults for every robot.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case", default)]
 pub struct RobotSection {
     pub mass: f64,
@@ -183,7 +186,7 @@ impl Default for RobotSection {
     }
 }
 
-#[derive(Debug, Default, Deserialize)]
+#[derive(Debug, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case", default)]
 pub struct ControllerSection {
     pub parking: ParkingSection,
@@ -192,7 +195,7 @@ pub struct ControllerSection {
 }
 
 /// `[controller.tracking]`: the flatness tracking law and the reference's time scaling.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case", default)]
 pub struct TrackingSection {
     pub kp: [f64; 2],
@@ -213,7 +216,7 @@ impl Default for TrackingSection {
 }
 
 /// `[controller.pure-pursuit]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case", default)]
 pub struct PurePursuitSection {
     pub lookahead: f64,
@@ -230,16 +233,18 @@ impl Default for PurePursuitSection {
 }
 
 /// `trajectory = { … }`: cubic flat outputs from the start to `goal`, tracked, then parked.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct RawTrajectory {
     pub goal: [f64; 3],
     pub duration: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub start_speed: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub goal_speed: Option<f64>,
 }
 
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum Tracker {
     /// Dynamic feedback linearisation on the time-indexed reference.
@@ -259,17 +264,19 @@ impl Tracker {
 }
 
 /// `path = { … }`: a smooth curve from the start through the waypoints, tracked.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct RawPath {
     pub waypoints: Vec<[f64; 2]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub speed: Option<f64>,
     #[serde(default)]
     pub tracker: Tracker,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub park: Option<[f64; 3]>,
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case", default)]
 pub struct ParkingSection {
     pub k1: f64,
@@ -292,23 +299,33 @@ impl Default for ParkingSection {
 }
 
 /// One `[[robots]]` entry: a start pose, a task, and optional overrides of `[robot]`.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct RobotEntry {
     pub start: [f64; 3],
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub park: Option<[f64; 3]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub trajectory: Option<RawTrajectory>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub path: Option<RawPath>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub mass: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub footprint: Option<[f64; 2]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub wheel_radius: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub wheel_separation: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub max_wheel_torque: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub v_max: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub omega_max: Option<f64>,
 }
 
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum Layout {
     /// Cells of a square grid over the start region, spread evenly over the free cells.
@@ -316,7 +333,7 @@ pub enum Layout {
     Grid,
 }
 
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum GoalAssignment {
     /// Goals are a seeded permutation of the goal grid.
@@ -329,7 +346,7 @@ pub enum GoalAssignment {
 }
 
 /// `[fleet]`: robots generated after the explicit ones.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct FleetSection {
     #[serde(default)]
@@ -339,12 +356,16 @@ pub struct FleetSection {
     #[serde(default)]
     pub goals: GoalAssignment,
     /// Grid spacing (m); default: twice the robot's diagonal.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub spacing: Option<f64>,
     /// [x_min, y_min, x_max, y_max] of the start cells; default: the whole arena.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub start_region: Option<[f64; 4]>,
     /// [x_min, y_min, x_max, y_max] of the goal cells; default: the whole arena.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub goal_region: Option<[f64; 4]>,
     /// With `goals = "offset"`: [dx, dy] from each start to its goal (m).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub goal_offset: Option<[f64; 2]>,
     /// Heading of every start: a number (rad) or "random" (default, seeded).
     #[serde(default)]
@@ -362,6 +383,15 @@ pub enum Heading {
     #[default]
     #[serde(deserialize_with = "random_keyword")]
     Random,
+}
+
+impl Serialize for Heading {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Heading::Fixed(theta) => s.serialize_f64(*theta),
+            Heading::Random => s.serialize_str("random"),
+        }
+    }
 }
 
 fn random_keyword<'de, D: serde::Deserializer<'de>>(d: D) -> Result<(), D::Error> {

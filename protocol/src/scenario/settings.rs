@@ -44,7 +44,7 @@ pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), ScenarioError
     Ok(())
 }
 
-fn parse_value(text: &str) -> toml::Value {
+pub(super) fn parse_value(text: &str) -> toml::Value {
     format!("v = {text}")
         .parse::<toml::Table>()
         .ok()
@@ -52,22 +52,28 @@ fn parse_value(text: &str) -> toml::Value {
         .unwrap_or_else(|| toml::Value::String(text.to_owned()))
 }
 
-/// Replaces the scenario's `[controller]` table with the one in `path` (absent there: the
-/// defaults).
-pub fn replace_controller(table: &mut toml::Table, path: &Path) -> Result<(), ScenarioError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
-        path: path.to_owned(),
-        source,
-    })?;
+/// The `[controller]` table of a user's file (a regular file, bounded: [`super::read`]);
+/// absent there, an empty table (the defaults).
+pub fn read_controller_table(path: &Path) -> Result<toml::Table, ScenarioError> {
+    let text = super::read::read_user_file(path)?;
     let mut other: toml::Table = toml::from_str(&text).map_err(|e| ScenarioError::Parse {
         path: path.display().to_string(),
         message: e.to_string(),
     })?;
     match other.remove("controller") {
-        Some(controller) => table.insert("controller".into(), controller),
-        None => table.remove("controller"),
-    };
-    Ok(())
+        None => Ok(toml::Table::new()),
+        Some(toml::Value::Table(t)) => Ok(t),
+        Some(_) => Err(ScenarioError::Invalid {
+            path: path.display().to_string(),
+            key: "controller".into(),
+            message: "must be a table".into(),
+        }),
+    }
+}
+
+/// Replaces the scenario's `[controller]` table (an empty one: the defaults).
+pub fn replace_controller(table: &mut toml::Table, controller: toml::Table) {
+    table.insert("controller".into(), toml::Value::Table(controller));
 }
 
 #[cfg(test)]
