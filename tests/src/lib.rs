@@ -272,15 +272,25 @@ pub fn domain_of(out: &Path) -> Option<String> {
     record_of(out).and_then(|v| v["domain"].as_str().map(str::to_owned))
 }
 
-/// The pid of the run's process named `name` (the kernel keeps 15 characters of a name).
+/// The pid of the run's process named `name` (the kernel keeps 15 characters of a name),
+/// waiting up to 10 s for it: the sim and the controller are `fleet` itself, which names
+/// itself first thing after exec, so for a moment a child has the run's arguments and not yet
+/// its name.
 pub fn child_pid(domain: &str, name: &str) -> u32 {
     let short = &name[..name.len().min(15)];
-    processes_of(domain)
-        .into_iter()
-        .find(|pid| {
+    let find = || {
+        processes_of(domain).into_iter().find(|pid| {
             fs::read_to_string(format!("/proc/{pid}/comm")).is_ok_and(|c| c.trim() == short)
         })
-        .unwrap_or_else(|| panic!("no {name} in run {domain}"))
+    };
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        if let Some(pid) = find() {
+            return pid;
+        }
+        assert!(Instant::now() < deadline, "no {name} in run {domain}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
 }
 
 /// Waits until `ready` holds, or panics after `limit` with `what`.

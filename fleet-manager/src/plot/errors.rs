@@ -13,6 +13,7 @@ use super::font::{self, Anchor};
 use super::legend::{self, Entry, Key};
 use super::lines;
 use super::palette;
+use super::png_file;
 use super::run_data::RunData;
 
 pub const SIZE: (u32, u32) = (1200, 700);
@@ -24,9 +25,15 @@ const FLOOR: f64 = 1e-4;
 const NAMED: usize = 12;
 
 pub fn draw(run: &RunData, out: &Path) -> Result<()> {
+    let mut pixels = png_file::canvas(SIZE);
+    paint(run, &mut pixels)?;
+    png_file::write(out, SIZE, &pixels)
+}
+
+fn paint(run: &RunData, pixels: &mut [u8]) -> Result<()> {
     let s = &run.summary;
     let n = s.per_robot.len();
-    let root = BitMapBackend::new(out, SIZE).into_drawing_area();
+    let root = BitMapBackend::with_buffer(pixels, SIZE).into_drawing_area();
     root.fill(&WHITE)?;
     let title = format!("{}: error over time — {}", s.scenario, super::outcome(s));
     let centre = (SIZE.0 / 2) as i32;

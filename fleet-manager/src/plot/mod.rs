@@ -10,7 +10,8 @@
 //! `decimate.rs`, `bands.rs` (percentiles over the fleet). Drawing: `trajectories.rs` with
 //! `view.rs` (extent, equal aspect, obstacle outlines), `errors.rs`, and what both use:
 //! `axes.rs` (ticks, grid, labels), `legend.rs` (a panel beside the chart), `lines.rs`,
-//! `palette.rs`, `font.rs` (the embedded font and the text drawn in it).
+//! `palette.rs`, `font.rs` (the embedded font and the text drawn in it), `png_file.rs` (the
+//! buffer drawn into, written as PNG).
 
 mod axes;
 mod bands;
@@ -21,6 +22,7 @@ mod font;
 mod legend;
 mod lines;
 mod palette;
+mod png_file;
 mod run_data;
 mod trajectories;
 mod view;

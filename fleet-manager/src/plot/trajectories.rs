@@ -12,6 +12,7 @@ use super::font::{self, Anchor};
 use super::legend::{self, Entry, Key};
 use super::lines;
 use super::palette;
+use super::png_file;
 use super::run_data::{RunData, Track};
 use super::view::{bounds, equal_aspect, obstacle_outline};
 
@@ -52,8 +53,14 @@ impl Sizes {
 const RINGS_UP_TO: usize = 100;
 
 pub fn draw(run: &RunData, out: &Path) -> Result<()> {
+    let mut pixels = png_file::canvas(SIZE);
+    paint(run, &mut pixels)?;
+    png_file::write(out, SIZE, &pixels)
+}
+
+fn paint(run: &RunData, pixels: &mut [u8]) -> Result<()> {
     let s = &run.summary;
-    let root = BitMapBackend::new(out, SIZE).into_drawing_area();
+    let root = BitMapBackend::with_buffer(pixels, SIZE).into_drawing_area();
     root.fill(&WHITE)?;
     let centre = (SIZE.0 / 2) as i32;
     font::draw(

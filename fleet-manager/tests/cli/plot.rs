@@ -1,6 +1,6 @@
-//! `fleet plot` end to end: a real run (`fleet run`, which needs the workspace built: it starts
-//! fleet-sim and fleet-controller from beside `fleet`), then `fleet plot` on its folder, and
-//! the images decoded; and the bad inputs that must exit 2 with a message naming the problem.
+//! `fleet plot` end to end: a real run (`fleet run`, which starts the sim and the controller
+//! from its own executable), then `fleet plot` on its folder, and the images decoded; and the
+//! bad inputs that must exit 2 with a message naming the problem.
 
 use std::fs;
 use std::path::{Path, PathBuf};

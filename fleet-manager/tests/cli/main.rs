@@ -1,0 +1,6 @@
+//! `fleet` through its binary, in one test binary (one link, not one per file): its command
+//! line (`help`) and `fleet plot` end to end (`plot`). Having an integration test also makes
+//! cargo build `fleet` for the end-to-end tests in tests/.
+
+mod help;
+mod plot;

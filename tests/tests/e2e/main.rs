@@ -1,0 +1,18 @@
+//! End-to-end tests through the real binaries, in one test binary (one link instead of one per
+//! file: on 2 cores each extra binary linking iceoryx2 and foxglove costs build time).
+
+mod bad_input;
+mod determinism;
+mod faults;
+mod isolation;
+mod input_files;
+mod live;
+mod one_binary;
+mod park;
+mod ranges;
+mod recording;
+mod stress;
+mod supervision;
+mod supervision_fooled;
+mod swap;
+mod tracking;
