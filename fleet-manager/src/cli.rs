@@ -60,8 +60,9 @@ pub struct StressArgs {
     /// Fleet sizes to run, instead of the ramp (comma-separated total sizes, as in fleet run).
     #[arg(long, value_delimiter = ',', value_name = "N,N,...")]
     pub robots: Vec<usize>,
-    /// Simulated (= wall-clock) seconds per size.
-    #[arg(long, default_value_t = 10.0)]
+    /// Simulated (= wall-clock) seconds per size (more than 0, at most 86400).
+    #[arg(long, default_value_t = 10.0, value_name = "SECONDS",
+          value_parser = fleet_protocol::ranges::duration_flag)]
     pub seconds: f64,
     /// Folder for stress.json and each size's run (default: a new folder under runs/).
     #[arg(long)]
@@ -93,12 +94,17 @@ pub struct CleanArgs {
     group(clap::ArgGroup::new("view").args(["record", "live"]).multiple(true))
 )]
 pub struct RunArgs {
-    /// Scenario file (TOML).
-    #[arg(default_value = "configs/demo.toml")]
-    pub scenario: PathBuf,
-    /// Folder for the results (default: a new folder under runs/).
+    /// Scenario file (TOML). Without one, the demo: ./configs/demo.toml if it is there, else
+    /// the demo built into fleet (fleet says which it ran).
+    pub scenario: Option<PathBuf>,
+    /// Folder for the results (default: a new folder under runs/). One run at a time: a run
+    /// locks it (.fleet.lock) while it lives, and a second run given it exits 2.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Reuse an --out folder that holds a finished run's results: its summary, CSV, plots,
+    /// events and logs are removed first (nothing else in the folder is touched).
+    #[arg(long)]
+    pub overwrite: bool,
     /// The fleet's total size: the scenario's explicit robots stay, [fleet] generates the rest.
     #[arg(long)]
     pub robots: Option<usize>,
@@ -135,8 +141,10 @@ pub struct RunArgs {
     #[arg(long)]
     pub no_plot: bool,
     /// Seconds to wait for the processes to start and a controller to answer its first tick
-    /// (also the time a new controller gets to take over at a swap or restart).
-    #[arg(long, default_value_t = 30.0, value_name = "SECONDS")]
+    /// (also the time a new controller gets to take over at a swap or restart); more than 0, at
+    /// most 86400 (a day).
+    #[arg(long, default_value_t = 30.0, value_name = "SECONDS",
+          value_parser = fleet_protocol::ranges::timeout_flag)]
     pub startup_timeout: f64,
     /// The controller program to run (default: the built-in one, which fleet runs from its own
     /// executable). It is started with fleet-controller's arguments.

@@ -5,12 +5,14 @@ mod clean;
 mod list;
 pub mod plot;
 mod run;
+mod scenario_arg;
 mod stress;
 mod swap;
 
 use fleet_protocol::ScenarioError;
 
 use crate::cli::{Cli, Command};
+use crate::escape::escaped_lines;
 
 /// Exit code for bad input (CLI or scenario): nothing was started.
 pub const EXIT_BAD_INPUT: u8 = 2;
@@ -35,7 +37,9 @@ pub fn execute(cli: Cli) -> u8 {
     match result {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("fleet: error: {e:#}");
+            // The message may quote input (a path, a name, a log): no raw control characters.
+            let message = format!("{e:#}");
+            eprintln!("fleet: error: {}", escaped_lines(&message));
             if e.is::<ScenarioError>() || e.is::<BadInput>() {
                 EXIT_BAD_INPUT
             } else {

@@ -12,6 +12,8 @@ use tracing::warn;
 use super::{BadInput, EXIT_FAILED};
 use crate::cleanup::{clean_domain, leftovers};
 use crate::cli::RunArgs;
+use crate::escape::{escaped_lines, shown};
+use crate::out_dir;
 use crate::launch::Program;
 use crate::plot::plot_run;
 use crate::registry::{self, process_start_time, RunRecord};
@@ -19,21 +21,22 @@ use crate::report;
 use crate::supervise::{supervise, Outcome, RunSetup};
 
 pub fn execute(args: &RunArgs) -> Result<u8> {
-    // Everything that can be wrong with the input is checked before anything starts.
-    if !(args.startup_timeout.is_finite() && args.startup_timeout > 0.0) {
-        return Err(
-            BadInput("--startup-timeout must be a positive number of seconds".into()).into(),
-        );
-    }
+    // Everything that can be wrong with the input is checked before anything starts (the
+    // flags' ranges by clap: --startup-timeout).
     let overrides = Overrides {
         robots: args.robots,
         mode: args.mode.map(Into::into),
         sets: args.sets.clone(),
         ..Default::default()
     };
-    let scenario = scenario::load(&args.scenario, &overrides)?;
+    // Resolved once, here: the processes get the frozen copy written below, never this file.
+    let chosen = super::scenario_arg::choose(args.scenario.as_deref(), &overrides)?;
+    if chosen.defaulted {
+        println!("fleet: no scenario given: running {}", chosen.from);
+    }
+    let scenario = chosen.scenario;
     fleet_controller::task::build_tasks(&scenario)
-        .map_err(|e| BadInput(format!("{}: {e}", args.scenario.display())))?;
+        .map_err(|e| BadInput(format!("{}: {e}", chosen.from)))?;
     check_view_args(args)?;
     let sim_bin = Program::sim()?;
     let controller_bin = match &args.controller_bin {
@@ -54,19 +57,15 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
     let out_dir = args.out.clone().unwrap_or_else(|| {
         PathBuf::from("runs").join(format!("{}-{id}", file_safe(&scenario.name)))
     });
-    std::fs::create_dir_all(&out_dir).map_err(|e| {
-        BadInput(format!(
-            "cannot create the output folder {}: {e}",
-            out_dir.display()
-        ))
-    })?;
+    // Held until the run ends: a second run on this folder is refused.
+    let _out_lock = out_dir::claim(&out_dir, &id, args.overwrite)?;
     let mut record = RunRecord {
         id: id.clone(),
         domain: domain.clone(),
         pid: std::process::id(),
         start_time: process_start_time(std::process::id()).unwrap_or(0),
         exe: crate::process_info::own_executable(),
-        scenario: args.scenario.display().to_string(),
+        scenario: chosen.from.clone(),
         robots: scenario.robots.len(),
         mode: scenario.timing.mode.as_str().to_owned(),
         out_dir: out_dir.display().to_string(),
@@ -79,12 +78,12 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
         "fleet: run {id}: {} robots, {} mode, results in {}",
         scenario.robots.len(),
         scenario.timing.mode.as_str(),
-        out_dir.display()
+        shown(&out_dir)
     );
     if let Some(file) = &args.record {
         println!(
             "fleet: recording to {} (open it in Foxglove)",
-            file.display()
+            shown(file)
         );
     }
     if args.live {
@@ -94,11 +93,16 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
         );
     }
 
+    // What was validated is what runs: every process gets this frozen copy (and `fleet run` on
+    // it runs the run again).
+    let frozen_path = out_dir.join("scenario.toml");
+    let frozen_text = scenario::freeze::to_toml(&scenario)?;
+    std::fs::write(&frozen_path, &frozen_text)
+        .with_context(|| format!("cannot write {}", frozen_path.display()))?;
     let setup = RunSetup {
-        scenario_path: &args.scenario,
+        frozen_path: &frozen_path,
+        frozen_text: &frozen_text,
         scenario: &scenario,
-        robots: args.robots,
-        mode: args.mode.map(Into::into),
         domain: &domain,
         out_dir: &out_dir,
         record_every: args.record_every,
@@ -108,7 +112,6 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
         startup_timeout: Duration::from_secs_f64(args.startup_timeout),
         sim_bin: &sim_bin,
         controller_bin: &controller_bin,
-        sets: &args.sets,
         pin: args.pin,
     };
     let report = supervise(&setup, |children, epoch| {
@@ -125,13 +128,22 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
     drop(registration);
 
     let report = report?;
+    let mut write_failed = false;
+    if let Some(why) = &report.events_failed {
+        eprintln!("fleet: error: {}", escaped_lines(why));
+        write_failed = true;
+    }
     let summary = read_summary(&out_dir).map(|mut s| {
         s.controller_restarts = report.restarts;
         s.resources = Some(report.resources);
-        let _ = std::fs::write(
-            out_dir.join("summary.json"),
-            serde_json::to_string_pretty(&s).unwrap_or_default() + "\n",
-        );
+        if let Err(e) = rewrite_summary(&out_dir, &s) {
+            eprintln!("fleet: error: {}", escaped_lines(&format!("{e:#}")));
+            write_failed = true;
+        }
+        if let Some(e) = s.recording.as_ref().and_then(|r| r.error.as_ref()) {
+            eprintln!("fleet: error: the recording failed: {}", escaped_lines(e));
+            write_failed = true;
+        }
         s
     });
     if let Some(s) = &summary {
@@ -139,9 +151,10 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
         if !args.no_plot {
             draw_plots(&out_dir, args.record_every);
         }
-        println!("  results: {}", out_dir.display());
+        println!("  results: {}", shown(&out_dir));
     }
-    Ok(match report.outcome {
+    let code = match report.outcome {
+        Outcome::SimFinished if write_failed => EXIT_FAILED,
         Outcome::SimFinished => match &summary {
             Some(s) if s.ended_by != "interrupted" => 0,
             _ => {
@@ -150,11 +163,20 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
             }
         },
         Outcome::SimFailed(why) | Outcome::ControllerFailed(why) => {
-            eprintln!("fleet: error: {why}; the run could not complete");
+            eprintln!(
+                "fleet: error: {}; the run could not complete",
+                escaped_lines(&why)
+            );
             EXIT_FAILED
         }
         Outcome::Interrupted(signal) => shutdown::exit_code_for(signal),
-    })
+    };
+    if code == EXIT_FAILED {
+        if let Some(note) = out_dir::space_note(&out_dir) {
+            eprintln!("fleet: {note}");
+        }
+    }
+    Ok(code)
 }
 
 /// The recording's file must be new and its folder exist; the live view's address must be
@@ -201,11 +223,27 @@ fn draw_plots(out_dir: &Path, record_every: u64) {
     match plot_run(out_dir) {
         Ok(files) => println!(
             "  plots: {}, {}",
-            files.trajectories.display(),
-            files.errors.display()
+            shown(&files.trajectories),
+            shown(&files.errors)
         ),
-        Err(e) => eprintln!("fleet: warning: no plots: {e:#}"),
+        Err(e) => eprintln!(
+            "fleet: warning: no plots: {}",
+            escaped_lines(&format!("{e:#}"))
+        ),
     }
+}
+
+/// summary.json again, with what only the manager knows (restarts, resources); through a
+/// temporary file, so that a full disk leaves the sim's summary as it was.
+fn rewrite_summary(dir: &Path, s: &Summary) -> Result<()> {
+    let path = dir.join("summary.json");
+    let tmp = dir.join(".summary.json.tmp");
+    let text = serde_json::to_string_pretty(s)? + "\n";
+    let written = std::fs::write(&tmp, text).and_then(|()| std::fs::rename(&tmp, &path));
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written.with_context(|| format!("cannot write {} (the sim's version stays)", path.display()))
 }
 
 fn read_summary(dir: &Path) -> Option<Summary> {
@@ -250,8 +288,11 @@ fn civil_from_days(z: i64) -> (i64, u32, u32) {
     (yoe + era * 400 + i64::from(m <= 2), m, d)
 }
 
+/// The scenario's name as the start of a folder name: ASCII letters, digits, '-' and '_' only,
+/// at most 64 of them (a file name holds 255 bytes, and the run id follows).
 fn file_safe(name: &str) -> String {
     name.chars()
+        .take(64)
         .map(|c| {
             if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
                 c
@@ -271,6 +312,12 @@ mod tests {
         assert_eq!(civil_from_days(0), (1970, 1, 1));
         assert_eq!(civil_from_days(20_434), (2025, 12, 12));
         assert_eq!(civil_from_days(11_016), (2000, 2, 29));
+    }
+
+    #[test]
+    fn folder_names_are_short_and_plain() {
+        assert_eq!(file_safe("park/../\x1b]0;x"), "park_____0_x");
+        assert_eq!(file_safe(&"é".repeat(300)).len(), 64);
     }
 
     #[test]

@@ -13,7 +13,7 @@ use anyhow::{anyhow, Result};
 use fleet_protocol::node::create_node;
 use fleet_protocol::ranges;
 use fleet_protocol::results::Resources;
-use fleet_protocol::scenario::{self, Mode, Overrides, ResolvedScenario, RestartPolicy};
+use fleet_protocol::scenario::{self, Overrides, ResolvedScenario, RestartPolicy};
 use fleet_protocol::services;
 use fleet_protocol::shutdown;
 use fleet_protocol::wire::{ControlKind, ControlRequest, RunPhase, RunStatus, SCHEMA_VERSION};
@@ -51,10 +51,12 @@ const EXIT_ZERO_HOLD: Duration = Duration::from_secs(2);
 
 /// Everything a run is started from.
 pub struct RunSetup<'a> {
-    pub scenario_path: &'a Path,
+    /// The run's frozen scenario (`<out>/scenario.toml`): the only scenario file its processes
+    /// are given; never the user's file.
+    pub frozen_path: &'a Path,
+    /// That file's text: swaps are resolved from it in memory.
+    pub frozen_text: &'a str,
     pub scenario: &'a ResolvedScenario,
-    pub robots: Option<usize>,
-    pub mode: Option<Mode>,
     pub domain: &'a str,
     pub out_dir: &'a Path,
     pub record_every: u64,
@@ -65,8 +67,6 @@ pub struct RunSetup<'a> {
     pub startup_timeout: Duration,
     pub sim_bin: &'a Program,
     pub controller_bin: &'a Program,
-    /// `--set` overrides of the whole run (both processes get them).
-    pub sets: &'a [String],
     pub pin: Pin,
 }
 
@@ -82,6 +82,8 @@ pub struct Report {
     pub outcome: Outcome,
     pub restarts: u32,
     pub resources: Resources,
+    /// Why `events.jsonl` is incomplete (a write failed), if it is.
+    pub events_failed: Option<String>,
 }
 
 /// Why a standby is being brought in.
@@ -120,6 +122,9 @@ struct Supervisor<'a> {
     last_sent: Instant,
     /// The epoch of the controller that failed last (what a restart replaces).
     failed_epoch: u32,
+    /// The frozen scenario each controller epoch was started from (a restart gets the file of
+    /// the controller it replaces).
+    scenario_files: std::collections::HashMap<u32, PathBuf>,
     /// Since when the active controller has been seen exited with 0, before the sim said why.
     exit_zero_since: Option<Instant>,
 }
@@ -172,11 +177,12 @@ pub fn supervise(
         last_request: ControlRequest::default(),
         last_sent: Instant::now(),
         failed_epoch: 0,
+        scenario_files: [(1, setup.frozen_path.to_owned())].into(),
         exit_zero_since: None,
     };
     let lockstep_timeout = Duration::from_secs_f64(setup.scenario.timing.lockstep_timeout);
     let mut sim_watch = SimWatch::new(setup.startup_timeout, lockstep_timeout);
-    let first = sup.spawn_controller(1, &[], false)?;
+    let first = sup.spawn_controller(1, false)?;
     sup.events.log(
         0.0,
         "controller-started",
@@ -232,6 +238,16 @@ pub fn supervise(
         std::thread::sleep(POLL);
     };
     progress.finish();
+    // The sim's last words (it reports before it exits): whether a restart had taken over.
+    while let Ok(Some(sample)) = status_sub.receive() {
+        if sample.payload().robots_total as usize == total {
+            sup.status = *sample.payload();
+        }
+    }
+    let outcome = match (outcome, sup.unfinished_restart()) {
+        (Outcome::SimFinished, Some(why)) => Outcome::ControllerFailed(why),
+        (outcome, _) => outcome,
+    };
     let sim_time = sup.status.sim_time;
     match &outcome {
         Outcome::SimFinished => {}
@@ -255,6 +271,7 @@ pub fn supervise(
     }
     sup.stop_controllers(matches!(outcome, Outcome::SimFinished));
     let restarts = sup.restarts;
+    let events_failed = sup.events.failure();
     // Ports before the node they belong to.
     drop(sup);
     drop(swaps);
@@ -264,10 +281,33 @@ pub fn supervise(
         outcome,
         restarts,
         resources: monitor.finish(),
+        events_failed,
     })
 }
 
 impl Supervisor<'_> {
+    /// A run that ended while a failed controller was not yet replaced did not complete under
+    /// control: why, if so.
+    fn unfinished_restart(&self) -> Option<String> {
+        let replacing = |s: &&Standby| {
+            matches!(s.purpose, Purpose::Restart) && s.epoch != self.status.active_epoch
+        };
+        if let Some(sb) = self.standby.as_ref().filter(replacing) {
+            return Some(format!(
+                "the restarted controller (epoch {}) never became ready: the run ended {:.1} s \
+                 after it was started, with the fleet stopped",
+                sb.epoch,
+                sb.since.elapsed().as_secs_f64()
+            ));
+        }
+        self.restart_at.map(|_| {
+            format!(
+                "the run ended before the failed controller (epoch {}) was restarted",
+                self.failed_epoch
+            )
+        })
+    }
+
     fn controller_pids(&self) -> Vec<u32> {
         let mut v: Vec<u32> = self.active.iter().map(|(_, c)| c.pid()).collect();
         v.extend(self.standby.iter().map(|s| s.child.pid()));
@@ -283,25 +323,14 @@ impl Supervisor<'_> {
         v
     }
 
-    fn spawn_controller(&self, epoch: u32, sets: &[String], rebuild: bool) -> Result<ChildProcess> {
-        self.spawn_controller_with(epoch, sets, None, rebuild)
-    }
-
-    fn spawn_controller_with(
-        &self,
-        epoch: u32,
-        sets: &[String],
-        settings: Option<&str>,
-        rebuild: bool,
-    ) -> Result<ChildProcess> {
-        let mut args = common_args(self.setup);
+    /// Starts the controller of `epoch` from its frozen scenario ([`Self::freeze_for`]).
+    fn spawn_controller(&self, epoch: u32, rebuild: bool) -> Result<ChildProcess> {
+        let file = self
+            .scenario_files
+            .get(&epoch)
+            .map_or(self.setup.frozen_path, PathBuf::as_path);
+        let mut args = common_args(self.setup, file);
         args.extend(["--epoch".into(), epoch.to_string().into()]);
-        for set in sets {
-            args.extend(["--set".into(), set.into()]);
-        }
-        if let Some(file) = settings {
-            args.extend(["--controller-settings".into(), file.into()]);
-        }
         if rebuild {
             args.push("--no-handover".into());
         }
@@ -396,6 +425,14 @@ impl Supervisor<'_> {
                 match sb.purpose {
                     Purpose::Cli(Some(reply)) => answer(reply, false, active, sb.epoch, 0, &why),
                     Purpose::Scripted(i) => self.next_script = i + 1,
+                    Purpose::Restart if exited.is_none() => {
+                        return Err(format!(
+                            "the restarted controller (epoch {}) never became ready within the \
+                             startup timeout ({:.1} s) and was killed; the fleet stood stopped",
+                            sb.epoch,
+                            self.setup.startup_timeout.as_secs_f64()
+                        ))
+                    }
                     Purpose::Restart => {
                         return Err(format!("the restarted controller failed: {why}"))
                     }
@@ -483,8 +520,15 @@ impl Supervisor<'_> {
             self.restarts += 1;
             let epoch = self.next_epoch;
             self.next_epoch += 1;
+            // The replacement runs the settings of the controller it replaces.
+            let replaced = self
+                .scenario_files
+                .get(&self.failed_epoch)
+                .cloned()
+                .unwrap_or_else(|| self.setup.frozen_path.to_owned());
+            self.scenario_files.insert(epoch, replaced);
             let child = self
-                .spawn_controller(epoch, &[], true)
+                .spawn_controller(epoch, true)
                 .map_err(|e| format!("cannot restart the controller: {e:#}"))?;
             self.events.log(
                 sim_time,
@@ -505,7 +549,9 @@ impl Supervisor<'_> {
     /// Brings in the standby of the next scripted swap, shortly before its time.
     fn start_scripted_swap(&mut self) {
         let swaps = &self.setup.scenario.swaps;
-        let running = self.status.phase == RunPhase::Running as u32 || self.status.tick > 0;
+        let ending = [RunPhase::Ending as u32, RunPhase::Finished as u32].contains(&self.status.phase);
+        let running =
+            (self.status.phase == RunPhase::Running as u32 || self.status.tick > 0) && !ending;
         if !running
             || self.standby.is_some()
             || self.active.is_none()
@@ -524,7 +570,12 @@ impl Supervisor<'_> {
         self.next_epoch += 1;
         let hz = self.setup.scenario.timing.control_hz as f64;
         let tick = (swaps[i].at * hz - 1e-9).ceil().max(0.0) as u64;
-        match self.spawn_controller(epoch, &swaps[i].set, false) {
+        let set = swaps[i].set.clone();
+        let started = self
+            .freeze_for(epoch, &set, None)
+            .map_err(anyhow::Error::msg)
+            .and_then(|()| self.spawn_controller(epoch, false));
+        match started {
             Ok(child) => {
                 self.events.log(self.status.sim_time, "swap-requested", json!({ "epoch": epoch, "at": swaps[i].at, "tick": tick, "set": swaps[i].set, "scripted": true }));
                 self.request_activation(epoch, tick);
@@ -561,17 +612,17 @@ impl Supervisor<'_> {
             );
             return;
         }
-        if let Err(why) = self.check_settings(&ask.sets, ask.settings_file.as_deref()) {
+        let epoch = self.next_epoch;
+        if let Err(why) = self.freeze_for(epoch, &ask.sets, ask.controller.as_deref()) {
             self.events
                 .log(self.status.sim_time, "swap-refused", json!({ "why": why }));
             answer(ask.reply, false, active, 0, 0, &why);
             return;
         }
-        let epoch = self.next_epoch;
         self.next_epoch += 1;
-        match self.spawn_controller_with(epoch, &ask.sets, ask.settings_file.as_deref(), false) {
+        match self.spawn_controller(epoch, false) {
             Ok(child) => {
-                self.events.log(self.status.sim_time, "swap-requested", json!({ "epoch": epoch, "set": ask.sets, "settings": ask.settings_file, "scripted": false }));
+                self.events.log(self.status.sim_time, "swap-requested", json!({ "epoch": epoch, "set": ask.sets, "controller": ask.controller, "scenario": self.scenario_files.get(&epoch), "scripted": false }));
                 self.request_activation(epoch, 0);
                 self.standby = Some(Standby {
                     epoch,
@@ -584,8 +635,17 @@ impl Supervisor<'_> {
         }
     }
 
-    /// The new settings must resolve, change only the controller, and give buildable references.
-    fn check_settings(&self, sets: &[String], settings_file: Option<&str>) -> Result<(), String> {
+    /// The settings of a swap to `epoch`: the run's frozen scenario with `sets` and the
+    /// `[controller]` table (TOML text, from `fleet swap --scenario`) laid over it. They must
+    /// resolve, change only the controller, and give buildable references; then they are
+    /// frozen into `<out>/scenario-e<epoch>.toml` for the new controller. Nothing here reads a
+    /// user's file: the run's scenario is in memory, the table came over the wire.
+    fn freeze_for(
+        &mut self,
+        epoch: u32,
+        sets: &[String],
+        controller: Option<&str>,
+    ) -> Result<(), String> {
         if let Some(bad) = sets
             .iter()
             .find(|s| !s.trim_start().starts_with("controller."))
@@ -594,14 +654,38 @@ impl Supervisor<'_> {
                 "--set {bad}: only controller.* settings can change in a swap"
             ));
         }
-        let overrides = Overrides {
-            robots: self.setup.robots,
-            mode: self.setup.mode,
-            sets: self.setup.sets.iter().chain(sets).cloned().collect(),
-            controller_from: settings_file.map(PathBuf::from),
+        let controller = match controller {
+            None => None,
+            Some(text) => {
+                let mut t: toml::Table = text
+                    .parse()
+                    .map_err(|e| format!("the swap's [controller] table: {e}"))?;
+                match t.remove("controller") {
+                    Some(toml::Value::Table(c)) => Some(c),
+                    _ => return Err("the swap's settings hold no [controller] table".into()),
+                }
+            }
         };
-        let s = scenario::load(self.setup.scenario_path, &overrides).map_err(|e| e.to_string())?;
+        let overrides = Overrides {
+            sets: sets.to_vec(),
+            controller,
+            ..Default::default()
+        };
+        let origin = self.setup.frozen_path.display().to_string();
+        let mut s = scenario::parse(
+            self.setup.frozen_text,
+            &origin,
+            &self.setup.scenario.name,
+            &overrides,
+        )
+        .map_err(|e| e.to_string())?;
         fleet_controller::task::build_tasks(&s).map_err(|e| e.to_string())?;
+        s.source = self.setup.scenario.source.clone();
+        s.explicit_robots = self.setup.scenario.explicit_robots;
+        let file = self.setup.out_dir.join(format!("scenario-e{epoch}.toml"));
+        let text = scenario::freeze::to_toml(&s).map_err(|e| e.to_string())?;
+        std::fs::write(&file, text).map_err(|e| format!("cannot write {}: {e}", file.display()))?;
+        self.scenario_files.insert(epoch, file);
         Ok(())
     }
 
@@ -654,24 +738,20 @@ fn failure(child: &ChildProcess, status: std::process::ExitStatus) -> String {
     msg
 }
 
-fn common_args(setup: &RunSetup) -> Vec<OsString> {
-    let mut v: Vec<OsString> = vec![
+/// Every process of a run gets a frozen scenario (everything resolved: no --robots, --mode
+/// or --set), never the user's file.
+fn common_args(setup: &RunSetup, frozen: &Path) -> Vec<OsString> {
+    vec![
         "--scenario".into(),
-        setup.scenario_path.into(),
+        frozen.into(),
+        "--frozen".into(),
         "--domain".into(),
         setup.domain.into(),
-    ];
-    if let Some(n) = setup.robots {
-        v.extend(["--robots".into(), n.to_string().into()]);
-    }
-    for set in setup.sets {
-        v.extend(["--set".into(), set.into()]);
-    }
-    v
+    ]
 }
 
 fn sim_args(setup: &RunSetup) -> Vec<OsString> {
-    let mut v = common_args(setup);
+    let mut v = common_args(setup, setup.frozen_path);
     v.extend(["--out".into(), setup.out_dir.into()]);
     v.extend([
         "--record-every".into(),
@@ -690,8 +770,5 @@ fn sim_args(setup: &RunSetup) -> Vec<OsString> {
     v.extend(["--mcap-every".into(), setup.mcap_every.to_string().into()]);
     // The manager carries out the scenario's scripted swaps: the sim waits for them.
     v.push("--await-swaps".into());
-    if let Some(mode) = setup.mode {
-        v.extend(["--mode".into(), mode.as_str().into()]);
-    }
     v
 }

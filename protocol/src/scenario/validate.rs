@@ -4,6 +4,10 @@
 use std::collections::HashMap;
 
 use super::raw::{RawObstacle, RawScenario, RobotEntry, RobotSection};
+use crate::ranges::{
+    self, Zero, MAX_BACKOFF_S, MAX_CONTROL_HZ, MAX_DURATION_S, MAX_PHYSICS_HZ, MAX_RESTARTS,
+    MAX_TIMEOUT_S,
+};
 use super::{
     fleet, geometry, Obstacle, Overrides, ParkingSettings, Pose, ResolvedScenario, RobotParams,
     RobotSpec, ScenarioError, Supervision, SwapEvent, Task, Timing, TrackingSettings, World,
@@ -39,6 +43,9 @@ impl Checker<'_> {
     }
 }
 
+/// Longest `scenario.name`: it is shown in every report and names the results folder.
+const MAX_NAME_CHARS: usize = 128;
+
 pub(super) fn resolve(
     raw: RawScenario,
     origin: &str,
@@ -46,10 +53,20 @@ pub(super) fn resolve(
     overrides: &Overrides,
 ) -> Result<ResolvedScenario, ScenarioError> {
     let c = Checker { origin };
-    c.positive("scenario.duration", &[raw.scenario.duration])?;
+    seconds(&c, "scenario.duration", raw.scenario.duration, Zero::Refused, MAX_DURATION_S)?;
     let name = raw.scenario.name.unwrap_or_else(|| default_name.to_owned());
     if name.trim().is_empty() {
         return Err(c.fail("scenario.name", "must not be empty"));
+    }
+    let name_chars = name.chars().count();
+    if name_chars > MAX_NAME_CHARS {
+        return Err(c.fail(
+            "scenario.name",
+            format!(
+                "is {name_chars} characters long, over the limit of {MAX_NAME_CHARS} (without a \
+                 name, the file's name is used)"
+            ),
+        ));
     }
 
     let timing = timing(&c, &raw.timing, overrides)?;
@@ -102,10 +119,9 @@ pub(super) fn resolve(
     };
 
     let sup = &raw.supervision;
-    c.finite("supervision.backoff", &[sup.backoff])?;
-    if sup.backoff < 0.0 {
-        return Err(c.fail("supervision.backoff", "must not be negative"));
-    }
+    seconds(&c, "supervision.backoff", sup.backoff, Zero::Allowed, MAX_BACKOFF_S)?;
+    ranges::count(sup.max_restarts.into(), 0, MAX_RESTARTS.into())
+        .map_err(|e| c.fail("supervision.max-restarts", e))?;
     let supervision = Supervision {
         restart: sup.restart,
         max_restarts: sup.max_restarts,
@@ -114,10 +130,7 @@ pub(super) fn resolve(
     let mut swaps = Vec::new();
     for (i, e) in raw.events.iter().enumerate() {
         let key = format!("events[{i}]");
-        c.finite(&format!("{key}.at"), &[e.at])?;
-        if e.at < 0.0 {
-            return Err(c.fail(format!("{key}.at"), "must not be negative"));
-        }
+        seconds(&c, &format!("{key}.at"), e.at, Zero::Allowed, MAX_DURATION_S)?;
         let Some(swap) = &e.swap_controller else {
             return Err(c.fail(
                 &key,
@@ -137,6 +150,7 @@ pub(super) fn resolve(
         swaps.push(SwapEvent { at: e.at, set });
     }
 
+    super::limits::check_fleet_size(&c, "robots", raw.robots.len())?;
     let mut robots = Vec::with_capacity(raw.robots.len());
     for (i, entry) in raw.robots.iter().enumerate() {
         robots.push(explicit_robot(&c, i, entry, &raw.robot)?);
@@ -154,6 +168,9 @@ pub(super) fn resolve(
         (None, Some(f)) => f.count,
         (None, None) => 0,
     };
+    // Refused before anything is generated: the key that asked for too many.
+    let size_key = if overrides.robots.is_some() { "--robots" } else { "fleet.count" };
+    super::limits::check_fleet_size(&c, size_key, explicit_robots.saturating_add(generated))?;
     if generated > 0 {
         let default_fleet = super::raw::FleetSection {
             count: generated,
@@ -207,12 +224,10 @@ fn timing(
     t: &super::raw::TimingSection,
     overrides: &Overrides,
 ) -> Result<Timing, ScenarioError> {
-    if t.physics_hz == 0 {
-        return Err(c.fail("timing.physics-hz", "must be greater than zero"));
-    }
-    if t.control_hz == 0 {
-        return Err(c.fail("timing.control-hz", "must be greater than zero"));
-    }
+    ranges::count(t.physics_hz.into(), 1, MAX_PHYSICS_HZ.into())
+        .map_err(|e| c.fail("timing.physics-hz", e))?;
+    ranges::count(t.control_hz.into(), 1, MAX_CONTROL_HZ.into())
+        .map_err(|e| c.fail("timing.control-hz", e))?;
     if !t.physics_hz.is_multiple_of(t.control_hz) {
         return Err(c.fail(
             "timing.control-hz",
@@ -222,8 +237,9 @@ fn timing(
             ),
         ));
     }
-    c.positive("timing.command-timeout", &[t.command_timeout])?;
-    c.positive("timing.lockstep-timeout", &[t.lockstep_timeout])?;
+    let timeout = |key, value| seconds(c, key, value, Zero::Refused, MAX_TIMEOUT_S);
+    timeout("timing.command-timeout", t.command_timeout)?;
+    timeout("timing.lockstep-timeout", t.lockstep_timeout)?;
     Ok(Timing {
         physics_hz: t.physics_hz,
         control_hz: t.control_hz,
@@ -231,6 +247,12 @@ fn timing(
         command_timeout: t.command_timeout,
         lockstep_timeout: t.lockstep_timeout,
     })
+}
+
+/// A number of seconds within its range (`crate::ranges`), or the error naming `key`.
+fn seconds(c: &Checker, key: &str, value: f64, zero: Zero, max: f64) -> Result<(), ScenarioError> {
+    ranges::seconds(value, zero, max).map_err(|e| c.fail(key, e))?;
+    Ok(())
 }
 
 fn world(c: &Checker, w: &super::raw::WorldSection) -> Result<World, ScenarioError> {
