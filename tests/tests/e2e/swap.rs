@@ -118,8 +118,9 @@ fn fleet_swap_hands_a_running_realtime_fleet_to_a_new_controller() {
         "{}",
         text(&bad.stderr)
     );
+    // Refused by `fleet swap` itself (bad input), before the run is asked anything.
     let not_controller = swap(&domain, &["--set", "world.friction=0.1"]);
-    assert_eq!(code(not_controller.status), 1);
+    assert_eq!(code(not_controller.status), 2);
     assert!(
         text(&not_controller.stderr).contains("only controller.*"),
         "{}",
