@@ -6,6 +6,8 @@
 //! * [`domain`] — the iceoryx2 configuration that keeps one run's files apart from another's.
 //! * [`scenario`] — the scenario file: its schema, validation and the resolved fleet.
 //! * [`results`] — what a run writes (`summary.json`).
+//! * [`ranges`] — the allowed ranges of durations, counts and rates a user gives.
+//! * [`registry`] — where the host's run registry lives.
 //!
 //! Nothing here runs: no threads, no loops, no physics.
 
@@ -14,6 +16,8 @@ pub mod clock;
 pub mod domain;
 pub mod node;
 pub mod process;
+pub mod ranges;
+pub mod registry;
 pub mod results;
 pub mod rng;
 pub mod scenario;

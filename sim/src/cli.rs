@@ -42,8 +42,10 @@ pub struct Args {
     /// Serve the run live over the Foxglove WebSocket protocol on this address.
     #[arg(long, value_name = "HOST:PORT")]
     live: Option<std::net::SocketAddr>,
-    /// Seconds to wait for a controller to connect and answer the first tick.
-    #[arg(long, default_value_t = 60.0)]
+    /// Seconds to wait for a controller to connect and answer the first tick (more than 0, at
+    /// most 86400).
+    #[arg(long, default_value_t = 60.0, value_name = "SECONDS",
+          value_parser = fleet_protocol::ranges::timeout_flag)]
     startup_timeout: f64,
     /// Controller epoch whose commands are applied.
     #[arg(long, default_value_t = 1)]
@@ -71,7 +73,9 @@ pub fn execute(args: &Args) -> ExitCode {
             None => ExitCode::SUCCESS,
         },
         Err(e) => {
-            eprintln!("fleet-sim: error: {e:#}");
+            use std::io::Write as _;
+            // Not eprintln: stderr is the log file, and on a full disk that would panic.
+            let _ = writeln!(std::io::stderr(), "fleet-sim: error: {e:#}");
             ExitCode::from(if e.is::<scenario::ScenarioError>() {
                 2
             } else {
@@ -83,9 +87,6 @@ pub fn execute(args: &Args) -> ExitCode {
 
 fn run(args: &Args) -> Result<()> {
     args.target.check_domain().context("--domain")?;
-    if !(args.startup_timeout.is_finite() && args.startup_timeout > 0.0) {
-        anyhow::bail!("--startup-timeout must be a positive number of seconds");
-    }
     let overrides = Overrides {
         mode: args.mode.map(|m| match m {
             ModeArg::Lockstep => Mode::Lockstep,
@@ -93,7 +94,7 @@ fn run(args: &Args) -> Result<()> {
         }),
         ..args.target.overrides()
     };
-    let scenario = scenario::load(&args.target.scenario, &overrides)?;
+    let scenario = args.target.load(&overrides)?;
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }

@@ -316,7 +316,7 @@ mod tests {
 
     #[test]
     fn folder_names_are_short_and_plain() {
-        assert_eq!(file_safe("park/../\x1b]0;x"), "park_____0_x");
+        assert_eq!(file_safe("park/../\x1b]0;x"), "park______0_x");
         assert_eq!(file_safe(&"é".repeat(300)).len(), 64);
     }
 

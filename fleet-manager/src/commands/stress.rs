@@ -62,9 +62,6 @@ struct StressReport {
 }
 
 pub fn execute(args: &StressArgs) -> Result<u8> {
-    if !(args.seconds.is_finite() && args.seconds > 0.0) {
-        return Err(BadInput("--seconds must be a positive number".into()).into());
-    }
     if args.robots.contains(&0) {
         return Err(BadInput("--robots: fleet sizes must be at least 1".into()).into());
     }
@@ -190,6 +187,7 @@ fn run_size(args: &StressArgs, out: &Path, n: usize) -> Result<Option<SizeResult
         .args(["--pin", args.pin.as_str()])
         .arg("--out")
         .arg(&dir)
+        .arg("--overwrite") // robots-N is stress's own folder: a repeated ramp replaces it
         .stdin(Stdio::null())
         .stdout(log.try_clone()?)
         .stderr(log)

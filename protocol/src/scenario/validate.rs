@@ -4,13 +4,13 @@
 use std::collections::HashMap;
 
 use super::raw::{RawObstacle, RawScenario, RobotEntry, RobotSection};
-use crate::ranges::{
-    self, Zero, MAX_BACKOFF_S, MAX_CONTROL_HZ, MAX_DURATION_S, MAX_PHYSICS_HZ, MAX_RESTARTS,
-    MAX_TIMEOUT_S,
-};
 use super::{
     fleet, geometry, Obstacle, Overrides, ParkingSettings, Pose, ResolvedScenario, RobotParams,
     RobotSpec, ScenarioError, Supervision, SwapEvent, Task, Timing, TrackingSettings, World,
+};
+use crate::ranges::{
+    self, Zero, MAX_BACKOFF_S, MAX_CONTROL_HZ, MAX_DURATION_S, MAX_PHYSICS_HZ, MAX_RESTARTS,
+    MAX_TIMEOUT_S,
 };
 
 /// Builds [`ScenarioError::Invalid`] for one key.
@@ -53,7 +53,13 @@ pub(super) fn resolve(
     overrides: &Overrides,
 ) -> Result<ResolvedScenario, ScenarioError> {
     let c = Checker { origin };
-    seconds(&c, "scenario.duration", raw.scenario.duration, Zero::Refused, MAX_DURATION_S)?;
+    seconds(
+        &c,
+        "scenario.duration",
+        raw.scenario.duration,
+        Zero::Refused,
+        MAX_DURATION_S,
+    )?;
     let name = raw.scenario.name.unwrap_or_else(|| default_name.to_owned());
     if name.trim().is_empty() {
         return Err(c.fail("scenario.name", "must not be empty"));
@@ -119,7 +125,13 @@ pub(super) fn resolve(
     };
 
     let sup = &raw.supervision;
-    seconds(&c, "supervision.backoff", sup.backoff, Zero::Allowed, MAX_BACKOFF_S)?;
+    seconds(
+        &c,
+        "supervision.backoff",
+        sup.backoff,
+        Zero::Allowed,
+        MAX_BACKOFF_S,
+    )?;
     ranges::count(sup.max_restarts.into(), 0, MAX_RESTARTS.into())
         .map_err(|e| c.fail("supervision.max-restarts", e))?;
     let supervision = Supervision {
@@ -130,7 +142,8 @@ pub(super) fn resolve(
     let mut swaps = Vec::new();
     for (i, e) in raw.events.iter().enumerate() {
         let key = format!("events[{i}]");
-        seconds(&c, &format!("{key}.at"), e.at, Zero::Allowed, MAX_DURATION_S)?;
+        let at = format!("{key}.at");
+        seconds(&c, &at, e.at, Zero::Allowed, MAX_DURATION_S)?;
         let Some(swap) = &e.swap_controller else {
             return Err(c.fail(
                 &key,

@@ -1,0 +1,106 @@
+//! Every duration, count and rate is range-checked where it is read: exit 2 naming the key or
+//! the flag and the allowed range, never a panic (1e300 seconds used to panic in
+//! `Duration::from_secs_f64`, exit 101, one of them leaking the run's shared memory).
+
+use std::time::Duration;
+
+use fleet_tests::*;
+
+/// Runs `cmd`, expects exit 2 with `needles` in its error output, and no run started.
+fn refused(mut cmd: std::process::Command, needles: &[&str]) {
+    cmd.stdin(std::process::Stdio::null());
+    let output = run_with_watchdog(cmd, Duration::from_secs(30));
+    let stderr = text(&output.stderr);
+    assert_eq!(code(output.status), 2, "{needles:?}: {stderr}");
+    for needle in needles {
+        assert!(stderr.contains(needle), "should name '{needle}': {stderr}");
+    }
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(
+        !text(&output.stdout).contains("fleet: run "),
+        "a run was started"
+    );
+}
+
+/// `fleet run` on park-small with `section`'s key set to `value`, into a scratch folder.
+fn run_with(section: &str, line: &str) -> std::process::Command {
+    let dir = scratch("ranges");
+    let base = std::fs::read_to_string(config("tests/park-small.toml")).unwrap();
+    let text = if section == "scenario" {
+        base.replace("duration = 30.0", line)
+    } else {
+        format!("{base}\n[{section}]\n{line}\n")
+    };
+    let file = write_scenario(&dir, "s.toml", &text);
+    let mut cmd = fleet();
+    cmd.arg("run").arg(file).arg("--out").arg(dir.join("never"));
+    cmd
+}
+
+#[test]
+fn huge_and_absurd_scenario_values_are_refused_with_their_range() {
+    let day = "(0, 86400] (one day)";
+    for (section, line, key, range) in [
+        (
+            "timing",
+            "lockstep-timeout = 1e300",
+            "timing.lockstep-timeout",
+            day,
+        ),
+        (
+            "timing",
+            "command-timeout = 1e300",
+            "timing.command-timeout",
+            day,
+        ),
+        (
+            "supervision",
+            "backoff = 1e300",
+            "supervision.backoff",
+            "[0, 3600]",
+        ),
+        (
+            "supervision",
+            "max-restarts = 4000000000",
+            "supervision.max-restarts",
+            "[0, 1000]",
+        ),
+        (
+            "timing",
+            "physics-hz = 4000000000",
+            "timing.physics-hz",
+            "[1, 10000]",
+        ),
+        ("scenario", "duration = 1e300", "scenario.duration", day),
+    ] {
+        refused(run_with(section, line), &[key, range]);
+    }
+    let dir = scratch("ranges-event");
+    let base = std::fs::read_to_string(config("tests/park-small.toml")).unwrap();
+    let event = "[[events]]\nat = 1e300\nswap-controller = { set = {} }\n";
+    let file = write_scenario(&dir, "s.toml", &format!("{base}\n{event}"));
+    let mut cmd = fleet();
+    cmd.arg("check").arg(file);
+    refused(cmd, &["events[0].at", "[0, 86400]"]);
+}
+
+#[test]
+fn huge_flag_values_are_refused_with_their_range() {
+    let mut cmd = fleet();
+    cmd.arg("run")
+        .arg(config("tests/park-small.toml"))
+        .args(["--startup-timeout", "1e300"]);
+    refused(cmd, &["--startup-timeout", "(0, 86400]"]);
+
+    let mut cmd = fleet();
+    cmd.args(["stress", "--seconds", "1e300", "--robots", "10"]);
+    refused(cmd, &["--seconds", "(0, 86400]"]);
+
+    let domain = format!("ranges-{}", std::process::id());
+    let mut cmd = std::process::Command::new(bin("fleet-sim"));
+    cmd.arg("--scenario")
+        .arg(config("tests/park-small.toml"))
+        .args(["--domain", &domain, "--startup-timeout", "1e300"]);
+    refused(cmd, &["--startup-timeout", "(0, 86400]"]);
+    assert_nothing_left(&domain);
+}
