@@ -33,17 +33,27 @@ pub struct Args {
 }
 
 /// Runs the controller as the whole process does: the run, then the domain released, the error
-/// chain printed; exit 0, 2 for bad input (scenario, reference), 1 for a failed run.
+/// chain printed; exit 0, 2 for bad input (scenario, reference), 1 for a failed run, 128 +
+/// the signal (130, 143) when SIGINT or SIGTERM ended it.
 pub fn execute(args: &Args) -> ExitCode {
     let result = run(args);
     fleet_protocol::node::release_domain_if_unused(&args.target.domain);
     match result {
         Ok(stop) => {
             tracing::info!(?stop, "controller stopped");
-            ExitCode::SUCCESS
+            match stop {
+                // Ended by a signal: 130/143, as fleet-sim, so that it is not taken for a
+                // controller that was asked to stop.
+                Stop::Signal(signal) => {
+                    ExitCode::from(fleet_protocol::shutdown::exit_code_for(signal))
+                }
+                _ => ExitCode::SUCCESS,
+            }
         }
         Err(e) => {
-            eprintln!("fleet-controller: error: {e:#}");
+            use std::io::Write as _;
+            // Not eprintln: stderr is the log file, and on a full disk that would panic.
+            let _ = writeln!(std::io::stderr(), "fleet-controller: error: {e:#}");
             let bad_input =
                 e.is::<scenario::ScenarioError>() || e.is::<crate::task::ReferenceError>();
             ExitCode::from(if bad_input { 2 } else { 1 })
@@ -57,7 +67,7 @@ fn run(args: &Args) -> Result<Stop> {
         controller_from: args.controller_settings.clone(),
         ..args.target.overrides()
     };
-    let scenario = scenario::load(&args.target.scenario, &overrides)?;
+    let scenario = args.target.load(&overrides)?;
     node::run(&ControllerConfig {
         scenario,
         domain: args.target.domain.clone(),

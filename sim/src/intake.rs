@@ -71,7 +71,8 @@ impl<'a> Intake<'a> {
             last_tick: None,
             active_origin: None,
             last_fresh: Instant::now(),
-            rtt_us: Vec::with_capacity(scenario.total_ticks() as usize + 1),
+            // Reserved for up to 2^20 ticks; a longer run grows it.
+            rtt_us: Vec::with_capacity(scenario.total_ticks().min(1 << 20) as usize + 1),
         }
     }
 

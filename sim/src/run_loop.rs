@@ -10,19 +10,20 @@ use fleet_protocol::results::{Percentiles, Summary};
 use fleet_protocol::scenario::{Mode, ResolvedScenario};
 use fleet_protocol::shutdown;
 use fleet_protocol::wire::{
-    ControlKind, RobotState, RunPhase, RunStatus, StateHeader, SCHEMA_VERSION,
+    ControlKind, RobotState, RunPhase, RunStatus, StateHeader, WaitReason, SCHEMA_VERSION,
     STATE_FLAG_END_OF_RUN,
 };
-use tracing::{debug, info, warn};
+use tracing::{debug, error, info, warn};
 
 use crate::exchange::SimPorts;
+use crate::heartbeat::Heartbeat;
 use crate::intake::{Counters, Intake, PendingSwap};
 use crate::record::TrajectoryCsv;
 use crate::summary::summarise;
 use crate::view::{View, ViewConfig};
 
-/// How often the sim tells the manager how far it is.
-const STATUS_INTERVAL: Duration = Duration::from_millis(100);
+/// Per-tick series (jitter) reserve at most this many entries up front, whatever the duration.
+const RESERVE_TICKS: u64 = 1 << 20;
 /// Longest single wait, so that a stop request is seen promptly.
 const MAX_WAIT: Duration = Duration::from_millis(50);
 /// Realtime: the last part of the wait for the next tick is slept precisely (nanosleep), in
@@ -63,16 +64,19 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
     let mut view = View::start(&cfg.view, s)?;
     let dt = s.timing.control_dt();
     let lockstep = s.timing.mode == Mode::Lockstep;
-    let mut status = RunStatus {
-        schema_version: SCHEMA_VERSION,
-        phase: RunPhase::WaitingForController as u32,
-        duration: s.duration,
-        robots_total: n as u32,
-        active_epoch: cfg.active_epoch,
-        ..Default::default()
-    };
-    ports.publish_status(status)?;
-    wait_for_controller(&ports, cfg.startup_timeout)?;
+    let mut beat = Heartbeat::new(
+        RunStatus {
+            schema_version: SCHEMA_VERSION,
+            phase: RunPhase::WaitingForController as u32,
+            duration: s.duration,
+            robots_total: n as u32,
+            active_epoch: cfg.active_epoch,
+            ..Default::default()
+        },
+        dt,
+    );
+    beat.publish(&ports)?;
+    wait_for_controller(&ports, &mut beat, cfg.startup_timeout)?;
     info!(
         robots = n,
         mode = s.timing.mode.as_str(),
@@ -81,17 +85,24 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
 
     let mut intake = Intake::new(s, cfg.active_epoch);
     // Running from here: the manager brings in scripted standbys once it sees this.
-    status.phase = RunPhase::Running as u32;
-    ports.publish_status(status)?;
+    beat.status.phase = RunPhase::Running as u32;
+    beat.waiting(&ports, 0, WaitReason::Nothing)?;
     let mut states = vec![RobotState::default(); n];
     let started = Instant::now();
     let mut origin = started; // realtime: wall-clock start of tick 0
-    let mut last_status = started;
     let mut tick = 0u64;
     let mut last_published = 0u64;
     let mut last_request = 0u64;
     let mut next_script = 0usize;
-    let mut jitter_us: Vec<f64> = Vec::with_capacity(s.total_ticks() as usize + 1);
+    let reserve = if lockstep {
+        0
+    } else {
+        s.total_ticks().min(RESERVE_TICKS) as usize + 1
+    };
+    let mut jitter_us: Vec<f64> = Vec::with_capacity(reserve);
+    // A results file that cannot be written (a full disk) ends the run at the next tick; the
+    // summary is still written if it can be, and the sim then exits 1 with this error.
+    let mut write_failed: Option<anyhow::Error> = None;
     let ended_by = loop {
         let t = tick as f64 * dt;
         let realtime = !lockstep && tick > 0;
@@ -116,8 +127,8 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
         while cfg.await_swaps && next_script < s.swaps.len() && t >= s.swaps[next_script].at - 1e-9
         {
             if intake.pending.is_none() && intake.swaps.len() == next_script {
-                fill_status(&mut status, tick, &intake, started);
-                ports.publish_status(status)?;
+                fill_status(&mut beat.status, tick, &intake, started);
+                beat.waiting(&ports, tick, WaitReason::SwapRequest)?;
                 let deadline = Instant::now() + cfg.startup_timeout;
                 while intake.pending.is_none()
                     && Instant::now() < deadline
@@ -125,15 +136,27 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
                 {
                     std::thread::sleep(Duration::from_micros(500));
                     take_control(&ports, &mut intake, &mut last_request)?;
+                    beat.keep_alive(&ports, tick, WaitReason::SwapRequest)?;
                 }
             }
             next_script += 1;
         }
         if let Some((swap, ready)) = intake.swap_due(tick) {
             let ready = ready
-                || (lockstep && wait_for_standby(&ports, &mut intake, swap, cfg.startup_timeout)?);
+                || (lockstep
+                    && wait_for_standby(
+                        &ports,
+                        &mut beat,
+                        &mut intake,
+                        swap,
+                        cfg.startup_timeout,
+                    )?);
             if ready {
                 intake.switch(tick);
+                // Before state k says so: the old controller exits on seeing it, and the
+                // manager must know that exit was asked for.
+                fill_status(&mut beat.status, tick, &intake, started);
+                beat.waiting(&ports, tick, WaitReason::Nothing)?;
             } else if lockstep {
                 warn!(
                     epoch = swap.epoch,
@@ -144,7 +167,9 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
         }
 
         intake.world.read_states(&mut states, &intake.watchdog);
-        let end = if shutdown::requested().is_some() {
+        let end = if write_failed.is_some() {
+            Some("write-failed")
+        } else if shutdown::requested().is_some() {
             Some("interrupted")
         } else if t >= s.duration - 1e-9 {
             Some("duration")
@@ -165,6 +190,13 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
             robot_count: n as u32,
             active_epoch: intake.active_epoch,
         };
+        if end.is_some() {
+            // Before the last state: the controllers exit on it, and the manager must know
+            // those exits were asked for.
+            beat.status.phase = RunPhase::Ending as u32;
+            fill_status(&mut beat.status, tick, &intake, started);
+            beat.waiting(&ports, tick, WaitReason::Nothing)?;
+        }
         let published = ports.publish_state(header, &states)?;
         last_published = published;
         if let Some(why) = end {
@@ -182,7 +214,12 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
                 Duration::from_secs_f64(s.timing.lockstep_timeout)
             };
             let deadline = Instant::now() + timeout;
-            let got = wait_until(&ports, deadline, |ports| {
+            let reason = if tick == 0 {
+                WaitReason::FirstCommands
+            } else {
+                WaitReason::Commands
+            };
+            let got = wait_until(&ports, deadline, (&mut beat, tick, reason), |ports| {
                 // A restarted controller can take over while the sim waits for a dead one.
                 take_control(ports, &mut intake, &mut last_request)?;
                 ports.drain_commands(|h, p, o| {
@@ -206,14 +243,19 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
             origin = Instant::now() - Duration::from_secs_f64(tick as f64 * dt);
         }
 
-        if let Some(csv) = csv.as_mut() {
-            csv.record(tick, t, &states, &intake.applied)?;
+        if let Some(rows) = csv.as_mut() {
+            if let Err(e) = rows.record(tick, t, &states, &intake.applied) {
+                error!("{e:#}; ending the run");
+                write_failed = Some(e);
+                csv = None;
+            }
         }
         if let Some(view) = view.as_mut() {
             view.offer(tick, t, &states, &intake, false);
         }
         for _ in 0..s.timing.steps_per_tick() {
             intake.world.step();
+            beat.keep_alive(&ports, tick, WaitReason::Nothing)?;
         }
 
         if !lockstep {
@@ -236,6 +278,7 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
                 let remaining = next - now;
                 if remaining > FINE_APPROACH {
                     ports.wait_for_commands((remaining - FINE_APPROACH).min(MAX_WAIT))?;
+                    beat.keep_alive(&ports, tick, WaitReason::Nothing)?;
                 } else {
                     std::thread::sleep(remaining.min(FINE_STEP));
                 }
@@ -243,16 +286,16 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
         }
 
         tick += 1;
-        if last_status.elapsed() >= STATUS_INTERVAL {
-            last_status = Instant::now();
-            status.phase = RunPhase::Running as u32;
-            fill_status(&mut status, tick, &intake, started);
-            ports.publish_status(status)?;
+        if beat.due() {
+            beat.status.phase = RunPhase::Running as u32;
+            fill_status(&mut beat.status, tick, &intake, started);
+            beat.waiting(&ports, tick, WaitReason::Nothing)?;
         }
     };
     let wall = started.elapsed().as_secs_f64();
-    if let Some(csv) = csv {
-        csv.finish()?;
+    if let Some(Err(e)) = csv.map(TrajectoryCsv::finish) {
+        error!("{e:#}");
+        write_failed.get_or_insert(e);
     }
     let mut summary = summarise(s, &states, &mut intake, tick, wall, ended_by);
     summary.tick_jitter_us = Percentiles::of(&mut jitter_us);
@@ -268,15 +311,30 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
         summary.recording = Some(view.finish(summary.sim_time_s));
     }
     if let Some(dir) = &cfg.out_dir {
-        let path = dir.join("summary.json");
-        let json = serde_json::to_string_pretty(&summary)?;
-        std::fs::write(&path, json + "\n")
-            .with_context(|| format!("cannot write {}", path.display()))?;
+        if let Err(e) = write_summary(dir, &summary) {
+            error!("{e:#}");
+            write_failed.get_or_insert(e);
+        }
     }
-    status.phase = RunPhase::Finished as u32;
-    fill_status(&mut status, tick, &intake, started);
-    ports.publish_status(status)?;
-    Ok((summary, intake.counters))
+    beat.status.phase = RunPhase::Finished as u32;
+    fill_status(&mut beat.status, tick, &intake, started);
+    beat.waiting(&ports, tick, WaitReason::Nothing)?;
+    match write_failed {
+        Some(e) => Err(e),
+        None => Ok((summary, intake.counters)),
+    }
+}
+
+/// `summary.json`, through a temporary file: a full disk leaves no half-written summary.
+fn write_summary(dir: &std::path::Path, summary: &Summary) -> Result<()> {
+    let path = dir.join("summary.json");
+    let tmp = dir.join(".summary.json.tmp");
+    let json = serde_json::to_string_pretty(summary)? + "\n";
+    let written = std::fs::write(&tmp, json).and_then(|()| std::fs::rename(&tmp, &path));
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written.with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// Takes the manager's requests: a new epoch to activate.
@@ -300,12 +358,14 @@ fn take_control(ports: &SimPorts, intake: &mut Intake, last_request: &mut u64) -
 /// sees). Returns whether it did within `timeout`.
 fn wait_for_standby(
     ports: &SimPorts,
+    beat: &mut Heartbeat,
     intake: &mut Intake,
     swap: PendingSwap,
     timeout: Duration,
 ) -> Result<bool> {
     let tick = intake.last_tick.unwrap_or(0);
-    wait_until(ports, Instant::now() + timeout, |ports| {
+    let waiting = (beat, tick + 1, WaitReason::Standby);
+    wait_until(ports, Instant::now() + timeout, waiting, |ports| {
         ports.drain_commands(|h, p, o| intake.take(h, p, o, tick + 1, None, (0, 0)))?;
         Ok(intake.newest_epoch_seen >= swap.epoch)
     })
@@ -325,10 +385,12 @@ fn fill_status(status: &mut RunStatus, tick: u64, intake: &Intake, started: Inst
 }
 
 /// Calls `ready` until it says yes, blocking on the commands-ready event in between, until
-/// `deadline` or a stop request. Returns whether `ready` said yes.
+/// `deadline` or a stop request; the heartbeat says meanwhile that the sim waits at that tick
+/// for that reason. Returns whether `ready` said yes.
 fn wait_until(
     ports: &SimPorts,
     deadline: Instant,
+    (beat, tick, reason): (&mut Heartbeat, u64, WaitReason),
     mut ready: impl FnMut(&SimPorts) -> Result<bool>,
 ) -> Result<bool> {
     loop {
@@ -339,13 +401,16 @@ fn wait_until(
         if now >= deadline || shutdown::requested().is_some() {
             return Ok(false);
         }
+        beat.keep_alive(ports, tick, reason)?;
         ports.wait_for_commands((deadline - now).min(MAX_WAIT))?;
     }
 }
 
-fn wait_for_controller(ports: &SimPorts, timeout: Duration) -> Result<()> {
+fn wait_for_controller(ports: &SimPorts, beat: &mut Heartbeat, timeout: Duration) -> Result<()> {
     let deadline = Instant::now() + timeout;
+    beat.waiting(ports, 0, WaitReason::ControllerConnect)?;
     while !ports.controller_connected() {
+        beat.keep_alive(ports, 0, WaitReason::ControllerConnect)?;
         if shutdown::requested().is_some() {
             return Ok(()); // the loop's first tick ends the run as interrupted
         }

@@ -549,7 +549,8 @@ impl Supervisor<'_> {
     /// Brings in the standby of the next scripted swap, shortly before its time.
     fn start_scripted_swap(&mut self) {
         let swaps = &self.setup.scenario.swaps;
-        let ending = [RunPhase::Ending as u32, RunPhase::Finished as u32].contains(&self.status.phase);
+        let ending =
+            [RunPhase::Ending as u32, RunPhase::Finished as u32].contains(&self.status.phase);
         let running =
             (self.status.phase == RunPhase::Running as u32 || self.status.tick > 0) && !ending;
         if !running
@@ -744,7 +745,6 @@ fn common_args(setup: &RunSetup, frozen: &Path) -> Vec<OsString> {
     vec![
         "--scenario".into(),
         frozen.into(),
-        "--frozen".into(),
         "--domain".into(),
         setup.domain.into(),
     ]

@@ -7,6 +7,8 @@
 //!   watchdog stops the robots and the manager restarts a controller that crashed.
 //! * `hang-after:K` — epoch 1 answers K ticks, then stops answering but stays alive: proves a
 //!   hung controller is detected through the sim's watchdog, killed and replaced.
+//! * `exit-after:K` — epoch 1 answers K ticks, then exits with status 0 (a bug's clean exit):
+//!   proves an exit the manager did not ask for is a failure like any other, and restarted.
 //! * `crash-on-swap` — epoch 1 is the real controller; every later epoch exits with an error
 //!   at once: proves a swap to a controller that fails to come up keeps the old one.
 //! * `bad-commands` — epoch 1 sends NaN to robot 0, far beyond the limits to robot 1, zero to
@@ -93,6 +95,7 @@ fn main() {
         if k > 0 && answered >= k {
             match mode {
                 "crash-after" => std::process::abort(),
+                "exit-after" => return,
                 "hang-after" => loop {
                     std::thread::sleep(Duration::from_secs(1));
                     if shutdown::requested().is_some() {
