@@ -20,10 +20,6 @@ pub struct RunTarget {
     /// Override one scenario setting, e.g. --set controller.parking.k1=0.8 (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
-    /// The scenario is a frozen copy written by `fleet run` (`<out>/scenario.toml`): read
-    /// with the larger bound of a frozen file. Only the manager passes this.
-    #[arg(long, hide = true)]
-    pub frozen: bool,
 }
 
 impl RunTarget {
@@ -31,14 +27,10 @@ impl RunTarget {
         validate_domain(&self.domain)
     }
 
-    /// Reads, checks and resolves the scenario with `overrides` (a user's file: regular,
-    /// bounded, never blocking; a frozen one: the same with a larger bound).
+    /// Reads, checks and resolves the scenario with `overrides` (a regular file, bounded,
+    /// read without blocking: [`scenario::read`]).
     pub fn load(&self, overrides: &Overrides) -> Result<ResolvedScenario, ScenarioError> {
-        if self.frozen {
-            scenario::load_frozen(&self.scenario, overrides)
-        } else {
-            scenario::load(&self.scenario, overrides)
-        }
+        scenario::load(&self.scenario, overrides)
     }
 
     /// The overrides these arguments lay over the scenario file.

@@ -6,9 +6,10 @@
 /// `fleet-controller --scenario` by hand) or a swap's settings file (`fleet swap --scenario`).
 pub const MAX_USER_FILE_BYTES: u64 = 4 << 20;
 
-/// Bytes of the frozen scenario the manager writes for its own processes (every robot
-/// written out; a fleet of [`MAX_ROBOTS`] with long paths fits well within it).
-pub const MAX_FROZEN_FILE_BYTES: u64 = 256 << 20;
+/// Bytes of a frozen scenario, the copy `fleet run` writes for its own processes (every robot
+/// written out: 12 MB for [`MAX_ROBOTS`] parking robots; explicit robots with long paths add
+/// at most a few times a user's file).
+pub const MAX_FROZEN_FILE_BYTES: u64 = 64 << 20;
 
 /// Robots in one fleet, explicit and generated together.
 pub const MAX_ROBOTS: usize = 100_000;

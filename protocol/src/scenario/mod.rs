@@ -285,17 +285,11 @@ pub struct Overrides {
     pub controller: Option<toml::Table>,
 }
 
-/// Reads, checks and resolves a scenario file a user gives (a regular file of at most
-/// [`limits::MAX_USER_FILE_BYTES`], read without blocking: [`read`]).
+/// Reads, checks and resolves a scenario file (a regular file of at most
+/// [`limits::MAX_USER_FILE_BYTES`], or a frozen one of at most
+/// [`limits::MAX_FROZEN_FILE_BYTES`], read without blocking: [`read`]).
 pub fn load(path: &Path, overrides: &Overrides) -> Result<ResolvedScenario, ScenarioError> {
     let text = read::read_user_file(path)?;
-    from_text(&text, path, overrides)
-}
-
-/// Reads, checks and resolves a frozen scenario the manager wrote for its processes
-/// ([`freeze`]): the same checks, a larger size bound ([`limits::MAX_FROZEN_FILE_BYTES`]).
-pub fn load_frozen(path: &Path, overrides: &Overrides) -> Result<ResolvedScenario, ScenarioError> {
-    let text = read::read_bounded(path, limits::MAX_FROZEN_FILE_BYTES, "a frozen scenario")?;
     from_text(&text, path, overrides)
 }
 

@@ -39,14 +39,26 @@ pub enum ReadError {
     NotText { path: PathBuf, at: usize },
 }
 
-/// Reads a user's file (scenario, swap settings) of at most [`limits::MAX_USER_FILE_BYTES`].
+/// Reads a scenario file (or a swap's settings file) of at most
+/// [`limits::MAX_USER_FILE_BYTES`] — or, if it begins with the header of a frozen scenario
+/// ([`super::freeze::HEADER`]: the copy `fleet run` writes for its processes and that
+/// re-runs a run), of at most [`limits::MAX_FROZEN_FILE_BYTES`].
 pub fn read_user_file(path: &Path) -> Result<String, ReadError> {
-    read_bounded(path, limits::MAX_USER_FILE_BYTES, "a scenario file")
+    read_with(path, limits::MAX_USER_FILE_BYTES, "a scenario file", true)
 }
 
 /// Reads a regular file of at most `limit` bytes, never blocking; `what` names the kind of file
 /// in the size error.
 pub fn read_bounded(path: &Path, limit: u64, what: &'static str) -> Result<String, ReadError> {
+    read_with(path, limit, what, false)
+}
+
+fn read_with(
+    path: &Path,
+    limit: u64,
+    what: &'static str,
+    frozen_allowed: bool,
+) -> Result<String, ReadError> {
     let io = |source| ReadError::Io {
         path: path.to_owned(),
         source,
@@ -64,7 +76,18 @@ pub fn read_bounded(path: &Path, limit: u64, what: &'static str) -> Result<Strin
         });
     }
     let mut bytes = Vec::new();
-    file.take(limit + 1).read_to_end(&mut bytes).map_err(io)?;
+    let mut file = file;
+    (&mut file)
+        .take(limit + 1)
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
+    let (mut limit, mut what) = (limit, what);
+    let frozen = super::freeze::HEADER.as_bytes();
+    if bytes.len() as u64 > limit && frozen_allowed && bytes.starts_with(frozen) {
+        (limit, what) = (limits::MAX_FROZEN_FILE_BYTES, "a frozen scenario");
+        let rest = limit + 1 - bytes.len() as u64;
+        file.take(rest).read_to_end(&mut bytes).map_err(io)?;
+    }
     if bytes.len() as u64 > limit {
         return Err(ReadError::TooLarge {
             path: path.to_owned(),
@@ -148,6 +171,21 @@ mod tests {
         );
         std::fs::write(&path, vec![b'#'; 100]).unwrap();
         assert_eq!(read_bounded(&path, 100, "a test file").unwrap().len(), 100);
+    }
+
+    #[test]
+    fn a_frozen_scenario_may_be_larger() {
+        let dir = scratch("frozen");
+        let path = dir.join("scenario.toml");
+        let over = limits::MAX_USER_FILE_BYTES as usize + 10;
+        let mut text = format!("{}\n", super::super::freeze::HEADER);
+        text.push_str(&"#".repeat(over));
+        std::fs::write(&path, &text).unwrap();
+        assert_eq!(read_user_file(&path).unwrap().len(), text.len());
+        // Without the header, the limit of a user's file.
+        std::fs::write(&path, &text[1..]).unwrap();
+        let e = read_user_file(&path).unwrap_err().to_string();
+        assert!(e.contains("the 4 MiB limit for a scenario file"), "{e}");
     }
 
     #[test]

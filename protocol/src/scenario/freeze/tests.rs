@@ -7,6 +7,7 @@ use crate::scenario::{load, parse, Mode, Overrides};
 /// so only where it came from (`source`) and how many were listed (`explicit_robots`) differ.
 fn assert_round_trip(s: &ResolvedScenario, what: &str) {
     let text = to_toml(s).unwrap_or_else(|e| panic!("{what}: cannot freeze: {e}"));
+    assert!(text.starts_with(HEADER), "{what}: {text}");
     let again = parse(&text, "frozen.toml", "frozen", &Overrides::default())
         .unwrap_or_else(|e| panic!("{what}: the frozen form is refused: {e}\n{text}"));
     assert_eq!(again.explicit_robots, again.robots.len());
