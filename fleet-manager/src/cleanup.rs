@@ -75,6 +75,22 @@ pub fn clean_domain(domain: &str) -> Cleaned {
     cleaned
 }
 
+/// True while some process of `domain` is alive: iceoryx2 sees a live (or unreadable) node of
+/// it, or a process's command line names it. Its files must then stay.
+pub fn domain_in_use(domain: &str) -> bool {
+    let Ok(config) = domain_config(domain) else {
+        return false;
+    };
+    let mut live = 0;
+    let _ = Node::<Ipc>::list(&config, |state| {
+        if matches!(state, NodeState::Alive(_) | NodeState::Inaccessible(_)) {
+            live += 1;
+        }
+        CallbackProgression::Continue
+    });
+    live > 0 || !crate::process_info::processes_of_domain(domain).is_empty()
+}
+
 /// Removes the entries of `dir` whose names start with `prefix`; returns how many.
 fn sweep(dir: &Path, prefix: &str) -> usize {
     let Ok(entries) = fs::read_dir(dir) else {

@@ -7,6 +7,7 @@ pub mod commands;
 pub mod escape;
 pub mod embedded;
 pub mod launch;
+pub mod out_dir;
 pub mod plot;
 pub mod process_info;
 pub mod progress;

@@ -2,21 +2,53 @@
 //! children's pids), so later commands can find live runs and a new run can clean what a
 //! killed one left behind (each run has its own iceoryx2 prefix, which iceoryx2's own
 //! dead-node cleanup in another domain cannot see).
+//!
+//! A record makes `fleet run` and `fleet clean` signal processes and remove files, so it is
+//! trusted only as far as it can be checked: the folder must be the user's own and writable by
+//! nobody else (else every command refuses it), records not owned by the user are ignored, and
+//! before a pid is signalled or a domain swept, the process and the domain are checked against
+//! what the record claims (see [`reap_dead_runs`]).
 
 use std::fs;
+use std::io::Read;
+use std::os::unix::fs::{DirBuilderExt, MetadataExt, OpenOptionsExt};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
+use fleet_protocol::domain::validate_domain;
+use fleet_protocol::registry::{current_uid, registry_dir, REGISTRY_ENV};
 use serde::{Deserialize, Serialize};
 
-use crate::cleanup::{clean_domain, Cleaned};
+use crate::cleanup::{clean_domain, domain_in_use, Cleaned};
+use crate::commands::BadInput;
+use crate::escape::escaped;
+use crate::process_info::{executable, names_domain, signal_if};
+pub use crate::process_info::{is_alive, process_start_time};
 
-/// A child process of a run: name, pid, and its start time (to tell a reused pid apart).
+/// A record larger than this is not one of ours.
+const MAX_RECORD_BYTES: u64 = 1 << 20;
+
+/// A child process of a run: name, pid, its start time (to tell a reused pid apart) and its
+/// executable (to tell another program apart).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct ChildRecord {
     pub name: String,
     pub pid: u32,
     pub start_time: u64,
+    #[serde(default)]
+    pub exe: Option<String>,
+}
+
+impl ChildRecord {
+    /// The record of the live process `pid`, read from `/proc` now.
+    pub fn of(name: &str, pid: u32) -> Self {
+        Self {
+            name: name.to_owned(),
+            pid,
+            start_time: process_start_time(pid).unwrap_or(0),
+            exe: executable(pid),
+        }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -25,6 +57,9 @@ pub struct RunRecord {
     pub domain: String,
     pub pid: u32,
     pub start_time: u64,
+    /// The manager's executable.
+    #[serde(default)]
+    pub exe: Option<String>,
     pub scenario: String,
     pub robots: usize,
     pub mode: String,
@@ -34,11 +69,60 @@ pub struct RunRecord {
     pub children: Vec<ChildRecord>,
 }
 
-/// The registry folder: `$FLEET_REGISTRY`, else /tmp/fleet-registry.
-pub fn registry_dir() -> PathBuf {
-    std::env::var_os("FLEET_REGISTRY")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from("/tmp/fleet-registry"))
+impl RunRecord {
+    /// True while the run's manager is alive: the same process (pid and start time) running
+    /// the same executable.
+    pub fn manager_alive(&self) -> bool {
+        is_alive(self.pid, self.start_time) && same_executable(self.pid, self.exe.as_deref())
+    }
+}
+
+fn same_executable(pid: u32, recorded: Option<&str>) -> bool {
+    recorded.is_some_and(|exe| executable(pid).as_deref() == Some(exe))
+}
+
+/// The registry folder, made (mode 0700) if it is missing, after checking that only this user
+/// can write it: a real folder (not a link), owned by us, not writable by group or others.
+pub fn private_dir() -> Result<PathBuf> {
+    let dir = registry_dir();
+    fs::DirBuilder::new()
+        .recursive(true)
+        .mode(0o700)
+        .create(&dir)
+        .with_context(|| format!("cannot create the run registry {}", dir.display()))?;
+    check_private(&dir)?;
+    Ok(dir)
+}
+
+fn check_private(dir: &Path) -> Result<()> {
+    let refuse = |why: String| -> anyhow::Error {
+        BadInput(format!(
+            "the run registry {} {why}; records there could make fleet signal processes and \
+             remove files, so it is not used: remove it, or set {REGISTRY_ENV} to a folder of \
+             your own (mode 700)",
+            escaped(&dir.display().to_string())
+        ))
+        .into()
+    };
+    let meta = fs::symlink_metadata(dir)
+        .with_context(|| format!("cannot read the run registry {}", dir.display()))?;
+    if !meta.is_dir() {
+        return Err(refuse("is not a folder (a symbolic link or a file)".into()));
+    }
+    let uid = current_uid();
+    if meta.uid() != uid {
+        return Err(refuse(format!(
+            "is owned by uid {}, not by you (uid {uid})",
+            meta.uid()
+        )));
+    }
+    let mode = meta.mode() & 0o777;
+    if mode & 0o022 != 0 {
+        return Err(refuse(format!(
+            "can be written by others (mode {mode:03o})"
+        )));
+    }
+    Ok(())
 }
 
 /// A run's entry; removed from the registry when dropped.
@@ -59,65 +143,148 @@ impl Drop for Registration {
 }
 
 pub fn register(record: &RunRecord) -> Result<Registration> {
-    let dir = registry_dir();
-    fs::create_dir_all(&dir)
-        .with_context(|| format!("cannot create the run registry {}", dir.display()))?;
-    let path = dir.join(format!("{}.json", record.id));
+    let path = private_dir()?.join(format!("{}.json", record.id));
     write_atomically(&path, record)?;
     Ok(Registration { path })
 }
 
 fn write_atomically(path: &Path, record: &RunRecord) -> Result<()> {
     let tmp = path.with_extension("json.tmp");
-    fs::write(&tmp, serde_json::to_vec_pretty(record)?)
-        .with_context(|| format!("cannot write {}", tmp.display()))?;
-    fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
+    let written =
+        fs::write(&tmp, serde_json::to_vec_pretty(record)?).and_then(|()| fs::rename(&tmp, path));
+    if let Err(e) = written {
+        let _ = fs::remove_file(&tmp);
+        return Err(e).with_context(|| format!("cannot write the run record {}", path.display()));
+    }
+    Ok(())
 }
 
-/// Every record in the registry, alive or not.
-pub fn all_records() -> Vec<(PathBuf, RunRecord)> {
-    let Ok(entries) = fs::read_dir(registry_dir()) else {
-        return Vec::new();
-    };
-    entries
+/// Every record in the registry, alive or not: regular files of ours only (a link, a file of
+/// another user or anything that does not parse is ignored).
+pub fn all_records() -> Result<Vec<(PathBuf, RunRecord)>> {
+    let dir = private_dir()?;
+    let entries = fs::read_dir(&dir)
+        .with_context(|| format!("cannot read the run registry {}", dir.display()))?;
+    Ok(entries
         .flatten()
         .filter(|e| e.path().extension().is_some_and(|x| x == "json"))
-        .filter_map(|e| {
-            let text = fs::read_to_string(e.path()).ok()?;
-            Some((e.path(), serde_json::from_str(&text).ok()?))
-        })
-        .collect()
+        .filter_map(|e| Some((e.path(), read_record(&e.path())?)))
+        .collect())
+}
+
+fn read_record(path: &Path) -> Option<RunRecord> {
+    let mut file = fs::File::options()
+        .read(true)
+        .custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK)
+        .open(path)
+        .ok()?;
+    let meta = file.metadata().ok()?;
+    if !meta.is_file() || meta.uid() != current_uid() || meta.len() > MAX_RECORD_BYTES {
+        return None;
+    }
+    let mut text = String::new();
+    file.by_ref()
+        .take(MAX_RECORD_BYTES)
+        .read_to_string(&mut text)
+        .ok()?;
+    serde_json::from_str(&text).ok()
 }
 
 /// The runs whose manager is still alive.
-pub fn live_runs() -> Vec<RunRecord> {
-    all_records()
+pub fn live_runs() -> Result<Vec<RunRecord>> {
+    Ok(all_records()?
         .into_iter()
         .map(|(_, r)| r)
-        .filter(|r| is_alive(r.pid, r.start_time))
-        .collect()
+        .filter(RunRecord::manager_alive)
+        .collect())
 }
 
-/// Cleans up after every registered run whose manager died: kills its children if any are
-/// still there, removes its domain's files, and drops its entry.
-pub fn reap_dead_runs() -> Vec<(RunRecord, Cleaned)> {
+/// What reaping a dead run did.
+pub struct Reaped {
+    pub record: RunRecord,
+    /// Children of the run that were still alive and were killed.
+    pub killed: usize,
+    /// Pids the record names that are alive but are not the run's processes (left alone).
+    pub spared: Vec<u32>,
+    /// The domain's cleanup, or `None` when the domain is still in use (left alone, and the
+    /// record kept so that a later command cleans it).
+    pub cleaned: Option<Cleaned>,
+}
+
+impl Reaped {
+    /// One line for the terminal, without the "fleet: " of the caller.
+    pub fn describe(&self) -> String {
+        let id = escaped(&self.record.id);
+        let mut text = match self.cleaned {
+            Some(c) => format!(
+                "cleaned up after dead run {id} ({} processes stopped, {} dead nodes, {} files)",
+                self.killed, c.dead_nodes, c.swept
+            ),
+            None => format!(
+                "warning: dead run {id}: its domain {} is still in use by live processes; \
+                 left it alone",
+                escaped(&self.record.domain)
+            ),
+        };
+        if !self.spared.is_empty() {
+            text += &format!(
+                " (the record names pids {:?}, which are not processes of the run: left alone)",
+                self.spared
+            );
+        }
+        text
+    }
+}
+
+/// Cleans up after every registered run whose manager died. Each child the record lists is
+/// killed only if it is still that very process (pid, start time and executable as recorded,
+/// and its command line names the run's domain); the domain's files are removed only if no
+/// process of the domain is alive (iceoryx2 sees no live node, and no process names it), and
+/// the record is dropped only then.
+pub fn reap_dead_runs() -> Result<Vec<Reaped>> {
     let mut reaped = Vec::new();
-    for (path, record) in all_records() {
-        if is_alive(record.pid, record.start_time) {
+    for (path, record) in all_records()? {
+        if record.manager_alive() || validate_domain(&record.domain).is_err() {
             continue;
         }
+        let mut killed = 0;
+        let mut spared = Vec::new();
         for child in &record.children {
-            if is_alive(child.pid, child.start_time) {
-                // SAFETY: kill takes plain integers.
-                unsafe { libc::kill(child.pid as i32, libc::SIGKILL) };
+            if !is_alive(child.pid, child.start_time) {
+                continue;
+            }
+            let ours = || is_run_process(child, &record.domain);
+            if signal_if(child.pid, libc::SIGKILL, ours) {
                 wait_gone(child.pid, child.start_time);
+                killed += 1;
+            } else {
+                spared.push(child.pid);
             }
         }
-        let cleaned = clean_domain(&record.domain);
-        let _ = fs::remove_file(&path);
-        reaped.push((record, cleaned));
+        let cleaned = if domain_in_use(&record.domain) {
+            None
+        } else {
+            let cleaned = clean_domain(&record.domain);
+            let _ = fs::remove_file(&path);
+            Some(cleaned)
+        };
+        reaped.push(Reaped {
+            record,
+            killed,
+            spared,
+            cleaned,
+        });
     }
-    reaped
+    Ok(reaped)
+}
+
+/// True if `child` is still the process the record describes: alive with the recorded start
+/// time, running the recorded executable, started for `domain`, and not this process.
+fn is_run_process(child: &ChildRecord, domain: &str) -> bool {
+    child.pid != std::process::id()
+        && is_alive(child.pid, child.start_time)
+        && same_executable(child.pid, child.exe.as_deref())
+        && names_domain(child.pid, domain)
 }
 
 fn wait_gone(pid: u32, start_time: u64) {
@@ -129,41 +296,27 @@ fn wait_gone(pid: u32, start_time: u64) {
     }
 }
 
-/// Start time of a process (clock ticks since boot, /proc/PID/stat field 22).
-pub fn process_start_time(pid: u32) -> Option<u64> {
-    let stat = fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
-    // The command name (field 2) is in parentheses and may contain spaces.
-    let after = &stat[stat.rfind(')')? + 2..];
-    after.split_whitespace().nth(19)?.parse().ok()
-}
-
-/// True while the process `pid` that started at `start_time` is alive (not a zombie, and not
-/// another process that reused the pid).
-pub fn is_alive(pid: u32, start_time: u64) -> bool {
-    let Ok(stat) = fs::read_to_string(format!("/proc/{pid}/stat")) else {
-        return false;
-    };
-    let Some(close) = stat.rfind(')') else {
-        return false;
-    };
-    let mut fields = stat[close + 2..].split_whitespace();
-    let state = fields.next().unwrap_or("X");
-    if state == "Z" || state == "X" {
-        return false;
-    }
-    process_start_time(pid) == Some(start_time)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn this_process_is_alive_and_a_wrong_start_time_is_not() {
-        let pid = std::process::id();
-        let start = process_start_time(pid).expect("own start time");
-        assert!(is_alive(pid, start));
-        assert!(!is_alive(pid, start + 1));
-        assert!(!is_alive(u32::MAX - 1, 0));
+    fn a_folder_others_can_write_is_refused() {
+        let dir = std::env::temp_dir().join(format!("fleet-registry-test-{}", std::process::id()));
+        fs::DirBuilder::new().mode(0o700).create(&dir).unwrap();
+        check_private(&dir).unwrap();
+        use std::os::unix::fs::PermissionsExt;
+        fs::set_permissions(&dir, fs::Permissions::from_mode(0o777)).unwrap();
+        let err = check_private(&dir).unwrap_err().to_string();
+        assert!(err.contains("written by others (mode 777)"), "{err}");
+        fs::remove_dir(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_child_record_without_an_executable_is_not_trusted() {
+        let me = ChildRecord::of("me", std::process::id());
+        assert!(same_executable(me.pid, me.exe.as_deref()));
+        assert!(!same_executable(me.pid, None));
+        assert!(!same_executable(me.pid, Some("/bin/false")));
     }
 }

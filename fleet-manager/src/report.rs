@@ -4,6 +4,8 @@ use std::fmt::Write;
 
 use fleet_protocol::results::Summary;
 
+use crate::escape::escaped;
+
 /// Robots listed one by one up to this fleet size; larger fleets get aggregates.
 const LIST_UP_TO: usize = 12;
 
@@ -13,7 +15,12 @@ pub fn render(s: &Summary) -> String {
     let _ = writeln!(
         out,
         "{}: {} robots, {} mode, {} Hz physics / {} Hz control — ended by {}",
-        s.scenario, s.robots, s.mode, s.physics_hz, s.control_hz, s.ended_by
+        escaped(&s.scenario),
+        s.robots,
+        escaped(&s.mode),
+        s.physics_hz,
+        s.control_hz,
+        escaped(&s.ended_by)
     );
     let _ = writeln!(
         out,
@@ -36,7 +43,12 @@ pub fn render(s: &Summary) -> String {
             let _ = writeln!(
                 out,
                 "  {:>5}  {:<6}  {:>9.3}  {:>11.3}  {:>6}  {:>8}",
-                r.id, r.task, r.position_error_m, r.heading_error_rad, r.done, at
+                r.id,
+                escaped(&r.task),
+                r.position_error_m,
+                r.heading_error_rad,
+                r.done,
+                at
             );
         }
     } else {
@@ -92,10 +104,10 @@ pub fn render(s: &Summary) -> String {
         };
         let _ = writeln!(out, "  {what} {} ticks{every}{thinned}", r.ticks_recorded);
         if let Some(file) = &r.mcap {
-            let _ = writeln!(out, "  recording: {file}");
+            let _ = writeln!(out, "  recording: {}", escaped(file));
         }
         if let Some(e) = &r.error {
-            let _ = writeln!(out, "  recording failed: {e}");
+            let _ = writeln!(out, "  recording failed: {}", escaped(e));
         }
     }
     out

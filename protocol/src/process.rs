@@ -15,5 +15,9 @@ pub fn start(default_log: &str) {
         )
         .with_writer(std::io::stderr)
         .with_target(false)
+        // A child's stderr is its log file: no colour codes in it, and a write that fails (a
+        // full disk) is dropped rather than reported on that same stderr (which panics).
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .log_internal_errors(false)
         .init();
 }

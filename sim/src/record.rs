@@ -44,7 +44,7 @@ impl TrajectoryCsv {
         let file =
             File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
         let mut out = BufWriter::with_capacity(1 << 20, file);
-        writeln!(out, "{CSV_HEADER}")?;
+        writeln!(out, "{CSV_HEADER}").context("cannot write trajectories.csv")?;
         Ok(Some(Self { out, every }))
     }
 
@@ -58,6 +58,11 @@ impl TrajectoryCsv {
         if !tick.is_multiple_of(self.every) {
             return Ok(());
         }
+        self.rows(t, states, commands)
+            .context("cannot write trajectories.csv")
+    }
+
+    fn rows(&mut self, t: f64, states: &[RobotState], commands: &[Applied]) -> std::io::Result<()> {
         for (i, (s, c)) in states.iter().zip(commands).enumerate() {
             write!(
                 self.out,

@@ -250,9 +250,10 @@ pub fn start_run_with_env(
     }
 }
 
-/// The registry record of the live run writing to `out`.
+/// The registry record of the live run writing to `out` (the registry found as `fleet` finds
+/// it: `$FLEET_REGISTRY`, else the user's own folder).
 pub fn record_of(out: &Path) -> Option<serde_json::Value> {
-    let dir = std::env::var("FLEET_REGISTRY").unwrap_or_else(|_| "/tmp/fleet-registry".into());
+    let dir = fleet_protocol::registry::registry_dir();
     for e in fs::read_dir(dir).ok()?.flatten() {
         let Ok(text) = fs::read_to_string(e.path()) else {
             continue;

@@ -5,6 +5,7 @@ use fleet_protocol::scenario::{self, Overrides};
 
 use super::BadInput;
 use crate::cli::CheckArgs;
+use crate::escape::{escaped, shown};
 
 pub fn execute(args: &CheckArgs) -> Result<u8> {
     let overrides = Overrides {
@@ -16,10 +17,10 @@ pub fn execute(args: &CheckArgs) -> Result<u8> {
     fleet_controller::task::build_tasks(&s)
         .map_err(|e| BadInput(format!("{}: {e}", args.scenario.display())))?;
     let t = &s.timing;
-    println!("{}: ok", args.scenario.display());
+    println!("{}: ok", shown(&args.scenario));
     println!(
         "  scenario   {} (seed {}), {} s{}",
-        s.name,
+        escaped(&s.name),
         s.seed,
         s.duration,
         if s.stop_when_done {

@@ -2,35 +2,32 @@
 //! domain (for sims and controllers started by hand and killed).
 
 use anyhow::Result;
-use fleet_protocol::domain::domain_config;
-use fleet_protocol::services::Ipc;
-use iceoryx2::node::{Node, NodeState};
-use iceoryx2::prelude::CallbackProgression;
+use fleet_protocol::domain::validate_domain;
 
 use super::BadInput;
-use crate::cleanup::clean_domain;
+use crate::cleanup::{clean_domain, domain_in_use};
 use crate::cli::CleanArgs;
+use crate::escape::escaped;
 use crate::registry;
 
 pub fn execute(args: &CleanArgs) -> Result<u8> {
-    for (record, cleaned) in registry::reap_dead_runs() {
-        println!(
-            "cleaned dead run {} ({} dead nodes, {} files)",
-            record.id, cleaned.dead_nodes, cleaned.swept
-        );
+    for reaped in registry::reap_dead_runs()? {
+        println!("{}", reaped.describe());
     }
     for domain in &args.domain {
-        let config = domain_config(domain).map_err(|e| BadInput(format!("--domain: {e}")))?;
-        let mut alive = 0;
-        let _ = Node::<Ipc>::list(&config, |state| {
-            if let NodeState::Alive(_) = state {
-                alive += 1;
-            }
-            CallbackProgression::Continue
-        });
-        if alive > 0 {
+        validate_domain(domain)
+            .map_err(|e| BadInput(format!("--domain: {}", escaped(&e.to_string()))))?;
+        if let Some(run) = registry::live_runs()?.iter().find(|r| &r.domain == domain) {
             return Err(BadInput(format!(
-                "domain '{domain}' has {alive} live process(es): stop them first"
+                "domain '{domain}' belongs to live run {} (pid {}): it cleans up itself",
+                escaped(&run.id),
+                run.pid
+            ))
+            .into());
+        }
+        if domain_in_use(domain) {
+            return Err(BadInput(format!(
+                "domain '{domain}' has live processes: stop them first"
             ))
             .into());
         }

@@ -2,10 +2,11 @@
 
 use anyhow::Result;
 
+use crate::escape::escaped;
 use crate::registry;
 
 pub fn execute() -> Result<u8> {
-    let runs = registry::live_runs();
+    let runs = registry::live_runs()?;
     if runs.is_empty() {
         println!("no live runs");
         return Ok(0);
@@ -17,7 +18,12 @@ pub fn execute() -> Result<u8> {
     for r in runs {
         println!(
             "{:<22} {:>7} {:<9} {:>5}  {:<24} {}",
-            r.id, r.robots, r.mode, r.active_epoch, r.scenario, r.out_dir
+            escaped(&r.id),
+            r.robots,
+            escaped(&r.mode),
+            r.active_epoch,
+            escaped(&r.scenario),
+            escaped(&r.out_dir)
         );
     }
     Ok(0)

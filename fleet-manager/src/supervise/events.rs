@@ -2,7 +2,7 @@
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
@@ -10,7 +10,10 @@ use serde_json::{json, Value};
 
 pub struct EventLog {
     out: BufWriter<File>,
+    path: PathBuf,
     started: Instant,
+    /// The first write that failed (a full disk): the run goes on, and then fails saying so.
+    failed: Option<String>,
 }
 
 impl EventLog {
@@ -19,8 +22,15 @@ impl EventLog {
             File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
         Ok(Self {
             out: BufWriter::new(file),
+            path: path.to_owned(),
             started: Instant::now(),
+            failed: None,
         })
+    }
+
+    /// Why the timeline is incomplete, if a write failed.
+    pub fn failure(&self) -> Option<String> {
+        self.failed.clone()
     }
 
     /// Appends `{"wall_s", "sim_time_s", "event", …fields}` and flushes (the file is read while
@@ -34,7 +44,11 @@ impl EventLog {
         if let (Some(obj), Value::Object(extra)) = (line.as_object_mut(), fields) {
             obj.extend(extra);
         }
-        let _ = writeln!(self.out, "{line}");
-        let _ = self.out.flush();
+        let written = writeln!(self.out, "{line}").and_then(|()| self.out.flush());
+        if let (Err(e), None) = (written, &self.failed) {
+            let why = format!("cannot write {}: {e}", self.path.display());
+            tracing::error!("{why}");
+            self.failed = Some(why);
+        }
     }
 }
