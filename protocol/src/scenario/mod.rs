@@ -2,8 +2,12 @@
 //! use (`geometry`), the generated part of a fleet (`fleet`), and the checked result
 //! ([`ResolvedScenario`]) that every process works from.
 //!
-//! Every process that reads a scenario resolves it with [`load`], so robot ids, start poses and
-//! goals agree between the sim and the controller without being sent over the wire.
+//! `fleet run` resolves the user's file once and hands its processes the frozen result
+//! ([`freeze`]: every robot and default written out); each resolves that with [`load`], so
+//! robot ids, start poses and goals agree between the sim and the controller without being
+//! sent over the wire, and an edit of the user's file mid-run reaches nobody. Files are read
+//! regular-only, bounded and without blocking ([`read`]); what a scenario may ask is bounded
+//! in [`limits`].
 
 mod fleet;
 pub mod freeze;
