@@ -20,8 +20,8 @@ use crate::node::{self, ControllerConfig, Stop, Takeover};
 pub struct Args {
     #[command(flatten)]
     target: RunTarget,
-    /// Epoch this controller publishes under; the sim applies only the active epoch.
-    #[arg(long, default_value_t = 1)]
+    /// Epoch this controller publishes under (1 or more); the sim applies only the active epoch.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
     epoch: u32,
     /// Take the [controller] settings from this file instead of the scenario's.
     #[arg(long, value_name = "FILE")]

@@ -47,8 +47,8 @@ pub struct Args {
     #[arg(long, default_value_t = 60.0, value_name = "SECONDS",
           value_parser = fleet_protocol::ranges::timeout_flag)]
     startup_timeout: f64,
-    /// Controller epoch whose commands are applied.
-    #[arg(long, default_value_t = 1)]
+    /// Controller epoch whose commands are applied (1 or more; 0 means "none" on the wire).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
     epoch: u32,
     /// Wait at each scripted swap of the scenario ([[events]]) until a manager brings in the
     /// new controller (`fleet run` passes this; without it the sim ignores [[events]]).

@@ -102,5 +102,12 @@ fn huge_flag_values_are_refused_with_their_range() {
         .arg(config("tests/park-small.toml"))
         .args(["--domain", &domain, "--startup-timeout", "1e300"]);
     refused(cmd, &["--startup-timeout", "(0, 86400]"]);
+    for program in ["fleet-sim", "fleet-controller"] {
+        let mut cmd = std::process::Command::new(bin(program));
+        cmd.arg("--scenario")
+            .arg(config("tests/park-small.toml"))
+            .args(["--domain", &domain, "--epoch", "0"]);
+        refused(cmd, &["--epoch", "0"]);
+    }
     assert_nothing_left(&domain);
 }
