@@ -65,8 +65,16 @@ pub fn execute(args: &StressArgs) -> Result<u8> {
     if args.robots.contains(&0) {
         return Err(BadInput("--robots: fleet sizes must be at least 1".into()).into());
     }
-    // The scenario must be good before anything runs.
+    // The scenario must be good before anything runs, and every size asked for within bounds.
     fleet_protocol::scenario::load(&args.scenario, &Default::default())?;
+    let max = fleet_protocol::scenario::limits::MAX_ROBOTS;
+    if let Some(n) = args.robots.iter().find(|n| **n > max) {
+        return Err(BadInput(format!(
+            "--robots {n}: over the limit of {} robots per run",
+            fleet_protocol::scenario::limits::count(max)
+        ))
+        .into());
+    }
     let out = args.out.clone().unwrap_or_else(|| {
         let stamp = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)

@@ -18,10 +18,11 @@ use super::limits;
 /// Why a file could not be read.
 #[derive(Debug, Error)]
 pub enum ReadError {
-    #[error("cannot read {}: {source}", path.display())]
+    /// The reason is in the message, not a `source`: error chains would print it twice.
+    #[error("cannot read {}: {error}", path.display())]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        error: std::io::Error,
     },
     #[error(
         "{} is {kind}, not a regular file: give a file on disk (a pipe, a device or a socket \
@@ -59,9 +60,9 @@ fn read_with(
     what: &'static str,
     frozen_allowed: bool,
 ) -> Result<String, ReadError> {
-    let io = |source| ReadError::Io {
+    let io = |error| ReadError::Io {
         path: path.to_owned(),
-        source,
+        error,
     };
     let file: File = OpenOptions::new()
         .read(true)

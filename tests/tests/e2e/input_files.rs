@@ -101,6 +101,12 @@ fn ten_million_robots_are_refused_before_anything_is_generated() {
         &["check", demo, "--robots", "10000000"],
         "limit of 100,000 robots",
     );
+    let stress = config("stress.toml");
+    let stress = stress.to_str().unwrap();
+    refused(
+        &["stress", stress, "--robots", "1000,10000000"],
+        "--robots 10000000: over the limit of 100,000",
+    );
     let dir = scratch("huge-fleet");
     let text = std::fs::read_to_string(config("demo.toml"))
         .unwrap()
