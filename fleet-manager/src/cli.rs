@@ -44,10 +44,12 @@ pub enum Command {
 pub struct SwapArgs {
     /// The run's id, as `fleet run` printed it (`fleet list` shows the live runs).
     pub run: String,
-    /// Take the new controller's [controller] settings from this file.
+    /// Take the new controller's [controller] settings from this file (read here: a regular
+    /// file; its [controller] table is sent to the run and must fit 2048 bytes as TOML).
     #[arg(long, value_name = "FILE")]
     pub scenario: Option<PathBuf>,
-    /// Override one controller setting, e.g. --set controller.parking.k1=0.8 (repeatable).
+    /// Override one controller setting, e.g. --set controller.parking.k1=0.8 (repeatable; all
+    /// of them together must fit 2048 bytes).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
 }
