@@ -65,11 +65,8 @@ fn repo() -> PathBuf {
 }
 
 fn main() {
+    // fleet runs the sim and the controller from its own executable: it is all that is needed.
     let fleet = PathBuf::from(env!("CARGO_BIN_EXE_fleet"));
-    if !fleet.with_file_name("fleet-sim").is_file() {
-        eprintln!("build the binaries first: cargo build --release");
-        std::process::exit(1);
-    }
     let cfg = Bench {
         robots: env_or("FLEET_BENCH_ROBOTS", 1000usize),
         seconds: env_or("FLEET_BENCH_SECONDS", 10.0f64),
