@@ -16,7 +16,10 @@ pub const STATUS_INTERVAL: Duration = Duration::from_millis(100);
 pub struct Heartbeat {
     /// The last report (the run loop fills it in full; waits only move its tick and reason).
     pub status: RunStatus,
+    /// The last report sent, and the last one filled in full (the repeats during waits must
+    /// not hold back the full ones: a run of long waits would repeat a stale watchdog flag).
     last: Instant,
+    last_full: Instant,
     control_dt: f64,
 }
 
@@ -25,6 +28,7 @@ impl Heartbeat {
         Self {
             status,
             last: Instant::now(),
+            last_full: Instant::now(),
             control_dt,
         }
     }
@@ -32,6 +36,18 @@ impl Heartbeat {
     /// Whether the last report is old enough for a new one.
     pub fn due(&self) -> bool {
         self.last.elapsed() >= STATUS_INTERVAL
+    }
+
+    /// Whether the last report filled in full is old enough for a new one.
+    pub fn full_due(&self) -> bool {
+        self.last_full.elapsed() >= STATUS_INTERVAL
+    }
+
+    /// Publishes, now, the report the caller has just filled in full, at `tick`, waiting for
+    /// `reason`.
+    pub fn report(&mut self, ports: &SimPorts, tick: u64, reason: WaitReason) -> Result<()> {
+        self.last_full = Instant::now();
+        self.waiting(ports, tick, reason)
     }
 
     /// Publishes the report now.

@@ -128,7 +128,7 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
         {
             if intake.pending.is_none() && intake.swaps.len() == next_script {
                 fill_status(&mut beat.status, tick, &intake, started);
-                beat.waiting(&ports, tick, WaitReason::SwapRequest)?;
+                beat.report(&ports, tick, WaitReason::SwapRequest)?;
                 let deadline = Instant::now() + cfg.startup_timeout;
                 while intake.pending.is_none()
                     && Instant::now() < deadline
@@ -156,7 +156,7 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
                 // Before state k says so: the old controller exits on seeing it, and the
                 // manager must know that exit was asked for.
                 fill_status(&mut beat.status, tick, &intake, started);
-                beat.waiting(&ports, tick, WaitReason::Nothing)?;
+                beat.report(&ports, tick, WaitReason::Nothing)?;
             } else if lockstep {
                 warn!(
                     epoch = swap.epoch,
@@ -195,7 +195,7 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
             // those exits were asked for.
             beat.status.phase = RunPhase::Ending as u32;
             fill_status(&mut beat.status, tick, &intake, started);
-            beat.waiting(&ports, tick, WaitReason::Nothing)?;
+            beat.report(&ports, tick, WaitReason::Nothing)?;
         }
         let published = ports.publish_state(header, &states)?;
         last_published = published;
@@ -286,10 +286,10 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
         }
 
         tick += 1;
-        if beat.due() {
+        if beat.full_due() {
             beat.status.phase = RunPhase::Running as u32;
             fill_status(&mut beat.status, tick, &intake, started);
-            beat.waiting(&ports, tick, WaitReason::Nothing)?;
+            beat.report(&ports, tick, WaitReason::Nothing)?;
         }
     };
     let wall = started.elapsed().as_secs_f64();
@@ -318,7 +318,7 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
     }
     beat.status.phase = RunPhase::Finished as u32;
     fill_status(&mut beat.status, tick, &intake, started);
-    beat.waiting(&ports, tick, WaitReason::Nothing)?;
+    beat.report(&ports, tick, WaitReason::Nothing)?;
     match write_failed {
         Some(e) => Err(e),
         None => Ok((summary, intake.counters)),

@@ -149,3 +149,24 @@ fn a_restart_that_never_becomes_ready_ends_the_run_with_exit_1() {
     let events = std::fs::read_to_string(out.join("events.jsonl")).unwrap();
     assert!(events.contains("\"controller-restarted\""), "{events}");
 }
+
+#[test]
+fn a_lockstep_wait_longer_than_the_silence_limit_is_not_taken_for_a_stuck_sim() {
+    // The sim waits 12 s for a hung controller's commands (lockstep-timeout), longer than the
+    // 10 s of silence that mark a stuck sim: it reports while it waits, so the manager waits
+    // too, then replaces the controller the watchdog caught.
+    let (child, out, domain) = with_fixture(
+        "hang-after:40",
+        "tests/park-small.toml",
+        "long-lockstep-wait",
+        &["--set", "timing.lockstep-timeout=12"],
+    );
+    let (s, events) = finish(child, &domain, &out, 0);
+    assert_eq!(s["controller_restarts"], 1, "{s:#}");
+    assert_eq!(s["all_done"], true, "{s:#}");
+    assert!(events.contains("stopped answering"), "{events}");
+    assert!(
+        !events.contains("fleet-sim"),
+        "the sim was not taken for stuck: {events}"
+    );
+}
