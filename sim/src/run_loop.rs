@@ -219,6 +219,7 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
             } else {
                 WaitReason::Commands
             };
+            let epoch_before = intake.active_epoch;
             let got = wait_until(&ports, deadline, (&mut beat, tick, reason), |ports| {
                 // A restarted controller can take over while the sim waits for a dead one.
                 take_control(ports, &mut intake, &mut last_request)?;
@@ -239,6 +240,11 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
                     "no commands within lockstep-timeout: stopping every robot"
                 );
                 intake.stop_all();
+            }
+            if intake.active_epoch != epoch_before {
+                // Switched mid-wait: said before the next state retires the old controller.
+                fill_status(&mut beat.status, tick, &intake, started);
+                beat.report(&ports, tick, WaitReason::Nothing)?;
             }
             origin = Instant::now() - Duration::from_secs_f64(tick as f64 * dt);
         }
