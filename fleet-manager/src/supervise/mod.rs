@@ -454,11 +454,12 @@ impl Supervisor<'_> {
                     // the controller: the sim says either before the state that causes it.
                     let since = *self.exit_zero_since.get_or_insert_with(Instant::now);
                     if since.elapsed() > EXIT_ZERO_HOLD {
-                        failed = Some(format!(
-                            "{} at tick {}, while the run went on (nobody asked it to stop)",
-                            failure(child, status).trim_end(),
-                            self.status.tick
-                        ));
+                        let why = format!(
+                            "{} (epoch {epoch}) exited with code 0 at tick {} while the run \
+                             went on (nobody asked it to stop)",
+                            child.name, self.status.tick
+                        );
+                        failed = Some(with_log_tail(child, why));
                     }
                 }
             } else if self.status.watchdog_active != 0
@@ -723,13 +724,18 @@ impl Supervisor<'_> {
 }
 
 fn failure(child: &ChildProcess, status: std::process::ExitStatus) -> String {
-    let tail = child.log_tail(8);
     let mut msg = format!("{} {}", child.name, describe(status));
     match status.code().map(|c| c - 128) {
         Some(libc::SIGTERM) => msg.push_str(" (it was sent SIGTERM)"),
         Some(libc::SIGINT) => msg.push_str(" (it was sent SIGINT)"),
         _ => {}
     }
+    with_log_tail(child, msg)
+}
+
+/// `msg`, then the last lines of the child's log.
+fn with_log_tail(child: &ChildProcess, mut msg: String) -> String {
+    let tail = child.log_tail(8);
     if !tail.trim().is_empty() {
         msg.push_str(&format!(
             " (last lines of {}):\n{tail}\n",
