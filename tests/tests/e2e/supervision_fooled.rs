@@ -114,14 +114,20 @@ fn a_controller_that_exits_0_mid_run_is_a_failure_in_both_modes() {
 
 #[test]
 fn a_stopped_sim_ends_the_run_with_exit_1_and_the_results_so_far() {
-    let dir = scratch("sigstop-sim");
-    let out = dir.join("run");
-    let (child, domain) = start_run(&config("tests/long-realtime.toml"), &out, &[]);
-    signal(child_pid(&domain, "fleet-sim"), libc::SIGSTOP);
-    let (s, events) = finish(child, &domain, &out, 1);
-    assert!(events.contains("fleet-sim is stopped"), "{events}");
-    assert_eq!(s["ended_by"], "interrupted", "the results so far: {s:#}");
-    assert!(s["ticks"].as_u64().unwrap() > 0, "{s:#}");
+    for mode in ["realtime", "lockstep"] {
+        let dir = scratch(&format!("sigstop-sim-{mode}"));
+        let out = dir.join("run");
+        let scenario = config(&format!("tests/long-{mode}.toml"));
+        let (child, domain) = start_run(&scenario, &out, &[]);
+        signal(child_pid(&domain, "fleet-sim"), libc::SIGSTOP);
+        let (s, events) = finish(child, &domain, &out, 1);
+        assert!(events.contains("fleet-sim is stopped"), "{mode}: {events}");
+        assert_eq!(
+            s["ended_by"], "interrupted",
+            "{mode}: the results so far: {s:#}"
+        );
+        assert!(s["ticks"].as_u64().unwrap() > 0, "{mode}: {s:#}");
+    }
 }
 
 #[test]
