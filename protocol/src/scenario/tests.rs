@@ -70,7 +70,7 @@ fn missing_required_keys_are_named() {
 fn non_finite_numbers_are_refused() {
     let msg = error_of(&MINIMAL.replace("duration = 10.0", "duration = nan"));
     assert!(
-        msg.contains("scenario.duration") && msg.contains("finite"),
+        msg.contains("scenario.duration") && msg.contains("NaN"),
         "{msg}"
     );
     let msg = error_of(&MINIMAL.replace("start = [-2.0, 0.0, 0.0]", "start = [-2.0, inf, 0.0]"));
