@@ -59,6 +59,19 @@ fn fleet_alone_in_a_folder_runs_a_scenario_from_another_directory() {
         .filter(|r| r["done_at_s"].as_f64().is_some_and(|t| t > 0.0))
         .count();
     assert_eq!(done, 4, "{summary:#}");
+    let _ = fs::remove_dir_all(&dir);
+}
+
+/// Kills a process group if the test fails while it runs (no run outlives a failed test).
+struct KillGroupOnPanic(i32);
+
+impl Drop for KillGroupOnPanic {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            // SAFETY: kill takes plain integers.
+            unsafe { libc::kill(-self.0, libc::SIGKILL) };
+        }
+    }
 }
 
 /// The executable a process runs.
@@ -78,6 +91,7 @@ fn the_children_are_fleet_itself_named_for_ps_and_a_restart_comes_from_it_too() 
         .stderr(Stdio::piped());
     std::os::unix::process::CommandExt::process_group(&mut cmd, 0);
     let child = cmd.spawn().unwrap();
+    let _guard = KillGroupOnPanic(child.id() as i32);
     let mut domain = None;
     wait_until(Duration::from_secs(60), "the run's two processes", || {
         domain = domain_of(&out);
@@ -86,6 +100,9 @@ fn the_children_are_fleet_itself_named_for_ps_and_a_restart_comes_from_it_too() 
             .is_some_and(|d| processes_of(d).len() >= 2 && out.join("trajectories.csv").exists())
     });
     let domain = domain.unwrap();
+    // Killed once the run is under way (a controller killed while it is still creating its
+    // ports is another matter: the restart test for that is the supervision's).
+    wait_for_tick(&domain, 20, Duration::from_secs(60));
     let fleet = fs::canonicalize(&fleet).unwrap();
     let sim = child_pid(&domain, "fleet-sim");
     let controller = child_pid(&domain, "fleet-controller");
@@ -111,4 +128,5 @@ fn the_children_are_fleet_itself_named_for_ps_and_a_restart_comes_from_it_too() 
     let summary = read_json(&out.join("summary.json"));
     assert_eq!(summary["controller_restarts"], 1, "{summary:#}");
     assert_eq!(summary["all_done"], true, "{summary:#}");
+    let _ = fs::remove_dir_all(&dir);
 }
