@@ -167,6 +167,8 @@ pub fn scale(
         tau.push(tau[k] + 0.5 * dt * (g[k] + g[k + 1]));
     }
     let total = tau[tau.len() - 1];
+    // Slowed far enough, the new timing would not fit in memory.
+    super::trajectory::check_length(total, dt).map_err(ScalingError::Reference)?;
     // The 1e-9 keeps an unchanged timing on its own grid despite rounding.
     let n = ((total / dt - 1e-9).ceil() as usize).max(1);
     let new_dt = total / n as f64;

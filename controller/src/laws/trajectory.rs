@@ -142,7 +142,14 @@ pub enum ReferenceError {
     Empty,
     /// Sample `index` has a non-finite value.
     NonFinite { index: usize },
+    /// The reference would need more than [`MAX_SAMPLES`] samples (`duration` s at `dt`).
+    TooLong { duration: f64, dt: f64 },
 }
+
+/// The most samples one reference may hold: an hour at 50 Hz is 180,000 (≈ 20 MB a robot).
+/// More is refused rather than allocated (a trajectory of 1e7 s, or a path at 1e-9 m/s, asked
+/// for gigabytes).
+pub const MAX_SAMPLES: usize = 250_000;
 
 impl fmt::Display for ReferenceError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -151,6 +158,12 @@ impl fmt::Display for ReferenceError {
             Self::BadDuration => write!(f, "the duration must be positive and finite"),
             Self::Empty => write!(f, "a reference needs at least one sample"),
             Self::NonFinite { index } => write!(f, "sample {index} is not finite"),
+            Self::TooLong { duration, dt } => write!(
+                f,
+                "the reference would last {duration:.6e} s, more than {MAX_SAMPLES} samples of \
+                 {dt} s (at 50 Hz: {:.0} s); shorten the task or raise its speed",
+                MAX_SAMPLES as f64 * 0.02
+            ),
         }
     }
 }
@@ -283,8 +296,18 @@ pub(crate) fn grid(duration: f64, max_dt: f64) -> Result<(usize, f64), Reference
     if !(duration > 0.0 && duration.is_finite()) {
         return Err(ReferenceError::BadDuration);
     }
+    check_length(duration, max_dt)?;
     let n = ((duration / max_dt).ceil() as usize).max(1);
     Ok((n, duration / n as f64))
+}
+
+/// A reference of `duration` s sampled every `dt` s must fit in [`MAX_SAMPLES`].
+pub(crate) fn check_length(duration: f64, dt: f64) -> Result<(), ReferenceError> {
+    if duration / dt < MAX_SAMPLES as f64 {
+        Ok(())
+    } else {
+        Err(ReferenceError::TooLong { duration, dt })
+    }
 }
 
 /// The final sample at rest, at time `t`.

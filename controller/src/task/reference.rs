@@ -52,9 +52,9 @@ pub fn build(
             let start = BoundaryState::new(s.x, s.y, s.theta, *start_speed);
             let end = BoundaryState::new(goal.x, goal.y, goal.theta, *goal_speed);
             CubicTrajectory::solve(start, end, *duration)
-                .map_err(|e| fail(format!("{e:?}")))?
+                .map_err(|e| fail(e.to_string()))?
                 .reference(REFERENCE_DT)
-                .map_err(|e| fail(format!("{e:?}")))?
+                .map_err(|e| fail(e.to_string()))?
         }
         Task::Path {
             waypoints, speed, ..
@@ -66,9 +66,9 @@ pub fn build(
                 &points,
                 StartTangent::Heading(s.theta),
             )
-            .map_err(|e| fail(format!("{e:?}")))?
+            .map_err(|e| fail(e.to_string()))?
             .reference(*speed, REFERENCE_DT)
-            .map_err(|e| fail(format!("{e:?}")))?
+            .map_err(|e| fail(e.to_string()))?
         }
     };
     let limits = Limits {
@@ -79,7 +79,7 @@ pub fn build(
         a_max: Some(max_acceleration(spec, scenario.world.friction)),
         ..TimeScaling::new(scenario.tracking.speed_margin)
     };
-    let reference = scale(&raw, &limits, &options).map_err(|e| fail(format!("{e:?}")))?;
+    let reference = scale(&raw, &limits, &options).map_err(|e| fail(e.to_string()))?;
     check_clearance(&reference, spec, scenario).map_err(fail)?;
     Ok(Some(reference))
 }

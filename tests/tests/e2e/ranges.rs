@@ -111,3 +111,22 @@ fn huge_flag_values_are_refused_with_their_range() {
     }
     assert_nothing_left(&domain);
 }
+
+#[test]
+fn a_reference_too_long_to_hold_is_refused_not_allocated() {
+    // A path at 1e-9 m/s, or 1e-300, asked for gigabytes of reference samples (abort, panic).
+    let dir = scratch("ranges-reference");
+    let base = std::fs::read_to_string(config("course.toml")).unwrap();
+    let start = base
+        .find("trajectory = {")
+        .expect("course.toml has a trajectory");
+    let end = start + base[start..].find('\n').unwrap();
+    for speed in ["1e-9", "1e-300"] {
+        let task = format!("path = {{ waypoints = [[3.0, 0.0]], speed = {speed} }}");
+        let text = format!("{}{task}{}", &base[..start], &base[end..]);
+        let file = write_scenario(&dir, "slow.toml", &text);
+        let mut cmd = fleet();
+        cmd.arg("check").arg(file);
+        refused(cmd, &["robot 0", "more than 250000 samples"]);
+    }
+}
