@@ -9,7 +9,9 @@ use std::time::{Duration, Instant};
 use fleet_protocol::wire::{RunPhase, RunStatus, WaitReason};
 
 /// Reports come every 100 ms from a sim that runs or waits; this much silence is a stuck sim
-/// (a generous margin for a loaded machine).
+/// (a generous margin for a loaded machine). Before its first Running report the sim may be
+/// silent up to the startup timeout + MARGIN: once a controller connects it builds its physics
+/// world (seconds for the largest fleets).
 const SILENCE: Duration = Duration::from_secs(10);
 /// A stopped process (state T in /proc) is taken for stopped after this much silence.
 const STOPPED: Duration = Duration::from_secs(2);
@@ -84,10 +86,19 @@ impl SimWatch {
                 secs(quiet)
             ));
         }
-        let allowed = if ending { FINISHING } else { SILENCE };
+        let starting = status.phase == RunPhase::WaitingForController as u32;
+        let allowed = if ending {
+            FINISHING
+        } else if starting {
+            self.startup_timeout + MARGIN
+        } else {
+            SILENCE
+        };
         if quiet > allowed {
             let doing = if ending {
                 "writing its results"
+            } else if starting {
+                "starting"
             } else {
                 "running"
             };
@@ -173,13 +184,28 @@ mod tests {
     #[test]
     fn silence_is_a_stuck_sim_except_while_it_writes_its_results() {
         let mut w = SimWatch::new(Duration::from_secs(30), Duration::from_secs(5));
-        w.heard(&RunStatus::default());
+        w.heard(&RunStatus {
+            phase: RunPhase::Running as u32,
+            ..Default::default()
+        });
         let (_, s) = w.last_report.unwrap();
         w.last_report = Some((Instant::now() - Duration::from_secs(11), s));
         assert!(w
             .check(std::process::id())
             .unwrap()
             .contains("stopped reporting"));
+        // Starting (building the world once a controller connected) has the startup bound.
+        let starting = RunStatus {
+            phase: RunPhase::WaitingForController as u32,
+            ..s
+        };
+        w.last_report = Some((Instant::now() - Duration::from_secs(11), starting));
+        assert_eq!(w.check(std::process::id()), None);
+        w.last_report = Some((Instant::now() - Duration::from_secs(41), starting));
+        assert!(w
+            .check(std::process::id())
+            .unwrap()
+            .contains("while starting"));
         let ending = RunStatus {
             phase: RunPhase::Ending as u32,
             ..s
