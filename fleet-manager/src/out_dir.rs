@@ -30,6 +30,7 @@ const RUN_FILES: &[&str] = &[
     "errors.png",
     "events.jsonl",
     "sim.log",
+    "scenario.toml",
 ];
 
 /// The claim on a results folder; the lock is released when it is dropped (or the process
@@ -117,16 +118,19 @@ pub fn space_note(dir: &Path) -> Option<String> {
 /// Removes a previous run's files (`--overwrite`), so that nothing of it mixes with the new
 /// run's (a run without trajectories.csv would otherwise leave the old one beside its summary).
 fn remove_run_files(dir: &Path) -> Result<()> {
-    let controller_logs = fs::read_dir(dir)
+    let per_epoch_files = fs::read_dir(dir)
         .into_iter()
         .flatten()
         .flatten()
         .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with("controller-e") && n.ends_with(".log"));
+        .filter(|n| {
+            (n.starts_with("controller-e") && n.ends_with(".log"))
+                || (n.starts_with("scenario-e") && n.ends_with(".toml"))
+        });
     let names: Vec<String> = RUN_FILES
         .iter()
         .map(|n| n.to_string())
-        .chain(controller_logs)
+        .chain(per_epoch_files)
         .collect();
     for name in names {
         let path: PathBuf = dir.join(name);

@@ -66,7 +66,11 @@ pub fn processes_of_domain(domain: &str) -> Vec<u32> {
         let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else {
             continue;
         };
-        if names_domain(pid, domain) && process_start_time(pid).is_some_and(|s| is_alive(pid, s)) {
+        // `fleet clean --domain D` names the domain on its own command line: not a user of it.
+        if pid != std::process::id()
+            && names_domain(pid, domain)
+            && process_start_time(pid).is_some_and(|s| is_alive(pid, s))
+        {
             pids.push(pid);
         }
     }
