@@ -4,12 +4,15 @@
 
 use std::fs;
 use std::path::Path;
+use std::sync::mpsc;
+use std::time::Duration;
 
 use fleet_protocol::domain::{domain_config, domain_prefix};
 use fleet_protocol::services::Ipc;
+use fleet_protocol::shutdown;
 use iceoryx2::node::{Node, NodeState};
 use iceoryx2::prelude::CallbackProgression;
-use tracing::debug;
+use tracing::{debug, warn};
 
 /// Where iceoryx2 keeps its files with the default configuration.
 pub const SHM_DIR: &str = "/dev/shm";
@@ -23,6 +26,56 @@ pub struct Cleaned {
     pub swept: usize,
 }
 
+/// How long iceoryx2's dead-node cleanup may take before the manager goes on without it.
+pub const DEAD_NODE_LIMIT: Duration = Duration::from_secs(3);
+
+/// Removes the stale resources of the domain's dead nodes through iceoryx2; returns how many
+/// nodes it cleaned, or `None` if it did not finish within `limit`.
+///
+/// Bounded because iceoryx2 0.10 can wait forever here: a process killed while it created a
+/// shared-memory storage leaves it zero-sized, and opening one retries a zero-sized mapping
+/// with no timeout (`posix_shared_memory::open_impl`, `MappingSizeIsZero`). The work runs on a
+/// thread of its own; one that overruns is left behind (it sleeps 1 ms between tries and ends
+/// once the file is gone, e.g. swept by [`clean_domain`]).
+pub fn remove_dead_nodes(domain: &str, limit: Duration) -> Option<usize> {
+    let config = domain_config(domain).ok()?;
+    let (done, result) = mpsc::channel();
+    let worker = shutdown::with_stop_signals_blocked(|| {
+        std::thread::Builder::new()
+            .name("dead-node-cleanup".into())
+            .spawn(move || {
+                let mut dead = Vec::new();
+                let _ = Node::<Ipc>::list(&config, |state| {
+                    if let NodeState::Dead(view) = state {
+                        dead.push(view);
+                    }
+                    CallbackProgression::Continue
+                });
+                let removed = dead
+                    .into_iter()
+                    .map(|view| view.try_remove_stale_resources())
+                    .filter(Result::is_ok)
+                    .count();
+                let _ = done.send(removed);
+            })
+    });
+    if worker.is_err() {
+        warn!(domain, "cannot start the dead-node cleanup thread");
+        return None;
+    }
+    match result.recv_timeout(limit) {
+        Ok(removed) => Some(removed),
+        Err(_) => {
+            warn!(
+                domain,
+                ?limit,
+                "iceoryx2's dead-node cleanup did not finish (a storage left half-made?)"
+            );
+            None
+        }
+    }
+}
+
 /// Cleans every file of `domain`. The caller guarantees that no process of the domain is
 /// alive (iceoryx2's global segment may only be removed then).
 pub fn clean_domain(domain: &str) -> Cleaned {
@@ -30,18 +83,7 @@ pub fn clean_domain(domain: &str) -> Cleaned {
     let Ok(config) = domain_config(domain) else {
         return cleaned;
     };
-    let mut dead = Vec::new();
-    let _ = Node::<Ipc>::list(&config, |state| {
-        if let NodeState::Dead(view) = state {
-            dead.push(view);
-        }
-        CallbackProgression::Continue
-    });
-    for view in dead {
-        if view.try_remove_stale_resources().is_ok() {
-            cleaned.dead_nodes += 1;
-        }
-    }
+    cleaned.dead_nodes = remove_dead_nodes(domain, DEAD_NODE_LIMIT).unwrap_or(0);
     // SAFETY (iceoryx2's contract): no process of this domain is running.
     let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<Ipc>(&config) };
 

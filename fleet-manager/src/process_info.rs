@@ -61,13 +61,15 @@ pub fn names_domain(pid: u32, domain: &str) -> bool {
 
 /// The live processes (not zombies) whose command line names `domain`.
 pub fn processes_of_domain(domain: &str) -> Vec<u32> {
+    let ancestors = self_and_ancestors();
     let mut pids = Vec::new();
     for entry in fs::read_dir("/proc").into_iter().flatten().flatten() {
         let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else {
             continue;
         };
-        // `fleet clean --domain D` names the domain on its own command line: not a user of it.
-        if pid != std::process::id()
+        // `fleet clean --domain D` names the domain on its own command line, and so may the
+        // programs waiting for it (`timeout 20 fleet clean --domain D`, sudo): not users of it.
+        if !ancestors.contains(&pid)
             && names_domain(pid, domain)
             && process_start_time(pid).is_some_and(|s| is_alive(pid, s))
         {
@@ -75,6 +77,24 @@ pub fn processes_of_domain(domain: &str) -> Vec<u32> {
         }
     }
     pids
+}
+
+/// This process and every process above it up to init (each waits for the one below).
+fn self_and_ancestors() -> Vec<u32> {
+    let mut chain = vec![std::process::id()];
+    while let Some(parent) = parent_of(*chain.last().expect("not empty")) {
+        if parent <= 1 || chain.contains(&parent) {
+            break;
+        }
+        chain.push(parent);
+    }
+    chain
+}
+
+/// The parent pid of `pid` (/proc/PID/stat field 4).
+fn parent_of(pid: u32) -> Option<u32> {
+    let stat = fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    stat[stat.rfind(')')? + 2..].split_whitespace().nth(1)?.parse().ok()
 }
 
 /// Sends `signal` to `pid` only if `still_ours` holds with the process pinned: the check runs

@@ -17,11 +17,11 @@ use fleet_protocol::scenario::{self, Overrides, ResolvedScenario, RestartPolicy}
 use fleet_protocol::services;
 use fleet_protocol::shutdown;
 use fleet_protocol::wire::{ControlKind, ControlRequest, RunPhase, RunStatus, SCHEMA_VERSION};
-use iceoryx2::node::Node;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::update_connections::UpdateConnections;
 use serde_json::json;
 
+use crate::cleanup::{remove_dead_nodes, DEAD_NODE_LIMIT};
 use crate::cli::Pin;
 use crate::launch::{describe, ChildProcess, Program};
 use crate::progress::Progress;
@@ -105,7 +105,6 @@ struct Standby {
 
 struct Supervisor<'a> {
     setup: &'a RunSetup<'a>,
-    node: &'a Node<services::Ipc>,
     events: EventLog,
     control: Publisher<services::Ipc, ControlRequest, ()>,
     request_id: u64,
@@ -161,7 +160,6 @@ pub fn supervise(
     let mut last_sample = Instant::now();
     let mut sup = Supervisor {
         setup,
-        node: &node,
         events: EventLog::create(&setup.out_dir.join("events.jsonl"))?,
         control,
         request_id: 0,
@@ -486,11 +484,12 @@ impl Supervisor<'_> {
                 json!({ "epoch": epoch, "why": why }),
             );
             // Its iceoryx2 node is dead now: remove its ports and files before a successor comes.
-            let cleaned = self.node.try_cleanup_dead_nodes();
+            // Bounded: iceoryx2 can wait forever on a storage the dead process left half-made.
+            let cleaned = remove_dead_nodes(self.setup.domain, DEAD_NODE_LIMIT);
             self.events.log(
                 sim_time,
                 "dead-nodes-cleaned",
-                json!({ "epoch": epoch, "result": format!("{cleaned:?}") }),
+                json!({ "epoch": epoch, "nodes": cleaned, "finished": cleaned.is_some() }),
             );
             let policy = &self.setup.scenario.supervision;
             if policy.restart == RestartPolicy::Never || self.restarts >= policy.max_restarts {

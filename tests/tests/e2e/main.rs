@@ -4,6 +4,7 @@
 mod bad_input;
 mod determinism;
 mod faults;
+mod half_made;
 mod isolation;
 mod input_files;
 mod live;
