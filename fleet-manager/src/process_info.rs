@@ -56,7 +56,7 @@ pub fn names_domain(pid: u32, domain: &str) -> bool {
     let equals = format!("--domain={domain}");
     args.windows(2)
         .any(|w| w[0] == b"--domain" && w[1] == domain.as_bytes())
-        || args.iter().any(|a| *a == equals.as_bytes())
+        || args.contains(&equals.as_bytes())
 }
 
 /// The live processes (not zombies) whose command line names `domain`.

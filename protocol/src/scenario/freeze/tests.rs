@@ -158,7 +158,7 @@ fn toml_writes_floats_in_the_shortest_digits_that_round_trip() {
         1e300,
         -0.0,
         0.5,
-        -2.718281828459045,
+        -std::f64::consts::E,
         100.0,
     ] {
         let text = toml::to_string(&toml::toml! { v = x }).unwrap();
