@@ -56,9 +56,9 @@ pub struct SwapArgs {
 
 #[derive(Debug, Args)]
 pub struct StressArgs {
-    /// Scenario file (TOML); its fleet is resized with --robots.
-    #[arg(default_value = "configs/stress.toml")]
-    pub scenario: PathBuf,
+    /// Scenario file (TOML); its fleet is resized with --robots. Default: ./configs/stress.toml
+    /// if it is there, else the stress scenario built into fleet.
+    pub scenario: Option<PathBuf>,
     /// Fleet sizes to run, instead of the ramp (comma-separated total sizes, as in fleet run).
     #[arg(long, value_delimiter = ',', value_name = "N,N,...")]
     pub robots: Vec<usize>,

@@ -4,8 +4,8 @@
 pub mod cleanup;
 pub mod cli;
 pub mod commands;
-pub mod escape;
 pub mod embedded;
+pub mod escape;
 pub mod launch;
 pub mod out_dir;
 pub mod plot;

@@ -94,7 +94,11 @@ fn self_and_ancestors() -> Vec<u32> {
 /// The parent pid of `pid` (/proc/PID/stat field 4).
 fn parent_of(pid: u32) -> Option<u32> {
     let stat = fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
-    stat[stat.rfind(')')? + 2..].split_whitespace().nth(1)?.parse().ok()
+    stat[stat.rfind(')')? + 2..]
+        .split_whitespace()
+        .nth(1)?
+        .parse()
+        .ok()
 }
 
 /// Sends `signal` to `pid` only if `still_ours` holds with the process pinned: the check runs

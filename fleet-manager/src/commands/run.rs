@@ -13,8 +13,8 @@ use super::{BadInput, EXIT_FAILED};
 use crate::cleanup::{clean_domain, leftovers};
 use crate::cli::RunArgs;
 use crate::escape::{escaped_lines, shown};
-use crate::out_dir;
 use crate::launch::Program;
+use crate::out_dir;
 use crate::plot::plot_run;
 use crate::registry::{self, process_start_time, RunRecord};
 use crate::report;
@@ -81,10 +81,7 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
         shown(&out_dir)
     );
     if let Some(file) = &args.record {
-        println!(
-            "fleet: recording to {} (open it in Foxglove)",
-            shown(file)
-        );
+        println!("fleet: recording to {} (open it in Foxglove)", shown(file));
     }
     if args.live {
         println!(

@@ -12,6 +12,12 @@ pub const BUILT_IN_DEMO: &str = include_str!("../../../configs/demo.toml");
 /// Where the demo is looked for first, relative to the working directory.
 pub const DEMO_FILE: &str = "configs/demo.toml";
 
+/// `configs/stress.toml`, as it was when this binary was built (`fleet stress`'s default).
+pub const BUILT_IN_STRESS: &str = include_str!("../../../configs/stress.toml");
+
+/// Where `fleet stress` looks for its default scenario first.
+pub const STRESS_FILE: &str = "configs/stress.toml";
+
 /// The resolved scenario and how to name where it came from.
 pub struct Chosen {
     pub scenario: ResolvedScenario,
@@ -48,9 +54,29 @@ pub fn choose(given: Option<&Path>, overrides: &Overrides) -> Result<Chosen, Sce
     })
 }
 
+/// `fleet stress`'s scenario file: the one given, else ./configs/stress.toml, else the built-in
+/// copy written to `folder` (each size is a `fleet run` of a file). `folder` must exist.
+pub fn stress_file(given: Option<&Path>, folder: &Path) -> std::io::Result<PathBuf> {
+    if let Some(path) = given {
+        return Ok(path.to_owned());
+    }
+    if Path::new(STRESS_FILE).is_file() {
+        return Ok(PathBuf::from(STRESS_FILE));
+    }
+    let path = folder.join("stress-scenario.toml");
+    std::fs::write(&path, BUILT_IN_STRESS)?;
+    Ok(path)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_built_in_stress_scenario_resolves() {
+        let s = scenario::parse(BUILT_IN_STRESS, "stress", "stress", &Overrides::default());
+        assert!(s.unwrap().robots.len() > 1);
+    }
 
     #[test]
     fn the_built_in_demo_resolves_and_is_the_shipped_one() {

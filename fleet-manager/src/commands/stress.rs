@@ -9,7 +9,7 @@ use fleet_protocol::results::Summary;
 use fleet_protocol::shutdown;
 use serde::Serialize;
 
-use super::BadInput;
+use super::{scenario_arg, BadInput};
 use crate::cli::StressArgs;
 
 /// The doubling ramp starts here and stops at the first size with misses (or this cap).
@@ -66,7 +66,16 @@ pub fn execute(args: &StressArgs) -> Result<u8> {
         return Err(BadInput("--robots: fleet sizes must be at least 1".into()).into());
     }
     // The scenario must be good before anything runs, and every size asked for within bounds.
-    fleet_protocol::scenario::load(&args.scenario, &Default::default())?;
+    match &args.scenario {
+        Some(path) => fleet_protocol::scenario::load(path, &Default::default()).map(drop)?,
+        None => fleet_protocol::scenario::parse(
+            scenario_arg::BUILT_IN_STRESS,
+            "the built-in stress scenario",
+            "stress",
+            &Default::default(),
+        )
+        .map(drop)?,
+    }
     let max = fleet_protocol::scenario::limits::MAX_ROBOTS;
     if let Some(n) = args.robots.iter().find(|n| **n > max) {
         return Err(BadInput(format!(
@@ -83,6 +92,13 @@ pub fn execute(args: &StressArgs) -> Result<u8> {
     });
     std::fs::create_dir_all(&out)
         .map_err(|e| BadInput(format!("cannot create {}: {e}", out.display())))?;
+    let scenario = scenario_arg::stress_file(args.scenario.as_deref(), &out).map_err(|e| {
+        anyhow::anyhow!(
+            "cannot write the stress scenario into {}: {e}",
+            out.display()
+        )
+    })?;
+    println!("fleet: stress scenario {}", scenario.display());
     println!(
         "{:>8} {:>7} {:>8} {:>10} {:>10} {:>10} {:>10} {:>7} {:>7} {:>8} {:>7} {:>6}",
         "robots",
@@ -99,14 +115,14 @@ pub fn execute(args: &StressArgs) -> Result<u8> {
         "rtf"
     );
     let mut report = StressReport {
-        scenario: args.scenario.display().to_string(),
+        scenario: scenario.display().to_string(),
         seconds: args.seconds,
         pin: args.pin.as_str().to_owned(),
         sizes: Vec::new(),
         max_robots: 0,
     };
     let run = |n: usize, report: &mut StressReport| -> Result<Option<bool>> {
-        let Some(r) = run_size(args, &out, n)? else {
+        let Some(r) = run_size(args, &scenario, &out, n)? else {
             return Ok(None);
         };
         println!(
@@ -176,12 +192,17 @@ fn write_report(out: &Path, report: &StressReport) -> Result<()> {
 
 /// One realtime run of `n` robots through `fleet run`; None when that size cannot run (e.g.
 /// the arena holds fewer robots).
-fn run_size(args: &StressArgs, out: &Path, n: usize) -> Result<Option<SizeResult>> {
+fn run_size(
+    args: &StressArgs,
+    scenario: &Path,
+    out: &Path,
+    n: usize,
+) -> Result<Option<SizeResult>> {
     let dir = out.join(format!("robots-{n}"));
     let log = std::fs::File::create(out.join(format!("robots-{n}.log")))?;
     let status = Command::new(std::env::current_exe()?)
         .arg("run")
-        .arg(&args.scenario)
+        .arg(scenario)
         .args([
             "--robots",
             &n.to_string(),

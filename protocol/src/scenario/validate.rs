@@ -182,7 +182,11 @@ pub(super) fn resolve(
         (None, None) => 0,
     };
     // Refused before anything is generated: the key that asked for too many.
-    let size_key = if overrides.robots.is_some() { "--robots" } else { "fleet.count" };
+    let size_key = if overrides.robots.is_some() {
+        "--robots"
+    } else {
+        "fleet.count"
+    };
     super::limits::check_fleet_size(&c, size_key, explicit_robots.saturating_add(generated))?;
     if generated > 0 {
         let default_fleet = super::raw::FleetSection {

@@ -83,3 +83,26 @@ fn stress_refuses_bad_input() {
         2
     );
 }
+
+#[test]
+fn stress_outside_a_checkout_runs_its_built_in_scenario() {
+    let dir = scratch("stress-anywhere");
+    let out = dir.join("stress");
+    let mut cmd = fleet();
+    cmd.current_dir(&dir)
+        .args(["stress", "--robots", "10", "--seconds", "1", "--out"])
+        .arg(&out);
+    let output = run_with_watchdog(cmd, Duration::from_secs(120));
+    let stdout = text(&output.stdout);
+    assert_eq!(code(output.status), 0, "{stdout}{}", text(&output.stderr));
+    let written = out.join("stress-scenario.toml");
+    assert!(stdout.contains(&written.display().to_string()), "{stdout}");
+    assert_eq!(
+        std::fs::read_to_string(&written).unwrap(),
+        std::fs::read_to_string(config("stress.toml")).unwrap(),
+        "the built-in copy is the shipped configs/stress.toml"
+    );
+    let report = read_json(&out.join("stress.json"));
+    assert_eq!(report["sizes"][0]["robots"], 10, "{report:#}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
