@@ -20,6 +20,10 @@ pub struct RunTarget {
     /// Override one scenario setting, e.g. --set controller.parking.k1=0.8 (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
+    /// The SHA-256 the scenario file must have (the manager passes it with a frozen copy, so
+    /// that a copy edited mid-run is refused, not run).
+    #[arg(long, hide = true, value_name = "HEX")]
+    pub scenario_sha256: Option<String>,
 }
 
 impl RunTarget {
@@ -30,7 +34,10 @@ impl RunTarget {
     /// Reads, checks and resolves the scenario with `overrides` (a regular file, bounded,
     /// read without blocking: [`scenario::read`]).
     pub fn load(&self, overrides: &Overrides) -> Result<ResolvedScenario, ScenarioError> {
-        scenario::load(&self.scenario, overrides)
+        match &self.scenario_sha256 {
+            Some(sha256) => scenario::load_fingerprinted(&self.scenario, sha256, overrides),
+            None => scenario::load(&self.scenario, overrides),
+        }
     }
 
     /// The overrides these arguments lay over the scenario file.

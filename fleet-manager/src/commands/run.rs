@@ -94,11 +94,12 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
     // it runs the run again).
     let frozen_path = out_dir.join("scenario.toml");
     let frozen_text = scenario::freeze::to_toml(&scenario)?;
-    std::fs::write(&frozen_path, &frozen_text)
+    let frozen_sha256 = scenario::freeze::write(&frozen_path, &frozen_text)
         .with_context(|| format!("cannot write {}", frozen_path.display()))?;
     let setup = RunSetup {
         frozen_path: &frozen_path,
         frozen_text: &frozen_text,
+        frozen_sha256: &frozen_sha256,
         scenario: &scenario,
         domain: &domain,
         out_dir: &out_dir,

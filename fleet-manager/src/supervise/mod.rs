@@ -56,6 +56,8 @@ pub struct RunSetup<'a> {
     pub frozen_path: &'a Path,
     /// That file's text: swaps are resolved from it in memory.
     pub frozen_text: &'a str,
+    /// Its fingerprint, handed to every process with the file (an edited copy is refused).
+    pub frozen_sha256: &'a str,
     pub scenario: &'a ResolvedScenario,
     pub domain: &'a str,
     pub out_dir: &'a Path,
@@ -123,7 +125,7 @@ struct Supervisor<'a> {
     failed_epoch: u32,
     /// The frozen scenario each controller epoch was started from (a restart gets the file of
     /// the controller it replaces).
-    scenario_files: std::collections::HashMap<u32, PathBuf>,
+    scenario_files: std::collections::HashMap<u32, Frozen>,
     /// Since when the active controller has been seen exited with 0, before the sim said why.
     exit_zero_since: Option<Instant>,
 }
@@ -175,7 +177,7 @@ pub fn supervise(
         last_request: ControlRequest::default(),
         last_sent: Instant::now(),
         failed_epoch: 0,
-        scenario_files: [(1, setup.frozen_path.to_owned())].into(),
+        scenario_files: [(1, Frozen::of_run(setup))].into(),
         exit_zero_since: None,
     };
     let lockstep_timeout = Duration::from_secs_f64(setup.scenario.timing.lockstep_timeout);
@@ -326,8 +328,9 @@ impl Supervisor<'_> {
         let file = self
             .scenario_files
             .get(&epoch)
-            .map_or(self.setup.frozen_path, PathBuf::as_path);
-        let mut args = common_args(self.setup, file);
+            .cloned()
+            .unwrap_or_else(|| Frozen::of_run(self.setup));
+        let mut args = common_args(self.setup, &file);
         args.extend(["--epoch".into(), epoch.to_string().into()]);
         if rebuild {
             args.push("--no-handover".into());
@@ -525,7 +528,7 @@ impl Supervisor<'_> {
                 .scenario_files
                 .get(&self.failed_epoch)
                 .cloned()
-                .unwrap_or_else(|| self.setup.frozen_path.to_owned());
+                .unwrap_or_else(|| Frozen::of_run(self.setup));
             self.scenario_files.insert(epoch, replaced);
             let child = self
                 .spawn_controller(epoch, true)
@@ -623,7 +626,7 @@ impl Supervisor<'_> {
         self.next_epoch += 1;
         match self.spawn_controller(epoch, false) {
             Ok(child) => {
-                self.events.log(self.status.sim_time, "swap-requested", json!({ "epoch": epoch, "set": ask.sets, "controller": ask.controller, "scenario": self.scenario_files.get(&epoch), "scripted": false }));
+                self.events.log(self.status.sim_time, "swap-requested", json!({ "epoch": epoch, "set": ask.sets, "controller": ask.controller, "scenario": self.scenario_files.get(&epoch).map(|f| &f.path), "scripted": false }));
                 self.request_activation(epoch, 0);
                 self.standby = Some(Standby {
                     epoch,
@@ -685,8 +688,10 @@ impl Supervisor<'_> {
         s.explicit_robots = self.setup.scenario.explicit_robots;
         let file = self.setup.out_dir.join(format!("scenario-e{epoch}.toml"));
         let text = scenario::freeze::to_toml(&s).map_err(|e| e.to_string())?;
-        std::fs::write(&file, text).map_err(|e| format!("cannot write {}: {e}", file.display()))?;
-        self.scenario_files.insert(epoch, file);
+        let sha256 = scenario::freeze::write(&file, &text)
+            .map_err(|e| format!("cannot write {}: {e}", file.display()))?;
+        self.scenario_files
+            .insert(epoch, Frozen { path: file, sha256 });
         Ok(())
     }
 
@@ -746,17 +751,36 @@ fn with_log_tail(child: &ChildProcess, mut msg: String) -> String {
 
 /// Every process of a run gets a frozen scenario (everything resolved: no --robots, --mode
 /// or --set), never the user's file.
-fn common_args(setup: &RunSetup, frozen: &Path) -> Vec<OsString> {
+/// A frozen scenario file of the run and its fingerprint.
+#[derive(Debug, Clone)]
+struct Frozen {
+    path: PathBuf,
+    sha256: String,
+}
+
+impl Frozen {
+    /// The run's own copy (`<out>/scenario.toml`).
+    fn of_run(setup: &RunSetup) -> Self {
+        Self {
+            path: setup.frozen_path.to_owned(),
+            sha256: setup.frozen_sha256.to_owned(),
+        }
+    }
+}
+
+fn common_args(setup: &RunSetup, frozen: &Frozen) -> Vec<OsString> {
     vec![
         "--scenario".into(),
-        frozen.into(),
+        frozen.path.as_os_str().into(),
+        "--scenario-sha256".into(),
+        frozen.sha256.as_str().into(),
         "--domain".into(),
         setup.domain.into(),
     ]
 }
 
 fn sim_args(setup: &RunSetup) -> Vec<OsString> {
-    let mut v = common_args(setup, setup.frozen_path);
+    let mut v = common_args(setup, &Frozen::of_run(setup));
     v.extend(["--out".into(), setup.out_dir.into()]);
     v.extend([
         "--record-every".into(),

@@ -21,6 +21,31 @@ use super::{settings, Obstacle, ResolvedScenario, RobotParams, RobotSpec, Task};
 /// frozen one ([`super::limits::MAX_FROZEN_FILE_BYTES`]).
 pub const HEADER: &str = "# The resolved scenario, frozen by `fleet`";
 
+/// The fingerprint of a frozen scenario's text (SHA-256, lowercase hex). The manager hands it
+/// to every process with the file (`--scenario-sha256`): a copy edited after the run started is
+/// refused rather than run (a restart would otherwise drive to goals nobody validated).
+pub fn fingerprint(text: &str) -> String {
+    use sha2::{Digest, Sha256};
+    Sha256::digest(text.as_bytes())
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// Writes a frozen scenario read-only (mode 444: it is the run's record, not an input to edit)
+/// and returns its [`fingerprint`].
+pub fn write(path: &std::path::Path, text: &str) -> std::io::Result<String> {
+    use std::os::unix::fs::PermissionsExt;
+    // A read-only copy already there (a run that ended before writing results) is replaced.
+    match std::fs::remove_file(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(e),
+        _ => {}
+    }
+    std::fs::write(path, text)?;
+    std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o444))?;
+    Ok(fingerprint(text))
+}
+
 /// The scenario in the ordinary schema, everything explicit.
 pub fn to_raw(s: &ResolvedScenario) -> RawScenario {
     // The robots' common parameters go into [robot]: those of the last robot, which for a

@@ -263,6 +263,12 @@ pub enum ScenarioError {
     /// Syntax and type errors: toml's message carries the line, column and the offending text.
     #[error("{path}: {message}")]
     Parse { path: String, message: String },
+    /// A frozen scenario whose text is not the one the manager wrote for the run.
+    #[error(
+        "{path}: the run's frozen scenario changed after the run started (its SHA-256 is not \
+         the one fleet gave): refusing to run anything but what was validated"
+    )]
+    Changed { path: PathBuf },
     /// A value that parses but makes no sense; `key` names it as written in the file.
     #[error("{path}: `{key}`: {message}")]
     Invalid {
@@ -294,6 +300,22 @@ pub struct Overrides {
 /// [`limits::MAX_FROZEN_FILE_BYTES`], read without blocking: [`read`]).
 pub fn load(path: &Path, overrides: &Overrides) -> Result<ResolvedScenario, ScenarioError> {
     let text = read::read_user_file(path)?;
+    from_text(&text, path, overrides)
+}
+
+/// [`load`], refusing a file whose [`freeze::fingerprint`] is not `sha256` (a frozen copy
+/// edited after the manager wrote it).
+pub fn load_fingerprinted(
+    path: &Path,
+    sha256: &str,
+    overrides: &Overrides,
+) -> Result<ResolvedScenario, ScenarioError> {
+    let text = read::read_user_file(path)?;
+    if !freeze::fingerprint(&text).eq_ignore_ascii_case(sha256.trim()) {
+        return Err(ScenarioError::Changed {
+            path: path.to_owned(),
+        });
+    }
     from_text(&text, path, overrides)
 }
 

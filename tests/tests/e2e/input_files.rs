@@ -253,6 +253,39 @@ fn an_edit_of_the_scenario_mid_run_does_not_reach_the_restarted_controller() {
     }
 }
 
+#[test]
+fn an_edit_of_the_frozen_copy_mid_run_is_refused_by_the_restarted_controller() {
+    let dir = scratch("edit-frozen");
+    let out = dir.join("run");
+    let (child, domain) = start_run(&config("tests/restart-realtime.toml"), &out, &[]);
+    let frozen = out.join("scenario.toml");
+    let mode =
+        std::os::unix::fs::PermissionsExt::mode(&std::fs::metadata(&frozen).unwrap().permissions());
+    assert_eq!(
+        mode & 0o222,
+        0,
+        "the frozen copy is written read-only: {mode:o}"
+    );
+    // Someone edits the run's own copy (root ignores the mode), then the controller dies: its
+    // replacement must refuse the edited copy, and the run must fail, not park elsewhere.
+    let original = std::fs::read_to_string(&frozen).unwrap();
+    let edited = original.replace("park = [0.5, 0.0, 0.0]", "park = [3.5, 0.0, 0.0]");
+    assert_ne!(edited, original);
+    std::fs::write(&frozen, edited).unwrap();
+    let controller = child_pid(&domain, "fleet-controller");
+    unsafe { libc::kill(controller as i32, libc::SIGKILL) };
+    let output = wait_with_watchdog(child, Duration::from_secs(120));
+    let stderr = text(&output.stderr);
+    assert_eq!(code(output.status), 1, "{stderr}");
+    assert!(
+        stderr.contains("changed after the run started"),
+        "names the edited copy: {stderr}"
+    );
+    assert_nothing_left(&domain);
+    let s = read_json(&out.join("summary.json"));
+    assert_ne!(s["all_done"], true, "{s:#}");
+}
+
 fn swap(run: &str, args: &[&str]) -> std::process::Output {
     let mut cmd = Command::new(bin("fleet"));
     cmd.arg("swap").arg(run).args(args);
