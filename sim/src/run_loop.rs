@@ -142,7 +142,11 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
             next_script += 1;
         }
         if let Some((swap, ready)) = intake.swap_due(tick) {
+            // Before the first state there is nothing for a standby to answer (a controller
+            // that died before answering tick 0, restarted): switch, and the first-commands
+            // wait below gives the new one the startup timeout.
             let ready = ready
+                || tick == 0
                 || (lockstep
                     && wait_for_standby(
                         &ports,

@@ -9,6 +9,9 @@
 //!   hung controller is detected through the sim's watchdog, killed and replaced.
 //! * `exit-after:K` — epoch 1 answers K ticks, then exits with status 0 (a bug's clean exit):
 //!   proves an exit the manager did not ask for is a failure like any other, and restarted.
+//! * `fail-at-start` — epoch 1 exits with an error before it connects (as when iceoryx2 refuses
+//!   its node): proves a restart before the first tick takes over (the sim used to wait for
+//!   the standby to answer a state it had not published yet).
 //! * `crash-on-swap` — epoch 1 is the real controller; every later epoch exits with an error
 //!   at once: proves a swap to a controller that fails to come up keeps the old one.
 //! * `bad-commands` — epoch 1 sends NaN to robot 0, far beyond the limits to robot 1, zero to
@@ -52,6 +55,10 @@ fn main() {
             .with_file_name("fleet-controller");
         let err = Command::new(real).args(&args).exec();
         panic!("cannot exec fleet-controller: {err}");
+    }
+    if mode == "fail-at-start" {
+        eprintln!("fixture-controller: failing at start on purpose");
+        std::process::exit(1);
     }
     if mode == "crash-on-swap" {
         eprintln!("fixture-controller: failing on purpose (epoch {epoch})");

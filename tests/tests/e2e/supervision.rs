@@ -78,6 +78,18 @@ fn a_controller_that_crashes_is_restarted_and_the_robots_finish() {
 }
 
 #[test]
+fn a_controller_that_fails_before_tick_0_is_restarted_and_takes_over_in_lockstep() {
+    let (s, events) = with_fixture("fail-at-start", "tests/park-small.toml", "restart-at-start");
+    assert_eq!(s["controller_restarts"], 1, "{s:#}");
+    assert_eq!(s["all_done"], true, "{s:#}");
+    assert!(events.contains("failing at start"), "{events}");
+    assert!(
+        events.contains("swap-done"),
+        "the restart took over: {events}"
+    );
+}
+
+#[test]
 fn a_hung_controller_is_detected_killed_and_replaced() {
     let (s, events) = with_fixture(
         "hang-after:40",
