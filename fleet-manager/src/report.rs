@@ -32,6 +32,13 @@ pub fn render(s: &Summary) -> String {
         "  tasks done {done}/{}   deadline misses {}   watchdog stops {}   round trip p50 {:.1} µs  p99 {:.1} µs",
         s.robots, s.deadline_misses, s.watchdog_stops, s.round_trip_us.p50, s.round_trip_us.p99
     );
+    if s.controller_restarts > 0 {
+        let _ = writeln!(
+            out,
+            "  controller restarts {} (events.jsonl says why)",
+            s.controller_restarts
+        );
+    }
     if s.per_robot.len() <= LIST_UP_TO {
         let _ = writeln!(
             out,

@@ -12,7 +12,7 @@ use tracing::warn;
 use super::{BadInput, EXIT_FAILED};
 use crate::cleanup::{clean_domain, leftovers};
 use crate::cli::RunArgs;
-use crate::escape::{escaped_lines, shown};
+use crate::escape::{escaped, escaped_lines, shown};
 use crate::launch::Program;
 use crate::out_dir;
 use crate::plot::plot_run;
@@ -40,6 +40,14 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
     check_view_args(args)?;
     let sim_bin = Program::sim()?;
     let controller_bin = match &args.controller_bin {
+        Some(path) if path.is_file() && !executable(path) => {
+            return Err(BadInput(format!(
+                "--controller-bin {}: not executable (chmod +x it, or name the program that \
+                 runs it)",
+                escaped(&path.display().to_string())
+            ))
+            .into())
+        }
         Some(path) if path.is_file() => Program::external(path),
         Some(path) => {
             return Err(
@@ -299,6 +307,16 @@ fn file_safe(name: &str) -> String {
             }
         })
         .collect()
+}
+
+/// Whether the file at `path` may be executed by this process (access(2) with X_OK).
+fn executable(path: &Path) -> bool {
+    use std::os::unix::ffi::OsStrExt;
+    let Ok(c) = std::ffi::CString::new(path.as_os_str().as_bytes()) else {
+        return false;
+    };
+    // SAFETY: access reads the NUL-terminated path and returns 0 or -1.
+    unsafe { libc::access(c.as_ptr(), libc::X_OK) == 0 }
 }
 
 #[cfg(test)]

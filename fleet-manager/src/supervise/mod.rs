@@ -189,7 +189,21 @@ pub fn supervise(
         json!({ "epoch": 1, "pid": first.pid() }),
     );
     sup.active = Some((1, first));
-    registered(sup.children(&sim), 1)?;
+    // The record only helps a later command clean up after a killed manager: a run whose
+    // record cannot be updated (a full /tmp) goes on, and says so once.
+    let mut record_failed = false;
+    let mut update_record = |children, epoch| {
+        if let Err(e) = registered(children, epoch) {
+            if !std::mem::replace(&mut record_failed, true) {
+                eprintln!(
+                    "fleet: warning: the run goes on, but its registry record is not up to date \
+                     ({}): if fleet is killed, `fleet clean` may not find its processes",
+                    crate::escape::escaped(&format!("{e:#}"))
+                );
+            }
+        }
+    };
+    update_record(sup.children(&sim), 1);
 
     let mut progress = Progress::new();
     let total = setup.scenario.robots.len();
@@ -233,7 +247,7 @@ pub fn supervise(
         }
         let after = sup.active.as_ref().map(|(e, _)| *e);
         if before != after {
-            registered(sup.children(&sim), after.unwrap_or(0))?;
+            update_record(sup.children(&sim), after.unwrap_or(0));
         }
         std::thread::sleep(POLL);
     };
@@ -486,6 +500,10 @@ impl Supervisor<'_> {
                 "controller-failed",
                 json!({ "epoch": epoch, "why": why }),
             );
+            let first_line = why.lines().next().unwrap_or_default();
+            notice(&format!(
+                "fleet: warning: at t = {sim_time:.2} s {first_line}"
+            ));
             // Its iceoryx2 node is dead now: remove its ports and files before a successor comes.
             // Bounded: iceoryx2 can wait forever on a storage the dead process left half-made.
             let cleaned = remove_dead_nodes(self.setup.domain, DEAD_NODE_LIMIT);
@@ -538,6 +556,10 @@ impl Supervisor<'_> {
                 "controller-restarted",
                 json!({ "epoch": epoch, "restart": self.restarts, "pid": child.pid() }),
             );
+            notice(&format!(
+                "fleet: restarting the controller as epoch {epoch} (restart {} of at most {})",
+                self.restarts, self.setup.scenario.supervision.max_restarts
+            ));
             self.request_activation(epoch, 0);
             self.standby = Some(Standby {
                 epoch,
@@ -725,6 +747,18 @@ impl Supervisor<'_> {
             c.stop(STOP_GRACE);
         }
     }
+}
+
+/// A line for the person at the terminal, on its own line even while the progress line is
+/// drawn there (it is redrawn after).
+fn notice(line: &str) {
+    use std::io::IsTerminal;
+    let clear = if std::io::stderr().is_terminal() {
+        "\r\x1b[2K"
+    } else {
+        ""
+    };
+    eprintln!("{clear}{}", crate::escape::escaped(line));
 }
 
 fn failure(child: &ChildProcess, status: std::process::ExitStatus) -> String {

@@ -80,6 +80,19 @@ fn bad_flags_exit_2() {
 }
 
 #[test]
+fn a_controller_program_that_cannot_be_executed_is_refused_before_anything_starts() {
+    let dir = scratch("not-executable");
+    let program = write_scenario(&dir, "controller.sh", "#!/bin/sh\nexit 0\n");
+    let scenario = config("tests/park-small.toml");
+    let args = [
+        scenario.to_str().unwrap(),
+        "--controller-bin",
+        program.to_str().unwrap(),
+    ];
+    refused(&args, "not executable");
+}
+
+#[test]
 fn check_prints_the_resolved_scenario_or_the_error() {
     let mut cmd = fleet();
     cmd.args(["check"]).arg(config("demo.toml"));

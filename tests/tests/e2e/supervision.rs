@@ -79,7 +79,22 @@ fn a_controller_that_crashes_is_restarted_and_the_robots_finish() {
 
 #[test]
 fn a_controller_that_fails_before_tick_0_is_restarted_and_takes_over_in_lockstep() {
-    let (s, events) = with_fixture("fail-at-start", "tests/park-small.toml", "restart-at-start");
+    let dir = scratch("restart-at-start");
+    let out = dir.join("run");
+    let mut cmd = fleet();
+    cmd.arg("run")
+        .arg(config("tests/park-small.toml"))
+        .arg("--out")
+        .arg(&out)
+        .arg("--controller-bin")
+        .arg(bin("fixture-controller"))
+        .env("FLEET_FIXTURE", "fail-at-start");
+    let output = run_with_watchdog(cmd, Duration::from_secs(120));
+    let (stdout, stderr) = (text(&output.stdout), text(&output.stderr));
+    assert_eq!(code(output.status), 0, "{stderr}");
+    assert_nothing_left(&run_id(&stdout));
+    let s = read_json(&out.join("summary.json"));
+    let events = std::fs::read_to_string(out.join("events.jsonl")).unwrap();
     assert_eq!(s["controller_restarts"], 1, "{s:#}");
     assert_eq!(s["all_done"], true, "{s:#}");
     assert!(events.contains("failing at start"), "{events}");
@@ -87,6 +102,16 @@ fn a_controller_that_fails_before_tick_0_is_restarted_and_takes_over_in_lockstep
         events.contains("swap-done"),
         "the restart took over: {events}"
     );
+    // The person at the terminal is told, not only events.jsonl.
+    assert!(
+        stderr.contains("fleet: warning:") && stderr.contains("exited with code 1"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("restarting the controller as epoch 2"),
+        "{stderr}"
+    );
+    assert!(stdout.contains("controller restarts 1"), "{stdout}");
 }
 
 #[test]
