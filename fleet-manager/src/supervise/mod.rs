@@ -380,6 +380,19 @@ impl Supervisor<'_> {
         self.last_sent = Instant::now();
     }
 
+    /// Schedules a restart after the backoff, if `[supervision]` allows one more; false if not.
+    fn schedule_restart(&mut self) -> bool {
+        let policy = &self.setup.scenario.supervision;
+        if policy.restart == RestartPolicy::Never || self.restarts >= policy.max_restarts {
+            return false;
+        }
+        // Doubled per restart, at most the longest backoff allowed (no overflow).
+        let doublings = self.restarts.min(32) as i32;
+        let backoff = (policy.backoff * 2f64.powi(doublings)).min(ranges::MAX_BACKOFF_S);
+        self.restart_at = Some(Instant::now() + Duration::from_secs_f64(backoff));
+        true
+    }
+
     /// Process exits, promotion of a standby the sim switched to, hung and failed controllers.
     fn watch_controllers(&mut self) -> Result<(), String> {
         let sim_time = self.status.sim_time;
@@ -449,7 +462,18 @@ impl Supervisor<'_> {
                         ))
                     }
                     Purpose::Restart => {
-                        return Err(format!("the restarted controller failed: {why}"))
+                        // One more failure: restarted again while [supervision] allows.
+                        self.failed_epoch = sb.epoch;
+                        self.events.log(
+                            sim_time,
+                            "controller-failed",
+                            json!({ "epoch": sb.epoch, "why": why }),
+                        );
+                        let first_line = why.lines().next().unwrap_or_default();
+                        notice(&format!("fleet: warning: the restarted {first_line}"));
+                        if !self.schedule_restart() {
+                            return Err(format!("the restarted controller failed: {why}"));
+                        }
                     }
                     Purpose::Cli(None) => {}
                 }
@@ -512,14 +536,9 @@ impl Supervisor<'_> {
                 "dead-nodes-cleaned",
                 json!({ "epoch": epoch, "nodes": cleaned, "finished": cleaned.is_some() }),
             );
-            let policy = &self.setup.scenario.supervision;
-            if policy.restart == RestartPolicy::Never || self.restarts >= policy.max_restarts {
+            if !self.schedule_restart() {
                 return Err(why);
             }
-            // Doubled per restart, at most the longest backoff allowed (no overflow).
-            let doublings = self.restarts.min(32) as i32;
-            let backoff = (policy.backoff * 2f64.powi(doublings)).min(ranges::MAX_BACKOFF_S);
-            self.restart_at = Some(Instant::now() + Duration::from_secs_f64(backoff));
             if let Some(sb) = self.standby.take() {
                 // A swap in flight loses its old controller: the standby cannot get a handover.
                 let mut child = sb.child;

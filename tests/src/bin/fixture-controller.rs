@@ -9,9 +9,10 @@
 //!   hung controller is detected through the sim's watchdog, killed and replaced.
 //! * `exit-after:K` — epoch 1 answers K ticks, then exits with status 0 (a bug's clean exit):
 //!   proves an exit the manager did not ask for is a failure like any other, and restarted.
-//! * `fail-at-start` — epoch 1 exits with an error before it connects (as when iceoryx2 refuses
-//!   its node): proves a restart before the first tick takes over (the sim used to wait for
-//!   the standby to answer a state it had not published yet).
+//! * `fail-at-start[:K]` — epochs 1 to K (default 1) exit with an error before they connect (as
+//!   when iceoryx2 refuses a node): proves a restart before the first tick takes over (the sim
+//!   used to wait for the standby to answer a state it had not published yet), and that a
+//!   restart that fails is restarted again within `max-restarts`.
 //! * `crash-on-swap` — epoch 1 is the real controller; every later epoch exits with an error
 //!   at once: proves a swap to a controller that fails to come up keeps the old one.
 //! * `bad-commands` — epoch 1 sends NaN to robot 0, far beyond the limits to robot 1, zero to
@@ -47,6 +48,7 @@ fn main() {
         .map_or((fixture.as_str(), 0), |(m, k)| (m, k.parse().unwrap_or(0)));
     let misbehaves = match mode {
         "crash-on-swap" => epoch > 1,
+        "fail-at-start" => epoch as u64 <= k.max(1),
         _ => epoch == 1,
     };
     if !misbehaves {

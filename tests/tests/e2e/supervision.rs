@@ -115,6 +115,18 @@ fn a_controller_that_fails_before_tick_0_is_restarted_and_takes_over_in_lockstep
 }
 
 #[test]
+fn a_restarted_controller_that_fails_too_is_restarted_again_within_max_restarts() {
+    let (s, events) = with_fixture("fail-at-start:2", "tests/park-small.toml", "restart-twice");
+    assert_eq!(s["controller_restarts"], 2, "{s:#}");
+    assert_eq!(s["all_done"], true, "{s:#}");
+    assert_eq!(
+        events.matches("\"controller-failed\"").count(),
+        2,
+        "{events}"
+    );
+}
+
+#[test]
 fn a_hung_controller_is_detected_killed_and_replaced() {
     let (s, events) = with_fixture(
         "hang-after:40",
