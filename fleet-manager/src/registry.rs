@@ -67,6 +67,10 @@ pub struct RunRecord {
     pub started_unix: u64,
     pub active_epoch: u32,
     pub children: Vec<ChildRecord>,
+    /// The run's `--startup-timeout` (s): the longest a swap's new controller may take, so
+    /// `fleet swap` waits that long for the answer (plus a margin).
+    #[serde(default)]
+    pub startup_timeout_s: Option<f64>,
 }
 
 impl RunRecord {

@@ -43,9 +43,13 @@ pub fn config(name: &str) -> PathBuf {
     repo_root().join("configs").join(name)
 }
 
-/// A fresh scratch folder for one test.
+/// A fresh scratch folder for one test. The folders of earlier test processes that have ended
+/// are removed first (once per process), so repeated runs do not fill /tmp; a failed test's
+/// folder stays until the next run, to be looked at.
 pub fn scratch(test: &str) -> PathBuf {
     static N: AtomicU32 = AtomicU32::new(0);
+    static SWEPT: std::sync::Once = std::sync::Once::new();
+    SWEPT.call_once(remove_scratch_of_ended_runs);
     let dir = std::env::temp_dir().join(format!(
         "fleet-test-{test}-{}-{}",
         std::process::id(),
@@ -54,6 +58,30 @@ pub fn scratch(test: &str) -> PathBuf {
     let _ = fs::remove_dir_all(&dir);
     fs::create_dir_all(&dir).unwrap();
     dir
+}
+
+/// Removes `fleet-test-…-PID-N` folders whose test process PID is gone.
+fn remove_scratch_of_ended_runs() {
+    let Ok(entries) = fs::read_dir(std::env::temp_dir()) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if !name.starts_with("fleet-test-") {
+            continue;
+        }
+        let mut fields = name.rsplit('-');
+        let (Some(_n), Some(pid)) = (fields.next(), fields.next()) else {
+            continue;
+        };
+        let Ok(pid) = pid.parse::<u32>() else {
+            continue;
+        };
+        if pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists() {
+            // A mount left by a failed full-disk test is not removed (remove_dir_all stops).
+            let _ = fs::remove_dir_all(entry.path());
+        }
+    }
 }
 
 /// Writes a scenario file into `dir`.

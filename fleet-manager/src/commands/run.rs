@@ -80,6 +80,7 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
         started_unix: now_unix(),
         active_epoch: 1,
         children: Vec::new(),
+        startup_timeout_s: Some(args.startup_timeout),
     };
     let registration = registry::register(&record)?;
     println!(

@@ -12,9 +12,11 @@ use super::{BadInput, EXIT_FAILED};
 use crate::cli::SwapArgs;
 use crate::registry;
 
-/// How long `fleet swap` waits for the manager's answer (it answers once the new controller
-/// is in charge or has failed; the manager's own limit is the run's startup timeout).
-const ANSWER_TIMEOUT: Duration = Duration::from_secs(120);
+/// How long `fleet swap` waits for the manager's answer beyond the run's startup timeout (the
+/// manager answers once the new controller is in charge or has failed, within that timeout).
+const ANSWER_MARGIN: Duration = Duration::from_secs(30);
+/// The startup timeout assumed for a run whose record does not say it.
+const DEFAULT_STARTUP_TIMEOUT: Duration = Duration::from_secs(30);
 
 pub fn execute(args: &SwapArgs) -> Result<u8> {
     // The input is checked (and the file read) before the run is looked up or asked anything:
@@ -43,7 +45,12 @@ pub fn execute(args: &SwapArgs) -> Result<u8> {
     let pending = client
         .send_copy(request)
         .map_err(|e| anyhow!("cannot send the swap request to run {}: {e:?}", run.id))?;
-    let deadline = Instant::now() + ANSWER_TIMEOUT;
+    let answer_timeout = run
+        .startup_timeout_s
+        .and_then(|s| Duration::try_from_secs_f64(s).ok())
+        .unwrap_or(DEFAULT_STARTUP_TIMEOUT)
+        + ANSWER_MARGIN;
+    let deadline = Instant::now() + answer_timeout;
     loop {
         if let Some(reply) = pending
             .receive()
@@ -66,7 +73,7 @@ pub fn execute(args: &SwapArgs) -> Result<u8> {
         }
         if Instant::now() > deadline || fleet_protocol::shutdown::requested().is_some() {
             return Err(anyhow!(
-                "no answer from run {} within {ANSWER_TIMEOUT:?}",
+                "no answer from run {} within {answer_timeout:?}",
                 run.id
             ));
         }
