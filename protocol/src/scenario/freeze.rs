@@ -135,16 +135,7 @@ pub fn to_toml(s: &ResolvedScenario) -> Result<String, toml::ser::Error> {
 }
 
 fn default_params() -> RobotParams {
-    let r = RobotSection::default();
-    RobotParams {
-        mass: r.mass,
-        footprint: r.footprint,
-        wheel_radius: r.wheel_radius,
-        wheel_separation: r.wheel_separation,
-        max_wheel_torque: r.max_wheel_torque,
-        v_max: r.v_max,
-        omega_max: r.omega_max,
-    }
+    super::validate::unchecked_params(&RobotSection::default())
 }
 
 fn section(p: &RobotParams) -> RobotSection {

@@ -307,6 +307,19 @@ fn world(c: &Checker, w: &super::raw::WorldSection) -> Result<World, ScenarioErr
     })
 }
 
+/// A `[robot]` section's values as parameters, as they are (the checks are [`robot_params`]).
+pub(super) fn unchecked_params(r: &RobotSection) -> RobotParams {
+    RobotParams {
+        mass: r.mass,
+        footprint: r.footprint,
+        wheel_radius: r.wheel_radius,
+        wheel_separation: r.wheel_separation,
+        max_wheel_torque: r.max_wheel_torque,
+        v_max: r.v_max,
+        omega_max: r.omega_max,
+    }
+}
+
 fn robot_params(c: &Checker, key: &str, r: &RobotSection) -> Result<RobotParams, ScenarioError> {
     c.positive(&format!("{key}.mass"), &[r.mass])?;
     c.positive(&format!("{key}.footprint"), &r.footprint)?;
@@ -324,15 +337,7 @@ fn robot_params(c: &Checker, key: &str, r: &RobotSection) -> Result<RobotParams,
             ),
         ));
     }
-    Ok(RobotParams {
-        mass: r.mass,
-        footprint: r.footprint,
-        wheel_radius: r.wheel_radius,
-        wheel_separation: r.wheel_separation,
-        max_wheel_torque: r.max_wheel_torque,
-        v_max: r.v_max,
-        omega_max: r.omega_max,
-    })
+    Ok(unchecked_params(r))
 }
 
 /// The one task of a `[[robots]]` entry.
