@@ -39,7 +39,8 @@ pub enum Command {
 }
 
 /// Exit codes: 0 the new controller is in charge; 1 it failed to come up (the old one stays
-/// in charge, and the message says why); 2 bad input (no such run, malformed --set).
+/// in charge, and the message says why); 2 bad input (no such run, malformed --set, settings the run
+/// refuses, e.g. a negative gain: nothing was started).
 #[derive(Debug, Args)]
 pub struct SwapArgs {
     /// The run's id, as `fleet run` printed it (`fleet list` shows the live runs).

@@ -6,7 +6,9 @@ use anyhow::{anyhow, Result};
 use fleet_protocol::node::create_node;
 use fleet_protocol::scenario::{raw::ControllerSection, settings};
 use fleet_protocol::services;
-use fleet_protocol::wire::{get_text, put_text, SwapRequest, SCHEMA_VERSION, SWAP_TEXT_LEN};
+use fleet_protocol::wire::{
+    get_text, put_text, SwapRequest, SCHEMA_VERSION, SWAP_IN_CHARGE, SWAP_REFUSED, SWAP_TEXT_LEN,
+};
 
 use super::{BadInput, EXIT_FAILED};
 use crate::cli::SwapArgs;
@@ -57,7 +59,15 @@ pub fn execute(args: &SwapArgs) -> Result<u8> {
             .map_err(|e| anyhow!("waiting for the manager's answer: {e:?}"))?
         {
             let message = get_text(&reply.message, reply.message_len);
-            if reply.ok == 1 {
+            if reply.ok == SWAP_REFUSED {
+                return Err(BadInput(format!(
+                    "run {} refused the swap, nothing was started: {}",
+                    run.id,
+                    crate::escape::escaped_lines(&message)
+                ))
+                .into());
+            }
+            if reply.ok == SWAP_IN_CHARGE {
                 println!(
                     "run {}: controller epoch {} is in charge (was {}), from tick {}",
                     run.id, reply.to_epoch, reply.from_epoch, reply.at_tick

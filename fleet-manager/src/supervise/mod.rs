@@ -29,7 +29,7 @@ use crate::registry::ChildRecord;
 use crate::resources::Monitor;
 use events::EventLog;
 use sim_watch::SimWatch;
-use swap_server::{answer, PendingReply, SwapServer};
+use swap_server::{answer, refuse, PendingReply, SwapServer};
 
 const STOP_GRACE: Duration = Duration::from_secs(10);
 const CONTROLLER_EXIT_GRACE: Duration = Duration::from_secs(3);
@@ -658,9 +658,18 @@ impl Supervisor<'_> {
             return;
         }
         let epoch = self.next_epoch;
-        if let Err(why) = self.freeze_for(epoch, &ask.sets, ask.controller.as_deref()) {
+        let resolved = match self.resolve_swap(&ask.sets, ask.controller.as_deref()) {
+            Ok(s) => s,
+            Err(why) => {
+                self.events
+                    .log(self.status.sim_time, "swap-refused", json!({ "why": why }));
+                refuse(ask.reply, active, &why);
+                return;
+            }
+        };
+        if let Err(why) = self.write_frozen(epoch, &resolved) {
             self.events
-                .log(self.status.sim_time, "swap-refused", json!({ "why": why }));
+                .log(self.status.sim_time, "swap-failed", json!({ "why": why }));
             answer(ask.reply, false, active, 0, 0, &why);
             return;
         }
@@ -691,6 +700,17 @@ impl Supervisor<'_> {
         sets: &[String],
         controller: Option<&str>,
     ) -> Result<(), String> {
+        let s = self.resolve_swap(sets, controller)?;
+        self.write_frozen(epoch, &s)
+    }
+
+    /// The run's scenario with a swap's settings laid over it, checked (an error here is the
+    /// request's fault: bad input).
+    fn resolve_swap(
+        &self,
+        sets: &[String],
+        controller: Option<&str>,
+    ) -> Result<ResolvedScenario, String> {
         if let Some(bad) = sets
             .iter()
             .find(|s| !s.trim_start().starts_with("controller."))
@@ -727,8 +747,13 @@ impl Supervisor<'_> {
         fleet_controller::task::build_tasks(&s).map_err(|e| e.to_string())?;
         s.source = self.setup.scenario.source.clone();
         s.explicit_robots = self.setup.scenario.explicit_robots;
+        Ok(s)
+    }
+
+    /// Freezes `s` into `<out>/scenario-e<epoch>.toml` for the controller of `epoch`.
+    fn write_frozen(&mut self, epoch: u32, s: &ResolvedScenario) -> Result<(), String> {
         let file = self.setup.out_dir.join(format!("scenario-e{epoch}.toml"));
-        let text = scenario::freeze::to_toml(&s).map_err(|e| e.to_string())?;
+        let text = scenario::freeze::to_toml(s).map_err(|e| e.to_string())?;
         let sha256 = scenario::freeze::write(&file, &text)
             .map_err(|e| format!("cannot write {}: {e}", file.display()))?;
         self.scenario_files

@@ -359,16 +359,23 @@ pub fn parse(
         if let Some(controller) = &overrides.controller {
             settings::replace_controller(&mut table, controller.clone());
         }
+        let before_sets = table.clone();
         for set in &overrides.sets {
             settings::apply_set(&mut table, set)?;
         }
-        table
-            .try_into()
-            .map_err(|e: toml::de::Error| ScenarioError::Invalid {
+        table.try_into().map_err(|e: toml::de::Error| {
+            // Name the setting that does not fit: the first that fails on its own.
+            let culprit = overrides.sets.iter().find(|set| {
+                let mut alone = before_sets.clone();
+                settings::apply_set(&mut alone, set).is_ok()
+                    && alone.try_into::<raw::RawScenario>().is_err()
+            });
+            ScenarioError::Invalid {
                 path: origin.to_owned(),
-                key: "--set".into(),
+                key: culprit.map_or_else(|| "--set".into(), |set| format!("--set {set}")),
                 message: e.message().to_owned(),
-            })?
+            }
+        })?
     };
     validate::resolve(raw, origin, default_name, overrides)
 }

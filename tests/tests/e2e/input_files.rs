@@ -323,6 +323,21 @@ fn a_swap_from_a_fifo_or_a_device_or_over_the_text_limit_is_refused_and_the_run_
         "{}",
         text(&o.stderr)
     );
+    // Settings the run refuses (a negative gain, a gain that is not a number) are bad input
+    // too: exit 2 naming the key, nothing started.
+    for bad in ["controller.parking.k1=-1", "controller.parking.k1=abc"] {
+        let o = swap(&domain, &["--set", bad]);
+        let stderr = text(&o.stderr);
+        assert_eq!(code(o.status), 2, "{bad}: {stderr}");
+        assert!(
+            stderr.contains("refused the swap") && stderr.contains("k1"),
+            "{bad}: {stderr}"
+        );
+    }
+    assert!(
+        !out.join("scenario-e2.toml").exists(),
+        "nothing was started for a refused swap"
+    );
     // The run is unharmed: a good swap, from a settings file, goes through.
     let settings = write_scenario(&dir, "gains.toml", "[controller.parking]\nk1 = 0.6\n");
     let o = swap(&domain, &["--scenario", settings.to_str().unwrap()]);

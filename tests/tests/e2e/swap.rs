@@ -110,9 +110,9 @@ fn fleet_swap_hands_a_running_realtime_fleet_to_a_new_controller() {
         || record_of(&out).is_some_and(|r| r["active_epoch"] == 2),
     );
 
-    // Bad settings never start a controller: refused, epoch 2 stays.
+    // Bad settings never start a controller: refused as bad input, epoch 2 stays.
     let bad = swap(&domain, &["--set", "controller.parking.k1=-1"]);
-    assert_eq!(code(bad.status), 1);
+    assert_eq!(code(bad.status), 2, "{}", text(&bad.stderr));
     assert!(
         text(&bad.stderr).contains("controller.parking.k1"),
         "{}",
