@@ -33,6 +33,8 @@ impl Applied {
 pub struct TrajectoryCsv {
     out: BufWriter<File>,
     every: u64,
+    /// Named in every write error (a full disk says which file).
+    path: std::path::PathBuf,
 }
 
 impl TrajectoryCsv {
@@ -44,8 +46,13 @@ impl TrajectoryCsv {
         let file =
             File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
         let mut out = BufWriter::with_capacity(1 << 20, file);
-        writeln!(out, "{CSV_HEADER}").context("cannot write trajectories.csv")?;
-        Ok(Some(Self { out, every }))
+        writeln!(out, "{CSV_HEADER}")
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        Ok(Some(Self {
+            out,
+            every,
+            path: path.to_owned(),
+        }))
     }
 
     pub fn record(
@@ -59,7 +66,7 @@ impl TrajectoryCsv {
             return Ok(());
         }
         self.rows(t, states, commands)
-            .context("cannot write trajectories.csv")
+            .with_context(|| format!("cannot write {}", self.path.display()))
     }
 
     fn rows(&mut self, t: f64, states: &[RobotState], commands: &[Applied]) -> std::io::Result<()> {
@@ -79,7 +86,10 @@ impl TrajectoryCsv {
     }
 
     pub fn finish(mut self) -> Result<()> {
-        self.out.flush().context("cannot write trajectories.csv")
+        let path = self.path.clone();
+        self.out
+            .flush()
+            .with_context(|| format!("cannot write {}", path.display()))
     }
 }
 
