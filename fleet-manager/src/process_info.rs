@@ -5,12 +5,22 @@ use std::fs;
 use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
 use std::path::PathBuf;
 
+/// The fields of `/proc/PID/stat` from field 3 (the state) on: index `i` is field `i + 3`.
+/// The command name (field 2) is in parentheses and may contain spaces, so it is skipped.
+pub fn stat_fields(pid: u32) -> Option<Vec<String>> {
+    let stat = fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    let after = stat.get(stat.rfind(')')? + 2..)?;
+    Some(after.split_whitespace().map(str::to_owned).collect())
+}
+
+/// The state letter of a process (/proc/PID/stat field 3: R, S, T for stopped, Z, …).
+pub fn process_state(pid: u32) -> Option<char> {
+    stat_fields(pid)?.first()?.chars().next()
+}
+
 /// Start time of a process (clock ticks since boot, /proc/PID/stat field 22).
 pub fn process_start_time(pid: u32) -> Option<u64> {
-    let stat = fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
-    // The command name (field 2) is in parentheses and may contain spaces.
-    let after = &stat[stat.rfind(')')? + 2..];
-    after.split_whitespace().nth(19)?.parse().ok()
+    stat_fields(pid)?.get(19)?.parse().ok()
 }
 
 /// True while the process `pid` that started at `start_time` is alive (not a zombie, and not
@@ -19,18 +29,11 @@ pub fn is_alive(pid: u32, start_time: u64) -> bool {
     if pid == 0 {
         return false;
     }
-    let Ok(stat) = fs::read_to_string(format!("/proc/{pid}/stat")) else {
+    let Some(fields) = stat_fields(pid) else {
         return false;
     };
-    let Some(close) = stat.rfind(')') else {
-        return false;
-    };
-    let mut fields = stat[close + 2..].split_whitespace();
-    let state = fields.next().unwrap_or("X");
-    if state == "Z" || state == "X" {
-        return false;
-    }
-    process_start_time(pid) == Some(start_time)
+    let state = fields.first().map_or("X", String::as_str);
+    state != "Z" && state != "X" && fields.get(19).and_then(|s| s.parse().ok()) == Some(start_time)
 }
 
 /// The executable a process runs (`/proc/PID/exe`), without the " (deleted)" the kernel adds
@@ -93,12 +96,7 @@ fn self_and_ancestors() -> Vec<u32> {
 
 /// The parent pid of `pid` (/proc/PID/stat field 4).
 fn parent_of(pid: u32) -> Option<u32> {
-    let stat = fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
-    stat[stat.rfind(')')? + 2..]
-        .split_whitespace()
-        .nth(1)?
-        .parse()
-        .ok()
+    stat_fields(pid)?.get(1)?.parse().ok()
 }
 
 /// Sends `signal` to `pid` only if `still_ours` holds with the process pinned: the check runs

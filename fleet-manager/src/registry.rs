@@ -153,14 +153,8 @@ pub fn register(record: &RunRecord) -> Result<Registration> {
 }
 
 fn write_atomically(path: &Path, record: &RunRecord) -> Result<()> {
-    let tmp = path.with_extension("json.tmp");
-    let written =
-        fs::write(&tmp, serde_json::to_vec_pretty(record)?).and_then(|()| fs::rename(&tmp, path));
-    if let Err(e) = written {
-        let _ = fs::remove_file(&tmp);
-        return Err(e).with_context(|| format!("cannot write the run record {}", path.display()));
-    }
-    Ok(())
+    fleet_protocol::atomic_file::write(path, &serde_json::to_vec_pretty(record)?)
+        .with_context(|| format!("cannot write the run record {}", path.display()))
 }
 
 /// Every record in the registry, alive or not: regular files of ours only (a link, a file of

@@ -11,9 +11,8 @@ use crate::cleanup::SHM_DIR;
 
 /// CPU ticks (utime + stime) and peak RSS (VmHWM, kB) of a process, if it is there.
 fn sample(pid: u32) -> Option<(u64, u64)> {
-    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
-    let fields: Vec<&str> = stat[stat.rfind(')')? + 2..].split_whitespace().collect();
-    // After the command name: field 3 is index 0, so utime (14) and stime (15) are 11 and 12.
+    let fields = crate::process_info::stat_fields(pid)?;
+    // Field 3 is index 0, so utime (14) and stime (15) are 11 and 12.
     let cpu = fields.get(11)?.parse::<u64>().ok()? + fields.get(12)?.parse::<u64>().ok()?;
     let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
     let hwm = status

@@ -11,6 +11,7 @@
 //!
 //! Nothing here runs: no threads, no loops, no physics.
 
+pub mod atomic_file;
 pub mod cli;
 pub mod clock;
 pub mod domain;

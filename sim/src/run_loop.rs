@@ -127,8 +127,14 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
         while cfg.await_swaps && next_script < s.swaps.len() && t >= s.swaps[next_script].at - 1e-9
         {
             if intake.pending.is_none() && intake.swaps.len() == next_script {
-                fill_status(&mut beat.status, tick, &intake, started);
-                beat.report(&ports, tick, WaitReason::SwapRequest)?;
+                report_full(
+                    &mut beat,
+                    &ports,
+                    tick,
+                    &intake,
+                    started,
+                    WaitReason::SwapRequest,
+                )?;
                 let deadline = Instant::now() + cfg.startup_timeout;
                 while intake.pending.is_none()
                     && Instant::now() < deadline
@@ -159,8 +165,14 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
                 intake.switch(tick);
                 // Before state k says so: the old controller exits on seeing it, and the
                 // manager must know that exit was asked for.
-                fill_status(&mut beat.status, tick, &intake, started);
-                beat.report(&ports, tick, WaitReason::Nothing)?;
+                report_full(
+                    &mut beat,
+                    &ports,
+                    tick,
+                    &intake,
+                    started,
+                    WaitReason::Nothing,
+                )?;
             } else if lockstep {
                 warn!(
                     epoch = swap.epoch,
@@ -198,8 +210,14 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
             // Before the last state: the controllers exit on it, and the manager must know
             // those exits were asked for.
             beat.status.phase = RunPhase::Ending as u32;
-            fill_status(&mut beat.status, tick, &intake, started);
-            beat.report(&ports, tick, WaitReason::Nothing)?;
+            report_full(
+                &mut beat,
+                &ports,
+                tick,
+                &intake,
+                started,
+                WaitReason::Nothing,
+            )?;
         }
         let published = ports.publish_state(header, &states)?;
         last_published = published;
@@ -247,8 +265,14 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
             }
             if intake.active_epoch != epoch_before {
                 // Switched mid-wait: said before the next state retires the old controller.
-                fill_status(&mut beat.status, tick, &intake, started);
-                beat.report(&ports, tick, WaitReason::Nothing)?;
+                report_full(
+                    &mut beat,
+                    &ports,
+                    tick,
+                    &intake,
+                    started,
+                    WaitReason::Nothing,
+                )?;
             }
             origin = Instant::now() - Duration::from_secs_f64(tick as f64 * dt);
         }
@@ -298,8 +322,14 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
         tick += 1;
         if beat.full_due() {
             beat.status.phase = RunPhase::Running as u32;
-            fill_status(&mut beat.status, tick, &intake, started);
-            beat.report(&ports, tick, WaitReason::Nothing)?;
+            report_full(
+                &mut beat,
+                &ports,
+                tick,
+                &intake,
+                started,
+                WaitReason::Nothing,
+            )?;
         }
     };
     let wall = started.elapsed().as_secs_f64();
@@ -327,8 +357,14 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
         }
     }
     beat.status.phase = RunPhase::Finished as u32;
-    fill_status(&mut beat.status, tick, &intake, started);
-    beat.report(&ports, tick, WaitReason::Nothing)?;
+    report_full(
+        &mut beat,
+        &ports,
+        tick,
+        &intake,
+        started,
+        WaitReason::Nothing,
+    )?;
     match write_failed {
         Some(e) => Err(e),
         None => Ok((summary, intake.counters)),
@@ -338,13 +374,9 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
 /// `summary.json`, through a temporary file: a full disk leaves no half-written summary.
 fn write_summary(dir: &std::path::Path, summary: &Summary) -> Result<()> {
     let path = dir.join("summary.json");
-    let tmp = dir.join(".summary.json.tmp");
     let json = serde_json::to_string_pretty(summary)? + "\n";
-    let written = std::fs::write(&tmp, json).and_then(|()| std::fs::rename(&tmp, &path));
-    if written.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    written.with_context(|| format!("cannot write {}", path.display()))
+    fleet_protocol::atomic_file::write(&path, json.as_bytes())
+        .with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// Takes the manager's requests: a new epoch to activate.
@@ -379,6 +411,19 @@ fn wait_for_standby(
         ports.drain_commands(|h, p, o| intake.take(h, p, o, tick + 1, None, (0, 0)))?;
         Ok(intake.newest_epoch_seen >= swap.epoch)
     })
+}
+
+/// Publishes a full report now: the run's counters at `tick`, waiting for `reason`.
+fn report_full(
+    beat: &mut Heartbeat,
+    ports: &SimPorts,
+    tick: u64,
+    intake: &Intake,
+    started: Instant,
+    reason: WaitReason,
+) -> Result<()> {
+    fill_status(&mut beat.status, tick, intake, started);
+    beat.report(ports, tick, reason)
 }
 
 fn fill_status(status: &mut RunStatus, tick: u64, intake: &Intake, started: Instant) {

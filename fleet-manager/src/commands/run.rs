@@ -244,13 +244,9 @@ fn draw_plots(out_dir: &Path, record_every: u64) {
 /// temporary file, so that a full disk leaves the sim's summary as it was.
 fn rewrite_summary(dir: &Path, s: &Summary) -> Result<()> {
     let path = dir.join("summary.json");
-    let tmp = dir.join(".summary.json.tmp");
     let text = serde_json::to_string_pretty(s)? + "\n";
-    let written = std::fs::write(&tmp, text).and_then(|()| std::fs::rename(&tmp, &path));
-    if written.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    written.with_context(|| format!("cannot write {} (the sim's version stays)", path.display()))
+    fleet_protocol::atomic_file::write(&path, text.as_bytes())
+        .with_context(|| format!("cannot write {} (the sim's version stays)", path.display()))
 }
 
 fn read_summary(dir: &Path) -> Option<Summary> {

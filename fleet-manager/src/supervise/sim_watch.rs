@@ -138,15 +138,7 @@ fn secs(d: Duration) -> String {
 
 /// Whether `/proc/PID/stat` says the process is stopped by a signal (state `T`).
 pub fn process_stopped(pid: u32) -> bool {
-    std::fs::read_to_string(format!("/proc/{pid}/stat"))
-        .map(|s| {
-            s.rsplit(')')
-                .next()
-                .unwrap_or("")
-                .trim_start()
-                .starts_with('T')
-        })
-        .unwrap_or(false)
+    crate::process_info::process_state(pid) == Some('T')
 }
 
 #[cfg(test)]
