@@ -380,6 +380,26 @@ impl Supervisor<'_> {
         self.last_sent = Instant::now();
     }
 
+    /// Whether the sim has said the run is ending (or over): controllers are asked to exit.
+    fn run_ending(&self) -> bool {
+        [RunPhase::Ending as u32, RunPhase::Finished as u32].contains(&self.status.phase)
+    }
+
+    /// A controller of `epoch` failed: in events.jsonl, and a line on the terminal (`which`
+    /// says which controller, before its name).
+    fn controller_failed(&mut self, epoch: u32, why: &str, which: &str) {
+        let sim_time = self.status.sim_time;
+        self.events.log(
+            sim_time,
+            "controller-failed",
+            json!({ "epoch": epoch, "why": why }),
+        );
+        let first_line = why.lines().next().unwrap_or_default();
+        notice(&format!(
+            "fleet: warning: at t = {sim_time:.2} s {which}{first_line}"
+        ));
+    }
+
     /// Schedules a restart after the backoff, if `[supervision]` allows one more; false if not.
     fn schedule_restart(&mut self) -> bool {
         let policy = &self.setup.scenario.supervision;
@@ -464,13 +484,7 @@ impl Supervisor<'_> {
                     Purpose::Restart => {
                         // One more failure: restarted again while [supervision] allows.
                         self.failed_epoch = sb.epoch;
-                        self.events.log(
-                            sim_time,
-                            "controller-failed",
-                            json!({ "epoch": sb.epoch, "why": why }),
-                        );
-                        let first_line = why.lines().next().unwrap_or_default();
-                        notice(&format!("fleet: warning: the restarted {first_line}"));
+                        self.controller_failed(sb.epoch, &why, "the restarted ");
                         if !self.schedule_restart() {
                             return Err(format!("the restarted controller failed: {why}"));
                         }
@@ -482,10 +496,9 @@ impl Supervisor<'_> {
 
         // The active controller: dead, or hung (the sim's watchdog holds the fleet).
         let mut failed = None;
+        let run_ending = self.run_ending();
         if let Some((epoch, child)) = self.active.as_mut() {
             if let Some(status) = child.try_exit() {
-                let run_ending = [RunPhase::Ending as u32, RunPhase::Finished as u32]
-                    .contains(&self.status.phase);
                 if !status.success() {
                     failed = Some(failure(child, status));
                 } else if !run_ending {
@@ -519,15 +532,7 @@ impl Supervisor<'_> {
             self.failed_epoch = epoch;
             self.exit_zero_since = None;
             child.wait_or_kill(Duration::from_secs(1));
-            self.events.log(
-                sim_time,
-                "controller-failed",
-                json!({ "epoch": epoch, "why": why }),
-            );
-            let first_line = why.lines().next().unwrap_or_default();
-            notice(&format!(
-                "fleet: warning: at t = {sim_time:.2} s {first_line}"
-            ));
+            self.controller_failed(epoch, &why, "");
             // Its iceoryx2 node is dead now: remove its ports and files before a successor comes.
             // Bounded: iceoryx2 can wait forever on a storage the dead process left half-made.
             let cleaned = remove_dead_nodes(self.setup.domain, DEAD_NODE_LIMIT);
@@ -593,8 +598,7 @@ impl Supervisor<'_> {
     /// Brings in the standby of the next scripted swap, shortly before its time.
     fn start_scripted_swap(&mut self) {
         let swaps = &self.setup.scenario.swaps;
-        let ending =
-            [RunPhase::Ending as u32, RunPhase::Finished as u32].contains(&self.status.phase);
+        let ending = self.run_ending();
         let running =
             (self.status.phase == RunPhase::Running as u32 || self.status.tick > 0) && !ending;
         if !running
