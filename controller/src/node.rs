@@ -13,7 +13,7 @@ use fleet_protocol::scenario::ResolvedScenario;
 use fleet_protocol::services::{self, Ipc, COMMAND_SERVICE, HANDOVER_SERVICE, STATE_SERVICE};
 use fleet_protocol::shutdown;
 use fleet_protocol::wire::{
-    CommandHeader, HandoverHeader, TaskSnapshot, SCHEMA_VERSION, STATE_FLAG_END_OF_RUN,
+    CommandHeader, HandoverHeader, LAYOUT_FINGERPRINT, SCHEMA_VERSION, STATE_FLAG_END_OF_RUN,
 };
 use iceoryx2::node::Node;
 use iceoryx2::port::listener::ListenerWaitError;
@@ -22,7 +22,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::PortFactory;
 use tracing::{debug, info};
 
-use crate::task::{build_tasks, RobotTask};
+use crate::task::{build_tasks, snapshot, RobotTask, TaskSnapshot};
 
 /// How often a waiting controller looks up from its wait.
 const WAKE_INTERVAL: Duration = Duration::from_millis(100);
@@ -160,14 +160,8 @@ pub fn run(cfg: &ControllerConfig) -> Result<Stop> {
             .map_err(|e| anyhow::anyhow!("{COMMAND_SERVICE}: loan failed: {e:?}"))?;
         let tick = header.tick;
         let mut out = loan.write_from_fn(|i| tasks[i].update(&states[i], tick));
-        *out.user_header_mut() = CommandHeader {
-            schema_version: SCHEMA_VERSION,
-            epoch: cfg.epoch,
-            tick: header.tick,
-            robot_count: n as u32,
-            _reserved: 0,
-            sent_at_ns: monotonic_ns(),
-        };
+        *out.user_header_mut() =
+            CommandHeader::new(cfg.epoch, header.tick, n as u32, monotonic_ns());
         out.send()
             .map_err(|e| anyhow::anyhow!("{COMMAND_SERVICE}: send failed: {e:?}"))?;
         notifier
@@ -182,8 +176,8 @@ pub fn run(cfg: &ControllerConfig) -> Result<Stop> {
 
 /// The handover service of a live swap: the old controller freezes, the new one thaws.
 struct Handover {
-    publisher: Publisher<Ipc, [TaskSnapshot], HandoverHeader>,
-    subscriber: Subscriber<Ipc, [TaskSnapshot], HandoverHeader>,
+    publisher: Publisher<Ipc, [u8], HandoverHeader>,
+    subscriber: Subscriber<Ipc, [u8], HandoverHeader>,
     robots: usize,
 }
 
@@ -192,7 +186,7 @@ impl Handover {
         let service = services::handover_service(node)?;
         let publisher = service
             .publisher_builder()
-            .initial_max_slice_len(robots)
+            .initial_max_slice_len(robots * snapshot::LEN)
             .create()
             .map_err(|e| anyhow::anyhow!("{HANDOVER_SERVICE}: cannot create publisher: {e:?}"))?;
         let subscriber = service
@@ -207,17 +201,24 @@ impl Handover {
     }
 
     fn freeze(&self, tasks: &[RobotTask], epoch: u32, tick: u64) -> Result<()> {
+        let mut bytes = Vec::with_capacity(self.robots * snapshot::LEN);
+        for task in tasks {
+            task.freeze().write(&mut bytes);
+        }
         let loan = self
             .publisher
-            .loan_slice_uninit(self.robots)
+            .loan_slice_uninit(bytes.len())
             .map_err(|e| anyhow::anyhow!("{HANDOVER_SERVICE}: loan failed: {e:?}"))?;
-        let mut sample = loan.write_from_fn(|i| tasks[i].freeze());
+        let mut sample = loan.write_from_slice(&bytes);
         *sample.user_header_mut() = HandoverHeader {
             schema_version: SCHEMA_VERSION,
             from_epoch: epoch,
+            layout_fingerprint: LAYOUT_FINGERPRINT,
             tick,
             robot_count: self.robots as u32,
-            _reserved: 0,
+            state_version: snapshot::VERSION,
+            state_len: bytes.len() as u64,
+            state_format: HandoverHeader::format_field(snapshot::FORMAT).expect("fits"),
         };
         sample
             .send()
@@ -236,12 +237,17 @@ impl Handover {
                 .map_err(|e| anyhow::anyhow!("{HANDOVER_SERVICE}: receive failed: {e:?}"))?
             {
                 let h = sample.user_header();
+                let bytes = sample.payload();
                 if h.schema_version == SCHEMA_VERSION
+                    && h.layout_fingerprint == LAYOUT_FINGERPRINT
                     && h.tick == tick
                     && h.robot_count as usize == self.robots
+                    && h.state_format() == snapshot::FORMAT
+                    && h.state_version == snapshot::VERSION
+                    && bytes.len() == self.robots * snapshot::LEN
                 {
-                    for (task, snapshot) in tasks.iter_mut().zip(sample.payload()) {
-                        task.thaw(snapshot);
+                    for (task, chunk) in tasks.iter_mut().zip(bytes.chunks_exact(snapshot::LEN)) {
+                        task.thaw(&TaskSnapshot::read(chunk).expect("a whole chunk"));
                     }
                     info!(tick, from = h.from_epoch, "took over the handed-over state");
                     return Ok(true);

@@ -1,6 +1,9 @@
 //! The contract between the fleet's processes.
 //!
-//! * [`wire`] — the `#[repr(C)]` payloads and headers that cross shared memory.
+//! * [`wire`] — the `#[repr(C)]` payloads and headers that cross shared memory; [`layout`]
+//!   the same as data, and the layout fingerprint that the headers carry.
+//! * [`description`] — the fleet description the sim publishes for controllers (JSON).
+//! * [`referee`] — when a robot's task is done, judged from the measured state.
 //! * [`services`] — service names and the one function per service that opens it, so every
 //!   process opens it with identical settings.
 //! * [`domain`] — the iceoryx2 configuration that keeps one run's files apart from another's.
@@ -14,10 +17,13 @@
 pub mod atomic_file;
 pub mod cli;
 pub mod clock;
+pub mod description;
 pub mod domain;
+pub mod layout;
 pub mod node;
 pub mod process;
 pub mod ranges;
+pub mod referee;
 pub mod registry;
 pub mod results;
 pub mod rng;

@@ -9,8 +9,8 @@ use iceoryx2::service::port_factory::{event, publish_subscribe, request_response
 use thiserror::Error;
 
 use crate::wire::{
-    CommandHeader, ControlRequest, HandoverHeader, RobotCommand, RobotState, RunStatus,
-    StateHeader, SwapReply, SwapRequest, TaskSnapshot,
+    CommandHeader, ControlRequest, DescriptionHeader, HandoverHeader, RobotCommand, RobotState,
+    RunStatus, StateHeader, SwapReply, SwapRequest,
 };
 
 /// The iceoryx2 service flavour every fleet process uses: inter-process, single-threaded ports.
@@ -30,6 +30,8 @@ pub const STATUS_SERVICE: &str = "fleet/status";
 pub const CONTROL_SERVICE: &str = "fleet/control";
 /// Old controller → new controller: the frozen task state of a live swap.
 pub const HANDOVER_SERVICE: &str = "fleet/handover";
+/// Sim → controllers: the fleet description (the resolved scenario as JSON), once, at start.
+pub const DESCRIPTION_SERVICE: &str = "fleet/description";
 /// `fleet swap` → manager: request-response.
 pub const SWAP_SERVICE: &str = "fleet/swap";
 
@@ -45,7 +47,8 @@ pub type StateService = publish_subscribe::PortFactory<Ipc, [RobotState], StateH
 pub type CommandService = publish_subscribe::PortFactory<Ipc, [RobotCommand], CommandHeader>;
 pub type StatusService = publish_subscribe::PortFactory<Ipc, RunStatus, ()>;
 pub type ControlService = publish_subscribe::PortFactory<Ipc, ControlRequest, ()>;
-pub type HandoverService = publish_subscribe::PortFactory<Ipc, [TaskSnapshot], HandoverHeader>;
+pub type HandoverService = publish_subscribe::PortFactory<Ipc, [u8], HandoverHeader>;
+pub type DescriptionService = publish_subscribe::PortFactory<Ipc, [u8], DescriptionHeader>;
 pub type SwapService = request_response::PortFactory<Ipc, SwapRequest, (), SwapReply, ()>;
 pub type EventService = event::PortFactory<Ipc>;
 
@@ -138,7 +141,7 @@ pub fn control_service(node: &Node<Ipc>) -> Result<ControlService, ServiceError>
 /// froze its state.
 pub fn handover_service(node: &Node<Ipc>) -> Result<HandoverService, ServiceError> {
     node.service_builder(&name(HANDOVER_SERVICE)?)
-        .publish_subscribe::<[TaskSnapshot]>()
+        .publish_subscribe::<[u8]>()
         .user_header::<HandoverHeader>()
         .max_publishers(MAX_COMMAND_PUBLISHERS)
         .max_subscribers(MAX_STATE_SUBSCRIBERS)
@@ -148,6 +151,22 @@ pub fn handover_service(node: &Node<Ipc>) -> Result<HandoverService, ServiceErro
         .enable_safe_overflow(true)
         .open_or_create()
         .map_err(|e| open_failed(HANDOVER_SERVICE)(&e))
+}
+
+/// The fleet description. One publisher (the sim), history 1: every controller, whenever it
+/// starts, receives the one sample the sim published before tick 0.
+pub fn description_service(node: &Node<Ipc>) -> Result<DescriptionService, ServiceError> {
+    node.service_builder(&name(DESCRIPTION_SERVICE)?)
+        .publish_subscribe::<[u8]>()
+        .user_header::<DescriptionHeader>()
+        .max_publishers(1)
+        .max_subscribers(MAX_STATE_SUBSCRIBERS)
+        .max_nodes(MAX_NODES)
+        .subscriber_max_buffer_size(1)
+        .history_size(1)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .map_err(|e| open_failed(DESCRIPTION_SERVICE)(&e))
 }
 
 /// `fleet swap`'s requests to the manager of a run.

@@ -8,8 +8,14 @@ use iceoryx2::prelude::ZeroCopySend;
 
 /// Version of every layout in this file, and of what its fields mean. A process refuses
 /// samples of another version. 2: a swap request carries the new `[controller]` table's TOML
-/// text (`controller`), not the path of a file for the manager to read.
-pub const SCHEMA_VERSION: u32 = 2;
+/// text (`controller`), not the path of a file for the manager to read. 3: the state and
+/// command headers carry the [`LAYOUT_FINGERPRINT`](crate::layout::LAYOUT_FINGERPRINT); a
+/// state carries the referee's verdict (`task_done`); the fleet description service; the
+/// handover carries opaque bytes; a swap request may name a program; the run status names a
+/// refused epoch and why.
+pub const SCHEMA_VERSION: u32 = 3;
+
+pub use crate::layout::LAYOUT_FINGERPRINT;
 
 /// What the sim reports about one robot.
 #[repr(u32)]
@@ -65,10 +71,14 @@ pub struct RobotState {
     pub wheel_right: f64,
     /// A [`RobotStatus`] word.
     pub status: u32,
-    pub _reserved: u32,
+    /// The referee's verdict (1: this robot's task is done, 0: not yet), judged by the sim
+    /// from the measured state and the tolerances of the scenario as resolved at start, the
+    /// same for every controller ([`crate::referee`]).
+    pub task_done: u32,
 }
 
-/// What the controller's task runner says about one robot's task.
+/// What a controller says about one robot's task: its own view, for the results and the
+/// recordings. The sim does not judge by it (the referee does: [`RobotState::task_done`]).
 #[repr(u32)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum TaskStatus {
@@ -144,6 +154,8 @@ pub struct StateHeader {
     pub schema_version: u32,
     /// Bit set of `STATE_FLAG_*`.
     pub flags: u32,
+    /// The sender's [`LAYOUT_FINGERPRINT`]: a reader built against other layouts refuses it.
+    pub layout_fingerprint: u64,
     /// Control tick this state belongs to (0, 1, 2, …).
     pub tick: u64,
     /// Simulated time at this tick (s).
@@ -163,6 +175,9 @@ pub struct CommandHeader {
     pub schema_version: u32,
     /// Epoch of the controller that computed these commands.
     pub epoch: u32,
+    /// The sender's [`LAYOUT_FINGERPRINT`]: the sim refuses samples built against other
+    /// layouts, and says so ([`Refusal::Layout`]).
+    pub layout_fingerprint: u64,
     /// The state tick these commands answer.
     pub tick: u64,
     /// Number of robots in the payload slice.
@@ -170,6 +185,50 @@ pub struct CommandHeader {
     pub _reserved: u32,
     /// `CLOCK_MONOTONIC` (ns) when the controller sent the sample.
     pub sent_at_ns: u64,
+}
+
+impl StateHeader {
+    /// A header of this build's schema and layout.
+    pub fn new(flags: u32, tick: u64, sim_time: f64, robot_count: u32, active_epoch: u32) -> Self {
+        Self {
+            schema_version: SCHEMA_VERSION,
+            flags,
+            layout_fingerprint: LAYOUT_FINGERPRINT,
+            tick,
+            sim_time,
+            robot_count,
+            active_epoch,
+        }
+    }
+}
+
+impl CommandHeader {
+    /// A header of this build's schema and layout.
+    pub fn new(epoch: u32, tick: u64, robot_count: u32, sent_at_ns: u64) -> Self {
+        Self {
+            schema_version: SCHEMA_VERSION,
+            epoch,
+            layout_fingerprint: LAYOUT_FINGERPRINT,
+            tick,
+            robot_count,
+            _reserved: 0,
+            sent_at_ns,
+        }
+    }
+}
+
+/// User header of the fleet description sample: the resolved scenario as UTF-8 JSON text in
+/// the `[u8]` payload ([`crate::description`]), published once by the sim before tick 0.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("fleet::DescriptionHeader")]
+pub struct DescriptionHeader {
+    pub schema_version: u32,
+    /// Robots in the fleet (the length of every state sample).
+    pub robot_count: u32,
+    pub layout_fingerprint: u64,
+    /// Bytes of JSON text in the payload.
+    pub text_len: u64,
 }
 
 /// Phase of a run, as reported on the status service.
@@ -259,8 +318,57 @@ pub struct RunStatus {
     /// 1 while the watchdog holds robots stopped for want of commands.
     pub watchdog_active: u32,
     /// A [`WaitReason`] word: what the sim waits for as it publishes this (0: nothing). It was
-    /// a reserved zero word before, so the layout and the schema version are unchanged.
+    /// a reserved zero word before.
     pub waiting_for: u32,
+    /// The epoch whose command samples the sim last refused (0: none), and a [`Refusal`] word
+    /// saying why: so that a controller that speaks another schema or layout, or answers
+    /// ticks that were never published, is reported by name instead of as a controller that
+    /// never became ready.
+    pub refused_epoch: u32,
+    pub refusal: u32,
+}
+
+/// Why the sim refused a command sample ([`RunStatus::refusal`]).
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Refusal {
+    #[default]
+    None = 0,
+    /// Another [`SCHEMA_VERSION`].
+    Schema = 1,
+    /// The same schema version but another [`LAYOUT_FINGERPRINT`]: built against other
+    /// layouts of the wire types.
+    Layout = 2,
+    /// Not one command per robot of the fleet.
+    RobotCount = 3,
+    /// An answer to a tick the sim has not published.
+    FutureTick = 4,
+}
+
+impl Refusal {
+    /// Decodes a refusal word from the wire; unknown words are `None`.
+    pub fn from_wire(word: u32) -> Option<Self> {
+        match word {
+            0 => Some(Self::None),
+            1 => Some(Self::Schema),
+            2 => Some(Self::Layout),
+            3 => Some(Self::RobotCount),
+            4 => Some(Self::FutureTick),
+            _ => None,
+        }
+    }
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::None => "nothing refused",
+            Self::Schema => "its samples carry another wire schema version",
+            Self::Layout => {
+                "its samples carry another layout fingerprint (built against other wire layouts)"
+            }
+            Self::RobotCount => "its samples do not hold one command per robot of the fleet",
+            Self::FutureTick => "it answers ticks the sim has not published",
+        }
+    }
 }
 
 /// What the manager asks of the sim.
@@ -287,37 +395,66 @@ pub struct ControlRequest {
     pub request_id: u64,
 }
 
-/// One robot's controller state that is not a function of the state sample: what a live swap
-/// hands from the old controller to the new one (frozen by the old, thawed by the new).
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("fleet::TaskSnapshot")]
-pub struct TaskSnapshot {
-    /// A [`TaskPhase`] word.
-    pub phase: u32,
-    /// 1 when the parked latch is set.
-    pub parked: u32,
-    /// The flatness tracker's integrated V (m/s).
-    pub tracker_v: f64,
-    /// Progress along the path (pure pursuit's index of the closest point).
-    pub progress: f64,
-    /// 1 once the tracking part of the task has handed over to parking.
-    pub tracking_finished: u32,
-    pub _reserved: u32,
-}
+/// Bytes of a handover's state-format name.
+pub const STATE_FORMAT_LEN: usize = 64;
 
-/// User header of a handover sample.
+/// User header of a handover sample: the old controller's own state, frozen as opaque bytes
+/// in the `[u8]` payload, for a new controller of the same state format (name and version) to
+/// thaw. A controller of another format rebuilds its state from the measured state instead.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("fleet::HandoverHeader")]
 pub struct HandoverHeader {
     pub schema_version: u32,
     /// The epoch that froze this state.
     pub from_epoch: u32,
+    pub layout_fingerprint: u64,
     /// The last tick the freezing controller processed.
     pub tick: u64,
     pub robot_count: u32,
-    pub _reserved: u32,
+    /// The version of the state format, as its controller numbers it.
+    pub state_version: u32,
+    /// Bytes of state in the payload.
+    pub state_len: u64,
+    /// The state format's name (UTF-8, NUL-padded), e.g. `fleet-builtin`.
+    pub state_format: [u8; STATE_FORMAT_LEN],
+}
+
+impl Default for HandoverHeader {
+    fn default() -> Self {
+        Self {
+            schema_version: SCHEMA_VERSION,
+            from_epoch: 0,
+            layout_fingerprint: LAYOUT_FINGERPRINT,
+            tick: 0,
+            robot_count: 0,
+            state_version: 0,
+            state_len: 0,
+            state_format: [0; STATE_FORMAT_LEN],
+        }
+    }
+}
+
+impl HandoverHeader {
+    /// The state format's name (lossy if it is not UTF-8).
+    pub fn state_format(&self) -> String {
+        let end = self
+            .state_format
+            .iter()
+            .position(|&b| b == 0)
+            .unwrap_or(STATE_FORMAT_LEN);
+        String::from_utf8_lossy(&self.state_format[..end]).into_owned()
+    }
+
+    /// `format` in a NUL-padded field; `None` if it does not fit.
+    pub fn format_field(format: &str) -> Option<[u8; STATE_FORMAT_LEN]> {
+        let mut field = [0u8; STATE_FORMAT_LEN];
+        if format.len() > STATE_FORMAT_LEN || format.as_bytes().contains(&0) {
+            return None;
+        }
+        field[..format.len()].copy_from_slice(format.as_bytes());
+        Some(field)
+    }
 }
 
 /// Length of the text fields of a swap request or reply.
@@ -333,12 +470,16 @@ pub struct SwapRequest {
     pub controller_len: u32,
     /// Bytes used in `sets` (newline-separated `KEY=VALUE` lines).
     pub sets_len: u32,
-    pub _reserved: u32,
+    /// Bytes used in `command` (0: keep the program of the epoch in charge).
+    pub command_len: u32,
     /// TOML text of a `[controller]` table that replaces the run's (`fleet swap --scenario
     /// FILE`: the client reads and checks the file and sends this, so the manager never reads
     /// a user's file during a run); `[controller]` alone means the defaults.
     pub controller: [u8; SWAP_TEXT_LEN],
     pub sets: [u8; SWAP_TEXT_LEN],
+    /// The program to swap to, as a JSON array of its words (absolute paths, resolved by the
+    /// client), or the JSON string `"builtin"` for the built-in controller.
+    pub command: [u8; SWAP_TEXT_LEN],
 }
 
 /// [`SwapReply::ok`]: the swap failed; the old controller stays in charge.
@@ -418,26 +559,29 @@ mod tests {
         );
         assert_eq!(
             (size_of::<StateHeader>(), align_of::<StateHeader>()),
-            (32, 8)
+            (40, 8)
         );
         assert_eq!(
             (size_of::<CommandHeader>(), align_of::<CommandHeader>()),
-            (32, 8)
+            (40, 8)
         );
-        assert_eq!((size_of::<RunStatus>(), align_of::<RunStatus>()), (80, 8));
+        assert_eq!(
+            (
+                size_of::<DescriptionHeader>(),
+                align_of::<DescriptionHeader>()
+            ),
+            (24, 8)
+        );
+        assert_eq!((size_of::<RunStatus>(), align_of::<RunStatus>()), (88, 8));
         assert_eq!(
             (size_of::<ControlRequest>(), align_of::<ControlRequest>()),
             (32, 8)
         );
         assert_eq!(
-            (size_of::<TaskSnapshot>(), align_of::<TaskSnapshot>()),
-            (32, 8)
-        );
-        assert_eq!(
             (size_of::<HandoverHeader>(), align_of::<HandoverHeader>()),
-            (24, 8)
+            (104, 8)
         );
-        assert_eq!(size_of::<SwapRequest>(), 16 + 2 * SWAP_TEXT_LEN);
+        assert_eq!(size_of::<SwapRequest>(), 16 + 3 * SWAP_TEXT_LEN);
         assert_eq!(size_of::<SwapReply>(), 32 + SWAP_TEXT_LEN);
     }
 
@@ -489,5 +633,33 @@ mod tests {
             assert_eq!(WaitReason::from_wire(w as u32), Some(w));
         }
         assert_eq!(WaitReason::from_wire(99), None);
+        for r in [
+            Refusal::None,
+            Refusal::Schema,
+            Refusal::Layout,
+            Refusal::RobotCount,
+            Refusal::FutureTick,
+        ] {
+            assert_eq!(Refusal::from_wire(r as u32), Some(r));
+        }
+        assert_eq!(Refusal::from_wire(99), None);
+    }
+
+    #[test]
+    fn a_state_format_name_fits_or_is_refused() {
+        let field = HandoverHeader::format_field("fleet-builtin").unwrap();
+        let h = HandoverHeader {
+            schema_version: SCHEMA_VERSION,
+            from_epoch: 1,
+            layout_fingerprint: LAYOUT_FINGERPRINT,
+            tick: 0,
+            robot_count: 0,
+            state_version: 1,
+            state_len: 0,
+            state_format: field,
+        };
+        assert_eq!(h.state_format(), "fleet-builtin");
+        assert!(HandoverHeader::format_field(&"x".repeat(STATE_FORMAT_LEN + 1)).is_none());
+        assert!(HandoverHeader::format_field("a\0b").is_none());
     }
 }

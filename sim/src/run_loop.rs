@@ -194,18 +194,12 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
         } else {
             None
         };
-        let header = StateHeader {
-            schema_version: SCHEMA_VERSION,
-            flags: if end.is_some() {
-                STATE_FLAG_END_OF_RUN
-            } else {
-                0
-            },
-            tick,
-            sim_time: t,
-            robot_count: n as u32,
-            active_epoch: intake.active_epoch,
+        let flags = if end.is_some() {
+            STATE_FLAG_END_OF_RUN
+        } else {
+            0
         };
+        let header = StateHeader::new(flags, tick, t, n as u32, intake.active_epoch);
         if end.is_some() {
             // Before the last state: the controllers exit on it, and the manager must know
             // those exits were asked for.

@@ -162,7 +162,8 @@ impl FleetWorld {
                 wheel_left: r.spin[0] as f64,
                 wheel_right: r.spin[1] as f64,
                 status: status as u32,
-                _reserved: 0,
+                // The referee's verdict is filled in by the run loop.
+                task_done: 0,
             };
         }
     }

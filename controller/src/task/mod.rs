@@ -9,10 +9,13 @@
 
 pub mod park;
 pub mod reference;
+pub mod snapshot;
 pub mod track;
 
 use fleet_protocol::scenario::{ResolvedScenario, RobotSpec, Task};
-use fleet_protocol::wire::{RobotCommand, RobotState, TaskPhase, TaskSnapshot, TaskStatus};
+use fleet_protocol::wire::{RobotCommand, RobotState, TaskPhase, TaskStatus};
+
+pub use snapshot::TaskSnapshot;
 
 use crate::laws::unicycle::Pose;
 pub use reference::ReferenceError;

@@ -2,7 +2,9 @@
 //! its path — then handing over to the parking law for the final pose.
 
 use fleet_protocol::scenario::{ResolvedScenario, RobotSpec, Task, Tracker};
-use fleet_protocol::wire::{RobotCommand, TaskPhase, TaskSnapshot};
+use fleet_protocol::wire::{RobotCommand, TaskPhase};
+
+use super::snapshot::TaskSnapshot;
 use nalgebra::Point2;
 
 use super::park::{Parking, REENGAGE_FACTOR};
@@ -205,7 +207,6 @@ impl Tracking {
             tracker_v,
             progress,
             tracking_finished: u32::from(self.finished),
-            _reserved: 0,
         }
     }
 

@@ -127,9 +127,10 @@ fn request(args: &SwapArgs) -> Result<SwapRequest, BadInput> {
         schema_version: SCHEMA_VERSION,
         controller_len: 0,
         sets_len: 0,
-        _reserved: 0,
+        command_len: 0,
         controller: [0; SWAP_TEXT_LEN],
         sets: [0; SWAP_TEXT_LEN],
+        command: [0; SWAP_TEXT_LEN],
     };
     if let Some(text) = &controller {
         request.controller_len = put_text(&mut request.controller, text).map_err(|e| {

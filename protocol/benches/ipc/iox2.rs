@@ -140,6 +140,7 @@ impl Link {
         let mut sample = loan.write_from_slice(states);
         *sample.user_header_mut() = StateHeader {
             schema_version: SCHEMA_VERSION,
+            layout_fingerprint: fleet_protocol::wire::LAYOUT_FINGERPRINT,
             flags,
             tick,
             sim_time: tick as f64 * 0.01,
@@ -290,6 +291,7 @@ pub fn run_peer() -> Res<()> {
             let mut out = loan.write_from_fn(|i| common::command_for(&states[i]));
             *out.user_header_mut() = CommandHeader {
                 schema_version: SCHEMA_VERSION,
+                layout_fingerprint: fleet_protocol::wire::LAYOUT_FINGERPRINT,
                 epoch: header.active_epoch,
                 tick: header.tick,
                 robot_count: states.len() as u32,

@@ -53,6 +53,7 @@ impl Link {
                     }
                     let header = CommandHeader {
                         schema_version: SCHEMA_VERSION,
+                        layout_fingerprint: fleet_protocol::wire::LAYOUT_FINGERPRINT,
                         epoch: msg.header.active_epoch,
                         tick: msg.header.tick,
                         robot_count: msg.states.len() as u32,
@@ -89,6 +90,7 @@ impl Transport for Link {
         let msg = StateMsg {
             header: StateHeader {
                 schema_version: SCHEMA_VERSION,
+                layout_fingerprint: fleet_protocol::wire::LAYOUT_FINGERPRINT,
                 flags: 0,
                 tick,
                 sim_time: tick as f64 * 0.01,

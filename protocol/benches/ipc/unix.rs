@@ -74,6 +74,7 @@ impl Transport for Link {
         let t0 = Instant::now();
         *self.out.header_mut() = StateHeader {
             schema_version: SCHEMA_VERSION,
+            layout_fingerprint: fleet_protocol::wire::LAYOUT_FINGERPRINT,
             flags: 0,
             tick,
             sim_time: tick as f64 * 0.01,
@@ -129,6 +130,7 @@ pub fn run_peer() -> Res<()> {
         }
         *output.header_mut() = CommandHeader {
             schema_version: SCHEMA_VERSION,
+            layout_fingerprint: fleet_protocol::wire::LAYOUT_FINGERPRINT,
             epoch: header.active_epoch,
             tick: header.tick,
             robot_count: n as u32,

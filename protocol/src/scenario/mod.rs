@@ -345,38 +345,69 @@ pub fn parse(
         path: origin.to_owned(),
         message: e.to_string(),
     };
-    let plain = overrides.sets.is_empty()
-        && overrides.controller_from.is_none()
-        && overrides.controller.is_none();
-    let raw: raw::RawScenario = if plain {
-        toml::from_str(text).map_err(parse_error)?
-    } else {
-        let mut table: toml::Table = toml::from_str(text).map_err(parse_error)?;
-        if let Some(path) = &overrides.controller_from {
-            let controller = settings::read_controller_table(path)?;
-            settings::replace_controller(&mut table, controller);
-        }
-        if let Some(controller) = &overrides.controller {
-            settings::replace_controller(&mut table, controller.clone());
-        }
-        let before_sets = table.clone();
-        for set in &overrides.sets {
-            settings::apply_set(&mut table, set)?;
-        }
-        table.try_into().map_err(|e: toml::de::Error| {
-            // Name the setting that does not fit: the first that fails on its own.
-            let culprit = overrides.sets.iter().find(|set| {
-                let mut alone = before_sets.clone();
-                settings::apply_set(&mut alone, set).is_ok()
-                    && alone.try_into::<raw::RawScenario>().is_err()
-            });
-            ScenarioError::Invalid {
-                path: origin.to_owned(),
-                key: culprit.map_or_else(|| "--set".into(), |set| format!("--set {set}")),
-                message: e.message().to_owned(),
-            }
-        })?
+    if is_plain(overrides) {
+        let raw: raw::RawScenario = toml::from_str(text).map_err(parse_error)?;
+        return validate::resolve(raw, origin, default_name, overrides);
+    }
+    let table: toml::Table = toml::from_str(text).map_err(parse_error)?;
+    resolve_table(table, origin, default_name, overrides)
+}
+
+/// Checks and resolves a scenario already in its serde form (the fleet description's), with
+/// `overrides` laid over it as over a file.
+pub fn resolve_raw(
+    raw: raw::RawScenario,
+    origin: &str,
+    default_name: &str,
+    overrides: &Overrides,
+) -> Result<ResolvedScenario, ScenarioError> {
+    if is_plain(overrides) {
+        return validate::resolve(raw, origin, default_name, overrides);
+    }
+    let table = match toml::Value::try_from(&raw)? {
+        toml::Value::Table(table) => table,
+        _ => unreachable!("a scenario serialises to a table"),
     };
+    resolve_table(table, origin, default_name, overrides)
+}
+
+/// No settings laid over the text: it can be read straight into its serde form.
+fn is_plain(overrides: &Overrides) -> bool {
+    overrides.sets.is_empty()
+        && overrides.controller_from.is_none()
+        && overrides.controller.is_none()
+}
+
+fn resolve_table(
+    mut table: toml::Table,
+    origin: &str,
+    default_name: &str,
+    overrides: &Overrides,
+) -> Result<ResolvedScenario, ScenarioError> {
+    if let Some(path) = &overrides.controller_from {
+        let controller = settings::read_controller_table(path)?;
+        settings::replace_controller(&mut table, controller);
+    }
+    if let Some(controller) = &overrides.controller {
+        settings::replace_controller(&mut table, controller.clone());
+    }
+    let before_sets = table.clone();
+    for set in &overrides.sets {
+        settings::apply_set(&mut table, set)?;
+    }
+    let raw: raw::RawScenario = table.try_into().map_err(|e: toml::de::Error| {
+        // Name the setting that does not fit: the first that fails on its own.
+        let culprit = overrides.sets.iter().find(|set| {
+            let mut alone = before_sets.clone();
+            settings::apply_set(&mut alone, set).is_ok()
+                && alone.try_into::<raw::RawScenario>().is_err()
+        });
+        ScenarioError::Invalid {
+            path: origin.to_owned(),
+            key: culprit.map_or_else(|| "--set".into(), |set| format!("--set {set}")),
+            message: e.message().to_owned(),
+        }
+    })?;
     validate::resolve(raw, origin, default_name, overrides)
 }
 

@@ -123,6 +123,7 @@ fn main() {
         });
         *out.user_header_mut() = CommandHeader {
             schema_version: SCHEMA_VERSION,
+            layout_fingerprint: fleet_protocol::wire::LAYOUT_FINGERPRINT,
             epoch,
             tick,
             robot_count: n as u32,

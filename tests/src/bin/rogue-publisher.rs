@@ -42,6 +42,7 @@ fn main() {
         let mut out = loan.write_from_fn(|_| RobotCommand::parking(0.5, 1.0, true));
         *out.user_header_mut() = CommandHeader {
             schema_version: SCHEMA_VERSION,
+            layout_fingerprint: fleet_protocol::wire::LAYOUT_FINGERPRINT,
             epoch,
             tick,
             robot_count: count as u32,
