@@ -43,9 +43,13 @@ pub struct RobotResult {
     pub position_error_m: f64,
     pub heading_error_rad: f64,
     pub done: bool,
-    /// Simulated time at which the robot last became done (absent when not done).
+    /// Simulated time at which the referee last judged the robot done (absent when not done).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub done_at_s: Option<f64>,
+    /// When the controller last said the task was done (its `task_status`; absent when it never
+    /// did or it is not done now). Its own view only: `done` and `done_at_s` are the referee's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub claimed_done_at_s: Option<f64>,
     /// Tracking tasks only: the error to the reference while tracking (m) — to the
     /// time-indexed reference for the flatness tracker, to the nearest point of the path for
     /// pure pursuit.
@@ -74,6 +78,12 @@ pub struct Ignored {
     pub tick: u64,
     /// From an epoch that is neither active nor a standby being brought in.
     pub epoch: u64,
+    /// The same schema version but another layout fingerprint (built against other layouts).
+    #[serde(default)]
+    pub layout: u64,
+    /// An answer to a tick the sim has not published yet.
+    #[serde(default)]
+    pub future_tick: u64,
 }
 
 /// The largest change of command at a swap, over all robots.

@@ -1,4 +1,5 @@
-//! The sim's side of the run's services: publish state, take commands, report progress.
+//! The sim's side of the run's services: describe the fleet, publish state, take commands,
+//! report progress.
 
 use std::time::Duration;
 
@@ -6,11 +7,12 @@ use anyhow::{anyhow, Result};
 use fleet_protocol::clock::monotonic_ns;
 use fleet_protocol::node::create_node;
 use fleet_protocol::services::{
-    self, CommandService, Ipc, StateService, COMMAND_SERVICE, CONTROL_SERVICE, STATE_SERVICE,
-    STATUS_SERVICE,
+    self, CommandService, Ipc, StateService, COMMAND_SERVICE, CONTROL_SERVICE,
+    DESCRIPTION_SERVICE, STATE_SERVICE, STATUS_SERVICE,
 };
 use fleet_protocol::wire::{
-    CommandHeader, ControlRequest, RobotCommand, RobotState, RunStatus, StateHeader,
+    CommandHeader, ControlRequest, DescriptionHeader, RobotCommand, RobotState, RunStatus,
+    StateHeader, LAYOUT_FINGERPRINT, SCHEMA_VERSION,
 };
 use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::node::Node;
@@ -32,14 +34,21 @@ pub struct SimPorts {
     commands_ready: Listener<Ipc>,
     status_pub: Publisher<Ipc, RunStatus, ()>,
     control_sub: Subscriber<Ipc, ControlRequest, ()>,
+    /// Kept for the whole run: its one sample (history 1) reaches every controller, whenever
+    /// it starts (a restart, a standby).
+    description_pub: Publisher<Ipc, [u8], DescriptionHeader>,
     state_service: StateService,
     command_service: CommandService,
     _node: Node<Ipc>,
 }
 
 impl SimPorts {
-    pub fn open(domain: &str, robots: usize) -> Result<Self> {
+    /// Opens every port of the sim and publishes the fleet description (`description`: the
+    /// JSON text of [`fleet_protocol::description::to_json`]), before anything else, so that
+    /// a controller can learn the fleet before tick 0.
+    pub fn open(domain: &str, robots: usize, description: &str) -> Result<Self> {
         let node = create_node(domain, "fleet-sim")?;
+        let description_pub = publish_description(&node, robots, description)?;
         let state_service = services::state_service(&node)?;
         let command_service = services::command_service(&node)?;
         let state_pub = state_service
@@ -69,6 +78,7 @@ impl SimPorts {
             .map_err(|e| anyhow!("{CONTROL_SERVICE}: cannot create subscriber: {e:?}"))?;
         Ok(Self {
             control_sub,
+            description_pub,
             state_pub,
             cmd_sub,
             state_ready,
@@ -84,6 +94,11 @@ impl SimPorts {
     pub fn controller_connected(&self) -> bool {
         self.state_service.dynamic_config().number_of_subscribers() > 0
             && self.command_service.dynamic_config().number_of_publishers() > 0
+    }
+
+    /// Delivers the description (history) to controllers that subscribed since the last call.
+    pub fn serve_description(&self) {
+        let _ = self.description_pub.update_connections();
     }
 
     /// Publishes one state sample: the states are computed into a private buffer and copied
@@ -116,6 +131,7 @@ impl SimPorts {
         // A controller that subscribed since the last publish gets the newest state (history)
         // now, not at the next publish, which may be waiting for its answer.
         let _ = self.state_pub.update_connections();
+        self.serve_description();
         match self.commands_ready.timed_wait(|_| {}, timeout) {
             Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(()),
             Err(e) => Err(anyhow!("waiting on the commands-ready event: {e:?}")),
@@ -158,6 +174,36 @@ impl SimPorts {
     }
 }
 
+/// Creates the description's publisher and sends its one sample.
+fn publish_description(
+    node: &Node<Ipc>,
+    robots: usize,
+    description: &str,
+) -> Result<Publisher<Ipc, [u8], DescriptionHeader>> {
+    let text = description.as_bytes();
+    let publisher = services::description_service(node)?
+        .publisher_builder()
+        .initial_max_slice_len(text.len())
+        .create()
+        .map_err(|e| {
+            anyhow!("{DESCRIPTION_SERVICE}: cannot create the publisher ({e:?}); is another sim running in this domain?")
+        })?;
+    let loan = publisher
+        .loan_slice_uninit(text.len())
+        .map_err(|e| anyhow!("{DESCRIPTION_SERVICE}: loan failed: {e:?}"))?;
+    let mut sample = loan.write_from_slice(text);
+    *sample.user_header_mut() = DescriptionHeader {
+        schema_version: SCHEMA_VERSION,
+        robot_count: robots as u32,
+        layout_fingerprint: LAYOUT_FINGERPRINT,
+        text_len: text.len() as u64,
+    };
+    sample
+        .send()
+        .map_err(|e| anyhow!("{DESCRIPTION_SERVICE}: send failed: {e:?}"))?;
+    Ok(publisher)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -170,7 +216,7 @@ mod tests {
         let (done_tx, done_rx) = std::sync::mpsc::channel();
         let d = domain.clone();
         std::thread::spawn(move || {
-            let ports = SimPorts::open(&d, 1).unwrap();
+            let ports = SimPorts::open(&d, 1, "{}").unwrap();
             for nanos in [0, 1, 500, 999_999] {
                 ports
                     .wait_for_commands(Duration::from_nanos(nanos))

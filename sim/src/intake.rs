@@ -1,15 +1,19 @@
-//! What the sim does with incoming command samples: which it applies (schema, robot count,
-//! epoch, tick), the guard on each command, the watchdog, and the switch between controller
-//! epochs at a live swap.
+//! What the sim does with incoming command samples: which it refuses (another schema or
+//! layout, another robot count, a tick not yet published: reported on the status), which it
+//! applies (epoch, publisher, tick), the guard on each command, the watchdog, and the switch
+//! between controller epochs at a live swap.
 
+use std::collections::HashSet;
 use std::time::Instant;
 
 use fleet_protocol::clock::monotonic_ns;
 use fleet_protocol::results::{CommandJump, Ignored, SwapRecord};
 use fleet_protocol::scenario::ResolvedScenario;
-use fleet_protocol::wire::{CommandHeader, RobotCommand, SCHEMA_VERSION};
+use fleet_protocol::wire::{
+    CommandHeader, Refusal, RobotCommand, LAYOUT_FINGERPRINT, SCHEMA_VERSION,
+};
 use iceoryx2::identifiers::UniquePublisherId;
-use tracing::info;
+use tracing::{info, warn};
 
 use crate::guard::{self, Verdict};
 use crate::record::{Applied, TaskTracker};
@@ -51,6 +55,12 @@ pub struct Intake<'a> {
     active_origin: Option<UniquePublisherId>,
     pub last_fresh: Instant,
     pub rtt_us: Vec<f64>,
+    /// The newest state tick published (none before tick 0): a later one is refused.
+    pub newest_published: Option<u64>,
+    /// The newest refusal: the epoch its sample claimed, and why ([`Refusal::None`]: none).
+    pub refused: (u32, Refusal),
+    /// Refusals already logged: once per epoch and reason.
+    logged_refusals: HashSet<(u32, u32)>,
 }
 
 impl<'a> Intake<'a> {
@@ -73,12 +83,69 @@ impl<'a> Intake<'a> {
             last_fresh: Instant::now(),
             // Reserved for up to 2^20 ticks; a longer run grows it.
             rtt_us: Vec::with_capacity(scenario.total_ticks().min(1 << 20) as usize + 1),
+            newest_published: None,
+            refused: (0, Refusal::None),
+            logged_refusals: HashSet::new(),
         }
     }
 
-    /// Applies `payload` if it is the answer the sim is waiting for: right schema, robot
-    /// count and epoch, and a tick not older than `oldest` nor already applied. Anything else
-    /// is counted by reason (a standby's samples only mark it as ready). With `due_tick`
+    /// Why the sim refuses a sample outright, whatever its epoch: another schema version,
+    /// another layout fingerprint, not one command per robot, or an answer to a tick the sim
+    /// has not published. A sample that claims the active epoch from another publisher than
+    /// the one that owns it is an impostor (ignored by epoch), not a refusal of that epoch.
+    fn refusal(&self, h: &CommandHeader, payload_len: usize, origin: UniquePublisherId) -> Refusal {
+        if h.schema_version != SCHEMA_VERSION {
+            return Refusal::Schema;
+        }
+        if h.layout_fingerprint != LAYOUT_FINGERPRINT {
+            return Refusal::Layout;
+        }
+        if h.epoch == self.active_epoch && self.active_origin.as_ref().is_some_and(|o| *o != origin) {
+            return Refusal::None;
+        }
+        let n = self.scenario.robots.len();
+        if h.robot_count as usize != n || payload_len != n {
+            return Refusal::RobotCount;
+        }
+        if self.newest_published.is_none_or(|newest| h.tick > newest) {
+            return Refusal::FutureTick;
+        }
+        Refusal::None
+    }
+
+    /// Counts a refused sample, keeps it as the newest refusal, and logs it once per epoch
+    /// and reason.
+    fn refuse(&mut self, h: &CommandHeader, why: Refusal) {
+        let ignored = &mut self.counters.ignored;
+        match why {
+            Refusal::None => return,
+            Refusal::Schema => ignored.schema += 1,
+            Refusal::Layout => ignored.layout += 1,
+            Refusal::RobotCount => ignored.robot_count += 1,
+            Refusal::FutureTick => ignored.future_tick += 1,
+        }
+        self.refused = (h.epoch, why);
+        if self.logged_refusals.insert((h.epoch, why as u32)) {
+            warn!(
+                epoch = h.epoch,
+                schema_version = h.schema_version,
+                layout_fingerprint = format!("{:#018x}", h.layout_fingerprint),
+                robot_count = h.robot_count,
+                tick = h.tick,
+                newest_published = ?self.newest_published,
+                "refusing the command samples of epoch {}: {} (this sim: schema {SCHEMA_VERSION}, \
+                 layout fingerprint {LAYOUT_FINGERPRINT:#018x}, {} robots)",
+                h.epoch,
+                why.as_str(),
+                self.scenario.robots.len()
+            );
+        }
+    }
+
+    /// Applies `payload` if it is the answer the sim is waiting for: not refused (right schema,
+    /// layout, robot count, a published tick), the right epoch and publisher, and a tick not
+    /// older than `oldest` nor already applied. Anything else is counted by reason (a
+    /// standby's samples only mark it as ready). With `due_tick`
     /// (lockstep), an answer for that tick from a standby whose swap is due switches to it
     /// there and then: that is how a restarted controller takes over while the sim waits.
     pub fn take(
@@ -90,13 +157,9 @@ impl<'a> Intake<'a> {
         due_tick: Option<u64>,
         (published_ns, wait_started_ns): (u64, u64),
     ) {
-        let n = self.scenario.robots.len();
-        if h.schema_version != SCHEMA_VERSION {
-            self.counters.ignored.schema += 1;
-            return;
-        }
-        if h.robot_count as usize != n || payload.len() != n {
-            self.counters.ignored.robot_count += 1;
+        let why = self.refusal(h, payload.len(), origin);
+        if why != Refusal::None {
+            self.refuse(h, why);
             return;
         }
         if h.epoch != self.active_epoch {

@@ -7,6 +7,7 @@ pub mod exchange;
 pub mod guard;
 pub mod heartbeat;
 pub mod intake;
+pub mod judge;
 pub mod record;
 pub mod run_loop;
 pub mod summary;

@@ -1,4 +1,5 @@
-//! What the sim records while it runs: `trajectories.csv`, and each robot's task status.
+//! What the sim records while it runs: `trajectories.csv`, and each robot's task: the
+//! referee's verdicts, the controller's claims and its tracking statistics.
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -114,10 +115,13 @@ impl TrackingStats {
     }
 }
 
-/// Each robot's task status as its controller last reported it, when it became done, and its
-/// tracking statistics.
+/// Each robot's task as the referee judges it (when it last became done), the controller's own
+/// claim beside it (its `task_status`, for the results only), and its tracking statistics.
 pub struct TaskTracker {
+    /// The referee's verdicts: when each robot last became done.
     done_at: Vec<Option<f64>>,
+    /// The controller's claims: when it last said each robot was done.
+    claimed_at: Vec<Option<f64>>,
     tracking: Vec<TrackingStats>,
     /// What the controller last said: tracking a reference, and the error to it (m).
     last: Vec<Reported>,
@@ -131,10 +135,20 @@ pub struct Reported {
     pub tracking_error: f64,
 }
 
+/// Keeps `since` at the time `done` last became true (none while it is false).
+fn latch(since: &mut Option<f64>, done: bool, t: f64) {
+    match (done, *since) {
+        (true, None) => *since = Some(t),
+        (false, Some(_)) => *since = None,
+        _ => {}
+    }
+}
+
 impl TaskTracker {
     pub fn new(robots: usize) -> Self {
         Self {
             done_at: vec![None; robots],
+            claimed_at: vec![None; robots],
             tracking: vec![TrackingStats::default(); robots],
             last: vec![
                 Reported {
@@ -169,7 +183,8 @@ impl TaskTracker {
             s.samples += 1;
             s.max = s.max.max(cmd.tracking_error);
         }
-        self.report(i, cmd.task_status, t);
+        let claims_done = cmd.task_status == TaskStatus::Done as u32;
+        latch(&mut self.claimed_at[i], claims_done, t);
     }
 
     pub fn reported(&self, i: usize) -> Reported {
@@ -180,18 +195,19 @@ impl TaskTracker {
         &self.tracking[i]
     }
 
-    /// Notes robot `i`'s status word as of the state at simulated time `t`.
-    pub fn report(&mut self, i: usize, status: u32, t: f64) {
-        let done = status == TaskStatus::Done as u32;
-        match (done, self.done_at[i]) {
-            (true, None) => self.done_at[i] = Some(t),
-            (false, Some(_)) => self.done_at[i] = None,
-            _ => {}
-        }
+    /// Notes the referee's verdict on robot `i` in the state at simulated time `t`.
+    pub fn judge(&mut self, i: usize, done: bool, t: f64) {
+        latch(&mut self.done_at[i], done, t);
     }
 
+    /// When the referee last judged robot `i` done (none: not done now).
     pub fn done_at(&self, i: usize) -> Option<f64> {
         self.done_at[i]
+    }
+
+    /// When the controller last said robot `i` was done (none: it does not say so now).
+    pub fn claimed_at(&self, i: usize) -> Option<f64> {
+        self.claimed_at[i]
     }
 
     pub fn done_count(&self) -> usize {
@@ -210,18 +226,31 @@ mod tests {
     #[test]
     fn done_time_is_when_the_robot_last_became_done() {
         let mut t = TaskTracker::new(2);
-        t.report(0, TaskStatus::Done as u32, 1.0);
-        t.report(0, TaskStatus::Done as u32, 2.0);
+        t.judge(0, true, 1.0);
+        t.judge(0, true, 2.0);
         assert_eq!(t.done_at(0), Some(1.0));
         assert!(!t.all_done());
-        t.report(0, TaskStatus::Active as u32, 3.0);
+        t.judge(0, false, 3.0);
         assert_eq!(t.done_at(0), None);
-        t.report(0, TaskStatus::Done as u32, 4.0);
-        t.report(1, TaskStatus::Done as u32, 4.5);
+        t.judge(0, true, 4.0);
+        t.judge(1, true, 4.5);
         assert_eq!(
             (t.done_at(0), t.done_count(), t.all_done()),
             (Some(4.0), 2, true)
         );
+    }
+
+    /// The controller's claim is kept beside the verdict and never decides it.
+    #[test]
+    fn a_claim_of_done_is_not_a_verdict() {
+        let mut t = TaskTracker::new(1);
+        let done = RobotCommand::parking(0.0, 0.0, true);
+        t.report_command(0, &done, &Applied::STOP, 1.0);
+        assert_eq!((t.claimed_at(0), t.done_at(0), t.all_done()), (Some(1.0), None, false));
+        let silent = RobotCommand::parking(0.0, 0.0, false);
+        t.report_command(0, &silent, &Applied::STOP, 2.0);
+        t.judge(0, true, 2.0);
+        assert_eq!((t.claimed_at(0), t.done_at(0), t.all_done()), (None, Some(2.0), true));
     }
 
     #[test]

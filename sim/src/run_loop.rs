@@ -18,6 +18,7 @@ use tracing::{debug, error, info, warn};
 use crate::exchange::SimPorts;
 use crate::heartbeat::Heartbeat;
 use crate::intake::{Counters, Intake, PendingSwap};
+use crate::judge::Judge;
 use crate::record::TrajectoryCsv;
 use crate::summary::summarise;
 use crate::view::{View, ViewConfig};
@@ -56,7 +57,9 @@ pub struct SimConfig {
 pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
     let s = &cfg.scenario;
     let n = s.robots.len();
-    let ports = SimPorts::open(&cfg.domain, n)?;
+    // The fleet description goes out first: a controller learns the fleet from it.
+    let ports = SimPorts::open(&cfg.domain, n, &fleet_protocol::description::to_json(s))?;
+    let judge = Judge::new(s);
     let mut csv = match &cfg.out_dir {
         Some(dir) => TrajectoryCsv::create(&dir.join("trajectories.csv"), cfg.record_every)?,
         None => None,
@@ -106,6 +109,8 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
     let ended_by = loop {
         let t = tick as f64 * dt;
         let realtime = !lockstep && tick > 0;
+        // A controller that started since (a restart, a standby) gets the description.
+        ports.serve_description();
         if realtime {
             // How late this tick starts against its wall-clock slot.
             let slot = origin + Duration::from_secs_f64(t);
@@ -183,6 +188,8 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
         }
 
         intake.world.read_states(&mut states, &intake.watchdog);
+        // The referee's verdicts: in the state sample, and what ends the run when all done.
+        judge.judge(&mut states, t, &mut intake.tracker);
         let end = if write_failed.is_some() {
             Some("write-failed")
         } else if shutdown::requested().is_some() {
@@ -215,6 +222,7 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
         }
         let published = ports.publish_state(header, &states)?;
         last_published = published;
+        intake.newest_published = Some(tick);
         if let Some(why) = end {
             // The final pose goes into the recording too.
             if let Some(view) = view.as_mut() {
@@ -236,9 +244,10 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
                 WaitReason::Commands
             };
             let epoch_before = intake.active_epoch;
-            let got = wait_until(&ports, deadline, (&mut beat, tick, reason), |ports| {
+            let waiting = (&mut beat, tick, reason);
+            let got = wait_until(&ports, deadline, waiting, &mut intake, |ports, intake| {
                 // A restarted controller can take over while the sim waits for a dead one.
-                take_control(ports, &mut intake, &mut last_request)?;
+                take_control(ports, intake, &mut last_request)?;
                 ports.drain_commands(|h, p, o| {
                     intake.take(h, p, o, tick, Some(tick), (published, published))
                 })?;
@@ -401,7 +410,7 @@ fn wait_for_standby(
 ) -> Result<bool> {
     let tick = intake.last_tick.unwrap_or(0);
     let waiting = (beat, tick + 1, WaitReason::Standby);
-    wait_until(ports, Instant::now() + timeout, waiting, |ports| {
+    wait_until(ports, Instant::now() + timeout, waiting, intake, |ports, intake| {
         ports.drain_commands(|h, p, o| intake.take(h, p, o, tick + 1, None, (0, 0)))?;
         Ok(intake.newest_epoch_seen >= swap.epoch)
     })
@@ -431,21 +440,31 @@ fn fill_status(status: &mut RunStatus, tick: u64, intake: &Intake, started: Inst
     status.active_epoch = intake.active_epoch;
     status.newest_epoch_seen = intake.newest_epoch_seen;
     status.watchdog_active = u32::from(intake.watchdog_active());
+    note_refusal(status, intake);
+}
+
+/// The newest refused epoch and why, in every report.
+fn note_refusal(status: &mut RunStatus, intake: &Intake) {
+    status.refused_epoch = intake.refused.0;
+    status.refusal = intake.refused.1 as u32;
 }
 
 /// Calls `ready` until it says yes, blocking on the commands-ready event in between, until
 /// `deadline` or a stop request; the heartbeat says meanwhile that the sim waits at that tick
-/// for that reason. Returns whether `ready` said yes.
+/// for that reason, and names the newest refusal (a controller refused as it comes up is told
+/// apart from one that is slow). Returns whether `ready` said yes.
 fn wait_until(
     ports: &SimPorts,
     deadline: Instant,
     (beat, tick, reason): (&mut Heartbeat, u64, WaitReason),
-    mut ready: impl FnMut(&SimPorts) -> Result<bool>,
+    intake: &mut Intake,
+    mut ready: impl FnMut(&SimPorts, &mut Intake) -> Result<bool>,
 ) -> Result<bool> {
     loop {
-        if ready(ports)? {
+        if ready(ports, intake)? {
             return Ok(true);
         }
+        note_refusal(&mut beat.status, intake);
         let now = Instant::now();
         if now >= deadline || shutdown::requested().is_some() {
             return Ok(false);
@@ -459,6 +478,7 @@ fn wait_for_controller(ports: &SimPorts, beat: &mut Heartbeat, timeout: Duration
     let deadline = Instant::now() + timeout;
     beat.waiting(ports, 0, WaitReason::ControllerConnect)?;
     while !ports.controller_connected() {
+        ports.serve_description();
         beat.keep_alive(ports, 0, WaitReason::ControllerConnect)?;
         if shutdown::requested().is_some() {
             return Ok(()); // the loop's first tick ends the run as interrupted

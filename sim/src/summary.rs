@@ -41,6 +41,7 @@ pub fn summarise(
                 heading_error_rad: heading_error,
                 done: done_at_s.is_some(),
                 done_at_s,
+                claimed_done_at_s: intake.tracker.claimed_at(spec.id),
                 tracking_rms_m: only_tracking(stats.rms()),
                 tracking_max_m: only_tracking(stats.max),
                 reference_duration_s: only_tracking(stats.reference_duration),

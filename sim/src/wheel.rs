@@ -7,8 +7,8 @@
 //! inertia, then clipped to the friction circle. The two drive wheels are solved together,
 //! because each one's force also moves the other's patch through the body's rotation.
 
-/// Standard gravity (m/s²), for the wheels' normal load.
-pub const GRAVITY: f32 = 9.81;
+use fleet_protocol::scenario::GRAVITY;
+
 /// Mass of one wheel as a fraction of the robot's (for the wheel's spin inertia ½ m r²).
 pub const WHEEL_MASS_FRACTION: f32 = 0.03;
 
@@ -47,7 +47,7 @@ impl Drive {
             wheel_separation,
             max_torque,
             wheel_inertia,
-            max_patch_force: friction * 0.5 * mass * GRAVITY,
+            max_patch_force: friction * 0.5 * mass * GRAVITY as f32,
         }
     }
 
