@@ -1,0 +1,449 @@
+//! `docs/PROTOCOL.md` is the contract for controllers written in other languages, so its tables
+//! must be the code's: every wire type's name, size, alignment and fields (offset, name, type,
+//! in order), the layout fingerprint and its canonical text, the schema version in the title,
+//! and every service's iceoryx2 settings, read back from services opened by the very functions
+//! every process uses.
+
+use core::mem::{align_of, offset_of, size_of};
+use std::collections::BTreeMap;
+
+use fleet_protocol::layout::{self, Field, TypeLayout, LAYOUTS, LAYOUT_FINGERPRINT};
+use fleet_protocol::node::create_node;
+use fleet_protocol::services;
+use fleet_protocol::wire::{
+    ControlRequest, RunStatus, SwapReply, SwapRequest, SCHEMA_VERSION, SWAP_TEXT_LEN,
+};
+use iceoryx2::prelude::{PortFactory, ZeroCopySend};
+use iceoryx2::service::static_config::message_type_details::{TypeDetail, TypeVariant};
+
+const DOC: &str = "docs/PROTOCOL.md";
+
+fn doc() -> String {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join(DOC);
+    std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()))
+}
+
+/// The cells of a table row, trimmed, backticks removed.
+fn cells(line: &str) -> Vec<String> {
+    let inner = line.trim().trim_start_matches('|').trim_end_matches('|');
+    inner
+        .split('|')
+        .map(|c| c.trim().replace('`', ""))
+        .collect()
+}
+
+/// The heading line that starts with `prefix` (exactly one), and the first table after it:
+/// its column names and its rows.
+fn section(doc: &str, prefix: &str) -> Result<(String, Vec<String>, Vec<Vec<String>>), String> {
+    let lines: Vec<&str> = doc.lines().collect();
+    let at: Vec<usize> = (0..lines.len())
+        .filter(|&i| lines[i].starts_with(prefix))
+        .collect();
+    let &[start] = at.as_slice() else {
+        return Err(format!(
+            "{DOC}: {} headings start with {prefix:?}, want 1",
+            at.len()
+        ));
+    };
+    let mut i = start + 1;
+    while i < lines.len() && !lines[i].starts_with('|') {
+        if lines[i].starts_with('#') {
+            return Err(format!("{DOC}: no table under {:?}", lines[start]));
+        }
+        i += 1;
+    }
+    if i + 1 >= lines.len() {
+        return Err(format!("{DOC}: no table under {:?}", lines[start]));
+    }
+    let columns = cells(lines[i]);
+    let mut rows = Vec::new();
+    i += 2; // the column names, then the |---| line
+    while i < lines.len() && lines[i].starts_with('|') {
+        rows.push(cells(lines[i]));
+        i += 1;
+    }
+    Ok((lines[start].to_owned(), columns, rows))
+}
+
+macro_rules! layout {
+    ($t:ty, $name:literal, { $($field:ident : $ty:expr),* $(,)? }) => {
+        TypeLayout {
+            type_name: $name,
+            size: size_of::<$t>(),
+            align: align_of::<$t>(),
+            fields: &[$(Field { name: stringify!($field), ty: $ty, offset: offset_of!($t, $field) }),*],
+        }
+    };
+}
+
+const TEXT: &str = "u8[2048]";
+
+/// The wire types a controller never touches (the manager's and the sim's), documented too.
+fn other_layouts() -> Vec<TypeLayout> {
+    assert_eq!(SWAP_TEXT_LEN, 2048, "update TEXT");
+    vec![
+        layout!(RunStatus, "fleet::RunStatus", {
+            schema_version: "u32", phase: "u32", tick: "u64", sim_time: "f64", duration: "f64",
+            robots_total: "u32", robots_done: "u32", deadline_misses: "u64",
+            watchdog_stops: "u64", realtime_factor: "f64", active_epoch: "u32",
+            newest_epoch_seen: "u32", watchdog_active: "u32", waiting_for: "u32",
+            refused_epoch: "u32", refusal: "u32",
+        }),
+        layout!(ControlRequest, "fleet::ControlRequest", {
+            schema_version: "u32", kind: "u32", epoch: "u32", _reserved: "u32",
+            not_before_tick: "u64", request_id: "u64",
+        }),
+        layout!(SwapRequest, "fleet::SwapRequest", {
+            schema_version: "u32", controller_len: "u32", sets_len: "u32", command_len: "u32",
+            controller: TEXT, sets: TEXT, command: TEXT,
+        }),
+        layout!(SwapReply, "fleet::SwapReply", {
+            schema_version: "u32", ok: "u32", from_epoch: "u32", to_epoch: "u32",
+            at_tick: "u64", message_len: "u32", _reserved: "u32", message: TEXT,
+        }),
+    ]
+}
+
+fn size_of_ty(ty: &str) -> usize {
+    match ty {
+        "f64" | "u64" => 8,
+        "u32" => 4,
+        _ => ty
+            .strip_prefix("u8[")
+            .and_then(|n| n.strip_suffix(']'))
+            .and_then(|n| n.parse().ok())
+            .unwrap_or_else(|| panic!("unknown field type {ty}")),
+    }
+}
+
+/// The differences between a type's table in the doc and its layout in the code.
+fn layout_differences(doc: &str, t: &TypeLayout) -> Vec<String> {
+    let (heading, columns, rows) = match section(doc, &format!("### `{}`", t.type_name)) {
+        Ok(s) => s,
+        Err(e) => return vec![e],
+    };
+    let mut diffs = Vec::new();
+    let want_heading = format!(
+        "### `{}` — {} bytes, align {}",
+        t.type_name, t.size, t.align
+    );
+    if heading.trim() != want_heading {
+        diffs.push(format!(
+            "{DOC}: heading {heading:?}, the code says {want_heading:?}"
+        ));
+    }
+    if columns[..columns.len().min(3)] != ["offset", "field", "type"] {
+        diffs.push(format!(
+            "{DOC}, {}: columns {columns:?}, want offset | field | type | meaning",
+            t.type_name
+        ));
+        return diffs;
+    }
+    for (i, f) in t.fields.iter().enumerate() {
+        let want = [f.offset.to_string(), f.name.to_owned(), f.ty.to_owned()];
+        match rows.get(i) {
+            Some(row) if row.len() >= 3 && row[..3] == want => {}
+            Some(row) => diffs.push(format!(
+                "{DOC}, {} row {}: the doc says {:?}, the code {:?}",
+                t.type_name,
+                i + 1,
+                &row[..row.len().min(3)],
+                want
+            )),
+            None => diffs.push(format!(
+                "{DOC}, {}: no row {} (the code has field {:?} at offset {})",
+                t.type_name,
+                i + 1,
+                f.name,
+                f.offset
+            )),
+        }
+    }
+    for (i, row) in rows.iter().enumerate().skip(t.fields.len()) {
+        diffs.push(format!(
+            "{DOC}, {} row {}: {:?} is not a field of the code's type",
+            t.type_name,
+            i + 1,
+            row
+        ));
+    }
+    diffs
+}
+
+#[test]
+fn every_wire_type_has_its_table_in_the_doc() {
+    let doc = doc();
+    let others = other_layouts();
+    let mut diffs = Vec::new();
+    for t in LAYOUTS.iter().chain(&others) {
+        diffs.extend(layout_differences(&doc, t));
+    }
+    assert!(diffs.is_empty(), "\n{}", diffs.join("\n"));
+}
+
+/// The hand-written field types of the extra layouts tile their types exactly (the same check
+/// `layout.rs` makes for `LAYOUTS`), and their type names are the ones iceoryx2 checks.
+#[test]
+fn the_extra_layouts_are_right() {
+    for t in other_layouts() {
+        let mut end = 0;
+        for f in t.fields {
+            assert_eq!(
+                f.offset, end,
+                "{}.{}: a gap or an overlap",
+                t.type_name, f.name
+            );
+            end = f.offset + size_of_ty(f.ty);
+        }
+        assert!(
+            end <= t.size && t.size - end < t.align,
+            "{}: fields end at {end}, the type is {} bytes",
+            t.type_name,
+            t.size
+        );
+    }
+    // SAFETY: type_name only returns the `#[type_name]` string.
+    let names = unsafe {
+        [
+            RunStatus::type_name(),
+            ControlRequest::type_name(),
+            SwapRequest::type_name(),
+            SwapReply::type_name(),
+        ]
+    };
+    let table: Vec<_> = other_layouts().iter().map(|t| t.type_name).collect();
+    assert_eq!(names.to_vec(), table);
+}
+
+#[test]
+fn the_title_names_the_schema_version() {
+    let doc = doc();
+    let title = doc.lines().next().unwrap_or_default();
+    let want = format!("# The fleet protocol, wire schema {SCHEMA_VERSION}");
+    assert_eq!(title, want, "{DOC}: the title must name SCHEMA_VERSION");
+}
+
+#[test]
+fn the_fingerprint_and_its_canonical_text_are_the_code_s() {
+    let doc = doc();
+    let want =
+        format!("Layout fingerprint of schema {SCHEMA_VERSION}: `{LAYOUT_FINGERPRINT:#018x}`.");
+    assert!(
+        doc.lines().any(|l| l == want),
+        "{DOC} must have the line {want:?}"
+    );
+    // Every other 64-bit hex number in the doc is the fingerprint too (a stale copy is wrong),
+    // except FNV-1a's offset basis.
+    let hex: Vec<&str> = doc
+        .match_indices("0x")
+        .map(|(i, _)| &doc[i..])
+        .map(|s| {
+            let digits = s[2..].chars().take_while(char::is_ascii_hexdigit).count();
+            &s[..2 + digits]
+        })
+        .filter(|s| s.len() == 18)
+        .collect();
+    for h in hex {
+        let value = u64::from_str_radix(&h[2..], 16).unwrap();
+        assert!(
+            value == LAYOUT_FINGERPRINT || value == 0xcbf2_9ce4_8422_2325,
+            "{DOC} prints {h}, but the layout fingerprint is {LAYOUT_FINGERPRINT:#018x}"
+        );
+    }
+    let (_, after) = doc
+        .split_once("## The layout fingerprint")
+        .expect("a section '## The layout fingerprint'");
+    let (_, block) = after
+        .split_once("```text\n")
+        .expect("a ```text block in it");
+    let (text, _) = block.split_once("```").expect("the block's end");
+    assert_eq!(
+        text,
+        layout::canonical_text(),
+        "{DOC}: the canonical text differs from layout::canonical_text()"
+    );
+}
+
+/// Every `pub const NAME: &str = "fleet/…"` of services.rs.
+fn service_names() -> Vec<String> {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src/services.rs");
+    let source = std::fs::read_to_string(path).unwrap();
+    source
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix("pub const "))
+        .filter_map(|l| l.split_once(": &str = \"").map(|(_, v)| v))
+        .filter_map(|v| v.split_once('"').map(|(name, _)| name.to_owned()))
+        .collect()
+}
+
+fn type_text(t: &TypeDetail) -> String {
+    match t.variant() {
+        TypeVariant::Dynamic => format!("slice of {}", t.type_name()),
+        TypeVariant::FixedSize => t.type_name().to_string(),
+    }
+}
+
+type Settings = BTreeMap<&'static str, String>;
+
+fn pub_sub(s: &iceoryx2::service::static_config::publish_subscribe::StaticConfig) -> Settings {
+    let types = s.message_type_details();
+    [
+        ("pattern", "publish-subscribe".to_owned()),
+        ("payload", type_text(&types.payload)),
+        ("user header", type_text(&types.user_header)),
+        ("max publishers", s.max_publishers().to_string()),
+        ("max subscribers", s.max_subscribers().to_string()),
+        ("max nodes", s.max_nodes().to_string()),
+        (
+            "subscriber max buffer size",
+            s.subscriber_max_buffer_size().to_string(),
+        ),
+        ("history size", s.history_size().to_string()),
+        ("safe overflow", s.has_safe_overflow().to_string()),
+    ]
+    .into_iter()
+    .collect()
+}
+
+fn event(s: &iceoryx2::service::static_config::event::StaticConfig) -> Settings {
+    [
+        ("pattern", "event".to_owned()),
+        ("max notifiers", s.max_notifiers().to_string()),
+        ("max listeners", s.max_listeners().to_string()),
+        ("max nodes", s.max_nodes().to_string()),
+    ]
+    .into_iter()
+    .collect()
+}
+
+/// The settings of every service, read from services opened through `services.rs`.
+fn opened_settings(domain: &str) -> BTreeMap<String, Settings> {
+    let node = create_node(domain, "protocol-doc-test").unwrap();
+    let mut all = BTreeMap::new();
+    let mut put = |name: &str, s: Settings| {
+        all.insert(name.to_owned(), s);
+    };
+    put(
+        services::STATE_SERVICE,
+        pub_sub(services::state_service(&node).unwrap().static_config()),
+    );
+    put(
+        services::COMMAND_SERVICE,
+        pub_sub(services::command_service(&node).unwrap().static_config()),
+    );
+    put(
+        services::STATUS_SERVICE,
+        pub_sub(services::status_service(&node).unwrap().static_config()),
+    );
+    put(
+        services::CONTROL_SERVICE,
+        pub_sub(services::control_service(&node).unwrap().static_config()),
+    );
+    put(
+        services::HANDOVER_SERVICE,
+        pub_sub(services::handover_service(&node).unwrap().static_config()),
+    );
+    put(
+        services::DESCRIPTION_SERVICE,
+        pub_sub(
+            services::description_service(&node)
+                .unwrap()
+                .static_config(),
+        ),
+    );
+    put(
+        services::STATE_READY_EVENT,
+        event(services::state_ready_event(&node).unwrap().static_config()),
+    );
+    put(
+        services::COMMANDS_READY_EVENT,
+        event(
+            services::commands_ready_event(&node)
+                .unwrap()
+                .static_config(),
+        ),
+    );
+    let swap = services::swap_service(&node).unwrap();
+    let s = swap.static_config();
+    put(
+        services::SWAP_SERVICE,
+        [
+            ("pattern", "request-response".to_owned()),
+            (
+                "request",
+                type_text(&s.request_message_type_details().payload),
+            ),
+            (
+                "response",
+                type_text(&s.response_message_type_details().payload),
+            ),
+            ("max servers", s.max_servers().to_string()),
+            ("max clients", s.max_clients().to_string()),
+            ("max nodes", s.max_nodes().to_string()),
+        ]
+        .into_iter()
+        .collect(),
+    );
+    all
+}
+
+#[test]
+fn every_service_is_documented_with_its_settings() {
+    let domain = format!("protocol-doc-{}", std::process::id());
+    let opened = opened_settings(&domain);
+    // The node and its services are gone: remove the domain's global segment too.
+    let config = fleet_protocol::domain::domain_config(&domain).unwrap();
+    // SAFETY: the only node of this test's own domain is gone.
+    let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<services::Ipc>(&config) };
+
+    let doc = doc();
+    let mut diffs = Vec::new();
+    let names = service_names();
+    assert!(names.len() >= 9, "services.rs: found only {names:?}");
+    for name in &names {
+        let Some(want) = opened.get(name) else {
+            diffs.push(format!(
+                "services.rs names {name}, which this test does not open: add it to \
+                 opened_settings"
+            ));
+            continue;
+        };
+        let (_, columns, rows) = match section(&doc, &format!("### `{name}`")) {
+            Ok(s) => s,
+            Err(e) => {
+                diffs.push(e);
+                continue;
+            }
+        };
+        if columns != ["setting", "value"] {
+            diffs.push(format!(
+                "{DOC}, {name}: columns {columns:?}, want setting | value"
+            ));
+            continue;
+        }
+        let documented: BTreeMap<&str, &str> = rows
+            .iter()
+            .filter(|r| r.len() == 2)
+            .map(|r| (r[0].as_str(), r[1].as_str()))
+            .collect();
+        for (key, value) in want {
+            match documented.get(key) {
+                Some(v) if v == value => {}
+                Some(v) => diffs.push(format!(
+                    "{DOC}, {name}: {key} is {v:?} in the doc, {value:?} in the code"
+                )),
+                None => diffs.push(format!(
+                    "{DOC}, {name}: no row {key:?} (the code says {value:?})"
+                )),
+            }
+        }
+        for key in documented.keys().filter(|k| !want.contains_key(**k)) {
+            diffs.push(format!(
+                "{DOC}, {name}: row {key:?} is not a setting this test checks"
+            ));
+        }
+    }
+    assert!(diffs.is_empty(), "\n{}", diffs.join("\n"));
+}
