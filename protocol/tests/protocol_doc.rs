@@ -447,3 +447,165 @@ fn every_service_is_documented_with_its_settings() {
     }
     assert!(diffs.is_empty(), "\n{}", diffs.join("\n"));
 }
+
+/// The (word, name) rows of the table under `heading`.
+fn words(doc: &str, heading: &str) -> Result<Vec<(String, String)>, String> {
+    let (_, _, rows) = section(doc, heading)?;
+    Ok(rows
+        .iter()
+        .filter(|r| r.len() >= 2)
+        .map(|r| (r[0].clone(), r[1].clone()))
+        .collect())
+}
+
+fn want(pairs: &[(u32, &str)]) -> Vec<(String, String)> {
+    pairs
+        .iter()
+        .map(|(w, n)| (w.to_string(), n.to_string()))
+        .collect()
+}
+
+/// Every word a reader may meet is in the doc, with its number, and nothing else.
+#[test]
+fn every_wire_word_is_documented() {
+    use fleet_protocol::wire::{
+        ControlKind, Refusal, RobotStatus, RunPhase, TaskPhase, TaskStatus, WaitReason,
+        STATE_FLAG_END_OF_RUN,
+    };
+    let doc = doc();
+    let all = |decode: fn(u32) -> Option<String>| -> Vec<(u32, String)> {
+        (0..256).filter_map(|w| decode(w).map(|n| (w, n))).collect()
+    };
+    let robot_status = all(|w| RobotStatus::from_wire(w).map(|s| s.as_str().to_owned()));
+    let wait_reason = all(|w| WaitReason::from_wire(w).map(|s| s.as_str().to_owned()));
+    let refusal: Vec<u32> = (0..256)
+        .filter(|&w| Refusal::from_wire(w).is_some())
+        .collect();
+    let expected: Vec<(&str, Vec<(String, String)>)> = vec![
+        (
+            "### RobotStatus",
+            robot_status
+                .iter()
+                .map(|(w, n)| (w.to_string(), n.clone()))
+                .collect(),
+        ),
+        (
+            "### WaitReason",
+            wait_reason
+                .iter()
+                .map(|(w, n)| (w.to_string(), n.clone()))
+                .collect(),
+        ),
+        (
+            "### TaskStatus",
+            want(&[
+                (TaskStatus::Active as u32, "active"),
+                (TaskStatus::Done as u32, "done"),
+            ]),
+        ),
+        (
+            "### TaskPhase",
+            want(&[
+                (TaskPhase::Parking as u32, "parking"),
+                (TaskPhase::Tracking as u32, "tracking"),
+            ]),
+        ),
+        (
+            "### RunPhase",
+            want(&[
+                (
+                    RunPhase::WaitingForController as u32,
+                    "waiting-for-controller",
+                ),
+                (RunPhase::Running as u32, "running"),
+                (RunPhase::Finished as u32, "finished"),
+                (RunPhase::Ending as u32, "ending"),
+            ]),
+        ),
+        (
+            "### ControlKind",
+            want(&[(ControlKind::Activate as u32, "activate")]),
+        ),
+        (
+            "### State flags",
+            want(&[(STATE_FLAG_END_OF_RUN, "STATE_FLAG_END_OF_RUN")]),
+        ),
+    ];
+    let mut diffs = Vec::new();
+    for (heading, want) in expected {
+        match words(&doc, heading) {
+            Ok(got) if got == want => {}
+            Ok(got) => diffs.push(format!(
+                "{DOC}, {heading}: the doc has {got:?}, the code {want:?}"
+            )),
+            Err(e) => diffs.push(e),
+        }
+    }
+    match words(&doc, "### Refusal") {
+        Ok(got) => {
+            let got: Vec<String> = got.into_iter().map(|(w, _)| w).collect();
+            let want: Vec<String> = refusal.iter().map(u32::to_string).collect();
+            if got != want {
+                diffs.push(format!(
+                    "{DOC}, ### Refusal: words {got:?}, the code {want:?}"
+                ));
+            }
+        }
+        Err(e) => diffs.push(e),
+    }
+    assert!(diffs.is_empty(), "\n{}", diffs.join("\n"));
+}
+
+/// The keys of a JSON object.
+fn keys(v: &serde_json::Value) -> Vec<String> {
+    v.as_object()
+        .map(|o| o.keys().cloned().collect())
+        .unwrap_or_default()
+}
+
+/// Every key of the description's JSON (top level, a robot, its params, the referee) has its
+/// row in the doc.
+#[test]
+fn every_description_key_is_documented() {
+    use fleet_protocol::scenario::{self, Overrides};
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/demo.toml");
+    let s = scenario::load(&path, &Overrides::default()).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&fleet_protocol::description::to_json(&s)).unwrap();
+    let robot = &json["robots"][0];
+    let doc = doc();
+    let mut diffs = Vec::new();
+    for (heading, object) in [
+        ("## The fleet description (JSON)", &json),
+        ("`robots[i]`:", robot),
+        ("`referee`:", &json["referee"]),
+    ] {
+        let rows = match section(&doc, heading) {
+            Ok((_, _, rows)) => rows,
+            Err(e) => {
+                diffs.push(e);
+                continue;
+            }
+        };
+        let mut documented: Vec<String> = rows.iter().map(|r| r[0].clone()).collect();
+        let mut want = keys(object);
+        documented.sort();
+        want.sort();
+        if documented != want {
+            diffs.push(format!(
+                "{DOC}, {heading}: keys {documented:?}, the description has {want:?}"
+            ));
+        }
+    }
+    let params = section(&doc, "`robots[i]`:")
+        .ok()
+        .and_then(|(_, _, rows)| rows.into_iter().find(|r| r[0] == "params"))
+        .map(|r| r.join(" "))
+        .unwrap_or_default();
+    for key in keys(&robot["params"]) {
+        if !params.contains(&key) {
+            diffs.push(format!("{DOC}: the `params` row does not name {key}"));
+        }
+    }
+    assert!(diffs.is_empty(), "\n{}", diffs.join("\n"));
+}
