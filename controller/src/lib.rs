@@ -1,7 +1,12 @@
-//! The fleet's controller: control laws as pure library code ([`laws`]), the per-robot task
-//! runner ([`task`]) and, apart from them, the process's IPC loop ([`node`]).
+//! The fleet's controller: the public API a controller implements ([`api`]: the
+//! [`api::Controller`] trait and [`api::run`]), the runtime that does everything else a
+//! controller process must (arguments, node, ports, epochs, handover, cleanup: [`runtime`]),
+//! and the built-in controller behind that trait ([`builtin`]): control laws as pure library
+//! code ([`laws`]) and the per-robot task runner ([`task`]).
 
+pub mod api;
+pub mod builtin;
 pub mod cli;
 pub mod laws;
-pub mod node;
+pub mod runtime;
 pub mod task;

@@ -1,0 +1,109 @@
+//! Write your own fleet controller: implement [`Controller`], hand it to [`run`].
+//!
+//! [`run`] is the whole controller process: the standard arguments (`--domain`, `--epoch`,
+//! `--scenario`, `--scenario-sha256`, `--no-handover`, `--set`, each with its `FLEET_*`
+//! environment variable), the iceoryx2 node and ports, the fleet description from the wire,
+//! this epoch's settings, the state/command loop (epochs, standby, handover, end of run),
+//! signals, cleanup and the exit code. A controller only computes commands:
+//!
+//! * [`Controller::step`] gets each tick (its number, the simulated time, the fleet and the
+//!   measured states where they lie in shared memory) and fills the loaned command sample, one
+//!   command per robot, every element preset to a stop command (`v = ω = 0`, no reference,
+//!   task active, phase parking). It is called only while this controller is in charge.
+//! * [`Controller::state_format`], [`freeze`](Controller::freeze) and
+//!   [`thaw`](Controller::thaw): its own state as bytes, handed to its successor at a live swap
+//!   (only to one of the same format name and version), so that the swap is bumpless.
+//! * [`Controller::rebuild`]: taking over mid-run with no state handed over (a crash, another
+//!   format): rebuild it from the measured state.
+//!
+//! The built-in controller is one implementation ([`crate::builtin`]).
+
+use std::fmt::Display;
+use std::process::ExitCode;
+
+pub use fleet_protocol::scenario::ResolvedScenario as Fleet;
+pub use fleet_protocol::wire::{RobotCommand, RobotState, TaskPhase, TaskStatus};
+
+/// The name and version of a controller's frozen state: a successor thaws it only if both
+/// are the same.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StateFormat {
+    /// At most 64 bytes of UTF-8, no NUL.
+    pub name: &'static str,
+    pub version: u32,
+}
+
+/// One control tick.
+#[derive(Debug, Clone, Copy)]
+pub struct Tick<'a> {
+    /// The control tick (0, 1, 2, …): its time is `tick / control-hz` from the run's start.
+    pub tick: u64,
+    /// Simulated time at this tick (s).
+    pub time: f64,
+    /// The fleet: every robot's start, task, goal and parameters, the world, the timing, and
+    /// this epoch's controller settings.
+    pub fleet: &'a Fleet,
+    /// The measured state of every robot at this tick, in robot id order (the sample in
+    /// shared memory), with the referee's verdict (`task_done`).
+    pub states: &'a [RobotState],
+}
+
+/// What a controller is made from.
+#[derive(Debug)]
+pub struct Setup {
+    /// The fleet from the sim's description, with this epoch's `[controller]` settings.
+    pub fleet: Fleet,
+    /// This controller's epoch (1 for the first controller of a run).
+    pub epoch: u32,
+    /// The run's iceoryx2 domain.
+    pub domain: String,
+}
+
+/// A fleet controller.
+pub trait Controller {
+    /// One tick: fill `commands` (one per robot, in robot id order; each preset to a stop).
+    fn step(&mut self, tick: &Tick, commands: &mut [RobotCommand]);
+
+    /// The format of [`freeze`](Self::freeze)'s bytes; `None`: nothing to hand over.
+    fn state_format(&self) -> Option<StateFormat> {
+        None
+    }
+
+    /// This controller's own state as bytes, as of the last tick it stepped, for a successor
+    /// of the same [`StateFormat`].
+    fn freeze(&self) -> Vec<u8> {
+        Vec::new()
+    }
+
+    /// Takes over a predecessor's frozen state (always of this controller's format and
+    /// version); `false` if the bytes cannot be used, and then [`rebuild`](Self::rebuild) is
+    /// called instead.
+    fn thaw(&mut self, _bytes: &[u8]) -> bool {
+        false
+    }
+
+    /// Taking over mid-run without a predecessor's state: rebuild it from the measured state
+    /// of `tick` (the first tick this controller will step).
+    fn rebuild(&mut self, _tick: &Tick) {}
+}
+
+/// Runs `make`'s controller as a fleet controller process named `name` (its `--help`, its
+/// node, its messages), with the standard arguments; returns the exit code for `main`: 0,
+/// 1 for a failed run, 2 for bad input (arguments, settings, an [`bad_input`] error of
+/// `make`), 128 + the signal when SIGINT or SIGTERM ended it.
+pub fn run<C: Controller>(name: &str, make: impl FnOnce(&Setup) -> anyhow::Result<C>) -> ExitCode {
+    fleet_protocol::process::start("info");
+    let args = crate::runtime::args::parse(name, &format!("{name}: a fleet controller"));
+    crate::runtime::execute(name, &args, make)
+}
+
+/// An error that is the user's input's fault (a setting, a goal it cannot reach): the
+/// process exits 2.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct BadInput(pub String);
+
+/// `error` as a [`BadInput`], for `make` to return.
+pub fn bad_input(error: impl Display) -> anyhow::Error {
+    anyhow::Error::new(BadInput(error.to_string()))
+}

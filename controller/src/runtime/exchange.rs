@@ -1,0 +1,121 @@
+//! The state/command loop of a controller process: wait for a state sample, step the
+//! controller on it where it lies in shared memory, answer with one loaned command sample;
+//! epochs (active, standby, deactivated), the takeover of a live swap, the end of the run.
+//!
+//! It blocks on the state-ready event (no spinning) with a short timeout, so that it also
+//! notices a stop request or a sim that went away.
+
+use std::time::Duration;
+
+use anyhow::{bail, Result};
+use fleet_protocol::clock::monotonic_ns;
+use fleet_protocol::shutdown;
+use fleet_protocol::wire::{
+    CommandHeader, RobotCommand, LAYOUT_FINGERPRINT, SCHEMA_VERSION, STATE_FLAG_END_OF_RUN,
+};
+use tracing::{debug, info};
+
+use super::args::Takeover;
+use super::handover::{Handover, Received};
+use super::ports::{Ports, SimGone};
+use super::Stop;
+use crate::api::{Controller, Setup, Tick};
+
+/// How often a waiting controller looks up from its wait.
+const WAKE_INTERVAL: Duration = Duration::from_millis(100);
+/// How long a new controller waits for its predecessor's frozen state.
+const HANDOVER_TIMEOUT: Duration = Duration::from_secs(2);
+
+pub fn run<C: Controller>(
+    controller: &mut C,
+    setup: &Setup,
+    ports: &mut Ports,
+    handover: &Handover,
+    takeover: Takeover,
+) -> Result<Stop> {
+    let n = setup.fleet.robots.len();
+    let epoch = setup.epoch;
+    let stop = RobotCommand::parking(0.0, 0.0, false);
+    let mut was_active = false;
+    let mut last_answered: Option<u64> = None;
+    let mut last_stepped: Option<u64> = None;
+    loop {
+        if let Some(signal) = shutdown::requested() {
+            return Ok(Stop::Signal(signal));
+        }
+        ports.wait(WAKE_INTERVAL)?;
+        let sample = match ports.newest_state()? {
+            Err(SimGone) => return Ok(Stop::SimGone),
+            Ok(None) => continue,
+            Ok(Some(sample)) => sample,
+        };
+        let header = *sample.user_header();
+        if header.schema_version != SCHEMA_VERSION {
+            bail!(
+                "the sim speaks wire schema version {}, this controller {SCHEMA_VERSION}",
+                header.schema_version
+            );
+        }
+        if header.layout_fingerprint != LAYOUT_FINGERPRINT {
+            bail!(
+                "the sim's wire layout fingerprint is {:#018x}, this controller's \
+                 {LAYOUT_FINGERPRINT:#018x}: it was built against other layouts of the wire types",
+                header.layout_fingerprint
+            );
+        }
+        let states = sample.payload();
+        if header.robot_count as usize != n || states.len() != n {
+            bail!(
+                "the sim publishes {} robots but its fleet description lists {n}",
+                states.len()
+            );
+        }
+        let active = header.active_epoch == epoch;
+        if was_active && !active {
+            // Deactivated: hand over the state as of the last tick stepped, and go.
+            handover.freeze(controller, epoch, last_stepped.unwrap_or(0))?;
+            info!(epoch, to = header.active_epoch, "handed over");
+            return Ok(Stop::Deactivated);
+        }
+        let tick = Tick {
+            tick: header.tick,
+            time: header.sim_time,
+            fleet: &setup.fleet,
+            states,
+        };
+        if active && !was_active && header.tick > 0 {
+            // Taking over mid-run.
+            let thawed = takeover == Takeover::Handover
+                && handover.thaw(controller, header.tick - 1, HANDOVER_TIMEOUT)?
+                    == Received::Thawed;
+            if !thawed {
+                info!(
+                    tick = header.tick,
+                    "no handover: rebuilding from the measured state"
+                );
+                controller.rebuild(&tick);
+            }
+        }
+        was_active |= active;
+        if !active && last_answered.is_some_and(|t| header.tick <= t) {
+            continue; // a standby answers each tick once, so that the sim sees it is ready
+        }
+        last_answered = Some(header.tick);
+        ports.answer(
+            stop,
+            || CommandHeader::new(epoch, header.tick, n as u32, monotonic_ns()),
+            |commands| {
+                if active {
+                    controller.step(&tick, commands);
+                }
+            },
+        )?;
+        if active {
+            last_stepped = Some(header.tick);
+        }
+        debug!(tick = header.tick, active, "answered");
+        if header.flags & STATE_FLAG_END_OF_RUN != 0 {
+            return Ok(Stop::EndOfRun);
+        }
+    }
+}

@@ -1,0 +1,74 @@
+//! The fleet from the wire: the description the sim publishes once before tick 0 (history 1,
+//! so a controller started at any time receives it), checked and resolved with this epoch's
+//! settings.
+
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
+use fleet_protocol::description::{self, DescriptionError};
+use fleet_protocol::scenario::{Overrides, ResolvedScenario};
+use fleet_protocol::services::{self, Ipc, DESCRIPTION_SERVICE};
+use fleet_protocol::shutdown;
+use fleet_protocol::wire::{LAYOUT_FINGERPRINT, SCHEMA_VERSION};
+use iceoryx2::node::Node;
+use tracing::info;
+
+/// How often the wait looks for the description (and for a stop signal).
+const POLL: Duration = Duration::from_millis(5);
+/// After this long without a description, say what the controller waits for.
+const SAY_AFTER: Duration = Duration::from_secs(1);
+
+/// Waits for the description and resolves it with `overrides`; `Err(signal)` inside `Ok` if
+/// SIGINT or SIGTERM came first.
+pub fn receive(node: &Node<Ipc>, overrides: &Overrides) -> Result<Result<ResolvedScenario, i32>> {
+    let service = services::description_service(node)?;
+    let subscriber = service
+        .subscriber_builder()
+        .create()
+        .with_context(|| format!("{DESCRIPTION_SERVICE}: cannot create a subscriber"))?;
+    let started = Instant::now();
+    let mut said = false;
+    loop {
+        if let Some(signal) = shutdown::requested() {
+            return Ok(Err(signal));
+        }
+        let sample = subscriber
+            .receive()
+            .with_context(|| format!("{DESCRIPTION_SERVICE}: receive failed"))?;
+        if let Some(sample) = sample {
+            let h = *sample.user_header();
+            if h.schema_version != SCHEMA_VERSION {
+                bail!(DescriptionError::Schema {
+                    theirs: h.schema_version
+                });
+            }
+            if h.layout_fingerprint != LAYOUT_FINGERPRINT {
+                bail!(DescriptionError::Layout {
+                    theirs: format!("{:#018x}", h.layout_fingerprint),
+                    ours: LAYOUT_FINGERPRINT
+                });
+            }
+            let text = sample.payload();
+            let text = &text[..(h.text_len as usize).min(text.len())];
+            let fleet = match description::resolve(text, overrides) {
+                Ok(fleet) => fleet,
+                // This epoch's settings do not fit: bad input.
+                Err(DescriptionError::Scenario(e)) => return Err(e.into()),
+                Err(e) => return Err(e.into()),
+            };
+            if fleet.robots.len() != h.robot_count as usize {
+                bail!(
+                    "the fleet description lists {} robots but its header says {}",
+                    fleet.robots.len(),
+                    h.robot_count
+                );
+            }
+            return Ok(Ok(fleet));
+        }
+        if !said && started.elapsed() >= SAY_AFTER {
+            info!("waiting for the sim's fleet description (is fleet-sim running in this domain?)");
+            said = true;
+        }
+        std::thread::sleep(POLL);
+    }
+}

@@ -1,0 +1,148 @@
+//! The handover of a live swap: the old controller freezes its own state as opaque bytes
+//! with its state format's name and version; the new one thaws them if, and only if, they are
+//! of its own format and version and of the tick before its first.
+
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use fleet_protocol::services::{self, Ipc, HANDOVER_SERVICE};
+use fleet_protocol::shutdown;
+use fleet_protocol::wire::{HandoverHeader, LAYOUT_FINGERPRINT, SCHEMA_VERSION};
+use iceoryx2::node::Node;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::AllocationStrategy;
+use tracing::info;
+
+use crate::api::{Controller, StateFormat};
+
+/// Bytes per robot the handover publisher is sized for at first (it grows if a controller
+/// freezes more).
+const INITIAL_BYTES_PER_ROBOT: usize = 32;
+
+pub struct Handover {
+    publisher: Publisher<Ipc, [u8], HandoverHeader>,
+    subscriber: Subscriber<Ipc, [u8], HandoverHeader>,
+    robots: usize,
+}
+
+/// What came from the predecessor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Received {
+    /// Its state, thawed.
+    Thawed,
+    /// Nothing usable: another format or version, bytes the controller refused, or nothing
+    /// within the timeout.
+    Nothing,
+}
+
+impl Handover {
+    pub fn open(node: &Node<Ipc>, robots: usize) -> Result<Self> {
+        let service = services::handover_service(node)?;
+        let publisher = service
+            .publisher_builder()
+            .initial_max_slice_len((robots * INITIAL_BYTES_PER_ROBOT).max(1))
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .create()
+            .with_context(|| format!("{HANDOVER_SERVICE}: cannot create a publisher"))?;
+        let subscriber = service
+            .subscriber_builder()
+            .create()
+            .with_context(|| format!("{HANDOVER_SERVICE}: cannot create a subscriber"))?;
+        Ok(Self {
+            publisher,
+            subscriber,
+            robots,
+        })
+    }
+
+    /// Publishes `controller`'s frozen state as of `tick`. A controller without a state
+    /// format publishes an empty one, so that its successor rebuilds at once instead of
+    /// waiting for a state that will not come.
+    pub fn freeze(&self, controller: &impl Controller, epoch: u32, tick: u64) -> Result<()> {
+        let (format, bytes) = match controller.state_format() {
+            Some(format) => (format, controller.freeze()),
+            None => (
+                StateFormat {
+                    name: "",
+                    version: 0,
+                },
+                Vec::new(),
+            ),
+        };
+        let state_format = HandoverHeader::format_field(format.name).with_context(|| {
+            format!(
+                "state format name {:?}: at most {} bytes, no NUL",
+                format.name,
+                fleet_protocol::wire::STATE_FORMAT_LEN
+            )
+        })?;
+        let loan = self
+            .publisher
+            .loan_slice_uninit(bytes.len())
+            .with_context(|| format!("{HANDOVER_SERVICE}: loan failed"))?;
+        let mut sample = loan.write_from_slice(&bytes);
+        *sample.user_header_mut() = HandoverHeader {
+            schema_version: SCHEMA_VERSION,
+            from_epoch: epoch,
+            layout_fingerprint: LAYOUT_FINGERPRINT,
+            tick,
+            robot_count: self.robots as u32,
+            state_version: format.version,
+            state_len: bytes.len() as u64,
+            state_format,
+        };
+        sample
+            .send()
+            .with_context(|| format!("{HANDOVER_SERVICE}: send failed"))?;
+        Ok(())
+    }
+
+    /// Waits up to `timeout` for the predecessor's state of `tick` and, if it is of
+    /// `controller`'s format and version, thaws it.
+    pub fn thaw(
+        &self,
+        controller: &mut impl Controller,
+        tick: u64,
+        timeout: Duration,
+    ) -> Result<Received> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            while let Some(sample) = self
+                .subscriber
+                .receive()
+                .with_context(|| format!("{HANDOVER_SERVICE}: receive failed"))?
+            {
+                let h = sample.user_header();
+                if h.schema_version != SCHEMA_VERSION
+                    || h.layout_fingerprint != LAYOUT_FINGERPRINT
+                    || h.tick != tick
+                    || h.robot_count as usize != self.robots
+                {
+                    continue; // not for this takeover
+                }
+                let ours = controller.state_format();
+                let theirs = (h.state_format(), h.state_version);
+                let same = ours.is_some_and(|f| f.name == theirs.0 && f.version == theirs.1);
+                let bytes = sample.payload();
+                let bytes = &bytes[..(h.state_len as usize).min(bytes.len())];
+                if same && controller.thaw(bytes) {
+                    info!(tick, from = h.from_epoch, "took over the handed-over state");
+                    return Ok(Received::Thawed);
+                }
+                info!(
+                    tick,
+                    from = h.from_epoch,
+                    format = %theirs.0,
+                    version = theirs.1,
+                    "the handed-over state is not this controller's to thaw"
+                );
+                return Ok(Received::Nothing);
+            }
+            if Instant::now() >= deadline || shutdown::requested().is_some() {
+                return Ok(Received::Nothing);
+            }
+            std::thread::sleep(Duration::from_micros(200));
+        }
+    }
+}
