@@ -1,0 +1,101 @@
+"""The handover of a live swap: the old controller freezes its own state as opaque bytes of a
+named state format and version; the new one thaws them if the format is its own."""
+
+from __future__ import annotations
+
+import ctypes
+import time
+
+import iceoryx2 as iox2
+
+from .errors import FleetError
+from .services import HANDOVER_SERVICE, handover_service
+from .views import header_at, slice_len
+from .wire import LAYOUT_FINGERPRINT, SCHEMA_VERSION, STATE_FORMAT_LEN, HandoverHeader
+
+#: How long a controller taking over waits for its predecessor's frozen state (s).
+HANDOVER_TIMEOUT = 2.0
+
+
+def format_field(name: str) -> bytes:
+    """``name`` NUL-padded to the header's field; refused if it does not fit."""
+    raw = name.encode("utf-8")
+    if len(raw) > STATE_FORMAT_LEN or b"\0" in raw:
+        raise ValueError(
+            f"state format name {name!r} must be at most {STATE_FORMAT_LEN} bytes, no NUL"
+        )
+    return raw.ljust(STATE_FORMAT_LEN, b"\0")
+
+
+class Handover:
+    """The handover service's ports of one controller: a subscriber opened at start, and a
+    publisher made when it freezes (sized to its state)."""
+
+    def __init__(self, node, robots: int):
+        self.service = handover_service(node)
+        self.robots = robots
+        self.subscriber = self.service.subscriber_builder().create()
+        # Sized for the built-in's 32 bytes a robot; a larger state grows the segment.
+        self.publisher = (
+            self.service.publisher_builder()
+            .initial_max_slice_len(max(1, 32 * robots))
+            .allocation_strategy(iox2.AllocationStrategy.PowerOfTwo)
+            .create()
+        )
+
+    def freeze(self, data: bytes, state_format: tuple[str, int] | None, epoch: int, tick: int
+               ) -> None:
+        """Publishes ``data`` as the state of ``state_format`` as of ``tick``; with no format,
+        an empty handover (format all NUL, version 0, no bytes), so that the successor
+        rebuilds at once instead of waiting."""
+        name, version = state_format if state_format is not None else ("", 0)
+        field = format_field(name)
+        try:
+            loan = self.publisher.loan_slice_uninit(max(1, len(data)))
+            ctypes.memmove(loan.payload_ptr, data, len(data))
+            h = HandoverHeader.from_address(loan.user_header_ptr)
+            h.schema_version = SCHEMA_VERSION
+            h.from_epoch = epoch
+            h.layout_fingerprint = LAYOUT_FINGERPRINT
+            h.tick = tick
+            h.robot_count = self.robots
+            h.state_version = version
+            h.state_len = len(data)
+            ctypes.memmove(ctypes.addressof(h.state_format), field, STATE_FORMAT_LEN)
+            del h
+            loan.assume_init().send()
+        except iox2.LoanError as e:
+            raise FleetError(f"{HANDOVER_SERVICE}: cannot loan a sample: {e!r}") from e
+
+    def wait_for(self, state_format: tuple[str, int], tick: int, stop,
+                 timeout: float = HANDOVER_TIMEOUT) -> bytes | None:
+        """The bytes of a frozen state of ``state_format`` as of ``tick``, waiting up to
+        ``timeout`` s (less if ``stop()`` turns true); None if none came, or at once if the
+        handover of that tick is of another format or version (or an empty one)."""
+        name, version = state_format
+        deadline = time.monotonic() + timeout
+        while True:
+            while (sample := self.subscriber.receive()) is not None:
+                try:
+                    h = header_at(HandoverHeader, sample.user_header_ptr)
+                    size = min(h.state_len, slice_len(sample))
+                    if (h.schema_version == SCHEMA_VERSION
+                            and h.layout_fingerprint == LAYOUT_FINGERPRINT
+                            and h.tick == tick and h.robot_count == self.robots
+                            and h.format_name() == name and h.state_version == version
+                            and h.state_len == size):
+                        return ctypes.string_at(sample.payload_ptr, size)
+                    if h.tick == tick:
+                        return None  # the predecessor's state is not of this format
+                finally:
+                    sample.delete()
+            if time.monotonic() >= deadline or stop():
+                return None
+            time.sleep(0.0002)
+
+    def close(self) -> None:
+        """Deletes the ports (before the node goes)."""
+        for port in (self.publisher, self.subscriber):
+            if port is not None:
+                port.delete()
+        self.publisher = self.subscriber = self.service = None

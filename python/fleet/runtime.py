@@ -1,0 +1,349 @@
+"""The controller process: the protocol every fleet controller follows (docs/PROTOCOL.md), as
+the Rust runtime does it.
+
+1. A node in the run's domain, iceoryx2's signal handling off, SIGINT/SIGTERM handled here.
+2. Wait for the fleet description; check its schema and layout fingerprint; build the Fleet.
+3. Per state sample (newest only): check it; an epoch that was active and no longer is freezes
+   its state to the handover service and exits; one that becomes active mid-run thaws its
+   predecessor's state (or rebuilds); a standby answers each tick once, the active one every
+   tick; the end-of-run flag is answered, then the process exits.
+4. Ports deleted before the node, so nothing of this process stays in /dev/shm.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import gc
+import signal
+import sys
+import time
+import traceback
+
+import numpy as np
+
+from . import description, launch, profile
+from .controller import Tick
+from .errors import BadInput, FleetError, Mismatch
+from .handover import Handover
+from .services import (
+    command_service, commands_ready_event, create_node, description_service,
+    release_domain_if_unused, state_ready_event, state_service,
+)
+from .views import SliceView, header_at, slice_len
+from .wire import (
+    COMMAND_DTYPE, LAYOUT_FINGERPRINT, PHASE_PARKING, SCHEMA_VERSION, STATE_DTYPE,
+    STATE_FLAG_END_OF_RUN, TASK_ACTIVE, CommandHeader, DescriptionHeader, StateHeader,
+    fingerprint_text,
+)
+
+#: How often a waiting controller looks up from its wait (s).
+WAKE_INTERVAL = 0.1
+
+#: Why the loop stopped: the run ended, the sim went away, another epoch took over.
+END_OF_RUN, SIM_GONE, DEACTIVATED = "end of run", "the sim went away", "deactivated"
+
+
+class _Signals:
+    """SIGINT/SIGTERM set a flag the loops check (and interrupt their waits)."""
+
+    def __init__(self):
+        self.received = 0
+        for s in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(s, self._on)
+
+    def _on(self, signum, _frame):
+        self.received = signum
+
+    def __call__(self) -> bool:
+        return self.received != 0
+
+
+class _Stopped(Exception):
+    """A signal arrived: leave through the normal clean-up."""
+
+
+def _log(message: str) -> None:
+    sys.stderr.write(f"fleet (python): {message}\n")
+    sys.stderr.flush()
+
+
+def _stop_commands(n: int) -> np.ndarray:
+    """What ``commands`` holds before ``step``: stop, no reference, task active, parking."""
+    c = np.zeros(n, dtype=COMMAND_DTYPE)
+    for name in ("ref_x", "ref_y", "tracking_error"):
+        c[name] = np.nan
+    c["task_status"] = TASK_ACTIVE
+    c["phase"] = PHASE_PARKING
+    return c
+
+
+def _deep_merge(base: dict, over: dict) -> dict:
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _deep_merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+class Runtime:
+    """The node, the ports and the loop of one controller process."""
+
+    def __init__(self, controller_class, run: launch.Launch, file_settings: dict | None,
+                 signals: _Signals):
+        self.cls = controller_class
+        self.launch = run
+        self.file_settings = file_settings
+        self.stopped = signals
+        self.profile = profile.Profile() if profile.enabled() else None
+        self.node = create_node(run.domain, f"fleet-controller-e{run.epoch}")
+        self.services = []
+        self.ports = []
+        self.handover = None
+
+    # -- set-up -------------------------------------------------------------------------
+    def _port(self, port):
+        self.ports.append(port)
+        return port
+
+    def _check_signal(self):
+        if self.stopped():
+            raise _Stopped
+
+    def wait_for_description(self):
+        """The Fleet of the description the sim published, checked."""
+        service = description_service(self.node)
+        self.services.append(service)
+        sub = self._port(service.subscriber_builder().create())
+        while True:
+            self._check_signal()
+            sample = sub.receive()
+            if sample is None:
+                time.sleep(0.005)
+                continue
+            try:
+                h = header_at(DescriptionHeader, sample.user_header_ptr)
+                self._check_header("description", h.schema_version, h.layout_fingerprint)
+                size = min(h.text_len, slice_len(sample))
+                text = ctypes.string_at(sample.payload_ptr, size)
+            finally:
+                sample.delete()
+            fleet = description.parse(text)
+            if fleet.n != h.robot_count:
+                raise FleetError(
+                    f"the fleet description lists {fleet.n} robots but its header says "
+                    f"{h.robot_count}"
+                )
+            return fleet
+
+    @staticmethod
+    def _check_header(what: str, schema: int, fingerprint: int) -> None:
+        if schema != SCHEMA_VERSION:
+            raise Mismatch(
+                f"the sim's {what} speaks wire schema version {schema}, this program (the "
+                f"fleet Python package) {SCHEMA_VERSION}: use the package of the same release"
+            )
+        if fingerprint != LAYOUT_FINGERPRINT:
+            raise Mismatch(
+                f"the sim's {what} carries the wire layout fingerprint "
+                f"{fingerprint_text(fingerprint)}, this program's "
+                f"{fingerprint_text(LAYOUT_FINGERPRINT)}: it was built against other layouts "
+                "of the wire types"
+            )
+
+    def settings(self, fleet) -> dict:
+        """This epoch's settings: the scenario file's [controller] table over the
+        description's (``scenario.controller``), then ``--set`` lines."""
+        settings = fleet.scenario.get("controller", {}) or {}
+        if self.file_settings is not None:
+            settings = _deep_merge(settings, self.file_settings)
+        return launch.apply_sets(settings, self.launch.sets)
+
+    def make_controller(self, fleet):
+        ctrl = self.cls()
+        ctrl.fleet = fleet
+        ctrl.settings = self.settings(fleet)
+        ctrl.epoch = self.launch.epoch
+        ctrl.domain = self.launch.domain
+        ctrl.setup()
+        fmt = ctrl.state_format
+        if fmt is not None:
+            from .handover import format_field
+            try:
+                name, version = fmt
+                format_field(name)
+                if not 0 <= int(version) <= 0xFFFFFFFF:
+                    raise ValueError("its version must fit 32 bits")
+            except (TypeError, ValueError) as e:
+                raise BadInput(f"{self.cls.__name__}.state_format {fmt!r}: {e}") from e
+        return ctrl
+
+    # -- the loop -------------------------------------------------------------------------
+    def run(self) -> str:
+        fleet = self.wait_for_description()
+        ctrl = self.make_controller(fleet)
+        n, epoch = fleet.n, self.launch.epoch
+
+        commands = command_service(self.node)
+        state = state_service(self.node)
+        self.services += [commands, state]
+        publisher = self._port(commands.publisher_builder().initial_max_slice_len(n).create())
+        subscriber = self._port(state.subscriber_builder().create())
+        listener = self._port(state_ready_event(self.node).listener_builder().create())
+        notifier = self._port(commands_ready_event(self.node).notifier_builder().create())
+        self.handover = Handover(self.node, n)
+        _log(f"controller ready: {n} robots, epoch {epoch}, domain {self.launch.domain}")
+
+        state_view = SliceView(STATE_DTYPE, n, writeable=False)
+        command_view = SliceView(COMMAND_DTYPE, n, writeable=True)
+        stop_commands = _stop_commands(n)
+        clock = time.perf_counter_ns
+        monotonic_ns = time.monotonic_ns
+        prof = self.profile
+        seen_sim = was_active = False
+        last_tick = None
+        while True:
+            self._check_signal()
+            try:
+                listener.timed_wait(_WAKE)
+            except Exception:  # interrupted by a signal: the flag says so
+                self._check_signal()
+                raise
+            woke = clock()
+            newest = None
+            while (sample := subscriber.receive()) is not None:
+                if newest is not None:
+                    newest.delete()
+                newest = sample
+            if newest is None:
+                if seen_sim and state.dynamic_config.number_of_publishers == 0:
+                    return SIM_GONE
+                continue
+            seen_sim = True
+            try:
+                h = StateHeader.from_address(newest.user_header_ptr)
+                tick, flags, active_epoch = h.tick, h.flags, h.active_epoch
+                if h.schema_version != SCHEMA_VERSION or h.layout_fingerprint != LAYOUT_FINGERPRINT:
+                    self._check_header("state", h.schema_version, h.layout_fingerprint)
+                if h.robot_count != n or slice_len(newest) != n:
+                    raise FleetError(
+                        f"the sim publishes {slice_len(newest)} robots but its fleet "
+                        f"description has {n}"
+                    )
+                states = state_view.at(newest.payload_ptr)
+                now = Tick(tick, h.sim_time)
+                del h
+                active = active_epoch == epoch
+                if was_active and not active:
+                    self._freeze(ctrl, epoch, last_tick or 0)
+                    _log(f"epoch {epoch}: epoch {active_epoch} took over: handed over, exiting")
+                    return DEACTIVATED
+                if active and not was_active and tick > 0:
+                    self._take_over(ctrl, now, states)
+                was_active |= active
+                if last_tick is not None and tick <= last_tick and not active:
+                    continue  # a standby answers each tick once
+                last_tick = tick
+                loan = publisher.loan_slice_uninit(n)
+                out = command_view.at(loan.payload_ptr)
+                np.copyto(out, stop_commands)
+                step_start = clock()
+                if active:  # a standby answers with stops: the sim only sees it is ready
+                    ctrl.step(now, states, out)
+                step_end = clock()
+                del out, states
+                ch = CommandHeader.from_address(loan.user_header_ptr)
+                ch.schema_version = SCHEMA_VERSION
+                ch.epoch = epoch
+                ch.layout_fingerprint = LAYOUT_FINGERPRINT
+                ch.tick = tick
+                ch.robot_count = n
+                ch._reserved = 0
+                ch.sent_at_ns = monotonic_ns()
+                del ch
+                loan.assume_init().send()
+                notifier.notify()
+                if prof is not None:
+                    prof.tick(tick, woke, step_start, step_end, clock())
+            finally:
+                newest.delete()
+            if flags & STATE_FLAG_END_OF_RUN:
+                return END_OF_RUN
+
+    def _freeze(self, ctrl, epoch: int, tick: int) -> None:
+        if ctrl.state_format is None:
+            self.handover.freeze(b"", None, epoch, tick)
+            return
+        data = ctrl.freeze()
+        if not isinstance(data, (bytes, bytearray, memoryview)):
+            raise FleetError(
+                f"{type(ctrl).__name__}.freeze() returned {type(data).__name__}, not bytes"
+            )
+        self.handover.freeze(bytes(data), ctrl.state_format, epoch, tick)
+
+    def _take_over(self, ctrl, now: Tick, states) -> None:
+        fmt = ctrl.state_format
+        if self.launch.handover and fmt is not None:
+            data = self.handover.wait_for(fmt, now.tick - 1, self.stopped)
+            if data is not None and ctrl.thaw(data) is not False:
+                _log(f"tick {now.tick}: took over the handed-over state ({fmt[0]} v{fmt[1]})")
+                return
+        _log(f"tick {now.tick}: no handover: rebuilding from the measured state")
+        ctrl.rebuild(now, states)
+
+    # -- clean-up -------------------------------------------------------------------------
+    def close(self) -> None:
+        """Ports first, then the services, then the node (iceoryx2 keeps the files of a node
+        dropped with ports still open)."""
+        if self.handover is not None:
+            self.handover.close()
+        for port in reversed(self.ports):
+            try:
+                port.delete()
+            except Exception:  # already gone
+                pass
+        self.ports.clear()
+        self.services.clear()
+        self.handover = None
+        gc.collect()
+        self.node = None
+        gc.collect()
+        release_domain_if_unused(self.launch.domain)
+
+
+_WAKE = None  # the iceoryx2 Duration of WAKE_INTERVAL, made once iceoryx2 is imported
+
+
+def main(controller_class, argv: list[str] | None = None) -> int:
+    """Runs ``controller_class`` as a controller process; returns the exit code."""
+    global _WAKE
+    import iceoryx2 as iox2
+
+    _WAKE = iox2.Duration.from_secs_f64(WAKE_INTERVAL)
+    signals = _Signals()
+    runtime = None
+    try:
+        run = launch.parse_launch(argv)
+        # The file is read and checked (its SHA-256 too) before any node exists: a bad or
+        # edited file is refused with nothing started.
+        file_settings = (None if run.scenario is None
+                         else launch.read_settings(run.scenario, run.scenario_sha256))
+        runtime = Runtime(controller_class, run, file_settings, signals)
+        why = runtime.run()
+        _log(f"controller stopped: {why}")
+        code = 0
+    except _Stopped:
+        code = 128 + signals.received
+        _log(f"controller stopped: signal {signals.received}")
+    except FleetError as e:
+        _log(f"error: {e}")
+        code = e.exit_code
+    except Exception:  # the user's code or iceoryx2: a failed run, with its traceback
+        traceback.print_exc()
+        code = 1
+    finally:
+        if runtime is not None:
+            if runtime.profile is not None:
+                _log(runtime.profile.summary())
+            runtime.close()
+    if signals.received and code == 0:
+        code = 128 + signals.received
+    return code
