@@ -41,9 +41,7 @@ def wrap(a):
 
 def sinc(x):
     """sin(x)/x, 1 − x²/6 below 1e-4 (angle.rs)."""
-    small = np.abs(x) < 1e-4
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(small, 1.0 - x * x / 6.0, np.sin(x) / x)
+    return np.where(np.abs(x) < 1e-4, 1.0 - x * x / 6.0, np.sin(x) / x)
 
 
 class Park(fleet.Controller):
@@ -76,6 +74,11 @@ class Park(fleet.Controller):
         return rho, alpha, wrap(alpha + heading), heading
 
     def step(self, tick, states, commands):
+        with np.errstate(all="ignore"):  # a non-finite state is handled below, not warned of
+            self.drive(states, commands)
+
+    def drive(self, states, commands):
+        """The commands and the latch for ``states``."""
         x, y, th = states["x"], states["y"], states["theta"]
         finite = np.isfinite(x) & np.isfinite(y) & np.isfinite(th)
         rho, alpha, delta, heading = self.polar(x, y, th)

@@ -1,0 +1,63 @@
+"""A launched controller's arguments, environment and settings file."""
+
+import hashlib
+
+import pytest
+
+from fleet import launch
+from fleet.errors import BadInput, Mismatch
+
+
+def test_arguments_win_over_the_environment():
+    env = {"FLEET_DOMAIN": "envdom", "FLEET_EPOCH": "3", "FLEET_TAKEOVER": "handover"}
+    a = launch.parse_launch(["--domain", "d1", "--epoch", "2", "--no-handover"], env)
+    assert (a.domain, a.epoch, a.handover) == ("d1", 2, False)
+    b = launch.parse_launch([], env)
+    assert (b.domain, b.epoch, b.handover) == ("envdom", 3, True)
+    c = launch.parse_launch([], {"FLEET_DOMAIN": "x", "FLEET_TAKEOVER": "rebuild"})
+    assert c.handover is False and c.epoch == 1
+
+
+@pytest.mark.parametrize("argv, message", [
+    ([], "no domain"),
+    (["--domain", "a b"], "may contain only"),
+    (["--domain", "x" * 49], "longer than 48"),
+    (["--domain", "d", "--epoch", "0"], "1 or more"),
+    (["--domain", "d", "--epoch", "one"], "not a whole number"),
+    (["--domain", "d", "--bogus"], "unrecognized arguments"),
+    (["--domain", "d", "--scenario-sha256", "ab"], "needs --scenario"),
+    (["--domain", "d", "--set", "scenario.duration=3"], "only controller"),
+])
+def test_bad_arguments_are_bad_input_naming_the_problem(argv, message):
+    with pytest.raises(BadInput, match=message):
+        launch.parse_launch(argv, {})
+
+
+def test_another_schema_from_the_manager_is_refused():
+    with pytest.raises(Mismatch, match="FLEET_SCHEMA_VERSION=2"):
+        launch.parse_launch(["--domain", "d"], {"FLEET_SCHEMA_VERSION": "2"})
+    with pytest.raises(BadInput, match="FLEET_TAKEOVER=maybe"):
+        launch.parse_launch(["--domain", "d"], {"FLEET_TAKEOVER": "maybe"})
+
+
+def test_settings_come_from_the_files_controller_table(tmp_path):
+    f = tmp_path / "s.toml"
+    text = '[scenario]\nname = "x"\n[controller.parking]\nk1 = 0.8\nposition-tolerance = 0.04\n'
+    f.write_text(text)
+    sha = hashlib.sha256(text.encode()).hexdigest()
+    s = launch.read_settings(str(f), sha)
+    assert s == {"parking": {"k1": 0.8, "position-tolerance": 0.04}}
+    with pytest.raises(BadInput, match="changed after the run started"):
+        launch.read_settings(str(f), "0" * 64)
+    with pytest.raises(BadInput, match="cannot read"):
+        launch.read_settings(str(tmp_path / "missing.toml"), None)
+    (tmp_path / "bad.toml").write_text("[controller\n")
+    with pytest.raises(BadInput, match="bad.toml"):
+        launch.read_settings(str(tmp_path / "bad.toml"), None)
+
+
+def test_sets_lay_over_the_settings():
+    base = {"parking": {"k1": 0.5, "k2": 1.2}}
+    out = launch.apply_sets(base, ["controller.parking.k1=0.8", "controller.mine.name=fast"])
+    assert out == {"parking": {"k1": 0.8, "k2": 1.2}, "mine": {"name": "fast"}}
+    assert base == {"parking": {"k1": 0.5, "k2": 1.2}}

@@ -1,0 +1,77 @@
+"""Through the real sim: examples/python/park.py parks the demo fleet, within 1 mm of the
+built-in controller; the package answers signals and bad input with the protocol's exit codes
+and leaves nothing behind."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from harness import (
+    DEMO, PARK, assert_nothing_left, binary, fleet_run, leftover_files, python_controller_args,
+    run, trajectories, wait,
+)
+
+
+def test_park_py_parks_the_demo_fleet_within_a_millimetre_of_the_builtin(tmp_path):
+    builtin, d1 = fleet_run(DEMO, tmp_path / "builtin")
+    assert builtin.returncode == 0, builtin.stdout + builtin.stderr
+    assert_nothing_left(d1)
+    py, d2 = fleet_run(DEMO, tmp_path / "python", *python_controller_args(tmp_path))
+    assert py.returncode == 0, py.stdout + py.stderr
+    assert "tasks done 36/36" in py.stdout, py.stdout
+    assert_nothing_left(d2)
+    h1, a = trajectories(tmp_path / "builtin")
+    h2, b = trajectories(tmp_path / "python")
+    assert h1 == h2
+    assert a.shape == b.shape, "the runs did not last as many ticks"
+    np.testing.assert_array_equal(a[:, :2], b[:, :2])  # the same (t, robot) rows
+    xy = [h1.index("x"), h1.index("y")]
+    worst = np.abs(a[:, xy] - b[:, xy]).max()
+    assert worst <= 1e-3, f"trajectories differ by {worst} m"
+
+
+def test_a_python_controller_started_by_hand_beside_the_sim_leaves_nothing(tmp_path):
+    domain = f"pytest-hand-{os.getpid()}"
+    sim = subprocess.Popen(
+        [binary("fleet-sim"), "--scenario", DEMO, "--domain", domain, "--out", tmp_path],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True, text=True)
+    try:
+        ctrl = run([sys.executable, PARK, "--domain", domain, "--scenario", DEMO], 120)
+    finally:
+        sim_out = wait(sim, 60)
+    assert ctrl.returncode == 0, ctrl.stderr
+    assert "controller stopped: end of run" in ctrl.stderr
+    assert sim_out.returncode == 0, sim_out.stderr
+    assert '"all_done": true' in (tmp_path / "summary.json").read_text()
+    assert_nothing_left(domain)
+
+
+def test_sigterm_ends_a_waiting_controller_with_143_and_nothing_left():
+    domain = f"pytest-term-{os.getpid()}"
+    p = subprocess.Popen([sys.executable, PARK, "--domain", domain],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True,
+                         text=True)
+    deadline = time.monotonic() + 20
+    while not leftover_files(domain) and time.monotonic() < deadline:
+        time.sleep(0.05)  # until its node exists and it waits for the description
+    assert leftover_files(domain), "the controller made no node within 20 s"
+    p.send_signal(signal.SIGTERM)
+    r = wait(p, 20)
+    assert r.returncode == 128 + signal.SIGTERM, r.stderr
+    assert_nothing_left(domain)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--domain", "a b"], "may contain only"),
+    (["--domain", "d", "--epoch", "0"], "1 or more"),
+    (["--domain", "d", "--scenario", "/nonexistent/s.toml"], "cannot read"),
+])
+def test_bad_input_exits_2_naming_it(args, message):
+    r = run([sys.executable, PARK, *args], 30)
+    assert r.returncode == 2, r.stderr
+    assert message in r.stderr
