@@ -12,13 +12,9 @@ use fleet_controller::api::{self, Controller, RobotCommand, Setup, TaskStatus, T
 const K_V: f64 = 0.8;
 const K_W: f64 = 2.0;
 
+/// Per robot: whether it has arrived at its goal position.
 struct GoToGoal {
-    /// Per robot: goal [x, y, θ], limits (v_max, ω_max), and whether it has arrived.
-    goals: Vec<[f64; 3]>,
-    limits: Vec<(f64, f64)>,
     arrived: Vec<bool>,
-    position_tolerance: f64,
-    heading_tolerance: f64,
 }
 
 /// An angle in (−π, π].
@@ -28,35 +24,30 @@ fn wrap(a: f64) -> f64 {
 
 impl Controller for GoToGoal {
     fn step(&mut self, tick: &Tick, commands: &mut [RobotCommand]) {
-        for (i, (s, c)) in tick.states.iter().zip(commands).enumerate() {
-            let [gx, gy, gtheta] = self.goals[i];
-            let (v_max, omega_max) = self.limits[i];
-            let (dx, dy) = (gx - s.x, gy - s.y);
-            let distance = dx.hypot(dy);
+        let tolerance = &tick.fleet.parking; // the referee's tolerances
+        let robots = tick.fleet.robots.iter().zip(tick.states);
+        for ((robot, s), (c, arrived)) in robots.zip(commands.iter_mut().zip(&mut self.arrived)) {
+            let goal = robot.task.final_goal();
+            let (dx, dy) = (goal.x - s.x, goal.y - s.y);
             // Arrive within half the tolerance; leave only when pushed beyond it.
-            let limit = if self.arrived[i] { 1.0 } else { 0.5 } * self.position_tolerance;
-            self.arrived[i] = distance < limit;
-            let (v, omega, done) = if !self.arrived[i] {
+            let limit = if *arrived { 1.0 } else { 0.5 } * tolerance.position_tolerance;
+            *arrived = dx.hypot(dy) < limit;
+            let (v, omega) = if !*arrived {
                 // Drive forwards or backwards, whichever faces the goal.
                 let error = wrap(dy.atan2(dx) - s.theta);
-                let (error, sign) = match error.abs() > PI / 2.0 {
-                    true => (wrap(error + PI), -1.0),
-                    false => (error, 1.0),
+                let (sign, error) = match error.abs() > PI / 2.0 {
+                    true => (-1.0, wrap(error + PI)),
+                    false => (1.0, error),
                 };
-                (
-                    sign * K_V * distance * error.cos().max(0.0),
-                    K_W * error,
-                    false,
-                )
+                (sign * K_V * dx.hypot(dy) * error.cos(), K_W * error)
             } else {
-                let error = wrap(gtheta - s.theta);
-                match error.abs() < 0.5 * self.heading_tolerance {
-                    true => (0.0, 0.0, true),
-                    false => (0.0, K_W * error, false),
-                }
+                let error = wrap(goal.theta - s.theta);
+                let turned = error.abs() < 0.5 * tolerance.heading_tolerance;
+                (0.0, if turned { 0.0 } else { K_W * error })
             };
-            c.v = v.clamp(-v_max, v_max);
-            c.omega = omega.clamp(-omega_max, omega_max);
+            c.v = v.clamp(-robot.params.v_max, robot.params.v_max);
+            c.omega = omega.clamp(-robot.params.omega_max, robot.params.omega_max);
+            let done = *arrived && omega == 0.0;
             c.task_status = if done {
                 TaskStatus::Done
             } else {
@@ -67,19 +58,8 @@ impl Controller for GoToGoal {
 }
 
 fn make(setup: &Setup) -> anyhow::Result<GoToGoal> {
-    let robots = &setup.fleet.robots;
     Ok(GoToGoal {
-        goals: robots
-            .iter()
-            .map(|r| r.task.final_goal().to_array())
-            .collect(),
-        limits: robots
-            .iter()
-            .map(|r| (r.params.v_max, r.params.omega_max))
-            .collect(),
-        arrived: vec![false; robots.len()],
-        position_tolerance: setup.fleet.parking.position_tolerance,
-        heading_tolerance: setup.fleet.parking.heading_tolerance,
+        arrived: vec![false; setup.fleet.robots.len()],
     })
 }
 
