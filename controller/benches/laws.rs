@@ -20,12 +20,12 @@ use std::hint::black_box;
 
 use divan::counter::ItemsCount;
 use divan::Bencher;
-use fleet_controller::laws::limits::Limits;
-use fleet_controller::laws::parking::{parking_command, ParkingGains};
-use fleet_controller::laws::unicycle::{step, Pose};
+use fleet_controller::laws::parking::parking_command;
+use fleet_controller::laws::unicycle::step;
 use fleet_controller::laws::Command;
 use fleet_controller::task::{build_tasks, RobotTask};
-use fleet_protocol::scenario::{self, Overrides, ResolvedScenario};
+use fleet_protocol::reference::Limits;
+use fleet_protocol::scenario::{self, Overrides, Pose, ResolvedScenario};
 use fleet_protocol::wire::RobotState;
 
 fn main() {
@@ -177,28 +177,9 @@ fn unicycle_step_only(bencher: Bencher, n: usize) {
 #[divan::bench(args = SIZES)]
 fn parking_law(bencher: Bencher, n: usize) {
     let s = park_scenario(n);
-    let p = &s.parking;
-    let gains = ParkingGains {
-        k1: p.k1,
-        k2: p.k2,
-        k3: p.k3,
-        position_tolerance: p.position_tolerance,
-        heading_tolerance: p.heading_tolerance,
-    };
-    let goals: Vec<Pose> = s
-        .robots
-        .iter()
-        .map(|r| r.task.final_goal())
-        .map(|g| Pose::new(g.x, g.y, g.theta))
-        .collect();
-    let limits: Vec<Limits> = s
-        .robots
-        .iter()
-        .map(|r| Limits {
-            v_max: r.params.v_max,
-            omega_max: r.params.omega_max,
-        })
-        .collect();
+    let gains = s.parking;
+    let goals: Vec<Pose> = s.robots.iter().map(|r| r.task.final_goal()).collect();
+    let limits: Vec<Limits> = s.robots.iter().map(|r| Limits::of(&r.params)).collect();
     let mut fleet = Fleet::new(&s);
     bencher.counter(ItemsCount::new(n)).bench_local(|| {
         fleet.wrap();

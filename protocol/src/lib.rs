@@ -4,6 +4,8 @@
 //!   the same as data, and the layout fingerprint that the headers carry.
 //! * [`description`] — the fleet description the sim publishes for controllers (JSON).
 //! * [`referee`] — when a robot's task is done, judged from the measured state.
+//! * [`reference`] — the references of tracking tasks (cubic, spline, time scaling) and the
+//!   check that they stay clear of walls and obstacles, before any controller starts.
 //! * [`services`] — service names and the one function per service that opens it, so every
 //!   process opens it with identical settings.
 //! * [`domain`] — the iceoryx2 configuration that keeps one run's files apart from another's.
@@ -12,8 +14,10 @@
 //! * [`ranges`] — the allowed ranges of durations, counts and rates a user gives.
 //! * [`registry`] — where the host's run registry lives.
 //!
-//! Nothing here runs: no threads, no loops, no physics.
+//! Nothing here runs: no threads, no loops, no physics ([`angle`] and [`reference`] are the
+//! geometry every process agrees on).
 
+pub mod angle;
 pub mod atomic_file;
 pub mod cli;
 pub mod clock;
@@ -24,6 +28,7 @@ pub mod node;
 pub mod process;
 pub mod ranges;
 pub mod referee;
+pub mod reference;
 pub mod registry;
 pub mod results;
 pub mod rng;

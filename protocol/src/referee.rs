@@ -14,6 +14,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::angle::wrap;
 use crate::scenario::{Pose, ResolvedScenario, RobotSpec, Task};
 use crate::wire::RobotState;
 
@@ -89,23 +90,12 @@ impl Referee {
     pub fn done(&self, goal: &Goal, state: &RobotState, time: f64) -> bool {
         let distance = (state.x - goal.pose.x).hypot(state.y - goal.pose.y);
         let heading_ok = !goal.heading_counts
-            || wrap_angle(state.theta - goal.pose.theta).abs() <= self.heading_tolerance;
+            || wrap(state.theta - goal.pose.theta).abs() <= self.heading_tolerance;
         time >= goal.not_before
             && distance <= self.position_tolerance
             && heading_ok
             && state.v.abs() <= self.rest_speed
             && state.omega.abs() <= self.rest_yaw_rate
-    }
-}
-
-/// Wraps an angle to (−π, π].
-fn wrap_angle(angle: f64) -> f64 {
-    use std::f64::consts::{PI, TAU};
-    let a = angle.rem_euclid(TAU);
-    if a > PI {
-        a - TAU
-    } else {
-        a
     }
 }
 

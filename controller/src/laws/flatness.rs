@@ -20,15 +20,16 @@
 //!   is small when the lateral error and the reference's lateral acceleration are. Start V from
 //!   the reference's speed at t = 0 (or from the measured speed) rather than 0 when it moves.
 //! - Anti-windup: the integrated V is clamped to ±v_max, so it never runs away from what the
-//!   robot can do; the command is then saturated with [`Limits::saturate`] (clips ω).
+//!   robot can do; the command is then saturated with [`saturate`] (clips ω).
 //! - The integrated V is controller state: [`FlatnessTracker::state`] and
 //!   [`FlatnessTracker::from_state`] carry it across a live swap exactly.
 //! - A non-finite input (pose, reference, dt) gives the zero command and leaves the state as it
 //!   was.
 
-use super::limits::Limits;
-use super::trajectory::RefPoint;
-use super::unicycle::Pose;
+use fleet_protocol::reference::trajectory::RefPoint;
+use fleet_protocol::scenario::Pose;
+
+use super::limits::{saturate, Limits};
 use super::Command;
 
 /// Gains of the tracking law (kp, kd > 0 for x and y) and the speed floor for the division.
@@ -97,7 +98,7 @@ impl FlatnessTracker {
             return Command::ZERO;
         }
         self.state.v = v_next;
-        limits.saturate(Command::new(v_next, omega))
+        saturate(limits, Command::new(v_next, omega))
     }
 
     /// V where |V| ≥ v_floor, else v_floor in the sign of the reference's speed.

@@ -1,4 +1,5 @@
-//! Saturation of commands to the robot's limits.
+//! Saturation of commands to the robot's limits ([`Limits`], the protocol crate's: time scaling
+//! retimes references to the same limits).
 //!
 //! The fleet clips V and ω each to its own limit, as the course does, rather than scaling
 //! them together (curvature-preserving). Scaling keeps the unsaturated law's path, and that
@@ -10,26 +11,19 @@
 //! tests check that every saturated run from a spread of starts still parks. Where nothing
 //! saturates both are the same law.
 
+pub use fleet_protocol::reference::Limits;
+
 use super::Command;
 
-/// Speed limits of a robot.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Limits {
-    pub v_max: f64,
-    pub omega_max: f64,
-}
-
-impl Limits {
-    /// Clips V to ±v_max and ω to ±omega_max. A non-finite command becomes zero.
-    pub fn saturate(&self, cmd: Command) -> Command {
-        if !cmd.is_finite() {
-            return Command::ZERO;
-        }
-        Command::new(
-            cmd.v.clamp(-self.v_max, self.v_max),
-            cmd.omega.clamp(-self.omega_max, self.omega_max),
-        )
+/// Clips V to ±v_max and ω to ±omega_max. A non-finite command becomes zero.
+pub fn saturate(limits: &Limits, cmd: Command) -> Command {
+    if !cmd.is_finite() {
+        return Command::ZERO;
     }
+    Command::new(
+        cmd.v.clamp(-limits.v_max, limits.v_max),
+        cmd.omega.clamp(-limits.omega_max, limits.omega_max),
+    )
 }
 
 #[cfg(test)]
@@ -44,22 +38,28 @@ mod tests {
     #[test]
     fn within_limits_is_unchanged() {
         let c = Command::new(0.3, -0.7);
-        assert_eq!(L.saturate(c), c);
+        assert_eq!(saturate(&L, c), c);
     }
 
     #[test]
     fn each_component_is_clipped_to_its_own_limit() {
-        assert_eq!(L.saturate(Command::new(2.0, 0.5)), Command::new(0.5, 0.5));
-        assert_eq!(L.saturate(Command::new(-0.2, 4.0)), Command::new(-0.2, 1.0));
+        assert_eq!(saturate(&L, Command::new(2.0, 0.5)), Command::new(0.5, 0.5));
         assert_eq!(
-            L.saturate(Command::new(-1.0, -3.0)),
+            saturate(&L, Command::new(-0.2, 4.0)),
+            Command::new(-0.2, 1.0)
+        );
+        assert_eq!(
+            saturate(&L, Command::new(-1.0, -3.0)),
             Command::new(-0.5, -1.0)
         );
     }
 
     #[test]
     fn non_finite_becomes_zero() {
-        assert_eq!(L.saturate(Command::new(f64::NAN, 0.1)), Command::ZERO);
-        assert_eq!(L.saturate(Command::new(0.1, f64::INFINITY)), Command::ZERO);
+        assert_eq!(saturate(&L, Command::new(f64::NAN, 0.1)), Command::ZERO);
+        assert_eq!(
+            saturate(&L, Command::new(0.1, f64::INFINITY)),
+            Command::ZERO
+        );
     }
 }

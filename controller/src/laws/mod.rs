@@ -1,15 +1,12 @@
 //! Control laws of `shared/theory/CONTROL.md`, with no IPC in them: functions of the robot's
-//! pose, its goal and the gains, returning a command.
+//! pose, its goal and the gains, returning a command. The references they track, the poses
+//! and the limits are the protocol crate's ([`fleet_protocol::reference`]), shared with the
+//! manager's checks.
 
-pub mod angle;
-pub mod cubic;
 pub mod flatness;
 pub mod limits;
 pub mod parking;
 pub mod pure_pursuit;
-pub mod spline;
-pub mod time_scaling;
-pub mod trajectory;
 pub mod unicycle;
 
 /// A velocity command in the `cmd_vel` convention: forward speed (m/s), yaw rate (rad/s).

@@ -3,20 +3,11 @@
 
 use nalgebra::{Isometry2, Point2, Vector2};
 
-use super::angle::{sinc, wrap};
-use super::limits::Limits;
-use super::unicycle::Pose;
-use super::Command;
+use fleet_protocol::angle::{sinc, wrap};
+use fleet_protocol::scenario::{ParkingSettings, Pose};
 
-/// Gains (all > 0) and the tolerances that say "parked".
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ParkingGains {
-    pub k1: f64,
-    pub k2: f64,
-    pub k3: f64,
-    pub position_tolerance: f64,
-    pub heading_tolerance: f64,
-}
+use super::limits::{saturate, Limits};
+use super::Command;
 
 /// The robot in the goal's polar coordinates.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -65,13 +56,14 @@ pub enum ParkingMode {
 }
 
 /// The unsaturated polar law: V = k1 ρ cos α, ω = k2 α + k1 (sin α cos α / α)(α + k3 δ).
-pub fn polar_law(p: &Polar, g: &ParkingGains) -> Command {
+pub fn polar_law(p: &Polar, g: &ParkingSettings) -> Command {
     let v = g.k1 * p.rho * p.alpha.cos();
     let omega = g.k2 * p.alpha + g.k1 * sinc(p.alpha) * p.alpha.cos() * (p.alpha + g.k3 * p.delta);
     Command::new(v, omega)
 }
 
-/// The parking command for a robot at `pose` with goal `goal`, saturated to `limits`.
+/// The parking command for a robot at `pose` with goal `goal`, saturated to `limits`. The gains
+/// (all > 0) and the tolerances that say "parked" are the scenario's `[controller.parking]`.
 ///
 /// Singular places: at α = 0 sin α / α → 1; α = ±π is an ordinary value of `wrap`; at ρ below
 /// the position tolerance the polar angles lose their meaning (atan2(0, 0)), so the robot turns
@@ -80,7 +72,7 @@ pub fn polar_law(p: &Polar, g: &ParkingGains) -> Command {
 pub fn parking_command(
     pose: Pose,
     goal: Pose,
-    g: &ParkingGains,
+    g: &ParkingSettings,
     limits: &Limits,
 ) -> (Command, ParkingMode) {
     let p = polar(pose, goal);
@@ -89,9 +81,9 @@ pub fn parking_command(
             return (Command::ZERO, ParkingMode::Parked);
         }
         let turn = Command::new(0.0, -g.k2 * p.heading_error);
-        return (limits.saturate(turn), ParkingMode::TurnInPlace);
+        return (saturate(limits, turn), ParkingMode::TurnInPlace);
     }
-    (limits.saturate(polar_law(&p, g)), ParkingMode::Approach)
+    (saturate(limits, polar_law(&p, g)), ParkingMode::Approach)
 }
 
 #[cfg(test)]

@@ -16,7 +16,7 @@
 //! 4. Speed: V = cruise · min(1, R/R_min, remaining/approach_distance), with R = 1/|κ| and the
 //!    remaining arc length from the closest point to the end, floored at min_speed; then lowered
 //!    to ω_max/|κ| if that is needed to keep the curvature (but not below min_speed), and to
-//!    v_max. ω = V κ, and [`Limits::saturate`] clips what is left.
+//!    v_max. ω = V κ, and [`saturate`] clips what is left.
 //! 5. Arrived: on the final stretch (remaining arc ≤ L_d: a path may pass near its own end
 //!    earlier, as a loop does) within goal_tolerance of the last point, or at the end of the
 //!    path (remaining arc below goal_tolerance) with the last point behind the robot (it has
@@ -25,9 +25,10 @@
 
 use nalgebra::{Isometry2, Point2, Vector2};
 
-use super::limits::Limits;
-use super::trajectory::{Nearest, Path};
-use super::unicycle::Pose;
+use fleet_protocol::reference::trajectory::{Nearest, Path};
+use fleet_protocol::scenario::Pose;
+
+use super::limits::{saturate, Limits};
 use super::Command;
 
 /// Parameters of the law (lengths in m, speeds in m/s).
@@ -153,7 +154,7 @@ impl PurePursuit {
         let d2 = local.coords.norm_squared();
         let curvature = if d2 > 0.0 { 2.0 * local.y / d2 } else { 0.0 };
         let v = regulated_speed(p, curvature, remaining, limits);
-        let command = limits.saturate(Command::new(v, v * curvature));
+        let command = saturate(limits, Command::new(v, v * curvature));
         PursuitOutput {
             command,
             status: PursuitStatus::Tracking,

@@ -1,28 +1,16 @@
 //! The ideal unicycle ẋ = V cos θ, ẏ = V sin θ, θ̇ = ω: the model the laws are designed on,
 //! used by their tests and by anyone checking a law without the physics.
 
-use super::angle::wrap;
+use fleet_protocol::angle::{sinc, wrap};
+use fleet_protocol::scenario::Pose;
+
 use super::Command;
-
-/// Pose of a unicycle.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Pose {
-    pub x: f64,
-    pub y: f64,
-    pub theta: f64,
-}
-
-impl Pose {
-    pub const fn new(x: f64, y: f64, theta: f64) -> Self {
-        Self { x, y, theta }
-    }
-}
 
 /// Advances the pose by `dt` under a constant command (exact integration of the arc).
 pub fn step(pose: Pose, cmd: Command, dt: f64) -> Pose {
     let dtheta = cmd.omega * dt;
     // Chord of the arc: length V·dt·sinc(ω dt / 2), direction θ + ω dt / 2.
-    let chord = cmd.v * dt * super::angle::sinc(0.5 * dtheta);
+    let chord = cmd.v * dt * sinc(0.5 * dtheta);
     let mid = pose.theta + 0.5 * dtheta;
     Pose::new(
         pose.x + chord * mid.cos(),

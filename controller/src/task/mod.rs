@@ -3,22 +3,20 @@
 //!
 //! A task is parking ([`park::Parking`]) or tracking a reference and then parking
 //! ([`track::Tracking`]). The reference is computed once, when the runner is built at start-up
-//! ([`reference`]); per tick only the laws run. The reference's time is the control tick's:
+//! ([`fleet_protocol::reference`], where the manager checks it before a run); per tick only
+//! the laws run. The reference's time is the control tick's:
 //! tick × control period, from the first tick of the run, so two controllers that see the same
 //! tick agree on it.
 
 pub mod park;
-pub mod reference;
 pub mod snapshot;
 pub mod track;
 
-use fleet_protocol::scenario::{ResolvedScenario, RobotSpec, Task};
-use fleet_protocol::wire::{RobotCommand, RobotState, TaskPhase, TaskStatus};
+pub use fleet_protocol::reference::ReferenceError;
+use fleet_protocol::scenario::{Pose, ResolvedScenario, RobotSpec, Task};
+use fleet_protocol::wire::{RobotCommand, RobotState, TaskPhase};
 
 pub use snapshot::TaskSnapshot;
-
-use crate::laws::unicycle::Pose;
-pub use reference::ReferenceError;
 
 #[derive(Debug, Clone)]
 pub enum RobotTask {
@@ -52,13 +50,6 @@ impl RobotTask {
         }
     }
 
-    pub fn is_done(&self) -> bool {
-        match self {
-            RobotTask::Park(p) => p.is_parked(),
-            RobotTask::Track(t) => t.is_done(),
-        }
-    }
-
     /// The state that is not a function of the state sample, frozen for a successor.
     pub fn freeze(&self) -> TaskSnapshot {
         match self {
@@ -81,30 +72,21 @@ impl RobotTask {
 
     /// Rebuilds the state from the measured state, when no predecessor handed it over (it
     /// died): the tracker's V from the measured speed, path progress from the nearest point.
-    pub fn rebuild(&mut self, state: &RobotState, tick: u64) {
+    pub fn rebuild(&mut self, state: &RobotState, _tick: u64) {
         if let RobotTask::Track(t) = self {
-            t.rebuild(Pose::new(state.x, state.y, state.theta), state.v, tick);
+            t.rebuild(Pose::new(state.x, state.y, state.theta), state.v);
         }
     }
 }
 
-/// Every robot's task runner, references computed: this is also the check, before a run
-/// starts, that every reference can be built and stays clear of walls and obstacles.
+/// Every robot's task runner, references computed (and checked clear of walls and obstacles,
+/// as the manager checked them before the run: [`fleet_protocol::reference::check_all`]).
 pub fn build_tasks(scenario: &ResolvedScenario) -> Result<Vec<RobotTask>, ReferenceError> {
     scenario
         .robots
         .iter()
         .map(|r| RobotTask::new(r, scenario))
         .collect()
-}
-
-/// The done word of a command.
-pub(crate) fn status_word(done: bool) -> u32 {
-    (if done {
-        TaskStatus::Done
-    } else {
-        TaskStatus::Active
-    }) as u32
 }
 
 #[cfg(test)]

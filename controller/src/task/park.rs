@@ -2,11 +2,10 @@
 //! [`REENGAGE_FACTOR`] tolerances away, so that a nudge from a neighbour does not make it chatter
 //! between parked and approaching.
 
-use fleet_protocol::scenario::{ParkingSettings, Pose as ScenarioPose, RobotSpec};
+use fleet_protocol::reference::Limits;
+use fleet_protocol::scenario::{ParkingSettings, Pose, RobotSpec};
 
-use crate::laws::limits::Limits;
-use crate::laws::parking::{parking_command, polar, ParkingGains, ParkingMode};
-use crate::laws::unicycle::Pose;
+use crate::laws::parking::{parking_command, polar, ParkingMode};
 use crate::laws::Command;
 
 /// A parked robot is re-engaged once it is pushed this many tolerances away.
@@ -15,26 +14,17 @@ pub const REENGAGE_FACTOR: f64 = 2.0;
 #[derive(Debug, Clone)]
 pub struct Parking {
     goal: Pose,
-    gains: ParkingGains,
+    gains: ParkingSettings,
     limits: Limits,
     parked: bool,
 }
 
 impl Parking {
-    pub fn new(goal: ScenarioPose, spec: &RobotSpec, p: &ParkingSettings) -> Self {
+    pub fn new(goal: Pose, spec: &RobotSpec, gains: &ParkingSettings) -> Self {
         Self {
-            goal: Pose::new(goal.x, goal.y, goal.theta),
-            gains: ParkingGains {
-                k1: p.k1,
-                k2: p.k2,
-                k3: p.k3,
-                position_tolerance: p.position_tolerance,
-                heading_tolerance: p.heading_tolerance,
-            },
-            limits: Limits {
-                v_max: spec.params.v_max,
-                omega_max: spec.params.omega_max,
-            },
+            goal,
+            gains: *gains,
+            limits: Limits::of(&spec.params),
             parked: false,
         }
     }

@@ -1,8 +1,8 @@
-use fleet_protocol::scenario::{self, Overrides, ResolvedScenario};
+use fleet_protocol::scenario::{self, Overrides, Pose, ResolvedScenario};
 use fleet_protocol::wire::{RobotState, TaskPhase, TaskStatus};
 
 use super::RobotTask;
-use crate::laws::unicycle::{step, Pose};
+use crate::laws::unicycle::step;
 use crate::laws::Command;
 
 fn scenario(robots: &str) -> ResolvedScenario {
@@ -97,8 +97,7 @@ fn the_course_trajectory_is_tracked_then_parked() {
          trajectory = { goal = [5.0, 5.0, -1.5708], duration = 15.0, start-speed = 0.5, goal-speed = 0.5 }\n",
     );
     let mut t = RobotTask::new(&s.robots[0], &s).unwrap();
-    let start = s.robots[0].start;
-    let (end, done, worst, phases) = drive(&mut t, Pose::new(start.x, start.y, start.theta), 60.0);
+    let (end, done, worst, phases) = drive(&mut t, s.robots[0].start, 60.0);
     assert!(done, "not parked: {end:?}");
     assert!(
         worst < 0.05,

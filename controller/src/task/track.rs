@@ -2,19 +2,17 @@
 //! its path — then handing over to the parking law for the final pose.
 
 use fleet_protocol::scenario::{ResolvedScenario, RobotSpec, Task, Tracker};
-use fleet_protocol::wire::{RobotCommand, TaskPhase};
+use fleet_protocol::wire::{RobotCommand, TaskPhase, TaskStatus};
 
-use super::snapshot::TaskSnapshot;
+use fleet_protocol::reference::trajectory::{Path, Reference};
+use fleet_protocol::reference::{self, Limits, ReferenceError};
+use fleet_protocol::scenario::Pose;
 use nalgebra::Point2;
 
 use super::park::{Parking, REENGAGE_FACTOR};
-use super::reference::{self, ReferenceError};
-use super::status_word;
+use super::snapshot::TaskSnapshot;
 use crate::laws::flatness::{FlatnessGains, FlatnessState, FlatnessTracker};
-use crate::laws::limits::Limits;
 use crate::laws::pure_pursuit::{PurePursuit, PursuitParams, PursuitState, PursuitStatus};
-use crate::laws::trajectory::{Path, Reference};
-use crate::laws::unicycle::Pose;
 use crate::laws::Command;
 
 /// The flatness law divides by V; below this fraction of v-max it uses the floor instead.
@@ -60,10 +58,7 @@ impl Tracking {
     ) -> Result<Self, ReferenceError> {
         let reference = reference::build(spec, scenario)?.expect("a tracking task has a reference");
         let t = &scenario.tracking;
-        let limits = Limits {
-            v_max: spec.params.v_max,
-            omega_max: spec.params.omega_max,
-        };
+        let limits = Limits::of(&spec.params);
         let (tracker, speed, park_at_end) = match &spec.task {
             Task::Trajectory { .. } => (Tracker::Flatness, 0.0, true),
             Task::Path {
@@ -80,12 +75,11 @@ impl Tracking {
                 reference.first().v,
             )),
             Tracker::PurePursuit => {
-                let start = Pose::new(spec.start.x, spec.start.y, spec.start.theta);
                 let path = thinned(&reference);
                 let pursuit = PurePursuit::starting_at(
                     pursuit_params(scenario, speed, parking.position_tolerance()),
                     &path,
-                    start,
+                    spec.start,
                 );
                 Follower::Pursuit(pursuit, path)
             }
@@ -161,7 +155,7 @@ impl Tracking {
             ref_y: reference_point.y,
             tracking_error: error,
             reference_duration: self.reference.duration(),
-            task_status: status_word(false),
+            task_status: TaskStatus::Active as u32,
             phase: TaskPhase::Tracking as u32,
         })
     }
@@ -181,15 +175,6 @@ impl Tracking {
         }
         let (cmd, _) = self.parking.update(pose);
         (cmd, false)
-    }
-
-    /// Arc length of the reference left after time `t`.
-    pub fn is_done(&self) -> bool {
-        if self.park_at_end {
-            self.finished && self.parking.is_parked()
-        } else {
-            self.arrived
-        }
     }
 
     pub fn freeze(&self) -> TaskSnapshot {
@@ -232,7 +217,7 @@ impl Tracking {
         }
     }
 
-    pub fn rebuild(&mut self, pose: Pose, measured_v: f64, _tick: u64) {
+    pub fn rebuild(&mut self, pose: Pose, measured_v: f64) {
         match &mut self.follower {
             Follower::Flatness(f) => {
                 *f = FlatnessTracker::from_state(f.gains, FlatnessState { v: measured_v })

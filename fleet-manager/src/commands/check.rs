@@ -14,7 +14,7 @@ pub fn execute(args: &CheckArgs) -> Result<u8> {
         ..Default::default()
     };
     let s = scenario::load(&args.scenario, &overrides)?;
-    fleet_controller::task::build_tasks(&s)
+    fleet_protocol::reference::check_all(&s)
         .map_err(|e| BadInput(format!("{}: {e}", args.scenario.display())))?;
     let t = &s.timing;
     println!("{}: ok", shown(&args.scenario));

@@ -35,7 +35,7 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
         println!("fleet: no scenario given: running {}", chosen.from);
     }
     let scenario = chosen.scenario;
-    fleet_controller::task::build_tasks(&scenario)
+    fleet_protocol::reference::check_all(&scenario)
         .map_err(|e| BadInput(format!("{}: {e}", chosen.from)))?;
     check_view_args(args)?;
     let sim_bin = Program::sim()?;

@@ -748,7 +748,7 @@ impl Supervisor<'_> {
             &overrides,
         )
         .map_err(|e| e.to_string())?;
-        fleet_controller::task::build_tasks(&s).map_err(|e| e.to_string())?;
+        fleet_protocol::reference::check_all(&s).map_err(|e| e.to_string())?;
         s.source = self.setup.scenario.source.clone();
         s.explicit_robots = self.setup.scenario.explicit_robots;
         Ok(s)

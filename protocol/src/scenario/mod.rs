@@ -86,6 +86,10 @@ pub enum Obstacle {
     },
 }
 
+/// Standard gravity (m/s²): the ground's friction bounds a wheel's force at μ·g per unit of
+/// mass (the sim's contact patches, the references' acceleration bound).
+pub const GRAVITY: f64 = 9.81;
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct World {
     /// Arena width and height (m); the origin is at its centre, walls around it.

@@ -1,10 +1,10 @@
 use std::f64::consts::PI;
 
 use super::*;
-use crate::laws::cubic::{BoundaryState, CubicTrajectory};
-use crate::laws::time_scaling::{scale, TimeScaling};
-use crate::laws::trajectory::{FlatSample, Reference};
 use crate::laws::unicycle::step;
+use fleet_protocol::reference::cubic::{BoundaryState, CubicTrajectory};
+use fleet_protocol::reference::time_scaling::{scale, TimeScaling};
+use fleet_protocol::reference::trajectory::{FlatSample, Reference};
 
 const LIMITS: Limits = Limits {
     v_max: 0.5,

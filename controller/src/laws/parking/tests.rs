@@ -3,7 +3,7 @@ use std::f64::consts::PI;
 use super::*;
 use crate::laws::unicycle::step;
 
-const GAINS: ParkingGains = ParkingGains {
+const GAINS: ParkingSettings = ParkingSettings {
     k1: 0.5,
     k2: 1.2,
     k3: 0.8,

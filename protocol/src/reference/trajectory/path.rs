@@ -2,7 +2,7 @@
 
 use nalgebra::Point2;
 
-use super::ReferenceError;
+use super::SamplingError;
 
 /// A polyline with its cumulative arc lengths: s_0 = 0, s_{i+1} = s_i + |p_{i+1} − p_i|.
 /// Repeated points (zero-length segments) are allowed.
@@ -29,15 +29,15 @@ pub struct Nearest {
 
 impl Path {
     /// The polyline through `points`; at least one, all finite.
-    pub fn try_new(points: Vec<Point2<f64>>) -> Result<Self, ReferenceError> {
+    pub fn try_new(points: Vec<Point2<f64>>) -> Result<Self, SamplingError> {
         if points.is_empty() {
-            return Err(ReferenceError::Empty);
+            return Err(SamplingError::Empty);
         }
         if let Some(index) = points
             .iter()
             .position(|p| !(p.x.is_finite() && p.y.is_finite()))
         {
-            return Err(ReferenceError::NonFinite { index });
+            return Err(SamplingError::NonFinite { index });
         }
         Ok(Self::new(points))
     }

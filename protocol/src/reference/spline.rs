@@ -20,7 +20,7 @@ use std::fmt;
 
 use nalgebra::{Point2, Vector2};
 
-use super::trajectory::{FlatSample, Reference, ReferenceError};
+use super::trajectory::{FlatSample, Reference, SamplingError};
 
 /// Consecutive knots closer than this (m) are duplicates.
 pub const MIN_KNOT_SPACING: f64 = 1e-9;
@@ -46,7 +46,7 @@ pub enum SplineError {
     NonFinite,
     /// The cruise speed is not positive and finite.
     BadSpeed,
-    Reference(ReferenceError),
+    Sampling(SamplingError),
 }
 
 impl fmt::Display for SplineError {
@@ -56,7 +56,7 @@ impl fmt::Display for SplineError {
             Self::DuplicatePoint { index } => write!(f, "knot {index} repeats the one before it"),
             Self::NonFinite => write!(f, "a point or the start heading is not finite"),
             Self::BadSpeed => write!(f, "the cruise speed must be positive and finite"),
-            Self::Reference(e) => write!(f, "{e}"),
+            Self::Sampling(e) => write!(f, "{e}"),
         }
     }
 }
@@ -179,7 +179,7 @@ impl Spline {
                 ay: a.y,
             }
         })
-        .map_err(SplineError::Reference)
+        .map_err(SplineError::Sampling)
     }
 
     /// ∫_a^b |P'(u)| du, 5-point Gauss–Legendre (a and b within one segment).

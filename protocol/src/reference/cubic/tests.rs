@@ -1,8 +1,8 @@
 use std::f64::consts::PI;
 
 use super::*;
-use crate::laws::angle::wrap;
-use crate::laws::trajectory::derived;
+use crate::angle::wrap;
+use crate::reference::trajectory::derived;
 
 /// The homework's case: from the origin facing −y to (5, 5) facing −y, 0.5 m/s at both ends,
 /// in 15 s.

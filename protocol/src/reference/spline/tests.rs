@@ -163,7 +163,7 @@ fn invalid_input_is_refused() {
     }
     assert_eq!(
         s.reference(1.0, 0.0),
-        Err(SplineError::Reference(ReferenceError::BadTimeStep))
+        Err(SplineError::Sampling(SamplingError::BadTimeStep))
     );
     // A waypoint revisited later (not consecutively) is fine: a loop.
     assert!(Spline::through(o, &[pt(1.0, 0.0), pt(1.0, 1.0), o], StartTangent::Natural).is_ok());

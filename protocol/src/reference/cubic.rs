@@ -22,8 +22,8 @@ use std::fmt;
 
 use nalgebra::{Matrix4, Matrix4x2};
 
-use super::trajectory::{FlatSample, Reference, ReferenceError};
-use super::unicycle::Pose;
+use super::trajectory::{FlatSample, Reference, SamplingError};
+use crate::scenario::Pose;
 
 /// A boundary condition: pose and forward speed (> 0).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -145,7 +145,7 @@ impl CubicTrajectory {
 
     /// Samples the cubic on [0, t_f] with a step of at most `max_dt` (shortened so the grid
     /// ends exactly at t_f; see [`Reference::from_fn`]).
-    pub fn reference(&self, max_dt: f64) -> Result<Reference, ReferenceError> {
+    pub fn reference(&self, max_dt: f64) -> Result<Reference, SamplingError> {
         Reference::from_fn(self.duration, max_dt, |t| self.flat_at(t))
     }
 }

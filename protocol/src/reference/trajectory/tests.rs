@@ -199,33 +199,30 @@ fn invalid_input_is_refused() {
     let f = FlatSample::default();
     assert_eq!(
         Reference::from_samples(0.0, &[f]),
-        Err(ReferenceError::BadTimeStep)
+        Err(SamplingError::BadTimeStep)
     );
     assert_eq!(
         Reference::from_samples(f64::NAN, &[f]),
-        Err(ReferenceError::BadTimeStep)
+        Err(SamplingError::BadTimeStep)
     );
-    assert_eq!(
-        Reference::from_samples(0.1, &[]),
-        Err(ReferenceError::Empty)
-    );
+    assert_eq!(Reference::from_samples(0.1, &[]), Err(SamplingError::Empty));
     let bad = FlatSample {
         ax: f64::INFINITY,
         ..f
     };
     assert_eq!(
         Reference::from_samples(0.1, &[f, bad]),
-        Err(ReferenceError::NonFinite { index: 1 })
+        Err(SamplingError::NonFinite { index: 1 })
     );
     assert_eq!(
         Reference::from_fn(-1.0, 0.1, |_| f),
-        Err(ReferenceError::BadDuration)
+        Err(SamplingError::BadDuration)
     );
     assert_eq!(
         Reference::from_fn(1.0, 0.0, |_| f),
-        Err(ReferenceError::BadTimeStep)
+        Err(SamplingError::BadTimeStep)
     );
-    assert_eq!(Path::try_new(vec![]), Err(ReferenceError::Empty));
+    assert_eq!(Path::try_new(vec![]), Err(SamplingError::Empty));
     // A single sample is a valid (zero-length) reference.
     let one = Reference::from_samples(0.1, &[f]).unwrap();
     assert_eq!(one.duration(), 0.0);

@@ -14,8 +14,8 @@ use std::fmt;
 
 use nalgebra::{Point2, Vector2};
 
-use super::angle::wrap;
-use super::unicycle::Pose;
+use crate::angle::wrap;
+use crate::scenario::Pose;
 
 mod path;
 pub use path::{Nearest, Path};
@@ -133,7 +133,7 @@ impl RefPoint {
 
 /// Why a reference could not be built.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum ReferenceError {
+pub enum SamplingError {
     /// The time step is not a positive finite number.
     BadTimeStep,
     /// The duration is not a positive finite number.
@@ -151,7 +151,7 @@ pub enum ReferenceError {
 /// for gigabytes).
 pub const MAX_SAMPLES: usize = 250_000;
 
-impl fmt::Display for ReferenceError {
+impl fmt::Display for SamplingError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::BadTimeStep => write!(f, "the time step must be positive and finite"),
@@ -168,7 +168,7 @@ impl fmt::Display for ReferenceError {
     }
 }
 
-impl std::error::Error for ReferenceError {}
+impl std::error::Error for SamplingError {}
 
 /// Samples of flat outputs on a uniform time grid, with the derived θ, V, ω.
 #[derive(Debug, Clone, PartialEq)]
@@ -180,15 +180,15 @@ pub struct Reference {
 
 impl Reference {
     /// Builds a reference from samples at t_k = k·dt.
-    pub fn from_samples(dt: f64, flats: &[FlatSample]) -> Result<Self, ReferenceError> {
+    pub fn from_samples(dt: f64, flats: &[FlatSample]) -> Result<Self, SamplingError> {
         if !(dt > 0.0 && dt.is_finite()) {
-            return Err(ReferenceError::BadTimeStep);
+            return Err(SamplingError::BadTimeStep);
         }
         if flats.is_empty() {
-            return Err(ReferenceError::Empty);
+            return Err(SamplingError::Empty);
         }
         if let Some(index) = flats.iter().position(|f| !f.is_finite()) {
-            return Err(ReferenceError::NonFinite { index });
+            return Err(SamplingError::NonFinite { index });
         }
         let derived: Vec<_> = flats.iter().map(derived).collect();
         let headings = fill_headings(derived.iter().map(|d| d.0));
@@ -211,7 +211,7 @@ impl Reference {
         duration: f64,
         max_dt: f64,
         mut flat: impl FnMut(f64) -> FlatSample,
-    ) -> Result<Self, ReferenceError> {
+    ) -> Result<Self, SamplingError> {
         let (n, dt) = grid(duration, max_dt)?;
         let flats: Vec<FlatSample> = (0..=n)
             .map(|k| flat(if k == n { duration } else { k as f64 * dt }))
@@ -289,12 +289,12 @@ impl Reference {
 }
 
 /// (intervals, step) of the uniform grid on [0, duration] with step ≤ max_dt.
-pub(crate) fn grid(duration: f64, max_dt: f64) -> Result<(usize, f64), ReferenceError> {
+pub(crate) fn grid(duration: f64, max_dt: f64) -> Result<(usize, f64), SamplingError> {
     if !(max_dt > 0.0 && max_dt.is_finite()) {
-        return Err(ReferenceError::BadTimeStep);
+        return Err(SamplingError::BadTimeStep);
     }
     if !(duration > 0.0 && duration.is_finite()) {
-        return Err(ReferenceError::BadDuration);
+        return Err(SamplingError::BadDuration);
     }
     check_length(duration, max_dt)?;
     let n = ((duration / max_dt).ceil() as usize).max(1);
@@ -302,11 +302,11 @@ pub(crate) fn grid(duration: f64, max_dt: f64) -> Result<(usize, f64), Reference
 }
 
 /// A reference of `duration` s sampled every `dt` s must fit in [`MAX_SAMPLES`].
-pub(crate) fn check_length(duration: f64, dt: f64) -> Result<(), ReferenceError> {
+pub(crate) fn check_length(duration: f64, dt: f64) -> Result<(), SamplingError> {
     if duration / dt < MAX_SAMPLES as f64 {
         Ok(())
     } else {
-        Err(ReferenceError::TooLong { duration, dt })
+        Err(SamplingError::TooLong { duration, dt })
     }
 }
 

@@ -1,8 +1,8 @@
 use std::f64::consts::PI;
 
 use super::*;
-use crate::laws::cubic::{BoundaryState, CubicTrajectory};
-use crate::laws::trajectory::RefPoint;
+use crate::reference::cubic::{BoundaryState, CubicTrajectory};
+use crate::reference::trajectory::RefPoint;
 
 const LIMITS: Limits = Limits {
     v_max: 0.5,

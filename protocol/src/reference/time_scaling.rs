@@ -35,7 +35,7 @@
 use std::fmt;
 
 use super::limits::Limits;
-use super::trajectory::{FlatSample, Reference, ReferenceError, SPEED_EPS};
+use super::trajectory::{FlatSample, Reference, SamplingError, SPEED_EPS};
 
 /// Default lowest speed (m/s) that time scaling slows a moving sample to.
 pub const DEFAULT_V_FLOOR: f64 = 1e-3;
@@ -73,7 +73,7 @@ pub enum ScalingError {
     BadAcceleration,
     /// v_floor is not in (0, m·v_max).
     BadFloor,
-    Reference(ReferenceError),
+    Sampling(SamplingError),
 }
 
 impl fmt::Display for ScalingError {
@@ -83,7 +83,7 @@ impl fmt::Display for ScalingError {
             Self::BadLimits => write!(f, "the limits must be positive"),
             Self::BadAcceleration => write!(f, "the acceleration limit must be positive"),
             Self::BadFloor => write!(f, "the speed floor must be positive and below margin·v_max"),
-            Self::Reference(e) => write!(f, "{e}"),
+            Self::Sampling(e) => write!(f, "{e}"),
         }
     }
 }
@@ -168,7 +168,7 @@ pub fn scale(
     }
     let total = tau[tau.len() - 1];
     // Slowed far enough, the new timing would not fit in memory.
-    super::trajectory::check_length(total, dt).map_err(ScalingError::Reference)?;
+    super::trajectory::check_length(total, dt).map_err(ScalingError::Sampling)?;
     // The 1e-9 keeps an unchanged timing on its own grid despite rounding.
     let n = ((total / dt - 1e-9).ceil() as usize).max(1);
     let new_dt = total / n as f64;
@@ -200,7 +200,7 @@ pub fn scale(
             }
         })
         .collect();
-    Reference::from_samples(new_dt, &flats).map_err(ScalingError::Reference)
+    Reference::from_samples(new_dt, &flats).map_err(ScalingError::Sampling)
 }
 
 fn check(limits: &Limits, o: &TimeScaling) -> Result<(), ScalingError> {
