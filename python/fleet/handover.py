@@ -35,6 +35,7 @@ class Handover:
         self.service = handover_service(node)
         self.robots = robots
         self.subscriber = self.service.subscriber_builder().create()
+        self.latest = None
         # Sized for the built-in's 32 bytes a robot; a larger state grows the segment.
         self.publisher = (
             self.service.publisher_builder()
@@ -67,29 +68,48 @@ class Handover:
         except iox2.LoanError as e:
             raise FleetError(f"{HANDOVER_SERVICE}: cannot loan a sample: {e!r}") from e
 
+    def poll(self) -> None:
+        """Takes every waiting handover sample and keeps a copy of the newest. A standby calls
+        this at every tick: its subscriber stays connected to every publisher, and a state a
+        predecessor froze just before exiting is not lost with the predecessor's publisher."""
+        while (sample := self.subscriber.receive()) is not None:
+            try:
+                h = header_at(HandoverHeader, sample.user_header_ptr)
+                size = min(h.state_len, slice_len(sample))
+                self.latest = (h, ctypes.string_at(sample.payload_ptr, size))
+            finally:
+                sample.delete()
+
+    def _match(self, state_format: tuple[str, int], tick: int):
+        """The newest sample's bytes if it is ``state_format``'s state of ``tick``; False if it
+        is of that tick but not of that format (no use waiting); None if there is none yet."""
+        if self.latest is None:
+            return None
+        h, data = self.latest
+        if h.tick != tick:
+            return None
+        name, version = state_format
+        if (h.schema_version == SCHEMA_VERSION and h.layout_fingerprint == LAYOUT_FINGERPRINT
+                and h.robot_count == self.robots and h.format_name() == name
+                and h.state_version == version and h.state_len == len(data)):
+            return data
+        return False
+
     def wait_for(self, state_format: tuple[str, int], tick: int, stop,
                  timeout: float = HANDOVER_TIMEOUT) -> bytes | None:
         """The bytes of a frozen state of ``state_format`` as of ``tick``, waiting up to
         ``timeout`` s (less if ``stop()`` turns true); None if none came, or at once if the
-        handover of that tick is of another format or version (or an empty one)."""
-        name, version = state_format
+        handover of that tick is of another format or version (or an empty one), or once
+        this controller's own handover publisher is the only one left (the predecessor is
+        gone: a publisher's unread samples go with it)."""
         deadline = time.monotonic() + timeout
         while True:
-            while (sample := self.subscriber.receive()) is not None:
-                try:
-                    h = header_at(HandoverHeader, sample.user_header_ptr)
-                    size = min(h.state_len, slice_len(sample))
-                    if (h.schema_version == SCHEMA_VERSION
-                            and h.layout_fingerprint == LAYOUT_FINGERPRINT
-                            and h.tick == tick and h.robot_count == self.robots
-                            and h.format_name() == name and h.state_version == version
-                            and h.state_len == size):
-                        return ctypes.string_at(sample.payload_ptr, size)
-                    if h.tick == tick:
-                        return None  # the predecessor's state is not of this format
-                finally:
-                    sample.delete()
-            if time.monotonic() >= deadline or stop():
+            alone = self.service.dynamic_config.number_of_publishers <= 1
+            self.poll()
+            found = self._match(state_format, tick)
+            if found is not None:
+                return found or None
+            if alone or time.monotonic() >= deadline or stop():
                 return None
             time.sleep(0.0002)
 
@@ -99,3 +119,4 @@ class Handover:
             if port is not None:
                 port.delete()
         self.publisher = self.subscriber = self.service = None
+

@@ -24,7 +24,7 @@ import numpy as np
 from . import description, launch, profile
 from .controller import Tick
 from .errors import BadInput, FleetError, Mismatch
-from .handover import Handover
+from .handover import HANDOVER_TIMEOUT, Handover
 from .services import (
     command_service, commands_ready_event, create_node, description_service,
     release_domain_if_unused, state_ready_event, state_service,
@@ -235,7 +235,12 @@ class Runtime:
                 if was_active and not active:
                     self._freeze(ctrl, epoch, last_tick or 0)
                     _log(f"epoch {epoch}: epoch {active_epoch} took over: handed over, exiting")
+                    newest.delete()
+                    newest = None
+                    self._linger(subscriber, listener, state, tick)
                     return DEACTIVATED
+                if not was_active:
+                    self.handover.poll()
                 if active and not was_active and tick > 0:
                     self._take_over(ctrl, now, states)
                 was_active |= active
@@ -264,7 +269,8 @@ class Runtime:
                 if prof is not None:
                     prof.tick(tick, woke, step_start, step_end, clock())
             finally:
-                newest.delete()
+                if newest is not None:
+                    newest.delete()
             if flags & STATE_FLAG_END_OF_RUN:
                 return END_OF_RUN
 
@@ -278,6 +284,24 @@ class Runtime:
                 f"{type(ctrl).__name__}.freeze() returned {type(data).__name__}, not bytes"
             )
         self.handover.freeze(bytes(data), ctrl.state_format, epoch, tick)
+
+    def _linger(self, subscriber, listener, state, tick: int) -> None:
+        """After freezing: keeps the handover publisher (and so its sample) alive until the
+        sim publishes a later tick (lockstep: the successor has answered, so it took over),
+        the sim is gone, or the successor's handover wait is over. A publisher's samples are
+        lost with it if a subscriber has not taken them yet."""
+        deadline = time.monotonic() + HANDOVER_TIMEOUT + 0.5
+        while time.monotonic() < deadline and not self.stopped():
+            try:
+                listener.timed_wait(_WAKE)
+            except Exception:
+                return
+            later = False
+            while (sample := subscriber.receive()) is not None:
+                later |= header_at(StateHeader, sample.user_header_ptr).tick > tick
+                sample.delete()
+            if later or state.dynamic_config.number_of_publishers == 0:
+                return
 
     def _take_over(self, ctrl, now: Tick, states) -> None:
         fmt = ctrl.state_format
