@@ -20,8 +20,8 @@ pub enum Command {
     Run(RunArgs),
     /// Validate a scenario and print what it resolves to, without running anything.
     Check(CheckArgs),
-    /// Hand a live run's control to a new controller process (new settings, or a new build),
-    /// without stopping the simulation.
+    /// Hand a live run's control to a new controller process (new settings, a new build, or
+    /// another program: --controller), without stopping the simulation.
     Swap(SwapArgs),
     /// List the runs alive on this host, with their ids, sizes and active controller epoch.
     List,
@@ -39,8 +39,10 @@ pub enum Command {
 }
 
 /// Exit codes: 0 the new controller is in charge; 1 it failed to come up (the old one stays
-/// in charge, and the message says why); 2 bad input (no such run, malformed --set, settings the run
-/// refuses, e.g. a negative gain: nothing was started).
+/// in charge, and the message says why: it exited, the sim refused its samples, or it did not
+/// take over within the run's startup timeout); 2 bad input (no such run, malformed --set,
+/// settings the run refuses, e.g. a negative gain, a --controller program that does not exist:
+/// nothing was started).
 #[derive(Debug, Args)]
 pub struct SwapArgs {
     /// The run's id, as `fleet run` printed it (`fleet list` shows the live runs).
@@ -53,6 +55,12 @@ pub struct SwapArgs {
     /// of them together must fit 2048 bytes).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
+    /// Swap to another program: "CMD ARGS" split like a shell would (relative paths against
+    /// the current folder, checked here to exist), or `builtin` for the built-in controller.
+    /// Without it: the program of the controller in charge (or the `[controller] command` of
+    /// --scenario FILE, relative to FILE's folder).
+    #[arg(long, value_name = "CMD ARGS")]
+    pub controller: Option<String>,
 }
 
 #[derive(Debug, Args)]
@@ -149,8 +157,17 @@ pub struct RunArgs {
     #[arg(long, default_value_t = 30.0, value_name = "SECONDS",
           value_parser = fleet_protocol::ranges::timeout_flag)]
     pub startup_timeout: f64,
-    /// The controller program to run (default: the built-in one, which fleet runs from its own
-    /// executable). It is started with fleet-controller's arguments.
+    /// The controller program, overriding the scenario's `[controller] command`: "CMD ARGS"
+    /// split into words like a shell would, but run without a shell (relative paths against
+    /// the current folder, a bare name looked up in PATH), e.g. --controller "python3
+    /// examples/python/park.py"; `builtin` for the built-in one (which fleet runs from its
+    /// own executable). The manager appends --domain D --epoch E --scenario FILE
+    /// --scenario-sha256 HEX [--no-handover] and sets FLEET_DOMAIN, FLEET_EPOCH,
+    /// FLEET_SCENARIO, FLEET_SCENARIO_SHA256, FLEET_TAKEOVER, FLEET_SCHEMA_VERSION.
+    #[arg(long, value_name = "CMD ARGS", conflicts_with = "controller_bin")]
+    pub controller: Option<String>,
+    /// The controller program as one path (an alias of --controller for a program without
+    /// arguments).
     #[arg(long, value_name = "PATH")]
     pub controller_bin: Option<PathBuf>,
     /// Override one scenario setting for this run, e.g. --set scenario.duration=20 (repeatable).
@@ -198,6 +215,11 @@ pub struct CheckArgs {
     /// Resolve with this total fleet size.
     #[arg(long)]
     pub robots: Option<usize>,
+    /// Print the fleet description as JSON (pretty-printed), exactly what the sim publishes to
+    /// controllers before tick 0 (every robot's start, goal, task and parameters, generated
+    /// ones included, the referee's tolerances, the resolved scenario), and nothing else.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]

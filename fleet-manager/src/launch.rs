@@ -8,6 +8,7 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
+use fleet_protocol::scenario::ControllerProgram;
 
 use crate::registry::ChildRecord;
 
@@ -31,12 +32,17 @@ impl Program {
         Self::embedded(crate::embedded::CONTROLLER)
     }
 
-    /// Another program, started with fleet-controller's arguments and nothing before them.
-    pub fn external(path: &Path) -> Self {
-        Self {
-            path: path.to_owned(),
-            arg0: path.as_os_str().to_owned(),
-            leading: Vec::new(),
+    /// The program of a controller epoch: the built-in one, or a command's first word (a
+    /// path, or a bare name that the exec looks up in `PATH`) with its other words before the
+    /// standard arguments.
+    pub fn controller(program: &ControllerProgram) -> Result<Self> {
+        match program.words() {
+            None => Self::builtin_controller(),
+            Some(words) => Ok(Self {
+                path: PathBuf::from(&words[0]),
+                arg0: OsString::from(&words[0]),
+                leading: words[1..].iter().map(OsString::from).collect(),
+            }),
         }
     }
 
@@ -54,14 +60,19 @@ impl Program {
 
 /// A child process of the run, killed if it is still running when this is dropped.
 pub struct ChildProcess {
+    /// The role, as the registry records it (`fleet-sim`, `fleet-controller`).
     pub name: &'static str,
+    /// How messages name it: the role, or the program it runs (`the controller `python3
+    /// park.py` (epoch 2)`).
+    pub label: String,
     child: Child,
     pub log: PathBuf,
     exit: Option<ExitStatus>,
 }
 
 impl ChildProcess {
-    /// Starts `program` (its leading arguments, then `args`), its output going to `log`. The child gets its own process
+    /// Starts `program` (its leading arguments, then `args`; `env` added to the manager's
+    /// environment), its output going to `log`. The child gets its own process
     /// group (a Ctrl-C at the terminal reaches only the manager, which stops the children in
     /// order) and SIGTERM from the kernel if the manager dies.
     /// With `cpu`, the process is pinned to that core.
@@ -69,6 +80,7 @@ impl ChildProcess {
         name: &'static str,
         program: &Program,
         args: &[OsString],
+        env: &[(&str, OsString)],
         log: &Path,
         cpu: Option<usize>,
     ) -> Result<Self> {
@@ -78,6 +90,7 @@ impl ChildProcess {
         cmd.arg0(&program.arg0)
             .args(&program.leading)
             .args(args)
+            .envs(env.iter().map(|(k, v)| (k, v)))
             .stdin(Stdio::null())
             .stdout(out)
             .stderr(err)
@@ -103,10 +116,17 @@ impl ChildProcess {
             .with_context(|| format!("cannot start {}", Path::new(&program.arg0).display()))?;
         Ok(Self {
             name,
+            label: name.to_owned(),
             child,
             log: log.to_owned(),
             exit: None,
         })
+    }
+
+    /// The same process, named `label` in messages.
+    pub fn labelled(mut self, label: String) -> Self {
+        self.label = label;
+        self
     }
 
     pub fn pid(&self) -> u32 {

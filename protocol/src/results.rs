@@ -94,7 +94,7 @@ pub struct CommandJump {
 }
 
 /// One live controller swap (scripted, `fleet swap`, or a restart after a failure).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct SwapRecord {
     pub at_tick: u64,
     pub at_s: f64,
@@ -103,6 +103,12 @@ pub struct SwapRecord {
     /// Ticks from the switch to the first applied command of the new epoch.
     pub missed_ticks: u64,
     pub max_command_jump: CommandJump,
+    /// The programs of the two epochs (`"builtin"` or the command's words), filled in by the
+    /// manager (the sim does not know them).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub from_program: Option<crate::scenario::ControllerProgram>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub to_program: Option<crate::scenario::ControllerProgram>,
 }
 
 /// CPU and memory of the run's processes, sampled by the manager from /proc.

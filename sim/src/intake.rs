@@ -271,6 +271,7 @@ impl<'a> Intake<'a> {
             to_epoch: p.epoch,
             missed_ticks: 0,
             max_command_jump: CommandJump::default(),
+            ..Default::default()
         });
         self.open_swap = Some(self.swaps.len() - 1);
         self.active_epoch = p.epoch;

@@ -2,6 +2,7 @@
 
 mod check;
 mod clean;
+mod controller_arg;
 mod list;
 pub mod plot;
 mod run;

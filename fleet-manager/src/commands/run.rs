@@ -5,14 +5,14 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use anyhow::{Context, Result};
 use fleet_protocol::results::Summary;
-use fleet_protocol::scenario::{self, Overrides};
+use fleet_protocol::scenario::{self, Overrides, ResolvedScenario};
 use fleet_protocol::shutdown;
 use tracing::warn;
 
-use super::{BadInput, EXIT_FAILED};
+use super::{controller_arg, BadInput, EXIT_FAILED};
 use crate::cleanup::{clean_domain, leftovers};
 use crate::cli::RunArgs;
-use crate::escape::{escaped, escaped_lines, shown};
+use crate::escape::{escaped_lines, shown};
 use crate::launch::Program;
 use crate::out_dir;
 use crate::plot::plot_run;
@@ -34,28 +34,12 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
     if chosen.defaulted {
         println!("fleet: no scenario given: running {}", chosen.from);
     }
-    let scenario = chosen.scenario;
+    let mut scenario = chosen.scenario;
+    choose_program(args, &mut scenario)?;
     fleet_protocol::reference::check_all(&scenario)
         .map_err(|e| BadInput(format!("{}: {e}", chosen.from)))?;
     check_view_args(args)?;
     let sim_bin = Program::sim()?;
-    let controller_bin = match &args.controller_bin {
-        Some(path) if path.is_file() && !executable(path) => {
-            return Err(BadInput(format!(
-                "--controller-bin {}: not executable (chmod +x it, or name the program that \
-                 runs it)",
-                escaped(&path.display().to_string())
-            ))
-            .into())
-        }
-        Some(path) if path.is_file() => Program::external(path),
-        Some(path) => {
-            return Err(
-                BadInput(format!("--controller-bin {}: no such file", path.display())).into(),
-            )
-        }
-        None => Program::builtin_controller()?,
-    };
 
     for reaped in registry::reap_dead_runs()? {
         eprintln!("fleet: {}", reaped.describe());
@@ -118,7 +102,6 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
         live: args.live.then_some(args.live_addr),
         startup_timeout: Duration::from_secs_f64(args.startup_timeout),
         sim_bin: &sim_bin,
-        controller_bin: &controller_bin,
         pin: args.pin,
     };
     let report = supervise(&setup, |children, epoch| {
@@ -143,6 +126,10 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
     let summary = read_summary(&out_dir).map(|mut s| {
         s.controller_restarts = report.restarts;
         s.resources = Some(report.resources);
+        for swap in &mut s.swaps {
+            swap.from_program = report.programs.get(&swap.from_epoch).cloned();
+            swap.to_program = report.programs.get(&swap.to_epoch).cloned();
+        }
         if let Err(e) = rewrite_summary(&out_dir, &s) {
             eprintln!("fleet: error: {}", escaped_lines(&format!("{e:#}")));
             write_failed = true;
@@ -306,14 +293,29 @@ fn file_safe(name: &str) -> String {
         .collect()
 }
 
-/// Whether the file at `path` may be executed by this process (access(2) with X_OK).
-fn executable(path: &Path) -> bool {
-    use std::os::unix::ffi::OsStrExt;
-    let Ok(c) = std::ffi::CString::new(path.as_os_str().as_bytes()) else {
-        return false;
+/// The run's first program: `--controller` (or `--controller-bin`) over the scenario's
+/// `[controller] command`; it, and every scripted swap's, must be a program that can be
+/// started (checked before anything starts: exit 2 naming it).
+fn choose_program(args: &RunArgs, scenario: &mut ResolvedScenario) -> Result<(), BadInput> {
+    let from_flag = match (&args.controller, &args.controller_bin) {
+        (Some(text), _) => Some(("--controller", controller_arg::from_flag(text)?)),
+        (None, Some(path)) => Some(("--controller-bin", controller_arg::from_bin(path)?)),
+        (None, None) => None,
     };
-    // SAFETY: access reads the NUL-terminated path and returns 0 or -1.
-    unsafe { libc::access(c.as_ptr(), libc::X_OK) == 0 }
+    match from_flag {
+        Some((flag, program)) => {
+            controller_arg::check_runnable(&program, flag)?;
+            scenario.controller_program = program;
+        }
+        None => controller_arg::check_runnable(&scenario.controller_program, "controller.command")?,
+    }
+    for (i, swap) in scenario.swaps.iter().enumerate() {
+        if let Some(program) = &swap.command {
+            let key = format!("events[{i}].swap-controller.command");
+            controller_arg::check_runnable(program, &key)?;
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -4,13 +4,13 @@ use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Result};
 use fleet_protocol::node::create_node;
-use fleet_protocol::scenario::{raw::ControllerSection, settings};
+use fleet_protocol::scenario::{raw::ControllerSection, settings, ControllerProgram};
 use fleet_protocol::services;
 use fleet_protocol::wire::{
     get_text, put_text, SwapRequest, SCHEMA_VERSION, SWAP_IN_CHARGE, SWAP_REFUSED, SWAP_TEXT_LEN,
 };
 
-use super::{BadInput, EXIT_FAILED};
+use super::{controller_arg, BadInput, EXIT_FAILED};
 use crate::cli::SwapArgs;
 use crate::registry;
 
@@ -91,9 +91,10 @@ pub fn execute(args: &SwapArgs) -> Result<u8> {
     }
 }
 
-/// The swap request: `--set` lines and the `[controller]` table of `--scenario FILE` (read
-/// here, a regular file of bounded size, checked against the schema), each within the wire's
-/// [`SWAP_TEXT_LEN`] bytes: what does not fit is refused, never cut.
+/// The swap request: `--set` lines, the `[controller]` table of `--scenario FILE` (read
+/// here, a regular file of bounded size, checked against the schema) and the program
+/// (`--controller`, else that table's `command`; checked here to exist), each within the
+/// wire's [`SWAP_TEXT_LEN`] bytes: what does not fit is refused, never cut.
 fn request(args: &SwapArgs) -> Result<SwapRequest, BadInput> {
     for set in &args.sets {
         if !set.contains('=') {
@@ -104,16 +105,26 @@ fn request(args: &SwapArgs) -> Result<SwapRequest, BadInput> {
         if set.contains(['\n', '\r']) {
             return Err(BadInput(format!("--set {set:?}: must be one line")));
         }
-        if !set.trim_start().starts_with("controller.") {
-            return Err(BadInput(format!(
-                "--set {set}: only controller.* settings can change in a swap"
-            )));
-        }
+        settings::check_swap_setting(set).map_err(|why| BadInput(format!("--set {set}: {why}")))?;
     }
+    let mut program = match &args.controller {
+        Some(text) => Some((controller_arg::from_flag(text)?, "--controller".to_owned())),
+        None => None,
+    };
     let controller = match &args.scenario {
         Some(path) => {
             let bad = |e: &dyn std::fmt::Display| BadInput(format!("--scenario {e}"));
-            let table = settings::read_controller_table(path).map_err(|e| bad(&e))?;
+            let mut table = settings::read_controller_table(path).map_err(|e| bad(&e))?;
+            // The file's program, relative to its folder, unless --controller names one; it
+            // travels apart from the settings.
+            if let Some(value) = table.remove("command") {
+                let named = ControllerProgram::from_value(&value)
+                    .map_err(|e| bad(&format!("{}: `controller.command`: {e}", path.display())))?;
+                let folder = path.parent().unwrap_or(std::path::Path::new("."));
+                let folder = std::path::absolute(folder).map_err(|e| bad(&e))?;
+                let key = format!("{}: controller.command", path.display());
+                program.get_or_insert((named.resolved_in(&folder), key));
+            }
             let checked = toml::Value::Table(table.clone()).try_into::<ControllerSection>();
             let at = path.display();
             checked.map_err(|e| bad(&format!("{at}: [controller]: {}", e.message())))?;
@@ -132,6 +143,17 @@ fn request(args: &SwapArgs) -> Result<SwapRequest, BadInput> {
         sets: [0; SWAP_TEXT_LEN],
         command: [0; SWAP_TEXT_LEN],
     };
+    if let Some((program, named)) = &program {
+        controller_arg::check_runnable(program, named)?;
+        let json = program.to_json().to_string();
+        request.command_len = put_text(&mut request.command, &json).map_err(|e| {
+            BadInput(format!(
+                "{named}: the command is {} bytes as JSON, over the {SWAP_TEXT_LEN}-byte limit \
+                 of a swap request",
+                e.len
+            ))
+        })?;
+    }
     if let Some(text) = &controller {
         request.controller_len = put_text(&mut request.controller, text).map_err(|e| {
             BadInput(format!(

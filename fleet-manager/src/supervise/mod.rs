@@ -1,35 +1,41 @@
 //! Supervising a run: the sim, the active controller, and at most one standby being brought
 //! in (a scripted swap, `fleet swap`, or a restart after a failure).
 
+mod bring_in;
+mod controller_launch;
 mod events;
 mod sim_watch;
 mod swap_server;
+mod watch;
 
+use std::collections::BTreeMap;
 use std::ffi::OsString;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Result};
 use fleet_protocol::node::create_node;
 use fleet_protocol::ranges;
 use fleet_protocol::results::Resources;
-use fleet_protocol::scenario::{self, Overrides, ResolvedScenario, RestartPolicy};
+use fleet_protocol::scenario::{ControllerProgram, ResolvedScenario, RestartPolicy};
 use fleet_protocol::services;
 use fleet_protocol::shutdown;
-use fleet_protocol::wire::{ControlKind, ControlRequest, RunPhase, RunStatus, SCHEMA_VERSION};
+use fleet_protocol::wire::{
+    ControlKind, ControlRequest, Refusal, RunPhase, RunStatus, SCHEMA_VERSION,
+};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::update_connections::UpdateConnections;
 use serde_json::json;
 
-use crate::cleanup::{remove_dead_nodes, DEAD_NODE_LIMIT};
 use crate::cli::Pin;
 use crate::launch::{describe, ChildProcess, Program};
 use crate::progress::Progress;
 use crate::registry::ChildRecord;
 use crate::resources::Monitor;
+use controller_launch::{EpochLaunch, Takeover};
 use events::EventLog;
 use sim_watch::SimWatch;
-use swap_server::{answer, refuse, PendingReply, SwapServer};
+use swap_server::{answer, PendingReply, SwapServer};
 
 const STOP_GRACE: Duration = Duration::from_secs(10);
 const CONTROLLER_EXIT_GRACE: Duration = Duration::from_secs(3);
@@ -68,7 +74,6 @@ pub struct RunSetup<'a> {
     pub live: Option<std::net::SocketAddr>,
     pub startup_timeout: Duration,
     pub sim_bin: &'a Program,
-    pub controller_bin: &'a Program,
     pub pin: Pin,
 }
 
@@ -86,6 +91,8 @@ pub struct Report {
     pub resources: Resources,
     /// Why `events.jsonl` is incomplete (a write failed), if it is.
     pub events_failed: Option<String>,
+    /// The program of each controller epoch that was started.
+    pub programs: BTreeMap<u32, ControllerProgram>,
 }
 
 /// Why a standby is being brought in.
@@ -123,9 +130,9 @@ struct Supervisor<'a> {
     last_sent: Instant,
     /// The epoch of the controller that failed last (what a restart replaces).
     failed_epoch: u32,
-    /// The frozen scenario each controller epoch was started from (a restart gets the file of
-    /// the controller it replaces).
-    scenario_files: std::collections::HashMap<u32, Frozen>,
+    /// What each controller epoch was started from: its frozen scenario and its program (a
+    /// restart gets those of the controller it replaces).
+    launches: BTreeMap<u32, EpochLaunch>,
     /// Since when the active controller has been seen exited with 0, before the sim said why.
     exit_zero_since: Option<Instant>,
 }
@@ -155,6 +162,7 @@ pub fn supervise(
         "fleet-sim",
         setup.sim_bin,
         &sim_args(setup),
+        &[],
         &setup.out_dir.join("sim.log"),
         sim_core,
     )?;
@@ -177,16 +185,16 @@ pub fn supervise(
         last_request: ControlRequest::default(),
         last_sent: Instant::now(),
         failed_epoch: 0,
-        scenario_files: [(1, Frozen::of_run(setup))].into(),
+        launches: [(1, EpochLaunch::of_run(setup))].into(),
         exit_zero_since: None,
     };
     let lockstep_timeout = Duration::from_secs_f64(setup.scenario.timing.lockstep_timeout);
     let mut sim_watch = SimWatch::new(setup.startup_timeout, lockstep_timeout);
-    let first = sup.spawn_controller(1, false)?;
+    let first = sup.spawn_controller(1, Takeover::Handover)?;
     sup.events.log(
         0.0,
         "controller-started",
-        json!({ "epoch": 1, "pid": first.pid() }),
+        json!({ "epoch": 1, "pid": first.pid(), "program": sup.program_of(1).to_json() }),
     );
     sup.active = Some((1, first));
     // The record only helps a later command clean up after a killed manager: a run whose
@@ -286,6 +294,11 @@ pub fn supervise(
     sup.stop_controllers(matches!(outcome, Outcome::SimFinished));
     let restarts = sup.restarts;
     let events_failed = sup.events.failure();
+    let programs = sup
+        .launches
+        .iter()
+        .map(|(e, l)| (*e, l.program.clone()))
+        .collect();
     // Ports before the node they belong to.
     drop(sup);
     drop(swaps);
@@ -296,6 +309,7 @@ pub fn supervise(
         restarts,
         resources: monitor.finish(),
         events_failed,
+        programs,
     })
 }
 
@@ -337,26 +351,42 @@ impl Supervisor<'_> {
         v
     }
 
-    /// Starts the controller of `epoch` from its frozen scenario ([`Self::freeze_for`]).
-    fn spawn_controller(&self, epoch: u32, rebuild: bool) -> Result<ChildProcess> {
-        let file = self
-            .scenario_files
+    /// What `epoch` is (or would be) started from: its own launch, else the run's.
+    fn launch_of(&self, epoch: u32) -> EpochLaunch {
+        self.launches
             .get(&epoch)
             .cloned()
-            .unwrap_or_else(|| Frozen::of_run(self.setup));
-        let mut args = common_args(self.setup, &file);
-        args.extend(["--epoch".into(), epoch.to_string().into()]);
-        if rebuild {
-            args.push("--no-handover".into());
+            .unwrap_or_else(|| EpochLaunch::of_run(self.setup))
+    }
+
+    /// The program of `epoch`.
+    fn program_of(&self, epoch: u32) -> ControllerProgram {
+        self.launch_of(epoch).program
+    }
+
+    /// Starts the controller of `epoch` from its launch (frozen scenario and program).
+    fn spawn_controller(&self, epoch: u32, takeover: Takeover) -> Result<ChildProcess> {
+        controller_launch::spawn(self.setup, epoch, &self.launch_of(epoch), takeover)
+    }
+
+    /// The refusal of `epoch`'s samples by the sim, if the sim refused them and never took
+    /// one (a controller of another schema or layout, or one that answers unpublished ticks):
+    /// named at once rather than waited for. An impostor of an epoch that answered already
+    /// cannot make it fail.
+    fn refusal_of(&self, epoch: u32) -> Option<Refusal> {
+        let s = &self.status;
+        if s.refused_epoch != epoch || s.newest_epoch_seen >= epoch {
+            return None;
         }
-        let log = self.setup.out_dir.join(format!("controller-e{epoch}.log"));
-        let (_, core) = self.setup.pin.cores();
-        ChildProcess::spawn(
-            "fleet-controller",
-            self.setup.controller_bin,
-            &args,
-            &log,
-            core,
+        Refusal::from_wire(s.refusal).filter(|r| *r != Refusal::None)
+    }
+
+    /// "epoch 2 (python3 park.py) was refused by the sim: its samples carry …".
+    fn refused_message(&self, epoch: u32, refusal: Refusal) -> String {
+        format!(
+            "{} was refused by the sim: {}",
+            controller_launch::named(epoch, &self.program_of(epoch)),
+            refusal.as_str()
         )
     }
 
@@ -392,7 +422,7 @@ impl Supervisor<'_> {
         self.events.log(
             sim_time,
             "controller-failed",
-            json!({ "epoch": epoch, "why": why }),
+            json!({ "epoch": epoch, "program": self.program_of(epoch).to_json(), "why": why }),
         );
         let first_line = why.lines().next().unwrap_or_default();
         notice(&format!(
@@ -411,358 +441,6 @@ impl Supervisor<'_> {
         let backoff = (policy.backoff * 2f64.powi(doublings)).min(ranges::MAX_BACKOFF_S);
         self.restart_at = Some(Instant::now() + Duration::from_secs_f64(backoff));
         true
-    }
-
-    /// Process exits, promotion of a standby the sim switched to, hung and failed controllers.
-    fn watch_controllers(&mut self) -> Result<(), String> {
-        let sim_time = self.status.sim_time;
-        self.retiring.retain_mut(|c| c.try_exit().is_none());
-
-        // The sim switched to the standby: it is the active controller now.
-        if let Some(sb) = self
-            .standby
-            .as_ref()
-            .filter(|s| s.epoch == self.status.active_epoch)
-        {
-            let epoch = sb.epoch;
-            let sb = self.standby.take().expect("checked");
-            let from = self.active.as_ref().map_or(self.failed_epoch, |(e, _)| *e);
-            if let Some((_, old)) = self.active.take() {
-                self.retiring.push(old);
-            }
-            self.events.log(
-                sim_time,
-                "swap-done",
-                json!({ "from_epoch": from, "to_epoch": epoch, "tick": self.status.tick }),
-            );
-            match sb.purpose {
-                Purpose::Cli(Some(reply)) => {
-                    answer(reply, true, from, epoch, self.status.tick, "swapped")
-                }
-                Purpose::Scripted(i) => self.next_script = i + 1,
-                Purpose::Cli(None) | Purpose::Restart => {}
-            }
-            self.active = Some((epoch, sb.child));
-            self.watchdog_since = None;
-            self.exit_zero_since = None;
-        }
-
-        // A standby that died or never came up: the old controller stays in charge.
-        if let Some(sb) = self.standby.as_mut() {
-            let exited = sb.child.try_exit();
-            let too_slow = sb.since.elapsed() > self.setup.startup_timeout;
-            if exited.is_some() || too_slow {
-                let mut sb = self.standby.take().expect("checked");
-                let why = match exited {
-                    Some(status) => failure(&sb.child, status),
-                    None => {
-                        sb.child.signal(libc::SIGKILL);
-                        format!(
-                            "the new controller did not take over within {:?}",
-                            self.setup.startup_timeout
-                        )
-                    }
-                };
-                let active = self.active.as_ref().map_or(0, |(e, _)| *e);
-                self.request_activation(active, 0); // withdraw the pending switch
-                self.events.log(
-                    sim_time,
-                    "swap-failed",
-                    json!({ "epoch": sb.epoch, "why": why }),
-                );
-                match sb.purpose {
-                    Purpose::Cli(Some(reply)) => answer(reply, false, active, sb.epoch, 0, &why),
-                    Purpose::Scripted(i) => self.next_script = i + 1,
-                    Purpose::Restart if exited.is_none() => {
-                        return Err(format!(
-                            "the restarted controller (epoch {}) never became ready within the \
-                             startup timeout ({:.1} s) and was killed; the fleet stood stopped",
-                            sb.epoch,
-                            self.setup.startup_timeout.as_secs_f64()
-                        ))
-                    }
-                    Purpose::Restart => {
-                        // One more failure: restarted again while [supervision] allows.
-                        self.failed_epoch = sb.epoch;
-                        self.controller_failed(sb.epoch, &why, "the restarted ");
-                        if !self.schedule_restart() {
-                            return Err(format!("the restarted controller failed: {why}"));
-                        }
-                    }
-                    Purpose::Cli(None) => {}
-                }
-            }
-        }
-
-        // The active controller: dead, or hung (the sim's watchdog holds the fleet).
-        let mut failed = None;
-        let run_ending = self.run_ending();
-        if let Some((epoch, child)) = self.active.as_mut() {
-            if let Some(status) = child.try_exit() {
-                if !status.success() {
-                    failed = Some(failure(child, status));
-                } else if !run_ending {
-                    // Exit 0 is asked for only at the end of the run and when a swap retires
-                    // the controller: the sim says either before the state that causes it.
-                    let since = *self.exit_zero_since.get_or_insert_with(Instant::now);
-                    if since.elapsed() > EXIT_ZERO_HOLD {
-                        let why = format!(
-                            "{} (epoch {epoch}) exited with code 0 at tick {} while the run \
-                             went on (nobody asked it to stop)",
-                            child.name, self.status.tick
-                        );
-                        failed = Some(with_log_tail(child, why));
-                    }
-                }
-            } else if self.status.watchdog_active != 0
-                && self.status.active_epoch == *epoch
-                && self.standby.is_none()
-            {
-                let since = *self.watchdog_since.get_or_insert_with(Instant::now);
-                if since.elapsed() > HUNG_AFTER {
-                    child.signal(libc::SIGKILL);
-                    failed = Some(format!("fleet-controller (epoch {epoch}) stopped answering: the sim's watchdog stopped the fleet"));
-                }
-            } else {
-                self.watchdog_since = None;
-            }
-        }
-        if let Some(why) = failed {
-            let (epoch, mut child) = self.active.take().expect("checked");
-            self.failed_epoch = epoch;
-            self.exit_zero_since = None;
-            child.wait_or_kill(Duration::from_secs(1));
-            self.controller_failed(epoch, &why, "");
-            // Its iceoryx2 node is dead now: remove its ports and files before a successor comes.
-            // Bounded: iceoryx2 can wait forever on a storage the dead process left half-made.
-            let cleaned = remove_dead_nodes(self.setup.domain, DEAD_NODE_LIMIT);
-            self.events.log(
-                sim_time,
-                "dead-nodes-cleaned",
-                json!({ "epoch": epoch, "nodes": cleaned, "finished": cleaned.is_some() }),
-            );
-            if !self.schedule_restart() {
-                return Err(why);
-            }
-            if let Some(sb) = self.standby.take() {
-                // A swap in flight loses its old controller: the standby cannot get a handover.
-                let mut child = sb.child;
-                child.signal(libc::SIGKILL);
-                if let Purpose::Cli(Some(reply)) = sb.purpose {
-                    answer(
-                        reply,
-                        false,
-                        epoch,
-                        sb.epoch,
-                        0,
-                        "the active controller failed during the swap",
-                    );
-                }
-            }
-        }
-        if self.restart_at.is_some_and(|at| Instant::now() >= at) && self.standby.is_none() {
-            self.restart_at = None;
-            self.restarts += 1;
-            let epoch = self.next_epoch;
-            self.next_epoch += 1;
-            // The replacement runs the settings of the controller it replaces.
-            let replaced = self
-                .scenario_files
-                .get(&self.failed_epoch)
-                .cloned()
-                .unwrap_or_else(|| Frozen::of_run(self.setup));
-            self.scenario_files.insert(epoch, replaced);
-            let child = self
-                .spawn_controller(epoch, true)
-                .map_err(|e| format!("cannot restart the controller: {e:#}"))?;
-            self.events.log(
-                sim_time,
-                "controller-restarted",
-                json!({ "epoch": epoch, "restart": self.restarts, "pid": child.pid() }),
-            );
-            notice(&format!(
-                "fleet: restarting the controller as epoch {epoch} (restart {} of at most {})",
-                self.restarts, self.setup.scenario.supervision.max_restarts
-            ));
-            self.request_activation(epoch, 0);
-            self.standby = Some(Standby {
-                epoch,
-                child,
-                purpose: Purpose::Restart,
-                since: Instant::now(),
-            });
-        }
-        Ok(())
-    }
-
-    /// Brings in the standby of the next scripted swap, shortly before its time.
-    fn start_scripted_swap(&mut self) {
-        let swaps = &self.setup.scenario.swaps;
-        let ending = self.run_ending();
-        let running =
-            (self.status.phase == RunPhase::Running as u32 || self.status.tick > 0) && !ending;
-        if !running
-            || self.standby.is_some()
-            || self.active.is_none()
-            || self.restart_at.is_some()
-            || self.next_script >= swaps.len()
-        {
-            return;
-        }
-        let i = self.next_script;
-        // Not long before its time: a standby in flight holds off `fleet swap` and restarts.
-        // (A lockstep sim that gets there first waits for it.)
-        if self.status.sim_time < swaps[i].at - SCRIPTED_LEAD {
-            return;
-        }
-        let epoch = self.next_epoch;
-        self.next_epoch += 1;
-        let hz = self.setup.scenario.timing.control_hz as f64;
-        let tick = (swaps[i].at * hz - 1e-9).ceil().max(0.0) as u64;
-        let set = swaps[i].set.clone();
-        let started = self
-            .freeze_for(epoch, &set, None)
-            .map_err(anyhow::Error::msg)
-            .and_then(|()| self.spawn_controller(epoch, false));
-        match started {
-            Ok(child) => {
-                self.events.log(self.status.sim_time, "swap-requested", json!({ "epoch": epoch, "at": swaps[i].at, "tick": tick, "set": swaps[i].set, "scripted": true }));
-                self.request_activation(epoch, tick);
-                self.standby = Some(Standby {
-                    epoch,
-                    child,
-                    purpose: Purpose::Scripted(i),
-                    since: Instant::now(),
-                });
-            }
-            Err(e) => {
-                self.events.log(
-                    self.status.sim_time,
-                    "swap-failed",
-                    json!({ "epoch": epoch, "why": format!("{e:#}") }),
-                );
-                self.next_script = i + 1;
-            }
-        }
-    }
-
-    /// Takes `fleet swap` requests: checked first (bad settings never start a process).
-    fn take_swap_requests(&mut self, server: &SwapServer) {
-        let Ok(Some(ask)) = server.next() else { return };
-        let active = self.active.as_ref().map_or(0, |(e, _)| *e);
-        if self.standby.is_some() || self.active.is_none() || self.restart_at.is_some() {
-            answer(
-                ask.reply,
-                false,
-                active,
-                0,
-                0,
-                "another swap or a restart is in progress: try again",
-            );
-            return;
-        }
-        let epoch = self.next_epoch;
-        let resolved = match self.resolve_swap(&ask.sets, ask.controller.as_deref()) {
-            Ok(s) => s,
-            Err(why) => {
-                self.events
-                    .log(self.status.sim_time, "swap-refused", json!({ "why": why }));
-                refuse(ask.reply, active, &why);
-                return;
-            }
-        };
-        if let Err(why) = self.write_frozen(epoch, &resolved) {
-            self.events
-                .log(self.status.sim_time, "swap-failed", json!({ "why": why }));
-            answer(ask.reply, false, active, 0, 0, &why);
-            return;
-        }
-        self.next_epoch += 1;
-        match self.spawn_controller(epoch, false) {
-            Ok(child) => {
-                self.events.log(self.status.sim_time, "swap-requested", json!({ "epoch": epoch, "set": ask.sets, "controller": ask.controller, "scenario": self.scenario_files.get(&epoch).map(|f| &f.path), "scripted": false }));
-                self.request_activation(epoch, 0);
-                self.standby = Some(Standby {
-                    epoch,
-                    child,
-                    purpose: Purpose::Cli(Some(ask.reply)),
-                    since: Instant::now(),
-                });
-            }
-            Err(e) => answer(ask.reply, false, active, epoch, 0, &format!("{e:#}")),
-        }
-    }
-
-    /// The settings of a swap to `epoch`: the run's frozen scenario with `sets` and the
-    /// `[controller]` table (TOML text, from `fleet swap --scenario`) laid over it. They must
-    /// resolve, change only the controller, and give buildable references; then they are
-    /// frozen into `<out>/scenario-e<epoch>.toml` for the new controller. Nothing here reads a
-    /// user's file: the run's scenario is in memory, the table came over the wire.
-    fn freeze_for(
-        &mut self,
-        epoch: u32,
-        sets: &[String],
-        controller: Option<&str>,
-    ) -> Result<(), String> {
-        let s = self.resolve_swap(sets, controller)?;
-        self.write_frozen(epoch, &s)
-    }
-
-    /// The run's scenario with a swap's settings laid over it, checked (an error here is the
-    /// request's fault: bad input).
-    fn resolve_swap(
-        &self,
-        sets: &[String],
-        controller: Option<&str>,
-    ) -> Result<ResolvedScenario, String> {
-        if let Some(bad) = sets
-            .iter()
-            .find(|s| !s.trim_start().starts_with("controller."))
-        {
-            return Err(format!(
-                "--set {bad}: only controller.* settings can change in a swap"
-            ));
-        }
-        let controller = match controller {
-            None => None,
-            Some(text) => {
-                let mut t: toml::Table = text
-                    .parse()
-                    .map_err(|e| format!("the swap's [controller] table: {e}"))?;
-                match t.remove("controller") {
-                    Some(toml::Value::Table(c)) => Some(c),
-                    _ => return Err("the swap's settings hold no [controller] table".into()),
-                }
-            }
-        };
-        let overrides = Overrides {
-            sets: sets.to_vec(),
-            controller,
-            ..Default::default()
-        };
-        let origin = self.setup.frozen_path.display().to_string();
-        let mut s = scenario::parse(
-            self.setup.frozen_text,
-            &origin,
-            &self.setup.scenario.name,
-            &overrides,
-        )
-        .map_err(|e| e.to_string())?;
-        fleet_protocol::reference::check_all(&s).map_err(|e| e.to_string())?;
-        s.source = self.setup.scenario.source.clone();
-        s.explicit_robots = self.setup.scenario.explicit_robots;
-        Ok(s)
-    }
-
-    /// Freezes `s` into `<out>/scenario-e<epoch>.toml` for the controller of `epoch`.
-    fn write_frozen(&mut self, epoch: u32, s: &ResolvedScenario) -> Result<(), String> {
-        let file = self.setup.out_dir.join(format!("scenario-e{epoch}.toml"));
-        let text = scenario::freeze::to_toml(s).map_err(|e| e.to_string())?;
-        let sha256 = scenario::freeze::write(&file, &text)
-            .map_err(|e| format!("cannot write {}: {e}", file.display()))?;
-        self.scenario_files
-            .insert(epoch, Frozen { path: file, sha256 });
-        Ok(())
     }
 
     fn stop_controllers(&mut self, run_finished: bool) {
@@ -810,7 +488,7 @@ fn notice(line: &str) {
 }
 
 fn failure(child: &ChildProcess, status: std::process::ExitStatus) -> String {
-    let mut msg = format!("{} {}", child.name, describe(status));
+    let mut msg = format!("{} {}", child.label, describe(status));
     match status.code().map(|c| c - 128) {
         Some(libc::SIGTERM) => msg.push_str(" (it was sent SIGTERM)"),
         Some(libc::SIGINT) => msg.push_str(" (it was sent SIGINT)"),
@@ -831,38 +509,17 @@ fn with_log_tail(child: &ChildProcess, mut msg: String) -> String {
     msg
 }
 
-/// Every process of a run gets a frozen scenario (everything resolved: no --robots, --mode
-/// or --set), never the user's file.
-/// A frozen scenario file of the run and its fingerprint.
-#[derive(Debug, Clone)]
-struct Frozen {
-    path: PathBuf,
-    sha256: String,
-}
-
-impl Frozen {
-    /// The run's own copy (`<out>/scenario.toml`).
-    fn of_run(setup: &RunSetup) -> Self {
-        Self {
-            path: setup.frozen_path.to_owned(),
-            sha256: setup.frozen_sha256.to_owned(),
-        }
-    }
-}
-
-fn common_args(setup: &RunSetup, frozen: &Frozen) -> Vec<OsString> {
-    vec![
+/// The sim gets the run's frozen scenario (everything resolved: no --robots, --mode or
+/// --set), never the user's file.
+fn sim_args(setup: &RunSetup) -> Vec<OsString> {
+    let mut v: Vec<OsString> = vec![
         "--scenario".into(),
-        frozen.path.as_os_str().into(),
+        setup.frozen_path.into(),
         "--scenario-sha256".into(),
-        frozen.sha256.as_str().into(),
+        setup.frozen_sha256.into(),
         "--domain".into(),
         setup.domain.into(),
-    ]
-}
-
-fn sim_args(setup: &RunSetup) -> Vec<OsString> {
-    let mut v = common_args(setup, &Frozen::of_run(setup));
+    ];
     v.extend(["--out".into(), setup.out_dir.into()]);
     v.extend([
         "--record-every".into(),

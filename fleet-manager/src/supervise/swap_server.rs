@@ -2,6 +2,7 @@
 //! run's domain; each is answered when the swap is done or has failed.
 
 use anyhow::{anyhow, Result};
+use fleet_protocol::scenario::ControllerProgram;
 use fleet_protocol::services::{self, Ipc, SWAP_SERVICE};
 use fleet_protocol::wire::{
     get_text, put_message, SwapReply, SwapRequest, SCHEMA_VERSION, SWAP_FAILED, SWAP_IN_CHARGE,
@@ -22,6 +23,9 @@ pub struct SwapAsk {
     /// TOML text of a `[controller]` table to replace the run's (the client read the file).
     pub controller: Option<String>,
     pub sets: Vec<String>,
+    /// The program to swap to (`None`: the program of the epoch in charge), or why the
+    /// request's `command` is not one (a refusal: bad input).
+    pub program: Result<Option<ControllerProgram>, String>,
     pub reply: PendingReply,
 }
 
@@ -45,7 +49,14 @@ impl SwapServer {
         let r = *request.payload();
         let controller = get_text(&r.controller, r.controller_len);
         let sets = get_text(&r.sets, r.sets_len);
+        let program = match r.command_len {
+            0 => Ok(None),
+            _ => ControllerProgram::from_json(&get_text(&r.command, r.command_len))
+                .map(Some)
+                .map_err(|e| format!("the swap's command: {e}")),
+        };
         Ok(Some(SwapAsk {
+            program,
             controller: (!controller.is_empty()).then_some(controller),
             sets: sets
                 .lines()

@@ -15,7 +15,9 @@ use super::raw::{
     RawScenario, RawSwap, RawTrajectory, RobotEntry, RobotSection, ScenarioSection,
     SupervisionSection, TimingSection, TrackingSection, WorldSection,
 };
-use super::{settings, Obstacle, ResolvedScenario, RobotParams, RobotSpec, Task};
+use super::{
+    settings, ControllerProgram, Obstacle, ResolvedScenario, RobotParams, RobotSpec, Task,
+};
 
 /// How a frozen file begins: a scenario file that does is read with the larger bound of a
 /// frozen one ([`super::limits::MAX_FROZEN_FILE_BYTES`]).
@@ -72,6 +74,12 @@ pub fn to_raw(s: &ResolvedScenario) -> RawScenario {
         },
         robot: section(&defaults),
         controller: ControllerSection {
+            // Absent for the built-in one: a frozen copy of a run that names no program reads
+            // as before. A command's paths are absolute here (resolved against its file).
+            command: match &s.controller_program {
+                ControllerProgram::Builtin => None,
+                program => Some(program.to_value()),
+            },
             parking: ParkingSection {
                 k1: s.parking.k1,
                 k2: s.parking.k2,
@@ -109,6 +117,7 @@ pub fn to_raw(s: &ResolvedScenario) -> RawScenario {
                         .filter_map(|kv| kv.split_once('='))
                         .map(|(k, v)| (k.to_owned(), settings::parse_value(v)))
                         .collect(),
+                    command: e.command.as_ref().map(ControllerProgram::to_value),
                 }),
             })
             .collect(),

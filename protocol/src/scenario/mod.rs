@@ -9,6 +9,7 @@
 //! regular-only, bounded and without blocking ([`read`]); what a scenario may ask is bounded
 //! in [`limits`].
 
+pub mod command;
 mod fleet;
 pub mod freeze;
 pub mod geometry;
@@ -20,6 +21,7 @@ mod validate;
 
 use std::path::{Path, PathBuf};
 
+pub use command::ControllerProgram;
 pub use raw::{GoalAssignment, Layout, Mode, RestartPolicy, Tracker};
 use thiserror::Error;
 
@@ -225,6 +227,8 @@ pub struct SwapEvent {
     pub at: f64,
     /// `KEY=VALUE` overrides (`controller.*` keys), in the form `--set` takes.
     pub set: Vec<String>,
+    /// The program to swap to; `None`: the program of the epoch in charge.
+    pub command: Option<ControllerProgram>,
 }
 
 /// A checked scenario with its whole fleet resolved.
@@ -239,6 +243,8 @@ pub struct ResolvedScenario {
     pub world: World,
     pub parking: ParkingSettings,
     pub tracking: TrackingSettings,
+    /// The program of the run's first controller (`[controller] command`).
+    pub controller_program: ControllerProgram,
     pub supervision: Supervision,
     pub swaps: Vec<SwapEvent>,
     pub robots: Vec<RobotSpec>,
@@ -249,6 +255,15 @@ pub struct ResolvedScenario {
 }
 
 impl ResolvedScenario {
+    /// Makes the relative path words of the controller commands (`[controller] command`,
+    /// the swaps' `command`) absolute against `folder`, the scenario file's.
+    pub fn resolve_program_paths(&mut self, folder: &Path) {
+        self.controller_program = std::mem::take(&mut self.controller_program).resolved_in(folder);
+        for swap in &mut self.swaps {
+            swap.command = swap.command.take().map(|p| p.resolved_in(folder));
+        }
+    }
+
     /// Control ticks in the whole duration (the last tick is at or after `duration`).
     pub fn total_ticks(&self) -> u64 {
         (self.duration * self.timing.control_hz as f64).ceil() as u64
@@ -334,6 +349,7 @@ fn from_text(
         .unwrap_or_else(|| "scenario".into());
     let mut resolved = parse(text, &path.display().to_string(), &stem, overrides)?;
     resolved.source = Some(path.to_owned());
+    resolved.resolve_program_paths(path.parent().unwrap_or(Path::new(".")));
     Ok(resolved)
 }
 
@@ -397,6 +413,13 @@ fn resolve_table(
     }
     let before_sets = table.clone();
     for set in &overrides.sets {
+        if settings::is_program_key(set) {
+            return Err(ScenarioError::Invalid {
+                path: origin.to_owned(),
+                key: format!("--set {set}"),
+                message: settings::PROGRAM_NOT_A_SETTING.into(),
+            });
+        }
         settings::apply_set(&mut table, set)?;
     }
     let raw: raw::RawScenario = table.try_into().map_err(|e: toml::de::Error| {

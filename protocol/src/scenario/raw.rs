@@ -71,6 +71,10 @@ pub struct RawSwap {
     /// Dotted `controller.*` keys and their new values.
     #[serde(default)]
     pub set: toml::Table,
+    /// The program to swap to (`["python3", "park.py"]` or `"builtin"`, checked by
+    /// [`super::command::ControllerProgram::from_value`]); absent: the program of the epoch in charge.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub command: Option<toml::Value>,
 }
 
 #[derive(Debug, Deserialize, Serialize)]
@@ -189,6 +193,10 @@ impl Default for RobotSection {
 #[derive(Debug, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case", default)]
 pub struct ControllerSection {
+    /// The controller program (`["python3", "park.py"]`, checked by
+    /// [`super::command::ControllerProgram::from_value`]); absent or `"builtin"`: the built-in one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub command: Option<toml::Value>,
     pub parking: ParkingSection,
     pub tracking: TrackingSection,
     pub pure_pursuit: PurePursuitSection,

@@ -52,6 +52,36 @@ pub(super) fn parse_value(text: &str) -> toml::Value {
         .unwrap_or_else(|| toml::Value::String(text.to_owned()))
 }
 
+/// The one rule of what a swap may change (`fleet swap --set`, an `[[events]]` swap's `set`):
+/// `controller.*` settings only, the program excepted (a swap names that apart). `key` is the
+/// dotted key, or a whole `KEY=VALUE`.
+pub fn check_swap_setting(key: &str) -> Result<(), String> {
+    let key = setting_key(key);
+    if !key.starts_with("controller.") {
+        return Err("only controller.* settings can change in a swap".into());
+    }
+    if is_program_key(key) {
+        return Err(PROGRAM_NOT_A_SETTING.into());
+    }
+    Ok(())
+}
+
+/// Why `--set controller.command=…` is refused (in a run and in a swap alike).
+pub const PROGRAM_NOT_A_SETTING: &str = "the program is not a setting: name it with \
+    --controller \"CMD ARGS\" (in an [[events]] swap: `command = [...]` beside `set`)";
+
+/// Whether a dotted key is the controller's program (`controller.command`), which `--set`
+/// does not change: its paths are resolved against a folder that a setting does not have.
+pub fn is_program_key(key: &str) -> bool {
+    let key = setting_key(key);
+    key == "controller.command" || key.starts_with("controller.command.")
+}
+
+/// The dotted key of a `KEY=VALUE` setting (or the key itself).
+pub fn setting_key(set: &str) -> &str {
+    set.split_once('=').map_or(set, |(k, _)| k).trim()
+}
+
 /// The `[controller]` table of a user's file (a regular file, bounded: [`super::read`]);
 /// absent there, an empty table (the defaults).
 pub fn read_controller_table(path: &Path) -> Result<toml::Table, ScenarioError> {

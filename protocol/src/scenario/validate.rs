@@ -5,8 +5,9 @@ use std::collections::HashMap;
 
 use super::raw::{RawObstacle, RawScenario, RobotEntry, RobotSection};
 use super::{
-    fleet, geometry, Obstacle, Overrides, ParkingSettings, Pose, ResolvedScenario, RobotParams,
-    RobotSpec, ScenarioError, Supervision, SwapEvent, Task, Timing, TrackingSettings, World,
+    fleet, geometry, ControllerProgram, Obstacle, Overrides, ParkingSettings, Pose,
+    ResolvedScenario, RobotParams, RobotSpec, ScenarioError, Supervision, SwapEvent, Task, Timing,
+    TrackingSettings, World,
 };
 use crate::ranges::{
     self, Zero, MAX_BACKOFF_S, MAX_CONTROL_HZ, MAX_DURATION_S, MAX_PHYSICS_HZ, MAX_RESTARTS,
@@ -98,6 +99,13 @@ pub(super) fn resolve(
         heading_tolerance: p.heading_tolerance,
     };
 
+    let controller_program = match &raw.controller.command {
+        None => ControllerProgram::Builtin,
+        Some(v) => {
+            ControllerProgram::from_value(v).map_err(|why| c.fail("controller.command", why))?
+        }
+    };
+
     let t = &raw.controller.tracking;
     c.positive("controller.tracking.kp", &t.kp)?;
     c.positive("controller.tracking.kd", &t.kd)?;
@@ -152,15 +160,27 @@ pub(super) fn resolve(
         };
         let mut set = Vec::new();
         for (k, v) in &swap.set {
-            if !k.starts_with("controller.") {
-                return Err(c.fail(
+            super::settings::check_swap_setting(k).map_err(|why| {
+                c.fail(
                     format!("{key}.swap-controller.set"),
-                    format!("`{k}`: only controller.* settings can change in a swap"),
-                ));
-            }
+                    format!("`{k}`: {why}"),
+                )
+            })?;
             set.push(format!("{k}={v}"));
         }
-        swaps.push(SwapEvent { at: e.at, set });
+        let command = swap
+            .command
+            .as_ref()
+            .map(|v| {
+                ControllerProgram::from_value(v)
+                    .map_err(|why| c.fail(format!("{key}.swap-controller.command"), why))
+            })
+            .transpose()?;
+        swaps.push(SwapEvent {
+            at: e.at,
+            set,
+            command,
+        });
     }
 
     super::limits::check_fleet_size(&c, "robots", raw.robots.len())?;
@@ -228,6 +248,7 @@ pub(super) fn resolve(
         world,
         parking,
         tracking,
+        controller_program,
         supervision,
         swaps,
         robots,

@@ -10,6 +10,7 @@ mod isolation;
 mod live;
 mod one_binary;
 mod park;
+mod programs;
 mod ranges;
 mod recording;
 mod stress;

@@ -1,0 +1,150 @@
+//! Starting a controller epoch: any program, with the standard arguments and environment
+//! that every launched controller gets (the built-in one too):
+//! `<command words…> --domain D --epoch E --scenario FILE --scenario-sha256 HEX
+//! [--no-handover]`, and `FLEET_DOMAIN`, `FLEET_EPOCH`, `FLEET_SCENARIO`,
+//! `FLEET_SCENARIO_SHA256`, `FLEET_TAKEOVER` (`handover` | `rebuild`), `FLEET_SCHEMA_VERSION`.
+
+use std::ffi::OsString;
+use std::path::PathBuf;
+
+use anyhow::Result;
+use fleet_protocol::scenario::ControllerProgram;
+use fleet_protocol::wire::SCHEMA_VERSION;
+
+use super::RunSetup;
+use crate::launch::{ChildProcess, Program};
+
+/// What a controller epoch is started from: its frozen scenario (whose `[controller]` table
+/// is this epoch's settings), that file's fingerprint, and its program.
+#[derive(Debug, Clone)]
+pub struct EpochLaunch {
+    pub path: PathBuf,
+    pub sha256: String,
+    pub program: ControllerProgram,
+}
+
+impl EpochLaunch {
+    /// The run's own copy (`<out>/scenario.toml`) and the run's program.
+    pub fn of_run(setup: &RunSetup) -> Self {
+        Self {
+            path: setup.frozen_path.to_owned(),
+            sha256: setup.frozen_sha256.to_owned(),
+            program: setup.scenario.controller_program.clone(),
+        }
+    }
+}
+
+/// How a new epoch takes over: from the handover of the controller it replaces, or by
+/// rebuilding its state from the measured state (a restart after a failure).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Takeover {
+    Handover,
+    Rebuild,
+}
+
+impl Takeover {
+    fn as_str(self) -> &'static str {
+        match self {
+            Self::Handover => "handover",
+            Self::Rebuild => "rebuild",
+        }
+    }
+}
+
+/// The standard arguments and environment of a launched controller.
+pub fn standard_args(
+    domain: &str,
+    epoch: u32,
+    launch: &EpochLaunch,
+    takeover: Takeover,
+) -> (Vec<OsString>, Vec<(&'static str, OsString)>) {
+    let mut args: Vec<OsString> = vec![
+        "--domain".into(),
+        domain.into(),
+        "--epoch".into(),
+        epoch.to_string().into(),
+        "--scenario".into(),
+        launch.path.as_os_str().into(),
+        "--scenario-sha256".into(),
+        launch.sha256.as_str().into(),
+    ];
+    if takeover == Takeover::Rebuild {
+        args.push("--no-handover".into());
+    }
+    let env = vec![
+        ("FLEET_DOMAIN", domain.into()),
+        ("FLEET_EPOCH", epoch.to_string().into()),
+        ("FLEET_SCENARIO", launch.path.as_os_str().into()),
+        ("FLEET_SCENARIO_SHA256", launch.sha256.as_str().into()),
+        ("FLEET_TAKEOVER", takeover.as_str().into()),
+        ("FLEET_SCHEMA_VERSION", SCHEMA_VERSION.to_string().into()),
+    ];
+    (args, env)
+}
+
+/// Starts the controller of `epoch`, its output in `<out>/controller-e<epoch>.log`.
+pub fn spawn(
+    setup: &RunSetup,
+    epoch: u32,
+    launch: &EpochLaunch,
+    takeover: Takeover,
+) -> Result<ChildProcess> {
+    let (args, env) = standard_args(setup.domain, epoch, launch, takeover);
+    let log = setup.out_dir.join(format!("controller-e{epoch}.log"));
+    let (_, core) = setup.pin.cores();
+    let program = Program::controller(&launch.program)?;
+    let child = ChildProcess::spawn("fleet-controller", &program, &args, &env, &log, core)?;
+    Ok(match &launch.program {
+        ControllerProgram::Builtin => child,
+        command => child.labelled(format!("the controller `{command}`")),
+    })
+}
+
+/// How a controller epoch is named in messages: `epoch 2 (builtin)`, `epoch 3 (python3
+/// park.py)`.
+pub fn named(epoch: u32, program: &ControllerProgram) -> String {
+    format!("epoch {epoch} ({program})")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_standard_arguments_and_environment_say_the_same() {
+        let launch = EpochLaunch {
+            path: "/out/scenario-e3.toml".into(),
+            sha256: "ab12".into(),
+            program: ControllerProgram::Builtin,
+        };
+        let (args, env) = standard_args("run-1", 3, &launch, Takeover::Rebuild);
+        let args: Vec<String> = args.iter().map(|a| a.to_string_lossy().into()).collect();
+        assert_eq!(
+            args,
+            [
+                "--domain",
+                "run-1",
+                "--epoch",
+                "3",
+                "--scenario",
+                "/out/scenario-e3.toml",
+                "--scenario-sha256",
+                "ab12",
+                "--no-handover"
+            ]
+        );
+        let get = |k: &str| env.iter().find(|(n, _)| *n == k).unwrap().1.clone();
+        assert_eq!(get("FLEET_DOMAIN"), "run-1");
+        assert_eq!(get("FLEET_EPOCH"), "3");
+        assert_eq!(get("FLEET_SCENARIO"), "/out/scenario-e3.toml");
+        assert_eq!(get("FLEET_SCENARIO_SHA256"), "ab12");
+        assert_eq!(get("FLEET_TAKEOVER"), "rebuild");
+        assert_eq!(
+            get("FLEET_SCHEMA_VERSION"),
+            SCHEMA_VERSION.to_string().as_str()
+        );
+        let (args, env) = standard_args("run-1", 2, &launch, Takeover::Handover);
+        assert!(!args.contains(&"--no-handover".into()));
+        assert!(env.contains(&("FLEET_TAKEOVER", "handover".into())));
+    }
+}

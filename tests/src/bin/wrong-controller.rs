@@ -1,0 +1,94 @@
+//! A controller program that speaks the wire wrongly, for the launch tests: started by the
+//! manager like any controller (`fleet run --controller "wrong-controller MODE"`, the
+//! standard arguments appended, its domain and epoch taken from `FLEET_DOMAIN` and
+//! `FLEET_EPOCH`), it subscribes to the state as a controller does, so the sim takes it for
+//! one, and publishes by MODE, until stopped:
+//!
+//! * `wrong-layout` — samples of its epoch with the right schema but another layout
+//!   fingerprint (a program built against other wire layouts of the same size);
+//! * `future-tick` — well-formed samples of its epoch answering a tick never published.
+//!
+//! Proves that the manager names the sim's refusal at once (the run's start, a swap) instead
+//! of waiting for the startup timeout, and leaves nothing behind.
+//!
+//! Usage: wrong-controller MODE [standard arguments, ignored]
+
+use std::process::ExitCode;
+use std::time::Duration;
+
+use fleet_protocol::clock::monotonic_ns;
+use fleet_protocol::node::create_node;
+use fleet_protocol::services;
+use fleet_protocol::shutdown;
+use fleet_protocol::wire::{CommandHeader, RobotCommand, LAYOUT_FINGERPRINT, SCHEMA_VERSION};
+
+fn main() -> ExitCode {
+    shutdown::install();
+    fleet_protocol::node::quiet_iceoryx2_logs();
+    let mode = std::env::args().nth(1).unwrap_or_default();
+    if !matches!(mode.as_str(), "wrong-layout" | "future-tick") {
+        eprintln!("wrong-controller: MODE must be wrong-layout or future-tick, not {mode:?}");
+        return ExitCode::from(2);
+    }
+    let (Ok(domain), Some(epoch)) = (
+        std::env::var("FLEET_DOMAIN"),
+        std::env::var("FLEET_EPOCH")
+            .ok()
+            .and_then(|e| e.parse::<u32>().ok()),
+    ) else {
+        eprintln!("wrong-controller: FLEET_DOMAIN and FLEET_EPOCH must be set");
+        return ExitCode::from(2);
+    };
+    let node = create_node(&domain, &format!("wrong-controller-e{epoch}")).unwrap();
+    let state = services::state_service(&node)
+        .unwrap()
+        .subscriber_builder()
+        .create()
+        .unwrap();
+    // The fleet's size, from the first state (a controller's answer holds one per robot).
+    let robots = loop {
+        if shutdown::requested().is_some() {
+            return ExitCode::from(143);
+        }
+        if let Ok(Some(sample)) = state.receive() {
+            break sample.payload().len();
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    let commands = services::command_service(&node)
+        .unwrap()
+        .publisher_builder()
+        .initial_max_slice_len(robots)
+        .create()
+        .unwrap();
+    let ready = services::commands_ready_event(&node)
+        .unwrap()
+        .notifier_builder()
+        .create()
+        .unwrap();
+    eprintln!("wrong-controller: epoch {epoch}, {robots} robots, publishing {mode} samples");
+    while shutdown::requested().is_none() {
+        let (layout_fingerprint, tick) = match mode.as_str() {
+            "wrong-layout" => (!LAYOUT_FINGERPRINT, 0),
+            _ => (LAYOUT_FINGERPRINT, u64::MAX / 2),
+        };
+        let loan = commands.loan_slice_uninit(robots).unwrap();
+        let mut out = loan.write_from_fn(|_| RobotCommand::parking(0.0, 0.0, false));
+        *out.user_header_mut() = CommandHeader {
+            schema_version: SCHEMA_VERSION,
+            layout_fingerprint,
+            epoch,
+            tick,
+            robot_count: robots as u32,
+            _reserved: 0,
+            sent_at_ns: monotonic_ns(),
+        };
+        let _ = out.send();
+        let _ = ready.notify();
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // Ports before the node: nothing stays in /dev/shm.
+    drop((ready, commands, state));
+    drop(node);
+    ExitCode::from(143)
+}
