@@ -75,3 +75,16 @@ def test_bad_input_exits_2_naming_it(args, message):
     r = run([sys.executable, PARK, *args], 30)
     assert r.returncode == 2, r.stderr
     assert message in r.stderr
+
+
+def test_the_readme_example_is_go_to_goal_py_and_parks_the_demo(tmp_path):
+    from harness import REPO
+
+    example = REPO / "examples" / "python" / "go_to_goal.py"
+    readme = (REPO / "README.md").read_text()
+    body = example.read_text().split('"""', 2)[2].lstrip("\n")
+    assert f"```python\n{body}```" in readme, "README's example is not go_to_goal.py"
+    r, domain = fleet_run(DEMO, tmp_path / "run", *python_controller_args(tmp_path, example))
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "tasks done 36/36" in r.stdout, r.stdout
+    assert_nothing_left(domain)
