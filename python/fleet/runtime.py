@@ -195,6 +195,7 @@ class Runtime:
         state_view = SliceView(STATE_DTYPE, n, writeable=False)
         command_view = SliceView(COMMAND_DTYPE, n, writeable=True)
         stop_commands = _stop_commands(n)
+        stop_address, stop_bytes = stop_commands.ctypes.data, stop_commands.nbytes
         clock = time.perf_counter_ns
         monotonic_ns = time.monotonic_ns
         prof = self.profile
@@ -248,8 +249,9 @@ class Runtime:
                     continue  # a standby answers each tick once
                 last_tick = tick
                 loan = publisher.loan_slice_uninit(n)
-                out = command_view.at(loan.payload_ptr)
-                np.copyto(out, stop_commands)
+                address = loan.payload_ptr
+                ctypes.memmove(address, stop_address, stop_bytes)  # 10x np.copyto's speed
+                out = command_view.at(address)
                 step_start = clock()
                 if active:  # a standby answers with stops: the sim only sees it is ready
                     ctrl.step(now, states, out)
