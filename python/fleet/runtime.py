@@ -158,6 +158,8 @@ class Runtime:
         return launch.apply_sets(settings, self.launch.sets)
 
     def make_controller(self, fleet):
+        """The user's controller, built with no arguments, given the fleet, this epoch's
+        settings, epoch and domain, and set up; its ``state_format`` checked."""
         ctrl = self.cls()
         ctrl.fleet = fleet
         ctrl.settings = self.settings(fleet)
@@ -178,6 +180,8 @@ class Runtime:
 
     # -- the loop -------------------------------------------------------------------------
     def run(self) -> str:
+        """The description, then the controller, then the tick loop until the run ends, the
+        sim goes away or another epoch takes over (which of the three it returns)."""
         fleet = self.wait_for_description()
         ctrl = self.make_controller(fleet)
         n, epoch = fleet.n, self.launch.epoch

@@ -88,3 +88,27 @@ def test_the_readme_example_is_go_to_goal_py_and_parks_the_demo(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     assert "tasks done 36/36" in r.stdout, r.stdout
     assert_nothing_left(domain)
+
+
+def test_a_step_that_raises_exits_1_with_its_traceback_and_leaves_nothing(tmp_path):
+    script = tmp_path / "broken.py"
+    script.write_text(
+        "import fleet\n\n"
+        "class Broken(fleet.Controller):\n"
+        "    def step(self, tick, states, commands):\n"
+        "        raise RuntimeError('broken on purpose')\n\n"
+        "fleet.run(Broken)\n"
+    )
+    domain = f"pytest-broken-{os.getpid()}"
+    sim = subprocess.Popen(
+        [binary("fleet-sim"), "--scenario", DEMO, "--domain", domain, "--out", tmp_path / "o",
+         "--startup-timeout", "30"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True, text=True)
+    try:
+        ctrl = run([sys.executable, script, "--domain", domain], 60)
+    finally:
+        sim.send_signal(signal.SIGTERM)
+        wait(sim, 30)
+    assert ctrl.returncode == 1, ctrl.stderr
+    assert "RuntimeError: broken on purpose" in ctrl.stderr
+    assert_nothing_left(domain)
