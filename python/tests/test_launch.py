@@ -61,3 +61,22 @@ def test_sets_lay_over_the_settings():
     out = launch.apply_sets(base, ["controller.parking.k1=0.8", "controller.mine.name=fast"])
     assert out == {"parking": {"k1": 0.8, "k2": 1.2}, "mine": {"name": "fast"}}
     assert base == {"parking": {"k1": 0.5, "k2": 1.2}}
+
+
+def test_settings_are_the_description_then_the_file_then_the_sets(tmp_path):
+    from types import SimpleNamespace
+
+    from fleet.runtime import Runtime
+
+    f = tmp_path / "e2.toml"
+    f.write_text("[controller.parking]\nk1 = 0.8\n")
+    run = launch.parse_launch(["--domain", "d", "--scenario", str(f),
+                               "--set", "controller.parking.k3=0.7"], {})
+    rt = Runtime.__new__(Runtime)  # no node: only the settings
+    rt.launch, rt.file_settings = run, launch.read_settings(str(f), None)
+    fleet = SimpleNamespace(scenario={"controller": {
+        "parking": {"k1": 0.5, "k2": 1.2, "k3": 0.8}, "tracking": {"kp": [2.0, 2.0]}}})
+    assert rt.settings(fleet) == {
+        "parking": {"k1": 0.8, "k2": 1.2, "k3": 0.7}, "tracking": {"kp": [2.0, 2.0]}}
+    rt.launch, rt.file_settings = launch.parse_launch(["--domain", "d"], {}), None
+    assert rt.settings(fleet) == fleet.scenario["controller"]
