@@ -7,8 +7,8 @@ use anyhow::{anyhow, Result};
 use fleet_protocol::clock::monotonic_ns;
 use fleet_protocol::node::create_node;
 use fleet_protocol::services::{
-    self, CommandService, Ipc, StateService, COMMAND_SERVICE, CONTROL_SERVICE,
-    DESCRIPTION_SERVICE, STATE_SERVICE, STATUS_SERVICE,
+    self, CommandService, Ipc, StateService, COMMAND_SERVICE, CONTROL_SERVICE, DESCRIPTION_SERVICE,
+    STATE_SERVICE, STATUS_SERVICE,
 };
 use fleet_protocol::wire::{
     CommandHeader, ControlRequest, DescriptionHeader, RobotCommand, RobotState, RunStatus,

@@ -100,7 +100,8 @@ impl<'a> Intake<'a> {
         if h.layout_fingerprint != LAYOUT_FINGERPRINT {
             return Refusal::Layout;
         }
-        if h.epoch == self.active_epoch && self.active_origin.as_ref().is_some_and(|o| *o != origin) {
+        if h.epoch == self.active_epoch && self.active_origin.as_ref().is_some_and(|o| *o != origin)
+        {
             return Refusal::None;
         }
         let n = self.scenario.robots.len();

@@ -1,4 +1,5 @@
-//! `fleet check SCENARIO`: validate and print what the scenario resolves to.
+//! `fleet check SCENARIO`: validate and print what the scenario resolves to (`--json`: the
+//! fleet description the sim publishes).
 
 use anyhow::Result;
 use fleet_protocol::scenario::{self, Overrides};
@@ -16,6 +17,11 @@ pub fn execute(args: &CheckArgs) -> Result<u8> {
     let s = scenario::load(&args.scenario, &overrides)?;
     fleet_protocol::reference::check_all(&s)
         .map_err(|e| BadInput(format!("{}: {e}", args.scenario.display())))?;
+    if args.json {
+        let description = fleet_protocol::description::describe(&s);
+        println!("{}", serde_json::to_string_pretty(&description)?);
+        return Ok(0);
+    }
     let t = &s.timing;
     println!("{}: ok", shown(&args.scenario));
     println!(

@@ -1,10 +1,20 @@
-//! A rogue publisher on a run's command service, for the bad-command tests: it floods the
-//! service with samples under a foreign epoch, samples claiming the active epoch, and samples
-//! with the wrong robot count — as fast as it can, until stopped. Proves that the sim refuses
-//! them (by epoch, by publisher, by count, counting each), that a flood cannot stall it, and
-//! that the run is unchanged by it.
+//! A rogue publisher on a run's command service, for the bad-command tests. As fast as it
+//! can, until stopped, it publishes, by MODE:
 //!
-//! Usage: rogue-publisher DOMAIN ROBOTS
+//! * `flood` (the default) — samples under a foreign epoch answering a tick never published,
+//!   samples claiming the active epoch (an impostor: another publisher owns it), and samples
+//!   of another foreign epoch with the wrong robot count. Proves that the sim refuses them (by
+//!   tick, by publisher, by count, counting each), that a flood cannot stall it, and that the
+//!   run is unchanged by it.
+//! * `wrong-layout:E` — samples of epoch E, the right schema version but another layout
+//!   fingerprint (a program built against other wire layouts of the same size).
+//! * `wrong-schema:E` — samples of epoch E of another wire schema version.
+//! * `future-tick:E` — well-formed samples of epoch E answering a tick the sim has not
+//!   published.
+//!
+//! The last two prove that the sim reports the refusal by epoch and reason on its status.
+//!
+//! Usage: rogue-publisher DOMAIN ROBOTS [MODE]
 
 use fleet_protocol::clock::monotonic_ns;
 use fleet_protocol::node::create_node;
@@ -17,6 +27,17 @@ fn main() {
     fleet_protocol::node::quiet_iceoryx2_logs();
     let args: Vec<String> = std::env::args().skip(1).collect();
     let (domain, robots): (&str, usize) = (&args[0], args[1].parse().unwrap());
+    let mode = args.get(2).map_or("flood", String::as_str);
+    let (mode, rogue_epoch) = mode
+        .split_once(':')
+        .map_or((mode, 0), |(m, e)| (m, e.parse().expect("MODE:EPOCH")));
+    assert!(
+        matches!(
+            mode,
+            "flood" | "wrong-layout" | "wrong-schema" | "future-tick"
+        ),
+        "unknown mode {mode}"
+    );
     let node = create_node(domain, "rogue-publisher").unwrap();
     let service = services::command_service(&node).unwrap();
     let publisher = service
@@ -31,18 +52,29 @@ fn main() {
         .unwrap();
     let mut i = 0u64;
     while shutdown::requested().is_none() {
-        // Cycle: a foreign epoch; the active epoch (an impostor: another publisher owns it); a
-        // wrong robot count.
-        let (epoch, tick, count) = match i % 3 {
-            0 => (99, u64::MAX / 2, robots),
-            1 => (1, 0, robots),
-            _ => (1, u64::MAX / 2, robots + 1),
+        // Flood, cycling: a foreign epoch at a future tick; the active epoch (an impostor:
+        // another publisher owns it); another foreign epoch with a wrong robot count.
+        let (epoch, tick, count) = match (mode, i % 3) {
+            ("wrong-layout" | "wrong-schema", _) => (rogue_epoch, 0, robots),
+            ("future-tick", _) => (rogue_epoch, u64::MAX / 2, robots),
+            (_, 0) => (99, u64::MAX / 2, robots),
+            (_, 1) => (1, 0, robots),
+            _ => (98, 0, robots + 1),
+        };
+        let layout_fingerprint = if mode == "wrong-layout" {
+            !fleet_protocol::wire::LAYOUT_FINGERPRINT
+        } else {
+            fleet_protocol::wire::LAYOUT_FINGERPRINT
         };
         let loan = publisher.loan_slice_uninit(count).unwrap();
         let mut out = loan.write_from_fn(|_| RobotCommand::parking(0.5, 1.0, true));
         *out.user_header_mut() = CommandHeader {
-            schema_version: SCHEMA_VERSION,
-            layout_fingerprint: fleet_protocol::wire::LAYOUT_FINGERPRINT,
+            schema_version: if mode == "wrong-schema" {
+                SCHEMA_VERSION + 1
+            } else {
+                SCHEMA_VERSION
+            },
+            layout_fingerprint,
             epoch,
             tick,
             robot_count: count as u32,
@@ -52,7 +84,9 @@ fn main() {
         let _ = out.send();
         let _ = notifier.notify();
         i += 1;
-        if i.is_multiple_of(64) {
+        if mode != "flood" {
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        } else if i.is_multiple_of(64) {
             std::thread::yield_now();
         }
     }

@@ -2,6 +2,7 @@
 //! file: on 2 cores each extra binary linking iceoryx2 and foxglove costs build time).
 
 mod bad_input;
+mod description;
 mod determinism;
 mod faults;
 mod half_made;
@@ -13,6 +14,8 @@ mod park;
 mod programs;
 mod ranges;
 mod recording;
+mod referee;
+mod refusals;
 mod stress;
 mod supervision;
 mod supervision_fooled;

@@ -1,0 +1,82 @@
+//! The sim refuses command samples it cannot trust — another wire schema, another layout
+//! fingerprint, an answer to a tick it never published — counts them, logs each epoch and
+//! reason once, and names the newest refusal (epoch and reason) on every status report.
+
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use fleet_protocol::node::create_node;
+use fleet_protocol::services;
+use fleet_protocol::wire::Refusal;
+use fleet_tests::*;
+
+/// Runs `rogue-publisher DOMAIN 8 MODE` until the sim's status names `epoch` refused for
+/// `why`, then stops it.
+fn refused_on_the_status(domain: &str, mode: &str, epoch: u32, why: Refusal) {
+    let node = create_node(domain, &format!("test-refusals-{}", std::process::id())).unwrap();
+    let sub = services::status_service(&node)
+        .unwrap()
+        .subscriber_builder()
+        .create()
+        .unwrap();
+    let mut rogue = Command::new(bin("rogue-publisher"))
+        .args([domain, "8", mode])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut seen = (0, 0);
+    let what = format!(
+        "the status to name epoch {epoch} refused ({})",
+        why.as_str()
+    );
+    wait_until(Duration::from_secs(30), &what, || {
+        while let Ok(Some(sample)) = sub.receive() {
+            seen = (sample.payload().refused_epoch, sample.payload().refusal);
+        }
+        seen == (epoch, why as u32)
+    });
+    unsafe { libc::kill(rogue.id() as i32, libc::SIGTERM) };
+    rogue.wait().unwrap();
+}
+
+#[test]
+fn refused_samples_are_named_on_the_status_counted_and_logged_once() {
+    let dir = scratch("refusals");
+    let out = dir.join("run");
+    let (child, domain) = start_run(&config("tests/long-lockstep.toml"), &out, &[]);
+    wait_for_tick(&domain, 20, Duration::from_secs(60));
+    refused_on_the_status(&domain, "wrong-layout:7", 7, Refusal::Layout);
+    refused_on_the_status(&domain, "wrong-schema:8", 8, Refusal::Schema);
+    refused_on_the_status(&domain, "future-tick:9", 9, Refusal::FutureTick);
+    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+    let output = wait_with_watchdog(child, Duration::from_secs(60));
+    assert_eq!(code(output.status), 130, "{}", text(&output.stderr));
+
+    let s = read_json(&out.join("summary.json"));
+    let ignored = &s["samples_ignored"];
+    for reason in ["layout", "schema", "future_tick"] {
+        assert!(ignored[reason].as_u64().unwrap() > 0, "{reason}: {ignored}");
+    }
+    assert_eq!(
+        s["watchdog_stops"], 0,
+        "the refused samples disturbed the run"
+    );
+    let log = std::fs::read_to_string(out.join("sim.log")).unwrap();
+    for epoch in [7, 8, 9] {
+        let said = format!("refusing the command samples of epoch {epoch}:");
+        assert_eq!(
+            log.matches(&said).count(),
+            1,
+            "logged once per epoch and reason:\n{log}"
+        );
+    }
+    assert!(log.contains("another layout fingerprint"), "{log}");
+    // The rogue was a process of the run's domain too: once it is gone, nothing is left.
+    let cleaned = Command::new(bin("fleet"))
+        .args(["clean", "--domain", &domain])
+        .output()
+        .unwrap();
+    assert!(cleaned.status.success(), "{}", text(&cleaned.stderr));
+    assert_nothing_left(&domain);
+}
