@@ -9,6 +9,7 @@
 //! * `wrong-layout:E` — samples of epoch E, the right schema version but another layout
 //!   fingerprint (a program built against other wire layouts of the same size).
 //! * `wrong-schema:E` — samples of epoch E of another wire schema version.
+//! * `wrong-count:E` — samples of epoch E with one command more than the fleet has robots.
 //! * `future-tick:E` — well-formed samples of epoch E answering a tick the sim has not
 //!   published.
 //!
@@ -34,7 +35,7 @@ fn main() {
     assert!(
         matches!(
             mode,
-            "flood" | "wrong-layout" | "wrong-schema" | "future-tick"
+            "flood" | "wrong-layout" | "wrong-schema" | "wrong-count" | "future-tick"
         ),
         "unknown mode {mode}"
     );
@@ -56,6 +57,7 @@ fn main() {
         // another publisher owns it); another foreign epoch with a wrong robot count.
         let (epoch, tick, count) = match (mode, i % 3) {
             ("wrong-layout" | "wrong-schema", _) => (rogue_epoch, 0, robots),
+            ("wrong-count", _) => (rogue_epoch, 0, robots + 1),
             ("future-tick", _) => (rogue_epoch, u64::MAX / 2, robots),
             (_, 0) => (99, u64::MAX / 2, robots),
             (_, 1) => (1, 0, robots),

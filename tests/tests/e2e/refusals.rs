@@ -1,5 +1,5 @@
 //! The sim refuses command samples it cannot trust — another wire schema, another layout
-//! fingerprint, an answer to a tick it never published — counts them, logs each epoch and
+//! fingerprint, another robot count, an answer to a tick it never published — counts them, logs each epoch and
 //! reason once, and names the newest refusal (epoch and reason) on every status report.
 
 use std::process::{Command, Stdio};
@@ -48,6 +48,7 @@ fn refused_samples_are_named_on_the_status_counted_and_logged_once() {
     wait_for_tick(&domain, 20, Duration::from_secs(60));
     refused_on_the_status(&domain, "wrong-layout:7", 7, Refusal::Layout);
     refused_on_the_status(&domain, "wrong-schema:8", 8, Refusal::Schema);
+    refused_on_the_status(&domain, "wrong-count:10", 10, Refusal::RobotCount);
     refused_on_the_status(&domain, "future-tick:9", 9, Refusal::FutureTick);
     unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
     let output = wait_with_watchdog(child, Duration::from_secs(60));
@@ -55,7 +56,7 @@ fn refused_samples_are_named_on_the_status_counted_and_logged_once() {
 
     let s = read_json(&out.join("summary.json"));
     let ignored = &s["samples_ignored"];
-    for reason in ["layout", "schema", "future_tick"] {
+    for reason in ["layout", "schema", "robot_count", "future_tick"] {
         assert!(ignored[reason].as_u64().unwrap() > 0, "{reason}: {ignored}");
     }
     assert_eq!(
@@ -63,7 +64,7 @@ fn refused_samples_are_named_on_the_status_counted_and_logged_once() {
         "the refused samples disturbed the run"
     );
     let log = std::fs::read_to_string(out.join("sim.log")).unwrap();
-    for epoch in [7, 8, 9] {
+    for epoch in [7, 8, 9, 10] {
         let said = format!("refusing the command samples of epoch {epoch}:");
         assert_eq!(
             log.matches(&said).count(),
