@@ -17,6 +17,37 @@ pub const SCHEMA_VERSION: u32 = 3;
 
 pub use crate::layout::LAYOUT_FINGERPRINT;
 
+/// `ALL` (every value, in word order) and `from_wire` (a word back to its value; unknown words
+/// are `None`) for a `#[repr(u32)]` enum of the wire, so that a word is decoded once and then
+/// matched, never compared with `x == E::V as u32`.
+macro_rules! wire_words {
+    ($($enum:ident: $($value:ident),+;)+) => {$(
+        impl $enum {
+            pub const ALL: &'static [Self] = &[$(Self::$value),+];
+
+            /// Decodes a word from the wire; unknown words are `None`.
+            pub fn from_wire(word: u32) -> Option<Self> {
+                Self::ALL.iter().copied().find(|v| *v as u32 == word)
+            }
+        }
+
+        // A variant missing from the list is a compile error here.
+        const _: fn($enum) = |v| match v {
+            $($enum::$value)|+ => {}
+        };
+    )+};
+}
+
+wire_words! {
+    RobotStatus: Ok, Colliding, Stalled, WatchdogStopped;
+    TaskStatus: Active, Done;
+    TaskPhase: Parking, Tracking;
+    RunPhase: WaitingForController, Running, Finished, Ending;
+    WaitReason: Nothing, ControllerConnect, FirstCommands, Commands, Standby, SwapRequest;
+    Refusal: None, Schema, Layout, RobotCount, FutureTick;
+    ControlKind: Activate;
+}
+
 /// What the sim reports about one robot.
 #[repr(u32)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -33,17 +64,6 @@ pub enum RobotStatus {
 }
 
 impl RobotStatus {
-    /// Decodes a status word from the wire; unknown words are `None`.
-    pub fn from_wire(word: u32) -> Option<Self> {
-        match word {
-            0 => Some(Self::Ok),
-            1 => Some(Self::Colliding),
-            2 => Some(Self::Stalled),
-            3 => Some(Self::WatchdogStopped),
-            _ => None,
-        }
-    }
-
     pub fn as_str(self) -> &'static str {
         match self {
             Self::Ok => "ok",
@@ -89,6 +109,16 @@ pub enum TaskStatus {
     Done = 1,
 }
 
+impl TaskStatus {
+    pub fn of(done: bool) -> Self {
+        if done {
+            Self::Done
+        } else {
+            Self::Active
+        }
+    }
+}
+
 /// Which law drives a robot at this tick.
 #[repr(u32)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -132,11 +162,7 @@ impl RobotCommand {
             ref_y: f64::NAN,
             tracking_error: f64::NAN,
             reference_duration: 0.0,
-            task_status: if done {
-                TaskStatus::Done
-            } else {
-                TaskStatus::Active
-            } as u32,
+            task_status: TaskStatus::of(done) as u32,
             phase: TaskPhase::Parking as u32,
         }
     }
@@ -268,19 +294,6 @@ pub enum WaitReason {
 }
 
 impl WaitReason {
-    /// Decodes a wait word from the wire; unknown words are `None`.
-    pub fn from_wire(word: u32) -> Option<Self> {
-        match word {
-            0 => Some(Self::Nothing),
-            1 => Some(Self::ControllerConnect),
-            2 => Some(Self::FirstCommands),
-            3 => Some(Self::Commands),
-            4 => Some(Self::Standby),
-            5 => Some(Self::SwapRequest),
-            _ => None,
-        }
-    }
-
     pub fn as_str(self) -> &'static str {
         match self {
             Self::Nothing => "nothing",
@@ -346,18 +359,6 @@ pub enum Refusal {
 }
 
 impl Refusal {
-    /// Decodes a refusal word from the wire; unknown words are `None`.
-    pub fn from_wire(word: u32) -> Option<Self> {
-        match word {
-            0 => Some(Self::None),
-            1 => Some(Self::Schema),
-            2 => Some(Self::Layout),
-            3 => Some(Self::RobotCount),
-            4 => Some(Self::FutureTick),
-            _ => None,
-        }
-    }
-
     pub fn as_str(self) -> &'static str {
         match self {
             Self::None => "nothing refused",
@@ -613,36 +614,34 @@ mod tests {
 
     #[test]
     fn status_words_round_trip() {
-        for s in [
-            RobotStatus::Ok,
-            RobotStatus::Colliding,
-            RobotStatus::Stalled,
-            RobotStatus::WatchdogStopped,
-        ] {
-            assert_eq!(RobotStatus::from_wire(s as u32), Some(s));
+        fn round_trip<E: Copy + PartialEq + std::fmt::Debug>(
+            all: &[E],
+            word: impl Fn(E) -> u32,
+            from_wire: impl Fn(u32) -> Option<E>,
+        ) {
+            for (i, &v) in all.iter().enumerate() {
+                assert_eq!(from_wire(word(v)), Some(v));
+                assert!(
+                    all[..i].iter().all(|&u| word(u) < word(v)),
+                    "{v:?} out of order"
+                );
+            }
+            assert_eq!(from_wire(99), None);
         }
-        assert_eq!(RobotStatus::from_wire(99), None);
-        for w in [
-            WaitReason::Nothing,
-            WaitReason::ControllerConnect,
-            WaitReason::FirstCommands,
-            WaitReason::Commands,
-            WaitReason::Standby,
-            WaitReason::SwapRequest,
-        ] {
-            assert_eq!(WaitReason::from_wire(w as u32), Some(w));
-        }
-        assert_eq!(WaitReason::from_wire(99), None);
-        for r in [
-            Refusal::None,
-            Refusal::Schema,
-            Refusal::Layout,
-            Refusal::RobotCount,
-            Refusal::FutureTick,
-        ] {
-            assert_eq!(Refusal::from_wire(r as u32), Some(r));
-        }
-        assert_eq!(Refusal::from_wire(99), None);
+        round_trip(RobotStatus::ALL, |v| v as u32, RobotStatus::from_wire);
+        assert_eq!(RobotStatus::ALL.len(), 4);
+        round_trip(TaskStatus::ALL, |v| v as u32, TaskStatus::from_wire);
+        assert_eq!(TaskStatus::ALL, [TaskStatus::Active, TaskStatus::Done]);
+        round_trip(TaskPhase::ALL, |v| v as u32, TaskPhase::from_wire);
+        round_trip(RunPhase::ALL, |v| v as u32, RunPhase::from_wire);
+        assert_eq!(RunPhase::ALL.len(), 4);
+        round_trip(WaitReason::ALL, |v| v as u32, WaitReason::from_wire);
+        assert_eq!(WaitReason::ALL.len(), 6);
+        round_trip(Refusal::ALL, |v| v as u32, Refusal::from_wire);
+        assert_eq!(Refusal::ALL.len(), 5);
+        round_trip(ControlKind::ALL, |v| v as u32, ControlKind::from_wire);
+        assert_eq!(TaskStatus::of(true), TaskStatus::Done);
+        assert_eq!(TaskStatus::of(false), TaskStatus::Active);
     }
 
     #[test]

@@ -169,7 +169,7 @@ impl TaskTracker {
         if cmd.reference_duration.is_finite() && cmd.reference_duration > 0.0 {
             s.reference_duration = cmd.reference_duration;
         }
-        let tracking = cmd.phase == TaskPhase::Tracking as u32;
+        let tracking = TaskPhase::from_wire(cmd.phase) == Some(TaskPhase::Tracking);
         self.last[i] = Reported {
             tracking,
             tracking_error: if tracking {
@@ -183,7 +183,7 @@ impl TaskTracker {
             s.samples += 1;
             s.max = s.max.max(cmd.tracking_error);
         }
-        let claims_done = cmd.task_status == TaskStatus::Done as u32;
+        let claims_done = TaskStatus::from_wire(cmd.task_status) == Some(TaskStatus::Done);
         latch(&mut self.claimed_at[i], claims_done, t);
     }
 

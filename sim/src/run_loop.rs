@@ -389,7 +389,7 @@ fn take_control(ports: &SimPorts, intake: &mut Intake, last_request: &mut u64) -
             return;
         }
         *last_request = req.request_id;
-        if req.kind == ControlKind::Activate as u32 {
+        if ControlKind::from_wire(req.kind) == Some(ControlKind::Activate) {
             // Activating the epoch already active withdraws a pending switch.
             intake.pending = (req.epoch != intake.active_epoch).then_some(PendingSwap {
                 epoch: req.epoch,

@@ -86,10 +86,6 @@ impl FleetWorld {
         Self { world, robots, dt }
     }
 
-    pub fn robot_count(&self) -> usize {
-        self.robots.len()
-    }
-
     /// Sets robot `i`'s commanded (V, ω): the wheels' motors chase the matching set-points.
     pub fn set_command(&mut self, i: usize, v: f64, omega: f64) {
         let r = &mut self.robots[i];

@@ -43,10 +43,10 @@ fn drive(task: &mut RobotTask, start: Pose, seconds: f64) -> (Pose, bool, f64, V
         if phases.last() != Some(&cmd.phase) {
             phases.push(cmd.phase);
         }
-        if cmd.phase == TaskPhase::Tracking as u32 {
+        if TaskPhase::from_wire(cmd.phase) == Some(TaskPhase::Tracking) {
             worst = worst.max(cmd.tracking_error);
         }
-        if cmd.task_status == TaskStatus::Done as u32 {
+        if TaskStatus::from_wire(cmd.task_status) == Some(TaskStatus::Done) {
             return (pose, true, worst, phases);
         }
         pose = step(pose, Command::new(cmd.v, cmd.omega), dt);

@@ -16,8 +16,8 @@ impl Supervisor<'_> {
     pub(super) fn start_scripted_swap(&mut self) {
         let swaps = &self.setup.scenario.swaps;
         let ending = self.run_ending();
-        let running =
-            (self.status.phase == RunPhase::Running as u32 || self.status.tick > 0) && !ending;
+        let phase = RunPhase::from_wire(self.status.phase);
+        let running = (phase == Some(RunPhase::Running) || self.status.tick > 0) && !ending;
         if !running
             || self.standby.is_some()
             || self.active.is_none()

@@ -412,7 +412,10 @@ impl Supervisor<'_> {
 
     /// Whether the sim has said the run is ending (or over): controllers are asked to exit.
     fn run_ending(&self) -> bool {
-        [RunPhase::Ending as u32, RunPhase::Finished as u32].contains(&self.status.phase)
+        matches!(
+            RunPhase::from_wire(self.status.phase),
+            Some(RunPhase::Ending | RunPhase::Finished)
+        )
     }
 
     /// A controller of `epoch` failed: in events.jsonl, and a line on the terminal (`which`

@@ -77,7 +77,8 @@ impl SimWatch {
             });
         };
         let quiet = at.elapsed();
-        let ending = status.phase == RunPhase::Ending as u32;
+        let phase = RunPhase::from_wire(status.phase);
+        let ending = phase == Some(RunPhase::Ending);
         if stopped && quiet > STOPPED {
             return Some(format!(
                 "fleet-sim is stopped (state T in /proc/{pid}/stat: SIGSTOP?) at tick {}; no \
@@ -86,7 +87,7 @@ impl SimWatch {
                 secs(quiet)
             ));
         }
-        let starting = status.phase == RunPhase::WaitingForController as u32;
+        let starting = phase == Some(RunPhase::WaitingForController);
         let allowed = if ending {
             FINISHING
         } else if starting {
