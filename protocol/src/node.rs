@@ -11,11 +11,13 @@ use crate::services::Ipc;
 pub enum NodeError {
     #[error(transparent)]
     Domain(#[from] DomainError),
-    #[error("cannot create iceoryx2 node '{name}' in domain '{domain}': {reason}")]
+    /// iceoryx2's own error is the source.
+    #[error("cannot create iceoryx2 node '{name}' in domain '{domain}'")]
     Create {
         name: String,
         domain: String,
-        reason: String,
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
     },
 }
 
@@ -23,18 +25,18 @@ pub enum NodeError {
 /// handles SIGINT/SIGTERM itself (see [`crate::shutdown`]).
 pub fn create_node(domain: &str, name: &str) -> Result<Node<Ipc>, NodeError> {
     let config = domain_config(domain)?;
-    let fail = |reason: String| NodeError::Create {
+    let fail = |source: Box<dyn std::error::Error + Send + Sync>| NodeError::Create {
         name: name.to_owned(),
         domain: domain.to_owned(),
-        reason,
+        source,
     };
-    let node_name = NodeName::new(name).map_err(|e| fail(format!("{e:?}")))?;
+    let node_name = NodeName::new(name).map_err(|e| fail(Box::new(e)))?;
     NodeBuilder::new()
         .name(&node_name)
         .config(&config)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<Ipc>()
-        .map_err(|e| fail(format!("{e:?}")))
+        .map_err(|e| fail(Box::new(e)))
 }
 
 /// Quietens iceoryx2's own logging (its "no config file" warning on every start) unless the

@@ -52,27 +52,29 @@ pub type DescriptionService = publish_subscribe::PortFactory<Ipc, [u8], Descript
 pub type SwapService = request_response::PortFactory<Ipc, SwapRequest, (), SwapReply, ()>;
 pub type EventService = event::PortFactory<Ipc>;
 
+/// Why a service could not be opened; iceoryx2's own error is the source.
 #[derive(Debug, Error)]
 pub enum ServiceError {
-    #[error("cannot open iceoryx2 service '{service}': {reason}")]
+    #[error("cannot open iceoryx2 service '{service}'")]
     Open {
         service: &'static str,
-        reason: String,
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
     },
 }
 
-fn name(service: &'static str) -> Result<ServiceName, ServiceError> {
-    ServiceName::new(service).map_err(|e| ServiceError::Open {
-        service,
-        reason: format!("{e:?}"),
-    })
-}
-
-fn open_failed(service: &'static str) -> impl Fn(&dyn core::fmt::Debug) -> ServiceError {
+fn open_failed<E>(service: &'static str) -> impl FnOnce(E) -> ServiceError
+where
+    E: std::error::Error + Send + Sync + 'static,
+{
     move |e| ServiceError::Open {
         service,
-        reason: format!("{e:?}"),
+        source: Box::new(e),
     }
+}
+
+fn name(service: &'static str) -> Result<ServiceName, ServiceError> {
+    ServiceName::new(service).map_err(open_failed(service))
 }
 
 /// The state service. One publisher (the sim): a second sim in the same domain is refused.
@@ -89,7 +91,7 @@ pub fn state_service(node: &Node<Ipc>) -> Result<StateService, ServiceError> {
         .history_size(1)
         .enable_safe_overflow(true)
         .open_or_create()
-        .map_err(|e| open_failed(STATE_SERVICE)(&e))
+        .map_err(open_failed(STATE_SERVICE))
 }
 
 /// The command service. Overflow overwrites the oldest sample, so a flooding publisher can
@@ -105,7 +107,7 @@ pub fn command_service(node: &Node<Ipc>) -> Result<CommandService, ServiceError>
         .history_size(0)
         .enable_safe_overflow(true)
         .open_or_create()
-        .map_err(|e| open_failed(COMMAND_SERVICE)(&e))
+        .map_err(open_failed(COMMAND_SERVICE))
 }
 
 /// The run-status service. History 1, so a manager that subscribes late sees the newest status.
@@ -119,7 +121,7 @@ pub fn status_service(node: &Node<Ipc>) -> Result<StatusService, ServiceError> {
         .history_size(1)
         .enable_safe_overflow(true)
         .open_or_create()
-        .map_err(|e| open_failed(STATUS_SERVICE)(&e))
+        .map_err(open_failed(STATUS_SERVICE))
 }
 
 /// Manager → sim requests. The sim drains it every tick; history 1 so that a request sent
@@ -134,7 +136,7 @@ pub fn control_service(node: &Node<Ipc>) -> Result<ControlService, ServiceError>
         .history_size(1)
         .enable_safe_overflow(true)
         .open_or_create()
-        .map_err(|e| open_failed(CONTROL_SERVICE)(&e))
+        .map_err(open_failed(CONTROL_SERVICE))
 }
 
 /// The handover of a live swap. History 1: the new controller may subscribe after the old one
@@ -150,7 +152,7 @@ pub fn handover_service(node: &Node<Ipc>) -> Result<HandoverService, ServiceErro
         .history_size(1)
         .enable_safe_overflow(true)
         .open_or_create()
-        .map_err(|e| open_failed(HANDOVER_SERVICE)(&e))
+        .map_err(open_failed(HANDOVER_SERVICE))
 }
 
 /// The fleet description. One publisher (the sim), history 1: every controller, whenever it
@@ -166,7 +168,7 @@ pub fn description_service(node: &Node<Ipc>) -> Result<DescriptionService, Servi
         .history_size(1)
         .enable_safe_overflow(true)
         .open_or_create()
-        .map_err(|e| open_failed(DESCRIPTION_SERVICE)(&e))
+        .map_err(open_failed(DESCRIPTION_SERVICE))
 }
 
 /// `fleet swap`'s requests to the manager of a run.
@@ -177,7 +179,7 @@ pub fn swap_service(node: &Node<Ipc>) -> Result<SwapService, ServiceError> {
         .max_clients(4)
         .max_nodes(MAX_NODES)
         .open_or_create()
-        .map_err(|e| open_failed(SWAP_SERVICE)(&e))
+        .map_err(open_failed(SWAP_SERVICE))
 }
 
 fn event_service(node: &Node<Ipc>, service: &'static str) -> Result<EventService, ServiceError> {
@@ -187,7 +189,7 @@ fn event_service(node: &Node<Ipc>, service: &'static str) -> Result<EventService
         .max_listeners(MAX_STATE_SUBSCRIBERS)
         .max_nodes(MAX_NODES)
         .open_or_create()
-        .map_err(|e| open_failed(service)(&e))
+        .map_err(open_failed(service))
 }
 
 /// "A state sample is waiting" (sim notifies, controllers listen).
@@ -229,10 +231,35 @@ mod tests {
             state_ready_event(&a).unwrap();
             commands_ready_event(&b).unwrap();
         }
-        let config = crate::domain::domain_config(&domain).unwrap();
-        // SAFETY: both nodes of this test's own domain are gone.
+        assert_nothing_left(&domain);
+    }
+
+    /// iceoryx2's error is kept as the source (`{:#}` shows it), not flattened to a string.
+    #[test]
+    fn an_open_failure_keeps_the_iceoryx2_error_as_its_source() {
+        let domain = format!("svc-error-test-{}", std::process::id());
+        {
+            let node = create_node(&domain, "a").unwrap();
+            let _other_type = node
+                .service_builder(&name(STATE_SERVICE).unwrap())
+                .publish_subscribe::<u64>()
+                .open_or_create()
+                .unwrap();
+            let e = state_service(&node).unwrap_err();
+            assert_eq!(e.to_string(), "cannot open iceoryx2 service 'fleet/state'");
+            let source = std::error::Error::source(&e).expect("iceoryx2's error");
+            assert!(source.to_string().contains("IncompatibleTypes"), "{source}");
+        }
+        assert_nothing_left(&domain);
+    }
+
+    /// Removes the test domain's management segment (its nodes are gone) and checks that no
+    /// file of the domain is left in /dev/shm.
+    fn assert_nothing_left(domain: &str) {
+        let config = crate::domain::domain_config(domain).unwrap();
+        // SAFETY: every node of this test's own domain is gone.
         unsafe { iceoryx2::testing::remove_global_mgmt_segment::<Ipc>(&config) }.unwrap();
-        let prefix = crate::domain::domain_prefix(&domain);
+        let prefix = crate::domain::domain_prefix(domain);
         let left: Vec<_> = std::fs::read_dir("/dev/shm")
             .unwrap()
             .flatten()

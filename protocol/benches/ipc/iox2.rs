@@ -28,6 +28,17 @@ fn err(what: &'static str) -> impl Fn(&dyn std::fmt::Debug) -> String {
     move |e| format!("{what}: {e:?}")
 }
 
+/// An error and its sources, as `anyhow`'s `{:#}` shows them.
+fn chain(e: impl std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        text += &format!(": {s}");
+        source = s.source();
+    }
+    text
+}
+
 /// The bench's ("sim's") ports. Ports first: they drop before the services and the node.
 struct SimSide {
     state_pub: Publisher<Ipc, [RobotState], StateHeader>,
@@ -49,10 +60,10 @@ pub struct Link {
 
 impl Link {
     pub fn start(domain: &str, n: usize, pin: Pin) -> Res<Self> {
-        let node = create_node(domain, "bench-sim").map_err(|e| e.to_string())?;
-        let state_service = services::state_service(&node).map_err(|e| e.to_string())?;
-        let command_service = services::command_service(&node).map_err(|e| e.to_string())?;
-        let state_ready_service = services::state_ready_event(&node).map_err(|e| e.to_string())?;
+        let node = create_node(domain, "bench-sim").map_err(chain)?;
+        let state_service = services::state_service(&node).map_err(chain)?;
+        let command_service = services::command_service(&node).map_err(chain)?;
+        let state_ready_service = services::state_ready_event(&node).map_err(chain)?;
         let sim = SimSide {
             state_pub: state_service
                 .publisher_builder()
@@ -68,7 +79,7 @@ impl Link {
                 .create()
                 .map_err(|e| err("state-ready notifier")(&e))?,
             commands_ready: services::commands_ready_event(&node)
-                .map_err(|e| e.to_string())?
+                .map_err(chain)?
                 .listener_builder()
                 .create()
                 .map_err(|e| err("commands-ready listener")(&e))?,
@@ -237,9 +248,9 @@ pub fn run_peer() -> Res<()> {
     let domain = std::env::var(DOMAIN_ENV).map_err(|_| format!("{DOMAIN_ENV} is not set"))?;
     let parent = std::os::unix::process::parent_id();
     {
-        let node = create_node(&domain, "bench-controller").map_err(|e| e.to_string())?;
-        let state = services::state_service(&node).map_err(|e| e.to_string())?;
-        let commands = services::command_service(&node).map_err(|e| e.to_string())?;
+        let node = create_node(&domain, "bench-controller").map_err(chain)?;
+        let state = services::state_service(&node).map_err(chain)?;
+        let commands = services::command_service(&node).map_err(chain)?;
         let publisher = commands
             .publisher_builder()
             .initial_max_slice_len(n)
@@ -250,12 +261,12 @@ pub fn run_peer() -> Res<()> {
             .create()
             .map_err(|e| err("state subscriber")(&e))?;
         let notifier = services::commands_ready_event(&node)
-            .map_err(|e| e.to_string())?
+            .map_err(chain)?
             .notifier_builder()
             .create()
             .map_err(|e| err("commands-ready notifier")(&e))?;
         let listener = services::state_ready_event(&node)
-            .map_err(|e| e.to_string())?
+            .map_err(chain)?
             .listener_builder()
             .create()
             .map_err(|e| err("state-ready listener")(&e))?;
