@@ -93,6 +93,33 @@ fn a_controller_program_that_cannot_be_executed_is_refused_before_anything_start
 }
 
 #[test]
+fn a_bad_reference_is_refused_whatever_the_controller_program() {
+    // The manager checks references itself (fleet_protocol::reference), not through the
+    // controller it would start: another program changes nothing.
+    let dir = scratch("bad-reference-program");
+    let program = write_scenario(&dir, "controller.sh", "#!/bin/sh\nexit 0\n");
+    std::fs::set_permissions(
+        &program,
+        std::os::unix::fs::PermissionsExt::from_mode(0o755),
+    )
+    .unwrap();
+    let scenario = config("tests/bad-reference-leaves-arena.toml");
+    let needle = "robot 2: cannot build its reference: the trajectory leaves the arena";
+    let args = [
+        scenario.to_str().unwrap(),
+        "--controller-bin",
+        program.to_str().unwrap(),
+    ];
+    refused(&args, needle);
+    let mut cmd = fleet();
+    cmd.arg("check").arg(&scenario);
+    let output = run_with_watchdog(cmd, Duration::from_secs(30));
+    let stderr = text(&output.stderr);
+    assert_eq!(code(output.status), 2, "{stderr}");
+    assert!(stderr.contains(needle), "{stderr}");
+}
+
+#[test]
 fn check_prints_the_resolved_scenario_or_the_error() {
     let mut cmd = fleet();
     cmd.args(["check"]).arg(config("demo.toml"));
