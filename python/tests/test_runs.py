@@ -112,3 +112,22 @@ def test_a_step_that_raises_exits_1_with_its_traceback_and_leaves_nothing(tmp_pa
     assert ctrl.returncode == 1, ctrl.stderr
     assert "RuntimeError: broken on purpose" in ctrl.stderr
     assert_nothing_left(domain)
+
+
+def test_a_python_controller_of_other_layouts_is_refused_by_name(tmp_path):
+    """A package built against other wire layouts (its fingerprint patched) refuses the sim's
+    description naming both fingerprints, and `fleet run` says so: exit 1, not a hang."""
+    script = tmp_path / "other_layout.py"
+    script.write_text(
+        "import sys\n"
+        f"sys.path.insert(0, {str(PARK.parent)!r})\n"
+        "import fleet.description, fleet.runtime\n"
+        "fleet.runtime.LAYOUT_FINGERPRINT = fleet.description.LAYOUT_FINGERPRINT = 1\n"
+        "import park\n"
+        "fleet.run(park.Park)\n"
+    )
+    r, domain = fleet_run(DEMO, tmp_path / "run", *python_controller_args(tmp_path, script))
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert "wire layout fingerprint 0x" in r.stderr, r.stderr
+    assert "this program's 0x0000000000000001" in r.stderr, r.stderr
+    assert_nothing_left(domain)
