@@ -68,6 +68,13 @@ class Handover:
         except iox2.LoanError as e:
             raise FleetError(f"{HANDOVER_SERVICE}: cannot loan a sample: {e!r}") from e
 
+    def connect(self) -> None:
+        """Connects the publisher to subscribers that came since the last call (a standby's):
+        a sample sent over a connection made only at that send is lost if this process
+        exits before the subscriber opened the connection, so the runtime calls this every
+        tick, long before it may freeze."""
+        self.publisher.update_connections()
+
     def poll(self) -> None:
         """Takes every waiting handover sample and keeps a copy of the newest. A standby calls
         this at every tick: its subscriber stays connected to every publisher, and a state a

@@ -274,6 +274,7 @@ class Runtime:
                 notifier.notify()
                 if prof is not None:
                     prof.tick(tick, woke, step_start, step_end, clock())
+                self.handover.connect()
             finally:
                 if newest is not None:
                     newest.delete()
