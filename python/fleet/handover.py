@@ -28,8 +28,8 @@ def format_field(name: str) -> bytes:
 
 
 class Handover:
-    """The handover service's ports of one controller: a subscriber opened at start, and a
-    publisher made when it freezes (sized to its state)."""
+    """The handover service's ports of one controller, both opened at start: a publisher
+    (sized for 32 bytes a robot, growing for more) and a subscriber."""
 
     def __init__(self, node, robots: int):
         self.service = handover_service(node)
