@@ -35,6 +35,20 @@ pub struct FlatSample {
 }
 
 impl FlatSample {
+    /// The flat outputs at time `t` of a counter-clockwise circle of radius `r` about the
+    /// origin at angular rate `w` (rad/s), from (r, 0) at t = 0.
+    pub fn on_circle(r: f64, w: f64, t: f64) -> Self {
+        let (s, c) = (w * t).sin_cos();
+        FlatSample {
+            x: r * c,
+            y: r * s,
+            vx: -r * w * s,
+            vy: r * w * c,
+            ax: -r * w * w * c,
+            ay: -r * w * w * s,
+        }
+    }
+
     fn is_finite(&self) -> bool {
         [self.x, self.y, self.vx, self.vy, self.ax, self.ay]
             .iter()
@@ -128,6 +142,20 @@ impl RefPoint {
 
     pub fn pose(&self) -> Pose {
         Pose::new(self.x, self.y, self.theta)
+    }
+
+    /// This point held at rest at time `t`: velocity, acceleration, V and ω zero, the pose kept.
+    pub fn at_rest(self, t: f64) -> RefPoint {
+        RefPoint {
+            t,
+            vx: 0.0,
+            vy: 0.0,
+            ax: 0.0,
+            ay: 0.0,
+            v: 0.0,
+            omega: 0.0,
+            ..self
+        }
     }
 }
 
@@ -273,10 +301,14 @@ impl Reference {
         let last = self.samples.len() - 1;
         if t.is_nan() || t <= 0.0 || last == 0 {
             let p = self.samples[0];
-            return if t > 0.0 && last == 0 { hold(p, t) } else { p };
+            return if t > 0.0 && last == 0 {
+                p.at_rest(t)
+            } else {
+                p
+            };
         }
         if t >= self.duration() {
-            return hold(self.samples[last], t);
+            return self.samples[last].at_rest(t);
         }
         let k = ((t / self.dt).floor() as usize).min(last - 1);
         let f = (t / self.dt - k as f64).clamp(0.0, 1.0);
@@ -307,20 +339,6 @@ pub(crate) fn check_length(duration: f64, dt: f64) -> Result<(), SamplingError> 
         Ok(())
     } else {
         Err(SamplingError::TooLong { duration, dt })
-    }
-}
-
-/// The final sample at rest, at time `t`.
-fn hold(p: RefPoint, t: f64) -> RefPoint {
-    RefPoint {
-        t,
-        vx: 0.0,
-        vy: 0.0,
-        ax: 0.0,
-        ay: 0.0,
-        v: 0.0,
-        omega: 0.0,
-        ..p
     }
 }
 

@@ -19,19 +19,7 @@ const DT: f64 = 0.02;
 
 /// Counter-clockwise circle of radius 1.5 about the origin at 0.3 m/s, from (1.5, 0).
 fn circle() -> Reference {
-    let (r, w) = (1.5, 0.2);
-    Reference::from_fn(40.0, 0.01, |t| {
-        let (s, c) = (w * t).sin_cos();
-        FlatSample {
-            x: r * c,
-            y: r * s,
-            vx: -r * w * s,
-            vy: r * w * c,
-            ax: -r * w * w * c,
-            ay: -r * w * w * s,
-        }
-    })
-    .unwrap()
+    Reference::from_fn(40.0, 0.01, |t| FlatSample::on_circle(1.5, 0.2, t)).unwrap()
 }
 
 /// The homework's cubic, time-scaled to 0.9 of LIMITS.
@@ -234,15 +222,7 @@ fn non_finite_input_gives_the_zero_command_and_keeps_the_state() {
     assert_eq!(FlatnessTracker::new(GAINS, f64::NAN).state().v, 0.0);
     // V exactly 0 and a reference at rest: no division by zero.
     let mut at_rest = FlatnessTracker::new(GAINS, 0.0);
-    let still = RefPoint {
-        vx: 0.0,
-        vy: 0.0,
-        ax: 0.0,
-        ay: 0.0,
-        v: 0.0,
-        omega: 0.0,
-        ..p
-    };
+    let still = p.at_rest(p.t);
     assert!(at_rest
         .update(Pose::new(1.0, 1.0, 2.0), &still, DT, &LIMITS)
         .is_finite());

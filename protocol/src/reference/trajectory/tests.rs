@@ -4,17 +4,7 @@ use super::*;
 
 /// Counter-clockwise circle of radius r about the origin at angular rate w, from (r, 0).
 fn circle(r: f64, w: f64) -> impl Fn(f64) -> FlatSample {
-    move |t| {
-        let (s, c) = (w * t).sin_cos();
-        FlatSample {
-            x: r * c,
-            y: r * s,
-            vx: -r * w * s,
-            vy: r * w * c,
-            ax: -r * w * w * c,
-            ay: -r * w * w * s,
-        }
-    }
+    move |t| FlatSample::on_circle(r, w, t)
 }
 
 fn close(a: f64, b: f64, tol: f64) -> bool {
