@@ -246,11 +246,17 @@ mod tests {
         let mut t = TaskTracker::new(1);
         let done = RobotCommand::parking(0.0, 0.0, true);
         t.report_command(0, &done, &Applied::STOP, 1.0);
-        assert_eq!((t.claimed_at(0), t.done_at(0), t.all_done()), (Some(1.0), None, false));
+        assert_eq!(
+            (t.claimed_at(0), t.done_at(0), t.all_done()),
+            (Some(1.0), None, false)
+        );
         let silent = RobotCommand::parking(0.0, 0.0, false);
         t.report_command(0, &silent, &Applied::STOP, 2.0);
         t.judge(0, true, 2.0);
-        assert_eq!((t.claimed_at(0), t.done_at(0), t.all_done()), (None, Some(2.0), true));
+        assert_eq!(
+            (t.claimed_at(0), t.done_at(0), t.all_done()),
+            (None, Some(2.0), true)
+        );
     }
 
     #[test]

@@ -10,7 +10,7 @@ use fleet_protocol::results::{Percentiles, Summary};
 use fleet_protocol::scenario::{Mode, ResolvedScenario};
 use fleet_protocol::shutdown;
 use fleet_protocol::wire::{
-    ControlKind, RobotState, RunPhase, RunStatus, StateHeader, WaitReason, SCHEMA_VERSION,
+    ControlKind, Refusal, RobotState, RunPhase, RunStatus, StateHeader, WaitReason, SCHEMA_VERSION,
     STATE_FLAG_END_OF_RUN,
 };
 use tracing::{debug, error, info, warn};
@@ -255,6 +255,13 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
             })?;
             if !got && shutdown::requested().is_none() {
                 if tick == 0 {
+                    let (epoch, why) = intake.refused;
+                    if why != Refusal::None && epoch == intake.active_epoch {
+                        bail!(
+                            "the controller of epoch {epoch} was refused: {}",
+                            why.as_str()
+                        );
+                    }
                     bail!(
                         "the controller connected but did not answer the first state within {:?}",
                         cfg.startup_timeout
@@ -410,10 +417,16 @@ fn wait_for_standby(
 ) -> Result<bool> {
     let tick = intake.last_tick.unwrap_or(0);
     let waiting = (beat, tick + 1, WaitReason::Standby);
-    wait_until(ports, Instant::now() + timeout, waiting, intake, |ports, intake| {
-        ports.drain_commands(|h, p, o| intake.take(h, p, o, tick + 1, None, (0, 0)))?;
-        Ok(intake.newest_epoch_seen >= swap.epoch)
-    })
+    wait_until(
+        ports,
+        Instant::now() + timeout,
+        waiting,
+        intake,
+        |ports, intake| {
+            ports.drain_commands(|h, p, o| intake.take(h, p, o, tick + 1, None, (0, 0)))?;
+            Ok(intake.newest_epoch_seen >= swap.epoch)
+        },
+    )
 }
 
 /// Publishes a full report now: the run's counters at `tick`, waiting for `reason`.

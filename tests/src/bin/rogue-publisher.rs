@@ -13,7 +13,9 @@
 //! * `future-tick:E` — well-formed samples of epoch E answering a tick the sim has not
 //!   published.
 //!
-//! The last two prove that the sim reports the refusal by epoch and reason on its status.
+//! These prove that the sim reports the refusal by epoch and reason on its status; they
+//! subscribe to the state as a controller does, so that a sim waiting at start for a
+//! controller takes the rogue for one.
 //!
 //! Usage: rogue-publisher DOMAIN ROBOTS [MODE]
 
@@ -51,6 +53,15 @@ fn main() {
         .notifier_builder()
         .create()
         .unwrap();
+    // In the refusal modes it subscribes to the state too, as a controller does, so that a
+    // sim waiting for a controller sees one connected and refuses its answers.
+    let _state = (mode != "flood").then(|| {
+        services::state_service(&node)
+            .unwrap()
+            .subscriber_builder()
+            .create()
+            .unwrap()
+    });
     let mut i = 0u64;
     while shutdown::requested().is_none() {
         // Flood, cycling: a foreign epoch at a future tick; the active epoch (an impostor:

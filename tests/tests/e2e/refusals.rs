@@ -81,3 +81,43 @@ fn refused_samples_are_named_on_the_status_counted_and_logged_once() {
     assert!(cleaned.status.success(), "{}", text(&cleaned.stderr));
     assert_nothing_left(&domain);
 }
+
+/// A controller of another layout at start: the sim names the refusal when its startup
+/// timeout ends, not "did not answer the first state".
+#[test]
+fn a_first_controller_of_another_layout_is_named_when_the_sim_gives_up() {
+    let dir = scratch("refused-start");
+    let domain = format!("refused-start-{}", std::process::id());
+    let mut sim = Command::new(bin("fleet-sim"));
+    sim.arg("--scenario")
+        .arg(config("tests/park-small.toml"))
+        .args(["--domain", &domain, "--startup-timeout", "3"])
+        .arg("--out")
+        .arg(dir.join("out"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped());
+    let sim = sim.spawn().unwrap();
+    let mut rogue = Command::new(bin("rogue-publisher"))
+        .args([domain.as_str(), "4", "wrong-layout:1"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let output = wait_with_watchdog(sim, Duration::from_secs(60));
+    unsafe { libc::kill(rogue.id() as i32, libc::SIGTERM) };
+    rogue.wait().unwrap();
+    let stderr = text(&output.stderr);
+    assert_eq!(code(output.status), 1, "{stderr}");
+    assert!(
+        stderr.contains(
+            "the controller of epoch 1 was refused: its samples carry another layout fingerprint"
+        ),
+        "{stderr}"
+    );
+    let cleaned = Command::new(bin("fleet"))
+        .args(["clean", "--domain", &domain])
+        .output()
+        .unwrap();
+    assert!(cleaned.status.success(), "{}", text(&cleaned.stderr));
+    assert_nothing_left(&domain);
+}
