@@ -158,7 +158,7 @@ impl Fleet {
         let tick = black_box(self.tick);
         for (i, s) in self.states.iter_mut().enumerate() {
             let cmd = black_box(law(i, black_box(&*s), tick));
-            let p = step(Pose::new(s.x, s.y, s.theta), cmd, self.dt);
+            let p = step(s.pose(), cmd, self.dt);
             (s.x, s.y, s.theta, s.v, s.omega) = (p.x, p.y, p.theta, cmd.v, cmd.omega);
         }
         self.tick += 1;
@@ -183,9 +183,7 @@ fn parking_law(bencher: Bencher, n: usize) {
     let mut fleet = Fleet::new(&s);
     bencher.counter(ItemsCount::new(n)).bench_local(|| {
         fleet.wrap();
-        fleet.tick(|i, s, _| {
-            parking_command(Pose::new(s.x, s.y, s.theta), goals[i], &gains, &limits[i]).0
-        });
+        fleet.tick(|i, s, _| parking_command(s.pose(), goals[i], &gains, &limits[i]).0);
     });
 }
 

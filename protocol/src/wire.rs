@@ -6,6 +6,8 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
+use crate::scenario::Pose;
+
 /// Version of every layout in this file, and of what its fields mean. A process refuses
 /// samples of another version. 2: a swap request carries the new `[controller]` table's TOML
 /// text (`controller`), not the path of a file for the manager to read. 3: the state and
@@ -95,6 +97,13 @@ pub struct RobotState {
     /// from the measured state and the tolerances of the scenario as resolved at start, the
     /// same for every controller ([`crate::referee`]).
     pub task_done: u32,
+}
+
+impl RobotState {
+    /// The measured pose.
+    pub fn pose(&self) -> Pose {
+        Pose::new(self.x, self.y, self.theta)
+    }
 }
 
 /// What a controller says about one robot's task: its own view, for the results and the

@@ -13,7 +13,7 @@ pub mod snapshot;
 pub mod track;
 
 pub use fleet_protocol::reference::ReferenceError;
-use fleet_protocol::scenario::{Pose, ResolvedScenario, RobotSpec, Task};
+use fleet_protocol::scenario::{ResolvedScenario, RobotSpec, Task};
 use fleet_protocol::wire::{RobotCommand, RobotState, TaskPhase};
 
 pub use snapshot::TaskSnapshot;
@@ -36,7 +36,7 @@ impl RobotTask {
 
     /// One control tick: the command for the measured state at `tick`.
     pub fn update(&mut self, state: &RobotState, tick: u64) -> RobotCommand {
-        let pose = Pose::new(state.x, state.y, state.theta);
+        let pose = state.pose();
         if !(pose.x.is_finite() && pose.y.is_finite() && pose.theta.is_finite()) {
             // A state we cannot use: stop, not done.
             return RobotCommand::parking(0.0, 0.0, false);
@@ -74,7 +74,7 @@ impl RobotTask {
     /// died): the tracker's V from the measured speed, path progress from the nearest point.
     pub fn rebuild(&mut self, state: &RobotState, _tick: u64) {
         if let RobotTask::Track(t) = self {
-            t.rebuild(Pose::new(state.x, state.y, state.theta), state.v);
+            t.rebuild(state.pose(), state.v);
         }
     }
 }
