@@ -11,19 +11,18 @@ use fleet_protocol::wire::{HandoverHeader, LAYOUT_FINGERPRINT, SCHEMA_VERSION};
 use iceoryx2::node::Node;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::prelude::AllocationStrategy;
-use tracing::info;
+use tracing::{info, warn};
 
 use crate::api::{Controller, StateFormat};
 
-/// Bytes per robot the handover publisher is sized for at first (it grows if a controller
-/// freezes more).
-const INITIAL_BYTES_PER_ROBOT: usize = 32;
+/// The handover publisher holds at least this many bytes of frozen state.
+const MIN_CAPACITY: usize = 4096;
 
 pub struct Handover {
     publisher: Publisher<Ipc, [u8], HandoverHeader>,
     subscriber: Subscriber<Ipc, [u8], HandoverHeader>,
     robots: usize,
+    capacity: usize,
 }
 
 /// What came from the predecessor.
@@ -37,12 +36,20 @@ pub enum Received {
 }
 
 impl Handover {
-    pub fn open(node: &Node<Ipc>, robots: usize) -> Result<Self> {
+    /// Opens the handover ports, sized for twice `controller`'s frozen state now. The size is
+    /// fixed: a successor maps its predecessor's data segment when it connects, and a segment
+    /// grown at freezing time (iceoryx2's dynamic allocation) reached it too late, after the
+    /// predecessor had gone: the handover was lost.
+    pub fn open(node: &Node<Ipc>, robots: usize, controller: &impl Controller) -> Result<Self> {
+        let frozen = match controller.state_format() {
+            Some(_) => controller.freeze().len(),
+            None => 0,
+        };
+        let capacity = (2 * frozen).max(MIN_CAPACITY);
         let service = services::handover_service(node)?;
         let publisher = service
             .publisher_builder()
-            .initial_max_slice_len((robots * INITIAL_BYTES_PER_ROBOT).max(1))
-            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .initial_max_slice_len(capacity)
             .create()
             .with_context(|| format!("{HANDOVER_SERVICE}: cannot create a publisher"))?;
         let subscriber = service
@@ -53,22 +60,35 @@ impl Handover {
             publisher,
             subscriber,
             robots,
+            capacity,
         })
     }
 
     /// Publishes `controller`'s frozen state as of `tick`. A controller without a state
-    /// format publishes an empty one, so that its successor rebuilds at once instead of
-    /// waiting for a state that will not come.
+    /// format (or whose state outgrew the handover's memory) publishes an empty one, so that
+    /// its successor rebuilds at once instead of waiting for a state that will not come.
     pub fn freeze(&self, controller: &impl Controller, epoch: u32, tick: u64) -> Result<()> {
+        let none = (
+            StateFormat {
+                name: "",
+                version: 0,
+            },
+            Vec::new(),
+        );
         let (format, bytes) = match controller.state_format() {
-            Some(format) => (format, controller.freeze()),
-            None => (
-                StateFormat {
-                    name: "",
-                    version: 0,
-                },
-                Vec::new(),
-            ),
+            Some(format) => match controller.freeze() {
+                bytes if bytes.len() <= self.capacity => (format, bytes),
+                bytes => {
+                    warn!(
+                        bytes = bytes.len(),
+                        capacity = self.capacity,
+                        "the frozen state outgrew the handover (twice its size at start): \
+                         the successor rebuilds"
+                    );
+                    none
+                }
+            },
+            None => none,
         };
         let state_format = HandoverHeader::format_field(format.name).with_context(|| {
             format!(

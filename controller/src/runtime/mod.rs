@@ -92,7 +92,7 @@ fn run<C: Controller>(
     let mut controller = make(&setup)?;
     let n = setup.fleet.robots.len();
     let mut ports = ports::Ports::open(&node, n)?;
-    let handover = handover::Handover::open(&node, n)?;
+    let handover = handover::Handover::open(&node, n, &controller)?;
     info!(robots = n, epoch = args.epoch, domain = %args.domain, "controller ready");
     exchange::run(&mut controller, &setup, &mut ports, &handover, takeover)
     // The ports drop here, before the node.
