@@ -43,11 +43,7 @@ impl Supervisor<'_> {
         let started = self
             .resolve_swap(&swap.set, None, program.clone())
             .and_then(|s| self.write_frozen(epoch, &s))
-            .map_err(anyhow::Error::msg)
-            .and_then(|()| {
-                self.bring_in(epoch, Purpose::Scripted(i), Takeover::Handover, tick)
-                    .map_err(|(e, _)| e)
-            });
+            .and_then(|()| self.bring_in(epoch, Purpose::Scripted(i), Takeover::Handover, tick));
         match started {
             Ok(_) => self.events.log(
                 self.status.sim_time,
@@ -66,7 +62,7 @@ impl Supervisor<'_> {
                 self.events.log(
                     self.status.sim_time,
                     "swap-failed",
-                    json!({ "epoch": epoch, "program": program.to_json(), "why": format!("{e:#}") }),
+                    json!({ "epoch": epoch, "program": program.to_json(), "why": e }),
                 );
                 self.next_script = i + 1;
             }
@@ -122,17 +118,11 @@ impl Supervisor<'_> {
             Ok(_) => self
                 .events
                 .log(self.status.sim_time, "swap-requested", fields),
-            Err((e, purpose)) => {
-                let why = format!("cannot start {program}: {e:#}");
-                self.events.log(
-                    self.status.sim_time,
-                    "swap-failed",
-                    json!({ "epoch": epoch, "program": program.to_json(), "why": why }),
-                );
-                if let Purpose::Cli(Some(reply)) = purpose {
-                    answer(reply, false, active, epoch, 0, &why);
-                }
-            }
+            Err(why) => self.events.log(
+                self.status.sim_time,
+                "swap-failed",
+                json!({ "epoch": epoch, "program": program.to_json(), "why": why }),
+            ),
         }
     }
 

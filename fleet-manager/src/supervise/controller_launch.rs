@@ -96,7 +96,7 @@ pub fn spawn(
     let child = ChildProcess::spawn("fleet-controller", &program, &args, &env, &log, core)?;
     Ok(match &launch.program {
         ControllerProgram::Builtin => child,
-        command => child.labelled(format!("the controller `{command}`")),
+        command => child.labelled(format!("controller `{command}`")),
     })
 }
 

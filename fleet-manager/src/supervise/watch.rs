@@ -225,7 +225,7 @@ impl Supervisor<'_> {
     /// A restart whose backoff is over: the program and settings of the controller it
     /// replaces, under a new epoch, rebuilding from the measured state.
     fn start_due_restart(&mut self) -> Result<(), String> {
-        if !self.restart_at.is_some_and(|at| Instant::now() >= at) || self.standby.is_some() {
+        if self.restart_at.is_none_or(|at| Instant::now() < at) || self.standby.is_some() {
             return Ok(());
         }
         self.restart_at = None;
@@ -235,7 +235,7 @@ impl Supervisor<'_> {
         self.launches.insert(epoch, replaced);
         let pid = self
             .bring_in(epoch, Purpose::Restart, Takeover::Rebuild, 0)
-            .map_err(|(e, _)| format!("cannot restart the controller: {e:#}"))?;
+            .map_err(|e| format!("cannot restart the controller: {e}"))?;
         self.events.log(
             self.status.sim_time,
             "controller-restarted",
@@ -257,18 +257,25 @@ impl Supervisor<'_> {
     /// its launch (already in `launches`), the sim asked to switch to it from
     /// `not_before_tick`, and it held as the standby until the sim switches. The epoch is
     /// taken (`next_epoch` moves on) whether or not the start succeeds. Returns its pid, or
-    /// why it could not start with the purpose given back (a `fleet swap` to answer).
+    /// why it could not start (a `fleet swap` that asked for it is answered so).
     pub(super) fn bring_in(
         &mut self,
         epoch: u32,
         purpose: Purpose,
         takeover: Takeover,
         not_before_tick: u64,
-    ) -> Result<u32, (anyhow::Error, Purpose)> {
+    ) -> Result<u32, String> {
         self.next_epoch = self.next_epoch.max(epoch + 1);
         let child = match self.spawn_controller(epoch, takeover) {
             Ok(child) => child,
-            Err(e) => return Err((e, purpose)),
+            Err(e) => {
+                let why = format!("cannot start {}: {e:#}", self.program_of(epoch));
+                if let Purpose::Cli(Some(reply)) = purpose {
+                    let active = self.active.as_ref().map_or(0, |(e, _)| *e);
+                    answer(reply, false, active, epoch, 0, &why);
+                }
+                return Err(why);
+            }
         };
         let pid = child.pid();
         self.request_activation(epoch, not_before_tick);

@@ -146,13 +146,27 @@ impl ControllerProgram {
     }
 }
 
-/// `builtin`, or the words separated by spaces (for messages: not meant to be parsed back).
+/// `builtin`, or the words as a shell would read them back (`sh -c 'exit 3'`).
 impl fmt::Display for ControllerProgram {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::Builtin => f.write_str(BUILTIN),
-            Self::Command(words) => f.write_str(&words.join(" ")),
+            Self::Command(words) => {
+                let quoted: Vec<String> = words.iter().map(|w| shell_quoted(w)).collect();
+                f.write_str(&quoted.join(" "))
+            }
         }
+    }
+}
+
+/// `word` as it would be typed to a shell: as it is when it holds only plain characters,
+/// else in single quotes (a `'` in it written `'\''`).
+fn shell_quoted(word: &str) -> String {
+    let plain = |c: char| c.is_ascii_alphanumeric() || "_-./,:=+@%^".contains(c);
+    if !word.is_empty() && word.chars().all(plain) {
+        word.to_owned()
+    } else {
+        format!("'{}'", word.replace('\'', "'\\''"))
     }
 }
 
@@ -249,6 +263,17 @@ mod tests {
             let e = ControllerProgram::from_value(&v(bad)).unwrap_err();
             assert!(e.contains(says), "{bad}: {e}");
         }
+    }
+
+    #[test]
+    fn programs_are_shown_as_a_shell_would_read_them() {
+        let p = ControllerProgram::Command(
+            ["sh", "-c", "echo 'hi'; exit 3", "/a b/c"]
+                .map(String::from)
+                .to_vec(),
+        );
+        assert_eq!(p.to_string(), r#"sh -c 'echo '\''hi'\''; exit 3' '/a b/c'"#);
+        assert_eq!(ControllerProgram::Builtin.to_string(), "builtin");
     }
 
     #[test]

@@ -1,8 +1,8 @@
 //! A controller program that speaks the wire wrongly, for the launch tests: started by the
 //! manager like any controller (`fleet run --controller "wrong-controller MODE"`, the
-//! standard arguments appended, its domain and epoch taken from `FLEET_DOMAIN` and
-//! `FLEET_EPOCH`), it subscribes to the state as a controller does, so the sim takes it for
-//! one, and publishes by MODE, until stopped:
+//! standard arguments appended, its domain, epoch and scenario taken from `FLEET_DOMAIN`,
+//! `FLEET_EPOCH` and `FLEET_SCENARIO`), it subscribes to the state and publishes commands as a
+//! controller does, so the sim takes it for one, and publishes by MODE, until stopped:
 //!
 //! * `wrong-layout` — samples of its epoch with the right schema but another layout
 //!   fingerprint (a program built against other wire layouts of the same size);
@@ -18,6 +18,7 @@ use std::time::Duration;
 
 use fleet_protocol::clock::monotonic_ns;
 use fleet_protocol::node::create_node;
+use fleet_protocol::scenario::{self, Overrides};
 use fleet_protocol::services;
 use fleet_protocol::shutdown;
 use fleet_protocol::wire::{CommandHeader, RobotCommand, LAYOUT_FINGERPRINT, SCHEMA_VERSION};
@@ -39,22 +40,26 @@ fn main() -> ExitCode {
         eprintln!("wrong-controller: FLEET_DOMAIN and FLEET_EPOCH must be set");
         return ExitCode::from(2);
     };
+    // The fleet's size, from the frozen scenario it is given (as a controller sizes its
+    // ports before the sim publishes anything).
+    let scenario = std::env::var_os("FLEET_SCENARIO").map(std::path::PathBuf::from);
+    let robots = match scenario.map(|p| scenario::load(&p, &Overrides::default())) {
+        Some(Ok(s)) => s.robots.len(),
+        Some(Err(e)) => {
+            eprintln!("wrong-controller: {e}");
+            return ExitCode::from(2);
+        }
+        None => {
+            eprintln!("wrong-controller: FLEET_SCENARIO must be set");
+            return ExitCode::from(2);
+        }
+    };
     let node = create_node(&domain, &format!("wrong-controller-e{epoch}")).unwrap();
     let state = services::state_service(&node)
         .unwrap()
         .subscriber_builder()
         .create()
         .unwrap();
-    // The fleet's size, from the first state (a controller's answer holds one per robot).
-    let robots = loop {
-        if shutdown::requested().is_some() {
-            return ExitCode::from(143);
-        }
-        if let Ok(Some(sample)) = state.receive() {
-            break sample.payload().len();
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    };
     let commands = services::command_service(&node)
         .unwrap()
         .publisher_builder()

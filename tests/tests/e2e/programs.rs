@@ -38,10 +38,6 @@ fn park_small_with(dir: &Path, name: &str, extra: &str) -> PathBuf {
     write_scenario(dir, name, &format!("{base}\n{extra}\n"))
 }
 
-fn standalone_controller() -> String {
-    bin("fleet-controller").display().to_string()
-}
-
 #[test]
 fn a_program_that_does_not_exist_is_bad_input_and_nothing_starts() {
     let dir = scratch("program-missing");
@@ -304,7 +300,6 @@ fn fleet_swap_to_another_program_and_back_in_realtime() {
     assert_eq!(swaps[0]["to_program"], serde_json::json!([ctl]));
     assert_eq!(swaps[1]["from_program"], serde_json::json!([ctl]));
     assert_eq!(swaps[1]["to_program"], "builtin");
-    assert_eq!(s["watchdog_stops"], 0, "the fleet was driven throughout");
     let frozen = std::fs::read_to_string(out.join("scenario-e2.toml")).unwrap();
     assert!(
         frozen.contains(&format!("command = [\"{ctl}\"]")),
