@@ -112,6 +112,7 @@ pub fn run<C: Controller>(
         )?;
         if active {
             last_stepped = Some(header.tick);
+            handover.keep_connected();
         }
         debug!(tick = header.tick, active, "answered");
         if header.flags & STATE_FLAG_END_OF_RUN != 0 {

@@ -11,6 +11,7 @@ use fleet_protocol::wire::{HandoverHeader, LAYOUT_FINGERPRINT, SCHEMA_VERSION};
 use iceoryx2::node::Node;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
 use tracing::{info, warn};
 
 use crate::api::{Controller, StateFormat};
@@ -62,6 +63,14 @@ impl Handover {
             robots,
             capacity,
         })
+    }
+
+    /// Connects the publisher to subscribers that came since the last call (a standby's), so
+    /// that the connection exists long before a freeze: a sample sent over a connection made
+    /// only at that send is lost if the sender exits before the receiver opened it. Called
+    /// every tick (≈0.1 µs when nothing changed).
+    pub fn keep_connected(&self) {
+        let _ = self.publisher.update_connections();
     }
 
     /// Publishes `controller`'s frozen state as of `tick`. A controller without a state
