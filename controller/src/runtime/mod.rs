@@ -14,7 +14,7 @@ use std::io::Write as _;
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
-use fleet_protocol::domain::{validate_domain, DomainError};
+use fleet_protocol::domain::validate_domain;
 use fleet_protocol::node::create_node;
 use fleet_protocol::ScenarioError;
 use tracing::info;
@@ -65,9 +65,11 @@ pub fn execute<C: Controller>(
     }
 }
 
+/// Settings, scenario files and `make`'s [`BadInput`]. (A bad `--domain` stays exit 1, as
+/// it always was for `fleet-controller`: `controller/tests/cli.rs`.)
 fn is_bad_input(e: &anyhow::Error) -> bool {
     e.chain()
-        .any(|c| c.is::<ScenarioError>() || c.is::<BadInput>() || c.is::<DomainError>())
+        .any(|c| c.is::<ScenarioError>() || c.is::<BadInput>())
 }
 
 fn run<C: Controller>(
