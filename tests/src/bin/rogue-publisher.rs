@@ -17,6 +17,8 @@
 //! subscribe to the state as a controller does, so that a sim waiting at start for a
 //! controller takes the rogue for one.
 //!
+//! It prints `publishing` once its first samples of every kind are out.
+//!
 //! Usage: rogue-publisher DOMAIN ROBOTS [MODE]
 
 use fleet_protocol::clock::monotonic_ns;
@@ -97,6 +99,13 @@ fn main() {
         let _ = out.send();
         let _ = notifier.notify();
         i += 1;
+        if i == 3 {
+            // Every kind of sample is out: say so, for a test that waits for it.
+            use std::io::Write as _;
+            let mut stdout = std::io::stdout();
+            let _ = writeln!(stdout, "publishing");
+            let _ = stdout.flush();
+        }
         if mode != "flood" {
             std::thread::sleep(std::time::Duration::from_millis(5));
         } else if i.is_multiple_of(64) {

@@ -195,12 +195,22 @@ fn rogue_and_flooding_publishers_are_refused_and_change_nothing() {
     });
     let domain = domain.unwrap();
     wait_for_tick(&domain, 20, Duration::from_secs(60));
+    // The whole run takes well under a second in lockstep: hold it (the controller stopped,
+    // the sim waits for its commands, well within the lockstep timeout) until the rogue's
+    // samples are out, or the run could end before the rogue has sent anything.
+    let controller = child_pid(&domain, "fleet-controller");
+    unsafe { libc::kill(controller as i32, libc::SIGSTOP) };
     let mut rogue = Command::new(bin("rogue-publisher"))
         .args([&domain, "4"])
-        .stdout(Stdio::null())
+        .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
+    let mut said = String::new();
+    let mut rogue_out = std::io::BufReader::new(rogue.stdout.take().unwrap());
+    std::io::BufRead::read_line(&mut rogue_out, &mut said).unwrap();
+    unsafe { libc::kill(controller as i32, libc::SIGCONT) };
+    assert_eq!(said.trim(), "publishing", "the rogue did not start");
     let output = wait_with_watchdog(child, Duration::from_secs(180));
     unsafe { libc::kill(rogue.id() as i32, libc::SIGTERM) };
     rogue.wait().unwrap();
