@@ -7,15 +7,14 @@ use std::path::Path;
 use std::sync::mpsc;
 use std::time::Duration;
 
-use fleet_protocol::domain::{domain_config, domain_prefix};
+use fleet_protocol::domain::{domain_config, DomainFiles};
 use fleet_protocol::services::Ipc;
 use fleet_protocol::shutdown;
 use iceoryx2::node::{Node, NodeState};
 use iceoryx2::prelude::CallbackProgression;
 use tracing::{debug, warn};
 
-/// Where iceoryx2 keeps its files with the default configuration.
-pub const SHM_DIR: &str = "/dev/shm";
+pub use fleet_protocol::domain::SHM_DIR;
 
 /// What a cleanup removed.
 #[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
@@ -87,24 +86,16 @@ pub fn clean_domain(domain: &str) -> Cleaned {
     // SAFETY (iceoryx2's contract): no process of this domain is running.
     let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<Ipc>(&config) };
 
-    let prefix = domain_prefix(domain);
-    let root = config.global.root_path().to_string();
-    cleaned.swept += sweep(Path::new(SHM_DIR), &prefix);
-    cleaned.swept += sweep(Path::new(&root), &prefix); // event sockets live at the root
-    cleaned.swept += sweep(&Path::new(&root).join("services"), &prefix);
-    let nodes = Path::new(&root).join("nodes");
-    cleaned.swept += sweep(&nodes, &prefix);
+    let files = DomainFiles::of(domain);
+    for folder in &files.folders {
+        cleaned.swept += sweep(folder, &files);
+    }
     // Node folders are named by node id alone; a folder whose files all carry the prefix
     // belongs to the domain.
-    if let Ok(entries) = fs::read_dir(&nodes) {
-        for entry in entries.flatten() {
-            let dir = entry.path();
-            if dir.is_dir() {
-                let removed = sweep(&dir, &prefix);
-                if fs::remove_dir(&dir).is_ok() || removed > 0 {
-                    cleaned.swept += removed;
-                }
-            }
+    for dir in files.node_folders() {
+        let removed = sweep(&dir, &files);
+        if fs::remove_dir(&dir).is_ok() || removed > 0 {
+            cleaned.swept += removed;
         }
     }
     if cleaned.swept > 0 {
@@ -133,14 +124,14 @@ pub fn domain_in_use(domain: &str) -> bool {
     live > 0 || !crate::process_info::processes_of_domain(domain).is_empty()
 }
 
-/// Removes the entries of `dir` whose names start with `prefix`; returns how many.
-fn sweep(dir: &Path, prefix: &str) -> usize {
+/// Removes the entries of `dir` that are the domain's; returns how many.
+fn sweep(dir: &Path, files: &DomainFiles) -> usize {
     let Ok(entries) = fs::read_dir(dir) else {
         return 0;
     };
     let mut removed = 0;
     for entry in entries.flatten() {
-        if entry.file_name().to_string_lossy().starts_with(prefix) {
+        if files.owns(&entry.file_name()) {
             let path = entry.path();
             let ok = if path.is_dir() {
                 fs::remove_dir_all(&path).is_ok()
@@ -155,26 +146,9 @@ fn sweep(dir: &Path, prefix: &str) -> usize {
 
 /// Files of `domain` still present (for checks and tests).
 pub fn leftovers(domain: &str) -> Vec<String> {
-    let prefix = domain_prefix(domain);
-    let mut found = Vec::new();
-    let root = domain_config(domain)
-        .map(|c| c.global.root_path().to_string())
-        .unwrap_or_else(|_| "/tmp/iceoryx2".into());
-    let dirs = [
-        Path::new(SHM_DIR).to_path_buf(),
-        Path::new(&root).to_path_buf(),
-        Path::new(&root).join("services"),
-        Path::new(&root).join("nodes"),
-    ];
-    for dir in dirs {
-        if let Ok(entries) = fs::read_dir(&dir) {
-            for e in entries.flatten() {
-                let name = e.file_name().to_string_lossy().into_owned();
-                if name.starts_with(&prefix) {
-                    found.push(dir.join(name).display().to_string());
-                }
-            }
-        }
-    }
-    found
+    DomainFiles::of(domain)
+        .existing()
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect()
 }

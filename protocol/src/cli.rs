@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use crate::domain::{validate_domain, DomainError};
 use crate::scenario::{self, Overrides, ResolvedScenario, ScenarioError};
 
-#[derive(Debug, Clone, clap::Args)]
+#[derive(Debug, Clone, PartialEq, clap::Args)]
 pub struct RunTarget {
     /// Scenario file (TOML): the sim and the controller of one run read the same one.
     #[arg(long)]

@@ -1,5 +1,7 @@
 //! Domains: each run gets its own iceoryx2 file prefix, so runs on one host never see each other.
 
+use std::path::{Path, PathBuf};
+
 use iceoryx2::config::Config;
 use iceoryx2::prelude::{FileName, SemanticString};
 use thiserror::Error;
@@ -41,6 +43,74 @@ pub fn domain_prefix(domain: &str) -> String {
     format!("fleet_{domain}_")
 }
 
+/// Where iceoryx2 keeps its shared memory with the default configuration.
+pub const SHM_DIR: &str = "/dev/shm";
+
+/// Where the files of a domain live, the one statement of iceoryx2's file layout (0.10, the
+/// default configuration) for everything that looks for them (cleanup, resource sampling,
+/// the tests' leftover checks): shared memory in [`SHM_DIR`]; event sockets at iceoryx2's
+/// root (`/tmp/iceoryx2`); service files in `root/services`; node files in `root/nodes`, and
+/// inside node folders (named by node id alone). Each of those entries starts with the
+/// domain's [`domain_prefix`].
+#[derive(Debug, Clone)]
+pub struct DomainFiles {
+    pub prefix: String,
+    /// The folders whose entries carrying the prefix belong to the domain.
+    pub folders: Vec<PathBuf>,
+    /// The folder of node folders, whose files carrying the prefix belong to the domain.
+    pub nodes: PathBuf,
+}
+
+impl DomainFiles {
+    pub fn of(domain: &str) -> Self {
+        let root = domain_config(domain).map_or_else(
+            |_| PathBuf::from("/tmp/iceoryx2"),
+            |c| PathBuf::from(c.global.root_path().to_string()),
+        );
+        Self {
+            prefix: domain_prefix(domain),
+            folders: vec![
+                PathBuf::from(SHM_DIR),
+                root.clone(),
+                root.join("services"),
+                root.join("nodes"),
+            ],
+            nodes: root.join("nodes"),
+        }
+    }
+
+    /// Whether a file name carries the domain's prefix.
+    pub fn owns(&self, name: &std::ffi::OsStr) -> bool {
+        name.to_string_lossy().starts_with(&self.prefix)
+    }
+
+    /// The node folders (named by node id: whether one is the domain's is in its files).
+    pub fn node_folders(&self) -> Vec<PathBuf> {
+        entries(&self.nodes).filter(|p| p.is_dir()).collect()
+    }
+
+    /// Every file and folder of the domain that exists now.
+    pub fn existing(&self) -> Vec<PathBuf> {
+        let mut found: Vec<PathBuf> = self
+            .folders
+            .iter()
+            .chain(self.node_folders().iter())
+            .flat_map(|dir| entries(dir))
+            .filter(|p| p.file_name().is_some_and(|n| self.owns(n)))
+            .collect();
+        found.dedup();
+        found
+    }
+}
+
+fn entries(dir: &Path) -> impl Iterator<Item = PathBuf> {
+    std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.path())
+}
+
 /// The iceoryx2 configuration of a domain: the defaults, with the domain's own prefix.
 pub fn domain_config(domain: &str) -> Result<Config, DomainError> {
     validate_domain(domain)?;
@@ -53,6 +123,23 @@ pub fn domain_config(domain: &str) -> Result<Config, DomainError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_domains_files_are_found_by_prefix_and_no_others() {
+        let domain = format!("layout-test-{}", std::process::id());
+        let files = DomainFiles::of(&domain);
+        assert_eq!(files.folders[0], Path::new(SHM_DIR));
+        assert!(files.folders.contains(&files.nodes));
+        let mine = Path::new(SHM_DIR).join(format!("{}x.data", files.prefix));
+        let other = Path::new(SHM_DIR).join(format!("{}x.data", domain_prefix("other-dom")));
+        std::fs::write(&mine, b"").unwrap();
+        std::fs::write(&other, b"").unwrap();
+        let found = files.existing();
+        std::fs::remove_file(&mine).unwrap();
+        std::fs::remove_file(&other).unwrap();
+        assert_eq!(found, [mine]);
+        assert!(files.existing().is_empty());
+    }
 
     #[test]
     fn good_domains_get_their_own_prefix() {

@@ -35,6 +35,7 @@ pub mod rng;
 pub mod scenario;
 pub mod services;
 pub mod shutdown;
+pub mod sim_args;
 pub mod wire;
 
 pub use scenario::{ResolvedScenario, ScenarioError};

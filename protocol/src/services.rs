@@ -259,12 +259,7 @@ mod tests {
         let config = crate::domain::domain_config(domain).unwrap();
         // SAFETY: every node of this test's own domain is gone.
         unsafe { iceoryx2::testing::remove_global_mgmt_segment::<Ipc>(&config) }.unwrap();
-        let prefix = crate::domain::domain_prefix(domain);
-        let left: Vec<_> = std::fs::read_dir("/dev/shm")
-            .unwrap()
-            .flatten()
-            .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
-            .collect();
+        let left = crate::domain::DomainFiles::of(domain).existing();
         assert!(left.is_empty(), "services left files behind: {left:?}");
     }
 }

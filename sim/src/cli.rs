@@ -2,15 +2,14 @@
 //! The `fleet-sim` binary and `fleet __sim` (the manager starting the sim from its own
 //! executable) both parse [`Args`] and call [`execute`], so the two behave the same.
 
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
 use anyhow::{Context, Result};
-use clap::{Parser, ValueEnum};
-use fleet_protocol::cli::RunTarget;
-use fleet_protocol::scenario::{self, Mode, Overrides};
+use clap::Parser;
+use fleet_protocol::scenario::{self, Overrides};
 use fleet_protocol::shutdown;
+use fleet_protocol::sim_args::SimArgs;
 
 use crate::run_loop::{self, SimConfig};
 use crate::view::ViewConfig;
@@ -22,51 +21,16 @@ use crate::view::ViewConfig;
 #[derive(Debug, Parser)]
 #[command(name = "fleet-sim", version)]
 pub struct Args {
+    /// Defined in the protocol crate, where the manager renders it into the sim's argv.
     #[command(flatten)]
-    target: RunTarget,
-    /// Timing mode (default: the scenario's).
-    #[arg(long, value_enum)]
-    mode: Option<ModeArg>,
-    /// Folder for trajectories.csv and summary.json (created if missing).
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Record every K-th control tick in trajectories.csv; 0 turns it off.
-    #[arg(long, default_value_t = 1)]
-    record_every: u64,
-    /// Record the run as an MCAP file for Foxglove (refused if the file exists).
-    #[arg(long, value_name = "FILE.mcap")]
-    mcap: Option<PathBuf>,
-    /// Record every K-th control tick in the MCAP file and the live view.
-    #[arg(long, default_value_t = 1, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
-    mcap_every: u64,
-    /// Serve the run live over the Foxglove WebSocket protocol on this address.
-    #[arg(long, value_name = "HOST:PORT")]
-    live: Option<std::net::SocketAddr>,
-    /// Seconds to wait for a controller to connect and answer the first tick (more than 0, at
-    /// most 86400).
-    #[arg(long, default_value_t = 60.0, value_name = "SECONDS",
-          value_parser = fleet_protocol::ranges::timeout_flag)]
-    startup_timeout: f64,
-    /// Controller epoch whose commands are applied (1 or more; 0 means "none" on the wire).
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
-    epoch: u32,
-    /// Wait at each scripted swap of the scenario ([[events]]) until a manager brings in the
-    /// new controller (`fleet run` passes this; without it the sim ignores [[events]]).
-    #[arg(long)]
-    await_swaps: bool,
-}
-
-#[derive(Debug, Clone, Copy, ValueEnum)]
-enum ModeArg {
-    Lockstep,
-    Realtime,
+    run: SimArgs,
 }
 
 /// Runs the sim as the whole process does: the run, then the domain released, the error chain
 /// printed; exit 0, 2 for bad input, 1 for a failed run, 128 + signal when stopped by one.
 pub fn execute(args: &Args) -> ExitCode {
     let result = run(args);
-    fleet_protocol::node::release_domain_if_unused(&args.target.domain);
+    fleet_protocol::node::release_domain_if_unused(&args.run.target.domain);
     match result {
         Ok(()) => match shutdown::requested() {
             Some(signal) => ExitCode::from(shutdown::exit_code_for(signal)),
@@ -86,12 +50,10 @@ pub fn execute(args: &Args) -> ExitCode {
 }
 
 fn run(args: &Args) -> Result<()> {
+    let args = &args.run;
     args.target.check_domain().context("--domain")?;
     let overrides = Overrides {
-        mode: args.mode.map(|m| match m {
-            ModeArg::Lockstep => Mode::Lockstep,
-            ModeArg::Realtime => Mode::Realtime,
-        }),
+        mode: args.mode,
         ..args.target.overrides()
     };
     let scenario = args.target.load(&overrides)?;

@@ -143,36 +143,11 @@ pub fn run_id(stdout: &str) -> String {
 
 /// Files of `domain` still in /dev/shm or iceoryx2's folders.
 pub fn leftover_files(domain: &str) -> Vec<String> {
-    let prefix = format!("fleet_{domain}_");
-    let mut found = Vec::new();
-    for dir in [
-        "/dev/shm",
-        "/tmp/iceoryx2",
-        "/tmp/iceoryx2/services",
-        "/tmp/iceoryx2/nodes",
-    ] {
-        if let Ok(entries) = fs::read_dir(dir) {
-            for e in entries.flatten() {
-                let name = e.file_name().to_string_lossy().into_owned();
-                if name.starts_with(&prefix) {
-                    found.push(format!("{dir}/{name}"));
-                }
-            }
-        }
-    }
-    // Node folders are named by id; look inside them for the domain's files.
-    if let Ok(entries) = fs::read_dir("/tmp/iceoryx2/nodes") {
-        for e in entries.flatten() {
-            if e.path().is_dir() {
-                for f in fs::read_dir(e.path()).into_iter().flatten().flatten() {
-                    if f.file_name().to_string_lossy().starts_with(&prefix) {
-                        found.push(f.path().display().to_string());
-                    }
-                }
-            }
-        }
-    }
-    found
+    fleet_protocol::domain::DomainFiles::of(domain)
+        .existing()
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect()
 }
 
 /// Processes whose command line names `domain` (children of a run).

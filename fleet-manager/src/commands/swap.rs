@@ -2,7 +2,7 @@
 
 use std::time::{Duration, Instant};
 
-use anyhow::{anyhow, Result};
+use anyhow::{anyhow, Context, Result};
 use fleet_protocol::node::create_node;
 use fleet_protocol::scenario::{raw::ControllerSection, settings, ControllerProgram};
 use fleet_protocol::services;
@@ -43,10 +43,10 @@ pub fn execute(args: &SwapArgs) -> Result<u8> {
     let client = services::swap_service(&node)?
         .client_builder()
         .create()
-        .map_err(|e| anyhow!("{}: cannot create client: {e:?}", services::SWAP_SERVICE))?;
+        .with_context(|| format!("{}: cannot create client", services::SWAP_SERVICE))?;
     let pending = client
         .send_copy(request)
-        .map_err(|e| anyhow!("cannot send the swap request to run {}: {e:?}", run.id))?;
+        .with_context(|| format!("cannot send the swap request to run {}", run.id))?;
     let answer_timeout = run
         .startup_timeout_s
         .and_then(|s| Duration::try_from_secs_f64(s).ok())
@@ -56,7 +56,7 @@ pub fn execute(args: &SwapArgs) -> Result<u8> {
     loop {
         if let Some(reply) = pending
             .receive()
-            .map_err(|e| anyhow!("waiting for the manager's answer: {e:?}"))?
+            .context("waiting for the manager's answer")?
         {
             let message = get_text(&reply.message, reply.message_len);
             if reply.ok == SWAP_REFUSED {

@@ -13,13 +13,15 @@ use std::ffi::OsString;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use anyhow::{anyhow, Result};
+use anyhow::{Context, Result};
+use fleet_protocol::cli::RunTarget;
 use fleet_protocol::node::create_node;
 use fleet_protocol::ranges;
 use fleet_protocol::results::Resources;
 use fleet_protocol::scenario::{ControllerProgram, ResolvedScenario, RestartPolicy};
 use fleet_protocol::services;
 use fleet_protocol::shutdown;
+use fleet_protocol::sim_args::SimArgs;
 use fleet_protocol::wire::{
     ControlKind, ControlRequest, Refusal, RunPhase, RunStatus, SCHEMA_VERSION,
 };
@@ -145,16 +147,11 @@ pub fn supervise(
     let status_sub = services::status_service(&node)?
         .subscriber_builder()
         .create()
-        .map_err(|e| anyhow!("{}: cannot subscribe: {e:?}", services::STATUS_SERVICE))?;
+        .with_context(|| format!("{}: cannot subscribe", services::STATUS_SERVICE))?;
     let control = services::control_service(&node)?
         .publisher_builder()
         .create()
-        .map_err(|e| {
-            anyhow!(
-                "{}: cannot create publisher: {e:?}",
-                services::CONTROL_SERVICE
-            )
-        })?;
+        .with_context(|| format!("{}: cannot create publisher", services::CONTROL_SERVICE))?;
     let swaps = SwapServer::open(&node)?;
 
     let (sim_core, _) = setup.pin.cores();
@@ -512,34 +509,27 @@ fn with_log_tail(child: &ChildProcess, mut msg: String) -> String {
     msg
 }
 
-/// The sim gets the run's frozen scenario (everything resolved: no --robots, --mode or
-/// --set), never the user's file.
+/// The sim's arguments: the run's frozen scenario (everything resolved: no --robots, --mode or
+/// --set), never the user's file; the manager carries out the scripted swaps, so the sim waits
+/// for them.
 fn sim_args(setup: &RunSetup) -> Vec<OsString> {
-    let mut v: Vec<OsString> = vec![
-        "--scenario".into(),
-        setup.frozen_path.into(),
-        "--scenario-sha256".into(),
-        setup.frozen_sha256.into(),
-        "--domain".into(),
-        setup.domain.into(),
-    ];
-    v.extend(["--out".into(), setup.out_dir.into()]);
-    v.extend([
-        "--record-every".into(),
-        setup.record_every.to_string().into(),
-    ]);
-    v.extend([
-        "--startup-timeout".into(),
-        setup.startup_timeout.as_secs_f64().to_string().into(),
-    ]);
-    if let Some(file) = setup.mcap {
-        v.extend(["--mcap".into(), file.into()]);
+    SimArgs {
+        target: RunTarget {
+            scenario: setup.frozen_path.to_owned(),
+            domain: setup.domain.to_owned(),
+            robots: None,
+            sets: Vec::new(),
+            scenario_sha256: Some(setup.frozen_sha256.to_owned()),
+        },
+        mode: None,
+        out: Some(setup.out_dir.to_owned()),
+        record_every: setup.record_every,
+        mcap: setup.mcap.map(Path::to_owned),
+        mcap_every: setup.mcap_every,
+        live: setup.live,
+        startup_timeout: setup.startup_timeout.as_secs_f64(),
+        epoch: 1,
+        await_swaps: true,
     }
-    if let Some(addr) = setup.live {
-        v.extend(["--live".into(), addr.to_string().into()]);
-    }
-    v.extend(["--mcap-every".into(), setup.mcap_every.to_string().into()]);
-    // The manager carries out the scenario's scripted swaps: the sim waits for them.
-    v.push("--await-swaps".into());
-    v
+    .to_args()
 }

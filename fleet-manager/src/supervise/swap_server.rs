@@ -1,7 +1,7 @@
 //! The manager's end of `fleet swap`: requests come over iceoryx2 request-response in the
 //! run's domain; each is answered when the swap is done or has failed.
 
-use anyhow::{anyhow, Result};
+use anyhow::{Context, Result};
 use fleet_protocol::scenario::ControllerProgram;
 use fleet_protocol::services::{self, Ipc, SWAP_SERVICE};
 use fleet_protocol::wire::{
@@ -34,7 +34,7 @@ impl SwapServer {
         let server = services::swap_service(node)?
             .server_builder()
             .create()
-            .map_err(|e| anyhow!("{SWAP_SERVICE}: cannot create server: {e:?}"))?;
+            .with_context(|| format!("{SWAP_SERVICE}: cannot create server"))?;
         Ok(Self { server })
     }
 
@@ -42,7 +42,7 @@ impl SwapServer {
         let Some(request) = self
             .server
             .receive()
-            .map_err(|e| anyhow!("{SWAP_SERVICE}: receive failed: {e:?}"))?
+            .with_context(|| format!("{SWAP_SERVICE}: receive failed"))?
         else {
             return Ok(None);
         };
