@@ -4,6 +4,7 @@ named state format and version; the new one thaws them if the format is its own.
 from __future__ import annotations
 
 import ctypes
+import sys
 import time
 
 import iceoryx2 as iox2
@@ -27,21 +28,25 @@ def format_field(name: str) -> bytes:
     return raw.ljust(STATE_FORMAT_LEN, b"\0")
 
 
-class Handover:
-    """The handover service's ports of one controller, both opened at start: a publisher
-    (sized for 32 bytes a robot, growing for more) and a subscriber."""
+#: The handover publisher holds at least this many bytes of frozen state.
+MIN_CAPACITY = 4096
 
-    def __init__(self, node, robots: int):
+
+class Handover:
+    """The handover service's ports of one controller, both opened at start: a publisher of a
+    fixed size (twice the controller's frozen state at start, at least :data:`MIN_CAPACITY`
+    bytes) and a subscriber. The size is fixed because a successor maps its predecessor's data
+    segment when it connects: a segment grown at freezing time (iceoryx2's dynamic allocation)
+    reaches it too late, after the predecessor has gone, and the handover is lost."""
+
+    def __init__(self, node, robots: int, frozen_len: int = 0):
         self.service = handover_service(node)
         self.robots = robots
+        self.capacity = max(MIN_CAPACITY, 2 * frozen_len)
         self.subscriber = self.service.subscriber_builder().create()
         self.latest = None
-        # Sized for the built-in's 32 bytes a robot; a larger state grows the segment.
         self.publisher = (
-            self.service.publisher_builder()
-            .initial_max_slice_len(max(1, 32 * robots))
-            .allocation_strategy(iox2.AllocationStrategy.PowerOfTwo)
-            .create()
+            self.service.publisher_builder().initial_max_slice_len(self.capacity).create()
         )
 
     def freeze(self, data: bytes, state_format: tuple[str, int] | None, epoch: int, tick: int
@@ -49,6 +54,12 @@ class Handover:
         """Publishes ``data`` as the state of ``state_format`` as of ``tick``; with no format,
         an empty handover (format all NUL, version 0, no bytes), so that the successor
         rebuilds at once instead of waiting."""
+        if len(data) > self.capacity:
+            sys.stderr.write(
+                f"fleet (python): warning: the frozen state ({len(data)} bytes) outgrew the "
+                f"handover's {self.capacity}: handing over nothing, the successor rebuilds\n"
+            )
+            data, state_format = b"", None
         name, version = state_format if state_format is not None else ("", 0)
         field = format_field(name)
         try:

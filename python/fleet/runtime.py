@@ -193,7 +193,8 @@ class Runtime:
         subscriber = self._port(state.subscriber_builder().create())
         listener = self._port(state_ready_event(self.node).listener_builder().create())
         notifier = self._port(commands_ready_event(self.node).notifier_builder().create())
-        self.handover = Handover(self.node, n)
+        frozen = ctrl.freeze() if ctrl.state_format is not None else b""
+        self.handover = Handover(self.node, n, len(frozen))
         _log(f"controller ready: {n} robots, epoch {epoch}, domain {self.launch.domain}")
 
         state_view = SliceView(STATE_DTYPE, n, writeable=False)

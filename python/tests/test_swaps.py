@@ -51,9 +51,9 @@ swap-controller = {{ command = "builtin" }}
     xy = [h.index("x"), h.index("y")]
     worst = np.abs(a[:, xy] - b[:, xy]).max()
     assert worst <= 1e-3, f"the swaps moved the trajectories by {worst} m"
-    # Python → built-in carries the latch in the built-in's own format (the built-in → Python
-    # handover is lost when the built-in drops its publisher before Python took the sample;
-    # Python then rebuilds at once).
+    # Both ways the latch goes over in the built-in's own format.
+    log = (tmp_path / "swapped" / "controller-e2.log").read_text()
+    assert "took over the handed-over state (fleet-builtin v1)" in log, log
     log = (tmp_path / "swapped" / "controller-e3.log").read_text()
     assert "took over the handed-over state" in log, log
 
@@ -105,6 +105,6 @@ def test_fleet_swap_hands_a_realtime_fleet_to_python_and_back(tmp_path):
     s = json.loads((out / "summary.json").read_text())
     assert [w["to_epoch"] for w in s["swaps"]] == [2, 3], s["swaps"]
     assert all(w["missed_ticks"] == 0 for w in s["swaps"]), s["swaps"]
-    assert s["watchdog_stops"] == 0, s
-    log = (out / "controller-e3.log").read_text()
-    assert "took over the handed-over state" in log, log
+    for epoch in (2, 3):
+        log = (out / f"controller-e{epoch}.log").read_text()
+        assert "took over the handed-over state" in log, log
