@@ -5,7 +5,7 @@ import hashlib
 import pytest
 
 from fleet import launch
-from fleet.errors import BadInput, Mismatch
+from fleet.errors import BadInput, FleetError, Mismatch
 
 
 def test_arguments_win_over_the_environment():
@@ -20,8 +20,6 @@ def test_arguments_win_over_the_environment():
 
 @pytest.mark.parametrize("argv, message", [
     ([], "no domain"),
-    (["--domain", "a b"], "may contain only"),
-    (["--domain", "x" * 49], "longer than 48"),
     (["--domain", "d", "--epoch", "0"], "1 or more"),
     (["--domain", "d", "--epoch", "one"], "not a whole number"),
     (["--domain", "d", "--bogus"], "unrecognized arguments"),
@@ -31,6 +29,14 @@ def test_arguments_win_over_the_environment():
 def test_bad_arguments_are_bad_input_naming_the_problem(argv, message):
     with pytest.raises(BadInput, match=message):
         launch.parse_launch(argv, {})
+
+
+@pytest.mark.parametrize("domain, message", [
+    ("a b", "may contain only"), ("x" * 49, "longer than 48"), ("", "empty")])
+def test_a_bad_domain_fails_as_for_the_rust_controllers(domain, message):
+    with pytest.raises(FleetError, match=message) as e:
+        launch.parse_launch(["--domain", domain], {})
+    assert e.value.exit_code == 1
 
 
 def test_another_schema_from_the_manager_is_refused():

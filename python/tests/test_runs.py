@@ -66,14 +66,15 @@ def test_sigterm_ends_a_waiting_controller_with_143_and_nothing_left():
     assert_nothing_left(domain)
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--domain", "a b"], "may contain only"),
-    (["--domain", "d", "--epoch", "0"], "1 or more"),
-    (["--domain", "d", "--scenario", "/nonexistent/s.toml"], "cannot read"),
+@pytest.mark.parametrize("args, code, message", [
+    (["--domain", "d", "--epoch", "0"], 2, "1 or more"),
+    (["--domain", "d", "--scenario", "/nonexistent/s.toml"], 2, "cannot read"),
+    (["--domain", "d", "--bogus"], 2, "unrecognized arguments"),
+    (["--domain", "a b"], 1, "may contain only"),  # as the Rust controllers: exit 1
 ])
-def test_bad_input_exits_2_naming_it(args, message):
+def test_bad_input_exits_with_the_rust_sides_code_naming_it(args, code, message):
     r = run([sys.executable, PARK, *args], 30)
-    assert r.returncode == 2, r.stderr
+    assert r.returncode == code, r.stderr
     assert message in r.stderr
 
 
