@@ -63,7 +63,7 @@ impl Controller for Builtin {
 
     fn rebuild(&mut self, tick: &Tick) {
         for (task, state) in self.tasks.iter_mut().zip(tick.states) {
-            task.rebuild(state, tick.tick);
+            task.rebuild(state);
         }
     }
 }

@@ -72,7 +72,7 @@ impl RobotTask {
 
     /// Rebuilds the state from the measured state, when no predecessor handed it over (it
     /// died): the tracker's V from the measured speed, path progress from the nearest point.
-    pub fn rebuild(&mut self, state: &RobotState, _tick: u64) {
+    pub fn rebuild(&mut self, state: &RobotState) {
         if let RobotTask::Track(t) = self {
             t.rebuild(state.pose(), state.v);
         }
