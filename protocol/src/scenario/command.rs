@@ -277,6 +277,48 @@ mod tests {
     }
 
     #[test]
+    fn a_files_commands_resolve_against_its_folder_and_freeze_absolute() {
+        use crate::scenario::{freeze, load, parse, Overrides};
+        let dir = std::env::temp_dir().join(format!("fleet-command-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("s.toml");
+        std::fs::write(
+            &file,
+            "[scenario]\nduration = 5.0\n[world]\nsize = [10.0, 10.0]\n\
+             [controller]\ncommand = [\"python3\", \"ctl/park.py\", \"--log=a/b\"]\n\
+             [[robots]]\nstart = [0.0, 0.0, 0.0]\npark = [1.0, 0.0, 0.0]\n\
+             [[events]]\nat = 1.0\nswap-controller = { command = [\"bin/ctl\"] }\n\
+             [[events]]\nat = 2.0\nswap-controller = { command = \"builtin\" }\n",
+        )
+        .unwrap();
+        let s = load(&file, &Overrides::default()).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        let park = dir.join("ctl/park.py").display().to_string();
+        assert_eq!(
+            s.controller_program.words().unwrap(),
+            ["python3".to_owned(), park, "--log=a/b".into()]
+        );
+        let ctl = ControllerProgram::Command(vec![dir.join("bin/ctl").display().to_string()]);
+        assert_eq!(s.swaps[0].command.as_ref(), Some(&ctl));
+        assert_eq!(s.swaps[1].command, Some(ControllerProgram::Builtin));
+        // Frozen: absolute already, read back the same from anywhere.
+        let text = freeze::to_toml(&s).unwrap();
+        let again = parse(&text, "frozen", "frozen", &Overrides::default()).unwrap();
+        assert_eq!(again.controller_program, s.controller_program);
+        assert_eq!(again.swaps, s.swaps);
+        // No command: the built-in one, and the frozen copy says nothing of it.
+        let plain = crate::scenario::ResolvedScenario {
+            controller_program: ControllerProgram::Builtin,
+            swaps: Vec::new(),
+            ..s
+        };
+        let text = freeze::to_toml(&plain).unwrap();
+        assert!(!text.contains("command ="), "{text}");
+        let again = parse(&text, "frozen", "frozen", &Overrides::default()).unwrap();
+        assert_eq!(again.controller_program, ControllerProgram::Builtin);
+    }
+
+    #[test]
     fn json_round_trips() {
         for p in [
             ControllerProgram::Builtin,

@@ -287,6 +287,17 @@ fn fleet_swap_to_another_program_and_back_in_realtime() {
         "{}",
         text(&back.stdout)
     );
+    // A --scenario file's [controller] command, relative to that file's folder.
+    std::fs::create_dir_all(dir.join("bin")).unwrap();
+    std::os::unix::fs::symlink(bin("fleet-controller"), dir.join("bin/ctl")).unwrap();
+    let gains = write_scenario(
+        &dir,
+        "gains.toml",
+        "[controller]\ncommand = [\"bin/ctl\"]\n[controller.parking]\nk1 = 0.7\n",
+    );
+    let from_file = swap(&domain, &["--scenario", gains.to_str().unwrap()], None);
+    assert_eq!(code(from_file.status), 0, "{}", text(&from_file.stderr));
+    assert!(text(&from_file.stdout).contains("epoch 5 is in charge"));
 
     unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
     let output = wait_with_watchdog(child, Duration::from_secs(60));
@@ -294,8 +305,10 @@ fn fleet_swap_to_another_program_and_back_in_realtime() {
     assert_nothing_left(&domain);
     let s = read_json(&out.join("summary.json"));
     let swaps = s["swaps"].as_array().unwrap();
-    assert_eq!(swaps.len(), 2, "{s:#}");
+    assert_eq!(swaps.len(), 3, "{s:#}");
     assert!(swaps.iter().all(|w| w["missed_ticks"] == 0), "{swaps:?}");
+    let linked = dir.join("bin/ctl").display().to_string();
+    assert_eq!(swaps[2]["to_program"], serde_json::json!([linked]));
     let ctl = release.join("fleet-controller").display().to_string();
     assert_eq!(swaps[0]["to_program"], serde_json::json!([ctl]));
     assert_eq!(swaps[1]["from_program"], serde_json::json!([ctl]));
