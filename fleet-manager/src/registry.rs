@@ -66,6 +66,9 @@ pub struct RunRecord {
     pub out_dir: String,
     pub started_unix: u64,
     pub active_epoch: u32,
+    /// The program of the active epoch, as `fleet list` shows it (`builtin`, or its words).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub active_program: Option<String>,
     pub children: Vec<ChildRecord>,
     /// The run's `--startup-timeout` (s): the longest a swap's new controller may take, so
     /// `fleet swap` waits that long for the answer (plus a margin).

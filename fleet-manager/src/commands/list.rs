@@ -12,18 +12,19 @@ pub fn execute() -> Result<u8> {
         return Ok(0);
     }
     println!(
-        "{:<22} {:>7} {:<9} {:>5}  {:<24} out",
-        "run", "robots", "mode", "epoch", "scenario"
+        "{:<22} {:>7} {:<9} {:>5}  {:<24} {:<24} controller",
+        "run", "robots", "mode", "epoch", "scenario", "out"
     );
     for r in runs {
         println!(
-            "{:<22} {:>7} {:<9} {:>5}  {:<24} {}",
+            "{:<22} {:>7} {:<9} {:>5}  {:<24} {:<24} {}",
             escaped(&r.id),
             r.robots,
             escaped(&r.mode),
             r.active_epoch,
             escaped(&r.scenario),
-            escaped(&r.out_dir)
+            escaped(&r.out_dir),
+            escaped(r.active_program.as_deref().unwrap_or("-"))
         );
     }
     Ok(0)

@@ -63,6 +63,7 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
         out_dir: out_dir.display().to_string(),
         started_unix: now_unix(),
         active_epoch: 1,
+        active_program: Some(scenario.controller_program.to_string()),
         children: Vec::new(),
         startup_timeout_s: Some(args.startup_timeout),
     };
@@ -104,9 +105,10 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
         sim_bin: &sim_bin,
         pin: args.pin,
     };
-    let report = supervise(&setup, |children, epoch| {
+    let report = supervise(&setup, |children, epoch, program| {
         record.children = children;
         record.active_epoch = epoch;
+        record.active_program = Some(program.to_string());
         registration.update(&record)
     });
     // Every child has ended here; the domain's files can go.

@@ -141,7 +141,7 @@ struct Supervisor<'a> {
 
 pub fn supervise(
     setup: &RunSetup,
-    mut registered: impl FnMut(Vec<ChildRecord>, u32) -> Result<()>,
+    mut registered: impl FnMut(Vec<ChildRecord>, u32, &ControllerProgram) -> Result<()>,
 ) -> Result<Report> {
     let node = create_node(setup.domain, "fleet-manager")?;
     let status_sub = services::status_service(&node)?
@@ -197,8 +197,8 @@ pub fn supervise(
     // The record only helps a later command clean up after a killed manager: a run whose
     // record cannot be updated (a full /tmp) goes on, and says so once.
     let mut record_failed = false;
-    let mut update_record = |children, epoch| {
-        if let Err(e) = registered(children, epoch) {
+    let mut update_record = |children, epoch, program: &ControllerProgram| {
+        if let Err(e) = registered(children, epoch, program) {
             if !std::mem::replace(&mut record_failed, true) {
                 eprintln!(
                     "fleet: warning: the run goes on, but its registry record is not up to date \
@@ -208,7 +208,7 @@ pub fn supervise(
             }
         }
     };
-    update_record(sup.children(&sim), 1);
+    update_record(sup.children(&sim), 1, &sup.program_of(1));
 
     let mut progress = Progress::new();
     let total = setup.scenario.robots.len();
@@ -252,7 +252,8 @@ pub fn supervise(
         }
         let after = sup.active.as_ref().map(|(e, _)| *e);
         if before != after {
-            update_record(sup.children(&sim), after.unwrap_or(0));
+            let epoch = after.unwrap_or(0);
+            update_record(sup.children(&sim), epoch, &sup.program_of(epoch));
         }
         std::thread::sleep(POLL);
     };

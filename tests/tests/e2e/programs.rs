@@ -251,6 +251,20 @@ fn fleet_swap_to_another_program_and_back_in_realtime() {
         "{}",
         text(&ok.stdout)
     );
+    // fleet list names the program in charge.
+    let ctl = release.join("fleet-controller").display().to_string();
+    wait_until(
+        Duration::from_secs(10),
+        "fleet list to show the program",
+        || {
+            let mut list = Command::new(bin("fleet"));
+            list.arg("list");
+            let listed = text(&run_with_watchdog(list, Duration::from_secs(30)).stdout);
+            listed
+                .lines()
+                .any(|l| l.contains(&domain) && l.ends_with(&ctl))
+        },
+    );
     // A program that cannot be found is bad input, refused by fleet swap itself.
     let missing = swap(
         &domain,
@@ -309,7 +323,6 @@ fn fleet_swap_to_another_program_and_back_in_realtime() {
     assert!(swaps.iter().all(|w| w["missed_ticks"] == 0), "{swaps:?}");
     let linked = dir.join("bin/ctl").display().to_string();
     assert_eq!(swaps[2]["to_program"], serde_json::json!([linked]));
-    let ctl = release.join("fleet-controller").display().to_string();
     assert_eq!(swaps[0]["to_program"], serde_json::json!([ctl]));
     assert_eq!(swaps[1]["from_program"], serde_json::json!([ctl]));
     assert_eq!(swaps[1]["to_program"], "builtin");
