@@ -34,9 +34,12 @@ fn cells(line: &str) -> Vec<String> {
         .collect()
 }
 
+/// A heading, the column names of the first table under it, and that table's rows.
+type Section = (String, Vec<String>, Vec<Vec<String>>);
+
 /// The heading line that starts with `prefix` (exactly one), and the first table after it:
 /// its column names and its rows.
-fn section(doc: &str, prefix: &str) -> Result<(String, Vec<String>, Vec<Vec<String>>), String> {
+fn section(doc: &str, prefix: &str) -> Result<Section, String> {
     let lines: Vec<&str> = doc.lines().collect();
     let at: Vec<usize> = (0..lines.len())
         .filter(|&i| lines[i].starts_with(prefix))
