@@ -6,7 +6,9 @@
 //!
 //! * `wrong-layout` — samples of its epoch with the right schema but another layout
 //!   fingerprint (a program built against other wire layouts of the same size);
-//! * `future-tick` — well-formed samples of its epoch answering a tick never published.
+//! * `future-tick` — well-formed samples of its epoch answering a tick never published;
+//! * `wrong-types` — opens the state service with another payload type (`[u64]`, a program
+//!   whose wire types are not ours at all): iceoryx2 refuses it, and it exits 1 saying why.
 //!
 //! Proves that the manager names the sim's refusal at once (the run's start, a swap) instead
 //! of waiting for the startup timeout, and leaves nothing behind.
@@ -27,8 +29,13 @@ fn main() -> ExitCode {
     shutdown::install();
     fleet_protocol::node::quiet_iceoryx2_logs();
     let mode = std::env::args().nth(1).unwrap_or_default();
-    if !matches!(mode.as_str(), "wrong-layout" | "future-tick") {
-        eprintln!("wrong-controller: MODE must be wrong-layout or future-tick, not {mode:?}");
+    if !matches!(
+        mode.as_str(),
+        "wrong-layout" | "future-tick" | "wrong-types"
+    ) {
+        eprintln!(
+            "wrong-controller: MODE must be wrong-layout, future-tick or wrong-types, not {mode:?}"
+        );
         return ExitCode::from(2);
     }
     let (Ok(domain), Some(epoch)) = (
@@ -55,6 +62,40 @@ fn main() -> ExitCode {
         }
     };
     let node = create_node(&domain, &format!("wrong-controller-e{epoch}")).unwrap();
+    if mode == "wrong-types" {
+        use iceoryx2::prelude::ServiceName;
+        let name = ServiceName::new(services::STATE_SERVICE).unwrap();
+        let open = || {
+            node.service_builder(&name)
+                .publish_subscribe::<[u64]>()
+                .user_header::<fleet_protocol::wire::StateHeader>()
+                .open()
+        };
+        // The sim may not have created the service yet: wait for it, as a controller does.
+        let mut opened = open();
+        for _ in 0..500 {
+            match &opened {
+                Err(e) if format!("{e:?}").contains("DoesNotExist") => {
+                    std::thread::sleep(Duration::from_millis(20));
+                    opened = open();
+                }
+                _ => break,
+            }
+        }
+        return match opened {
+            Err(e) => {
+                eprintln!(
+                    "wrong-controller: cannot open {}: {e:?}",
+                    services::STATE_SERVICE
+                );
+                ExitCode::from(1)
+            }
+            Ok(_) => {
+                eprintln!("wrong-controller: iceoryx2 opened the state with other types");
+                ExitCode::from(3)
+            }
+        };
+    }
     let state = services::state_service(&node)
         .unwrap()
         .subscriber_builder()

@@ -395,3 +395,19 @@ fn a_program_the_sim_refuses_is_named_at_once_at_the_start_and_at_a_swap() {
         "the old controller kept the fleet going"
     );
 }
+
+#[test]
+fn a_program_whose_wire_types_are_not_ours_is_named_not_waited_for() {
+    let dir = scratch("program-wrong-types");
+    let scenario = park_small_with(&dir, "never.toml", "[supervision]\nrestart = \"never\"");
+    let out = dir.join("run");
+    let output = fleet_run(&scenario, &out, &["--controller", &wrong("wrong-types")]);
+    let stderr = text(&output.stderr);
+    assert_eq!(code(output.status), 1, "{stderr}");
+    // iceoryx2 refuses to open the state service with other types; the manager shows why.
+    assert!(
+        stderr.contains("exited with code 1") && stderr.contains("IncompatibleTypes"),
+        "{stderr}"
+    );
+    assert_nothing_left(&run_id(&text(&output.stdout)));
+}
