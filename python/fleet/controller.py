@@ -20,12 +20,16 @@ class Tick:
         self.time = time
 
     def __index__(self) -> int:
+        """The tick number, so a :class:`Tick` indexes and slices like an int (``a[tick]``,
+        ``range(tick)``, ``hex(tick)``)."""
         return self.tick
 
     def __int__(self) -> int:
+        """The tick number: ``int(tick) == tick.tick``."""
         return self.tick
 
     def __repr__(self) -> str:
+        """``Tick(tick=N, time=T)``, as in a log line or a traceback."""
         return f"Tick(tick={self.tick}, time={self.time})"
 
 
@@ -39,8 +43,9 @@ class Controller:
     :meth:`setup` once before the first tick.
 
     Set :attr:`state_format` to ``(name, version)`` to hand your own state over at a live
-    swap to a controller of the same format (:meth:`freeze` / :meth:`thaw`); without it, a
-    controller taking over mid-run calls :meth:`rebuild` instead.
+    swap to a controller of the same format (:meth:`freeze` / :meth:`thaw`, override both);
+    without it, or when :meth:`thaw` returns False (the default), a controller taking over
+    mid-run calls :meth:`rebuild` instead.
     """
 
     #: ``(name, version)`` of the bytes :meth:`freeze` returns, or None (nothing to hand over).
@@ -74,9 +79,17 @@ class Controller:
         return b""
 
     def thaw(self, data: bytes) -> bool | None:
-        """Take over a predecessor's frozen state (same :attr:`state_format` name and version).
-        Return False to refuse it: :meth:`rebuild` is called instead."""
-        return None
+        """Take over a predecessor's frozen state: ``data`` is what its :meth:`freeze`
+        returned, handed over only when its :attr:`state_format` name and version equal this
+        controller's.
+
+        Return True (or None, i.e. no ``return``) when the state is taken: the runtime logs
+        "took over the handed-over state" and :meth:`rebuild` is not called. Return False to
+        refuse it (bytes of another length, say): the runtime calls :meth:`rebuild` instead.
+        This default refuses, as the Rust trait's does: a controller that sets
+        :attr:`state_format` without overriding :meth:`thaw` rebuilds from the measured
+        state rather than silently restoring nothing."""
+        return False
 
     def rebuild(self, tick: Tick, states: np.ndarray) -> None:
         """Rebuild the state from the measured ``states`` when taking over mid-run without a
