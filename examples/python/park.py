@@ -13,9 +13,14 @@ atan2 values.
 Every robot is driven to its final goal. With a fleet of park tasks only, the latch is handed
 over in the built-in controller's own state format ("fleet-builtin" v1), so a live swap
 between this controller and the built-in one keeps every robot's latch in both directions.
+Otherwise, or with PARK_PY_OWN_FORMAT=1 in the environment, it goes over in this program's own
+format ("park-py" v1: one bit per robot), which only another park.py takes over (a swap to the
+built-in then rebuilds).
 
     fleet run configs/demo.toml --controller "python3 examples/python/park.py"
 """
+
+import os
 
 import numpy as np
 
@@ -58,7 +63,8 @@ class Park(fleet.Controller):
         self.v_max = self.fleet.params["v_max"]
         self.omega_max = self.fleet.params["omega_max"]
         self.parked = np.zeros(self.fleet.n, dtype=bool)
-        if all(t == "park" for t in self.fleet.tasks):
+        own = os.environ.get("PARK_PY_OWN_FORMAT", "") not in ("", "0")
+        if not own and all(t == "park" for t in self.fleet.tasks):
             self.state_format = ("fleet-builtin", 1)
         else:
             self.state_format = ("park-py", 1)

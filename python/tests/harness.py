@@ -7,7 +7,6 @@ import os
 import re
 import shlex
 import signal
-import stat
 import subprocess
 import sys
 import time
@@ -107,28 +106,22 @@ def fleet_help(*words) -> str:
     return run([binary("fleet"), *words, "--help"], 30).stdout
 
 
-def supports_controller_command() -> bool:
-    """Whether `fleet run` takes `--controller "CMD ARGS"` (else only `--controller-bin`)."""
-    return "--controller <" in fleet_help("run")
-
-
-def python_controller_args(tmp: Path, script: Path = PARK) -> list[str]:
+def python_controller_args(script: Path = PARK) -> list[str]:
     """The `fleet run` arguments that run ``script`` under this test's Python."""
-    if supports_controller_command():
-        return ["--controller", f"{shlex.quote(sys.executable)} {shlex.quote(str(script))}"]
-    wrapper = tmp / f"{script.stem}-controller"
-    wrapper.write_text(f'#!/bin/sh\nexec {shlex.quote(sys.executable)} '
-                       f'{shlex.quote(str(script))} "$@"\n')
-    wrapper.chmod(wrapper.stat().st_mode | stat.S_IXUSR)
-    return ["--controller-bin", str(wrapper)]
+    return ["--controller", python_command(script)]
 
 
-def fleet_run(scenario: Path, out: Path, *args, timeout: float = 180) -> tuple[
+def python_command(script: Path = PARK) -> str:
+    """``script`` under this test's Python, as one `--controller` string."""
+    return f"{shlex.quote(sys.executable)} {shlex.quote(str(script))}"
+
+
+def fleet_run(scenario: Path, out: Path, *args, timeout: float = 180, env=None) -> tuple[
         subprocess.CompletedProcess, str]:
-    """`fleet run SCENARIO --out OUT --no-plot ARGS` under a watchdog; the result and the
-    run's domain."""
+    """`fleet run SCENARIO --out OUT --no-plot ARGS` under a watchdog (in ``env`` if given);
+    the result and the run's domain."""
     r = run([binary("fleet"), "run", scenario, "--out", out, "--no-plot", *args], timeout,
-            cwd=REPO)
+            cwd=REPO, env=env)
     return r, run_id(r.stdout)
 
 

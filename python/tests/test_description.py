@@ -15,7 +15,7 @@ from fleet.errors import FleetError, Mismatch
 from fleet.services import create_node, description_service
 from fleet.views import header_at, slice_len
 
-from harness import DEMO, REPO, assert_nothing_left, binary, fleet_help, run, wait
+from harness import DEMO, REPO, assert_nothing_left, binary, run, wait
 
 
 def demo_description_from_the_sim(tmp_path) -> bytes:
@@ -75,8 +75,6 @@ def test_the_sims_description_of_the_demo(tmp_path):
 
 
 def test_fleet_check_json_is_the_same_description(tmp_path):
-    if "--json" not in fleet_help("check"):
-        pytest.skip("this fleet has no `check --json` yet")
     r = run([binary("fleet"), "check", DEMO, "--json"], 60, cwd=REPO)
     assert r.returncode == 0, r.stderr
     fleet = description.parse(r.stdout)

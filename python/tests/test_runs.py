@@ -21,7 +21,7 @@ def test_park_py_parks_the_demo_fleet_within_a_millimetre_of_the_builtin(tmp_pat
     builtin, d1 = fleet_run(DEMO, tmp_path / "builtin")
     assert builtin.returncode == 0, builtin.stdout + builtin.stderr
     assert_nothing_left(d1)
-    py, d2 = fleet_run(DEMO, tmp_path / "python", *python_controller_args(tmp_path))
+    py, d2 = fleet_run(DEMO, tmp_path / "python", *python_controller_args())
     assert py.returncode == 0, py.stdout + py.stderr
     assert "tasks done 36/36" in py.stdout, py.stdout
     assert_nothing_left(d2)
@@ -85,7 +85,7 @@ def test_the_readme_example_is_go_to_goal_py_and_parks_the_demo(tmp_path):
     readme = (REPO / "README.md").read_text()
     body = example.read_text().split('"""', 2)[2].lstrip("\n")
     assert f"```python\n{body}```" in readme, "README's example is not go_to_goal.py"
-    r, domain = fleet_run(DEMO, tmp_path / "run", *python_controller_args(tmp_path, example))
+    r, domain = fleet_run(DEMO, tmp_path / "run", *python_controller_args(example))
     assert r.returncode == 0, r.stdout + r.stderr
     assert "tasks done 36/36" in r.stdout, r.stdout
     assert_nothing_left(domain)
@@ -127,7 +127,7 @@ def test_a_python_controller_of_other_layouts_is_refused_by_name(tmp_path):
         "import park\n"
         "fleet.run(park.Park)\n"
     )
-    r, domain = fleet_run(DEMO, tmp_path / "run", *python_controller_args(tmp_path, script))
+    r, domain = fleet_run(DEMO, tmp_path / "run", *python_controller_args(script))
     assert r.returncode == 1, r.stdout + r.stderr
     assert "wire layout fingerprint 0x" in r.stderr, r.stderr
     assert "this program's 0x0000000000000001" in r.stderr, r.stderr

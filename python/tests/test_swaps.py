@@ -1,5 +1,7 @@
 """Live swaps between the built-in controller and examples/python/park.py, both ways, with zero
-missed ticks: scripted in a lockstep scenario, and with `fleet swap --controller` in realtime."""
+missed ticks: scripted in a lockstep scenario, and with `fleet swap --controller` in realtime;
+park.py to park.py in its own state format, byte-identical to a run without swaps; a controller
+with a state format but no `thaw` rebuilds instead of claiming the state."""
 
 import json
 import os
@@ -10,21 +12,28 @@ import sys
 import time
 
 import numpy as np
-import pytest
 
 from harness import (
-    DEMO, PARK, REPO, assert_nothing_left, binary, fleet_help, fleet_run, run, trajectories,
-    wait,
+    DEMO, PARK, REPO, assert_nothing_left, binary, fleet_run, python_controller_args, run,
+    trajectories, wait,
 )
 
+PARK_SMALL = REPO / "configs" / "tests" / "park-small.toml"
 
-def needs_program_swaps():
-    if "--controller" not in fleet_help("swap"):
-        pytest.skip("this fleet cannot swap to another program yet")
+
+def with_swaps(base, path, command, *times):
+    """``base`` with a scripted `[[events]]` swap to ``command`` (a list of words) at each
+    of ``times`` (s), written to ``path``."""
+    words = ", ".join(json.dumps(str(w)) for w in command)
+    path.write_text(base.read_text() + "".join(f"""
+[[events]]
+at = {t}
+swap-controller = {{ command = [{words}] }}
+""" for t in times))
+    return path
 
 
 def test_scripted_swaps_builtin_to_python_to_builtin_keep_the_lockstep_run(tmp_path):
-    needs_program_swaps()
     scenario = tmp_path / "demo-swaps.toml"
     scenario.write_text(DEMO.read_text() + f"""
 [[events]]
@@ -58,6 +67,58 @@ swap-controller = {{ command = "builtin" }}
     assert "took over the handed-over state" in log, log
 
 
+def test_park_py_swapped_to_itself_keeps_its_own_state_and_the_run_byte_identical(tmp_path):
+    """The issue's promise for a third-party controller: its own state (park.py's latch, in
+    its own "park-py" format, forced by PARK_PY_OWN_FORMAT) survives swaps to an identical
+    controller, so trajectories.csv is byte-identical to a run without swaps."""
+    env = dict(os.environ, PARK_PY_OWN_FORMAT="1")
+    scenario = with_swaps(DEMO, tmp_path / "demo-self-swaps.toml", [sys.executable, PARK],
+                          5.0, 12.0)
+    plain, d1 = fleet_run(DEMO, tmp_path / "plain", *python_controller_args(), env=env)
+    assert plain.returncode == 0, plain.stdout + plain.stderr
+    assert_nothing_left(d1)
+    swapped, d2 = fleet_run(scenario, tmp_path / "swapped", *python_controller_args(),
+                            env=env)
+    assert swapped.returncode == 0, swapped.stdout + swapped.stderr
+    assert_nothing_left(d2)
+    s = json.loads((tmp_path / "swapped" / "summary.json").read_text())
+    assert [w["at_tick"] for w in s["swaps"]] == [250, 600], s["swaps"]
+    assert all(w["missed_ticks"] == 0 for w in s["swaps"]), s["swaps"]
+    for epoch in (2, 3):
+        log = (tmp_path / "swapped" / f"controller-e{epoch}.log").read_text()
+        assert "took over the handed-over state (park-py v1)" in log, log
+    a = (tmp_path / "plain" / "trajectories.csv").read_bytes()
+    b = (tmp_path / "swapped" / "trajectories.csv").read_bytes()
+    assert a == b, "the swaps to an identical park.py changed trajectories.csv"
+
+
+def test_a_state_format_without_thaw_rebuilds_instead_of_claiming_the_state(tmp_path):
+    """The base `thaw` refuses (as the Rust trait's default): a controller that names a state
+    format but does not override `thaw` gets `rebuild`, not a silent "took over"."""
+    script = tmp_path / "no_thaw.py"
+    script.write_text(
+        "import sys\n"
+        f"sys.path.insert(0, {str(PARK.parent)!r})\n"
+        "import fleet, park\n\n"
+        "class NoThaw(park.Park):\n"
+        "    thaw = fleet.Controller.thaw\n\n"
+        "    def setup(self):\n"
+        "        super().setup()\n"
+        "        self.state_format = ('no-thaw', 1)\n\n"
+        "    def rebuild(self, tick, states):\n"
+        "        self.log(f'rebuild called at tick {tick.tick}')\n\n"
+        "fleet.run(NoThaw)\n"
+    )
+    scenario = with_swaps(PARK_SMALL, tmp_path / "no-thaw.toml", [sys.executable, script], 5.0)
+    r, domain = fleet_run(scenario, tmp_path / "run", *python_controller_args(script))
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert_nothing_left(domain)
+    log = (tmp_path / "run" / "controller-e2.log").read_text()
+    assert "took over" not in log, log
+    assert "tick 250: no handover: rebuilding from the measured state" in log, log
+    assert "rebuild called at tick 250" in log, log
+
+
 def read_line(p, limit):
     """The first line of ``p``'s stdout within ``limit`` s."""
     ready, _, _ = select.select([p.stdout], [], [], limit)
@@ -70,7 +131,6 @@ def swap(domain, *args):
 
 
 def test_fleet_swap_hands_a_realtime_fleet_to_python_and_back(tmp_path):
-    needs_program_swaps()
     out = tmp_path / "run"
     p = subprocess.Popen(
         [binary("fleet"), "run", REPO / "configs/tests/long-realtime.toml", "--out", out,

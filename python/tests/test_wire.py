@@ -10,7 +10,7 @@ import pytest
 
 from fleet import wire
 
-from harness import REPO, binary, fleet_help, run
+from harness import REPO, binary, run
 
 LAYOUT_RS = REPO / "protocol" / "src" / "layout.rs"
 PROTOCOL_MD = REPO / "docs" / "PROTOCOL.md"
@@ -85,8 +85,6 @@ def test_the_fingerprint_is_the_pinned_rust_constant():
 
 
 def test_the_fingerprint_is_the_one_fleet_check_prints():
-    if "--json" not in fleet_help("check"):
-        pytest.skip("this fleet has no `check --json` yet")
     r = run([binary("fleet"), "check", REPO / "configs" / "demo.toml", "--json"], 60)
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)
