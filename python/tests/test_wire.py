@@ -6,7 +6,6 @@ import json
 import re
 
 import numpy as np
-import pytest
 
 from fleet import wire
 
