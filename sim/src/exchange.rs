@@ -3,7 +3,7 @@
 
 use std::time::Duration;
 
-use anyhow::{anyhow, Result};
+use anyhow::{Context, Result};
 use fleet_protocol::clock::monotonic_ns;
 use fleet_protocol::node::create_node;
 use fleet_protocol::services::{
@@ -55,27 +55,29 @@ impl SimPorts {
             .publisher_builder()
             .initial_max_slice_len(robots)
             .create()
-            .map_err(|e| anyhow!("{STATE_SERVICE}: cannot create the publisher ({e:?}); is another sim running in this domain?"))?;
+            .with_context(|| {
+                format!("{STATE_SERVICE}: cannot create the publisher; is another sim running in this domain?")
+            })?;
         let cmd_sub = command_service
             .subscriber_builder()
             .create()
-            .map_err(|e| anyhow!("{COMMAND_SERVICE}: cannot create subscriber: {e:?}"))?;
+            .with_context(|| format!("{COMMAND_SERVICE}: cannot create a subscriber"))?;
         let state_ready = services::state_ready_event(&node)?
             .notifier_builder()
             .create()
-            .map_err(|e| anyhow!("state-ready notifier: {e:?}"))?;
+            .context("state-ready event: cannot create a notifier")?;
         let commands_ready = services::commands_ready_event(&node)?
             .listener_builder()
             .create()
-            .map_err(|e| anyhow!("commands-ready listener: {e:?}"))?;
+            .context("commands-ready event: cannot create a listener")?;
         let status_pub = services::status_service(&node)?
             .publisher_builder()
             .create()
-            .map_err(|e| anyhow!("{STATUS_SERVICE}: cannot create publisher: {e:?}"))?;
+            .with_context(|| format!("{STATUS_SERVICE}: cannot create a publisher"))?;
         let control_sub = services::control_service(&node)?
             .subscriber_builder()
             .create()
-            .map_err(|e| anyhow!("{CONTROL_SERVICE}: cannot create subscriber: {e:?}"))?;
+            .with_context(|| format!("{CONTROL_SERVICE}: cannot create a subscriber"))?;
         Ok(Self {
             control_sub,
             description_pub,
@@ -108,16 +110,16 @@ impl SimPorts {
         let loan = self
             .state_pub
             .loan_slice_uninit(states.len())
-            .map_err(|e| anyhow!("{STATE_SERVICE}: loan failed: {e:?}"))?;
+            .with_context(|| format!("{STATE_SERVICE}: loan failed"))?;
         let mut sample = loan.write_from_slice(states);
         *sample.user_header_mut() = header;
         let at = monotonic_ns();
         sample
             .send()
-            .map_err(|e| anyhow!("{STATE_SERVICE}: send failed: {e:?}"))?;
+            .with_context(|| format!("{STATE_SERVICE}: send failed"))?;
         self.state_ready
             .notify()
-            .map_err(|e| anyhow!("state-ready notify failed: {e:?}"))?;
+            .context("state-ready event: notify failed")?;
         Ok(at)
     }
 
@@ -134,7 +136,7 @@ impl SimPorts {
         self.serve_description();
         match self.commands_ready.timed_wait(|_| {}, timeout) {
             Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(()),
-            Err(e) => Err(anyhow!("waiting on the commands-ready event: {e:?}")),
+            Err(e) => Err(anyhow::Error::new(e).context("waiting on the commands-ready event")),
         }
     }
 
@@ -147,7 +149,7 @@ impl SimPorts {
         while let Some(sample) = self
             .cmd_sub
             .receive()
-            .map_err(|e| anyhow!("{COMMAND_SERVICE}: receive failed: {e:?}"))?
+            .with_context(|| format!("{COMMAND_SERVICE}: receive failed"))?
         {
             take(sample.user_header(), sample.payload(), sample.origin());
         }
@@ -159,7 +161,7 @@ impl SimPorts {
         while let Some(sample) = self
             .control_sub
             .receive()
-            .map_err(|e| anyhow!("{CONTROL_SERVICE}: receive failed: {e:?}"))?
+            .with_context(|| format!("{CONTROL_SERVICE}: receive failed"))?
         {
             take(sample.payload());
         }
@@ -169,7 +171,7 @@ impl SimPorts {
     pub fn publish_status(&self, status: RunStatus) -> Result<()> {
         self.status_pub
             .send_copy(status)
-            .map_err(|e| anyhow!("{STATUS_SERVICE}: send failed: {e:?}"))?;
+            .with_context(|| format!("{STATUS_SERVICE}: send failed"))?;
         Ok(())
     }
 }
@@ -185,12 +187,12 @@ fn publish_description(
         .publisher_builder()
         .initial_max_slice_len(text.len())
         .create()
-        .map_err(|e| {
-            anyhow!("{DESCRIPTION_SERVICE}: cannot create the publisher ({e:?}); is another sim running in this domain?")
+        .with_context(|| {
+            format!("{DESCRIPTION_SERVICE}: cannot create the publisher; is another sim running in this domain?")
         })?;
     let loan = publisher
         .loan_slice_uninit(text.len())
-        .map_err(|e| anyhow!("{DESCRIPTION_SERVICE}: loan failed: {e:?}"))?;
+        .with_context(|| format!("{DESCRIPTION_SERVICE}: loan failed"))?;
     let mut sample = loan.write_from_slice(text);
     *sample.user_header_mut() = DescriptionHeader {
         schema_version: SCHEMA_VERSION,
@@ -200,7 +202,7 @@ fn publish_description(
     };
     sample
         .send()
-        .map_err(|e| anyhow!("{DESCRIPTION_SERVICE}: send failed: {e:?}"))?;
+        .with_context(|| format!("{DESCRIPTION_SERVICE}: send failed"))?;
     Ok(publisher)
 }
 

@@ -3,7 +3,7 @@
 
 use std::time::Duration;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use fleet_protocol::services::{self, Ipc, StateService, COMMAND_SERVICE, STATE_SERVICE};
 use fleet_protocol::wire::{CommandHeader, RobotCommand, RobotState, StateHeader};
 use iceoryx2::node::Node;
@@ -62,7 +62,7 @@ impl Ports {
     pub fn wait(&self, timeout: Duration) -> Result<()> {
         match self.listener.timed_wait(|_| {}, timeout) {
             Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(()),
-            Err(e) => bail!("waiting on the state-ready event: {e:?}"),
+            Err(e) => Err(anyhow::Error::new(e).context("waiting on the state-ready event")),
         }
     }
 

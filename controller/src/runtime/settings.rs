@@ -1,6 +1,7 @@
 //! This epoch's settings: the `[controller]` table of `--scenario FILE` (the epoch's frozen
 //! copy under `fleet run`) and `--set controller.*`, laid over the fleet description.
 
+use fleet_protocol::scenario::settings::check_swap_setting;
 use fleet_protocol::scenario::{self, Overrides};
 
 use super::args::StandardArgs;
@@ -10,16 +11,13 @@ use crate::api::BadInput;
 /// whole first (its SHA-256 too, when given), before any node exists: a bad or edited file is
 /// refused at once, with nothing started.
 pub fn overrides(args: &StandardArgs) -> anyhow::Result<Overrides> {
-    if let Some(set) = args
-        .sets
-        .iter()
-        .find(|s| !s.trim_start().starts_with("controller."))
-    {
-        return Err(BadInput(format!(
-            "--set {set}: a controller takes the fleet from the sim; only controller.* \
-             settings can be set"
-        ))
-        .into());
+    for set in &args.sets {
+        if let Err(why) = check_swap_setting(set) {
+            return Err(BadInput(format!(
+                "--set {set}: a controller takes the fleet from the sim: {why}"
+            ))
+            .into());
+        }
     }
     let Some(file) = &args.scenario else {
         return Ok(Overrides {
