@@ -5,7 +5,7 @@
 //! It blocks on the state-ready event (no spinning) with a short timeout, so that it also
 //! notices a stop request or a sim that went away.
 
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use anyhow::{bail, Result};
 use fleet_protocol::clock::monotonic_ns;
@@ -25,6 +25,8 @@ use crate::api::{Controller, Setup, Tick};
 const WAKE_INTERVAL: Duration = Duration::from_millis(100);
 /// How long a new controller waits for its predecessor's frozen state.
 const HANDOVER_TIMEOUT: Duration = Duration::from_secs(2);
+/// How long a deactivated controller keeps its frozen state published, at most.
+const LINGER_TIMEOUT: Duration = Duration::from_millis(2500);
 
 pub fn run<C: Controller>(
     controller: &mut C,
@@ -75,7 +77,8 @@ pub fn run<C: Controller>(
             // Deactivated: hand over the state as of the last tick stepped, and go.
             handover.freeze(controller, epoch, last_stepped.unwrap_or(0))?;
             info!(epoch, to = header.active_epoch, "handed over");
-            return Ok(Stop::Deactivated);
+            drop(sample);
+            return linger(ports, handover, header.tick);
         }
         let tick = Tick {
             tick: header.tick,
@@ -119,4 +122,33 @@ pub fn run<C: Controller>(
             return Ok(Stop::EndOfRun);
         }
     }
+}
+
+/// After freezing: keeps the handover publisher, and so its sample, alive until the sim
+/// publishes a tick later than `deactivated_at` (in lockstep the successor has answered, so
+/// its takeover is over), ends the run, or is gone; or until [`LINGER_TIMEOUT`] (longer than
+/// the successor's handover wait). In iceoryx2 a publisher's sent but unread samples go with
+/// its data segment: a controller that exits at once after freezing can lose the handover.
+/// The publisher keeps connecting to new subscribers meanwhile (a successor that came late).
+fn linger(ports: &mut Ports, handover: &Handover, deactivated_at: u64) -> Result<Stop> {
+    let deadline = Instant::now() + LINGER_TIMEOUT;
+    while Instant::now() < deadline {
+        if let Some(signal) = shutdown::requested() {
+            return Ok(Stop::Signal(signal));
+        }
+        handover.keep_connected();
+        ports.wait(WAKE_INTERVAL)?;
+        match ports.newest_state()? {
+            Err(SimGone) => break,
+            Ok(None) => {}
+            Ok(Some(sample)) => {
+                let header = sample.user_header();
+                if header.tick > deactivated_at || header.flags & STATE_FLAG_END_OF_RUN != 0 {
+                    break;
+                }
+            }
+        }
+    }
+    debug!(deactivated_at, "the handover publisher goes");
+    Ok(Stop::Deactivated)
 }

@@ -5,13 +5,14 @@
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
-use fleet_protocol::services::{self, Ipc, HANDOVER_SERVICE};
+use fleet_protocol::services::{self, HandoverService, Ipc, HANDOVER_SERVICE};
 use fleet_protocol::shutdown;
 use fleet_protocol::wire::{HandoverHeader, LAYOUT_FINGERPRINT, SCHEMA_VERSION};
 use iceoryx2::node::Node;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::PortFactory;
 use tracing::{info, warn};
 
 use crate::api::{Controller, StateFormat};
@@ -24,6 +25,8 @@ pub struct Handover {
     subscriber: Subscriber<Ipc, [u8], HandoverHeader>,
     robots: usize,
     capacity: usize,
+    /// After the ports (they drop first): how many handover publishers there are.
+    service: HandoverService,
 }
 
 /// What came from the predecessor.
@@ -62,6 +65,7 @@ impl Handover {
             subscriber,
             robots,
             capacity,
+            service,
         })
     }
 
@@ -128,7 +132,9 @@ impl Handover {
     }
 
     /// Waits up to `timeout` for the predecessor's state of `tick` and, if it is of
-    /// `controller`'s format and version, thaws it.
+    /// `controller`'s format and version, thaws it. Stops waiting at once when this
+    /// controller's own publisher is the only handover publisher left: the predecessor is
+    /// gone (crashed, or stopped), and its unread samples went with it.
     pub fn thaw(
         &self,
         controller: &mut impl Controller,
@@ -137,6 +143,9 @@ impl Handover {
     ) -> Result<Received> {
         let deadline = Instant::now() + timeout;
         loop {
+            // Counted before receiving: a state sent just before the predecessor went is
+            // still taken below.
+            let alone = self.service.dynamic_config().number_of_publishers() <= 1;
             while let Some(sample) = self
                 .subscriber
                 .receive()
@@ -168,7 +177,13 @@ impl Handover {
                 );
                 return Ok(Received::Nothing);
             }
-            if Instant::now() >= deadline || shutdown::requested().is_some() {
+            if alone || Instant::now() >= deadline || shutdown::requested().is_some() {
+                if alone {
+                    info!(
+                        tick,
+                        "no predecessor's handover publisher left: nothing to take over"
+                    );
+                }
                 return Ok(Received::Nothing);
             }
             std::thread::sleep(Duration::from_micros(200));
