@@ -23,7 +23,8 @@ pub enum Command {
     /// Hand a live run's control to a new controller process (new settings, a new build, or
     /// another program: --controller), without stopping the simulation.
     Swap(SwapArgs),
-    /// List the runs alive on this host, with their ids, sizes and active controller epoch.
+    /// List the runs alive on this host: their ids, sizes, the controller epoch in charge and its
+    /// program.
     List,
     /// Run a scenario in realtime at growing fleet sizes (a doubling ramp from 1000, then
     /// bisection) and find the largest that holds real time (zero deadline misses, zero sim

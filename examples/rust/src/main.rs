@@ -24,7 +24,7 @@ fn wrap(a: f64) -> f64 {
 
 impl Controller for GoToGoal {
     fn step(&mut self, tick: &Tick, commands: &mut [RobotCommand]) {
-        let tolerance = &tick.fleet.parking; // the referee's tolerances
+        let tolerance = &tick.fleet.parking; // this epoch's position and heading tolerances
         let robots = tick.fleet.robots.iter().zip(tick.states);
         for ((robot, s), (c, arrived)) in robots.zip(commands.iter_mut().zip(&mut self.arrived)) {
             let goal = robot.task.final_goal();
@@ -48,11 +48,7 @@ impl Controller for GoToGoal {
             c.v = v.clamp(-robot.params.v_max, robot.params.v_max);
             c.omega = omega.clamp(-robot.params.omega_max, robot.params.omega_max);
             let done = *arrived && omega == 0.0;
-            c.task_status = if done {
-                TaskStatus::Done
-            } else {
-                TaskStatus::Active
-            } as u32;
+            c.task_status = TaskStatus::of(done) as u32; // its own view: the sim's referee judges
         }
     }
 }

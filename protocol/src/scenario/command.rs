@@ -4,10 +4,12 @@
 //! Written in a scenario as `[controller] command = ["python3", "park.py"]` (or
 //! `command = "builtin"`), in an `[[events]]` swap the same way, on the command line as
 //! `--controller "CMD ARGS"` (split by the manager like a shell would), and in a swap request
-//! as JSON. Words that contain `/` and start with neither `/` nor `-` are paths relative to
-//! a folder (the scenario file's, or the command line's current directory): [`ControllerProgram::resolved_in`]
-//! makes them absolute, so the frozen copy of a scenario names the same files from anywhere.
-//! A bare first word (no `/`) is looked up in `PATH` when the program is started.
+//! as JSON. Paths in it are relative to a folder (the scenario file's, or the command line's
+//! current directory), and [`ControllerProgram::resolved_in`] makes them absolute, so the
+//! frozen copy of a scenario names the same files from anywhere: the first word when it holds
+//! a `/` and is not absolute, and any other word that holds a `/`, starts with neither `/` nor
+//! `-`, and names a file or folder that exists there (so that `python3 -c 'print(1/2)'` keeps
+//! its code). A bare first word (no `/`) is looked up in `PATH` when the program is started.
 
 use std::fmt;
 use std::path::Path;
@@ -118,16 +120,21 @@ impl ControllerProgram {
         }
     }
 
-    /// The same program with every relative path word made absolute against `folder`.
+    /// The same program with its relative path words made absolute against `folder`: the
+    /// program itself whenever it holds a `/` (a missing one is reported when it is checked),
+    /// an argument only when it names something that exists in `folder` (an argument that
+    /// merely holds a `/`, such as code, stays as it is).
     pub fn resolved_in(self, folder: &Path) -> Self {
         match self {
             Self::Builtin => Self::Builtin,
             Self::Command(words) => Self::Command(
                 words
                     .into_iter()
-                    .map(|w| {
-                        if is_relative_path(&w) {
-                            absolute(&folder.join(&w))
+                    .enumerate()
+                    .map(|(i, w)| {
+                        let path = folder.join(&w);
+                        if is_relative_path(&w) && (i == 0 || path.exists()) {
+                            absolute(&path)
                         } else {
                             w
                         }
@@ -213,6 +220,9 @@ mod tests {
 
     #[test]
     fn relative_path_words_become_absolute_others_stay() {
+        let folder = std::env::temp_dir().join(format!("fleet-command-{}", std::process::id()));
+        std::fs::create_dir_all(folder.join("examples")).unwrap();
+        std::fs::write(folder.join("examples/park.py"), "").unwrap();
         let p = ControllerProgram::from_words(
             [
                 "python3",
@@ -220,22 +230,24 @@ mod tests {
                 "--out=a/b",
                 "/bin/x",
                 "-v",
+                "print(1/2)",
             ]
             .map(String::from)
             .to_vec(),
         )
         .unwrap()
-        .resolved_in(Path::new("/srv/fleet/configs"));
+        .resolved_in(&folder);
+        let park = folder.join("examples/park.py").display().to_string();
         assert_eq!(
             p.words().unwrap(),
-            [
-                "python3",
-                "/srv/fleet/configs/examples/park.py",
-                "--out=a/b",
-                "/bin/x",
-                "-v"
-            ]
+            ["python3", &park, "--out=a/b", "/bin/x", "-v", "print(1/2)"]
         );
+        // The program is made absolute whether it exists or not.
+        let q = ControllerProgram::from_words(vec!["bin/ctl".into(), "a/b".into()])
+            .unwrap()
+            .resolved_in(Path::new("/srv/fleet/configs"));
+        assert_eq!(q.words().unwrap(), ["/srv/fleet/configs/bin/ctl", "a/b"]);
+        std::fs::remove_dir_all(&folder).unwrap();
         assert_eq!(
             ControllerProgram::Builtin.resolved_in(Path::new("/x")),
             ControllerProgram::Builtin
@@ -280,7 +292,9 @@ mod tests {
     fn a_files_commands_resolve_against_its_folder_and_freeze_absolute() {
         use crate::scenario::{freeze, load, parse, Overrides};
         let dir = std::env::temp_dir().join(format!("fleet-command-test-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        // An argument is a path only if it names something there.
+        std::fs::create_dir_all(dir.join("ctl")).unwrap();
+        std::fs::write(dir.join("ctl/park.py"), "").unwrap();
         let file = dir.join("s.toml");
         std::fs::write(
             &file,
