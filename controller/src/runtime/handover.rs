@@ -190,3 +190,90 @@ impl Handover {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::sync::mpsc;
+
+    use fleet_protocol::node::{create_node, release_domain_if_unused};
+    use fleet_protocol::wire::RobotCommand;
+
+    use super::*;
+    use crate::api::Tick;
+
+    /// A controller whose state is one byte.
+    struct Counter(u8);
+
+    impl Controller for Counter {
+        fn step(&mut self, _tick: &Tick, _commands: &mut [RobotCommand]) {}
+        fn state_format(&self) -> Option<StateFormat> {
+            Some(StateFormat {
+                name: "counter",
+                version: 1,
+            })
+        }
+        fn freeze(&self) -> Vec<u8> {
+            vec![self.0]
+        }
+        fn thaw(&mut self, bytes: &[u8]) -> bool {
+            self.0 = bytes[0];
+            true
+        }
+    }
+
+    /// Runs `test` in a thread of its own domain; fails if it does not end within 20 s.
+    fn within_20_s(name: &str, test: impl FnOnce(String) + Send + 'static) {
+        let domain = format!("handover-{name}-{}", std::process::id());
+        let (done, finished) = mpsc::channel();
+        let d = domain.clone();
+        std::thread::spawn(move || {
+            test(d);
+            let _ = done.send(());
+        });
+        let ended = finished.recv_timeout(Duration::from_secs(20));
+        release_domain_if_unused(&domain);
+        assert!(ended.is_ok(), "{name}: did not end within 20 s");
+    }
+
+    /// With no predecessor's publisher (gone, its samples with it), a successor does not wait
+    /// out its handover timeout (here a minute) for a state that cannot come.
+    #[test]
+    fn a_successor_alone_on_the_handover_service_stops_waiting() {
+        within_20_s("alone", |domain| {
+            let node = create_node(&domain, "successor").unwrap();
+            let mut successor = Counter(0);
+            let handover = Handover::open(&node, 1, &successor).unwrap();
+            let got = handover
+                .thaw(&mut successor, 4, Duration::from_secs(60))
+                .unwrap();
+            assert_eq!(got, Received::Nothing);
+            drop(handover);
+        });
+    }
+
+    /// A live predecessor's state of the tick before the takeover is thawed; one of another
+    /// tick is skipped, and the wait ends at its timeout.
+    #[test]
+    fn a_live_predecessors_state_of_the_right_tick_is_thawed_another_tick_skipped() {
+        within_20_s("live", |domain| {
+            let node_a = create_node(&domain, "predecessor").unwrap();
+            let node_b = create_node(&domain, "successor").unwrap();
+            let predecessor = Counter(42);
+            let old = Handover::open(&node_a, 1, &predecessor).unwrap();
+            let mut successor = Counter(0);
+            let new = Handover::open(&node_b, 1, &successor).unwrap();
+            old.keep_connected();
+            old.freeze(&predecessor, 1, 6).unwrap();
+            let other_tick = new
+                .thaw(&mut successor, 9, Duration::from_millis(300))
+                .unwrap();
+            assert_eq!((other_tick, successor.0), (Received::Nothing, 0));
+            old.freeze(&predecessor, 1, 9).unwrap();
+            let right_tick = new
+                .thaw(&mut successor, 9, Duration::from_secs(60))
+                .unwrap();
+            assert_eq!((right_tick, successor.0), (Received::Thawed, 42));
+            drop((old, new));
+        });
+    }
+}
