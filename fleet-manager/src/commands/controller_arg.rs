@@ -118,15 +118,22 @@ mod tests {
     #[test]
     fn flags_split_like_a_shell_and_resolve_against_the_current_folder() {
         let here = std::env::current_dir().unwrap();
-        let p = from_flag("python3 'my dir/park.py' --gain=2 -v").unwrap();
+        // (Tests run in the package's folder: src/lib.rs is there, 'no such/file' is not.)
+        let p = from_flag("python3 './src/lib.rs' 'no such/file' --gain=2 -v").unwrap();
         assert_eq!(
             p.words().unwrap(),
             [
                 "python3".to_owned(),
-                here.join("my dir/park.py").display().to_string(),
+                here.join("src/lib.rs").display().to_string(),
+                "no such/file".into(),
                 "--gain=2".into(),
                 "-v".into()
             ]
+        );
+        let p = from_flag("'my dir/ctl' x").unwrap();
+        assert_eq!(
+            p.words().unwrap(),
+            [here.join("my dir/ctl").display().to_string(), "x".into()]
         );
         assert_eq!(from_flag("builtin").unwrap(), ControllerProgram::Builtin);
         assert!(from_flag("python3 'open").unwrap_err().0.contains("split"));
