@@ -51,33 +51,8 @@ pub struct RobotDescription {
     pub heading_counts: bool,
     /// The referee does not judge the task done before this simulated time (s).
     pub not_before_s: f64,
-    pub params: Params,
-}
-
-/// A robot's physical parameters and limits.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Params {
-    pub mass: f64,
-    pub footprint: [f64; 2],
-    pub wheel_radius: f64,
-    pub wheel_separation: f64,
-    pub max_wheel_torque: f64,
-    pub v_max: f64,
-    pub omega_max: f64,
-}
-
-impl From<RobotParams> for Params {
-    fn from(p: RobotParams) -> Self {
-        Self {
-            mass: p.mass,
-            footprint: p.footprint,
-            wheel_radius: p.wheel_radius,
-            wheel_separation: p.wheel_separation,
-            max_wheel_torque: p.max_wheel_torque,
-            v_max: p.v_max,
-            omega_max: p.omega_max,
-        }
-    }
+    /// mass, footprint, wheel_radius, wheel_separation, max_wheel_torque, v_max, omega_max.
+    pub params: RobotParams,
 }
 
 fn robot(spec: &RobotSpec) -> RobotDescription {
@@ -89,7 +64,7 @@ fn robot(spec: &RobotSpec) -> RobotDescription {
         task: spec.task.kind().to_owned(),
         heading_counts: goal.heading_counts,
         not_before_s: goal.not_before,
-        params: spec.params.into(),
+        params: spec.params,
     }
 }
 

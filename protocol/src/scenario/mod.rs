@@ -101,8 +101,8 @@ pub struct World {
     pub obstacles: Vec<Obstacle>,
 }
 
-/// Physical parameters of one robot.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Physical parameters of one robot (serialised as in the fleet description's `params`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RobotParams {
     pub mass: f64,
     /// Chassis length (along heading) and width (m).
