@@ -16,7 +16,7 @@ import re
 import sys
 from dataclasses import dataclass
 
-from .errors import BadInput, FleetError, Mismatch
+from .errors import BadInput, Mismatch
 from .wire import SCHEMA_VERSION
 
 #: Longest domain name (``MAX_DOMAIN_LEN`` of protocol/src/domain.rs).
@@ -47,13 +47,13 @@ class _Parser(argparse.ArgumentParser):
 
 def check_domain(domain: str) -> None:
     """Refuses a domain name the Rust side would refuse (empty, too long, other characters):
-    exit 1, as for the Rust controllers (``controller/tests/cli.rs`` pins it)."""
+    bad input, exit 2, as for the Rust controllers."""
     if not domain:
-        raise FleetError("domain name is empty")
+        raise BadInput("domain name is empty")
     if len(domain) > MAX_DOMAIN_LEN:
-        raise FleetError(f"domain name '{domain}' is longer than {MAX_DOMAIN_LEN} characters")
+        raise BadInput(f"domain name '{domain}' is longer than {MAX_DOMAIN_LEN} characters")
     if not _DOMAIN.match(domain):
-        raise FleetError(
+        raise BadInput(
             f"domain name '{domain}' may contain only ASCII letters, digits, '-' and '_'"
         )
 

@@ -5,7 +5,7 @@ import hashlib
 import pytest
 
 from fleet import launch
-from fleet.errors import BadInput, FleetError, Mismatch
+from fleet.errors import BadInput, Mismatch
 
 
 def test_arguments_win_over_the_environment():
@@ -33,10 +33,10 @@ def test_bad_arguments_are_bad_input_naming_the_problem(argv, message):
 
 @pytest.mark.parametrize("domain, message", [
     ("a b", "may contain only"), ("x" * 49, "longer than 48"), ("", "empty")])
-def test_a_bad_domain_fails_as_for_the_rust_controllers(domain, message):
-    with pytest.raises(FleetError, match=message) as e:
+def test_a_bad_domain_is_bad_input_as_for_the_rust_controllers(domain, message):
+    with pytest.raises(BadInput, match=message) as e:
         launch.parse_launch(["--domain", domain], {})
-    assert e.value.exit_code == 1
+    assert e.value.exit_code == 2
 
 
 def test_another_schema_from_the_manager_is_refused():

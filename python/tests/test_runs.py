@@ -70,7 +70,7 @@ def test_sigterm_ends_a_waiting_controller_with_143_and_nothing_left():
     (["--domain", "d", "--epoch", "0"], 2, "1 or more"),
     (["--domain", "d", "--scenario", "/nonexistent/s.toml"], 2, "cannot read"),
     (["--domain", "d", "--bogus"], 2, "unrecognized arguments"),
-    (["--domain", "a b"], 1, "may contain only"),  # as the Rust controllers: exit 1
+    (["--domain", "a b"], 2, "may contain only"),  # as the Rust controllers: bad input
 ])
 def test_bad_input_exits_with_the_rust_sides_code_naming_it(args, code, message):
     r = run([sys.executable, PARK, *args], 30)

@@ -40,11 +40,11 @@ pub fn execute(args: &Args) -> ExitCode {
             use std::io::Write as _;
             // Not eprintln: stderr is the log file, and on a full disk that would panic.
             let _ = writeln!(std::io::stderr(), "fleet-sim: error: {e:#}");
-            ExitCode::from(if e.is::<scenario::ScenarioError>() {
-                2
-            } else {
-                1
-            })
+            // Bad input: the scenario, or a --domain no domain can have.
+            let bad_input = e.chain().any(|c| {
+                c.is::<scenario::ScenarioError>() || c.is::<fleet_protocol::domain::DomainError>()
+            });
+            ExitCode::from(if bad_input { 2 } else { 1 })
         }
     }
 }

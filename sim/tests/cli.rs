@@ -9,7 +9,7 @@ fn refuses_a_bad_domain_and_a_missing_scenario() {
         .args(["--scenario", "x.toml", "--domain", "a/b"])
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(out.status.code(), Some(2), "a bad --domain is bad input");
     assert!(String::from_utf8_lossy(&out.stderr).contains("--domain"));
     let out = Command::new(sim)
         .args(["--scenario", "/nonexistent.toml", "--domain", "ok"])

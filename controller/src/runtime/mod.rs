@@ -65,11 +65,13 @@ pub fn execute<C: Controller>(
     }
 }
 
-/// Settings, scenario files and `make`'s [`BadInput`]. (A bad `--domain` stays exit 1, as
-/// it always was for `fleet-controller`: `controller/tests/cli.rs`.)
+/// Settings, scenario files, a `--domain` no domain can have, and `make`'s [`BadInput`].
 fn is_bad_input(e: &anyhow::Error) -> bool {
-    e.chain()
-        .any(|c| c.is::<ScenarioError>() || c.is::<BadInput>())
+    e.chain().any(|c| {
+        c.is::<ScenarioError>()
+            || c.is::<BadInput>()
+            || c.is::<fleet_protocol::domain::DomainError>()
+    })
 }
 
 fn run<C: Controller>(

@@ -57,6 +57,10 @@ fn the_sim_and_controller_subcommands_are_hidden_and_behave_as_the_programs() {
             .args([sub, "--scenario", "x.toml", "--domain", "a/b"])
             .output()
             .unwrap();
-        assert_eq!(out.status.code(), Some(1), "{sub}");
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{sub}: a bad --domain is bad input"
+        );
     }
 }
