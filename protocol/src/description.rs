@@ -24,7 +24,7 @@ use crate::layout::LAYOUT_FINGERPRINT;
 use crate::referee::{Goal, Referee};
 use crate::scenario::raw::RawScenario;
 use crate::scenario::{freeze, Overrides, ResolvedScenario, RobotParams, RobotSpec};
-use crate::wire::SCHEMA_VERSION;
+use crate::wire::{check_wire, WireMismatch, SCHEMA_VERSION};
 
 /// The whole description.
 #[derive(Debug, Serialize, Deserialize)]
@@ -89,16 +89,10 @@ pub fn to_json(s: &ResolvedScenario) -> String {
 pub enum DescriptionError {
     #[error("the fleet description is not valid JSON of this schema: {0}")]
     Json(#[from] serde_json::Error),
-    #[error(
-        "the sim speaks wire schema version {theirs}, this program {SCHEMA_VERSION}: build \
-         both from the same release"
-    )]
-    Schema { theirs: u32 },
-    #[error(
-        "the sim's wire layout fingerprint is {theirs}, this program's {ours:#018x}: it was \
-         built against other layouts of the wire types"
-    )]
-    Layout { theirs: String, ours: u64 },
+    #[error(transparent)]
+    Wire(#[from] WireMismatch),
+    #[error("the fleet description's layout_fingerprint {0:?} is not 0x and 16 hex digits")]
+    Fingerprint(String),
     #[error(transparent)]
     Scenario(#[from] crate::scenario::ScenarioError),
 }
@@ -107,17 +101,12 @@ pub enum DescriptionError {
 /// `[controller]` settings: `controller_from`, `sets`); schema and layout checked first.
 pub fn resolve(json: &[u8], overrides: &Overrides) -> Result<ResolvedScenario, DescriptionError> {
     let d: FleetDescription = serde_json::from_slice(json)?;
-    if d.schema_version != SCHEMA_VERSION {
-        return Err(DescriptionError::Schema {
-            theirs: d.schema_version,
-        });
-    }
-    if d.layout_fingerprint != format!("{LAYOUT_FINGERPRINT:#018x}") {
-        return Err(DescriptionError::Layout {
-            theirs: d.layout_fingerprint,
-            ours: LAYOUT_FINGERPRINT,
-        });
-    }
+    let fingerprint = d
+        .layout_fingerprint
+        .strip_prefix("0x")
+        .and_then(|hex| u64::from_str_radix(hex, 16).ok())
+        .ok_or_else(|| DescriptionError::Fingerprint(d.layout_fingerprint.clone()))?;
+    check_wire(d.schema_version, fingerprint)?;
     let name = d.scenario.scenario.name.clone().unwrap_or_default();
     Ok(crate::scenario::resolve_raw(
         d.scenario,

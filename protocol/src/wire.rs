@@ -19,6 +19,33 @@ pub const SCHEMA_VERSION: u32 = 3;
 
 pub use crate::layout::LAYOUT_FINGERPRINT;
 
+/// What another build put in a header (or the fleet description): a schema version or a
+/// layout fingerprint that is not this build's.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum WireMismatch {
+    #[error(
+        "the sim speaks wire schema version {0}, this program {SCHEMA_VERSION}: build both from \
+         the same release"
+    )]
+    Schema(u32),
+    #[error(
+        "the sim's wire layout fingerprint is {0:#018x}, this program's \
+         {LAYOUT_FINGERPRINT:#018x}: it was built against other layouts of the wire types"
+    )]
+    Layout(u64),
+}
+
+/// Checks a header's schema version and layout fingerprint against this build's.
+pub fn check_wire(schema_version: u32, layout_fingerprint: u64) -> Result<(), WireMismatch> {
+    if schema_version != SCHEMA_VERSION {
+        return Err(WireMismatch::Schema(schema_version));
+    }
+    if layout_fingerprint != LAYOUT_FINGERPRINT {
+        return Err(WireMismatch::Layout(layout_fingerprint));
+    }
+    Ok(())
+}
+
 /// `ALL` (every value, in word order) and `from_wire` (a word back to its value; unknown words
 /// are `None`) for a `#[repr(u32)]` enum of the wire, so that a word is decoded once and then
 /// matched, never compared with `x == E::V as u32`.
@@ -651,6 +678,18 @@ mod tests {
         round_trip(ControlKind::ALL, |v| v as u32, ControlKind::from_wire);
         assert_eq!(TaskStatus::of(true), TaskStatus::Done);
         assert_eq!(TaskStatus::of(false), TaskStatus::Active);
+    }
+
+    #[test]
+    fn another_builds_wire_is_named() {
+        assert_eq!(check_wire(SCHEMA_VERSION, LAYOUT_FINGERPRINT), Ok(()));
+        let e = check_wire(SCHEMA_VERSION + 1, LAYOUT_FINGERPRINT).unwrap_err();
+        assert!(e.to_string().contains("schema version 4"), "{e}");
+        let e = check_wire(SCHEMA_VERSION, 1).unwrap_err();
+        assert!(
+            e.to_string().contains("fingerprint is 0x0000000000000001"),
+            "{e}"
+        );
     }
 
     #[test]

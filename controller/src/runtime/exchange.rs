@@ -10,9 +10,7 @@ use std::time::{Duration, Instant};
 use anyhow::{bail, Result};
 use fleet_protocol::clock::monotonic_ns;
 use fleet_protocol::shutdown;
-use fleet_protocol::wire::{
-    CommandHeader, RobotCommand, LAYOUT_FINGERPRINT, SCHEMA_VERSION, STATE_FLAG_END_OF_RUN,
-};
+use fleet_protocol::wire::{check_wire, CommandHeader, RobotCommand, STATE_FLAG_END_OF_RUN};
 use tracing::{debug, info};
 
 use super::args::Takeover;
@@ -52,19 +50,7 @@ pub fn run<C: Controller>(
             Ok(Some(sample)) => sample,
         };
         let header = *sample.user_header();
-        if header.schema_version != SCHEMA_VERSION {
-            bail!(
-                "the sim speaks wire schema version {}, this controller {SCHEMA_VERSION}",
-                header.schema_version
-            );
-        }
-        if header.layout_fingerprint != LAYOUT_FINGERPRINT {
-            bail!(
-                "the sim's wire layout fingerprint is {:#018x}, this controller's \
-                 {LAYOUT_FINGERPRINT:#018x}: it was built against other layouts of the wire types",
-                header.layout_fingerprint
-            );
-        }
+        check_wire(header.schema_version, header.layout_fingerprint)?;
         let states = sample.payload();
         if header.robot_count as usize != n || states.len() != n {
             bail!(

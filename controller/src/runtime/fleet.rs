@@ -9,7 +9,7 @@ use fleet_protocol::description::{self, DescriptionError};
 use fleet_protocol::scenario::{Overrides, ResolvedScenario};
 use fleet_protocol::services::{self, Ipc, DESCRIPTION_SERVICE};
 use fleet_protocol::shutdown;
-use fleet_protocol::wire::{LAYOUT_FINGERPRINT, SCHEMA_VERSION};
+use fleet_protocol::wire::check_wire;
 use iceoryx2::node::Node;
 use tracing::info;
 
@@ -37,17 +37,7 @@ pub fn receive(node: &Node<Ipc>, overrides: &Overrides) -> Result<Result<Resolve
             .with_context(|| format!("{DESCRIPTION_SERVICE}: receive failed"))?;
         if let Some(sample) = sample {
             let h = *sample.user_header();
-            if h.schema_version != SCHEMA_VERSION {
-                bail!(DescriptionError::Schema {
-                    theirs: h.schema_version
-                });
-            }
-            if h.layout_fingerprint != LAYOUT_FINGERPRINT {
-                bail!(DescriptionError::Layout {
-                    theirs: format!("{:#018x}", h.layout_fingerprint),
-                    ours: LAYOUT_FINGERPRINT
-                });
-            }
+            check_wire(h.schema_version, h.layout_fingerprint)?;
             let text = sample.payload();
             let text = &text[..(h.text_len as usize).min(text.len())];
             let fleet = match description::resolve(text, overrides) {

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result};
 use fleet_protocol::services::{self, HandoverService, Ipc, HANDOVER_SERVICE};
 use fleet_protocol::shutdown;
-use fleet_protocol::wire::{HandoverHeader, LAYOUT_FINGERPRINT, SCHEMA_VERSION};
+use fleet_protocol::wire::{check_wire, HandoverHeader, LAYOUT_FINGERPRINT, SCHEMA_VERSION};
 use iceoryx2::node::Node;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
@@ -152,8 +152,7 @@ impl Handover {
                 .with_context(|| format!("{HANDOVER_SERVICE}: receive failed"))?
             {
                 let h = sample.user_header();
-                if h.schema_version != SCHEMA_VERSION
-                    || h.layout_fingerprint != LAYOUT_FINGERPRINT
+                if check_wire(h.schema_version, h.layout_fingerprint).is_err()
                     || h.tick != tick
                     || h.robot_count as usize != self.robots
                 {
