@@ -59,7 +59,7 @@ pub const LAYOUTS: &[TypeLayout] = &[
     }),
     layout!(CommandHeader, "fleet::CommandHeader", {
         schema_version: "u32", epoch: "u32", layout_fingerprint: "u64", tick: "u64",
-        robot_count: "u32", _reserved: "u32", sent_at_ns: "u64",
+        robot_count: "u32", compute_ns: "u32", sent_at_ns: "u64",
     }),
     layout!(DescriptionHeader, "fleet::DescriptionHeader", {
         schema_version: "u32", robot_count: "u32", layout_fingerprint: "u64", text_len: "u64",
@@ -98,7 +98,7 @@ pub const fn fnv1a64(bytes: &[u8]) -> u64 {
 /// The fingerprint of [`LAYOUTS`]: `fnv1a64(canonical_text())`. Pinned here (computing it in
 /// a `const` would need const formatting) and recomputed by a test, so that a layout change
 /// without a new fingerprint fails the tests.
-pub const LAYOUT_FINGERPRINT: u64 = 0xb00f_a048_ced2_764f;
+pub const LAYOUT_FINGERPRINT: u64 = 0x0880_1aec_d3a0_fe41;
 
 #[cfg(test)]
 mod tests {

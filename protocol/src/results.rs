@@ -65,6 +65,14 @@ pub struct RobotResult {
     pub max_cmd_v: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_cmd_omega: Option<f64>,
+    /// Robot–robot contact starts this robot took part in (a pair that begins touching counts
+    /// once, however long it stays; walls and obstacles not included).
+    #[serde(default)]
+    pub collisions: u64,
+    /// The smallest distance from this robot's footprint to another robot's over the run,
+    /// sampled each control tick (m; 0 while touching; absent in a fleet of one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_clearance_m: Option<f64>,
 }
 
 /// Command samples the sim did not apply, by reason.
@@ -187,6 +195,17 @@ pub struct Summary {
     pub round_trip_us: Percentiles,
     /// Realtime: how late each tick started against its wall-clock slot (µs).
     pub tick_jitter_us: Percentiles,
+    /// The sim's own time per control tick: its physics steps (µs).
+    #[serde(default)]
+    pub physics_us: Percentiles,
+    /// The controller's own time per control tick, as it reports it in each command sample's
+    /// `compute_ns` (µs; zeros when it reports none).
+    #[serde(default)]
+    pub controller_us: Percentiles,
+    /// Robot–robot contact starts over the run, from rapier's contact events (a pair that
+    /// begins touching counts once, however long it stays).
+    #[serde(default)]
+    pub collisions: u64,
     /// Filled in by the manager: what the run's processes used.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub resources: Option<Resources>,

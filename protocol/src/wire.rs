@@ -15,7 +15,7 @@ use crate::scenario::Pose;
 /// state carries the referee's verdict (`task_done`); the fleet description service; the
 /// handover carries opaque bytes; a swap request may name a program; the run status names a
 /// refused epoch and why.
-pub const SCHEMA_VERSION: u32 = 3;
+pub const SCHEMA_VERSION: u32 = 4;
 
 pub use crate::layout::LAYOUT_FINGERPRINT;
 
@@ -244,7 +244,9 @@ pub struct CommandHeader {
     pub tick: u64,
     /// Number of robots in the payload slice.
     pub robot_count: u32,
-    pub _reserved: u32,
+    /// The controller's own time on this tick (ns): from taking the state sample to
+    /// sending this one, saturating at `u32::MAX`; 0 when it does not say.
+    pub compute_ns: u32,
     /// `CLOCK_MONOTONIC` (ns) when the controller sent the sample.
     pub sent_at_ns: u64,
 }
@@ -273,7 +275,7 @@ impl CommandHeader {
             layout_fingerprint: LAYOUT_FINGERPRINT,
             tick,
             robot_count,
-            _reserved: 0,
+            compute_ns: 0,
             sent_at_ns,
         }
     }
@@ -684,7 +686,8 @@ mod tests {
     fn another_builds_wire_is_named() {
         assert_eq!(check_wire(SCHEMA_VERSION, LAYOUT_FINGERPRINT), Ok(()));
         let e = check_wire(SCHEMA_VERSION + 1, LAYOUT_FINGERPRINT).unwrap_err();
-        assert!(e.to_string().contains("schema version 4"), "{e}");
+        let wanted = format!("schema version {}", SCHEMA_VERSION + 1);
+        assert!(e.to_string().contains(&wanted), "{e}");
         let e = check_wire(SCHEMA_VERSION, 1).unwrap_err();
         assert!(
             e.to_string().contains("fingerprint is 0x0000000000000001"),

@@ -224,6 +224,7 @@ class Runtime:
                     return SIM_GONE
                 continue
             seen_sim = True
+            taken_ns = monotonic_ns()
             try:
                 h = StateHeader.from_address(newest.user_header_ptr)
                 tick, flags, active_epoch = h.tick, h.flags, h.active_epoch
@@ -268,8 +269,10 @@ class Runtime:
                 ch.layout_fingerprint = LAYOUT_FINGERPRINT
                 ch.tick = tick
                 ch.robot_count = n
-                ch._reserved = 0
-                ch.sent_at_ns = monotonic_ns()
+                sent_ns = monotonic_ns()
+                # The controller's own time on this tick: from taking the sample to sending.
+                ch.compute_ns = min(sent_ns - taken_ns, _U32_MAX)
+                ch.sent_at_ns = sent_ns
                 del ch
                 loan.assume_init().send()
                 notifier.notify()
@@ -341,6 +344,7 @@ class Runtime:
         release_domain_if_unused(self.launch.domain)
 
 
+_U32_MAX = 2**32 - 1
 _WAKE = None  # the iceoryx2 Duration of WAKE_INTERVAL, made once iceoryx2 is imported
 
 

@@ -15,7 +15,7 @@ import ctypes
 import numpy as np
 
 #: Version of every layout and of what its fields mean (``SCHEMA_VERSION`` in wire.rs).
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 
 #: State header flag: the last state sample of the run; a controller answers it and exits.
 STATE_FLAG_END_OF_RUN = 1
@@ -80,7 +80,7 @@ class CommandHeader(ctypes.Structure):
 
     _fields_ = [
         ("schema_version", u32), ("epoch", u32), ("layout_fingerprint", u64), ("tick", u64),
-        ("robot_count", u32), ("_reserved", u32), ("sent_at_ns", u64),
+        ("robot_count", u32), ("compute_ns", u32), ("sent_at_ns", u64),
     ]
 
     @staticmethod

@@ -114,7 +114,7 @@ def test_a_minimal_description_parses():
 
 
 def test_another_schema_is_refused_naming_both():
-    with pytest.raises(Mismatch, match=r"schema version 99, .* 3"):
+    with pytest.raises(Mismatch, match=rf"schema version 99, .* {wire.SCHEMA_VERSION}"):
         description.parse(minimal(schema_version=99))
 
 

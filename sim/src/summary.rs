@@ -47,6 +47,9 @@ pub fn summarise(
                 reference_duration_s: only_tracking(stats.reference_duration),
                 max_cmd_v: only_tracking(stats.max_cmd_v),
                 max_cmd_omega: only_tracking(stats.max_cmd_omega),
+                // Filled in from the world's contact log (issue 12, in progress).
+                collisions: 0,
+                min_clearance_m: None,
             }
         })
         .collect();
@@ -71,6 +74,10 @@ pub fn summarise(
         controller_restarts: 0,
         round_trip_us: Percentiles::of(&mut intake.rtt_us),
         tick_jitter_us: Percentiles::default(),
+        // Measured by the loop (issue 12, in progress).
+        physics_us: Percentiles::default(),
+        controller_us: Percentiles::default(),
+        collisions: 0,
         resources: None,
         all_done: per_robot.iter().all(|r| r.done),
         ended_by: ended_by.to_owned(),

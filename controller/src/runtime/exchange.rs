@@ -49,6 +49,7 @@ pub fn run<C: Controller>(
             Ok(None) => continue,
             Ok(Some(sample)) => sample,
         };
+        let taken_ns = monotonic_ns();
         let header = *sample.user_header();
         check_wire(header.schema_version, header.layout_fingerprint)?;
         let states = sample.payload();
@@ -92,7 +93,12 @@ pub fn run<C: Controller>(
         last_answered = Some(header.tick);
         ports.answer(
             stop,
-            || CommandHeader::new(epoch, header.tick, n as u32, monotonic_ns()),
+            || {
+                let sent_ns = monotonic_ns();
+                let mut h = CommandHeader::new(epoch, header.tick, n as u32, sent_ns);
+                h.compute_ns = compute_ns(taken_ns, sent_ns);
+                h
+            },
             |commands| {
                 if active {
                     controller.step(&tick, commands);
@@ -137,4 +143,10 @@ fn linger(ports: &mut Ports, handover: &Handover, deactivated_at: u64) -> Result
     }
     debug!(deactivated_at, "the handover publisher goes");
     Ok(Stop::Deactivated)
+}
+
+/// The controller's own time on a tick, for the command header: from taking the state sample
+/// to sending the answer (ns, saturating at `u32::MAX`).
+fn compute_ns(taken_ns: u64, sent_ns: u64) -> u32 {
+    u32::try_from(sent_ns.saturating_sub(taken_ns)).unwrap_or(u32::MAX)
 }

@@ -306,7 +306,7 @@ pub fn run_peer() -> Res<()> {
                 epoch: header.active_epoch,
                 tick: header.tick,
                 robot_count: states.len() as u32,
-                _reserved: 0,
+                compute_ns: 0,
                 sent_at_ns: monotonic_ns(),
             };
             out.send().map_err(|e| err("command send")(&e))?;

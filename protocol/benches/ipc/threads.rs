@@ -57,7 +57,7 @@ impl Link {
                         epoch: msg.header.active_epoch,
                         tick: msg.header.tick,
                         robot_count: msg.states.len() as u32,
-                        _reserved: 0,
+                        compute_ns: 0,
                         sent_at_ns: monotonic_ns(),
                     };
                     let back = CommandMsg {

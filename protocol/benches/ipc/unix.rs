@@ -134,7 +134,7 @@ pub fn run_peer() -> Res<()> {
             epoch: header.active_epoch,
             tick: header.tick,
             robot_count: n as u32,
-            _reserved: 0,
+            compute_ns: 0,
             sent_at_ns: monotonic_ns(),
         };
         stream

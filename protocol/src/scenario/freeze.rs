@@ -11,7 +11,7 @@
 //! The serde form ([`RawScenario`]) is also what a JSON view of a resolved scenario uses.
 
 use super::raw::{
-    ControllerSection, ParkingSection, PurePursuitSection, RawEvent, RawObstacle, RawPath,
+    AvoidanceSection, ControllerSection, ParkingSection, PurePursuitSection, RawEvent, RawObstacle, RawPath,
     RawScenario, RawSwap, RawTrajectory, RobotEntry, RobotSection, ScenarioSection,
     SupervisionSection, TimingSection, TrackingSection, WorldSection,
 };
@@ -66,6 +66,8 @@ pub fn to_raw(s: &ResolvedScenario) -> RawScenario {
             mode: s.timing.mode,
             command_timeout: s.timing.command_timeout,
             lockstep_timeout: s.timing.lockstep_timeout,
+            pipeline: s.timing.pipeline,
+            physics_threads: s.timing.physics_threads,
         },
         world: WorldSection {
             size: s.world.size,
@@ -96,6 +98,13 @@ pub fn to_raw(s: &ResolvedScenario) -> RawScenario {
             pure_pursuit: PurePursuitSection {
                 lookahead: s.tracking.lookahead,
                 min_speed: s.tracking.min_speed,
+            },
+            avoidance: AvoidanceSection {
+                enabled: s.avoidance.enabled,
+                time_horizon: s.avoidance.time_horizon,
+                neighbours: s.avoidance.neighbours,
+                radius: s.avoidance.radius,
+                obstacle_horizon: s.avoidance.obstacle_horizon,
             },
         },
         robots: s.robots.iter().map(|r| robot(r, &defaults)).collect(),

@@ -9,6 +9,7 @@
 //! regular-only, bounded and without blocking ([`read`]); what a scenario may ask is bounded
 //! in [`limits`].
 
+mod avoidance;
 pub mod command;
 mod fleet;
 pub mod freeze;
@@ -56,6 +57,11 @@ pub struct Timing {
     pub command_timeout: f64,
     /// Lockstep watchdog (s of wall-clock time the sim waits for one tick's commands).
     pub lockstep_timeout: f64,
+    /// Pipelined lockstep: physics of tick k+1 runs (on the commands of tick k−1) while the
+    /// controller computes tick k. Lockstep only.
+    pub pipeline: bool,
+    /// rapier's worker threads; 0: chosen by the mode.
+    pub physics_threads: u32,
 }
 
 impl Timing {
@@ -129,6 +135,40 @@ pub struct ParkingSettings {
     pub k3: f64,
     pub position_tolerance: f64,
     pub heading_tolerance: f64,
+}
+
+/// `[controller.avoidance]`: reciprocal velocity-obstacle avoidance between each robot's task
+/// law and its command.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AvoidanceSettings {
+    pub enabled: bool,
+    /// How far ahead (s) a neighbour's velocity obstacle reaches.
+    pub time_horizon: f64,
+    /// At most this many nearest neighbours are considered per robot.
+    pub neighbours: u32,
+    /// A robot's radius for avoidance (m); `None`: its footprint's circumscribed circle plus
+    /// [`AvoidanceSettings::RADIUS_MARGIN`].
+    pub radius: Option<f64>,
+    /// How far ahead (s) walls and obstacles are avoided.
+    pub obstacle_horizon: f64,
+}
+
+impl AvoidanceSettings {
+    /// Added to the circumscribed circle when no `radius` is given (m).
+    pub const RADIUS_MARGIN: f64 = 0.05;
+    pub const DEFAULT: Self = Self {
+        enabled: false,
+        time_horizon: 2.0,
+        neighbours: 10,
+        radius: None,
+        obstacle_horizon: 1.0,
+    };
+
+    /// The avoidance radius of a robot with `params`.
+    pub fn radius_of(&self, params: &RobotParams) -> f64 {
+        self.radius
+            .unwrap_or(params.bounding_radius() + Self::RADIUS_MARGIN)
+    }
 }
 
 /// Gains of the tracking laws and the reference's time scaling.
@@ -243,6 +283,7 @@ pub struct ResolvedScenario {
     pub world: World,
     pub parking: ParkingSettings,
     pub tracking: TrackingSettings,
+    pub avoidance: AvoidanceSettings,
     /// The program of the run's first controller (`[controller] command`).
     pub controller_program: ControllerProgram,
     pub supervision: Supervision,

@@ -120,6 +120,11 @@ pub struct TimingSection {
     pub mode: Mode,
     pub command_timeout: f64,
     pub lockstep_timeout: f64,
+    /// Lockstep only: step physics for tick k+1 while the controller computes tick k (the
+    /// commands of tick k−1 drive it: realtime's one-tick actuation delay, deterministic).
+    pub pipeline: bool,
+    /// rapier's worker threads; 0: chosen by the mode (see configs/README.md).
+    pub physics_threads: u32,
 }
 
 impl Default for TimingSection {
@@ -130,6 +135,8 @@ impl Default for TimingSection {
             mode: Mode::Lockstep,
             command_timeout: 0.1,
             lockstep_timeout: 5.0,
+            pipeline: false,
+            physics_threads: 0,
         }
     }
 }
@@ -200,6 +207,34 @@ pub struct ControllerSection {
     pub parking: ParkingSection,
     pub tracking: TrackingSection,
     pub pure_pursuit: PurePursuitSection,
+    pub avoidance: AvoidanceSection,
+}
+
+/// `[controller.avoidance]`: reciprocal collision avoidance between each robot's task law
+/// and its command.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case", default)]
+pub struct AvoidanceSection {
+    pub enabled: bool,
+    pub time_horizon: f64,
+    pub neighbours: u32,
+    /// Absent: each robot's footprint's circumscribed circle plus a margin.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub radius: Option<f64>,
+    pub obstacle_horizon: f64,
+}
+
+impl Default for AvoidanceSection {
+    fn default() -> Self {
+        let d = super::AvoidanceSettings::DEFAULT;
+        Self {
+            enabled: d.enabled,
+            time_horizon: d.time_horizon,
+            neighbours: d.neighbours,
+            radius: d.radius,
+            obstacle_horizon: d.obstacle_horizon,
+        }
+    }
 }
 
 /// `[controller.tracking]`: the flatness tracking law and the reference's time scaling.

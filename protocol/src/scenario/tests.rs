@@ -33,9 +33,12 @@ fn defaults_are_the_documented_ones() {
             control_hz: 50,
             mode: Mode::Lockstep,
             command_timeout: 0.1,
-            lockstep_timeout: 5.0
+            lockstep_timeout: 5.0,
+            pipeline: false,
+            physics_threads: 0,
         }
     );
+    assert_eq!(s.avoidance, super::AvoidanceSettings::DEFAULT);
     assert_eq!(s.world.friction, 0.8);
     let p = s.robots[0].params;
     assert_eq!(
@@ -183,4 +186,54 @@ fn a_fleet_too_large_for_the_arena_says_so() {
     let text = format!("{MINIMAL}\n[fleet]\ncount = 500\n");
     let msg = error_of(&text);
     assert!(msg.contains("fleet.count") && msg.contains("free"), "{msg}");
+}
+
+#[test]
+fn avoidance_and_pipeline_keys_are_read_and_checked() {
+    let s = parse_str(&format!(
+        "{MINIMAL}[timing]\npipeline = true\nphysics-threads = 2\n\
+         [controller.avoidance]\nenabled = true\ntime-horizon = 3.0\nneighbours = 5\n\
+         radius = 0.4\nobstacle-horizon = 0.5\n"
+    ))
+    .unwrap();
+    assert!(s.timing.pipeline);
+    assert_eq!(s.timing.physics_threads, 2);
+    assert_eq!(
+        s.avoidance,
+        super::AvoidanceSettings {
+            enabled: true,
+            time_horizon: 3.0,
+            neighbours: 5,
+            radius: Some(0.4),
+            obstacle_horizon: 0.5,
+        }
+    );
+    for (extra, key) in [
+        ("[timing]\npipeline = true\nmode = \"realtime\"\n", "timing.pipeline"),
+        ("[timing]\nphysics-threads = 65\n", "timing.physics-threads"),
+        ("[controller.avoidance]\ntime-horizon = 0.0\n", "controller.avoidance.time-horizon"),
+        ("[controller.avoidance]\nneighbours = 0\n", "controller.avoidance.neighbours"),
+        ("[controller.avoidance]\nradius = -1.0\n", "controller.avoidance.radius"),
+        (
+            "[controller.avoidance]\nobstacle-horizon = 61.0\n",
+            "controller.avoidance.obstacle-horizon",
+        ),
+    ] {
+        let err = error_of(&format!("{MINIMAL}{extra}"));
+        assert!(err.contains(&format!("`{key}`")), "{extra}: {err}");
+    }
+    // The mode from the command line meets the same rule.
+    let overrides = Overrides {
+        mode: Some(Mode::Realtime),
+        ..Overrides::default()
+    };
+    let err = parse(
+        &format!("{MINIMAL}[timing]\npipeline = true\n"),
+        "test.toml",
+        "test",
+        &overrides,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("`timing.pipeline`"), "{err}");
 }

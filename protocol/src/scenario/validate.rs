@@ -14,6 +14,9 @@ use crate::ranges::{
     MAX_TIMEOUT_S,
 };
 
+/// rapier's worker threads, at most.
+const MAX_PHYSICS_THREADS: u32 = 64;
+
 /// Builds [`ScenarioError::Invalid`] for one key.
 pub(super) struct Checker<'a> {
     pub origin: &'a str,
@@ -132,6 +135,8 @@ pub(super) fn resolve(
         min_speed: pp.min_speed,
     };
 
+    let avoidance = super::avoidance::check(&c, &raw.controller.avoidance)?;
+
     let sup = &raw.supervision;
     seconds(
         &c,
@@ -248,6 +253,7 @@ pub(super) fn resolve(
         world,
         parking,
         tracking,
+        avoidance,
         controller_program,
         supervision,
         swaps,
@@ -278,12 +284,24 @@ fn timing(
     let timeout = |key, value| seconds(c, key, value, Zero::Refused, MAX_TIMEOUT_S);
     timeout("timing.command-timeout", t.command_timeout)?;
     timeout("timing.lockstep-timeout", t.lockstep_timeout)?;
+    let mode = overrides.mode.unwrap_or(t.mode);
+    if t.pipeline && mode == super::Mode::Realtime {
+        return Err(c.fail(
+            "timing.pipeline",
+            "realtime already pipelines (the sim steps physics while the controller computes): \
+             pipeline = true is for lockstep; drop it or use --set timing.pipeline=false",
+        ));
+    }
+    ranges::count(t.physics_threads.into(), 0, MAX_PHYSICS_THREADS.into())
+        .map_err(|e| c.fail("timing.physics-threads", e))?;
     Ok(Timing {
         physics_hz: t.physics_hz,
         control_hz: t.control_hz,
-        mode: overrides.mode.unwrap_or(t.mode),
+        mode,
         command_timeout: t.command_timeout,
         lockstep_timeout: t.lockstep_timeout,
+        pipeline: t.pipeline,
+        physics_threads: t.physics_threads,
     })
 }
 

@@ -93,7 +93,7 @@ fn main() {
             epoch,
             tick,
             robot_count: count as u32,
-            _reserved: 0,
+            compute_ns: 0,
             sent_at_ns: monotonic_ns(),
         };
         let _ = out.send();

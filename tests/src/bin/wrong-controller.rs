@@ -126,7 +126,7 @@ fn main() -> ExitCode {
             epoch,
             tick,
             robot_count: robots as u32,
-            _reserved: 0,
+            compute_ns: 0,
             sent_at_ns: monotonic_ns(),
         };
         let _ = out.send();
