@@ -1,6 +1,8 @@
 //! Physics cost per fleet size: one rapier2d step of the whole world with every robot's wheel
 //! model, the wheel model alone per robot, and reading every robot's state at a control tick.
-//! The fleet is `configs/stress.toml`'s: sparse, all driving (nothing sleeps).
+//! Two fleets: `configs/stress.toml`'s, sparse and all driving in free lanes (nothing sleeps,
+//! nothing touches), and a packed pile (every robot pushing into its neighbours: one island of
+//! contacts, the worst case of a jam).
 //!
 //!     cargo bench -p fleet-sim --bench physics
 //!
@@ -10,7 +12,7 @@
 use divan::counter::ItemsCount;
 use divan::{black_box, Bencher};
 use fleet_protocol::scenario::{self, Overrides};
-use fleet_protocol::wire::RobotState;
+use fleet_protocol::wire::{RobotState, RobotStatus};
 use fleet_sim::wheel::{self, BodyMotion, Drive};
 use fleet_sim::world::FleetWorld;
 
@@ -39,9 +41,72 @@ fn moving_world(n: usize) -> FleetWorld {
     world
 }
 
+/// Grid pitch of the pile: 2 cm more than the footprint's length, so that robots facing
+/// along x or along y both fit.
+const PILE_PITCH: f64 = 0.42;
+
+/// A world of `n` robots packed on a square grid of [`PILE_PITCH`] around the arena's centre,
+/// each facing the centre along x or y (whichever axis points at it more) and driving at
+/// 0.5 m/s while turning at ±0.5 rad/s (a turning footprint reaches past the pitch, so each
+/// presses on its side neighbours too), for two seconds already: one packed, pushing pile.
+fn pile_world(n: usize) -> FleetWorld {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/stress.toml");
+    let overrides = Overrides {
+        robots: Some(n),
+        ..Default::default()
+    };
+    let mut s = scenario::load(path.as_ref(), &overrides).expect("configs/stress.toml");
+    let side = (n as f64).sqrt().ceil() as usize;
+    let offset = (side as f64 - 1.0) / 2.0;
+    for (i, spec) in s.robots.iter_mut().enumerate() {
+        let (x, y) = (
+            ((i % side) as f64 - offset) * PILE_PITCH,
+            ((i / side) as f64 - offset) * PILE_PITCH,
+        );
+        let theta = if x.abs() >= y.abs() {
+            if x > 0.0 {
+                std::f64::consts::PI
+            } else {
+                0.0
+            }
+        } else if y > 0.0 {
+            -std::f64::consts::FRAC_PI_2
+        } else {
+            std::f64::consts::FRAC_PI_2
+        };
+        spec.start = scenario::Pose::new(x, y, theta);
+    }
+    let mut world = FleetWorld::new(&s);
+    for i in 0..n {
+        world.set_command(i, 0.5, if i % 3 == 0 { 0.5 } else { -0.5 });
+    }
+    for _ in 0..400 {
+        world.step();
+    }
+    let mut states = vec![RobotState::default(); n];
+    world.read_states(&mut states, &vec![false; n]);
+    let touching = states
+        .iter()
+        .filter(|r| r.status == RobotStatus::Colliding as u32)
+        .count();
+    assert!(
+        touching * 10 >= n * 9,
+        "a pile: {touching} of {n} robots touch another"
+    );
+    world
+}
+
 #[divan::bench(args = SIZES, sample_count = 30, sample_size = 4)]
 fn physics_step(bencher: Bencher, n: usize) {
     let mut world = moving_world(n);
+    bencher
+        .counter(ItemsCount::new(n))
+        .bench_local(|| world.step());
+}
+
+#[divan::bench(args = SIZES, sample_count = 30, sample_size = 4)]
+fn physics_step_pile(bencher: Bencher, n: usize) {
+    let mut world = pile_world(n);
     bencher
         .counter(ItemsCount::new(n))
         .bench_local(|| world.step());
