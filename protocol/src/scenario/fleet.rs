@@ -65,9 +65,12 @@ pub(super) fn generate(
     let starts = free_cells(req, start_region, spacing, 0.0, &explicit_starts);
     let goals = free_cells(req, goal_region, spacing, goal_offset, &explicit_goals);
     let key = "fleet.count";
-    let offset_goals = req.section.goals == GoalAssignment::Offset;
+    let goals_follow_starts = matches!(
+        req.section.goals,
+        GoalAssignment::Offset | GoalAssignment::SwapPairs
+    );
     for (what, cells) in [("start", &starts), ("goal", &goals)] {
-        if what == "goal" && offset_goals {
+        if what == "goal" && goals_follow_starts {
             continue; // goals follow the starts; the placement check tests them
         }
         if cells.len() < req.count {
@@ -92,7 +95,12 @@ pub(super) fn generate(
         }
     }
     let mut starts = spread(&starts, req.count);
-    let mut goals = spread(&goals, req.count);
+    // Goals that follow the starts are made from them below (the goal grid may be empty).
+    let mut goals = if goals_follow_starts {
+        Vec::new()
+    } else {
+        spread(&goals, req.count)
+    };
     let mut rng = SplitMix64::new(req.seed);
     match req.section.goals {
         GoalAssignment::Shuffle => rng.shuffle(&mut goals),
@@ -107,6 +115,7 @@ pub(super) fn generate(
             c.finite("fleet.goal-offset", &d)?;
             goals = starts.iter().map(|s| (s.0 + d[0], s.1 + d[1])).collect();
         }
+        GoalAssignment::SwapPairs => goals = swap_pairs(&starts),
     }
     Ok(starts
         .drain(..)
@@ -192,4 +201,22 @@ fn free_cells(
 /// `n` of `cells`, spread evenly over the list.
 fn spread(cells: &[(f64, f64)], n: usize) -> Vec<(f64, f64)> {
     (0..n).map(|i| cells[i * cells.len() / n]).collect()
+}
+
+/// Each start's neighbour in its row, pairwise (1st ↔ 2nd, 3rd ↔ 4th, … of each row, the cells
+/// being in row order); the last of a row of odd length keeps its own cell.
+fn swap_pairs(starts: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let mut goals = starts.to_vec();
+    let mut i = 0;
+    while i < starts.len() {
+        let row = starts[i..]
+            .iter()
+            .take_while(|s| s.1 == starts[i].1)
+            .count();
+        for pair in (i..i + row - row % 2).step_by(2) {
+            goals.swap(pair, pair + 1);
+        }
+        i += row;
+    }
+    goals
 }

@@ -386,6 +386,9 @@ pub enum GoalAssignment {
     Ordered,
     /// Each robot's goal is its start moved by `goal-offset`: the whole formation translates.
     Offset,
+    /// Neighbours in a row of the start grid trade places pairwise (1st ↔ 2nd, 3rd ↔ 4th, …);
+    /// the last robot of a row of odd length parks on its own start.
+    SwapPairs,
 }
 
 /// `[fleet]`: robots generated after the explicit ones.

@@ -237,3 +237,44 @@ fn avoidance_and_pipeline_keys_are_read_and_checked() {
     .to_string();
     assert!(err.contains("`timing.pipeline`"), "{err}");
 }
+
+#[test]
+fn swap_pairs_trades_places_with_the_row_neighbour() {
+    // Two rows of three cells (spacing 1 m): 0 ↔ 1 and 3 ↔ 4 trade places, 2 and 5 (the last
+    // of a row of odd length) park where they start.
+    let text = "[scenario]\nduration = 10.0\n[world]\nsize = [10.0, 10.0]\n\
+                [fleet]\ncount = 6\ngoals = \"swap-pairs\"\nspacing = 1.0\n\
+                start-region = [-1.5, -1.0, 1.5, 1.0]\ngoal-heading = 0.5\n";
+    let s = parse_str(text).unwrap();
+    let at = |p: Pose| (p.x, p.y);
+    let start = |i: usize| at(s.robots[i].start);
+    let goal = |i: usize| at(s.robots[i].task.final_goal());
+    assert_eq!(s.robots.len(), 6);
+    assert_eq!(start(0).1, start(2).1, "one row");
+    assert_ne!(start(2).1, start(3).1, "the next row");
+    for (a, b) in [(0, 1), (3, 4)] {
+        assert_eq!((goal(a), goal(b)), (start(b), start(a)), "{a} ↔ {b}");
+    }
+    for lone in [2, 5] {
+        assert_eq!(goal(lone), start(lone), "{lone} keeps its cell");
+    }
+    assert!(s.robots.iter().all(|r| r.task.final_goal().theta == 0.5));
+}
+
+#[test]
+fn goals_that_follow_the_starts_need_no_goal_cells() {
+    // A goal region with no free cell is not used by "offset" and "swap-pairs" (it made
+    // "offset" index an empty list: a panic).
+    for goals in [
+        "goals = \"offset\"\ngoal-offset = [0.0, 2.0]",
+        "goals = \"swap-pairs\"",
+    ] {
+        let text = format!(
+            "[scenario]\nduration = 10.0\n[world]\nsize = [10.0, 10.0]\n\
+             [fleet]\ncount = 2\n{goals}\ngoal-region = [4.9, 4.9, 5.0, 5.0]\n\
+             start-region = [-5.0, -5.0, 0.0, 0.0]\n"
+        );
+        let s = parse_str(&text).unwrap_or_else(|e| panic!("{goals}: {e}"));
+        assert_eq!(s.robots.len(), 2, "{goals}");
+    }
+}
