@@ -3,6 +3,7 @@
 
 mod bad_input;
 mod controller_api;
+mod crowds;
 mod description;
 mod determinism;
 mod faults;
