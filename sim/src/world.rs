@@ -7,6 +7,9 @@ use rapier2d::prelude::*;
 
 use crate::wheel::{self, BodyMotion, Drive};
 
+mod contacts;
+pub use contacts::Contacts;
+
 /// Thickness of the arena's walls, outside the arena.
 const WALL_THICKNESS: f32 = 0.5;
 /// Friction between chassis, walls and obstacles when they touch (not the ground's).
@@ -31,6 +34,7 @@ pub struct FleetWorld {
     world: PhysicsWorld,
     robots: Vec<Robot>,
     dt: f32,
+    contacts: Contacts,
 }
 
 impl FleetWorld {
@@ -47,7 +51,8 @@ impl FleetWorld {
         let robots = s
             .robots
             .iter()
-            .map(|spec| {
+            .enumerate()
+            .map(|(index, spec)| {
                 let p = &spec.params;
                 let body = world.bodies.insert(
                     RigidBodyBuilder::dynamic()
@@ -60,7 +65,9 @@ impl FleetWorld {
                 )
                 .mass(p.mass as f32)
                 .friction(CHASSIS_FRICTION)
-                .restitution(0.0);
+                .restitution(0.0)
+                .user_data(contacts::robot_tag(index))
+                .active_events(ActiveEvents::COLLISION_EVENTS);
                 let collider =
                     world
                         .colliders
@@ -83,7 +90,17 @@ impl FleetWorld {
                 }
             })
             .collect();
-        Self { world, robots, dt }
+        let contacts = Contacts::new(
+            s.robots
+                .iter()
+                .map(|r| [r.params.footprint[0] as f32, r.params.footprint[1] as f32]),
+        );
+        Self {
+            world,
+            robots,
+            dt,
+            contacts,
+        }
     }
 
     /// Sets robot `i`'s commanded (V, ω): the wheels' motors chase the matching set-points.
@@ -129,12 +146,17 @@ impl FleetWorld {
                 0
             };
         }
-        self.world.step();
+        self.world.step_with_events(&(), &self.contacts.collector);
+        self.contacts.take_starts();
     }
 
     /// Writes every robot's measured state into `out` (len = robot count). `watchdog[i]` marks
-    /// robots the sim has stopped for want of commands.
-    pub fn read_states(&self, out: &mut [RobotState], watchdog: &[bool]) {
+    /// robots the sim has stopped for want of commands. Called once per control tick, it also
+    /// samples the robots' clearances ([`FleetWorld::contacts`]).
+    pub fn read_states(&mut self, out: &mut [RobotState], watchdog: &[bool]) {
+        self.contacts.poses.clear();
+        let bodies = &self.world.bodies;
+        (self.contacts.poses).extend(self.robots.iter().map(|r| *bodies[r.body].position()));
         for (i, (r, s)) in self.robots.iter().zip(out.iter_mut()).enumerate() {
             let body = &self.world.bodies[r.body];
             let t = body.translation();
@@ -162,6 +184,12 @@ impl FleetWorld {
                 task_done: 0,
             };
         }
+        self.contacts.sample_clearance();
+    }
+
+    /// Robot–robot contact starts and clearances so far.
+    pub fn contacts(&self) -> &Contacts {
+        &self.contacts
     }
 
     fn touching(&self, collider: ColliderHandle) -> bool {

@@ -13,7 +13,7 @@ fn one_robot(friction: f64, extra: &str) -> ResolvedScenario {
     scenario::parse(&text, "test", "test", &Overrides::default()).unwrap()
 }
 
-fn state(w: &FleetWorld) -> RobotState {
+fn state(w: &mut FleetWorld) -> RobotState {
     let mut s = [RobotState::default()];
     w.read_states(&mut s, &[false]);
     s[0]
@@ -117,7 +117,7 @@ fn a_robot_driving_into_a_wall_stops_and_reports_it() {
     for _ in 0..(12.0 * 200.0) as usize {
         w.step();
     }
-    let s = state(&w);
+    let s = state(&mut w);
     assert!(s.x > -20.0 && s.x < -19.7, "{s:?}");
     assert_ne!(
         s.status,

@@ -1,0 +1,197 @@
+//! The contact log: clearances against all pairs measured directly, and contact starts
+//! through the real rapier world.
+
+use fleet_protocol::scenario::{self, Overrides};
+use fleet_protocol::wire::RobotState;
+use rapier2d::parry::query::details::distance_cuboid_cuboid;
+use rapier2d::prelude::{Pose, Vector};
+
+use super::Contacts;
+use crate::world::FleetWorld;
+
+const FOOTPRINT: [f32; 2] = [0.4, 0.3];
+
+/// A small deterministic generator (no crate needed for a test).
+struct Lcg(u64);
+impl Lcg {
+    fn unit(&mut self) -> f32 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 40) as f32 / (1u64 << 24) as f32
+    }
+}
+
+fn sample(log: &mut Contacts, poses: &[Pose]) {
+    log.poses.clear();
+    log.poses.extend_from_slice(poses);
+    log.sample_clearance();
+}
+
+fn brute_force(shapes: &[[f32; 2]], poses: &[Pose], best: &mut [f32]) {
+    let cuboid =
+        |[l, w]: [f32; 2]| rapier2d::parry::shape::Cuboid::new(Vector::new(l / 2.0, w / 2.0));
+    for i in 0..poses.len() {
+        for j in 0..poses.len() {
+            if i != j {
+                let d = distance_cuboid_cuboid(
+                    &poses[i].inv_mul(&poses[j]),
+                    &cuboid(shapes[i]),
+                    &cuboid(shapes[j]),
+                );
+                best[i] = best[i].min(d);
+            }
+        }
+    }
+}
+
+#[test]
+fn clearance_of_two_robots_is_the_gap_between_their_footprints() {
+    let mut log = Contacts::new([FOOTPRINT; 2]);
+    // Nose to tail, 5 m between centres: 5 − 0.4.
+    sample(
+        &mut log,
+        &[
+            Pose::new(Vector::ZERO, 0.0),
+            Pose::new(Vector::new(5.0, 0.0), 0.0),
+        ],
+    );
+    assert!((log.min_clearance(0).unwrap() - 4.6).abs() < 1e-5);
+    assert!((log.min_clearance(1).unwrap() - 4.6).abs() < 1e-5);
+    // The second turned across: 5 − 0.2 − 0.15. A later, larger gap does not raise it.
+    let across = Pose::new(Vector::new(5.0, 0.0), std::f32::consts::FRAC_PI_2);
+    sample(&mut log, &[Pose::new(Vector::ZERO, 0.0), across]);
+    assert!((log.min_clearance(0).unwrap() - 4.6).abs() < 1e-5);
+    let mut log = Contacts::new([FOOTPRINT; 2]);
+    sample(&mut log, &[Pose::new(Vector::ZERO, 0.0), across]);
+    assert!((log.min_clearance(1).unwrap() - 4.65).abs() < 1e-5);
+    sample(
+        &mut log,
+        &[
+            Pose::new(Vector::ZERO, 0.0),
+            Pose::new(Vector::new(50.0, 0.0), 0.0),
+        ],
+    );
+    assert!((log.min_clearance(1).unwrap() - 4.65).abs() < 1e-5);
+    assert_eq!((log.total(), log.collisions(0)), (0, 0));
+}
+
+#[test]
+fn a_fleet_of_one_has_no_clearance() {
+    let mut log = Contacts::new([FOOTPRINT]);
+    sample(&mut log, &[Pose::new(Vector::ZERO, 0.0)]);
+    assert_eq!(log.min_clearance(0), None);
+}
+
+#[test]
+fn grid_clearances_equal_all_pairs_over_a_moving_fleet() {
+    // Mixed footprints, a dense cluster, a far straggler and overlapping pairs, over ticks
+    // where robots move: the pruned grid search must find what all pairs find.
+    let mut rng = Lcg(12);
+    let n = 300;
+    let shapes: Vec<[f32; 2]> = (0..n)
+        .map(|i| if i % 3 == 0 { [0.9, 0.5] } else { FOOTPRINT })
+        .collect();
+    let mut poses: Vec<Pose> = (0..n)
+        .map(|i| {
+            let spread = if i % 50 == 0 { 200.0 } else { 20.0 };
+            Pose::new(
+                Vector::new(rng.unit() * spread, rng.unit() * spread * 0.3),
+                rng.unit() * 6.3,
+            )
+        })
+        .collect();
+    let mut log = Contacts::new(shapes.iter().copied());
+    let mut expected = vec![f32::INFINITY; n];
+    for _ in 0..20 {
+        sample(&mut log, &poses);
+        brute_force(&shapes, &poses, &mut expected);
+        for i in 0..n {
+            let got = log.min_clearance(i).unwrap() as f32;
+            // f32 rounding: i → j and j → i differ in the last bits.
+            assert!(
+                (got - expected[i]).abs() <= 1e-6 * expected[i].max(1.0),
+                "robot {i}: grid {got}, all pairs {}",
+                expected[i]
+            );
+        }
+        for p in &mut poses {
+            let step = Vector::new(rng.unit() - 0.5, rng.unit() - 0.5);
+            *p = Pose::new(p.translation + step, p.rotation.angle() + rng.unit() - 0.5);
+        }
+    }
+    assert!(expected.iter().any(|&d| d == 0.0), "no overlap was tried");
+}
+
+#[test]
+fn robots_on_one_spot_or_broken_poses_do_not_panic() {
+    let mut log = Contacts::new([FOOTPRINT; 3]);
+    let nan = Pose::new(Vector::new(f32::NAN, f32::INFINITY), 0.0);
+    sample(&mut log, &[Pose::new(Vector::ZERO, 0.0); 3]);
+    assert_eq!(log.min_clearance(2), Some(0.0));
+    let mut log = Contacts::new([FOOTPRINT; 3]);
+    sample(&mut log, &[nan, nan, Pose::new(Vector::ZERO, 0.0)]);
+    let mut log = Contacts::new([FOOTPRINT; 2]);
+    sample(&mut log, &[nan, nan]);
+}
+
+/// Two robots 4 m apart on the x axis facing each other, in a 40 m arena.
+fn facing_pair() -> FleetWorld {
+    let text = "[scenario]\nduration = 30.0\n[world]\nsize = [40.0, 40.0]\n\
+                [[robots]]\nstart = [-2.0, 0.0, 0.0]\npark = [5.0, 0.0, 0.0]\n\
+                [[robots]]\nstart = [2.0, 0.0, 3.14159265]\npark = [-5.0, 0.0, 3.14159265]\n";
+    FleetWorld::new(&scenario::parse(text, "test", "test", &Overrides::default()).unwrap())
+}
+
+fn run(w: &mut FleetWorld, seconds: f64) {
+    let mut states = [RobotState::default(); 2];
+    for step in 0..(seconds * 200.0) as usize {
+        w.step();
+        if step % 2 == 1 {
+            w.read_states(&mut states, &[false, false]);
+        }
+    }
+}
+
+#[test]
+fn robots_driven_into_each_other_collide_once_however_long_they_push() {
+    let mut w = facing_pair();
+    run(&mut w, 0.5);
+    let c = w.contacts();
+    assert_eq!(c.total(), 0);
+    let gap = c.min_clearance(0).unwrap();
+    assert!((3.55..3.61).contains(&gap), "clearance before moving {gap}");
+    w.set_command(0, 0.5, 0.0);
+    w.set_command(1, 0.5, 0.0);
+    run(&mut w, 8.0); // they meet after ≈ 3.6 s and keep pushing
+    let c = w.contacts();
+    assert_eq!(c.total(), 1, "one pair began touching once");
+    assert_eq!((c.collisions(0), c.collisions(1)), (1, 1));
+    assert_eq!(
+        (c.min_clearance(0), c.min_clearance(1)),
+        (Some(0.0), Some(0.0))
+    );
+    // Backing apart and driving in again is a second start.
+    w.set_command(0, -0.5, 0.0);
+    w.set_command(1, -0.5, 0.0);
+    run(&mut w, 2.0);
+    w.set_command(0, 0.5, 0.0);
+    w.set_command(1, 0.5, 0.0);
+    run(&mut w, 4.0);
+    assert_eq!(w.contacts().total(), 2);
+    assert_eq!(w.contacts().collisions(1), 2);
+}
+
+#[test]
+fn a_wall_is_not_a_collision() {
+    let mut w = facing_pair();
+    // Both back away from each other into the walls at x = ±20.
+    w.set_command(0, -0.5, 0.0);
+    w.set_command(1, -0.5, 0.0);
+    run(&mut w, 45.0);
+    let c = w.contacts();
+    assert_eq!(c.total(), 0);
+    let gap = c.min_clearance(0).unwrap();
+    assert!((3.55..3.61).contains(&gap), "{gap}");
+}
