@@ -1,23 +1,15 @@
-//! What the sim does with incoming command samples: which it refuses (another schema or
-//! layout, another robot count, a tick not yet published: reported on the status), which it
-//! applies (epoch, publisher, tick), the guard on each command, the watchdog, and the switch
-//! between controller epochs at a live swap.
+//! Which incoming command samples the sim takes: which it refuses (another schema or layout,
+//! another robot count, a tick not yet published: reported on the status), which it applies
+//! (epoch, publisher, tick), and the switch between controller epochs at a live swap. The
+//! applying itself (guard, wheels, watchdog, tracking) is the loop's (`run_loop/parts.rs`).
 
 use std::collections::HashSet;
-use std::time::Instant;
 
-use fleet_protocol::clock::monotonic_ns;
 use fleet_protocol::results::{CommandJump, Ignored, SwapRecord};
 use fleet_protocol::scenario::ResolvedScenario;
-use fleet_protocol::wire::{
-    CommandHeader, Refusal, RobotCommand, LAYOUT_FINGERPRINT, SCHEMA_VERSION,
-};
+use fleet_protocol::wire::{CommandHeader, Refusal, LAYOUT_FINGERPRINT, SCHEMA_VERSION};
 use iceoryx2::identifiers::UniquePublisherId;
 use tracing::{info, warn};
-
-use crate::guard::{self, Verdict};
-use crate::record::{Applied, TaskTracker};
-use crate::world::FleetWorld;
 
 /// Counters of the run.
 #[derive(Debug, Default, Clone)]
@@ -37,24 +29,32 @@ pub struct PendingSwap {
     pub not_before_tick: u64,
 }
 
+/// Which answer the sim takes now: the context of one drain of the command service.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Due {
+    /// Answers to older ticks are stale (and a tick already applied is never applied again).
+    pub oldest: u64,
+    /// A lockstep wait for this tick's answer: a standby whose swap is due that answers this
+    /// tick takes over there and then (how a restarted controller takes over while the sim
+    /// waits for a dead one). None: a standby's answer only marks it ready.
+    pub takeover_at: Option<u64>,
+}
+
+/// The gate of the command service: which samples are refused (and why, reported on the
+/// status), which are applied (epoch, publisher, tick), and the switch between controller
+/// epochs at a live swap. It applies nothing itself: [`Intake::admit`] says yes or no.
 pub struct Intake<'a> {
-    pub scenario: &'a ResolvedScenario,
-    pub world: FleetWorld,
-    pub applied: Vec<Applied>,
-    pub watchdog: Vec<bool>,
-    pub tracker: TaskTracker,
-    pub counters: Counters,
+    scenario: &'a ResolvedScenario,
     pub active_epoch: u32,
     pub newest_epoch_seen: u32,
     pub pending: Option<PendingSwap>,
     pub swaps: Vec<SwapRecord>,
     /// The swap in progress: its record waits for the new epoch's first applied sample.
     open_swap: Option<usize>,
+    /// The newest tick whose answer was applied.
     pub last_tick: Option<u64>,
     /// The publisher whose samples the active epoch's are (pinned at its first applied one).
     active_origin: Option<UniquePublisherId>,
-    pub last_fresh: Instant,
-    pub rtt_us: Vec<f64>,
     /// The newest state tick published (none before tick 0): a later one is refused.
     pub newest_published: Option<u64>,
     /// The newest refusal: the epoch its sample claimed, and why ([`Refusal::None`]: none).
@@ -65,14 +65,8 @@ pub struct Intake<'a> {
 
 impl<'a> Intake<'a> {
     pub fn new(scenario: &'a ResolvedScenario, active_epoch: u32) -> Self {
-        let n = scenario.robots.len();
         Self {
             scenario,
-            world: FleetWorld::new(scenario),
-            applied: vec![Applied::STOP; n],
-            watchdog: vec![false; n],
-            tracker: TaskTracker::new(n),
-            counters: Counters::default(),
             active_epoch,
             newest_epoch_seen: 0,
             pending: None,
@@ -80,9 +74,6 @@ impl<'a> Intake<'a> {
             open_swap: None,
             last_tick: None,
             active_origin: None,
-            last_fresh: Instant::now(),
-            // Reserved for up to 2^20 ticks; a longer run grows it.
-            rtt_us: Vec::with_capacity(scenario.total_ticks().min(1 << 20) as usize + 1),
             newest_published: None,
             refused: (0, Refusal::None),
             logged_refusals: HashSet::new(),
@@ -116,8 +107,7 @@ impl<'a> Intake<'a> {
 
     /// Counts a refused sample, keeps it as the newest refusal, and logs it once per epoch
     /// and reason.
-    fn refuse(&mut self, h: &CommandHeader, why: Refusal) {
-        let ignored = &mut self.counters.ignored;
+    fn refuse(&mut self, h: &CommandHeader, why: Refusal, ignored: &mut Ignored) {
         match why {
             Refusal::None => return,
             Refusal::Schema => ignored.schema += 1,
@@ -143,109 +133,60 @@ impl<'a> Intake<'a> {
         }
     }
 
-    /// Applies `payload` if it is the answer the sim is waiting for: not refused (right schema,
-    /// layout, robot count, a published tick), the right epoch and publisher, and a tick not
-    /// older than `oldest` nor already applied. Anything else is counted by reason (a
-    /// standby's samples only mark it as ready). With `due_tick`
-    /// (lockstep), an answer for that tick from a standby whose swap is due switches to it
-    /// there and then: that is how a restarted controller takes over while the sim waits.
-    pub fn take(
+    /// Whether the sample with header `h` (of `payload_len` commands, from `origin`) is the
+    /// answer to apply now: not refused (right schema, layout, robot count, a published
+    /// tick), the right epoch and publisher, and a tick not older than `due.oldest` nor
+    /// already applied. Anything else is counted in `ignored` by reason (a standby's samples
+    /// only mark it as ready, or take over at `due.takeover_at`).
+    pub fn admit(
         &mut self,
         h: &CommandHeader,
-        payload: &[RobotCommand],
+        payload_len: usize,
         origin: UniquePublisherId,
-        oldest: u64,
-        due_tick: Option<u64>,
-        (published_ns, wait_started_ns): (u64, u64),
-    ) {
-        let why = self.refusal(h, payload.len(), origin);
+        due: Due,
+        ignored: &mut Ignored,
+    ) -> bool {
+        let why = self.refusal(h, payload_len, origin);
         if why != Refusal::None {
-            self.refuse(h, why);
-            return;
+            self.refuse(h, why, ignored);
+            return false;
         }
         if h.epoch != self.active_epoch {
             let Some(standby) = self.pending.filter(|p| p.epoch == h.epoch) else {
-                self.counters.ignored.epoch += 1;
-                return;
+                ignored.epoch += 1;
+                return false;
             };
             self.newest_epoch_seen = self.newest_epoch_seen.max(h.epoch);
-            match due_tick {
-                Some(due) if due >= standby.not_before_tick && h.tick == due => self.switch(due),
-                _ => return,
+            match due.takeover_at {
+                Some(at) if at >= standby.not_before_tick && h.tick == at => self.switch(at),
+                _ => return false,
             }
         }
         // The first publisher to answer under the active epoch owns it; another publisher
         // claiming that epoch is an impostor.
-        match self.active_origin {
-            Some(owner) if owner != origin => {
-                self.counters.ignored.epoch += 1;
-                return;
-            }
-            _ => {}
+        if self.active_origin.is_some_and(|owner| owner != origin) {
+            ignored.epoch += 1;
+            return false;
         }
         self.newest_epoch_seen = self.newest_epoch_seen.max(h.epoch);
         let fresh = self.last_tick.is_none_or(|last| h.tick > last);
-        if h.tick < oldest || !fresh {
-            self.counters.ignored.tick += 1;
-            return;
+        if h.tick < due.oldest || !fresh {
+            ignored.tick += 1;
+            return false;
         }
-        let dt = self.scenario.timing.control_dt();
-        let mut jump = CommandJump::default();
-        for (i, (cmd, spec)) in payload.iter().zip(&self.scenario.robots).enumerate() {
-            let ((v, omega), verdict) = guard::check(cmd, &spec.params);
-            match verdict {
-                Verdict::Applied => {}
-                Verdict::Rejected => self.counters.commands_rejected += 1,
-                Verdict::Clamped => self.counters.commands_clamped += 1,
-            }
-            let before = self.applied[i];
-            jump.v = jump.v.max((v - before.v).abs());
-            jump.omega = jump.omega.max((omega - before.omega).abs());
-            self.world.set_command(i, v, omega);
-            self.applied[i] = Applied {
-                v,
-                omega,
-                ref_x: cmd.ref_x,
-                ref_y: cmd.ref_y,
-            };
-            self.watchdog[i] = false;
-            self.tracker
-                .report_command(i, cmd, &self.applied[i], h.tick as f64 * dt);
-        }
+        self.last_tick = Some(h.tick);
+        self.active_origin = Some(origin);
+        true
+    }
+
+    /// The answer to `tick` admitted last has been applied, changing the commands by at most
+    /// `jump`: the first one of a new epoch closes its swap's record.
+    pub fn applied(&mut self, tick: u64, jump: CommandJump) {
         if let Some(i) = self.open_swap.take() {
             let swap = &mut self.swaps[i];
-            swap.missed_ticks = h.tick.saturating_sub(swap.at_tick);
+            swap.missed_ticks = tick.saturating_sub(swap.at_tick);
             swap.max_command_jump = jump;
         }
-        // Held since it was sent if it arrived while the sim was busy; since now if the sim
-        // was already waiting (then the wake-up is part of the round trip).
-        let now = monotonic_ns();
-        let held = if h.sent_at_ns >= wait_started_ns {
-            now
-        } else {
-            h.sent_at_ns.max(published_ns)
-        };
-        self.rtt_us
-            .push(held.saturating_sub(published_ns) as f64 / 1e3);
-        self.last_tick = Some(h.tick);
-        self.last_fresh = Instant::now();
-        self.active_origin = Some(origin);
-    }
-
-    /// Stops every robot's wheels: no fresh command arrived in time.
-    pub fn stop_all(&mut self) {
-        for i in 0..self.applied.len() {
-            if !self.watchdog[i] {
-                self.counters.watchdog_stops += 1;
-                self.watchdog[i] = true;
-            }
-            self.world.set_command(i, 0.0, 0.0);
-            self.applied[i] = Applied::STOP;
-        }
-    }
-
-    pub fn watchdog_active(&self) -> bool {
-        self.watchdog.iter().any(|w| *w)
     }
 
     /// Whether the pending swap is due at `tick` (its tick reached), and whether its standby

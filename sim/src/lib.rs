@@ -2,6 +2,7 @@
 //! through the forces of their wheels' contact patches ([`wheel`]), stepped at a fixed rate and
 //! exchanging state and commands with a controller over iceoryx2 ([`exchange`], [`run_loop`]).
 
+pub mod answer;
 pub mod cli;
 pub mod exchange;
 pub mod guard;
@@ -11,6 +12,8 @@ pub mod judge;
 pub mod record;
 pub mod run_loop;
 pub mod summary;
+pub mod timings;
 pub mod view;
+pub mod watchdog;
 pub mod wheel;
 pub mod world;

@@ -6,7 +6,9 @@ use std::io::{BufWriter, Write};
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use fleet_protocol::wire::{RobotCommand, RobotState, TaskPhase, TaskStatus};
+use fleet_protocol::wire::RobotState;
+
+use crate::answer::Said;
 
 pub const CSV_HEADER: &str = "t,robot,x,y,theta,v,omega,cmd_v,cmd_omega,ref_x,ref_y";
 
@@ -15,17 +17,15 @@ pub const CSV_HEADER: &str = "t,robot,x,y,theta,v,omega,cmd_v,cmd_omega,ref_x,re
 pub struct Applied {
     pub v: f64,
     pub omega: f64,
-    /// NaN when the robot has no reference (parking).
-    pub ref_x: f64,
-    pub ref_y: f64,
+    /// None when the robot has no reference (parking).
+    pub reference: Option<[f64; 2]>,
 }
 
 impl Applied {
     pub const STOP: Applied = Applied {
         v: 0.0,
         omega: 0.0,
-        ref_x: f64::NAN,
-        ref_y: f64::NAN,
+        reference: None,
     };
 }
 
@@ -77,10 +77,9 @@ impl TrajectoryCsv {
                 "{t:.3},{i},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},",
                 s.x, s.y, s.theta, s.v, s.omega, c.v, c.omega
             )?;
-            if c.ref_x.is_finite() && c.ref_y.is_finite() {
-                writeln!(self.out, "{:.6},{:.6}", c.ref_x, c.ref_y)?;
-            } else {
-                writeln!(self.out, ",")?;
+            match c.reference {
+                Some([x, y]) => writeln!(self.out, "{x:.6},{y:.6}")?,
+                None => writeln!(self.out, ",")?,
             }
         }
         Ok(())
@@ -131,8 +130,8 @@ pub struct TaskTracker {
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Reported {
     pub tracking: bool,
-    /// NaN when not tracking.
-    pub tracking_error: f64,
+    /// None when not tracking.
+    pub tracking_error: Option<f64>,
 }
 
 /// Keeps `since` at the time `done` last became true (none while it is false).
@@ -150,41 +149,29 @@ impl TaskTracker {
             done_at: vec![None; robots],
             claimed_at: vec![None; robots],
             tracking: vec![TrackingStats::default(); robots],
-            last: vec![
-                Reported {
-                    tracking: false,
-                    tracking_error: f64::NAN,
-                };
-                robots
-            ],
+            last: vec![Reported::default(); robots],
         }
     }
 
     /// Notes robot `i`'s command as of the state at simulated time `t`; `applied` is what the
     /// sim actually applies (after its guard).
-    pub fn report_command(&mut self, i: usize, cmd: &RobotCommand, applied: &Applied, t: f64) {
+    pub fn report_command(&mut self, i: usize, said: &Said, applied: &Applied, t: f64) {
         let s = &mut self.tracking[i];
         s.max_cmd_v = s.max_cmd_v.max(applied.v.abs());
         s.max_cmd_omega = s.max_cmd_omega.max(applied.omega.abs());
-        if cmd.reference_duration.is_finite() && cmd.reference_duration > 0.0 {
-            s.reference_duration = cmd.reference_duration;
+        if let Some(d) = said.reference_duration {
+            s.reference_duration = d;
         }
-        let tracking = TaskPhase::from_wire(cmd.phase) == Some(TaskPhase::Tracking);
         self.last[i] = Reported {
-            tracking,
-            tracking_error: if tracking {
-                cmd.tracking_error
-            } else {
-                f64::NAN
-            },
+            tracking: said.tracking,
+            tracking_error: said.tracking_error,
         };
-        if tracking && cmd.tracking_error.is_finite() {
-            s.sum_sq += cmd.tracking_error * cmd.tracking_error;
+        if let Some(e) = said.tracking_error {
+            s.sum_sq += e * e;
             s.samples += 1;
-            s.max = s.max.max(cmd.tracking_error);
+            s.max = s.max.max(e);
         }
-        let claims_done = TaskStatus::from_wire(cmd.task_status) == Some(TaskStatus::Done);
-        latch(&mut self.claimed_at[i], claims_done, t);
+        latch(&mut self.claimed_at[i], said.claims_done, t);
     }
 
     pub fn reported(&self, i: usize) -> Reported {
@@ -222,6 +209,7 @@ impl TaskTracker {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use fleet_protocol::wire::RobotCommand;
 
     #[test]
     fn done_time_is_when_the_robot_last_became_done() {
@@ -244,13 +232,13 @@ mod tests {
     #[test]
     fn a_claim_of_done_is_not_a_verdict() {
         let mut t = TaskTracker::new(1);
-        let done = RobotCommand::parking(0.0, 0.0, true);
+        let done = Said::decode(&RobotCommand::parking(0.0, 0.0, true));
         t.report_command(0, &done, &Applied::STOP, 1.0);
         assert_eq!(
             (t.claimed_at(0), t.done_at(0), t.all_done()),
             (Some(1.0), None, false)
         );
-        let silent = RobotCommand::parking(0.0, 0.0, false);
+        let silent = Said::decode(&RobotCommand::parking(0.0, 0.0, false));
         t.report_command(0, &silent, &Applied::STOP, 2.0);
         t.judge(0, true, 2.0);
         assert_eq!(

@@ -1,19 +1,42 @@
 //! The run's `summary.json`, from what the loop measured.
 
-use fleet_protocol::results::{Percentiles, RobotResult, Summary, WorldLayout};
+use fleet_protocol::results::{Percentiles, RobotResult, Summary, SwapRecord, WorldLayout};
 use fleet_protocol::scenario::{ResolvedScenario, Task};
 use fleet_protocol::wire::RobotState;
 
-use crate::intake::Intake;
+use crate::intake::Counters;
+use crate::record::TaskTracker;
+use crate::timings::Timings;
+use crate::world::FleetWorld;
 
-pub fn summarise(
-    s: &ResolvedScenario,
-    states: &[RobotState],
-    intake: &mut Intake,
-    ticks: u64,
-    wall: f64,
-    ended_by: &str,
-) -> Summary {
+/// What the run measured, as the loop hands it over at the end.
+pub struct Measured<'a> {
+    pub scenario: &'a ResolvedScenario,
+    pub world: &'a FleetWorld,
+    /// The last states published.
+    pub states: &'a [RobotState],
+    pub tracker: &'a TaskTracker,
+    pub counters: &'a Counters,
+    pub swaps: &'a [SwapRecord],
+    /// Sorted in place for their percentiles.
+    pub timings: &'a mut Timings,
+    pub ticks: u64,
+    pub wall_s: f64,
+    pub ended_by: &'a str,
+}
+
+/// The sim's summary: every field it measured. The manager's own fields
+/// (`controller_restarts`, `resources`, the swaps' programs) are left to it.
+pub fn summarise(m: Measured<'_>) -> Summary {
+    let Measured {
+        scenario: s,
+        states,
+        tracker,
+        ticks,
+        wall_s: wall,
+        ended_by,
+        ..
+    } = m;
     let sim_time = ticks as f64 * s.timing.control_dt();
     let per_robot: Vec<RobotResult> = s
         .robots
@@ -22,9 +45,9 @@ pub fn summarise(
         .map(|(spec, st)| {
             let goal = spec.task.final_goal();
             let d = st.theta - goal.theta;
-            let done_at_s = intake.tracker.done_at(spec.id);
+            let done_at_s = tracker.done_at(spec.id);
             let tracks = !matches!(spec.task, Task::Park { .. });
-            let stats = intake.tracker.tracking(spec.id);
+            let stats = tracker.tracking(spec.id);
             let only_tracking = |x: f64| tracks.then_some(x);
             let heading_error = if spec.task.ends_parked() {
                 d.sin().atan2(d.cos()).abs()
@@ -41,19 +64,18 @@ pub fn summarise(
                 heading_error_rad: heading_error,
                 done: done_at_s.is_some(),
                 done_at_s,
-                claimed_done_at_s: intake.tracker.claimed_at(spec.id),
+                claimed_done_at_s: tracker.claimed_at(spec.id),
                 tracking_rms_m: only_tracking(stats.rms()),
                 tracking_max_m: only_tracking(stats.max),
                 reference_duration_s: only_tracking(stats.reference_duration),
                 max_cmd_v: only_tracking(stats.max_cmd_v),
                 max_cmd_omega: only_tracking(stats.max_cmd_omega),
-                // Filled in from the world's contact log (issue 12, in progress).
-                collisions: 0,
-                min_clearance_m: None,
+                collisions: m.world.contacts().collisions(spec.id),
+                min_clearance_m: m.world.contacts().min_clearance(spec.id),
             }
         })
         .collect();
-    let c = &intake.counters;
+    let c = m.counters;
     Summary {
         scenario: s.name.clone(),
         robots: s.robots.len(),
@@ -70,14 +92,14 @@ pub fn summarise(
         commands_rejected: c.commands_rejected,
         commands_clamped: c.commands_clamped,
         samples_ignored: c.ignored,
-        swaps: intake.swaps.clone(),
+        swaps: m.swaps.to_vec(),
         controller_restarts: 0,
-        round_trip_us: Percentiles::of(&mut intake.rtt_us),
-        tick_jitter_us: Percentiles::default(),
+        round_trip_us: Percentiles::of(&mut m.timings.round_trip_us),
+        tick_jitter_us: Percentiles::of(&mut m.timings.tick_jitter_us),
         // Measured by the loop (issue 12, in progress).
         physics_us: Percentiles::default(),
         controller_us: Percentiles::default(),
-        collisions: 0,
+        collisions: m.world.contacts().total(),
         resources: None,
         all_done: per_robot.iter().all(|r| r.done),
         ended_by: ended_by.to_owned(),

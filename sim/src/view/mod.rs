@@ -28,7 +28,7 @@ use foxglove::{Context, McapCompression, McapWriteOptions};
 pub use channels::{ARENA, COMMANDS, GOALS, GOAL_POSES, LOG, POSES, ROBOTS, STATUS};
 pub use frame::Frame;
 
-use crate::intake::Intake;
+use crate::record::{Applied, TaskTracker};
 use channels::Channels;
 use live::Statics;
 use writer::{Item, Writer};
@@ -51,6 +51,15 @@ impl ViewConfig {
     pub fn is_on(&self) -> bool {
         self.mcap.is_some() || self.live.is_some()
     }
+}
+
+/// What a recorded tick shows: the states published, the commands applied and what the
+/// controller and the referee said of each robot.
+#[derive(Clone, Copy)]
+pub struct Seen<'a> {
+    pub states: &'a [RobotState],
+    pub applied: &'a [Applied],
+    pub tracker: &'a TaskTracker,
 }
 
 pub struct View {
@@ -140,7 +149,12 @@ impl View {
 
     /// Hands tick `tick` to the recorder if it is one to record (every K-th, and the run's
     /// last, `last`) and someone takes it.
-    pub fn offer(&mut self, tick: u64, t: f64, states: &[RobotState], intake: &Intake, last: bool) {
+    pub fn offer(&mut self, tick: u64, t: f64, seen: Seen<'_>, last: bool) {
+        let Seen {
+            states,
+            applied,
+            tracker,
+        } = seen;
         let due = last || tick.is_multiple_of(self.cfg.every);
         if !due || self.recorder_gone || !self.channels.per_tick_wanted() {
             return;
@@ -154,15 +168,15 @@ impl View {
         frame.tick = tick;
         frame.t = t;
         refill(&mut frame.states, states.iter().copied());
-        refill(&mut frame.applied, intake.applied.iter().copied());
+        refill(&mut frame.applied, applied.iter().copied());
         let n = states.len();
         refill(
             &mut frame.reported,
-            (0..n).map(|i| intake.tracker.reported(i)),
+            (0..n).map(|i| tracker.reported(i)),
         );
         refill(
             &mut frame.done,
-            (0..n).map(|i| intake.tracker.done_at(i).is_some()),
+            (0..n).map(|i| tracker.done_at(i).is_some()),
         );
         let item = Item::Frame {
             frame,

@@ -247,11 +247,10 @@ fn add_robot(e: &mut SceneEntity, s: &ResolvedScenario, f: &Frame, i: usize, lab
         head_diameter: 0.3 * w,
         color: Some(HEADING),
     });
-    let a = f.applied[i];
-    if a.ref_x.is_finite() && a.ref_y.is_finite() {
+    if let Some([ref_x, ref_y]) = f.applied[i].reference {
         let d = 0.3 * w;
         e.spheres.push(SpherePrimitive {
-            pose: Some(pose(a.ref_x, a.ref_y, 0.5 * ROBOT_HEIGHT, 0.0)),
+            pose: Some(pose(ref_x, ref_y, 0.5 * ROBOT_HEIGHT, 0.0)),
             size: Some(Vector3 { x: d, y: d, z: d }),
             color: Some(REFERENCE),
         });
@@ -290,8 +289,7 @@ mod tests {
         };
         f.states[1].status = RobotStatus::Stalled as u32;
         f.done[0] = true;
-        f.applied[2].ref_x = 1.0;
-        f.applied[2].ref_y = 2.0;
+        f.applied[2].reference = Some([1.0, 2.0]);
         (s, f)
     }
 

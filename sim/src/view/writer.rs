@@ -175,14 +175,14 @@ fn commands(f: &Frame) -> FleetCommands {
             .iter()
             .enumerate()
             .map(|(i, a)| {
-                let has_reference = a.ref_x.is_finite() && a.ref_y.is_finite();
+                let [ref_x, ref_y] = a.reference.unwrap_or([0.0, 0.0]);
                 RobotCommandView {
                     robot: i as u32,
                     v: a.v,
                     omega: a.omega,
-                    has_reference,
-                    ref_x: if has_reference { a.ref_x } else { 0.0 },
-                    ref_y: if has_reference { a.ref_y } else { 0.0 },
+                    has_reference: a.reference.is_some(),
+                    ref_x,
+                    ref_y,
                 }
             })
             .collect(),
@@ -212,11 +212,7 @@ fn status(s: &ResolvedScenario, f: &Frame) -> FleetStatus {
                     .map_or("unknown", RobotStatus::as_str)
                     .into(),
                 distance_to_goal: (r.x - goal.x).hypot(r.y - goal.y),
-                tracking_error: if reported.tracking_error.is_finite() {
-                    reported.tracking_error
-                } else {
-                    0.0
-                },
+                tracking_error: reported.tracking_error.unwrap_or(0.0),
                 v: r.v,
                 omega: r.omega,
             }

@@ -1,0 +1,439 @@
+//! The run's named parts and the steps every mode's tick is made of: the manager's requests
+//! and swaps, judging and publishing state k, taking commands, recording and stepping
+//! physics, the reports.
+
+use std::time::{Duration, Instant};
+
+use anyhow::Result;
+use fleet_protocol::clock::monotonic_ns;
+use fleet_protocol::results::{CommandJump, Summary};
+use fleet_protocol::scenario::{Mode, ResolvedScenario};
+use fleet_protocol::shutdown;
+use fleet_protocol::wire::{
+    CommandHeader, ControlKind, RobotCommand, RobotState, RunPhase, RunStatus, StateHeader,
+    WaitReason, SCHEMA_VERSION, STATE_FLAG_END_OF_RUN,
+};
+use tracing::{error, info, warn};
+
+use super::waits;
+use super::SimConfig;
+use crate::answer::Said;
+use crate::exchange::SimPorts;
+use crate::guard::{self, Verdict};
+use crate::heartbeat::Heartbeat;
+use crate::intake::{Counters, Due, Intake, PendingSwap};
+use crate::judge::Judge;
+use crate::record::{Applied, TaskTracker, TrajectoryCsv};
+use crate::summary::{summarise, Measured};
+use crate::timings::{Stamps, Timings};
+use crate::view::{Seen, View};
+use crate::watchdog::Watchdog;
+use crate::world::FleetWorld;
+
+/// Why a run ends, as `summary.json`'s `ended_by` says it.
+pub type EndedBy = &'static str;
+
+pub struct Run<'a> {
+    pub cfg: &'a SimConfig,
+    pub s: &'a ResolvedScenario,
+    pub ports: SimPorts,
+    pub beat: Heartbeat,
+    /// The rapier world and the robots' wheels.
+    pub world: FleetWorld,
+    /// The gate of the command service: epochs, swaps, refusals.
+    pub intake: Intake<'a>,
+    /// The command each robot's wheels follow now (after the guard).
+    pub applied: Vec<Applied>,
+    pub watchdog: Watchdog,
+    /// The referee, and each robot's task as it judged it and as its controller reported it.
+    pub judge: Judge,
+    pub tracker: TaskTracker,
+    pub counters: Counters,
+    pub timings: Timings,
+    /// The states of the tick, as published.
+    pub states: Vec<RobotState>,
+    pub csv: Option<TrajectoryCsv>,
+    pub view: Option<View>,
+    /// Wall-clock start of the loop, and (realtime) of tick 0.
+    pub started: Instant,
+    pub origin: Instant,
+    pub tick: u64,
+    /// When state `tick` went out.
+    pub published_ns: u64,
+    /// The newest manager request taken (requests are numbered).
+    last_request: u64,
+    /// The next scripted swap to wait for (with a manager carrying them out).
+    next_script: usize,
+    /// A results file that cannot be written (a full disk) ends the run at the next tick; the
+    /// summary is still written if it can be, and the sim then exits 1 with this error.
+    pub write_failed: Option<anyhow::Error>,
+}
+
+impl<'a> Run<'a> {
+    /// Opens the ports (the fleet description goes out first: a controller learns the fleet
+    /// from it), the results files and the view, and waits for a controller.
+    pub fn start(cfg: &'a SimConfig) -> Result<Self> {
+        let s = &cfg.scenario;
+        let n = s.robots.len();
+        let ports = SimPorts::open(&cfg.domain, n, &fleet_protocol::description::to_json(s))?;
+        let csv = match &cfg.out_dir {
+            Some(dir) => TrajectoryCsv::create(&dir.join("trajectories.csv"), cfg.record_every)?,
+            None => None,
+        };
+        let view = View::start(&cfg.view, s)?;
+        let mut beat = Heartbeat::new(
+            RunStatus {
+                schema_version: SCHEMA_VERSION,
+                phase: RunPhase::WaitingForController as u32,
+                duration: s.duration,
+                robots_total: n as u32,
+                active_epoch: cfg.active_epoch,
+                ..Default::default()
+            },
+            s.timing.control_dt(),
+        );
+        beat.publish(&ports)?;
+        waits::for_controller(&ports, &mut beat, cfg.startup_timeout)?;
+        info!(
+            robots = n,
+            mode = s.timing.mode.as_str(),
+            pipeline = s.timing.pipeline,
+            "controller connected, running"
+        );
+        // Running from here: the manager brings in scripted standbys once it sees this.
+        beat.status.phase = RunPhase::Running as u32;
+        beat.waiting(&ports, 0, WaitReason::Nothing)?;
+        let started = Instant::now();
+        Ok(Self {
+            cfg,
+            s,
+            ports,
+            beat,
+            world: FleetWorld::new(s),
+            intake: Intake::new(s, cfg.active_epoch),
+            applied: vec![Applied::STOP; n],
+            watchdog: Watchdog::new(n),
+            judge: Judge::new(s),
+            tracker: TaskTracker::new(n),
+            counters: Counters::default(),
+            timings: Timings::new(s.total_ticks(), s.timing.mode == Mode::Realtime),
+            states: vec![RobotState::default(); n],
+            csv,
+            view,
+            started,
+            origin: started,
+            tick: 0,
+            published_ns: 0,
+            last_request: 0,
+            next_script: 0,
+            write_failed: None,
+        })
+    }
+
+    /// Simulated time of the current tick.
+    pub fn t(&self) -> f64 {
+        self.tick as f64 * self.s.timing.control_dt()
+    }
+
+    /// Takes the manager's requests: a new epoch to activate.
+    pub fn take_control(&mut self) -> Result<()> {
+        let (intake, last_request) = (&mut self.intake, &mut self.last_request);
+        self.ports.drain_control(|req| {
+            if req.schema_version != SCHEMA_VERSION || req.request_id <= *last_request {
+                return;
+            }
+            *last_request = req.request_id;
+            if ControlKind::from_wire(req.kind) == Some(ControlKind::Activate) {
+                // Activating the epoch already active withdraws a pending switch.
+                intake.pending = (req.epoch != intake.active_epoch).then_some(PendingSwap {
+                    epoch: req.epoch,
+                    not_before_tick: req.not_before_tick,
+                });
+            }
+        })
+    }
+
+    /// Before state k: the description served to newcomers, the manager's requests, the
+    /// scripted swaps due waited for (with a manager), and a swap due carried out. With
+    /// `wait_for_standby` (lockstep) the sim waits for the standby to be ready, so the swap
+    /// happens at its tick whatever the timing; else it happens at the first tick the
+    /// standby is ready.
+    pub fn before_state(&mut self, wait_for_standby: bool) -> Result<()> {
+        // A controller that started since (a restart, a standby) gets the description.
+        self.ports.serve_description();
+        self.take_control()?;
+        self.await_scripted_swaps()?;
+        let tick = self.tick;
+        let Some((swap, ready)) = self.intake.swap_due(tick) else {
+            return Ok(());
+        };
+        // Before the first state there is nothing for a standby to answer (a controller that
+        // died before answering tick 0, restarted): switch, and the first-commands wait gives
+        // the new one the startup timeout.
+        let ready = ready || tick == 0 || (wait_for_standby && waits::for_standby(self, swap)?);
+        if ready {
+            self.intake.switch(tick);
+            // Before state k says so: the old controller exits on seeing it, and the manager
+            // must know that exit was asked for.
+            self.report_full(WaitReason::Nothing)?;
+        } else if wait_for_standby {
+            warn!(
+                epoch = swap.epoch,
+                "the standby controller never answered: keeping the active one"
+            );
+            self.intake.pending = None;
+        }
+        Ok(())
+    }
+
+    /// With a manager: at each scripted swap's tick, waits until it has asked for the switch.
+    fn await_scripted_swaps(&mut self) -> Result<()> {
+        let t = self.t();
+        while self.cfg.await_swaps
+            && self.next_script < self.s.swaps.len()
+            && t >= self.s.swaps[self.next_script].at - 1e-9
+        {
+            if self.intake.pending.is_none() && self.intake.swaps.len() == self.next_script {
+                self.report_full(WaitReason::SwapRequest)?;
+                let deadline = Instant::now() + self.cfg.startup_timeout;
+                while self.intake.pending.is_none()
+                    && Instant::now() < deadline
+                    && shutdown::requested().is_none()
+                {
+                    std::thread::sleep(Duration::from_micros(500));
+                    self.take_control()?;
+                    self.beat
+                        .keep_alive(&self.ports, self.tick, WaitReason::SwapRequest)?;
+                }
+            }
+            self.next_script += 1;
+        }
+        Ok(())
+    }
+
+    /// State k: read from the world, judged by the referee, published (with the end-of-run
+    /// flag on the last one). Returns why the run ends, if it does at this tick.
+    pub fn publish_state(&mut self) -> Result<Option<EndedBy>> {
+        let t = self.t();
+        self.world
+            .read_states(&mut self.states, self.watchdog.stopped());
+        // The referee's verdicts: in the state sample, and what ends the run when all done.
+        self.judge.judge(&mut self.states, t, &mut self.tracker);
+        let end = if self.write_failed.is_some() {
+            Some("write-failed")
+        } else if shutdown::requested().is_some() {
+            Some("interrupted")
+        } else if t >= self.s.duration - 1e-9 {
+            Some("duration")
+        } else if self.s.stop_when_done && self.tracker.all_done() {
+            Some("all-done")
+        } else {
+            None
+        };
+        let flags = if end.is_some() {
+            STATE_FLAG_END_OF_RUN
+        } else {
+            0
+        };
+        let n = self.states.len() as u32;
+        let header = StateHeader::new(flags, self.tick, t, n, self.intake.active_epoch);
+        if end.is_some() {
+            // Before the last state: the controllers exit on it, and the manager must know
+            // those exits were asked for.
+            self.beat.status.phase = RunPhase::Ending as u32;
+            self.report_full(WaitReason::Nothing)?;
+        }
+        self.published_ns = self.ports.publish_state(header, &self.states)?;
+        self.intake.newest_published = Some(self.tick);
+        if end.is_some() {
+            // The final pose goes into the recording too.
+            self.offer_view(true);
+        }
+        Ok(end)
+    }
+
+    /// Takes every waiting command sample: what `due` admits is applied at once.
+    pub fn take_commands(&mut self, due: Due, stamps: Stamps) -> Result<()> {
+        let Self {
+            s,
+            ports,
+            intake,
+            world,
+            applied,
+            watchdog,
+            tracker,
+            counters,
+            timings,
+            ..
+        } = self;
+        let mut to = Applying {
+            s,
+            world,
+            applied,
+            watchdog,
+            tracker,
+            counters,
+            timings,
+        };
+        ports.drain_commands(|h, payload, origin| {
+            if intake.admit(h, payload.len(), origin, due, &mut to.counters.ignored) {
+                let jump = to.apply(h, payload, stamps);
+                intake.applied(h.tick, jump);
+            }
+        })
+    }
+
+    /// Stops every robot: no fresh command in time.
+    pub fn stop_all(&mut self) {
+        self.watchdog
+            .stop_all(&mut self.world, &mut self.applied, &mut self.counters);
+    }
+
+    /// The CSV row and the recording of the tick, then physics k → k+1 with the commands
+    /// applied now.
+    pub fn record_and_step(&mut self) -> Result<()> {
+        let t = self.t();
+        if let Some(rows) = self.csv.as_mut() {
+            if let Err(e) = rows.record(self.tick, t, &self.states, &self.applied) {
+                error!("{e:#}; ending the run");
+                self.write_failed = Some(e);
+                self.csv = None;
+            }
+        }
+        self.offer_view(false);
+        for _ in 0..self.s.timing.steps_per_tick() {
+            self.world.step();
+            self.beat
+                .keep_alive(&self.ports, self.tick, WaitReason::Nothing)?;
+        }
+        Ok(())
+    }
+
+    fn offer_view(&mut self, last: bool) {
+        let t = self.t();
+        if let Some(view) = self.view.as_mut() {
+            let seen = Seen {
+                states: &self.states,
+                applied: &self.applied,
+                tracker: &self.tracker,
+            };
+            view.offer(self.tick, t, seen, last);
+        }
+    }
+
+    /// On to the next tick, with a full report if one is due.
+    pub fn next_tick(&mut self) -> Result<()> {
+        self.tick += 1;
+        if self.beat.full_due() {
+            self.beat.status.phase = RunPhase::Running as u32;
+            self.report_full(WaitReason::Nothing)?;
+        }
+        Ok(())
+    }
+
+    /// Publishes a full report now: the run's counters at this tick, waiting for `reason`.
+    pub fn report_full(&mut self, reason: WaitReason) -> Result<()> {
+        let sim_time = self.t();
+        let status = &mut self.beat.status;
+        status.tick = self.tick;
+        status.sim_time = sim_time;
+        status.robots_done = self.tracker.done_count() as u32;
+        status.deadline_misses = self.counters.deadline_misses;
+        status.watchdog_stops = self.counters.watchdog_stops;
+        status.realtime_factor = sim_time / self.started.elapsed().as_secs_f64().max(1e-9);
+        status.active_epoch = self.intake.active_epoch;
+        status.newest_epoch_seen = self.intake.newest_epoch_seen;
+        status.watchdog_active = u32::from(self.watchdog.active());
+        note_refusal(status, &self.intake);
+        self.beat.report(&self.ports, self.tick, reason)
+    }
+
+    /// The run's summary, once the loop has ended: the CSV closed, the recording finished.
+    pub fn summary(&mut self, ended_by: EndedBy) -> Summary {
+        let wall = self.started.elapsed().as_secs_f64();
+        if let Some(Err(e)) = self.csv.take().map(TrajectoryCsv::finish) {
+            error!("{e:#}");
+            self.write_failed.get_or_insert(e);
+        }
+        let mut summary = summarise(Measured {
+            scenario: self.s,
+            world: &self.world,
+            states: &self.states,
+            tracker: &self.tracker,
+            counters: &self.counters,
+            swaps: &self.intake.swaps,
+            timings: &mut self.timings,
+            ticks: self.tick,
+            wall_s: wall,
+            ended_by,
+        });
+        if let Some(view) = self.view.take() {
+            view.note(
+                format!(
+                    "run ended ({ended_by}) at t = {:.2} s: {}/{} robots done",
+                    summary.sim_time_s,
+                    self.tracker.done_count(),
+                    self.states.len()
+                ),
+                summary.sim_time_s,
+            );
+            summary.recording = Some(view.finish(summary.sim_time_s));
+        }
+        summary
+    }
+}
+
+/// The newest refused epoch and why, in every report.
+pub fn note_refusal(status: &mut RunStatus, intake: &Intake) {
+    status.refused_epoch = intake.refused.0;
+    status.refusal = intake.refused.1 as u32;
+}
+
+/// The parts an admitted sample acts on.
+struct Applying<'r> {
+    s: &'r ResolvedScenario,
+    world: &'r mut FleetWorld,
+    applied: &'r mut [Applied],
+    watchdog: &'r mut Watchdog,
+    tracker: &'r mut TaskTracker,
+    counters: &'r mut Counters,
+    timings: &'r mut Timings,
+}
+
+impl Applying<'_> {
+    /// Applies one admitted sample: each command through the guard to the wheels, the
+    /// controller's report noted, the watchdog fed, the round trip measured. Returns the
+    /// largest change of command.
+    fn apply(
+        &mut self,
+        h: &CommandHeader,
+        payload: &[RobotCommand],
+        stamps: Stamps,
+    ) -> CommandJump {
+        let t = h.tick as f64 * self.s.timing.control_dt();
+        let mut jump = CommandJump::default();
+        for (i, (cmd, spec)) in payload.iter().zip(&self.s.robots).enumerate() {
+            let ((v, omega), verdict) = guard::check(cmd, &spec.params);
+            match verdict {
+                Verdict::Applied => {}
+                Verdict::Rejected => self.counters.commands_rejected += 1,
+                Verdict::Clamped => self.counters.commands_clamped += 1,
+            }
+            let said = Said::decode(cmd);
+            let before = self.applied[i];
+            jump.v = jump.v.max((v - before.v).abs());
+            jump.omega = jump.omega.max((omega - before.omega).abs());
+            self.world.set_command(i, v, omega);
+            self.applied[i] = Applied {
+                v,
+                omega,
+                reference: said.reference,
+            };
+            self.tracker.report_command(i, &said, &self.applied[i], t);
+        }
+        self.watchdog.fed();
+        self.timings
+            .round_trip(stamps, h.sent_at_ns, monotonic_ns());
+        jump
+    }
+}

@@ -1,0 +1,43 @@
+//! The run's per-tick timings, in microseconds: the state → commands round trip, realtime's
+//! tick jitter. Each is a series kept whole and reduced to percentiles at the end.
+
+/// Series reserve at most this many entries up front, whatever the duration (a longer run
+/// grows them).
+const RESERVE_TICKS: u64 = 1 << 20;
+
+pub struct Timings {
+    /// Publishing state k → holding commands k (each applied answer).
+    pub round_trip_us: Vec<f64>,
+    /// Realtime: how late each tick started against its wall-clock slot.
+    pub tick_jitter_us: Vec<f64>,
+}
+
+/// When the sim published the state that a sample answers, and when it began to wait for
+/// the answer (none: it was busy, and takes what sat in its queue).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Stamps {
+    pub published_ns: u64,
+    pub waiting_since_ns: Option<u64>,
+}
+
+impl Timings {
+    pub fn new(ticks: u64, realtime: bool) -> Self {
+        let reserve = ticks.min(RESERVE_TICKS) as usize + 1;
+        Self {
+            round_trip_us: Vec::with_capacity(reserve),
+            tick_jitter_us: Vec::with_capacity(if realtime { reserve } else { 0 }),
+        }
+    }
+
+    /// The round trip of a sample sent at `sent_at_ns` and taken at `now_ns`: held since it was
+    /// sent if it arrived while the sim was busy; since now if the sim was already waiting
+    /// (then the wake-up is part of the round trip).
+    pub fn round_trip(&mut self, stamps: Stamps, sent_at_ns: u64, now_ns: u64) {
+        let held = match stamps.waiting_since_ns {
+            Some(since) if sent_at_ns >= since => now_ns,
+            _ => sent_at_ns.max(stamps.published_ns),
+        };
+        self.round_trip_us
+            .push(held.saturating_sub(stamps.published_ns) as f64 / 1e3);
+    }
+}
