@@ -32,6 +32,12 @@ pub fn render(s: &Summary) -> String {
         "  tasks done {done}/{}   deadline misses {}   watchdog stops {}   round trip p50 {:.1} µs  p99 {:.1} µs",
         s.robots, s.deadline_misses, s.watchdog_stops, s.round_trip_us.p50, s.round_trip_us.p99
     );
+    let _ = writeln!(out, "{}", contacts_line(s));
+    let _ = writeln!(
+        out,
+        "  per tick: physics p50 {:.1} µs  p99 {:.1} µs   controller p50 {:.1} µs  p99 {:.1} µs",
+        s.physics_us.p50, s.physics_us.p99, s.controller_us.p50, s.controller_us.p99
+    );
     if s.controller_restarts > 0 {
         let _ = writeln!(
             out,
@@ -42,20 +48,23 @@ pub fn render(s: &Summary) -> String {
     if s.per_robot.len() <= LIST_UP_TO {
         let _ = writeln!(
             out,
-            "  {:>5}  {:<6}  {:>9}  {:>11}  {:>6}  {:>8}",
-            "robot", "task", "pos err m", "head err rad", "done", "done at"
+            "  {:>5}  {:<6}  {:>9}  {:>11}  {:>6}  {:>8}  {:>10}  {:>9}",
+            "robot", "task", "pos err m", "head err rad", "done", "done at", "collisions", "clear m"
         );
         for r in &s.per_robot {
             let at = r.done_at_s.map_or("-".to_owned(), |t| format!("{t:.2} s"));
+            let clear = r.min_clearance_m.map_or("-".to_owned(), |c| format!("{c:.3}"));
             let _ = writeln!(
                 out,
-                "  {:>5}  {:<6}  {:>9.3}  {:>11.3}  {:>6}  {:>8}",
+                "  {:>5}  {:<6}  {:>9.3}  {:>11.3}  {:>6}  {:>8}  {:>10}  {:>9}",
                 r.id,
                 escaped(&r.task),
                 r.position_error_m,
                 r.heading_error_rad,
                 r.done,
-                at
+                at,
+                r.collisions,
+                clear
             );
         }
     } else {
@@ -118,4 +127,23 @@ pub fn render(s: &Summary) -> String {
         }
     }
     out
+}
+
+/// "  collisions 3 (4 robots in one)   smallest clearance 0.000 m (robot 7)"
+fn contacts_line(s: &Summary) -> String {
+    let involved = s.per_robot.iter().filter(|r| r.collisions > 0).count();
+    let mut line = format!("  collisions {}", s.collisions);
+    if involved > 0 {
+        let robots = if involved == 1 { "robot" } else { "robots" };
+        let _ = write!(line, " ({involved} {robots} in one)");
+    }
+    let closest = s
+        .per_robot
+        .iter()
+        .filter_map(|r| r.min_clearance_m.map(|c| (c, r.id)))
+        .min_by(|a, b| a.0.total_cmp(&b.0));
+    if let Some((c, id)) = closest {
+        let _ = write!(line, "   smallest clearance {c:.3} m (robot {id})");
+    }
+    line
 }

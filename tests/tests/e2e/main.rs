@@ -2,6 +2,7 @@
 //! file: on 2 cores each extra binary linking iceoryx2 and foxglove costs build time).
 
 mod bad_input;
+mod contacts;
 mod controller_api;
 mod crowds;
 mod description;
