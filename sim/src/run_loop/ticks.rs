@@ -2,6 +2,14 @@
 //!
 //! - Lockstep: state k out, then the commands of tick k awaited, then physics k → k+1 with
 //!   them. Serial: the controller and physics take turns.
+//! - Pipelined lockstep (`timing.pipeline`): the commands of tick k−1 awaited (as lockstep
+//!   awaits, with `lockstep-timeout` and the watchdog), then state k out, then physics
+//!   k → k+1 with the commands of k−1 while the controller computes k: realtime's one tick
+//!   of actuation delay without its clock, so the two processes work at once. Tick 0 awaits
+//!   its own commands (as realtime's first tick), so a pipelined run is exactly what a
+//!   realtime run does when every deadline is met. The wait comes before state k, not after:
+//!   a swap at tick k then happens between the old epoch's last answer (k−1) and the new
+//!   one's first (k), as in realtime.
 //! - Realtime: tick k starts at `origin + k/control-hz` of wall clock; the commands of tick
 //!   k−1, taken as they came, drive physics k → k+1 (one tick of actuation delay); what is
 //!   not there by the start of tick k is a deadline miss. Tick 0 waits for its commands as
@@ -31,12 +39,14 @@ const FINE_STEP: Duration = Duration::from_millis(1);
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Cadence {
     Lockstep,
+    Pipelined,
     Realtime,
 }
 
 impl Cadence {
     pub fn of(timing: &Timing) -> Self {
         match timing.mode {
+            Mode::Lockstep if timing.pipeline => Cadence::Pipelined,
             Mode::Lockstep => Cadence::Lockstep,
             Mode::Realtime => Cadence::Realtime,
         }
@@ -48,6 +58,7 @@ impl Run<'_> {
     pub fn tick(&mut self, cadence: Cadence) -> Result<Option<EndedBy>> {
         match cadence {
             Cadence::Lockstep => self.lockstep_tick(),
+            Cadence::Pipelined => self.pipelined_tick(),
             Cadence::Realtime => self.realtime_tick(),
         }
     }
@@ -59,6 +70,28 @@ impl Run<'_> {
         }
         let stamps = self.waiting_since_publish();
         waits::for_answer(self, self.tick, stamps)?;
+        self.record_and_step()?;
+        self.next_tick()?;
+        Ok(None)
+    }
+
+    fn pipelined_tick(&mut self) -> Result<Option<EndedBy>> {
+        if self.tick > 0 {
+            // State k−1 went out before physics k−1 → k; the wait for its answer starts now.
+            let stamps = Stamps {
+                published_ns: self.published_ns,
+                waiting_since_ns: Some(monotonic_ns()),
+            };
+            waits::for_answer(self, self.tick - 1, stamps)?;
+        }
+        self.before_state(true)?;
+        if let Some(end) = self.publish_state()? {
+            return Ok(Some(end));
+        }
+        if self.tick == 0 {
+            let stamps = self.waiting_since_publish();
+            waits::for_answer(self, 0, stamps)?;
+        }
         self.record_and_step()?;
         self.next_tick()?;
         Ok(None)

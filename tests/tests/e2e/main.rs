@@ -14,6 +14,7 @@ mod isolation;
 mod live;
 mod one_binary;
 mod park;
+mod pipeline;
 mod programs;
 mod ranges;
 mod recording;
