@@ -14,10 +14,11 @@ pub fn render(s: &Summary) -> String {
     let done = s.per_robot.iter().filter(|r| r.done).count();
     let _ = writeln!(
         out,
-        "{}: {} robots, {} mode, {} Hz physics / {} Hz control — ended by {}",
+        "{}: {} robots, {}{} mode, {} Hz physics / {} Hz control — ended by {}",
         escaped(&s.scenario),
         s.robots,
         escaped(&s.mode),
+        if s.pipeline { " (pipelined)" } else { "" },
         s.physics_hz,
         s.control_hz,
         escaped(&s.ended_by)
@@ -49,11 +50,20 @@ pub fn render(s: &Summary) -> String {
         let _ = writeln!(
             out,
             "  {:>5}  {:<6}  {:>9}  {:>11}  {:>6}  {:>8}  {:>10}  {:>9}",
-            "robot", "task", "pos err m", "head err rad", "done", "done at", "collisions", "clear m"
+            "robot",
+            "task",
+            "pos err m",
+            "head err rad",
+            "done",
+            "done at",
+            "collisions",
+            "clear m"
         );
         for r in &s.per_robot {
             let at = r.done_at_s.map_or("-".to_owned(), |t| format!("{t:.2} s"));
-            let clear = r.min_clearance_m.map_or("-".to_owned(), |c| format!("{c:.3}"));
+            let clear = r
+                .min_clearance_m
+                .map_or("-".to_owned(), |c| format!("{c:.3}"));
             let _ = writeln!(
                 out,
                 "  {:>5}  {:<6}  {:>9.3}  {:>11.3}  {:>6}  {:>8}  {:>10}  {:>9}",

@@ -172,6 +172,10 @@ pub struct Summary {
     pub scenario: String,
     pub robots: usize,
     pub mode: String,
+    /// Lockstep with `timing.pipeline`: physics k → k+1 ran with the commands of tick k−1
+    /// while the controller computed tick k.
+    #[serde(default)]
+    pub pipeline: bool,
     pub physics_hz: u32,
     pub control_hz: u32,
     pub ticks: u64,

@@ -1,5 +1,5 @@
 //! The run's per-tick timings, in microseconds: the state → commands round trip, realtime's
-//! tick jitter. Each is a series kept whole and reduced to percentiles at the end.
+//! tick jitter, the sim's own physics time and the controller's own time as it reports it. Each is a series kept whole and reduced to percentiles at the end.
 
 /// Series reserve at most this many entries up front, whatever the duration (a longer run
 /// grows them).
@@ -10,6 +10,11 @@ pub struct Timings {
     pub round_trip_us: Vec<f64>,
     /// Realtime: how late each tick started against its wall-clock slot.
     pub tick_jitter_us: Vec<f64>,
+    /// The sim's physics steps of each control tick.
+    pub physics_us: Vec<f64>,
+    /// The controller's own time on each applied answer (its header's `compute_ns`; answers
+    /// that say 0, nothing, are left out).
+    pub controller_us: Vec<f64>,
 }
 
 /// When the sim published the state that a sample answers, and when it began to wait for
@@ -26,6 +31,15 @@ impl Timings {
         Self {
             round_trip_us: Vec::with_capacity(reserve),
             tick_jitter_us: Vec::with_capacity(if realtime { reserve } else { 0 }),
+            physics_us: Vec::with_capacity(reserve),
+            controller_us: Vec::with_capacity(reserve),
+        }
+    }
+
+    /// The controller's own time on an applied answer, as its header says (0: it does not).
+    pub fn controller(&mut self, compute_ns: u32) {
+        if compute_ns > 0 {
+            self.controller_us.push(f64::from(compute_ns) / 1e3);
         }
     }
 

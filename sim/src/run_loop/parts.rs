@@ -301,11 +301,14 @@ impl<'a> Run<'a> {
             }
         }
         self.offer_view(false);
+        let physics = Instant::now();
         for _ in 0..self.s.timing.steps_per_tick() {
             self.world.step();
             self.beat
                 .keep_alive(&self.ports, self.tick, WaitReason::Nothing)?;
         }
+        let physics_us = physics.elapsed().as_secs_f64() * 1e6;
+        self.timings.physics_us.push(physics_us);
         Ok(())
     }
 
@@ -316,6 +319,7 @@ impl<'a> Run<'a> {
                 states: &self.states,
                 applied: &self.applied,
                 tracker: &self.tracker,
+                contacts: self.world.contacts(),
             };
             view.offer(self.tick, t, seen, last);
         }
@@ -434,6 +438,7 @@ impl Applying<'_> {
         self.watchdog.fed();
         self.timings
             .round_trip(stamps, h.sent_at_ns, monotonic_ns());
+        self.timings.controller(h.compute_ns);
         jump
     }
 }
