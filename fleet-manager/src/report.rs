@@ -39,11 +39,10 @@ pub fn render(s: &Summary) -> String {
         "  per tick: physics p50 {:.1} µs  p99 {:.1} µs   controller p50 {:.1} µs  p99 {:.1} µs",
         s.physics_us.p50, s.physics_us.p99, s.controller_us.p50, s.controller_us.p99
     );
-    if s.controller_restarts > 0 {
+    if let Some(restarts) = s.controller_restarts.filter(|n| *n > 0) {
         let _ = writeln!(
             out,
-            "  controller restarts {} (events.jsonl says why)",
-            s.controller_restarts
+            "  controller restarts {restarts} (events.jsonl says why)"
         );
     }
     if s.per_robot.len() <= LIST_UP_TO {

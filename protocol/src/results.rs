@@ -1,6 +1,8 @@
 //! What a run writes: the shape of `summary.json`.
 //!
-//! The sim fills in what it measured; the manager adds what only it knows and writes the file.
+//! One owner per field: the sim writes every field it measured; the manager adds what only it
+//! knows (`controller_restarts`, `resources`, the swaps' programs: absent in a summary of the
+//! sim alone) and changes nothing else (`fleet-manager/src/commands/run_summary.rs`).
 
 use serde::{Deserialize, Serialize};
 
@@ -193,9 +195,10 @@ pub struct Summary {
     pub commands_clamped: u64,
     pub samples_ignored: Ignored,
     pub swaps: Vec<SwapRecord>,
-    /// Filled in by the manager.
-    #[serde(default)]
-    pub controller_restarts: u32,
+    /// The manager's (absent in a summary of `fleet-sim` alone): how often it restarted the
+    /// controller.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller_restarts: Option<u32>,
     pub round_trip_us: Percentiles,
     /// Realtime: how late each tick started against its wall-clock slot (µs).
     pub tick_jitter_us: Percentiles,

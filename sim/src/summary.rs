@@ -94,7 +94,7 @@ pub fn summarise(m: Measured<'_>) -> Summary {
         commands_clamped: c.commands_clamped,
         samples_ignored: c.ignored,
         swaps: m.swaps.to_vec(),
-        controller_restarts: 0,
+        controller_restarts: None,
         round_trip_us: Percentiles::of(&mut m.timings.round_trip_us),
         tick_jitter_us: Percentiles::of(&mut m.timings.tick_jitter_us),
         physics_us: Percentiles::of(&mut m.timings.physics_us),

@@ -6,6 +6,7 @@ mod controller_arg;
 mod list;
 pub mod plot;
 mod run;
+mod run_summary;
 mod scenario_arg;
 mod stress;
 mod swap;

@@ -4,11 +4,11 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use anyhow::{Context, Result};
-use fleet_protocol::results::Summary;
 use fleet_protocol::scenario::{self, Overrides, ResolvedScenario};
 use fleet_protocol::shutdown;
 use tracing::warn;
 
+use super::run_summary::{self, ManagerFields};
 use super::{controller_arg, BadInput, EXIT_FAILED};
 use crate::cleanup::{clean_domain, leftovers};
 use crate::cli::RunArgs;
@@ -125,14 +125,21 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
         eprintln!("fleet: error: {}", escaped_lines(why));
         write_failed = true;
     }
-    let summary = read_summary(&out_dir).map(|mut s| {
-        s.controller_restarts = report.restarts;
-        s.resources = Some(report.resources);
-        for swap in &mut s.swaps {
-            swap.from_program = report.programs.get(&swap.from_epoch).cloned();
-            swap.to_program = report.programs.get(&swap.to_epoch).cloned();
-        }
-        if let Err(e) = rewrite_summary(&out_dir, &s) {
+    // The sim's summary, with the manager's own fields added (run_summary.rs says who owns
+    // what); one that cannot be read is named and fails the run.
+    let summary = run_summary::read(&out_dir).unwrap_or_else(|e| {
+        eprintln!("fleet: error: {}", escaped_lines(&format!("{e:#}")));
+        write_failed = true;
+        None
+    });
+    let summary = summary.map(|mut s| {
+        let fields = ManagerFields {
+            restarts: report.restarts,
+            resources: report.resources,
+            programs: &report.programs,
+        };
+        run_summary::add_manager_fields(&mut s, &fields);
+        if let Err(e) = run_summary::write(&out_dir, &s) {
             eprintln!("fleet: error: {}", escaped_lines(&format!("{e:#}")));
             write_failed = true;
         }
@@ -227,20 +234,6 @@ fn draw_plots(out_dir: &Path, record_every: u64) {
             escaped_lines(&format!("{e:#}"))
         ),
     }
-}
-
-/// summary.json again, with what only the manager knows (restarts, resources); through a
-/// temporary file, so that a full disk leaves the sim's summary as it was.
-fn rewrite_summary(dir: &Path, s: &Summary) -> Result<()> {
-    let path = dir.join("summary.json");
-    let text = serde_json::to_string_pretty(s)? + "\n";
-    fleet_protocol::atomic_file::write(&path, text.as_bytes())
-        .with_context(|| format!("cannot write {} (the sim's version stays)", path.display()))
-}
-
-fn read_summary(dir: &Path) -> Option<Summary> {
-    let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
-    serde_json::from_str(&text).context("summary.json").ok()
 }
 
 fn now_unix() -> u64 {

@@ -21,6 +21,7 @@ mod recording;
 mod referee;
 mod refusals;
 mod stress;
+mod summary_fields;
 mod supervision;
 mod supervision_fooled;
 mod swap;

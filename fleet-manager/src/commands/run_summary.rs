@@ -1,0 +1,139 @@
+//! `summary.json` under `fleet run`, one owner per field: the sim writes every field it
+//! measured (it runs alone too, `fleet-sim --out`, and its file is complete for what it knows);
+//! the manager then adds the fields only it knows — `controller_restarts`, `resources`, each
+//! swap's `from_program` / `to_program` — and changes nothing else. The sim's fields go back
+//! as they came: the same typed summary, floats read and written exactly (serde_json's
+//! `float_roundtrip`), checked by the test below. A summary the manager cannot read is an error
+//! naming the file, never a silent "no summary".
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use fleet_protocol::results::{Resources, Summary};
+use fleet_protocol::scenario::ControllerProgram;
+
+/// What only the manager knows of a run.
+pub struct ManagerFields<'a> {
+    pub restarts: u32,
+    pub resources: Resources,
+    /// The program of each controller epoch.
+    pub programs: &'a BTreeMap<u32, ControllerProgram>,
+}
+
+/// The sim's `summary.json` in `dir`: none if there is none (the sim did not get that far);
+/// an error naming the file if it cannot be read or is not a summary.
+pub fn read(dir: &Path) -> Result<Option<Summary>> {
+    let path = dir.join("summary.json");
+    let text = match std::fs::read_to_string(&path) {
+        Ok(text) => text,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(e).with_context(|| format!("cannot read {}", path.display())),
+    };
+    serde_json::from_str(&text)
+        .map(Some)
+        .with_context(|| format!("{}: not a summary the sim writes", path.display()))
+}
+
+/// Sets the manager's own fields, and only those.
+pub fn add_manager_fields(s: &mut Summary, m: &ManagerFields<'_>) {
+    s.controller_restarts = Some(m.restarts);
+    s.resources = Some(m.resources);
+    for swap in &mut s.swaps {
+        swap.from_program = m.programs.get(&swap.from_epoch).cloned();
+        swap.to_program = m.programs.get(&swap.to_epoch).cloned();
+    }
+}
+
+/// Writes `summary.json` through a temporary file, so that a full disk leaves the sim's as
+/// it was.
+pub fn write(dir: &Path, s: &Summary) -> Result<()> {
+    let path = dir.join("summary.json");
+    let text = serde_json::to_string_pretty(s)? + "\n";
+    fleet_protocol::atomic_file::write(&path, text.as_bytes())
+        .with_context(|| format!("cannot write {} (the sim's version stays)", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fleet_protocol::results::SwapRecord;
+
+    fn sim_summary() -> Summary {
+        let p = r#"{"p50":12.345678901234567,"p99":0.1,"max":3e-7}"#;
+        serde_json::from_str(&format!(
+            r#"{{"scenario":"t","robots":1,"mode":"lockstep","physics_hz":200,"control_hz":50,
+            "ticks":7,"sim_time_s":0.14,"wall_time_s":0.30000000000000004,
+            "realtime_factor":0.4666666666666667,"deadline_misses":0,"sim_overruns":0,
+            "watchdog_stops":0,"commands_rejected":0,"commands_clamped":0,
+            "samples_ignored":{{"schema":0,"robot_count":0,"tick":0,"epoch":0}},
+            "swaps":[{{"at_tick":3,"at_s":0.06,"from_epoch":1,"to_epoch":2,"missed_ticks":0,
+            "max_command_jump":{{"v":0.1,"omega":0.2}}}}],
+            "round_trip_us":{p},"tick_jitter_us":{p},"physics_us":{p},"controller_us":{p},
+            "all_done":true,"ended_by":"all-done","per_robot":[{{"id":0,"task":"park",
+            "start":[0,0,0],"goal":[1,0,0],"final":[0.9999999999999999,1e-300,-3.141592653589793],
+            "position_error_m":1.1102230246251565e-16,"heading_error_rad":0,"done":true}}]}}"#
+        ))
+        .unwrap()
+    }
+
+    /// The manager's pass changes its own fields and leaves every one of the sim's as the sim
+    /// wrote it, to the last bit of every float.
+    #[test]
+    fn the_manager_adds_its_fields_and_keeps_the_sims_exactly() {
+        let dir = std::env::temp_dir().join(format!("fleet-run-summary-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let sim = sim_summary();
+        assert_eq!(sim.controller_restarts, None, "the sim does not say");
+        std::fs::write(
+            dir.join("summary.json"),
+            serde_json::to_string_pretty(&sim).unwrap(),
+        )
+        .unwrap();
+        let mut s = read(&dir).unwrap().unwrap();
+        let programs = BTreeMap::from([
+            (1, ControllerProgram::Builtin),
+            (2, ControllerProgram::Command(vec!["x".into()])),
+        ]);
+        let fields = ManagerFields {
+            restarts: 2,
+            resources: Resources::default(),
+            programs: &programs,
+        };
+        add_manager_fields(&mut s, &fields);
+        write(&dir, &s).unwrap();
+        let back = read(&dir).unwrap().unwrap();
+        assert_eq!(back.controller_restarts, Some(2));
+        assert_eq!(back.swaps[0].to_program, programs.get(&2).cloned());
+        let without_manager = Summary {
+            controller_restarts: None,
+            resources: None,
+            swaps: vec![SwapRecord {
+                from_program: None,
+                to_program: None,
+                ..back.swaps[0].clone()
+            }],
+            ..back
+        };
+        assert_eq!(
+            serde_json::to_string(&without_manager).unwrap(),
+            serde_json::to_string(&sim).unwrap()
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn no_summary_is_none_and_a_broken_one_is_an_error_naming_the_file() {
+        let dir =
+            std::env::temp_dir().join(format!("fleet-run-summary-bad-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        assert!(read(&dir).unwrap().is_none());
+        std::fs::write(dir.join("summary.json"), "{\"scenario\":").unwrap();
+        let e = format!("{:#}", read(&dir).unwrap_err());
+        assert!(
+            e.contains("summary.json") && e.contains("not a summary"),
+            "{e}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
