@@ -17,6 +17,8 @@ pub enum Key {
     /// A goal marker with its heading tick.
     Goal(RGBColor),
     Ring(RGBColor),
+    /// A filled triangle: a robot that collided.
+    Triangle(RGBColor),
     /// Text only, set off as a heading.
     Heading,
     /// Text only.
@@ -99,6 +101,9 @@ pub fn draw(
             }
             Key::Ring(c) => {
                 area.draw(&Circle::new((cx, mid), 8, c.stroke_width(2)))?;
+            }
+            Key::Triangle(c) => {
+                area.draw(&TriangleMarker::new((cx, mid), 7, c.filled()))?;
             }
             Key::Heading | Key::Note => {}
         }

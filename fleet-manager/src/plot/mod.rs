@@ -44,6 +44,12 @@ pub struct PlotFiles {
 /// Pixel sizes of the two images (width, height).
 pub const TRAJECTORIES_SIZE: (u32, u32) = trajectories::SIZE;
 pub const ERRORS_SIZE: (u32, u32) = errors::SIZE;
+/// The colour of the mark on a robot that collided (RGB).
+pub const COLLIDED_MARK: [u8; 3] = [
+    palette::COLLIDED.0,
+    palette::COLLIDED.1,
+    palette::COLLIDED.2,
+];
 
 const BUDGET: Budget = Budget {
     points_per_series: 1_500,
@@ -69,13 +75,18 @@ pub fn plot_run(dir: &Path) -> Result<PlotFiles> {
     Ok(files)
 }
 
-/// "12 robots, 11/12 done, duration, 60.0 s"
+/// "12 robots, 11/12 done, duration, 60.0 s" (", 3 collisions" when there were any)
 fn outcome(s: &Summary) -> String {
     let done = s.per_robot.iter().filter(|r| r.done).count();
     let n = s.per_robot.len();
     let robots = if n == 1 { "robot" } else { "robots" };
+    let collisions = match s.collisions {
+        0 => String::new(),
+        1 => ", 1 collision".to_owned(),
+        k => format!(", {k} collisions"),
+    };
     format!(
-        "{n} {robots}, {done}/{n} done, {}, {:.1} s",
+        "{n} {robots}, {done}/{n} done, {}, {:.1} s{collisions}",
         s.ended_by, s.sim_time_s
     )
 }

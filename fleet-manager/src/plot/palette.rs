@@ -4,6 +4,8 @@ use plotters::style::{Color, HSLColor, RGBColor};
 
 /// Robots that are not done.
 pub const FAILED: RGBColor = RGBColor(214, 39, 40);
+/// The mark of a robot that collided with another (a dark violet: not a grey of the text).
+pub const COLLIDED: RGBColor = RGBColor(60, 0, 90);
 pub const OBSTACLE: RGBColor = RGBColor(160, 160, 160);
 pub const OBSTACLE_EDGE: RGBColor = RGBColor(110, 110, 110);
 pub const ARENA: RGBColor = RGBColor(40, 40, 40);

@@ -1,5 +1,6 @@
 //! trajectories.png: the arena, its obstacles, and every robot's path from start to final
-//! pose, with its goal, its reference when it tracked one, and the robots not done in red.
+//! pose, with its goal, its reference when it tracked one, the robots not done in red, and a
+//! dark triangle at the final pose of each robot that collided with another.
 
 use std::path::Path;
 
@@ -51,6 +52,8 @@ impl Sizes {
 
 /// More robots not done than this, and their red paths say it without rings.
 const RINGS_UP_TO: usize = 100;
+/// More robots that collided than this, and the legend counts them without marks.
+const COLLIDED_MARKS_UP_TO: usize = 200;
 
 pub fn draw(run: &RunData, out: &Path) -> Result<()> {
     let mut pixels = png_file::canvas(SIZE);
@@ -188,6 +191,16 @@ fn paint(run: &RunData, pixels: &mut [u8]) -> Result<()> {
             ends.map(|r| Circle::new((r.final_pose[0], r.final_pose[1]), sizes.ring, ring)),
         )?;
     }
+    let collided: Vec<_> = s.per_robot.iter().filter(|r| r.collisions > 0).collect();
+    if collided.len() <= COLLIDED_MARKS_UP_TO {
+        let mark = palette::COLLIDED.filled();
+        let size = sizes.marker + 3;
+        chart.draw_series(
+            collided
+                .iter()
+                .map(|r| TriangleMarker::new((r.final_pose[0], r.final_pose[1]), size, mark)),
+        )?;
+    }
 
     frame.draw_axes(&root, ("x (m)", "y (m)"))?;
     legend::draw(&legend_area, 10, &entries(run)?)?;
@@ -234,6 +247,15 @@ fn entries(run: &RunData) -> Result<Vec<Entry>> {
                 "final pose, not done",
             ));
         }
+    }
+    let collided = s.per_robot.iter().filter(|r| r.collisions > 0).count();
+    if collided > 0 {
+        let text = if collided <= COLLIDED_MARKS_UP_TO {
+            format!("collided ({collided} of {n})")
+        } else {
+            format!("collided: {collided} of {n}, not marked")
+        };
+        e.push(Entry::new(Key::Triangle(palette::COLLIDED), text));
     }
     if n <= NAMED {
         e.push(Entry::new(Key::Note, ""));

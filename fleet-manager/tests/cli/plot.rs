@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use fleet_manager::plot::{ERRORS_SIZE, TRAJECTORIES_SIZE};
+use fleet_manager::plot::{COLLIDED_MARK, ERRORS_SIZE, TRAJECTORIES_SIZE};
 
 fn repo_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -199,4 +199,60 @@ fn an_empty_folder_or_none_exits_2_naming_what_is_missing() {
         "{}",
         text(&out)
     );
+}
+
+/// Pixels of exactly `rgb` in a PNG.
+fn pixels_of(path: &Path, rgb: [u8; 3]) -> usize {
+    let (_, _, pixels, bpp) = decode(path);
+    pixels.chunks(bpp).filter(|p| p[..3] == rgb).count()
+}
+
+#[test]
+fn robots_that_collided_are_marked_and_the_others_not() {
+    let scratch = Scratch::new("collided");
+    // Two robots parking at each other's start: they drive into each other.
+    let head_on = scratch.0.join("head-on.toml");
+    fs::write(
+        &head_on,
+        "[scenario]\nname = \"head-on\"\nduration = 8.0\n[world]\nsize = [20.0, 10.0]\n\
+         [[robots]]\nstart = [-3.0, 0.0, 0.0]\npark = [3.0, 0.0, 0.0]\n\
+         [[robots]]\nstart = [3.0, 0.0, 3.14159265]\npark = [-3.0, 0.0, 3.14159265]\n",
+    )
+    .unwrap();
+    // The same two robots parking away from each other.
+    let apart = scratch.0.join("apart.toml");
+    fs::write(
+        &apart,
+        fs::read_to_string(&head_on)
+            .unwrap()
+            .replace("park = [3.0", "park = [-6.0")
+            .replace("park = [-3.0", "park = [6.0"),
+    )
+    .unwrap();
+    let mut marks = Vec::new();
+    for (name, scenario) in [("head-on", &head_on), ("apart", &apart)] {
+        let dir = scratch.0.join(name);
+        let out = fleet(
+            &[
+                "run",
+                scenario.to_str().unwrap(),
+                "--out",
+                dir.to_str().unwrap(),
+            ],
+            Duration::from_secs(120),
+        );
+        assert_eq!(out.status.code(), Some(0), "{}", text(&out));
+        let summary: serde_json::Value =
+            serde_json::from_str(&fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+        marks.push((
+            summary["collisions"].as_u64().unwrap(),
+            pixels_of(&dir.join("trajectories.png"), COLLIDED_MARK),
+        ));
+    }
+    let (head_on_collisions, head_on_marks) = marks[0];
+    let (apart_collisions, apart_marks) = marks[1];
+    assert!(head_on_collisions > 0 && apart_collisions == 0, "{marks:?}");
+    // Two triangles and the legend's key.
+    assert!(head_on_marks > 60, "{marks:?}");
+    assert_eq!(apart_marks, 0, "{marks:?}");
 }

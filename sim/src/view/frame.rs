@@ -5,6 +5,7 @@
 use fleet_protocol::wire::RobotState;
 
 use crate::record::{Applied, Reported};
+use crate::world::Contacts;
 
 #[derive(Debug, Clone, Default)]
 pub struct Frame {
@@ -17,9 +18,23 @@ pub struct Frame {
     pub reported: Vec<Reported>,
     /// Whether each robot's task is done.
     pub done: Vec<bool>,
+    /// Each robot's contact starts and smallest clearance so far, and the starts in all.
+    pub collisions: Vec<u64>,
+    pub min_clearance: Vec<Option<f64>>,
+    pub total_collisions: u64,
 }
 
 impl Frame {
+    /// Copies the contact log's figures for `n` robots.
+    pub fn take_contacts(&mut self, contacts: &Contacts, n: usize) {
+        self.collisions.clear();
+        self.collisions.extend((0..n).map(|i| contacts.collisions(i)));
+        self.min_clearance.clear();
+        self.min_clearance
+            .extend((0..n).map(|i| contacts.min_clearance(i)));
+        self.total_collisions = contacts.total();
+    }
+
     /// Simulated time in nanoseconds: the recording's clock.
     pub fn time_ns(&self) -> u64 {
         seconds_to_ns(self.t)

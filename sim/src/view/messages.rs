@@ -30,6 +30,8 @@ pub struct FleetStatus {
     pub sim_time: f64,
     pub robots_done: u32,
     pub robots: Vec<RobotStatusView>,
+    /// Robot–robot contact starts so far (summary.json's `collisions` at this tick).
+    pub collisions: u64,
 }
 
 #[derive(Debug, Clone, Encode)]
@@ -48,4 +50,8 @@ pub struct RobotStatusView {
     pub tracking_error: f64,
     pub v: f64,
     pub omega: f64,
+    /// Contact starts with another robot so far.
+    pub collisions: u64,
+    /// Smallest distance from its footprint to another robot's so far (m; absent alone).
+    pub min_clearance: Option<f64>,
 }

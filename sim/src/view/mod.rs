@@ -29,6 +29,7 @@ pub use channels::{ARENA, COMMANDS, GOALS, GOAL_POSES, LOG, POSES, ROBOTS, STATU
 pub use frame::Frame;
 
 use crate::record::{Applied, TaskTracker};
+use crate::world::Contacts;
 use channels::Channels;
 use live::Statics;
 use writer::{Item, Writer};
@@ -60,6 +61,8 @@ pub struct Seen<'a> {
     pub states: &'a [RobotState],
     pub applied: &'a [Applied],
     pub tracker: &'a TaskTracker,
+    /// Collisions and clearances so far.
+    pub contacts: &'a Contacts,
 }
 
 pub struct View {
@@ -154,6 +157,7 @@ impl View {
             states,
             applied,
             tracker,
+            contacts,
         } = seen;
         let due = last || tick.is_multiple_of(self.cfg.every);
         if !due || self.recorder_gone || !self.channels.per_tick_wanted() {
@@ -178,6 +182,7 @@ impl View {
             &mut frame.done,
             (0..n).map(|i| tracker.done_at(i).is_some()),
         );
+        frame.take_contacts(contacts, n);
         let item = Item::Frame {
             frame,
             dropped_before: self.dropped_since,

@@ -212,6 +212,10 @@ fn robot_metadata(s: &ResolvedScenario, f: &Frame, i: usize) -> Vec<KeyValuePair
         pair("task", s.robots[i].task.kind()),
         pair("done", if f.done[i] { "yes" } else { "no" }),
         pair("body", body),
+        pair(
+            "collisions",
+            &f.collisions.get(i).copied().unwrap_or(0).to_string(),
+        ),
     ]
 }
 
@@ -286,6 +290,7 @@ mod tests {
             applied: vec![Applied::STOP; n],
             reported: vec![Reported::default(); n],
             done: vec![false; n],
+            ..Default::default()
         };
         f.states[1].status = RobotStatus::Stalled as u32;
         f.done[0] = true;

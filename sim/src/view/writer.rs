@@ -215,6 +215,8 @@ fn status(s: &ResolvedScenario, f: &Frame) -> FleetStatus {
                 tracking_error: reported.tracking_error.unwrap_or(0.0),
                 v: r.v,
                 omega: r.omega,
+                collisions: f.collisions.get(i).copied().unwrap_or(0),
+                min_clearance: f.min_clearance.get(i).copied().flatten(),
             }
         })
         .collect();
@@ -223,5 +225,6 @@ fn status(s: &ResolvedScenario, f: &Frame) -> FleetStatus {
         sim_time: f.t,
         robots_done: f.done.iter().filter(|d| **d).count() as u32,
         robots,
+        collisions: f.total_collisions,
     }
 }
