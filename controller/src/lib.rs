@@ -5,6 +5,7 @@
 //! code ([`laws`]) and the per-robot task runner ([`task`]).
 
 pub mod api;
+pub mod avoidance;
 pub mod builtin;
 pub mod cli;
 pub mod laws;

@@ -1,0 +1,295 @@
+//! Collision avoidance between each robot's task law and its command: reciprocal velocity
+//! obstacles (ORCA, van den Berg et al. 2011) adapted to the differential drive.
+//!
+//! [`Avoidance::apply`] is a pure function of one tick's state sample (every robot's pose,
+//! speed and the referee's `task_done`) and every robot's preferred command (the task law's
+//! (V, ω)): it keeps no state from one tick to the next (its buffers are only reused), so a
+//! controller that calls it needs nothing in its handover, and any controller can use it.
+//! Per robot, not parked:
+//!
+//! 1. The preferred command as a velocity, V along the heading ([`drive`]).
+//! 2. Half-planes of allowed velocities ([`orca`]): one per wall or obstacle within reach of
+//!    the obstacle horizon (kept whatever happens), one per neighbour among the `neighbours`
+//!    nearest within reach of the time horizon, found through a grid built once per tick
+//!    ([`grid`]). A moving neighbour takes half the avoidance; a parked one (the referee's
+//!    verdict) is a static obstacle and this robot takes all of it. Against anything that
+//!    stands still (walls, obstacles, parked robots) the radius is the footprint's
+//!    circumscribed circle plus [`STILL_MARGIN`] (nothing there moves unforeseen), shrunk to
+//!    what the robot's own goal leaves, so a robot whose goal lies between parked ones, or
+//!    close beside one, still gets in and parks.
+//! 3. If the preferred velocity is allowed, the command is the task law's, bit for bit.
+//!    Otherwise, if a moving neighbour is in the way, the allowed velocity nearest the
+//!    preferred one turned by [`SIDE_BIAS`] to the right ([`lp`]): a consistent side rule
+//!    that breaks the symmetry of head-on and circle encounters, deterministically; a robot
+//!    that this leaves nearly stopped ([`BLOCKED`]) steps aside to its right instead. If only
+//!    what stands still is in the way, the allowed velocity nearest the preferred one (the
+//!    side rule would fight the task law's own turn toward the goal), or, if that leaves the
+//!    robot blocked (head-on into it), a turn toward the side that velocity lies on (right
+//!    if none) until it can slide along. The velocity goes back to (V, ω) ([`drive`]).
+
+pub mod drive;
+pub mod grid;
+pub mod lp;
+pub mod orca;
+pub mod statics;
+
+use fleet_protocol::reference::Limits;
+use fleet_protocol::scenario::{AvoidanceSettings, ResolvedScenario};
+use fleet_protocol::wire::RobotState;
+use nalgebra::Rotation2;
+
+use crate::laws::Command;
+use grid::NeighbourGrid;
+use lp::{Line, V2};
+use orca::Body;
+pub use statics::Statics;
+
+/// When its preferred velocity is not allowed, a robot seeks the allowed velocity nearest the
+/// preferred one turned this far clockwise (rad): everyone passes on their right.
+pub const SIDE_BIAS: f64 = 0.3;
+
+/// A robot whose safe velocity is below this fraction of its preferred speed is blocked: it
+/// seeks the allowed velocity nearest the preferred one turned a right angle clockwise
+/// instead (steps aside to its right), so that a ring of robots that closes in on itself
+/// turns into a roundabout rather than freezing.
+pub const BLOCKED: f64 = 0.25;
+
+/// Against what stands still, a robot keeps its footprint's circumscribed circle plus this
+/// much clear of it (m).
+pub const STILL_MARGIN: f64 = 0.02;
+
+/// Against what stands still, the radius leaves at least this much of the robot's goal free
+/// (m).
+const GOAL_CLEARANCE: f64 = 0.01;
+
+/// One robot as avoidance needs it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotProfile {
+    /// Its avoidance radius (m).
+    pub radius: f64,
+    /// Its footprint's circumscribed circle (m).
+    pub body: f64,
+    pub limits: Limits,
+    /// Where its task ends.
+    pub goal: V2,
+}
+
+/// The avoidance layer of a fleet: its robots, walls, obstacles and settings, and buffers.
+#[derive(Debug, Clone)]
+pub struct Avoidance {
+    robots: Vec<RobotProfile>,
+    /// Per robot: the distance from its goal to the nearest wall or obstacle.
+    goal_room: Vec<f64>,
+    statics: Statics,
+    settings: AvoidanceSettings,
+    dt: f64,
+    max_radius: f64,
+    max_speed: f64,
+    grid: NeighbourGrid,
+    positions: Vec<V2>,
+    bodies: Vec<Body>,
+    lines: Vec<Line>,
+    scratch: Vec<Line>,
+    nearest: Vec<(f64, usize)>,
+}
+
+impl Avoidance {
+    /// The layer for `robots` (in robot id order) among `statics`, stepping every `dt` (s).
+    pub fn new(
+        robots: Vec<RobotProfile>,
+        statics: Statics,
+        settings: AvoidanceSettings,
+        dt: f64,
+    ) -> Self {
+        let goal_room = robots.iter().map(|r| statics.distance(r.goal)).collect();
+        let max_radius = robots.iter().map(|r| r.radius).fold(0.0, f64::max);
+        let max_speed = robots.iter().map(|r| r.limits.v_max).fold(0.0, f64::max);
+        Self {
+            robots,
+            goal_room,
+            statics,
+            settings,
+            dt,
+            max_radius,
+            max_speed,
+            grid: NeighbourGrid::default(),
+            positions: Vec::new(),
+            bodies: Vec::new(),
+            lines: Vec::new(),
+            scratch: Vec::new(),
+            nearest: Vec::new(),
+        }
+    }
+
+    /// The layer of a fleet, with its `[controller.avoidance]` settings.
+    pub fn for_fleet(fleet: &ResolvedScenario) -> Self {
+        let robots = fleet
+            .robots
+            .iter()
+            .map(|r| {
+                let goal = r.task.final_goal();
+                RobotProfile {
+                    radius: fleet.avoidance.radius_of(&r.params),
+                    body: r.params.bounding_radius(),
+                    limits: Limits::of(&r.params),
+                    goal: V2::new(goal.x, goal.y),
+                }
+            })
+            .collect();
+        Self::new(
+            robots,
+            Statics::of(&fleet.world),
+            fleet.avoidance,
+            fleet.timing.control_dt(),
+        )
+    }
+
+    /// How far a neighbour of robot `i` can be and still matter within the horizon (m).
+    fn reach(&self, i: usize) -> f64 {
+        let r = &self.robots[i];
+        self.settings.time_horizon * (r.limits.v_max + self.max_speed) + r.radius + self.max_radius
+    }
+
+    /// The commands for one tick: `out[i]` is `preferred[i]` where that is safe, else the
+    /// nearest safe command. `states`, `preferred` and `out` are in robot id order, one per
+    /// robot of the layer.
+    pub fn apply(&mut self, states: &[RobotState], preferred: &[Command], out: &mut [Command]) {
+        let n = self.robots.len();
+        assert!(
+            states.len() == n && preferred.len() == n && out.len() == n,
+            "one state, preferred command and output per robot"
+        );
+        self.bodies.clear();
+        self.bodies.extend(states.iter().map(|s| Body {
+            position: V2::new(s.x, s.y),
+            velocity: if s.v.is_finite() && s.theta.is_finite() {
+                s.v * drive::heading(s.theta)
+            } else {
+                V2::zeros()
+            },
+        }));
+        self.positions.clear();
+        self.positions
+            .extend(self.bodies.iter().map(|b| b.position));
+        let cell = (0..n).map(|i| self.reach(i)).fold(0.0, f64::max);
+        self.grid.build(&self.positions, cell);
+        for i in 0..n {
+            out[i] = self.command(i, states, preferred[i]);
+        }
+    }
+
+    /// Robot `i`'s command.
+    fn command(&mut self, i: usize, states: &[RobotState], preferred: Command) -> Command {
+        let s = &states[i];
+        let me = self.bodies[i];
+        let finite = me.position.x.is_finite() && me.position.y.is_finite() && s.theta.is_finite();
+        if s.task_done != 0 || !finite || !preferred.is_finite() {
+            return preferred;
+        }
+        let profile = self.robots[i];
+        let settings = self.settings;
+        self.lines.clear();
+        // Walls and obstacles: rigid.
+        let still = profile.radius.min(profile.body + STILL_MARGIN);
+        let radius = still.min(self.goal_room[i] - GOAL_CLEARANCE).max(0.0);
+        let static_reach = radius + profile.limits.v_max * settings.obstacle_horizon;
+        let (lines, dt) = (&mut self.lines, self.dt);
+        self.statics.for_each_near(me.position, static_reach, |q| {
+            lines.extend(orca::static_line(
+                me.position,
+                q,
+                radius,
+                settings.obstacle_horizon,
+                dt,
+            ));
+        });
+        let rigid = self.lines.len();
+        let mut moving_from = rigid;
+        // The nearest neighbours within reach, nearest first (ties by id).
+        let reach = self.reach(i);
+        let (nearest, positions, k) = (
+            &mut self.nearest,
+            &self.positions,
+            settings.neighbours as usize,
+        );
+        nearest.clear();
+        self.grid.for_each_around(me.position, |j| {
+            let d2 = (positions[j] - me.position).norm_squared();
+            if j == i || d2 >= reach * reach {
+                return;
+            }
+            let at = nearest.partition_point(|&(e, m)| (e, m) < (d2, j));
+            if at < k {
+                if nearest.len() == k {
+                    nearest.pop();
+                }
+                nearest.insert(at, (d2, j));
+            }
+        });
+        // Parked neighbours first, then the moving ones.
+        for parked in [true, false] {
+            if !parked {
+                moving_from = self.lines.len();
+            }
+            for &(_, j) in &self.nearest {
+                if (states[j].task_done != 0) != parked {
+                    continue;
+                }
+                let other = &self.robots[j];
+                let line = if parked {
+                    let room = (profile.goal - self.positions[j]).norm() - GOAL_CLEARANCE;
+                    let combined = (still + other.radius.min(other.body + STILL_MARGIN)).min(room);
+                    if combined <= 0.0 {
+                        continue;
+                    }
+                    let standing = Body {
+                        position: self.positions[j],
+                        velocity: V2::zeros(),
+                    };
+                    orca::neighbour_line(&me, &standing, combined, 1.0, settings.time_horizon, dt)
+                } else {
+                    let combined = profile.radius + other.radius;
+                    orca::neighbour_line(
+                        &me,
+                        &self.bodies[j],
+                        combined,
+                        0.5,
+                        settings.time_horizon,
+                        dt,
+                    )
+                };
+                self.lines.push(line);
+            }
+        }
+        let wanted = drive::velocity_of(s.theta, preferred);
+        if self.lines.iter().all(|l| l.violation(wanted) <= 0.0) {
+            return preferred;
+        }
+        let max_speed = profile.limits.v_max;
+        let mut u;
+        if self.lines[moving_from..]
+            .iter()
+            .any(|l| l.violation(wanted) > 0.0)
+        {
+            // An encounter with a moving robot: the side rule.
+            let target = Rotation2::new(-SIDE_BIAS) * wanted;
+            u = lp::solve(&self.lines, rigid, max_speed, target, &mut self.scratch);
+            if u.norm() < BLOCKED * wanted.norm() {
+                // Blocked: step aside to the right instead.
+                let aside = Rotation2::new(-std::f64::consts::FRAC_PI_2) * wanted;
+                u = lp::solve(&self.lines, rigid, max_speed, aside, &mut self.scratch);
+            }
+        } else {
+            // Only what stands still is in the way: the nearest way past it.
+            u = lp::solve(&self.lines, rigid, max_speed, wanted, &mut self.scratch);
+            if u.norm() < BLOCKED * wanted.norm() {
+                // Head-on into it: turn toward the side the allowed velocity lies on.
+                return drive::turn_aside(s.theta, u, preferred, &profile.limits, &self.lines);
+            }
+        }
+        drive::command_for(s.theta, u, preferred, &profile.limits, &self.lines)
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,261 @@
+//! The classic cases on ideal unicycles (no physics): head-on, crossing, overtaking, a static
+//! obstacle, a parked neighbour beside the goal, and the circle; each robot's preferred
+//! command is the parking law's.
+
+use fleet_protocol::reference::Limits;
+use fleet_protocol::scenario::{AvoidanceSettings, Obstacle, ParkingSettings, Pose, World};
+use fleet_protocol::wire::RobotState;
+
+use super::{Avoidance, RobotProfile, Statics, V2};
+use crate::laws::parking::{parking_command, ParkingMode};
+use crate::laws::{unicycle, Command};
+
+const DT: f64 = 0.02;
+/// The default footprint's circumscribed circle (0.40 m × 0.36 m).
+const BODY: f64 = 0.2691;
+const LIMITS: Limits = Limits {
+    v_max: 0.5,
+    omega_max: 1.0,
+};
+const GAINS: ParkingSettings = ParkingSettings {
+    k1: 0.5,
+    k2: 1.2,
+    k3: 0.8,
+    position_tolerance: 0.05,
+    heading_tolerance: 0.1,
+};
+
+fn settings() -> AvoidanceSettings {
+    AvoidanceSettings {
+        enabled: true,
+        ..AvoidanceSettings::DEFAULT
+    }
+}
+
+struct Run {
+    avoidance: Avoidance,
+    poses: Vec<Pose>,
+    goals: Vec<Pose>,
+    states: Vec<RobotState>,
+    /// Robots driven by a fixed command instead of the parking law.
+    fixed: Vec<Option<Command>>,
+    min_distance: f64,
+}
+
+impl Run {
+    fn new(starts: &[Pose], goals: &[Pose], world: &World) -> Self {
+        let robots = goals
+            .iter()
+            .map(|g| RobotProfile {
+                radius: BODY + AvoidanceSettings::RADIUS_MARGIN,
+                body: BODY,
+                limits: LIMITS,
+                goal: V2::new(g.x, g.y),
+            })
+            .collect();
+        let states = starts
+            .iter()
+            .map(|p| RobotState {
+                x: p.x,
+                y: p.y,
+                theta: p.theta,
+                ..Default::default()
+            })
+            .collect();
+        Self {
+            avoidance: Avoidance::new(robots, Statics::of(world), settings(), DT),
+            poses: starts.to_vec(),
+            goals: goals.to_vec(),
+            states,
+            fixed: vec![None; starts.len()],
+            min_distance: f64::INFINITY,
+        }
+    }
+
+    /// Steps until every robot driven by the parking law has parked, or `seconds` pass;
+    /// `true` if they all parked.
+    fn run(&mut self, seconds: f64) -> bool {
+        let n = self.poses.len();
+        let mut preferred = vec![Command::ZERO; n];
+        let mut out = vec![Command::ZERO; n];
+        for _ in 0..(seconds / DT) as usize {
+            for i in 0..n {
+                preferred[i] = match self.fixed[i] {
+                    Some(c) => c,
+                    None => {
+                        let (c, mode) =
+                            parking_command(self.poses[i], self.goals[i], &GAINS, &LIMITS);
+                        self.states[i].task_done = u32::from(mode == ParkingMode::Parked);
+                        c
+                    }
+                };
+            }
+            if (0..n).all(|i| self.fixed[i].is_some() || self.states[i].task_done != 0) {
+                return true;
+            }
+            self.avoidance.apply(&self.states, &preferred, &mut out);
+            for i in 0..n {
+                self.poses[i] = unicycle::step(self.poses[i], out[i], DT);
+                let s = &mut self.states[i];
+                (s.x, s.y, s.theta, s.v, s.omega) = (
+                    self.poses[i].x,
+                    self.poses[i].y,
+                    self.poses[i].theta,
+                    out[i].v,
+                    out[i].omega,
+                );
+            }
+            for i in 0..n {
+                for j in i + 1..n {
+                    let d = (self.poses[i].x - self.poses[j].x)
+                        .hypot(self.poses[i].y - self.poses[j].y);
+                    self.min_distance = self.min_distance.min(d);
+                }
+            }
+        }
+        false
+    }
+}
+
+fn open(size: f64) -> World {
+    World {
+        size: [size, size],
+        friction: 0.8,
+        obstacles: vec![],
+    }
+}
+
+#[test]
+fn a_safe_preferred_command_is_the_laws_bit_for_bit() {
+    let starts = [Pose::new(-8.0, 0.0, 0.0), Pose::new(8.0, 3.0, 0.0)];
+    let mut run = Run::new(&starts, &starts, &open(30.0));
+    let preferred = [Command::new(0.4123, 0.1234), Command::new(-0.3, -0.77)];
+    let mut out = [Command::ZERO; 2];
+    run.avoidance.apply(&run.states, &preferred, &mut out);
+    assert_eq!(out, preferred);
+}
+
+#[test]
+fn head_on_both_pass_and_park() {
+    let starts = [
+        Pose::new(-4.0, 0.0, 0.0),
+        Pose::new(4.0, 0.0, std::f64::consts::PI),
+    ];
+    let goals = [
+        Pose::new(4.0, 0.0, 0.0),
+        Pose::new(-4.0, 0.0, std::f64::consts::PI),
+    ];
+    let mut run = Run::new(&starts, &goals, &open(30.0));
+    assert!(run.run(120.0), "{:?}", run.poses);
+    assert!(run.min_distance > 2.0 * BODY, "{}", run.min_distance);
+}
+
+#[test]
+fn crossing_at_right_angles_both_pass_and_park() {
+    let h = std::f64::consts::FRAC_PI_2;
+    let starts = [Pose::new(-4.0, 0.0, 0.0), Pose::new(0.0, -4.0, h)];
+    let goals = [Pose::new(4.0, 0.0, 0.0), Pose::new(0.0, 4.0, h)];
+    let mut run = Run::new(&starts, &goals, &open(30.0));
+    assert!(run.run(120.0), "{:?}", run.poses);
+    assert!(run.min_distance > 2.0 * BODY, "{}", run.min_distance);
+}
+
+#[test]
+fn overtaking_a_slow_robot_in_the_same_lane() {
+    let starts = [Pose::new(-6.0, 0.0, 0.0), Pose::new(-3.0, 0.0, 0.0)];
+    let goals = [Pose::new(6.0, 0.0, 0.0), Pose::new(100.0, 0.0, 0.0)];
+    let mut run = Run::new(&starts, &goals, &open(40.0));
+    run.fixed[1] = Some(Command::new(0.1, 0.0));
+    assert!(run.run(120.0), "{:?}", run.poses);
+    assert!(run.min_distance > 2.0 * BODY, "{}", run.min_distance);
+    assert!(run.poses[0].x > run.poses[1].x, "passed");
+}
+
+#[test]
+fn a_static_obstacle_across_the_way_is_driven_around() {
+    // Off the straight line by less than its radius. (Dead on the line, a local minimum: the
+    // parking law steers back into it as fast as avoidance turns away; scenarios lay paths
+    // around obstacles.)
+    let world = World {
+        obstacles: vec![Obstacle::Circle {
+            center: [0.0, 0.3],
+            radius: 0.5,
+        }],
+        ..open(30.0)
+    };
+    let mut run = Run::new(
+        &[Pose::new(-4.0, 0.0, 0.0)],
+        &[Pose::new(4.0, 0.0, 0.0)],
+        &world,
+    );
+    let mut closest = f64::INFINITY;
+    for _ in 0..600 {
+        let parked = run.run(0.2);
+        closest = closest.min(run.poses[0].x.hypot(run.poses[0].y - 0.3));
+        if parked {
+            break;
+        }
+    }
+    assert!(run.run(0.1), "{:?}", run.poses);
+    assert!(closest > 0.5 + BODY, "{closest}");
+}
+
+#[test]
+fn a_goal_beside_a_parked_robot_is_still_reached() {
+    // The parked robot stands 0.5 m ahead of the goal: less than the two avoidance radii.
+    let starts = [Pose::new(-3.0, 0.0, 0.0), Pose::new(0.5, 0.0, 0.0)];
+    let mut run = Run::new(&starts, &[Pose::new(0.0, 0.0, 0.0), starts[1]], &open(30.0));
+    assert!(run.run(60.0), "{:?}", run.poses);
+}
+
+/// `n` robots on a circle of radius `r` sent to their antipodes: all park, none touches.
+fn circle(n: usize, r: f64) {
+    let (starts, goals): (Vec<Pose>, Vec<Pose>) = (0..n)
+        .map(|i| {
+            let a = std::f64::consts::TAU * i as f64 / n as f64;
+            let inward = a + std::f64::consts::PI;
+            (
+                Pose::new(r * a.cos(), r * a.sin(), inward),
+                Pose::new(-r * a.cos(), -r * a.sin(), inward),
+            )
+        })
+        .unzip();
+    let mut run = Run::new(&starts, &goals, &open(4.0 * r));
+    assert!(run.run(400.0), "{:?}", run.poses);
+    assert!(run.min_distance > 2.0 * BODY, "{}", run.min_distance);
+}
+
+#[test]
+fn a_circle_of_robots_swapping_to_their_antipodes_all_park_untouched() {
+    circle(16, 5.0);
+}
+
+#[test]
+fn the_circle_of_configs_circle_toml_all_park_untouched() {
+    circle(50, 10.0);
+}
+
+#[test]
+fn the_same_sample_gives_the_same_commands() {
+    let starts = [
+        Pose::new(-1.0, 0.0, 0.0),
+        Pose::new(1.0, 0.0, 3.0),
+        Pose::new(0.0, 0.8, -1.0),
+    ];
+    let mut a = Run::new(&starts, &starts, &open(30.0));
+    let mut b = Run::new(&starts, &starts, &open(30.0));
+    let preferred = [
+        Command::new(0.5, 0.0),
+        Command::new(0.5, 0.2),
+        Command::new(0.3, -0.4),
+    ];
+    let (mut x, mut y) = ([Command::ZERO; 3], [Command::ZERO; 3]);
+    a.avoidance.apply(&a.states, &preferred, &mut x);
+    a.avoidance.apply(&a.states, &preferred, &mut x);
+    b.avoidance.apply(&b.states, &preferred, &mut y);
+    assert_eq!(
+        x.map(|c| (c.v.to_bits(), c.omega.to_bits())),
+        y.map(|c| (c.v.to_bits(), c.omega.to_bits()))
+    );
+    assert_ne!(x, preferred);
+}
