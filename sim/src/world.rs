@@ -147,7 +147,7 @@ impl FleetWorld {
             };
         }
         self.world.step_with_events(&(), &self.contacts.collector);
-        self.contacts.take_starts();
+        self.contacts.take_events(&self.world.colliders);
     }
 
     /// Writes every robot's measured state into `out` (len = robot count). `watchdog[i]` marks

@@ -2,14 +2,23 @@
 //! each robot's smallest clearance to another robot, sampled each control tick through a
 //! uniform grid of the robots' centres (not all pairs). Walls and obstacles are not counted.
 //!
+//! rapier starts a contact when two colliders come within its prediction distance (2 cm here)
+//! or would close the gap within the step, and stops it when they part beyond. A start counts
+//! as a collision once the two footprints actually touch (within [`TOUCH`]) during that
+//! contact: a near miss inside the prediction distance is not a collision, and a pair that
+//! stays in contact — pushing, or chattering by a millimetre — counts once.
+//!
 //! Nothing here feeds back into the physics: the event flags only make rapier report, and the
-//! clearance is read from the bodies after the step.
+//! distances are read from the colliders after the step.
 
 use std::sync::{Mutex, PoisonError};
 
 use rapier2d::parry::query::details::distance_cuboid_cuboid;
 use rapier2d::parry::shape::Cuboid;
 use rapier2d::prelude::*;
+
+/// Footprints this close (m) touch: rapier's resting contacts sit within a fraction of it.
+pub const TOUCH: f32 = 1e-3;
 
 /// A robot's collider carries its index + 1 in `user_data` (0: a wall or an obstacle).
 pub(super) fn robot_tag(index: usize) -> u128 {
@@ -21,14 +30,29 @@ fn robot_of(colliders: &ColliderSet, h: ColliderHandle) -> Option<usize> {
     (tag != 0).then(|| (tag - 1) as usize)
 }
 
-/// Takes the robot–robot contact starts of a physics step as rapier reports them (it emits
-/// them in a sorted order, serially, so the list does not depend on threads).
-#[derive(Default)]
-pub(super) struct StartCollector {
-    started: Mutex<Vec<(usize, usize)>>,
+/// A robot–robot contact that rapier started or stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct PairEvent {
+    started: bool,
+    colliders: [ColliderHandle; 2],
+    robots: [usize; 2],
 }
 
-impl EventHandler for StartCollector {
+impl PairEvent {
+    fn same_pair(&self, other: &PairEvent) -> bool {
+        let [a, b] = self.robots;
+        other.robots == [a, b] || other.robots == [b, a]
+    }
+}
+
+/// Takes the robot–robot contact events of a physics step as rapier reports them (it emits
+/// them in a sorted order, serially, so the list does not depend on threads).
+#[derive(Default)]
+pub(super) struct EventCollector {
+    events: Mutex<Vec<PairEvent>>,
+}
+
+impl EventHandler for EventCollector {
     fn handle_collision_event(
         &self,
         _bodies: &RigidBodySet,
@@ -36,13 +60,19 @@ impl EventHandler for StartCollector {
         event: CollisionEvent,
         _pair: Option<&ContactPair>,
     ) {
-        if let CollisionEvent::Started(h1, h2, _) = event {
-            if let (Some(a), Some(b)) = (robot_of(colliders, h1), robot_of(colliders, h2)) {
-                self.started
-                    .lock()
-                    .unwrap_or_else(PoisonError::into_inner)
-                    .push((a, b));
-            }
+        let (started, h1, h2) = match event {
+            CollisionEvent::Started(h1, h2, _) => (true, h1, h2),
+            CollisionEvent::Stopped(h1, h2, _) => (false, h1, h2),
+        };
+        if let (Some(a), Some(b)) = (robot_of(colliders, h1), robot_of(colliders, h2)) {
+            self.events
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .push(PairEvent {
+                    started,
+                    colliders: [h1, h2],
+                    robots: [a, b],
+                });
         }
     }
 
@@ -61,7 +91,9 @@ impl EventHandler for StartCollector {
 
 /// The run's contact log: starts per robot and in all, and the smallest clearances.
 pub struct Contacts {
-    pub(super) collector: StartCollector,
+    pub(super) collector: EventCollector,
+    /// Contacts rapier has started whose footprints have not touched yet.
+    near: Vec<PairEvent>,
     collisions: Vec<u64>,
     total: u64,
     /// Smallest clearance to another robot so far (m; +∞ before the first sample).
@@ -85,7 +117,8 @@ impl Contacts {
         let radius: Vec<f32> = shapes.iter().map(|c| c.half_extents.length()).collect();
         let n = shapes.len();
         Self {
-            collector: StartCollector::default(),
+            collector: EventCollector::default(),
+            near: Vec::new(),
             collisions: vec![0; n],
             total: 0,
             clearance: vec![f32::INFINITY; n],
@@ -97,21 +130,47 @@ impl Contacts {
         }
     }
 
-    /// Counts the starts the last physics step reported. A robot that touched another has a
-    /// clearance of 0 from then on, even if the contact ended before the next sample.
-    pub(super) fn take_starts(&mut self) {
-        let started = self
+    /// Takes the contacts the last physics step started and stopped, and counts those whose
+    /// footprints touch now. A robot that touched another has a clearance of 0 from then on,
+    /// even if the contact ended before the next sample.
+    pub(super) fn take_events(&mut self, colliders: &ColliderSet) {
+        let events = self
             .collector
-            .started
+            .events
             .get_mut()
             .unwrap_or_else(PoisonError::into_inner);
-        for (a, b) in started.drain(..) {
-            self.total += 1;
-            for i in [a, b] {
-                self.collisions[i] += 1;
-                self.clearance[i] = 0.0;
+        for e in events.drain(..) {
+            if e.started {
+                self.near.push(e);
+            } else {
+                self.near.retain(|n| !n.same_pair(&e));
             }
         }
+        let Self {
+            near,
+            shapes,
+            collisions,
+            clearance,
+            total,
+            ..
+        } = self;
+        near.retain(|n| {
+            let [h1, h2] = n.colliders;
+            let [a, b] = n.robots;
+            let (Some(c1), Some(c2)) = (colliders.get(h1), colliders.get(h2)) else {
+                return false;
+            };
+            let pos12 = c1.position().inv_mul(c2.position());
+            if distance_cuboid_cuboid(&pos12, &shapes[a], &shapes[b]) > TOUCH {
+                return true;
+            }
+            *total += 1;
+            for i in [a, b] {
+                collisions[i] += 1;
+                clearance[i] = 0.0;
+            }
+            false
+        });
     }
 
     /// Robot–robot contact starts over the run.

@@ -195,3 +195,66 @@ fn a_wall_is_not_a_collision() {
     let gap = c.min_clearance(0).unwrap();
     assert!((3.55..3.61).contains(&gap), "{gap}");
 }
+
+#[test]
+fn a_near_miss_inside_rapiers_prediction_distance_is_not_a_collision() {
+    // Two robots pass each other on parallel lanes 1 cm apart side to side (0.36 m wide
+    // footprints, centres 0.37 m apart): rapier starts a contact, the footprints never touch.
+    let text = "[scenario]\nduration = 30.0\n[world]\nsize = [40.0, 40.0]\n\
+                [[robots]]\nstart = [-3.0, 0.0, 0.0]\npark = [5.0, 0.0, 0.0]\n\
+                [[robots]]\nstart = [3.0, 0.37, 3.14159265]\npark = [-5.0, 0.37, 3.14159265]\n";
+    let mut w =
+        FleetWorld::new(&scenario::parse(text, "test", "test", &Overrides::default()).unwrap());
+    w.set_command(0, 0.5, 0.0);
+    w.set_command(1, 0.5, 0.0);
+    let mut states = [RobotState::default(); 2];
+    let mut rapier_contact = false;
+    for step in 0..(14.0 * 200.0) as usize {
+        w.step();
+        rapier_contact |= !w.contacts.near.is_empty();
+        if step % 2 == 1 {
+            w.read_states(&mut states, &[false, false]);
+        }
+    }
+    assert!(
+        rapier_contact,
+        "rapier never started a contact: the test proves nothing"
+    );
+    assert!(
+        states[0].x > 2.0 && states[1].x < -2.0,
+        "they did not pass: {states:?}"
+    );
+    let c = w.contacts();
+    assert_eq!(c.total(), 0);
+    let gap = c.min_clearance(0).unwrap();
+    assert!((0.005..0.015).contains(&gap), "clearance {gap}");
+}
+
+#[test]
+fn reporting_contacts_does_not_change_the_physics() {
+    // The same head-on push with rapier's collision events on (as the sim runs) and off: the
+    // bodies end bit for bit where they do.
+    let poses = |events: bool| {
+        let mut w = facing_pair();
+        if !events {
+            let handles: Vec<_> = w.robots.iter().map(|r| r.collider).collect();
+            for h in handles {
+                w.world.colliders[h].set_active_events(rapier2d::prelude::ActiveEvents::empty());
+            }
+        }
+        w.set_command(0, 0.5, 0.0);
+        w.set_command(1, 0.4, 0.05);
+        run(&mut w, 8.0);
+        let total = w.contacts().total();
+        let mut s = [RobotState::default(); 2];
+        w.read_states(&mut s, &[false, false]);
+        (
+            s.map(|r| [r.x, r.y, r.theta, r.v, r.omega].map(f64::to_bits)),
+            total,
+        )
+    };
+    let (with, counted) = poses(true);
+    let (without, uncounted) = poses(false);
+    assert_eq!((counted, uncounted), (1, 0), "events on and off");
+    assert_eq!(with, without);
+}
