@@ -202,7 +202,9 @@ pub struct Summary {
     pub round_trip_us: Percentiles,
     /// Realtime: how late each tick started against its wall-clock slot (µs).
     pub tick_jitter_us: Percentiles,
-    /// The sim's own time per control tick: its physics steps (µs).
+    /// The sim's own time per control tick (µs): its physics steps, and the rest of its work
+    /// on the tick (the states read out with the clearance sample, judged and published, the
+    /// CSV row): everything but waiting for commands.
     #[serde(default)]
     pub physics_us: Percentiles,
     /// The controller's own time per control tick, as it reports it in each command sample's

@@ -1,5 +1,5 @@
 //! The run's per-tick timings, in microseconds: the state → commands round trip, realtime's
-//! tick jitter, the sim's own physics time and the controller's own time as it reports it. Each is a series kept whole and reduced to percentiles at the end.
+//! tick jitter, the sim's own time (its physics and the rest of its work) and the controller's own time as it reports it. Each is a series kept whole and reduced to percentiles at the end.
 
 /// Series reserve at most this many entries up front, whatever the duration (a longer run
 /// grows them).
@@ -10,7 +10,9 @@ pub struct Timings {
     pub round_trip_us: Vec<f64>,
     /// Realtime: how late each tick started against its wall-clock slot.
     pub tick_jitter_us: Vec<f64>,
-    /// The sim's physics steps of each control tick.
+    /// The sim's own time on each control tick: the states read out (with the clearance
+    /// sample), judged and published, the CSV row and the recording handed off, the physics
+    /// steps — everything but waiting for commands.
     pub physics_us: Vec<f64>,
     /// The controller's own time on each applied answer (its header's `compute_ns`; answers
     /// that say 0, nothing, are left out).

@@ -60,6 +60,8 @@ pub struct Run<'a> {
     pub tick: u64,
     /// When state `tick` went out.
     pub published_ns: u64,
+    /// The sim's own time on the tick so far (its waits left out).
+    busy: Duration,
     /// The newest manager request taken (requests are numbered).
     last_request: u64,
     /// The next scripted swap to wait for (with a manager carrying them out).
@@ -124,6 +126,7 @@ impl<'a> Run<'a> {
             origin: started,
             tick: 0,
             published_ns: 0,
+            busy: Duration::ZERO,
             last_request: 0,
             next_script: 0,
             write_failed: None,
@@ -214,6 +217,7 @@ impl<'a> Run<'a> {
     /// State k: read from the world, judged by the referee, published (with the end-of-run
     /// flag on the last one). Returns why the run ends, if it does at this tick.
     pub fn publish_state(&mut self) -> Result<Option<EndedBy>> {
+        let began = Instant::now();
         let t = self.t();
         self.world
             .read_states(&mut self.states, self.watchdog.stopped());
@@ -249,6 +253,7 @@ impl<'a> Run<'a> {
             // The final pose goes into the recording too.
             self.offer_view(true);
         }
+        self.busy += began.elapsed();
         Ok(end)
     }
 
@@ -292,6 +297,7 @@ impl<'a> Run<'a> {
     /// The CSV row and the recording of the tick, then physics k → k+1 with the commands
     /// applied now.
     pub fn record_and_step(&mut self) -> Result<()> {
+        let began = Instant::now();
         let t = self.t();
         if let Some(rows) = self.csv.as_mut() {
             if let Err(e) = rows.record(self.tick, t, &self.states, &self.applied) {
@@ -301,14 +307,14 @@ impl<'a> Run<'a> {
             }
         }
         self.offer_view(false);
-        let physics = Instant::now();
         for _ in 0..self.s.timing.steps_per_tick() {
             self.world.step();
             self.beat
                 .keep_alive(&self.ports, self.tick, WaitReason::Nothing)?;
         }
-        let physics_us = physics.elapsed().as_secs_f64() * 1e6;
-        self.timings.physics_us.push(physics_us);
+        // The sim's own time on the tick: this, and the state's read-out and publishing.
+        let busy = std::mem::take(&mut self.busy) + began.elapsed();
+        self.timings.physics_us.push(busy.as_secs_f64() * 1e6);
         Ok(())
     }
 
