@@ -46,6 +46,8 @@ struct SizeResult {
     peak_rss_mb: f64,
     shm_mb: f64,
     realtime_factor: f64,
+    /// Real time held: zero deadline misses and zero sim overruns.
+    held: bool,
     run_dir: String,
 }
 
@@ -100,7 +102,7 @@ pub fn execute(args: &StressArgs) -> Result<u8> {
     })?;
     println!("fleet: stress scenario {}", scenario.display());
     println!(
-        "{:>8} {:>7} {:>8} {:>10} {:>10} {:>10} {:>10} {:>7} {:>7} {:>8} {:>7} {:>6}",
+        "{:>8} {:>7} {:>8} {:>10} {:>10} {:>10} {:>10} {:>7} {:>7} {:>8} {:>7} {:>6} {:>5}",
         "robots",
         "misses",
         "overruns",
@@ -112,7 +114,8 @@ pub fn execute(args: &StressArgs) -> Result<u8> {
         "ctl %",
         "rss MB",
         "shm MB",
-        "rtf"
+        "rtf",
+        "held"
     );
     let mut report = StressReport {
         scenario: scenario.display().to_string(),
@@ -126,12 +129,12 @@ pub fn execute(args: &StressArgs) -> Result<u8> {
             return Ok(None);
         };
         println!(
-            "{:>8} {:>7} {:>8} {:>8.1}µs {:>8.1}µs {:>8.1}µs {:>8.1}µs {:>7.1} {:>7.1} {:>8.1} {:>7.1} {:>6.2}",
+            "{:>8} {:>7} {:>8} {:>8.1}µs {:>8.1}µs {:>8.1}µs {:>8.1}µs {:>7.1} {:>7.1} {:>8.1} {:>7.1} {:>6.2} {:>5}",
             r.robots, r.deadline_misses, r.sim_overruns, r.round_trip_us.p50, r.round_trip_us.p99, r.round_trip_us.max,
-            r.tick_jitter_us.p99, r.cpu_percent.sim, r.cpu_percent.controller, r.peak_rss_mb, r.shm_mb, r.realtime_factor
+            r.tick_jitter_us.p99, r.cpu_percent.sim, r.cpu_percent.controller, r.peak_rss_mb, r.shm_mb, r.realtime_factor,
+            if r.held { "yes" } else { "no" }
         );
-        // Real time held: every tick's commands on time, and the sim never behind its clock.
-        let held = r.deadline_misses == 0 && r.sim_overruns == 0;
+        let held = r.held;
         if held {
             report.max_robots = report.max_robots.max(n);
         }
@@ -251,6 +254,9 @@ fn run_size(
         peak_rss_mb: res.peak_rss_mb_sim + res.peak_rss_mb_controller + res.peak_rss_mb_manager,
         shm_mb: res.shm_mb,
         realtime_factor: s.realtime_factor,
+        // Every tick's commands on time, and the sim never behind its clock: a sim that cannot
+        // finish a tick's physics within the tick is not real time, whatever its controller does.
+        held: s.deadline_misses == 0 && s.sim_overruns == 0,
         run_dir: dir.display().to_string(),
     }))
 }

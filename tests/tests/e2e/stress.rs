@@ -53,6 +53,7 @@ fn a_tiny_stress_ramp_writes_a_well_formed_report() {
                 );
             }
         }
+        assert!(size["held"].is_boolean(), "held in {size}");
         assert!(
             size["peak_rss_mb"].as_f64().unwrap() > 1.0,
             "three processes use some memory: {size}"
@@ -104,5 +105,62 @@ fn stress_outside_a_checkout_runs_its_built_in_scenario() {
     );
     let report = read_json(&out.join("stress.json"));
     assert_eq!(report["sizes"][0]["robots"], 10, "{report:#}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A sim that cannot keep up never reads as held: 1,000 physics steps per 100 ms tick for
+/// 4,000 robots is many times more physics than one core does in real time, so the sim overruns
+/// its ticks while the controller still answers each in time. The size has overruns, its
+/// `held` is false, and the largest fleet in real time is none.
+#[test]
+fn a_sim_that_cannot_keep_up_never_reads_as_held() {
+    let dir = scratch("stress-behind");
+    let stress = std::fs::read_to_string(config("stress.toml")).unwrap();
+    let behind = stress.replace(
+        "[timing]\nmode = \"realtime\"\n",
+        "[timing]\nmode = \"realtime\"\nphysics-hz = 10000\ncontrol-hz = 10\n",
+    );
+    assert_ne!(
+        behind, stress,
+        "configs/stress.toml has its [timing] section"
+    );
+    let scenario = write_scenario(&dir, "behind.toml", &behind);
+    let out = dir.join("stress");
+    let mut cmd = fleet();
+    cmd.arg("stress")
+        .arg(&scenario)
+        .args([
+            "--robots",
+            "4000",
+            "--seconds",
+            "0.5",
+            "--pin",
+            "same",
+            "--out",
+        ])
+        .arg(&out);
+    let output = run_with_watchdog(cmd, Duration::from_secs(300));
+    let stdout = text(&output.stdout);
+    assert_eq!(code(output.status), 0, "{stdout}{}", text(&output.stderr));
+    let report = read_json(&out.join("stress.json"));
+    let size = &report["sizes"][0];
+    assert_eq!(size["robots"], 4000, "{report:#}");
+    assert!(
+        size["sim_overruns"].as_u64().unwrap() > 0,
+        "the sim cannot keep up: {size}"
+    );
+    assert_eq!(size["held"], false, "{size}");
+    assert_eq!(report["max_robots"], 0, "{report:#}");
+    assert!(
+        stdout.contains("(zero deadline misses, zero overruns): 0 robots"),
+        "{stdout}"
+    );
+    let row = stdout
+        .lines()
+        .find(|l| l.trim_start().starts_with("4000 "))
+        .unwrap_or_else(|| panic!("a row for 4000 robots: {stdout}"));
+    assert!(row.trim_end().ends_with("no"), "held: no in {row}");
+    let log = std::fs::read_to_string(out.join("robots-4000.log")).unwrap();
+    assert_nothing_left(&run_id(&log));
     let _ = std::fs::remove_dir_all(&dir);
 }
