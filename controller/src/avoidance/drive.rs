@@ -69,9 +69,10 @@ pub fn command_for(
 }
 
 /// A robot driving head-on into something that stands still: the task law's turn if it turns
-/// (at least [`CREEP`] of ω_max: turning in place is always safe), else a turn at ω_max toward
-/// the side of the heading that `u` (the allowed velocity nearest the preferred one) lies on,
-/// right if neither; creeping at the part of `u` along the heading.
+/// (at least [`CREEP`] of ω_max: turning in place is always safe), else a turn to the right
+/// at ω_max (a side taken from `u`, the allowed velocity nearest the preferred one, flips
+/// from tick to tick when the robot points straight at what blocks it); creeping at the part
+/// of `u` along the heading.
 pub fn turn_aside(
     theta: f64,
     u: V2,
@@ -82,8 +83,6 @@ pub fn turn_aside(
     let h = heading(theta);
     let side = if preferred.omega.abs() >= CREEP * limits.omega_max {
         preferred.omega.signum()
-    } else if det(h, u) > 0.0 {
-        1.0
     } else {
         -1.0
     };

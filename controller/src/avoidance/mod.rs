@@ -17,7 +17,9 @@
 //!    circumscribed circle plus [`STILL_MARGIN`] (nothing there moves unforeseen), shrunk to
 //!    what the robot's own goal leaves, so a robot whose goal lies between parked ones, or
 //!    close beside one, still gets in and parks.
-//! 3. If the preferred velocity is allowed, the command is the task law's, bit for bit.
+//! 3. If a parked neighbour stands between the robot and its goal, the preferred velocity is
+//!    the tangent past it instead of the task law's ([`detour`]).
+//! 4. If the preferred velocity is the law's and allowed, the command is the law's, bit for bit.
 //!    Otherwise, if a moving neighbour is in the way, the allowed velocity nearest the
 //!    preferred one turned by [`SIDE_BIAS`] to the right ([`lp`]): a consistent side rule
 //!    that breaks the symmetry of head-on and circle encounters, deterministically; a robot
@@ -27,6 +29,7 @@
 //!    robot blocked (head-on into it), a turn toward the side that velocity lies on (right
 //!    if none) until it can slide along. The velocity goes back to (V, ω) ([`drive`]).
 
+pub mod detour;
 pub mod drive;
 pub mod grid;
 pub mod lp;
@@ -54,9 +57,13 @@ pub const SIDE_BIAS: f64 = 0.3;
 /// turns into a roundabout rather than freezing.
 pub const BLOCKED: f64 = 0.25;
 
+/// A robot going around a parked one in its way ([`detour`]) goes at least this fraction of
+/// v_max.
+pub const DETOUR_SPEED: f64 = 0.2;
+
 /// Against what stands still, a robot keeps its footprint's circumscribed circle plus this
 /// much clear of it (m).
-pub const STILL_MARGIN: f64 = 0.02;
+pub const STILL_MARGIN: f64 = 0.0;
 
 /// Against what stands still, the radius leaves at least this much of the robot's goal free
 /// (m).
@@ -205,6 +212,7 @@ impl Avoidance {
         });
         let rigid = self.lines.len();
         let mut moving_from = rigid;
+        let mut detour = None;
         // The nearest neighbours within reach, nearest first (ties by id).
         let reach = self.reach(i);
         let (nearest, positions, k) = (
@@ -242,6 +250,10 @@ impl Avoidance {
                     if combined <= 0.0 {
                         continue;
                     }
+                    if detour.is_none() {
+                        detour =
+                            detour::around(me.position, profile.goal, self.positions[j], combined);
+                    }
                     let standing = Body {
                         position: self.positions[j],
                         velocity: V2::zeros(),
@@ -261,11 +273,23 @@ impl Avoidance {
                 self.lines.push(line);
             }
         }
-        let wanted = drive::velocity_of(s.theta, preferred);
+        let max_speed = profile.limits.v_max;
+        let wanted = match detour {
+            Some(d) => d * preferred.v.abs().clamp(DETOUR_SPEED * max_speed, max_speed),
+            None => drive::velocity_of(s.theta, preferred),
+        };
         if self.lines.iter().all(|l| l.violation(wanted) <= 0.0) {
+            if detour.is_some() {
+                return drive::command_for(
+                    s.theta,
+                    wanted,
+                    preferred,
+                    &profile.limits,
+                    &self.lines,
+                );
+            }
             return preferred;
         }
-        let max_speed = profile.limits.v_max;
         let mut u;
         if self.lines[moving_from..]
             .iter()
