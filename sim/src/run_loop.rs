@@ -1,8 +1,9 @@
 //! The sim's loop: publish state k, take commands, step physics — one tick function per mode
 //! (`ticks.rs`) over the run's named parts (`parts.rs`: the world, the command intake, the
-//! watchdog, the task judge, the counters, the timings), with the waits in `waits.rs`; then
-//! the run's results.
+//! watchdog, the task judge, the counters, the timings; a sample applied in `apply.rs`), with
+//! the waits in `waits.rs`; then the run's results.
 
+mod apply;
 mod parts;
 mod ticks;
 mod waits;

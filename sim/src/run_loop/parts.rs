@@ -5,21 +5,19 @@
 use std::time::{Duration, Instant};
 
 use anyhow::Result;
-use fleet_protocol::clock::monotonic_ns;
-use fleet_protocol::results::{CommandJump, Summary};
+use fleet_protocol::results::Summary;
 use fleet_protocol::scenario::{Mode, ResolvedScenario};
 use fleet_protocol::shutdown;
 use fleet_protocol::wire::{
-    CommandHeader, ControlKind, RobotCommand, RobotState, RunPhase, RunStatus, StateHeader,
-    WaitReason, SCHEMA_VERSION, STATE_FLAG_END_OF_RUN,
+    ControlKind, RobotState, RunPhase, RunStatus, StateHeader, WaitReason, SCHEMA_VERSION,
+    STATE_FLAG_END_OF_RUN,
 };
 use tracing::{error, info, warn};
 
+use super::apply::Applying;
 use super::waits;
 use super::SimConfig;
-use crate::answer::Said;
 use crate::exchange::SimPorts;
-use crate::guard::{self, Verdict};
 use crate::heartbeat::Heartbeat;
 use crate::intake::{Counters, Due, Intake, PendingSwap};
 use crate::judge::Judge;
@@ -397,54 +395,4 @@ impl<'a> Run<'a> {
 pub fn note_refusal(status: &mut RunStatus, intake: &Intake) {
     status.refused_epoch = intake.refused.0;
     status.refusal = intake.refused.1 as u32;
-}
-
-/// The parts an admitted sample acts on.
-struct Applying<'r> {
-    s: &'r ResolvedScenario,
-    world: &'r mut FleetWorld,
-    applied: &'r mut [Applied],
-    watchdog: &'r mut Watchdog,
-    tracker: &'r mut TaskTracker,
-    counters: &'r mut Counters,
-    timings: &'r mut Timings,
-}
-
-impl Applying<'_> {
-    /// Applies one admitted sample: each command through the guard to the wheels, the
-    /// controller's report noted, the watchdog fed, the round trip measured. Returns the
-    /// largest change of command.
-    fn apply(
-        &mut self,
-        h: &CommandHeader,
-        payload: &[RobotCommand],
-        stamps: Stamps,
-    ) -> CommandJump {
-        let t = h.tick as f64 * self.s.timing.control_dt();
-        let mut jump = CommandJump::default();
-        for (i, (cmd, spec)) in payload.iter().zip(&self.s.robots).enumerate() {
-            let ((v, omega), verdict) = guard::check(cmd, &spec.params);
-            match verdict {
-                Verdict::Applied => {}
-                Verdict::Rejected => self.counters.commands_rejected += 1,
-                Verdict::Clamped => self.counters.commands_clamped += 1,
-            }
-            let said = Said::decode(cmd);
-            let before = self.applied[i];
-            jump.v = jump.v.max((v - before.v).abs());
-            jump.omega = jump.omega.max((omega - before.omega).abs());
-            self.world.set_command(i, v, omega);
-            self.applied[i] = Applied {
-                v,
-                omega,
-                reference: said.reference,
-            };
-            self.tracker.report_command(i, &said, &self.applied[i], t);
-        }
-        self.watchdog.fed();
-        self.timings
-            .round_trip(stamps, h.sent_at_ns, monotonic_ns());
-        self.timings.controller(h.compute_ns);
-        jump
-    }
 }

@@ -1,0 +1,66 @@
+//! Applying an admitted command sample: each command through the guard to the wheels, the
+//! controller's report noted, the watchdog fed, the round trip and the controller's own time
+//! measured.
+
+use fleet_protocol::clock::monotonic_ns;
+use fleet_protocol::results::CommandJump;
+use fleet_protocol::scenario::ResolvedScenario;
+use fleet_protocol::wire::{CommandHeader, RobotCommand};
+
+use crate::answer::Said;
+use crate::guard::{self, Verdict};
+use crate::intake::Counters;
+use crate::record::{Applied, TaskTracker};
+use crate::timings::{Stamps, Timings};
+use crate::watchdog::Watchdog;
+use crate::world::FleetWorld;
+
+/// The parts an admitted sample acts on.
+pub struct Applying<'r> {
+    pub s: &'r ResolvedScenario,
+    pub world: &'r mut FleetWorld,
+    pub applied: &'r mut [Applied],
+    pub watchdog: &'r mut Watchdog,
+    pub tracker: &'r mut TaskTracker,
+    pub counters: &'r mut Counters,
+    pub timings: &'r mut Timings,
+}
+
+impl Applying<'_> {
+    /// Applies one admitted sample: each command through the guard to the wheels, the
+    /// controller's report noted, the watchdog fed, the round trip measured. Returns the
+    /// largest change of command.
+    pub fn apply(
+        &mut self,
+        h: &CommandHeader,
+        payload: &[RobotCommand],
+        stamps: Stamps,
+    ) -> CommandJump {
+        let t = h.tick as f64 * self.s.timing.control_dt();
+        let mut jump = CommandJump::default();
+        for (i, (cmd, spec)) in payload.iter().zip(&self.s.robots).enumerate() {
+            let ((v, omega), verdict) = guard::check(cmd, &spec.params);
+            match verdict {
+                Verdict::Applied => {}
+                Verdict::Rejected => self.counters.commands_rejected += 1,
+                Verdict::Clamped => self.counters.commands_clamped += 1,
+            }
+            let said = Said::decode(cmd);
+            let before = self.applied[i];
+            jump.v = jump.v.max((v - before.v).abs());
+            jump.omega = jump.omega.max((omega - before.omega).abs());
+            self.world.set_command(i, v, omega);
+            self.applied[i] = Applied {
+                v,
+                omega,
+                reference: said.reference,
+            };
+            self.tracker.report_command(i, &said, &self.applied[i], t);
+        }
+        self.watchdog.fed();
+        self.timings
+            .round_trip(stamps, h.sent_at_ns, monotonic_ns());
+        self.timings.controller(h.compute_ns);
+        jump
+    }
+}
