@@ -1,7 +1,7 @@
 //! Pipelined lockstep (`[timing] pipeline = true`): physics k → k+1 runs with the commands of
 //! tick k−1 while the controller computes tick k. Through the real binaries: byte-identical
 //! run to run and across an identical-settings swap, what realtime does when every deadline
-//! is met, and a controller's crash handled as in the other modes.
+//! is met, and a controller's crash or hang handled as in the other modes.
 
 use std::time::Duration;
 
@@ -126,6 +126,37 @@ fn a_controller_that_crashes_in_a_pipelined_run_is_restarted_and_the_robots_fini
     let swaps = s["swaps"].as_array().unwrap();
     assert_eq!(swaps.len(), 1, "the restart is a switch to epoch 2: {s:#}");
     assert_eq!(swaps[0]["to_epoch"], 2);
+}
+
+/// A controller that stops answering but stays alive: the pipelined sim's wait for the
+/// commands of tick k−1 ends at `lockstep-timeout`, the watchdog stops every robot, the
+/// manager replaces the controller, and the robots finish.
+#[test]
+fn a_hung_controller_in_a_pipelined_run_trips_the_watchdog_and_is_replaced() {
+    let dir = scratch("pipeline-hang");
+    let out = dir.join("run");
+    let mut cmd = fleet();
+    cmd.arg("run")
+        .arg(config("tests/park-small.toml"))
+        .arg("--out")
+        .arg(&out)
+        .args(PIPELINE)
+        .args(["--set", "timing.lockstep-timeout=1"])
+        .arg("--controller-bin")
+        .arg(bin("fixture-controller"))
+        .env("FLEET_FIXTURE", "hang-after:40");
+    let output = run_with_watchdog(cmd, Duration::from_secs(120));
+    assert_eq!(code(output.status), 0, "{}", text(&output.stderr));
+    assert_nothing_left(&run_id(&text(&output.stdout)));
+    let s = read_json(&out.join("summary.json"));
+    assert_eq!(s["controller_restarts"], 1, "{s:#}");
+    assert!(
+        s["watchdog_stops"].as_u64().unwrap() >= 4,
+        "the watchdog stopped every robot: {s:#}"
+    );
+    assert_eq!(s["all_done"], true, "{s:#}");
+    let events = std::fs::read_to_string(out.join("events.jsonl")).unwrap();
+    assert!(events.contains("stopped answering"), "{events}");
 }
 
 #[test]
