@@ -5,6 +5,11 @@
 //! contacts, the worst case of a jam).
 //!
 //!     cargo bench -p fleet-sim --bench physics
+//!     FLEET_BENCH_SIZES=10000 cargo bench -p fleet-sim --bench physics -- physics_step
+//!     cargo bench -p fleet-sim --bench physics --no-default-features   # rapier without threads
+//!
+//! The step benches run with 1 and 2 physics worker threads (`timing.physics-threads`; without
+//! the `parallel` feature both are the sim's own thread).
 //!
 //! Times are per call; the second line of each row is robots per second (divan's
 //! ItemsCount), so the cost per robot is the time divided by N.
@@ -20,17 +25,38 @@ fn main() {
     divan::main();
 }
 
-const SIZES: &[usize] = &[1000, 5000, 10000];
+/// Fleet sizes: 1,000 / 5,000 / 10,000, or `FLEET_BENCH_SIZES=N,N,...`.
+fn sizes() -> Vec<usize> {
+    std::env::var("FLEET_BENCH_SIZES").map_or_else(
+        |_| vec![1000, 5000, 10000],
+        |v| {
+            v.split(',')
+                .map(|n| {
+                    n.trim()
+                        .parse()
+                        .expect("FLEET_BENCH_SIZES: sizes such as 1000,10000")
+                })
+                .collect()
+        },
+    )
+}
 
-/// A world of `n` robots from the stress scenario, driving at 0.5 m/s for a second already
-/// (accelerated, wheels at speed).
-fn moving_world(n: usize) -> FleetWorld {
+/// The stress scenario with `n` robots, its physics on `workers` threads.
+fn stress_scenario(n: usize, workers: u32) -> scenario::ResolvedScenario {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/stress.toml");
     let overrides = Overrides {
         robots: Some(n),
         ..Default::default()
     };
-    let s = scenario::load(path.as_ref(), &overrides).expect("configs/stress.toml");
+    let mut s = scenario::load(path.as_ref(), &overrides).expect("configs/stress.toml");
+    s.timing.physics_threads = workers;
+    s
+}
+
+/// A world of `n` robots from the stress scenario, driving at 0.5 m/s for a second already
+/// (accelerated, wheels at speed).
+fn moving_world(n: usize, workers: u32) -> FleetWorld {
+    let s = stress_scenario(n, workers);
     let mut world = FleetWorld::new(&s);
     for i in 0..n {
         world.set_command(i, 0.5, if i % 7 == 0 { 0.2 } else { 0.0 });
@@ -49,13 +75,8 @@ const PILE_PITCH: f64 = 0.42;
 /// each facing the centre along x or y (whichever axis points at it more) and driving at
 /// 0.5 m/s while turning at ±0.5 rad/s (a turning footprint reaches past the pitch, so each
 /// presses on its side neighbours too), for two seconds already: one packed, pushing pile.
-fn pile_world(n: usize) -> FleetWorld {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/stress.toml");
-    let overrides = Overrides {
-        robots: Some(n),
-        ..Default::default()
-    };
-    let mut s = scenario::load(path.as_ref(), &overrides).expect("configs/stress.toml");
+fn pile_world(n: usize, workers: u32) -> FleetWorld {
+    let mut s = stress_scenario(n, workers);
     let side = (n as f64).sqrt().ceil() as usize;
     let offset = (side as f64 - 1.0) / 2.0;
     for (i, spec) in s.robots.iter_mut().enumerate() {
@@ -96,25 +117,29 @@ fn pile_world(n: usize) -> FleetWorld {
     world
 }
 
-#[divan::bench(args = SIZES, sample_count = 30, sample_size = 4)]
-fn physics_step(bencher: Bencher, n: usize) {
-    let mut world = moving_world(n);
+/// Physics worker threads (`timing.physics-threads`).
+const WORKERS: &[u32] = &[1, 2];
+
+#[divan::bench(args = sizes(), consts = WORKERS, sample_count = 30, sample_size = 4)]
+fn physics_step<const THREADS: u32>(bencher: Bencher, n: usize) {
+    let mut world = moving_world(n, THREADS);
     bencher
         .counter(ItemsCount::new(n))
         .bench_local(|| world.step());
 }
 
-#[divan::bench(args = SIZES, sample_count = 30, sample_size = 4)]
-fn physics_step_pile(bencher: Bencher, n: usize) {
-    let mut world = pile_world(n);
+#[divan::bench(args = sizes(), consts = WORKERS, sample_count = 30, sample_size = 4)]
+fn physics_step_pile<const THREADS: u32>(bencher: Bencher, n: usize) {
+    let mut world = pile_world(n, THREADS);
     bencher
         .counter(ItemsCount::new(n))
         .bench_local(|| world.step());
 }
 
-#[divan::bench(args = SIZES, sample_count = 30)]
+#[divan::bench(args = sizes(), sample_count = 30)]
 fn read_states(bencher: Bencher, n: usize) {
-    let world = moving_world(n);
+    #[allow(unused_mut)] // read_states samples the clearances too (&mut) once contacts land
+    let mut world = moving_world(n, 1);
     let mut states = vec![RobotState::default(); n];
     let watchdog = vec![false; n];
     bencher

@@ -43,6 +43,7 @@ impl FleetWorld {
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::ZERO;
         world.integration_parameters.dt = dt;
+        crate::physics_threads::configure(&mut world, crate::physics_threads::workers(&s.timing));
         add_walls(&mut world, s.world.size);
         for o in &s.world.obstacles {
             world.colliders.insert(obstacle_collider(o));

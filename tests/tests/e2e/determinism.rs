@@ -47,3 +47,49 @@ fn a_generated_fleet_is_identical_too_and_the_seed_matters() {
     assert!(a == b, "same seed, different trajectories");
     assert!(a != c, "another seed should give another fleet");
 }
+
+/// A jam on two physics worker threads (rapier's parallel solver) is byte-identical run to run,
+/// and to the same run on one worker (rapier lays its parallel solve out by the scene, not by
+/// the pool's size, so `physics-threads = 0`, whose count depends on the machine's CPUs, gives
+/// every machine the same run): 1,000 robots of crossing-10k sent across each other collide
+/// within seconds.
+#[test]
+fn a_jam_is_identical_run_to_run_and_on_one_or_two_physics_workers() {
+    let dir = scratch("determinism-workers");
+    let run = |name: &str, workers: u32| -> (Vec<u8>, serde_json::Value) {
+        let out = dir.join(name);
+        let mut cmd = fleet();
+        cmd.arg("run")
+            .arg(config("crossing-10k.toml"))
+            .args(["--robots", "1000", "--mode", "lockstep", "--no-plot"])
+            .args(["--set", "scenario.duration=8"])
+            .args(["--set", &format!("timing.physics-threads={workers}")])
+            .arg("--out")
+            .arg(&out);
+        let output = run_with_watchdog(cmd, Duration::from_secs(300));
+        let stdout = text(&output.stdout);
+        assert_eq!(code(output.status), 0, "{stdout}{}", text(&output.stderr));
+        assert_nothing_left(&run_id(&stdout));
+        (
+            std::fs::read(out.join("trajectories.csv")).unwrap(),
+            read_json(&out.join("summary.json")),
+        )
+    };
+    let (a, summary) = run("a", 2);
+    let (b, _) = run("b", 2);
+    let (c, _) = run("c", 1);
+    assert!(
+        summary["collisions"].as_u64().unwrap() > 0,
+        "robots in contact: {summary:#}"
+    );
+    assert!(!a.is_empty());
+    assert!(
+        a == b,
+        "trajectories.csv differs between two runs on two workers"
+    );
+    assert!(
+        a == c,
+        "trajectories.csv differs between two workers and one"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
