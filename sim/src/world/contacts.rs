@@ -20,6 +20,11 @@ use rapier2d::prelude::*;
 /// Footprints this close (m) touch: rapier's resting contacts sit within a fraction of it.
 pub const TOUCH: f32 = 1e-3;
 
+/// Clearances are resolved to this (m): a pair is measured only if it could come closer than a
+/// robot's smallest clearance so far by more, so a smallest clearance may stand up to this much
+/// above the true one (robots driving in parallel lanes are not measured again every tick).
+pub const RESOLUTION: f32 = 1e-4;
+
 /// A robot's collider carries its index + 1 in `user_data` (0: a wall or an obstacle).
 pub(super) fn robot_tag(index: usize) -> u128 {
     index as u128 + 1
@@ -191,9 +196,10 @@ impl Contacts {
     }
 
     /// Lowers each robot's smallest clearance by the distances at `self.poses`. Only pairs
-    /// that could beat a robot's current smallest are measured: the grid bounds the search,
-    /// circumscribed circles and then the footprints' extents along the centre line prune it,
-    /// and a robot at 0 is not searched at all.
+    /// that could beat a robot's current smallest are measured: the grid bounds the search to
+    /// the rows of cells within reach (each row one slice of robots), circumscribed circles
+    /// and then the footprints' extents along the centre line prune it, and a robot at 0 is
+    /// not searched at all.
     pub(super) fn sample_clearance(&mut self) {
         let n = self.poses.len();
         if n < 2 || n != self.shapes.len() {
@@ -208,50 +214,44 @@ impl Contacts {
             grid,
             ..
         } = self;
-        grid.build(poses.iter().map(|p| p.translation), 2.0 * *max_radius);
+        grid.build(poses, radius, 2.0 * *max_radius);
+        let pair = Pair {
+            shapes,
+            poses,
+            radius,
+        };
         for i in 0..n {
             if clearance[i] <= 0.0 {
                 continue;
             }
-            let p = poses[i].translation;
-            let reach = radius[i] + *max_radius;
             let mut best = clearance[i];
-            let (cx, cy) = grid.coords(p);
-            for k in 0..=grid.nx.max(grid.ny) {
-                // Every robot not yet seen lies outside the square of cells within k − 1.
-                if k > 0 && grid.gap_outside(p, cx, cy, k - 1) - reach >= best {
-                    break;
+            if !best.is_finite() {
+                // The first sample: the nearest ring of cells with another robot gives a
+                // clearance to beat.
+                best = grid.seed(i, &pair);
+                if !best.is_finite() {
+                    continue;
                 }
-                for (gx, gy) in grid.ring(cx, cy, k) {
-                    if grid.cell_distance(p, gx, gy) - reach >= best {
+            }
+            let p = poses[i].translation;
+            let reach = best + radius[i] + *max_radius;
+            for row in grid.rows_within(p, reach) {
+                // The circles first, over the row's robots in cell order (contiguous).
+                for k in row {
+                    let limit = best - RESOLUTION;
+                    let circles = limit + radius[i] + grid.radii[k];
+                    let d = grid.points[k] - p;
+                    if circles <= 0.0 || d.length_squared() >= circles * circles {
                         continue;
                     }
-                    for &j in grid.cell(gx, gy) {
-                        let j = j as usize;
-                        if j == i {
-                            continue;
-                        }
-                        let d = poses[j].translation - p;
-                        let dist = d.length();
-                        if dist - radius[i] - radius[j] >= best {
-                            continue;
-                        }
-                        if dist > 0.0 {
-                            let u = d / dist;
-                            let along = extent_along(&shapes[i], &poses[i], u)
-                                + extent_along(&shapes[j], &poses[j], u);
-                            if dist - along >= best {
-                                continue;
-                            }
-                        }
-                        let pos12 = poses[i].inv_mul(&poses[j]);
-                        let exact = distance_cuboid_cuboid(&pos12, &shapes[i], &shapes[j]);
+                    let j = grid.order[k] as usize;
+                    if j == i {
+                        continue;
+                    }
+                    if let Some(exact) = pair.below(i, j, d, limit) {
                         best = best.min(exact);
                         clearance[j] = clearance[j].min(exact);
                     }
-                }
-                if grid.covers(cx, cy, k) {
-                    break;
                 }
             }
             clearance[i] = best;
@@ -259,10 +259,99 @@ impl Contacts {
     }
 }
 
-/// Half the footprint's extent along the unit vector `u` (its support distance).
-fn extent_along(shape: &Cuboid, pose: &Pose, u: Vector) -> f32 {
-    let local = pose.rotation.inverse_transform_vector(u);
-    shape.half_extents.x * local.x.abs() + shape.half_extents.y * local.y.abs()
+/// The footprints and this sample's poses, to measure pairs.
+struct Pair<'a> {
+    shapes: &'a [Cuboid],
+    poses: &'a [Pose],
+    radius: &'a [f32],
+}
+
+impl Pair<'_> {
+    /// The distance between footprints `i` and `j`, measured exactly only if the cheap bounds
+    /// (circumscribed circles, then the separation along the four edge normals) leave it
+    /// below `limit`.
+    #[inline]
+    fn closer_than(&self, i: usize, j: usize, limit: f32) -> Option<f32> {
+        let d = self.poses[j].translation - self.poses[i].translation;
+        let circles = limit + self.radius[i] + self.radius[j];
+        if circles <= 0.0 || d.length_squared() >= circles * circles {
+            return None;
+        }
+        self.below(i, j, d, limit)
+    }
+
+    /// The distance between footprints `i` and `j` (`d`: centre to centre) if the separation
+    /// along their edge normals leaves it below `limit`.
+    #[inline]
+    fn below(&self, i: usize, j: usize, d: Vector, limit: f32) -> Option<f32> {
+        let (a, b) = (&self.shapes[i], &self.shapes[j]);
+        let (pa, pb) = (&self.poses[i], &self.poses[j]);
+        let gap = separation(a, pa, b, pb, d);
+        if gap >= limit {
+            return None;
+        }
+        if gap <= 0.0 {
+            // No separating edge normal: the footprints overlap or touch.
+            return Some(0.0);
+        }
+        // Apart: the nearest points of two convex polygons include a corner of one of them.
+        let mut nearest = f32::INFINITY;
+        for c in corners(b, pb) {
+            nearest = nearest.min(to_box(a, pa, c));
+        }
+        for c in corners(a, pa) {
+            nearest = nearest.min(to_box(b, pb, c));
+        }
+        Some(nearest)
+    }
+
+    fn distance(&self, i: usize, j: usize) -> f32 {
+        self.closer_than(i, j, f32::INFINITY)
+            .unwrap_or(f32::INFINITY)
+    }
+}
+
+/// The four corners of a footprint at `pose`.
+#[inline]
+fn corners(shape: &Cuboid, pose: &Pose) -> [Vector; 4] {
+    let (r, h, c) = (pose.rotation, shape.half_extents, pose.translation);
+    let (u, v) = (
+        Vector::new(r.cos(), r.sin()) * h.x,
+        Vector::new(-r.sin(), r.cos()) * h.y,
+    );
+    [c + u + v, c + u - v, c - u + v, c - u - v]
+}
+
+/// Distance from point `p` to a footprint at `pose` (0 inside it).
+#[inline]
+fn to_box(shape: &Cuboid, pose: &Pose, p: Vector) -> f32 {
+    let q = pose.rotation.inverse_transform_vector(p - pose.translation);
+    (q.abs() - shape.half_extents).max(Vector::ZERO).length()
+}
+
+/// The largest gap between two footprints along one of their four edge normals (`d`: from
+/// A's centre to B's): a lower bound of their distance (separating axes), and the distance
+/// itself whenever the nearest points are a corner and an edge or two parallel edges.
+#[inline]
+fn separation(a: &Cuboid, pa: &Pose, b: &Cuboid, pb: &Pose, d: Vector) -> f32 {
+    let (ra, rb) = (pa.rotation, pb.rotation);
+    let (a1, a2) = (
+        Vector::new(ra.cos(), ra.sin()),
+        Vector::new(-ra.sin(), ra.cos()),
+    );
+    let (b1, b2) = (
+        Vector::new(rb.cos(), rb.sin()),
+        Vector::new(-rb.sin(), rb.cos()),
+    );
+    let (ha, hb) = (a.half_extents, b.half_extents);
+    // |cos| between the axes: the projections of one box's half extents on the other's axes.
+    let (c11, c12) = (a1.dot(b1).abs(), a1.dot(b2).abs());
+    let (c21, c22) = (a2.dot(b1).abs(), a2.dot(b2).abs());
+    let on_a1 = d.dot(a1).abs() - ha.x - hb.x * c11 - hb.y * c12;
+    let on_a2 = d.dot(a2).abs() - ha.y - hb.x * c21 - hb.y * c22;
+    let on_b1 = d.dot(b1).abs() - hb.x - ha.x * c11 - ha.y * c21;
+    let on_b2 = d.dot(b2).abs() - hb.y - ha.x * c12 - ha.y * c22;
+    on_a1.max(on_a2).max(on_b1).max(on_b2)
 }
 
 /// A uniform grid of points, rebuilt each sample (a counting sort into cells).
@@ -272,15 +361,19 @@ struct Grid {
     cell: f32,
     nx: usize,
     ny: usize,
-    /// Points of cell c: `order[starts[c]..starts[c + 1]]`.
+    /// Points of cell c: `order[starts[c]..starts[c + 1]]`, their positions and radii at the
+    /// same places in `points` and `radii`.
     starts: Vec<u32>,
     order: Vec<u32>,
+    points: Vec<Vector>,
+    radii: Vec<f32>,
     cell_of: Vec<u32>,
 }
 
 impl Grid {
     /// Cells at least `min_cell` wide, about one point per cell, at most ≈ 4 cells a point.
-    fn build(&mut self, points: impl Iterator<Item = Vector> + Clone, min_cell: f32) {
+    fn build(&mut self, poses: &[Pose], radius: &[f32], min_cell: f32) {
+        let points = poses.iter().map(|p| p.translation);
         let (mut lo, mut hi) = (
             Vector::splat(f32::INFINITY),
             Vector::splat(f32::NEG_INFINITY),
@@ -335,6 +428,12 @@ impl Grid {
             self.order[fill[c as usize] as usize] = i as u32;
             fill[c as usize] += 1;
         }
+        self.points.clear();
+        self.points
+            .extend(self.order.iter().map(|&i| poses[i as usize].translation));
+        self.radii.clear();
+        self.radii
+            .extend(self.order.iter().map(|&i| radius[i as usize]));
     }
 
     /// The cell holding `p` (clamped into the grid; a non-finite coordinate goes to 0).
@@ -351,6 +450,46 @@ impl Grid {
         &self.order[self.starts[c] as usize..self.starts[c + 1] as usize]
     }
 
+    /// The exact clearance from robot `i` to the robots of the nearest ring of cells around
+    /// it that holds another (+∞ when it is alone).
+    fn seed(&self, i: usize, pair: &Pair<'_>) -> f32 {
+        let (cx, cy) = self.coords(pair.poses[i].translation);
+        let mut best = f32::INFINITY;
+        for k in 0..=self.nx.max(self.ny) {
+            for (x, y) in self.ring(cx, cy, k) {
+                for &j in self.cell(x, y) {
+                    if j as usize != i {
+                        best = best.min(pair.distance(i, j as usize));
+                    }
+                }
+            }
+            if best.is_finite() || self.covers(cx, cy, k) {
+                break;
+            }
+        }
+        best
+    }
+
+    /// The robots of the cells that overlap the square of half-width `reach` around `p`, one
+    /// range of cell order per row of cells.
+    fn rows_within(
+        &self,
+        p: Vector,
+        reach: f32,
+    ) -> impl Iterator<Item = std::ops::Range<usize>> + '_ {
+        let span = |v: f32, o: f32, n: usize| {
+            let lo = ((v - reach - o) / self.cell).floor().max(0.0) as usize;
+            let hi = (((v + reach - o) / self.cell).floor().max(0.0) as usize).min(n - 1);
+            (lo.min(n - 1), hi)
+        };
+        let (x0, x1) = span(p.x, self.origin.x, self.nx);
+        let (y0, y1) = span(p.y, self.origin.y, self.ny);
+        (y0..=y1).map(move |y| {
+            let (a, b) = (y * self.nx + x0, y * self.nx + x1 + 1);
+            self.starts[a] as usize..self.starts[b] as usize
+        })
+    }
+
     /// The cells at Chebyshev distance exactly `k` from (cx, cy), inside the grid.
     fn ring(&self, cx: usize, cy: usize, k: usize) -> impl Iterator<Item = (usize, usize)> + '_ {
         let (cx, cy, k) = (cx as i64, cy as i64, k as i64);
@@ -364,27 +503,9 @@ impl Grid {
             .map(|(x, y)| (x as usize, y as usize))
     }
 
-    /// How far `p` is from leaving the square of cells within `k` of (cx, cy).
-    fn gap_outside(&self, p: Vector, cx: usize, cy: usize, k: usize) -> f32 {
-        let (k, h) = (k as f32, self.cell);
-        let x_lo = self.origin.x + (cx as f32 - k) * h;
-        let x_hi = self.origin.x + (cx as f32 + k + 1.0) * h;
-        let y_lo = self.origin.y + (cy as f32 - k) * h;
-        let y_hi = self.origin.y + (cy as f32 + k + 1.0) * h;
-        (p.x - x_lo).min(x_hi - p.x).min(p.y - y_lo).min(y_hi - p.y)
-    }
-
     /// Whether the square of cells within `k` of (cx, cy) holds the whole grid.
     fn covers(&self, cx: usize, cy: usize, k: usize) -> bool {
         cx <= k && cx + k + 1 >= self.nx && cy <= k && cy + k + 1 >= self.ny
-    }
-
-    /// Distance from `p` to cell (x, y) (0 inside it).
-    fn cell_distance(&self, p: Vector, x: usize, y: usize) -> f32 {
-        let lo = self.origin + Vector::new(x as f32, y as f32) * self.cell;
-        let hi = lo + Vector::splat(self.cell);
-        let d = (lo - p).max(p - hi).max(Vector::ZERO);
-        d.length()
     }
 }
 

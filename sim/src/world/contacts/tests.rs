@@ -109,9 +109,10 @@ fn grid_clearances_equal_all_pairs_over_a_moving_fleet() {
         brute_force(&shapes, &poses, &mut expected);
         for i in 0..n {
             let got = log.min_clearance(i).unwrap() as f32;
-            // f32 rounding: i → j and j → i differ in the last bits.
+            // Resolved to RESOLUTION above the true one; f32 rounding below.
             assert!(
-                (got - expected[i]).abs() <= 1e-6 * expected[i].max(1.0),
+                got - expected[i] <= super::RESOLUTION + 1e-5
+                    && expected[i] - got <= 1e-5 * expected[i].max(1.0),
                 "robot {i}: grid {got}, all pairs {}",
                 expected[i]
             );
@@ -257,4 +258,98 @@ fn reporting_contacts_does_not_change_the_physics() {
     let (without, uncounted) = poses(false);
     assert_eq!((counted, uncounted), (1, 0), "events on and off");
     assert_eq!(with, without);
+}
+
+/// The cost of contacts per control tick, before (no collision events, no clearance sample)
+/// and after, on two worlds side by side: configs/stress.toml's free lanes and a packed pile.
+/// A measurement, not a test (it asserts nothing about time); release build, pinned:
+///
+///     FLEET_MEASURE_ROBOTS=10000 taskset -c 1 cargo test --release -p fleet-sim --lib \
+///         -- --ignored --nocapture contacts_cost
+///
+/// `FLEET_MEASURE_ONLY=free|pile` measures one world, `FLEET_MEASURE_TURN=0` drives every
+/// robot straight (as configs/stress.toml's run does), `FLEET_MEASURE_TICKS` (default 100).
+#[test]
+#[ignore = "a measurement: run by hand"]
+fn contacts_cost_per_control_tick() {
+    use std::time::Instant;
+    let n: usize = std::env::var("FLEET_MEASURE_ROBOTS").map_or(10_000, |v| v.parse().unwrap());
+    let ticks: usize = std::env::var("FLEET_MEASURE_TICKS").map_or(100, |v| v.parse().unwrap());
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/stress.toml");
+    let overrides = Overrides {
+        robots: Some(n),
+        ..Default::default()
+    };
+    let mut s = scenario::load(path.as_ref(), &overrides).unwrap();
+    s.timing.physics_threads = 1;
+    let steps = s.timing.steps_per_tick() as usize;
+    let mut pile = s.clone();
+    let side = (n as f64).sqrt().ceil() as usize;
+    let offset = (side as f64 - 1.0) / 2.0;
+    for (i, spec) in pile.robots.iter_mut().enumerate() {
+        let (x, y) = (
+            ((i % side) as f64 - offset) * 0.42,
+            ((i / side) as f64 - offset) * 0.42,
+        );
+        let theta = (-y).atan2(-x); // towards the centre
+        spec.start = scenario::Pose::new(x, y, theta);
+    }
+    let only = std::env::var("FLEET_MEASURE_ONLY").unwrap_or_default();
+    // Every 7th robot turns at this rate (rad/s) as in the physics bench; 0: all straight.
+    let turn: f64 = std::env::var("FLEET_MEASURE_TURN").map_or(0.2, |v| v.parse().unwrap());
+    for (name, scenario) in [("free lanes", &s), ("packed pile", &pile)] {
+        if !name.contains(only.as_str()) {
+            continue;
+        }
+        // `on`: as the sim runs; `off`: the same world without events or clearance samples
+        // (a log of no robots samples nothing; only the poses are still copied).
+        let mut on = FleetWorld::new(scenario);
+        let mut off = FleetWorld::new(scenario);
+        off.contacts = Contacts::new(std::iter::empty());
+        let handles: Vec<_> = off.robots.iter().map(|r| r.collider).collect();
+        for h in handles {
+            off.world.colliders[h].set_active_events(rapier2d::prelude::ActiveEvents::empty());
+        }
+        for w in [&mut on, &mut off] {
+            for i in 0..n {
+                w.set_command(i, 0.5, if i % 7 == 0 { turn } else { 0.0 });
+            }
+        }
+        let mut states = vec![RobotState::default(); n];
+        let watchdog = vec![false; n];
+        let (mut t_on, mut t_off, mut t_sample) = (Vec::new(), Vec::new(), Vec::new());
+        for tick in 0..ticks {
+            let t0 = Instant::now();
+            for _ in 0..steps {
+                on.step();
+            }
+            on.read_states(&mut states, &watchdog);
+            let t1 = Instant::now();
+            for _ in 0..steps {
+                off.step();
+            }
+            off.read_states(&mut states, &watchdog);
+            let t2 = Instant::now();
+            on.contacts.sample_clearance();
+            let t3 = Instant::now();
+            if tick >= 10 {
+                t_on.push((t1 - t0).as_secs_f64() * 1e6);
+                t_sample.push((t3 - t2).as_secs_f64() * 1e6);
+                t_off.push((t2 - t1).as_secs_f64() * 1e6);
+            }
+        }
+        let median = |v: &mut Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        let (on_us, off_us, sample_us) =
+            (median(&mut t_on), median(&mut t_off), median(&mut t_sample));
+        let touched = (0..n).filter(|&i| on.contacts().collisions(i) > 0).count();
+        println!(
+            "{name}, {n} robots, {steps} steps a tick: with contacts {on_us:.0} µs a tick, \
+             without {off_us:.0} µs, the clearance sample alone {sample_us:.0} µs; \
+             collisions {}, robots that touched {touched}",
+            on.contacts().total()
+        );
+    }
 }
