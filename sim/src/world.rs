@@ -44,6 +44,9 @@ impl FleetWorld {
         world.gravity = Vector::ZERO;
         world.integration_parameters.dt = dt;
         crate::physics_threads::configure(&mut world, crate::physics_threads::workers(&s.timing));
+        if !continuous_collision_needed(s) {
+            world.integration_parameters.max_ccd_substeps = 0;
+        }
         add_walls(&mut world, s.world.size);
         for o in &s.world.obstacles {
             world.colliders.insert(obstacle_collider(o));
@@ -199,6 +202,26 @@ impl FleetWorld {
             .contact_pairs_with(collider)
             .any(|p| p.has_any_active_contact())
     }
+}
+
+/// Whether rapier's automatic continuous collision detection (fast bodies against walls and
+/// obstacles) can matter: only if a robot at its top speed moves more than a tenth of the
+/// thinnest robot, obstacle or wall in one physics step. Otherwise nothing can tunnel, and CCD
+/// off saves 3–5% of a step with trajectories unchanged (BENCHMARKS.md, "Physics in contact").
+fn continuous_collision_needed(s: &ResolvedScenario) -> bool {
+    let fastest = s.robots.iter().map(|r| r.params.v_max).fold(0.0, f64::max);
+    let robots = s
+        .robots
+        .iter()
+        .map(|r| r.params.footprint[0].min(r.params.footprint[1]) / 2.0);
+    let obstacles = s.world.obstacles.iter().map(|o| match *o {
+        Obstacle::Box { size, .. } => size[0].min(size[1]) / 2.0,
+        Obstacle::Circle { radius, .. } => radius,
+    });
+    let thinnest = robots
+        .chain(obstacles)
+        .fold(f64::from(WALL_THICKNESS) / 2.0, f64::min);
+    fastest * s.timing.physics_dt() > 0.1 * thinnest
 }
 
 fn add_walls(world: &mut PhysicsWorld, size: [f64; 2]) {

@@ -125,3 +125,22 @@ fn a_robot_driving_into_a_wall_stops_and_reports_it() {
         "{s:?}"
     );
 }
+
+#[test]
+fn continuous_collision_is_off_only_where_nothing_can_tunnel() {
+    // 0.5 m/s at 200 Hz: 2.5 mm a step against a robot 0.36 m wide.
+    assert!(!super::continuous_collision_needed(&one_robot(0.8, "")));
+    // 1 Hz physics: 0.5 m a step, more than a tenth of anything.
+    let slow_physics = one_robot(0.8, "[timing]\nphysics-hz = 1\ncontrol-hz = 1\n");
+    assert!(super::continuous_collision_needed(&slow_physics));
+    // A thin obstacle counts too.
+    let mut thin = one_robot(0.8, "");
+    thin.world
+        .obstacles
+        .push(fleet_protocol::scenario::Obstacle::Box {
+            center: [5.0, 5.0],
+            size: [0.004, 2.0],
+            angle: 0.0,
+        });
+    assert!(super::continuous_collision_needed(&thin));
+}
