@@ -11,6 +11,7 @@
 //! Nothing here feeds back into the physics: the event flags only make rapier report, and the
 //! distances are read from the colliders after the step.
 
+use std::collections::BTreeMap;
 use std::sync::{Mutex, PoisonError};
 
 use rapier2d::parry::query::details::distance_cuboid_cuboid;
@@ -44,9 +45,10 @@ struct PairEvent {
 }
 
 impl PairEvent {
-    fn same_pair(&self, other: &PairEvent) -> bool {
+    /// The pair's robots, lower index first.
+    fn key(&self) -> (usize, usize) {
         let [a, b] = self.robots;
-        other.robots == [a, b] || other.robots == [b, a]
+        (a.min(b), a.max(b))
     }
 }
 
@@ -97,8 +99,8 @@ impl EventHandler for EventCollector {
 /// The run's contact log: starts per robot and in all, and the smallest clearances.
 pub struct Contacts {
     pub(super) collector: EventCollector,
-    /// Contacts rapier has started whose footprints have not touched yet.
-    near: Vec<PairEvent>,
+    /// Contacts rapier has started whose footprints have not touched yet, by robot pair.
+    near: BTreeMap<(usize, usize), PairEvent>,
     collisions: Vec<u64>,
     total: u64,
     /// Smallest clearance to another robot so far (m; +∞ before the first sample).
@@ -123,7 +125,7 @@ impl Contacts {
         let n = shapes.len();
         Self {
             collector: EventCollector::default(),
-            near: Vec::new(),
+            near: BTreeMap::new(),
             collisions: vec![0; n],
             total: 0,
             clearance: vec![f32::INFINITY; n],
@@ -146,9 +148,9 @@ impl Contacts {
             .unwrap_or_else(PoisonError::into_inner);
         for e in events.drain(..) {
             if e.started {
-                self.near.push(e);
+                self.near.insert(e.key(), e);
             } else {
-                self.near.retain(|n| !n.same_pair(&e));
+                self.near.remove(&e.key());
             }
         }
         let Self {
@@ -159,7 +161,7 @@ impl Contacts {
             total,
             ..
         } = self;
-        near.retain(|n| {
+        near.retain(|_, n| {
             let [h1, h2] = n.colliders;
             let [a, b] = n.robots;
             let (Some(c1), Some(c2)) = (colliders.get(h1), colliders.get(h2)) else {
