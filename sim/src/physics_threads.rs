@@ -19,7 +19,8 @@ pub fn workers(timing: &Timing) -> usize {
 /// The automatic worker count: two where physics is the only work while it runs (serial
 /// lockstep: the controller waits for the state), one where the other core belongs to the
 /// controller, computing at the same time (realtime, pipelined lockstep). Never more than the
-/// machine's CPUs.
+/// CPUs the sim may run on (`available_parallelism` reads its affinity: `fleet run --pin same`
+/// or `split` gives it one core, so one worker).
 fn by_mode(timing: &Timing) -> usize {
     let wanted = match (timing.mode, timing.pipeline) {
         (Mode::Lockstep, false) => 2,
