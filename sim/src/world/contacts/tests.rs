@@ -107,14 +107,12 @@ fn grid_clearances_equal_all_pairs_over_a_moving_fleet() {
     for _ in 0..20 {
         sample(&mut log, &poses);
         brute_force(&shapes, &poses, &mut expected);
-        for i in 0..n {
+        for (i, &want) in expected.iter().enumerate() {
             let got = log.min_clearance(i).unwrap() as f32;
             // Resolved to RESOLUTION above the true one; f32 rounding below.
             assert!(
-                got - expected[i] <= super::RESOLUTION + 1e-5
-                    && expected[i] - got <= 1e-5 * expected[i].max(1.0),
-                "robot {i}: grid {got}, all pairs {}",
-                expected[i]
+                got - want <= super::RESOLUTION + 1e-5 && want - got <= 1e-5 * want.max(1.0),
+                "robot {i}: grid {got}, all pairs {want}"
             );
         }
         for p in &mut poses {
@@ -122,7 +120,7 @@ fn grid_clearances_equal_all_pairs_over_a_moving_fleet() {
             *p = Pose::new(p.translation + step, p.rotation.angle() + rng.unit() - 0.5);
         }
     }
-    assert!(expected.iter().any(|&d| d == 0.0), "no overlap was tried");
+    assert!(expected.contains(&0.0), "no overlap was tried");
 }
 
 #[test]
