@@ -30,9 +30,9 @@ pub enum Command {
     /// bisection) and find the largest that holds real time (zero deadline misses, zero sim
     /// overruns); writes DIR/stress.json.
     Stress(StressArgs),
-    /// Draw a finished run: RUN_DIR/trajectories.png (arena, paths, goals, failures) and
-    /// RUN_DIR/errors.png (error to goal or reference over time). `fleet run` does this itself
-    /// at the end unless --no-plot.
+    /// Draw a finished run: RUN_DIR/trajectories.png (arena, paths, goals, failures, robots that
+    /// collided) and RUN_DIR/errors.png (error to goal or reference over time). `fleet run` does
+    /// this itself at the end unless --no-plot.
     Plot(PlotArgs),
     /// Remove what dead runs left in /dev/shm and iceoryx2's folders (runs clean up after
     /// themselves; this is for processes killed with SIGKILL, e.g. started by hand).
