@@ -1,6 +1,7 @@
 //! End-to-end tests through the real binaries, in one test binary (one link instead of one per
 //! file: on 2 cores each extra binary linking iceoryx2 and foxglove costs build time).
 
+mod avoidance;
 mod bad_input;
 mod contacts;
 mod controller_api;
