@@ -74,6 +74,8 @@ impl Run {
 
     /// Steps until every robot driven by the parking law has parked, or `seconds` pass;
     /// `true` if they all parked.
+    // Several per-robot arrays indexed together.
+    #[allow(clippy::needless_range_loop)]
     fn run(&mut self, seconds: f64) -> bool {
         let n = self.poses.len();
         let mut preferred = vec![Command::ZERO; n];
