@@ -14,7 +14,8 @@
 //!    ([`grid`]). A moving neighbour takes half the avoidance; a parked one (the referee's
 //!    verdict) is a static obstacle and this robot takes all of it. Against anything that
 //!    stands still (walls, obstacles, parked robots) the radius is the footprint's
-//!    circumscribed circle plus [`STILL_MARGIN`] (nothing there moves unforeseen), shrunk to
+//!    circumscribed circle plus [`STILL_MARGIN`] (none: nothing there moves unforeseen; the
+//!    rows of `configs/crowd.toml` are too tight for the full margin), shrunk to
 //!    what the robot's own goal leaves, so a robot whose goal lies between parked ones, or
 //!    close beside one, still gets in and parks.
 //! 3. If a parked neighbour stands between the robot and its goal, the preferred velocity is
@@ -26,8 +27,9 @@
 //!    that this leaves nearly stopped ([`BLOCKED`]) steps aside to its right instead. If only
 //!    what stands still is in the way, the allowed velocity nearest the preferred one (the
 //!    side rule would fight the task law's own turn toward the goal), or, if that leaves the
-//!    robot blocked (head-on into it), a turn toward the side that velocity lies on (right
-//!    if none) until it can slide along. The velocity goes back to (V, ω) ([`drive`]).
+//!    robot blocked (head-on into it), the task law's turn if it turns, else a turn to the
+//!    right, until it can slide along ([`drive::turn_aside`]). The velocity goes back to
+//!    (V, ω) ([`drive`]).
 
 pub mod detour;
 pub mod drive;
@@ -62,7 +64,8 @@ pub const BLOCKED: f64 = 0.25;
 pub const DETOUR_SPEED: f64 = 0.2;
 
 /// Against what stands still, a robot keeps its footprint's circumscribed circle plus this
-/// much clear of it (m).
+/// much clear of it (m). 0.02 m left a robot of `configs/crowd.toml` stuck between two parked
+/// ones 1.2 m apart; the circle of a 0.40 m × 0.36 m footprint is itself a margin sideways.
 pub const STILL_MARGIN: f64 = 0.0;
 
 /// Against what stands still, the radius leaves at least this much of the robot's goal free
@@ -307,7 +310,7 @@ impl Avoidance {
             // Only what stands still is in the way: the nearest way past it.
             u = lp::solve(&self.lines, rigid, max_speed, wanted, &mut self.scratch);
             if u.norm() < BLOCKED * wanted.norm() {
-                // Head-on into it: turn toward the side the allowed velocity lies on.
+                // Head-on into it: turn (the law's way if it turns, else right).
                 return drive::turn_aside(s.theta, u, preferred, &profile.limits, &self.lines);
             }
         }
