@@ -112,6 +112,44 @@ pub struct Contacts {
     /// This tick's poses, filled by the world before [`Contacts::sample_clearance`].
     pub(super) poses: Vec<Pose>,
     grid: Grid,
+    /// Each robot's neighbours within its clearance plus [`SKIN`], as of the last search.
+    neighbours: Neighbours,
+}
+
+/// How much farther than a robot's smallest clearance its neighbour list reaches (m): the lists
+/// stand until two robots could together have moved this far since they were made.
+const SKIN: f32 = 0.1;
+
+/// Robot i's neighbours are `items[start[i]..start[i + 1]]`; `poses` is where every robot
+/// was when the lists were made (empty: no lists).
+#[derive(Default)]
+struct Neighbours {
+    start: Vec<u32>,
+    items: Vec<u32>,
+    poses: Vec<Pose>,
+}
+
+impl Neighbours {
+    /// The farthest any point of any footprint has moved since the lists were made (+∞
+    /// without lists).
+    fn moved(&self, poses: &[Pose], radius: &[f32]) -> f32 {
+        if self.poses.len() != poses.len() {
+            return f32::INFINITY;
+        }
+        let mut far = 0.0f32;
+        for ((now, then), r) in poses.iter().zip(&self.poses).zip(radius) {
+            let (a, b) = (now.rotation, then.rotation);
+            // The chord a point at r sweeps when turned by the angle between them.
+            let cos = a.cos() * b.cos() + a.sin() * b.sin();
+            let turn = r * (2.0 * (1.0 - cos)).max(0.0).sqrt();
+            far = far.max((now.translation - then.translation).length() + turn);
+        }
+        if far.is_finite() {
+            far
+        } else {
+            f32::INFINITY
+        }
+    }
 }
 
 impl Contacts {
@@ -134,6 +172,7 @@ impl Contacts {
             shapes,
             poses: Vec::with_capacity(n),
             grid: Grid::default(),
+            neighbours: Neighbours::default(),
         }
     }
 
@@ -167,8 +206,12 @@ impl Contacts {
             let (Some(c1), Some(c2)) = (colliders.get(h1), colliders.get(h2)) else {
                 return false;
             };
-            let pos12 = c1.position().inv_mul(c2.position());
-            if distance_cuboid_cuboid(&pos12, &shapes[a], &shapes[b]) > TOUCH {
+            let (pa, pb) = (c1.position(), c2.position());
+            // The edge-normal separation first: most near contacts are plainly apart.
+            let d = pb.translation - pa.translation;
+            if separation(&shapes[a], pa, &shapes[b], pb, d) > TOUCH
+                || distance_cuboid_cuboid(&pa.inv_mul(pb), &shapes[a], &shapes[b]) > TOUCH
+            {
                 return true;
             }
             *total += 1;
@@ -207,6 +250,49 @@ impl Contacts {
         if n < 2 || n != self.shapes.len() {
             return;
         }
+        if 2.0 * self.neighbours.moved(&self.poses, &self.radius) <= SKIN {
+            self.sample_neighbours();
+        } else {
+            self.search();
+        }
+    }
+
+    /// The sample over the neighbour lists: a robot that was not on robot i's list was at
+    /// least its clearance plus [`SKIN`] away, and the two have not moved that much since.
+    fn sample_neighbours(&mut self) {
+        let Self {
+            clearance,
+            shapes,
+            radius,
+            poses,
+            neighbours,
+            ..
+        } = self;
+        let pair = Pair {
+            shapes,
+            poses,
+            radius,
+        };
+        for i in 0..poses.len() {
+            if clearance[i] <= 0.0 {
+                continue;
+            }
+            let mut best = clearance[i];
+            let list = neighbours.start[i] as usize..neighbours.start[i + 1] as usize;
+            for &j in &neighbours.items[list] {
+                let j = j as usize;
+                if let Some(exact) = pair.closer_than(i, j, best - RESOLUTION) {
+                    best = best.min(exact);
+                    clearance[j] = clearance[j].min(exact);
+                }
+            }
+            clearance[i] = best;
+        }
+    }
+
+    /// The sample through the grid, making the neighbour lists on the way.
+    fn search(&mut self) {
+        let n = self.poses.len();
         let Self {
             clearance,
             shapes,
@@ -214,6 +300,7 @@ impl Contacts {
             max_radius,
             poses,
             grid,
+            neighbours,
             ..
         } = self;
         grid.build(poses, radius, 2.0 * *max_radius);
@@ -222,7 +309,12 @@ impl Contacts {
             poses,
             radius,
         };
+        neighbours.start.clear();
+        neighbours.items.clear();
+        neighbours.poses.clear();
+        neighbours.poses.extend_from_slice(poses);
         for i in 0..n {
+            neighbours.start.push(neighbours.items.len() as u32);
             if clearance[i] <= 0.0 {
                 continue;
             }
@@ -236,12 +328,12 @@ impl Contacts {
                 }
             }
             let p = poses[i].translation;
-            let reach = best + radius[i] + *max_radius;
+            let reach = best + SKIN + radius[i] + *max_radius;
             for row in grid.rows_within(p, reach) {
                 // The circles first, over the row's robots in cell order (contiguous).
                 for k in row {
                     let limit = best - RESOLUTION;
-                    let circles = limit + radius[i] + grid.radii[k];
+                    let circles = limit + SKIN + radius[i] + grid.radii[k];
                     let d = grid.points[k] - p;
                     if circles <= 0.0 || d.length_squared() >= circles * circles {
                         continue;
@@ -250,7 +342,8 @@ impl Contacts {
                     if j == i {
                         continue;
                     }
-                    if let Some(exact) = pair.below(i, j, d, limit) {
+                    neighbours.items.push(j as u32);
+                    if let Some(exact) = pair.closer_than(i, j, limit) {
                         best = best.min(exact);
                         clearance[j] = clearance[j].min(exact);
                     }
@@ -258,6 +351,7 @@ impl Contacts {
             }
             clearance[i] = best;
         }
+        neighbours.start.push(neighbours.items.len() as u32);
     }
 }
 
@@ -331,9 +425,10 @@ fn to_box(shape: &Cuboid, pose: &Pose, p: Vector) -> f32 {
     (q.abs() - shape.half_extents).max(Vector::ZERO).length()
 }
 
-/// The largest gap between two footprints along one of their four edge normals (`d`: from
-/// A's centre to B's): a lower bound of their distance (separating axes), and the distance
-/// itself whenever the nearest points are a corner and an edge or two parallel edges.
+/// A lower bound of the distance between two footprints (`d`: from A's centre to B's): each
+/// box against the other's bounding box in its frame. 0 exactly when no edge normal separates
+/// them (they overlap or touch); the distance itself when they are parallel, or when the nearest
+/// points are a corner and an edge.
 #[inline]
 fn separation(a: &Cuboid, pa: &Pose, b: &Cuboid, pb: &Pose, d: Vector) -> f32 {
     let (ra, rb) = (pa.rotation, pb.rotation);
@@ -353,7 +448,10 @@ fn separation(a: &Cuboid, pa: &Pose, b: &Cuboid, pb: &Pose, d: Vector) -> f32 {
     let on_a2 = d.dot(a2).abs() - ha.y - hb.x * c21 - hb.y * c22;
     let on_b1 = d.dot(b1).abs() - hb.x - ha.x * c11 - ha.y * c21;
     let on_b2 = d.dot(b2).abs() - hb.y - ha.x * c12 - ha.y * c22;
-    on_a1.max(on_a2).max(on_b1).max(on_b2)
+    // Each box against the other's bounding box in its own frame (which holds the other).
+    let in_a = Vector::new(on_a1, on_a2).max(Vector::ZERO).length();
+    let in_b = Vector::new(on_b1, on_b2).max(Vector::ZERO).length();
+    in_a.max(in_b)
 }
 
 /// A uniform grid of points, rebuilt each sample (a counting sort into cells).

@@ -84,10 +84,10 @@ fn a_fleet_of_one_has_no_clearance() {
     assert_eq!(log.min_clearance(0), None);
 }
 
-#[test]
-fn grid_clearances_equal_all_pairs_over_a_moving_fleet() {
-    // Mixed footprints, a dense cluster, a far straggler and overlapping pairs, over ticks
-    // where robots move: the pruned grid search must find what all pairs find.
+/// Samples a fleet of mixed footprints (a dense cluster, a far straggler, overlapping pairs)
+/// moving by up to `step` (m) and `turn` (rad) a sample, against all pairs measured directly;
+/// returns how many samples the neighbour lists answered without a grid search.
+fn against_all_pairs(step: f32, turn: f32, samples: usize) -> usize {
     let mut rng = Lcg(12);
     let n = 300;
     let shapes: Vec<[f32; 2]> = (0..n)
@@ -104,8 +104,12 @@ fn grid_clearances_equal_all_pairs_over_a_moving_fleet() {
         .collect();
     let mut log = Contacts::new(shapes.iter().copied());
     let mut expected = vec![f32::INFINITY; n];
-    for _ in 0..20 {
+    let mut from_lists = 0;
+    for _ in 0..samples {
         sample(&mut log, &poses);
+        if log.neighbours.poses != poses {
+            from_lists += 1;
+        }
         brute_force(&shapes, &poses, &mut expected);
         for (i, &want) in expected.iter().enumerate() {
             let got = log.min_clearance(i).unwrap() as f32;
@@ -116,11 +120,29 @@ fn grid_clearances_equal_all_pairs_over_a_moving_fleet() {
             );
         }
         for p in &mut poses {
-            let step = Vector::new(rng.unit() - 0.5, rng.unit() - 0.5);
-            *p = Pose::new(p.translation + step, p.rotation.angle() + rng.unit() - 0.5);
+            let moved = Vector::new(rng.unit() - 0.5, rng.unit() - 0.5) * (2.0 * step);
+            let turned = (rng.unit() - 0.5) * 2.0 * turn;
+            *p = Pose::new(p.translation + moved, p.rotation.angle() + turned);
         }
     }
     assert!(expected.contains(&0.0), "no overlap was tried");
+    from_lists
+}
+
+#[test]
+fn grid_clearances_equal_all_pairs_over_a_moving_fleet() {
+    // Half a metre a sample: every sample searches the grid.
+    assert_eq!(against_all_pairs(0.5, 0.5, 20), 0);
+}
+
+#[test]
+fn neighbour_list_clearances_equal_all_pairs_while_robots_move_little() {
+    // 5 mm and 0.01 rad a sample: the lists answer most samples, and must miss nothing.
+    let from_lists = against_all_pairs(0.005, 0.01, 60);
+    assert!(
+        from_lists >= 30,
+        "the lists answered {from_lists} of 60 samples"
+    );
 }
 
 #[test]
@@ -266,7 +288,8 @@ fn reporting_contacts_does_not_change_the_physics() {
 ///         -- --ignored --nocapture contacts_cost
 ///
 /// `FLEET_MEASURE_ONLY=free|pile` measures one world, `FLEET_MEASURE_TURN=0` drives every
-/// robot straight (as configs/stress.toml's run does), `FLEET_MEASURE_TICKS` (default 100).
+/// robot straight (as configs/stress.toml's run does), `FLEET_MEASURE_TICKS` (default 100),
+/// `FLEET_MEASURE_OFF=events` turns only the events off in the world without, `=none` nothing.
 #[test]
 #[ignore = "a measurement: run by hand"]
 fn contacts_cost_per_control_tick() {
@@ -303,8 +326,19 @@ fn contacts_cost_per_control_tick() {
         // (a log of no robots samples nothing; only the poses are still copied).
         let mut on = FleetWorld::new(scenario);
         let mut off = FleetWorld::new(scenario);
-        off.contacts = Contacts::new(std::iter::empty());
-        let handles: Vec<_> = off.robots.iter().map(|r| r.collider).collect();
+        // FLEET_MEASURE_OFF=events: `off` samples clearances too, only its events are off;
+        // FLEET_MEASURE_OFF=none: nothing is off (two identical worlds: the harness's bias).
+        if !matches!(
+            std::env::var("FLEET_MEASURE_OFF").as_deref(),
+            Ok("events" | "none")
+        ) {
+            off.contacts = Contacts::new(std::iter::empty());
+        }
+        let handles: Vec<_> = if std::env::var("FLEET_MEASURE_OFF").as_deref() == Ok("none") {
+            Vec::new() // a null experiment: two identical worlds
+        } else {
+            off.robots.iter().map(|r| r.collider).collect()
+        };
         for h in handles {
             off.world.colliders[h].set_active_events(rapier2d::prelude::ActiveEvents::empty());
         }
@@ -316,24 +350,38 @@ fn contacts_cost_per_control_tick() {
         let mut states = vec![RobotState::default(); n];
         let watchdog = vec![false; n];
         let (mut t_on, mut t_off, mut t_sample) = (Vec::new(), Vec::new(), Vec::new());
-        for tick in 0..ticks {
+        let (mut read_on, mut read_off) = (Vec::new(), Vec::new());
+        // A tick's time, and of it the state read-out's (with the sample when it has one).
+        let mut tick_of = |w: &mut FleetWorld| {
             let t0 = Instant::now();
             for _ in 0..steps {
-                on.step();
+                w.step();
             }
-            on.read_states(&mut states, &watchdog);
             let t1 = Instant::now();
-            for _ in 0..steps {
-                off.step();
-            }
-            off.read_states(&mut states, &watchdog);
+            w.read_states(&mut states, &watchdog);
+            (
+                t0.elapsed().as_secs_f64() * 1e6,
+                t1.elapsed().as_secs_f64() * 1e6,
+            )
+        };
+        for tick in 0..ticks {
+            // Each world first on every other tick: neither gets the warmer cache.
+            let (a, b) = if tick % 2 == 0 {
+                let a = tick_of(&mut on);
+                (a, tick_of(&mut off))
+            } else {
+                let b = tick_of(&mut off);
+                (tick_of(&mut on), b)
+            };
             let t2 = Instant::now();
             on.contacts.sample_clearance();
-            let t3 = Instant::now();
+            let sample = t2.elapsed().as_secs_f64() * 1e6;
             if tick >= 10 {
-                t_on.push((t1 - t0).as_secs_f64() * 1e6);
-                t_sample.push((t3 - t2).as_secs_f64() * 1e6);
-                t_off.push((t2 - t1).as_secs_f64() * 1e6);
+                t_on.push(a.0);
+                t_off.push(b.0);
+                read_on.push(a.1);
+                read_off.push(b.1);
+                t_sample.push(sample);
             }
         }
         let median = |v: &mut Vec<f64>| {
@@ -342,10 +390,12 @@ fn contacts_cost_per_control_tick() {
         };
         let (on_us, off_us, sample_us) =
             (median(&mut t_on), median(&mut t_off), median(&mut t_sample));
+        let (read_on_us, read_off_us) = (median(&mut read_on), median(&mut read_off));
         let touched = (0..n).filter(|&i| on.contacts().collisions(i) > 0).count();
         println!(
-            "{name}, {n} robots, {steps} steps a tick: with contacts {on_us:.0} µs a tick, \
-             without {off_us:.0} µs, the clearance sample alone {sample_us:.0} µs; \
+            "{name}, {n} robots, {steps} steps a tick: with contacts {on_us:.0} µs a tick \
+             (state read-out {read_on_us:.0} µs), without {off_us:.0} µs (read-out \
+             {read_off_us:.0} µs), a second sample of the same poses {sample_us:.0} µs; \
              collisions {}, robots that touched {touched}",
             on.contacts().total()
         );
