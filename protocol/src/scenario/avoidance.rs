@@ -11,12 +11,13 @@ const MAX_NEIGHBOURS: u32 = 64;
 /// The largest avoidance radius (m).
 const MAX_RADIUS_M: f64 = 10.0;
 
-pub(super) fn check(
-    c: &Checker,
-    a: &AvoidanceSection,
-) -> Result<AvoidanceSettings, ScenarioError> {
+pub(super) fn check(c: &Checker, a: &AvoidanceSection) -> Result<AvoidanceSettings, ScenarioError> {
     for (key, value, max) in [
-        ("controller.avoidance.time-horizon", a.time_horizon, MAX_HORIZON_S),
+        (
+            "controller.avoidance.time-horizon",
+            a.time_horizon,
+            MAX_HORIZON_S,
+        ),
         (
             "controller.avoidance.obstacle-horizon",
             a.obstacle_horizon,

@@ -11,8 +11,8 @@
 //! The serde form ([`RawScenario`]) is also what a JSON view of a resolved scenario uses.
 
 use super::raw::{
-    AvoidanceSection, ControllerSection, ParkingSection, PurePursuitSection, RawEvent, RawObstacle, RawPath,
-    RawScenario, RawSwap, RawTrajectory, RobotEntry, RobotSection, ScenarioSection,
+    AvoidanceSection, ControllerSection, ParkingSection, PurePursuitSection, RawEvent, RawObstacle,
+    RawPath, RawScenario, RawSwap, RawTrajectory, RobotEntry, RobotSection, ScenarioSection,
     SupervisionSection, TimingSection, TrackingSection, WorldSection,
 };
 use super::{

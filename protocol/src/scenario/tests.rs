@@ -209,11 +209,23 @@ fn avoidance_and_pipeline_keys_are_read_and_checked() {
         }
     );
     for (extra, key) in [
-        ("[timing]\npipeline = true\nmode = \"realtime\"\n", "timing.pipeline"),
+        (
+            "[timing]\npipeline = true\nmode = \"realtime\"\n",
+            "timing.pipeline",
+        ),
         ("[timing]\nphysics-threads = 65\n", "timing.physics-threads"),
-        ("[controller.avoidance]\ntime-horizon = 0.0\n", "controller.avoidance.time-horizon"),
-        ("[controller.avoidance]\nneighbours = 0\n", "controller.avoidance.neighbours"),
-        ("[controller.avoidance]\nradius = -1.0\n", "controller.avoidance.radius"),
+        (
+            "[controller.avoidance]\ntime-horizon = 0.0\n",
+            "controller.avoidance.time-horizon",
+        ),
+        (
+            "[controller.avoidance]\nneighbours = 0\n",
+            "controller.avoidance.neighbours",
+        ),
+        (
+            "[controller.avoidance]\nradius = -1.0\n",
+            "controller.avoidance.radius",
+        ),
         (
             "[controller.avoidance]\nobstacle-horizon = 61.0\n",
             "controller.avoidance.obstacle-horizon",

@@ -28,7 +28,8 @@ impl Frame {
     /// Copies the contact log's figures for `n` robots.
     pub fn take_contacts(&mut self, contacts: &Contacts, n: usize) {
         self.collisions.clear();
-        self.collisions.extend((0..n).map(|i| contacts.collisions(i)));
+        self.collisions
+            .extend((0..n).map(|i| contacts.collisions(i)));
         self.min_clearance.clear();
         self.min_clearance
             .extend((0..n).map(|i| contacts.min_clearance(i)));

@@ -174,10 +174,7 @@ impl View {
         refill(&mut frame.states, states.iter().copied());
         refill(&mut frame.applied, applied.iter().copied());
         let n = states.len();
-        refill(
-            &mut frame.reported,
-            (0..n).map(|i| tracker.reported(i)),
-        );
+        refill(&mut frame.reported, (0..n).map(|i| tracker.reported(i)));
         refill(
             &mut frame.done,
             (0..n).map(|i| tracker.done_at(i).is_some()),

@@ -7,7 +7,9 @@ use std::time::Duration;
 use fleet_tests::*;
 
 fn measured(s: &serde_json::Value, field: &str) -> f64 {
-    s[field]["p50"].as_f64().unwrap_or_else(|| panic!("{field}: {s:#}"))
+    s[field]["p50"]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{field}: {s:#}"))
 }
 
 #[test]
@@ -45,7 +47,10 @@ fn the_sim_alone_writes_what_it_measured_and_none_of_the_managers_fields() {
         "the built-in controller says its time: {s:#}"
     );
     for managers in ["controller_restarts", "resources"] {
-        assert!(s.get(managers).is_none(), "{managers} is the manager's: {s:#}");
+        assert!(
+            s.get(managers).is_none(),
+            "{managers} is the manager's: {s:#}"
+        );
     }
 }
 
