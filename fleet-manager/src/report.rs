@@ -36,8 +36,8 @@ pub fn render(s: &Summary) -> String {
     let _ = writeln!(out, "{}", contacts_line(s));
     let _ = writeln!(
         out,
-        "  per tick: physics p50 {:.1} µs  p99 {:.1} µs   controller p50 {:.1} µs  p99 {:.1} µs",
-        s.physics_us.p50, s.physics_us.p99, s.controller_us.p50, s.controller_us.p99
+        "  per tick: sim p50 {:.1} µs  p99 {:.1} µs   controller p50 {:.1} µs  p99 {:.1} µs",
+        s.sim_us.p50, s.sim_us.p99, s.controller_us.p50, s.controller_us.p99
     );
     if let Some(restarts) = s.controller_restarts.filter(|n| *n > 0) {
         let _ = writeln!(

@@ -206,7 +206,7 @@ pub struct Summary {
     /// on the tick (the states read out with the clearance sample, judged and published, the
     /// CSV row): everything but waiting for commands.
     #[serde(default)]
-    pub physics_us: Percentiles,
+    pub sim_us: Percentiles,
     /// The controller's own time per control tick, as it reports it in each command sample's
     /// `compute_ns` (µs; zeros when it reports none).
     #[serde(default)]

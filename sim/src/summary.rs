@@ -97,7 +97,7 @@ pub fn summarise(m: Measured<'_>) -> Summary {
         controller_restarts: None,
         round_trip_us: Percentiles::of(&mut m.timings.round_trip_us),
         tick_jitter_us: Percentiles::of(&mut m.timings.tick_jitter_us),
-        physics_us: Percentiles::of(&mut m.timings.physics_us),
+        sim_us: Percentiles::of(&mut m.timings.sim_us),
         controller_us: Percentiles::of(&mut m.timings.controller_us),
         collisions: m.world.contacts().total(),
         resources: None,

@@ -13,7 +13,7 @@ pub struct Timings {
     /// The sim's own time on each control tick: the states read out (with the clearance
     /// sample), judged and published, the CSV row and the recording handed off, the physics
     /// steps — everything but waiting for commands.
-    pub physics_us: Vec<f64>,
+    pub sim_us: Vec<f64>,
     /// The controller's own time on each applied answer (its header's `compute_ns`; answers
     /// that say 0, nothing, are left out).
     pub controller_us: Vec<f64>,
@@ -33,7 +33,7 @@ impl Timings {
         Self {
             round_trip_us: Vec::with_capacity(reserve),
             tick_jitter_us: Vec::with_capacity(if realtime { reserve } else { 0 }),
-            physics_us: Vec::with_capacity(reserve),
+            sim_us: Vec::with_capacity(reserve),
             controller_us: Vec::with_capacity(reserve),
         }
     }

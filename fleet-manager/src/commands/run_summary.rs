@@ -69,7 +69,7 @@ mod tests {
             "samples_ignored":{{"schema":0,"robot_count":0,"tick":0,"epoch":0}},
             "swaps":[{{"at_tick":3,"at_s":0.06,"from_epoch":1,"to_epoch":2,"missed_ticks":0,
             "max_command_jump":{{"v":0.1,"omega":0.2}}}}],
-            "round_trip_us":{p},"tick_jitter_us":{p},"physics_us":{p},"controller_us":{p},
+            "round_trip_us":{p},"tick_jitter_us":{p},"sim_us":{p},"controller_us":{p},
             "all_done":true,"ended_by":"all-done","per_robot":[{{"id":0,"task":"park",
             "start":[0,0,0],"goal":[1,0,0],"final":[0.9999999999999999,1e-300,-3.141592653589793],
             "position_error_m":1.1102230246251565e-16,"heading_error_rad":0,"done":true}}]}}"#

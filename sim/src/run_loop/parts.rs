@@ -312,7 +312,7 @@ impl<'a> Run<'a> {
         }
         // The sim's own time on the tick: this, and the state's read-out and publishing.
         let busy = std::mem::take(&mut self.busy) + began.elapsed();
-        self.timings.physics_us.push(busy.as_secs_f64() * 1e6);
+        self.timings.sim_us.push(busy.as_secs_f64() * 1e6);
         Ok(())
     }
 

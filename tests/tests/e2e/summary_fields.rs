@@ -41,7 +41,7 @@ fn the_sim_alone_writes_what_it_measured_and_none_of_the_managers_fields() {
     assert_eq!(code(ctl_out.status), 0, "{}", text(&ctl_out.stderr));
     assert_nothing_left(&domain);
     let s = read_json(&dir.join("out/summary.json"));
-    assert!(measured(&s, "physics_us") > 0.0, "{s:#}");
+    assert!(measured(&s, "sim_us") > 0.0, "{s:#}");
     assert!(
         measured(&s, "controller_us") > 0.0,
         "the built-in controller says its time: {s:#}"
@@ -70,10 +70,10 @@ fn under_fleet_run_the_manager_adds_its_fields_and_the_report_shows_the_times() 
     let s = read_json(&out.join("summary.json"));
     assert_eq!(s["controller_restarts"], 0, "{s:#}");
     assert!(s["resources"].is_object(), "{s:#}");
-    assert!(measured(&s, "physics_us") > 0.0, "{s:#}");
+    assert!(measured(&s, "sim_us") > 0.0, "{s:#}");
     assert!(measured(&s, "controller_us") > 0.0, "{s:#}");
     assert!(
-        stdout.contains("per tick: physics p50") && stdout.contains("controller p50"),
+        stdout.contains("per tick: sim p50") && stdout.contains("controller p50"),
         "{stdout}"
     );
 }
