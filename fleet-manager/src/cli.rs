@@ -27,8 +27,9 @@ pub enum Command {
     /// program.
     List,
     /// Run a scenario in realtime at growing fleet sizes (a doubling ramp from 1000, then
-    /// bisection) and find the largest that holds real time (zero deadline misses, zero sim
-    /// overruns); writes DIR/stress.json.
+    /// bisection) and find the largest that holds real time (a whole run that exited 0 and ended
+    /// by its duration, zero deadline misses, zero sim overruns, no controller restart); writes
+    /// DIR/stress.json. A scenario that cannot run in realtime is refused up front.
     Stress(StressArgs),
     /// Draw a finished run: RUN_DIR/trajectories.png (arena, paths, goals, failures, robots that
     /// collided) and RUN_DIR/errors.png (error to goal or reference over time). `fleet run` does

@@ -2,7 +2,7 @@
 //! fleet description the sim publishes).
 
 use anyhow::Result;
-use fleet_protocol::scenario::{self, Overrides};
+use fleet_protocol::scenario::{self, AvoidanceSettings, Overrides};
 
 use super::BadInput;
 use crate::cli::CheckArgs;
@@ -42,13 +42,18 @@ pub fn execute(args: &CheckArgs) -> Result<u8> {
         s.robots.len() - s.explicit_robots
     );
     println!(
-        "  timing     {} mode, physics {} Hz, control {} Hz ({} steps per tick), {} ticks",
+        "  timing     {} mode{}, physics {} Hz, control {} Hz ({} steps per tick), {} ticks",
         t.mode.as_str(),
+        if t.pipeline { " (pipelined)" } else { "" },
         t.physics_hz,
         t.control_hz,
         t.steps_per_tick(),
         s.total_ticks()
     );
+    if t.physics_threads > 0 {
+        println!("  physics    {} worker threads", t.physics_threads);
+    }
+    println!("  avoidance  {}", avoidance(&s.avoidance));
     println!(
         "  watchdogs  command-timeout {} s (realtime), lockstep-timeout {} s",
         t.command_timeout, t.lockstep_timeout
@@ -75,4 +80,19 @@ pub fn execute(args: &CheckArgs) -> Result<u8> {
     let tasks: Vec<String> = kinds.iter().map(|(k, n)| format!("{n} {k}")).collect();
     println!("  tasks      {}", tasks.join(", "));
     Ok(0)
+}
+
+/// `off`, or `on` with its settings.
+fn avoidance(a: &AvoidanceSettings) -> String {
+    if !a.enabled {
+        return "off".into();
+    }
+    let radius = match a.radius {
+        Some(r) => format!("{r} m"),
+        None => format!("footprint + {} m", AvoidanceSettings::RADIUS_MARGIN),
+    };
+    format!(
+        "on (time-horizon {} s, {} neighbours, radius {radius}, obstacle-horizon {} s)",
+        a.time_horizon, a.neighbours, a.obstacle_horizon
+    )
 }

@@ -1,11 +1,14 @@
 //! `fleet stress`: run a scenario in realtime at growing fleet sizes and find the largest one
-//! that holds with zero deadline misses.
+//! that holds real time. A size *held* when its `fleet run` exited 0, its run ended by its
+//! duration after every tick of it (not interrupted, not cut short by a failed write), its
+//! controller was never restarted, and it had zero deadline misses and zero sim overruns.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
 use anyhow::{Context, Result};
 use fleet_protocol::results::Summary;
+use fleet_protocol::scenario::{Mode, Overrides};
 use fleet_protocol::shutdown;
 use serde::Serialize;
 
@@ -46,7 +49,13 @@ struct SizeResult {
     peak_rss_mb: f64,
     shm_mb: f64,
     realtime_factor: f64,
-    /// Real time held: zero deadline misses and zero sim overruns.
+    /// Ticks the run simulated, of `expected_ticks` (its duration's).
+    ticks: u64,
+    expected_ticks: u64,
+    /// Why the run ended (`summary.json`'s `ended_by`).
+    ended_by: String,
+    /// Real time held: the run exited 0 and ended by its duration after every tick, without a
+    /// controller restart, with zero deadline misses and zero sim overruns ([`held`]).
     held: bool,
     run_dir: String,
 }
@@ -57,9 +66,9 @@ struct StressReport {
     seconds: f64,
     pin: String,
     sizes: Vec<SizeResult>,
-    /// The largest size that held real time: zero deadline misses and zero sim overruns (a sim
-    /// that cannot finish a tick's physics within the tick is not real time either, whatever
-    /// its controller does). 0 if none did.
+    /// The largest size that held real time ([`held`]): a whole run with zero deadline misses
+    /// and zero sim overruns (a sim that cannot finish a tick's physics within the tick is not
+    /// real time either, whatever its controller does). 0 if none did.
     max_robots: usize,
 }
 
@@ -67,17 +76,24 @@ pub fn execute(args: &StressArgs) -> Result<u8> {
     if args.robots.contains(&0) {
         return Err(BadInput("--robots: fleet sizes must be at least 1".into()).into());
     }
-    // The scenario must be good before anything runs, and every size asked for within bounds.
-    match &args.scenario {
-        Some(path) => fleet_protocol::scenario::load(path, &Default::default()).map(drop)?,
+    // The scenario must be good before anything runs, as each size will run it (realtime, this
+    // duration: a file with `timing.pipeline = true` is refused here, naming it), and every size
+    // asked for within bounds.
+    let overrides = Overrides {
+        mode: Some(Mode::Realtime),
+        sets: run_sets(args),
+        ..Default::default()
+    };
+    let resolved = match &args.scenario {
+        Some(path) => fleet_protocol::scenario::load(path, &overrides)?,
         None => fleet_protocol::scenario::parse(
             scenario_arg::BUILT_IN_STRESS,
             "the built-in stress scenario",
             "stress",
-            &Default::default(),
-        )
-        .map(drop)?,
-    }
+            &overrides,
+        )?,
+    };
+    let expected_ticks = resolved.total_ticks();
     let max = fleet_protocol::scenario::limits::MAX_ROBOTS;
     if let Some(n) = args.robots.iter().find(|n| **n > max) {
         return Err(BadInput(format!(
@@ -125,7 +141,7 @@ pub fn execute(args: &StressArgs) -> Result<u8> {
         max_robots: 0,
     };
     let run = |n: usize, report: &mut StressReport| -> Result<Option<bool>> {
-        let Some(r) = run_size(args, &scenario, &out, n)? else {
+        let Some(r) = run_size(args, &scenario, &out, n, expected_ticks)? else {
             return Ok(None);
         };
         println!(
@@ -193,6 +209,28 @@ fn write_report(out: &Path, report: &StressReport) -> Result<()> {
         .with_context(|| format!("cannot write {}", path.display()))
 }
 
+/// The `--set`s every size runs with: the stress duration, and no early stop.
+fn run_sets(args: &StressArgs) -> Vec<String> {
+    vec![
+        format!("scenario.duration={}", args.seconds),
+        "scenario.stop-when-done=false".to_owned(),
+    ]
+}
+
+/// Whether a size held real time: its `fleet run` exited 0 (`run_ok`), the run ended by its
+/// duration after all `expected_ticks` (a run interrupted, cut short by a failed write or
+/// failed after a few ticks proves nothing), its controller was never restarted, and every
+/// tick's commands came on time with the sim never behind its clock (a sim that cannot finish
+/// a tick's physics within the tick is not real time, whatever its controller does).
+fn held(run_ok: bool, s: &Summary, expected_ticks: u64) -> bool {
+    run_ok
+        && s.ended_by == "duration"
+        && s.ticks >= expected_ticks
+        && s.controller_restarts.unwrap_or(0) == 0
+        && s.deadline_misses == 0
+        && s.sim_overruns == 0
+}
+
 /// One realtime run of `n` robots through `fleet run`; None when that size cannot run (e.g.
 /// the arena holds fewer robots).
 fn run_size(
@@ -200,6 +238,7 @@ fn run_size(
     scenario: &Path,
     out: &Path,
     n: usize,
+    expected_ticks: u64,
 ) -> Result<Option<SizeResult>> {
     let dir = out.join(format!("robots-{n}"));
     let log = std::fs::File::create(out.join(format!("robots-{n}.log")))?;
@@ -214,8 +253,11 @@ fn run_size(
             "--record-every",
             "0",
         ])
-        .args(["--set", &format!("scenario.duration={}", args.seconds)])
-        .args(["--set", "scenario.stop-when-done=false"])
+        .args(
+            run_sets(args)
+                .iter()
+                .flat_map(|set| ["--set", set.as_str()]),
+        )
         .args(["--pin", args.pin.as_str()])
         .arg("--out")
         .arg(&dir)
@@ -254,9 +296,66 @@ fn run_size(
         peak_rss_mb: res.peak_rss_mb_sim + res.peak_rss_mb_controller + res.peak_rss_mb_manager,
         shm_mb: res.shm_mb,
         realtime_factor: s.realtime_factor,
-        // Every tick's commands on time, and the sim never behind its clock: a sim that cannot
-        // finish a tick's physics within the tick is not real time, whatever its controller does.
-        held: s.deadline_misses == 0 && s.sim_overruns == 0,
+        held: held(status.success(), &s, expected_ticks),
+        ticks: s.ticks,
+        expected_ticks,
+        ended_by: s.ended_by,
         run_dir: dir.display().to_string(),
     }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A summary of a realtime run of 100 ticks that ended by its duration, as `fleet run`
+    /// writes it, with no misses, overruns or restarts.
+    fn whole_run() -> Summary {
+        let p = r#"{"p50":1,"p99":2,"max":3}"#;
+        serde_json::from_str(&format!(
+            r#"{{"scenario":"t","robots":10,"mode":"realtime","physics_hz":200,"control_hz":50,
+            "ticks":100,"sim_time_s":2,"wall_time_s":2,"realtime_factor":1,"deadline_misses":0,
+            "sim_overruns":0,"watchdog_stops":0,"commands_rejected":0,"commands_clamped":0,
+            "samples_ignored":{{"schema":0,"robot_count":0,"tick":0,"epoch":0}},"swaps":[],
+            "controller_restarts":0,"round_trip_us":{p},"tick_jitter_us":{p},"sim_us":{p},
+            "controller_us":{p},"all_done":false,"ended_by":"duration","per_robot":[]}}"#
+        ))
+        .unwrap()
+    }
+
+    #[test]
+    fn a_whole_clean_run_holds() {
+        assert!(held(true, &whole_run(), 100));
+    }
+
+    #[test]
+    fn a_failed_short_or_troubled_run_never_holds() {
+        let s = whole_run();
+        assert!(!held(false, &s, 100), "fleet run exited non-zero");
+        assert!(!held(true, &s, 101), "fewer ticks than the duration's");
+        for ended_by in ["interrupted", "write-failed", "all-done"] {
+            let s = Summary {
+                ended_by: ended_by.into(),
+                ..whole_run()
+            };
+            assert!(!held(true, &s, 100), "ended by {ended_by}");
+        }
+        let cases = [
+            Summary {
+                deadline_misses: 1,
+                ..whole_run()
+            },
+            Summary {
+                sim_overruns: 1,
+                ..whole_run()
+            },
+            Summary {
+                controller_restarts: Some(1),
+                ..whole_run()
+            },
+        ];
+        for s in cases {
+            assert!(!held(true, &s, 100), "{s:?}");
+        }
+    }
 }
