@@ -71,24 +71,40 @@ fn an_identical_settings_swap_leaves_a_pipelined_run_byte_identical() {
 
 /// Realtime applies the commands of tick k−1 to physics k → k+1 when they come in time, and
 /// tick 0's own to physics 0 → 1: a realtime run that met every deadline drove exactly as the
-/// pipelined one. Realtime cannot promise to meet them on a busy machine: a run that missed
-/// one is tried again, and only a run that met them all is compared.
+/// pipelined one. The realtime run is made easy to keep on time (four robots, 10 control ticks
+/// a second of 20 physics steps each, a generous command-timeout): a run that missed a deadline
+/// is tried again, and the test fails if none of 3 met every deadline, since then nothing was
+/// compared.
 #[test]
 fn a_pipelined_run_drives_as_realtime_does_when_every_deadline_is_met() {
     let dir = scratch("pipeline-realtime");
     let text = std::fs::read_to_string(config("tests/park-small.toml"))
         .unwrap()
-        .replace("duration = 30.0", "duration = 6.0");
+        .replace("duration = 30.0", "duration = 3.0");
     let scenario = write_scenario(&dir, "short.toml", &text);
-    run(&scenario, &dir.join("pipelined"), &PIPELINE);
+    let easy = [
+        "--set",
+        "timing.control-hz=10",
+        "--set",
+        "timing.physics-hz=200",
+        "--set",
+        "timing.command-timeout=0.5",
+    ];
+    let pipelined_args: Vec<&str> = easy.iter().chain(&PIPELINE).copied().collect();
+    run(&scenario, &dir.join("pipelined"), &pipelined_args);
     let pipelined = trajectories(&dir.join("pipelined"));
-    let mut compared = false;
+    let realtime_args: Vec<&str> = easy
+        .iter()
+        .chain(&["--mode", "realtime"])
+        .copied()
+        .collect();
+    let mut late = Vec::new();
     for attempt in 0..3 {
         let out = dir.join(format!("realtime-{attempt}"));
-        let s = run(&scenario, &out, &["--mode", "realtime"]);
+        let s = run(&scenario, &out, &realtime_args);
         let on_time = s["deadline_misses"] == 0 && s["sim_overruns"] == 0;
         if !on_time {
-            eprintln!("realtime attempt {attempt} was late: {s:#}");
+            late.push(s);
             continue;
         }
         assert_eq!(s["watchdog_stops"], 0, "{s:#}");
@@ -96,12 +112,10 @@ fn a_pipelined_run_drives_as_realtime_does_when_every_deadline_is_met() {
             trajectories(&out) == pipelined,
             "a realtime run that met every deadline drove otherwise than the pipelined one"
         );
-        compared = true;
-        break;
+        let _ = std::fs::remove_dir_all(&dir);
+        return;
     }
-    if !compared {
-        eprintln!("no realtime run met every deadline on this machine: not compared");
-    }
+    panic!("none of 3 realtime runs met every deadline, nothing was compared: {late:#?}");
 }
 
 #[test]
