@@ -65,7 +65,8 @@ pub fn for_answer(run: &mut Run<'_>, answer: u64, stamps: Stamps) -> Result<()> 
         takeover_at: Some(answer),
     };
     let deadline = Instant::now() + timeout;
-    let got = until(run, deadline, (run.tick, reason), |run| {
+    // The heartbeat names the tick awaited: `answer`, one behind `run.tick` when pipelined.
+    let got = until(run, deadline, (answer, reason), |run| {
         // A restarted controller can take over while the sim waits for a dead one.
         run.take_control()?;
         run.take_commands(due, stamps)?;
@@ -87,7 +88,7 @@ pub fn for_answer(run: &mut Run<'_>, answer: u64, stamps: Stamps) -> Result<()> 
         }
         warn!(
             tick = run.tick,
-            "no commands within lockstep-timeout: stopping every robot"
+            answer, "no commands within lockstep-timeout: stopping every robot"
         );
         run.stop_all();
     }
