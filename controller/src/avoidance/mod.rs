@@ -72,6 +72,22 @@ pub const STILL_MARGIN: f64 = 0.0;
 /// (m).
 const GOAL_CLEARANCE: f64 = 0.01;
 
+/// A neighbour farther than this (m) is not considered, however long the time horizon: the
+/// neighbour search scans the grid cells around a robot, and cells as large as a 60 s horizon
+/// makes them (60 m at 0.5 m/s each) would hold most of a large fleet. At the default horizon
+/// (2 s) and speeds up to 2 m/s the reach is below this anyway.
+pub const MAX_REACH: f64 = 10.0;
+
+/// The unit vector robot `i` is pushed along when it stands on robot `j` with the same
+/// velocity: along +x for the lower id, −x for the higher, so the two part.
+fn away_if_coincident(i: usize, j: usize) -> V2 {
+    if i < j {
+        V2::new(1.0, 0.0)
+    } else {
+        V2::new(-1.0, 0.0)
+    }
+}
+
 /// One robot as avoidance needs it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RobotProfile {
@@ -154,10 +170,14 @@ impl Avoidance {
         )
     }
 
-    /// How far a neighbour of robot `i` can be and still matter within the horizon (m).
+    /// How far a neighbour of robot `i` can be and still matter within the horizon (m), at
+    /// most [`MAX_REACH`].
     fn reach(&self, i: usize) -> f64 {
         let r = &self.robots[i];
-        self.settings.time_horizon * (r.limits.v_max + self.max_speed) + r.radius + self.max_radius
+        let within_horizon = self.settings.time_horizon * (r.limits.v_max + self.max_speed)
+            + r.radius
+            + self.max_radius;
+        within_horizon.min(MAX_REACH)
     }
 
     /// The commands for one tick: `out[i]` is `preferred[i]` where that is safe, else the
@@ -261,7 +281,15 @@ impl Avoidance {
                         position: self.positions[j],
                         velocity: V2::zeros(),
                     };
-                    orca::neighbour_line(&me, &standing, combined, 1.0, settings.time_horizon, dt)
+                    orca::neighbour_line(
+                        &me,
+                        &standing,
+                        combined,
+                        1.0,
+                        settings.time_horizon,
+                        dt,
+                        away_if_coincident(i, j),
+                    )
                 } else {
                     let combined = profile.radius + other.radius;
                     orca::neighbour_line(
@@ -271,8 +299,16 @@ impl Avoidance {
                         0.5,
                         settings.time_horizon,
                         dt,
+                        away_if_coincident(i, j),
                     )
                 };
+                debug_assert!(
+                    line.point
+                        .iter()
+                        .chain(line.direction.iter())
+                        .all(|c| c.is_finite()),
+                    "robot {i}'s half-plane against robot {j} is not finite: {line:?}"
+                );
                 self.lines.push(line);
             }
         }

@@ -15,7 +15,9 @@ pub struct Body {
 /// The ORCA half-plane of `me` against `other`, with `radius` the sum of both radii,
 /// `responsibility` the share of the avoidance `me` takes (½ reciprocal, 1 against a robot
 /// that will not move), `horizon` (s) how far ahead collisions count and `dt` (s) the
-/// control period (how fast an overlap is undone).
+/// control period (how fast an overlap is undone). `away_if_coincident` is the unit vector
+/// `me` is pushed along when both stand at the same point with the same velocity (nothing
+/// else says which way is away); the caller gives the two robots opposite ones.
 pub fn neighbour_line(
     me: &Body,
     other: &Body,
@@ -23,6 +25,7 @@ pub fn neighbour_line(
     responsibility: f64,
     horizon: f64,
     dt: f64,
+    away_if_coincident: V2,
 ) -> Line {
     let relative_position = other.position - me.position;
     let relative_velocity = me.velocity - other.velocity;
@@ -59,8 +62,10 @@ pub fn neighbour_line(
         let w_len = w.norm();
         let unit_w = if w_len > 0.0 {
             w / w_len
+        } else if distance_sq > 0.0 {
+            -relative_position / distance_sq.sqrt()
         } else {
-            -relative_position.normalize()
+            away_if_coincident
         };
         direction = V2::new(unit_w.y, -unit_w.x);
         u = (radius / dt - w_len) * unit_w;
@@ -95,6 +100,8 @@ pub fn static_line(position: V2, closest: V2, radius: f64, horizon: f64, dt: f64
 mod tests {
     use super::*;
 
+    const X: V2 = V2::new(1.0, 0.0);
+
     fn body(x: f64, y: f64, vx: f64, vy: f64) -> Body {
         Body {
             position: V2::new(x, y),
@@ -106,8 +113,8 @@ mod tests {
     fn a_head_on_pair_must_turn_each_to_its_own_right() {
         let a = body(-2.0, 0.0, 0.5, 0.0);
         let b = body(2.0, 0.0, -0.5, 0.0);
-        let la = neighbour_line(&a, &b, 0.6, 0.5, 4.0, 0.02);
-        let lb = neighbour_line(&b, &a, 0.6, 0.5, 4.0, 0.02);
+        let la = neighbour_line(&a, &b, 0.6, 0.5, 4.0, 0.02, X);
+        let lb = neighbour_line(&b, &a, 0.6, 0.5, 4.0, 0.02, -X);
         // Both current velocities are forbidden.
         assert!(la.violation(a.velocity) > 0.0 && lb.violation(b.velocity) > 0.0);
         // Turning right (a: −y; b: +y) is allowed, turning left is not.
@@ -119,7 +126,7 @@ mod tests {
     fn robots_far_apart_for_the_horizon_are_not_constrained() {
         let a = body(-10.0, 0.0, 0.5, 0.0);
         let b = body(10.0, 0.0, -0.5, 0.0);
-        let l = neighbour_line(&a, &b, 0.6, 0.5, 2.0, 0.02);
+        let l = neighbour_line(&a, &b, 0.6, 0.5, 2.0, 0.02, X);
         assert!(l.violation(a.velocity) <= 0.0);
     }
 
@@ -127,9 +134,29 @@ mod tests {
     fn an_overlap_pushes_apart() {
         let a = body(0.0, 0.0, 0.0, 0.0);
         let b = body(0.3, 0.0, 0.0, 0.0);
-        let l = neighbour_line(&a, &b, 0.6, 1.0, 2.0, 0.1);
+        let l = neighbour_line(&a, &b, 0.6, 1.0, 2.0, 0.1, X);
         assert!(l.violation(V2::zeros()) > 0.0);
         assert!(l.violation(V2::new(-3.0, 0.0)) <= 0.0);
+    }
+
+    #[test]
+    fn two_robots_at_one_point_standing_still_are_pushed_apart_along_the_given_directions() {
+        let a = body(1.0, 2.0, 0.0, 0.0);
+        let b = a;
+        let la = neighbour_line(&a, &b, 0.6, 0.5, 2.0, 0.1, X);
+        let lb = neighbour_line(&b, &a, 0.6, 0.5, 2.0, 0.1, -X);
+        for l in [la, lb] {
+            assert!(l
+                .point
+                .iter()
+                .chain(l.direction.iter())
+                .all(|c| c.is_finite()));
+            // Standing still is not allowed: they overlap.
+            assert!(l.violation(V2::zeros()) > 0.0);
+        }
+        // a must go +x (away along X), b −x.
+        assert!(la.violation(V2::new(3.0, 0.0)) <= 0.0 && la.violation(V2::new(-3.0, 0.0)) > 0.0);
+        assert!(lb.violation(V2::new(-3.0, 0.0)) <= 0.0 && lb.violation(V2::new(3.0, 0.0)) > 0.0);
     }
 
     #[test]

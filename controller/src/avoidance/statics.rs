@@ -23,6 +23,22 @@ enum Solid {
     },
 }
 
+impl Solid {
+    /// Whether `p` lies inside the solid (for the arena: outside its walls), its boundary
+    /// included.
+    fn contains(&self, p: V2) -> bool {
+        match *self {
+            Solid::Arena { half } => p.x.abs() >= half.x || p.y.abs() >= half.y,
+            Solid::Box { center, half, axis } => {
+                let d = p - center;
+                let local = V2::new(d.dot(&axis), axis.x * d.y - axis.y * d.x);
+                local.x.abs() <= half.x && local.y.abs() <= half.y
+            }
+            Solid::Circle { center, radius } => (p - center).norm() <= radius,
+        }
+    }
+}
+
 /// Every wall and obstacle of a world.
 #[derive(Debug, Clone, Default)]
 pub struct Statics {
@@ -97,8 +113,12 @@ impl Statics {
         }
     }
 
-    /// The distance from `p` to the nearest solid (infinite if there is none; 0 inside one).
+    /// The distance from `p` to the nearest solid: 0 inside one (or outside the arena),
+    /// infinite if there is none.
     pub fn distance(&self, p: V2) -> f64 {
+        if self.solids.iter().any(|s| s.contains(p)) {
+            return 0.0;
+        }
         let mut best = f64::INFINITY;
         self.for_each_near(p, f64::INFINITY, |q| best = best.min((q - p).norm()));
         best
@@ -152,6 +172,13 @@ mod tests {
         assert!(
             near(&s, V2::new(0.0, 0.5), 10.0).len() == 5,
             "inside the box: only the circle and walls"
+        );
+        assert_eq!(s.distance(V2::new(0.0, 0.5)), 0.0, "inside the box");
+        assert_eq!(s.distance(V2::new(3.2, 0.1)), 0.0, "inside the circle");
+        assert_eq!(s.distance(V2::new(6.0, 0.0)), 0.0, "outside the arena");
+        assert!(
+            (s.distance(V2::new(1.5, 0.0)) - 0.5).abs() < 1e-12,
+            "between them"
         );
     }
 }

@@ -261,3 +261,86 @@ fn the_same_sample_gives_the_same_commands() {
     );
     assert_ne!(x, preferred);
 }
+
+#[test]
+fn two_robots_standing_on_one_point_part_deterministically() {
+    let starts = [Pose::new(1.0, 1.0, 0.0), Pose::new(1.0, 1.0, 0.0)];
+    let goals = [Pose::new(5.0, 1.0, 0.0), Pose::new(-5.0, 1.0, 0.0)];
+    let mut run = Run::new(&starts, &goals, &open(30.0));
+    let preferred = [Command::new(0.0, 0.3), Command::new(0.0, 0.3)];
+    let mut out = [Command::ZERO; 2];
+    run.avoidance.apply(&run.states, &preferred, &mut out);
+    assert!(out.iter().all(|c| c.is_finite()), "{out:?}");
+    let a = unicycle::step(starts[0], out[0], DT);
+    let b = unicycle::step(starts[1], out[1], DT);
+    assert!((a.x - b.x).hypot(a.y - b.y) > 0.0, "they part: {out:?}");
+    let mut again = [Command::ZERO; 2];
+    run.avoidance.apply(&run.states, &preferred, &mut again);
+    assert_eq!(out, again);
+}
+
+#[test]
+fn a_neighbour_with_a_nan_state_does_not_poison_the_others() {
+    let starts = [
+        Pose::new(-3.0, 0.0, 0.0),
+        Pose::new(-2.5, 0.2, 0.0),
+        Pose::new(-2.0, -0.3, 0.0),
+    ];
+    let mut run = Run::new(&starts, &starts, &open(30.0));
+    let preferred = [
+        Command::new(0.4, 0.1),
+        Command::new(0.3, 0.0),
+        Command::new(0.2, -0.1),
+    ];
+    // Robot 1's position is NaN: it is nobody's neighbour, so robot 0 gets what it gets
+    // without robot 1.
+    let mut alone = Run::new(
+        &[starts[0], starts[2]],
+        &[starts[0], starts[2]],
+        &open(30.0),
+    );
+    let mut expected = [Command::ZERO; 2];
+    alone
+        .avoidance
+        .apply(&alone.states, &[preferred[0], preferred[2]], &mut expected);
+    run.states[1].x = f64::NAN;
+    let mut out = [Command::ZERO; 3];
+    run.avoidance.apply(&run.states, &preferred, &mut out);
+    assert_eq!((out[0], out[2]), (expected[0], expected[1]));
+    assert_eq!(out[1], preferred[1], "its own command is the law's");
+    // Robot 1's heading and speed are NaN: it counts as standing still where it is.
+    run.states[1].x = starts[1].x;
+    run.states[1].theta = f64::NAN;
+    run.states[1].v = f64::NAN;
+    run.avoidance.apply(&run.states, &preferred, &mut out);
+    let mut still = Run::new(&starts, &starts, &open(30.0));
+    still.states[1].v = 0.0;
+    let mut expected = [Command::ZERO; 3];
+    still
+        .avoidance
+        .apply(&still.states, &preferred, &mut expected);
+    assert!(out.iter().all(|c| c.is_finite()), "{out:?}");
+    assert_eq!((out[0], out[2]), (expected[0], expected[2]));
+}
+
+#[test]
+fn a_long_horizon_does_not_reach_past_max_reach() {
+    // Head-on at 1 m/s closing, 12 m apart: within a 60 s horizon, beyond MAX_REACH (10 m).
+    let starts = [
+        Pose::new(-6.0, 0.0, 0.0),
+        Pose::new(6.0, 0.0, std::f64::consts::PI),
+    ];
+    let mut run = Run::new(&starts, &starts, &open(40.0));
+    run.avoidance.settings.time_horizon = 60.0;
+    for s in &mut run.states {
+        s.v = 0.5;
+    }
+    let preferred = [Command::new(0.5, 0.0), Command::new(0.5, 0.0)];
+    let mut out = [Command::ZERO; 2];
+    run.avoidance.apply(&run.states, &preferred, &mut out);
+    assert_eq!(out, preferred);
+    // 8 m apart they are in reach and turn.
+    run.states[1].x = 2.0;
+    run.avoidance.apply(&run.states, &preferred, &mut out);
+    assert_ne!(out, preferred);
+}
