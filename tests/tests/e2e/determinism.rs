@@ -48,15 +48,21 @@ fn a_generated_fleet_is_identical_too_and_the_seed_matters() {
     assert!(a != c, "another seed should give another fleet");
 }
 
+/// What the sim logs when asked for worker threads a build without `parallel` has not got.
+const NO_WORKERS: &str = "ignored: this build has no physics worker threads";
+
 /// A jam on two physics worker threads (rapier's parallel solver) is byte-identical run to run,
 /// and to the same run on one worker (rapier lays its parallel solve out by the scene, not by
 /// the pool's size, so `physics-threads = 0`, whose count depends on the machine's CPUs, gives
 /// every machine the same run): 1,000 robots of crossing-10k sent across each other collide
-/// within seconds.
+/// within seconds. The default build has no worker threads (`parallel` is opt-in: `cargo build
+/// --release --features fleet-manager/parallel`): there the sim must say in its log that it
+/// ignores `physics-threads = 2`, and the runs are still compared run to run; built with the
+/// feature, it must not say so, and one worker is compared against two.
 #[test]
 fn a_jam_is_identical_run_to_run_and_on_one_or_two_physics_workers() {
     let dir = scratch("determinism-workers");
-    let run = |name: &str, workers: u32| -> (Vec<u8>, serde_json::Value) {
+    let run = |name: &str, workers: u32| -> (Vec<u8>, serde_json::Value, String) {
         let out = dir.join(name);
         let mut cmd = fleet();
         cmd.arg("run")
@@ -73,11 +79,19 @@ fn a_jam_is_identical_run_to_run_and_on_one_or_two_physics_workers() {
         (
             std::fs::read(out.join("trajectories.csv")).unwrap(),
             read_json(&out.join("summary.json")),
+            std::fs::read_to_string(out.join("sim.log")).unwrap(),
         )
     };
-    let (a, summary) = run("a", 2);
-    let (b, _) = run("b", 2);
-    let (c, _) = run("c", 1);
+    let (a, summary, log_a) = run("a", 2);
+    let (b, _, log_b) = run("b", 2);
+    let (c, _, log_c) = run("c", 1);
+    let parallel = !log_a.contains(NO_WORKERS);
+    eprintln!("the fleet binary has physics worker threads: {parallel}");
+    assert_eq!(log_b.contains(NO_WORKERS), !parallel, "{log_b}");
+    assert!(
+        !log_c.contains(NO_WORKERS),
+        "one worker is no request for threads: {log_c}"
+    );
     assert!(
         summary["collisions"].as_u64().unwrap() > 0,
         "robots in contact: {summary:#}"
