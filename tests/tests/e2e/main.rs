@@ -5,6 +5,7 @@ mod avoidance;
 mod bad_input;
 mod contacts;
 mod controller_api;
+mod crowd_inputs;
 mod crowds;
 mod description;
 mod determinism;

@@ -54,6 +54,14 @@ fn a_tiny_stress_ramp_writes_a_well_formed_report() {
             }
         }
         assert!(size["held"].is_boolean(), "held in {size}");
+        // Each size ran whole: 2 s at the stress scenario's 50 Hz, ended by its duration.
+        assert_eq!(size["expected_ticks"], 100, "{size}");
+        assert_eq!(size["ticks"], 100, "{size}");
+        assert_eq!(size["ended_by"], "duration", "{size}");
+        if size["held"] == true {
+            assert_eq!(size["deadline_misses"], 0, "{size}");
+            assert_eq!(size["sim_overruns"], 0, "{size}");
+        }
         assert!(
             size["peak_rss_mb"].as_f64().unwrap() > 1.0,
             "three processes use some memory: {size}"
