@@ -23,7 +23,7 @@ use divan::Bencher;
 use fleet_controller::avoidance::grid::NeighbourGrid;
 use fleet_controller::avoidance::lp::{self, Line, V2};
 use fleet_controller::avoidance::orca::{self, Body};
-use fleet_controller::avoidance::{Avoidance, RobotProfile, Statics};
+use fleet_controller::avoidance::{self, Avoidance, RobotProfile, Statics};
 use fleet_controller::laws::Command;
 use fleet_protocol::reference::Limits;
 use fleet_protocol::scenario::{AvoidanceSettings, World};
@@ -155,11 +155,10 @@ fn solve_direct(bencher: Bencher, n: usize) {
         let mut sum = V2::zeros();
         for (i, me) in b.iter().enumerate() {
             lines.clear();
-            lines.extend(
-                near[i]
-                    .iter()
-                    .map(|&j| orca::neighbour_line(me, &b[j], 2.0 * RADIUS, 0.5, HORIZON, DT)),
-            );
+            lines.extend(near[i].iter().map(|&j| {
+                let away = avoidance::away_if_coincident(i, j);
+                orca::neighbour_line(me, &b[j], 2.0 * RADIUS, 0.5, HORIZON, DT, away)
+            }));
             let wanted = me.velocity * (V_MAX / 0.4);
             sum += lp::solve(&lines, 0, V_MAX, wanted, &mut scratch);
         }

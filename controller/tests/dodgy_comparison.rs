@@ -25,7 +25,7 @@ fn body(p: [f64; 2], v: [f64; 2]) -> Body {
 fn direct(me: &Body, others: &[Body], wanted: V2) -> V2 {
     let lines: Vec<_> = others
         .iter()
-        .map(|o| orca::neighbour_line(me, o, 2.0 * R, 0.5, HORIZON, DT))
+        .map(|o| orca::neighbour_line(me, o, 2.0 * R, 0.5, HORIZON, DT, V2::x()))
         .collect();
     lp::solve(&lines, 0, V_MAX, wanted, &mut Vec::new())
 }

@@ -80,7 +80,7 @@ pub const MAX_REACH: f64 = 10.0;
 
 /// The unit vector robot `i` is pushed along when it stands on robot `j` with the same
 /// velocity: along +x for the lower id, −x for the higher, so the two part.
-fn away_if_coincident(i: usize, j: usize) -> V2 {
+pub fn away_if_coincident(i: usize, j: usize) -> V2 {
     if i < j {
         V2::new(1.0, 0.0)
     } else {
