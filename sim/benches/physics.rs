@@ -6,10 +6,11 @@
 //!
 //!     cargo bench -p fleet-sim --bench physics
 //!     FLEET_BENCH_SIZES=10000 cargo bench -p fleet-sim --bench physics -- physics_step
-//!     cargo bench -p fleet-sim --bench physics --no-default-features   # rapier without threads
+//!     cargo bench -p fleet-sim --bench physics --features parallel   # rapier's worker threads
 //!
-//! The step benches run with 1 and 2 physics worker threads (`timing.physics-threads`; without
-//! the `parallel` feature both are the sim's own thread).
+//! The step benches run with 1 and 2 physics worker threads (`timing.physics-threads`). Only
+//! with the `parallel` feature (off by default: slower on 2 cores, BENCHMARKS.md) are they
+//! rapier's workers; without it both are the sim's own thread, the baseline.
 //!
 //! Times are per call; the second line of each row is robots per second (divan's
 //! ItemsCount), so the cost per robot is the time divided by N.

@@ -10,6 +10,10 @@ use fleet_protocol::scenario::Timing;
 use rapier2d::prelude::PhysicsWorld;
 use tracing::warn;
 
+/// Whether this build steps on worker threads (the `parallel` feature): without it
+/// `physics-threads` is ignored (`fleet check` can say so).
+pub const HAS_WORKERS: bool = cfg!(feature = "parallel");
+
 /// The worker count for `timing`: `physics-threads` if set, else the rule by mode (0 = auto).
 #[cfg(feature = "parallel")]
 pub fn workers(timing: &Timing) -> usize {
