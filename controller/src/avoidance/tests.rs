@@ -344,3 +344,39 @@ fn a_long_horizon_does_not_reach_past_max_reach() {
     run.avoidance.apply(&run.states, &preferred, &mut out);
     assert_ne!(out, preferred);
 }
+
+#[test]
+fn a_lone_robot_gets_the_laws_command() {
+    let starts = [Pose::new(0.0, 0.0, 0.7)];
+    let mut run = Run::new(&starts, &starts, &open(10.0));
+    let preferred = [Command::new(0.37, -0.21)];
+    let mut out = [Command::ZERO];
+    run.avoidance.apply(&run.states, &preferred, &mut out);
+    assert_eq!(out, preferred);
+}
+
+#[test]
+fn one_neighbour_is_the_nearest_and_a_tie_goes_to_the_lower_id() {
+    // Robots 1 and 2 as near robot 0, on either side of its way.
+    let starts = [
+        Pose::new(0.0, 0.0, 0.0),
+        Pose::new(0.8, 0.3, std::f64::consts::PI),
+        Pose::new(0.8, -0.3, std::f64::consts::PI),
+    ];
+    let preferred = [Command::new(0.5, 0.0); 3];
+    let commands_of_0 = |robots: &[usize], neighbours: u32| {
+        let poses: Vec<Pose> = robots.iter().map(|&i| starts[i]).collect();
+        let mut run = Run::new(&poses, &poses, &open(20.0));
+        run.avoidance.settings.neighbours = neighbours;
+        for s in &mut run.states {
+            s.v = 0.4;
+        }
+        let mut out = vec![Command::ZERO; robots.len()];
+        run.avoidance
+            .apply(&run.states, &preferred[..robots.len()], &mut out);
+        out[0]
+    };
+    let with_1 = commands_of_0(&[0, 1], 1);
+    assert_eq!(commands_of_0(&[0, 1, 2], 1), with_1);
+    assert_ne!(commands_of_0(&[0, 2], 1), with_1, "the two differ");
+}
