@@ -155,12 +155,8 @@ impl FleetWorld {
     }
 
     /// Writes every robot's measured state into `out` (len = robot count). `watchdog[i]` marks
-    /// robots the sim has stopped for want of commands. Called once per control tick, it also
-    /// samples the robots' clearances ([`FleetWorld::contacts`]).
-    pub fn read_states(&mut self, out: &mut [RobotState], watchdog: &[bool]) {
-        self.contacts.poses.clear();
-        let bodies = &self.world.bodies;
-        (self.contacts.poses).extend(self.robots.iter().map(|r| *bodies[r.body].position()));
+    /// robots the sim has stopped for want of commands.
+    pub fn read_states(&self, out: &mut [RobotState], watchdog: &[bool]) {
         for (i, (r, s)) in self.robots.iter().zip(out.iter_mut()).enumerate() {
             let body = &self.world.bodies[r.body];
             let t = body.translation();
@@ -188,6 +184,14 @@ impl FleetWorld {
                 task_done: 0,
             };
         }
+    }
+
+    /// Lowers each robot's smallest clearance to another robot by the distances now
+    /// ([`FleetWorld::contacts`]); the run loop samples once per control tick.
+    pub fn sample_clearances(&mut self) {
+        self.contacts.poses.clear();
+        let bodies = &self.world.bodies;
+        (self.contacts.poses).extend(self.robots.iter().map(|r| *bodies[r.body].position()));
         self.contacts.sample_clearance();
     }
 
@@ -196,11 +200,9 @@ impl FleetWorld {
         &self.contacts
     }
 
+    /// Whether the robot's collider touches anything (a robot, a wall, an obstacle) now.
     fn touching(&self, collider: ColliderHandle) -> bool {
-        self.world
-            .narrow_phase
-            .contact_pairs_with(collider)
-            .any(|p| p.has_any_active_contact())
+        contacts::touches_now(&self.world.narrow_phase, &self.world.colliders, collider)
     }
 }
 

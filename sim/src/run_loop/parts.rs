@@ -217,6 +217,7 @@ impl<'a> Run<'a> {
     pub fn publish_state(&mut self) -> Result<Option<EndedBy>> {
         let began = Instant::now();
         let t = self.t();
+        self.world.sample_clearances();
         self.world
             .read_states(&mut self.states, self.watchdog.stopped());
         // The referee's verdicts: in the state sample, and what ends the run when all done.

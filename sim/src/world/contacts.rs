@@ -15,6 +15,7 @@ mod clearance;
 mod events;
 mod geometry;
 mod grid;
+mod touching;
 
 use std::collections::BTreeMap;
 
@@ -24,6 +25,7 @@ use rapier2d::prelude::*;
 use clearance::Neighbours;
 use events::{EventCollector, PairEvent};
 use grid::Grid;
+pub(super) use touching::touches_now;
 
 /// Footprints this close (m) touch: rapier's resting contacts sit within a fraction of it.
 pub const TOUCH: f32 = 1e-3;

@@ -3,11 +3,10 @@
 
 use std::sync::{Mutex, PoisonError};
 
-use rapier2d::parry::query::details::distance_cuboid_cuboid;
 use rapier2d::prelude::*;
 
-use super::geometry::separation;
-use super::{Contacts, TOUCH};
+use super::geometry::touch;
+use super::Contacts;
 
 fn robot_of(colliders: &ColliderSet, h: ColliderHandle) -> Option<usize> {
     let tag = colliders.get(h)?.user_data;
@@ -105,12 +104,7 @@ impl Contacts {
             let (Some(c1), Some(c2)) = (colliders.get(h1), colliders.get(h2)) else {
                 return false;
             };
-            let (pa, pb) = (c1.position(), c2.position());
-            // The edge-normal separation first: most near contacts are plainly apart.
-            let d = pb.translation - pa.translation;
-            if separation(&shapes[a], pa, &shapes[b], pb, d) > TOUCH
-                || distance_cuboid_cuboid(&pa.inv_mul(pb), &shapes[a], &shapes[b]) > TOUCH
-            {
+            if !touch(&shapes[a], c1.position(), &shapes[b], c2.position()) {
                 return true;
             }
             *total += 1;

@@ -1,7 +1,17 @@
 //! Box geometry: distances between two robots' footprints, with cheap bounds first.
 
+use rapier2d::parry::query::details::distance_cuboid_cuboid;
 use rapier2d::parry::shape::Cuboid;
 use rapier2d::prelude::*;
+
+use super::TOUCH;
+
+/// Whether two footprints touch: within [`TOUCH`] of each other. The edge-normal separation
+/// first: most pairs are plainly apart, or overlap.
+pub(super) fn touch(a: &Cuboid, pa: &Pose, b: &Cuboid, pb: &Pose) -> bool {
+    let gap = separation(a, pa, b, pb, pb.translation - pa.translation);
+    gap <= 0.0 || (gap <= TOUCH && distance_cuboid_cuboid(&pa.inv_mul(pb), a, b) <= TOUCH)
+}
 
 /// The footprints and this sample's poses, to measure pairs.
 pub(super) struct Pair<'a> {

@@ -2,7 +2,7 @@
 //! through the real rapier world.
 
 use fleet_protocol::scenario::{self, Overrides};
-use fleet_protocol::wire::RobotState;
+use fleet_protocol::wire::{RobotState, RobotStatus};
 use rapier2d::parry::query::details::distance_cuboid_cuboid;
 use rapier2d::prelude::{Pose, Vector};
 
@@ -171,6 +171,7 @@ fn run(w: &mut FleetWorld, seconds: f64) {
         w.step();
         if step % 2 == 1 {
             w.read_states(&mut states, &[false, false]);
+            w.sample_clearances();
         }
     }
 }
@@ -235,6 +236,7 @@ fn a_near_miss_inside_rapiers_prediction_distance_is_not_a_collision() {
         rapier_contact |= !w.contacts.near.is_empty();
         if step % 2 == 1 {
             w.read_states(&mut states, &[false, false]);
+            w.sample_clearances();
         }
     }
     assert!(
@@ -249,6 +251,48 @@ fn a_near_miss_inside_rapiers_prediction_distance_is_not_a_collision() {
     assert_eq!(c.total(), 0);
     let gap = c.min_clearance(0).unwrap();
     assert!((0.005..0.015).contains(&gap), "clearance {gap}");
+}
+
+/// Robot `i`'s status after a read-out.
+fn status(w: &FleetWorld, i: usize) -> u32 {
+    let mut states = [RobotState::default(); 2];
+    w.read_states(&mut states, &[false, false]);
+    states[i].status
+}
+
+#[test]
+fn a_robot_is_colliding_only_while_its_footprint_touches() {
+    // Side by side and still, 1 cm apart (0.36 m wide footprints, centres 0.37 m apart):
+    // inside rapier's prediction distance, so rapier holds an active contact.
+    let text = "[scenario]\nduration = 30.0\n[world]\nsize = [40.0, 40.0]\n\
+                [[robots]]\nstart = [0.0, 0.0, 0.0]\npark = [0.0, 0.0, 0.0]\n\
+                [[robots]]\nstart = [0.0, 0.37, 0.0]\npark = [0.0, 0.37, 0.0]\n";
+    let mut w =
+        FleetWorld::new(&scenario::parse(text, "test", "test", &Overrides::default()).unwrap());
+    run(&mut w, 0.5);
+    let active = (w.world.narrow_phase)
+        .contact_pairs_with(w.robots[0].collider)
+        .any(|p| p.has_any_active_contact());
+    assert!(
+        active,
+        "rapier holds no active contact: the test proves nothing"
+    );
+    let ok = RobotStatus::Ok as u32;
+    assert_eq!((status(&w, 0), status(&w, 1)), (ok, ok), "1 cm apart");
+    // Driven into each other: both touch from the step the collision is counted (and stall
+    // later, pushing).
+    let mut w = facing_pair();
+    w.set_command(0, 0.5, 0.0);
+    w.set_command(1, 0.5, 0.0);
+    for _ in 0..10 * 200 {
+        if w.contacts().total() > 0 {
+            break;
+        }
+        w.step();
+    }
+    assert_eq!(w.contacts().total(), 1, "they never met");
+    let colliding = RobotStatus::Colliding as u32;
+    assert_eq!((status(&w, 0), status(&w, 1)), (colliding, colliding));
 }
 
 #[test]
@@ -359,6 +403,7 @@ fn contacts_cost_per_control_tick() {
             }
             let t1 = Instant::now();
             w.read_states(&mut states, &watchdog);
+            w.sample_clearances();
             (
                 t0.elapsed().as_secs_f64() * 1e6,
                 t1.elapsed().as_secs_f64() * 1e6,
