@@ -21,7 +21,7 @@ pub(super) struct Neighbours {
 
 impl Neighbours {
     /// The farthest any point of any footprint has moved since the lists were made (+∞
-    /// without lists).
+    /// without lists, or when a pose is not finite: `f32::max` alone would drop a NaN).
     fn moved(&self, poses: &[Pose], radius: &[f32]) -> f32 {
         if self.poses.len() != poses.len() {
             return f32::INFINITY;
@@ -32,13 +32,13 @@ impl Neighbours {
             // The chord a point at r sweeps when turned by the angle between them.
             let cos = a.cos() * b.cos() + a.sin() * b.sin();
             let turn = r * (2.0 * (1.0 - cos)).max(0.0).sqrt();
-            far = far.max((now.translation - then.translation).length() + turn);
+            let moved = (now.translation - then.translation).length() + turn;
+            if !moved.is_finite() {
+                return f32::INFINITY;
+            }
+            far = far.max(moved);
         }
-        if far.is_finite() {
-            far
-        } else {
-            f32::INFINITY
-        }
+        far
     }
 }
 
