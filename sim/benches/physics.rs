@@ -139,8 +139,7 @@ fn physics_step_pile<const THREADS: u32>(bencher: Bencher, n: usize) {
 
 #[divan::bench(args = sizes(), sample_count = 30)]
 fn read_states(bencher: Bencher, n: usize) {
-    #[allow(unused_mut)] // read_states samples the clearances too (&mut) once contacts land
-    let mut world = moving_world(n, 1);
+    let world = moving_world(n, 1);
     let mut states = vec![RobotState::default(); n];
     let watchdog = vec![false; n];
     bencher

@@ -42,12 +42,13 @@ pub fn summarise(m: Measured<'_>) -> Summary {
         .robots
         .iter()
         .zip(states)
-        .map(|(spec, st)| {
+        .enumerate()
+        .map(|(i, (spec, st))| {
             let goal = spec.task.final_goal();
             let d = st.theta - goal.theta;
-            let done_at_s = tracker.done_at(spec.id);
+            let done_at_s = tracker.done_at(i);
             let tracks = !matches!(spec.task, Task::Park { .. });
-            let stats = tracker.tracking(spec.id);
+            let stats = tracker.tracking(i);
             let only_tracking = |x: f64| tracks.then_some(x);
             let heading_error = if spec.task.ends_parked() {
                 d.sin().atan2(d.cos()).abs()
@@ -64,14 +65,14 @@ pub fn summarise(m: Measured<'_>) -> Summary {
                 heading_error_rad: heading_error,
                 done: done_at_s.is_some(),
                 done_at_s,
-                claimed_done_at_s: tracker.claimed_at(spec.id),
+                claimed_done_at_s: tracker.claimed_at(i),
                 tracking_rms_m: only_tracking(stats.rms()),
                 tracking_max_m: only_tracking(stats.max),
                 reference_duration_s: only_tracking(stats.reference_duration),
                 max_cmd_v: only_tracking(stats.max_cmd_v),
                 max_cmd_omega: only_tracking(stats.max_cmd_omega),
-                collisions: m.world.contacts().collisions(spec.id),
-                min_clearance_m: m.world.contacts().min_clearance(spec.id),
+                collisions: m.world.contacts().collisions(i),
+                min_clearance_m: m.world.contacts().min_clearance(i),
             }
         })
         .collect();

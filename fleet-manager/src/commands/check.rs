@@ -51,7 +51,12 @@ pub fn execute(args: &CheckArgs) -> Result<u8> {
         s.total_ticks()
     );
     if t.physics_threads > 0 {
-        println!("  physics    {} worker threads", t.physics_threads);
+        let ignored = if fleet_sim::physics_threads::HAS_WORKERS {
+            ""
+        } else {
+            " (ignored: this build has no worker threads; build with --features fleet-manager/parallel)"
+        };
+        println!("  physics    {} worker threads{ignored}", t.physics_threads);
     }
     println!("  avoidance  {}", avoidance(&s.avoidance));
     println!(
