@@ -72,7 +72,7 @@ pub struct RobotResult {
     #[serde(default)]
     pub collisions: u64,
     /// The smallest distance from this robot's footprint to another robot's over the run,
-    /// sampled each control tick (m; 0 while touching; absent in a fleet of one).
+    /// sampled each control tick (m; 0 from the first touch on; absent in a fleet of one).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub min_clearance_m: Option<f64>,
 }

@@ -1,5 +1,6 @@
 //! The run's per-tick timings, in microseconds: the state → commands round trip, realtime's
-//! tick jitter, the sim's own time (its physics and the rest of its work) and the controller's own time as it reports it. Each is a series kept whole and reduced to percentiles at the end.
+//! tick jitter, the sim's own time (its physics and the rest of its work) and the controller's
+//! own time as it reports it. Each is a series kept whole and reduced to percentiles at the end.
 
 /// Series reserve at most this many entries up front, whatever the duration (a longer run
 /// grows them).

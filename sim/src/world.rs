@@ -207,11 +207,16 @@ impl FleetWorld {
 }
 
 /// Whether rapier's automatic continuous collision detection (fast bodies against walls and
-/// obstacles) can matter: only if a robot at its top speed moves more than a tenth of the
-/// thinnest robot, obstacle or wall in one physics step. Otherwise nothing can tunnel, and CCD
+/// obstacles) can matter: only if a robot's footprint at its top speed (v-max, plus omega-max
+/// times its circumscribed radius for the corners of a turning robot) moves more than a tenth of
+/// the thinnest robot, obstacle or wall in one physics step. Otherwise nothing can tunnel, and CCD
 /// off saves 3–5% of a step with trajectories unchanged (BENCHMARKS.md, "Physics in contact").
 fn continuous_collision_needed(s: &ResolvedScenario) -> bool {
-    let fastest = s.robots.iter().map(|r| r.params.v_max).fold(0.0, f64::max);
+    let fastest = s
+        .robots
+        .iter()
+        .map(|r| r.params.v_max + r.params.omega_max * r.params.bounding_radius())
+        .fold(0.0, f64::max);
     let robots = s
         .robots
         .iter()

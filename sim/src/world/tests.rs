@@ -143,4 +143,10 @@ fn continuous_collision_is_off_only_where_nothing_can_tunnel() {
             angle: 0.0,
         });
     assert!(super::continuous_collision_needed(&thin));
+    // A long robot turning fast: its corners outrun v-max (review of issue 12).
+    let mut spinner = one_robot(0.8, "");
+    let p = &mut spinner.robots[0].params;
+    p.footprint = [2.0, 0.1];
+    p.omega_max = 10.0;
+    assert!(super::continuous_collision_needed(&spinner));
 }

@@ -36,6 +36,8 @@ fn two_pipelined_runs_are_byte_identical_and_not_the_serial_run() {
     run(&scenario, &dir.join("b"), &PIPELINE);
     let serial = run(&scenario, &dir.join("serial"), &[]);
     assert_eq!(a["mode"], "lockstep", "{a:#}");
+    assert_eq!(a["pipeline"], true, "{a:#}");
+    assert_eq!(serial["pipeline"], false, "{serial:#}");
     assert_eq!(a["watchdog_stops"], 0, "{a:#}");
     assert_eq!(a["all_done"], true, "{a:#}");
     assert_eq!(serial["all_done"], true, "{serial:#}");
