@@ -127,6 +127,21 @@ pub fn wait_with_watchdog(mut child: Child, limit: Duration) -> Output {
     }
 }
 
+/// Runs a `fleet run …` command under the watchdog to its end: it must exit 0 and leave nothing
+/// of its run behind. Returns its stdout (`name` labels a failure).
+pub fn run_to_success(cmd: Command, name: &str, limit: Duration) -> String {
+    let output = run_with_watchdog(cmd, limit);
+    let stdout = text(&output.stdout);
+    assert_eq!(
+        code(output.status),
+        0,
+        "{name}: stdout:\n{stdout}\nstderr:\n{}",
+        text(&output.stderr)
+    );
+    assert_nothing_left(&run_id(&stdout));
+    stdout
+}
+
 pub fn text(bytes: &[u8]) -> String {
     String::from_utf8_lossy(bytes).into_owned()
 }

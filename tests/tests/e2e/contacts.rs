@@ -25,15 +25,7 @@ fn run_with(dir: &Path, name: &str, scenario_text: &str, args: &[&str]) -> (Stri
         .arg(&out)
         .arg("--no-plot")
         .args(args);
-    let output = run_with_watchdog(cmd, Duration::from_secs(120));
-    let stdout = text(&output.stdout);
-    assert_eq!(
-        code(output.status),
-        0,
-        "{name}: stdout:\n{stdout}\nstderr:\n{}",
-        text(&output.stderr)
-    );
-    assert_nothing_left(&run_id(&stdout));
+    let stdout = run_to_success(cmd, name, Duration::from_secs(120));
     (stdout, read_json(&out.join("summary.json")))
 }
 

@@ -29,15 +29,7 @@ fn run(dir: &Path, name: &str, scenario: &Path, sets: &[&str]) -> Finished {
     for set in sets {
         cmd.args(["--set", set]);
     }
-    let output = run_with_watchdog(cmd, Duration::from_secs(300));
-    let stdout = text(&output.stdout);
-    assert_eq!(
-        code(output.status),
-        0,
-        "{name}: stdout:\n{stdout}\nstderr:\n{}",
-        text(&output.stderr)
-    );
-    assert_nothing_left(&run_id(&stdout));
+    run_to_success(cmd, name, Duration::from_secs(300));
     Finished {
         summary: read_json(&out.join("summary.json")),
         trajectories: std::fs::read(out.join("trajectories.csv")).unwrap(),

@@ -21,15 +21,7 @@ fn a_controller_that_never_claims_done_still_ends_the_run_all_done() {
             .arg("--out")
             .arg(&out)
             .args(args);
-        let output = run_with_watchdog(cmd, Duration::from_secs(120));
-        let stdout = text(&output.stdout);
-        assert_eq!(
-            code(output.status),
-            0,
-            "{name}: stdout:\n{stdout}\nstderr:\n{}",
-            text(&output.stderr)
-        );
-        assert_nothing_left(&run_id(&stdout));
+        run_to_success(cmd, name, Duration::from_secs(120));
         out
     };
     let silent_bin = bin("silent-controller");
