@@ -77,6 +77,52 @@ fn the_circle_parks_every_robot_without_a_collision_with_avoidance_and_collides_
     assert_eq!(off["all_done"], false);
 }
 
+/// Pipelined lockstep (one tick of actuation delay, as in realtime) with avoidance still parks
+/// the circle without a collision, and stays byte-identical run to run.
+#[test]
+fn pipelined_avoidance_parks_the_circle_without_a_collision_run_to_run_alike() {
+    let dir = scratch("crowds-pipelined");
+    let circle = config("circle.toml");
+    let sets = [AVOIDANCE_ON, "timing.pipeline=true"];
+    let a = run(&dir, "a", &circle, &sets);
+    let b = run(&dir, "b", &circle, &sets);
+    assert_eq!(a.summary["pipeline"], true, "{:#}", a.summary);
+    assert_eq!(
+        a.summary["all_done"],
+        true,
+        "not parked: {:?}",
+        not_done(&a.summary)
+    );
+    assert_eq!(collisions(&a.summary), 0, "{:#}", a.summary);
+    assert!(
+        a.trajectories == b.trajectories,
+        "two pipelined runs with avoidance differ"
+    );
+}
+
+/// Avoidance switched on by a live swap (a scripted `[[events]]` swap of `controller.*`
+/// settings) before the robots meet: the circle then parks without a collision, and the swap
+/// misses no tick.
+#[test]
+fn a_swap_that_turns_avoidance_on_mid_run_keeps_the_circle_apart() {
+    let dir = scratch("crowds-swap-on");
+    let circle = std::fs::read_to_string(config("circle.toml")).unwrap();
+    let scenario = write_scenario(
+        &dir,
+        "circle-swap.toml",
+        &format!(
+            "{circle}\n[[events]]\nat = 4.0\n\
+             swap-controller = {{ set = {{ \"controller.avoidance.enabled\" = true }} }}\n"
+        ),
+    );
+    let s = run(&dir, "swap", &scenario, &[]).summary;
+    let swaps = s["swaps"].as_array().unwrap();
+    assert_eq!(swaps.len(), 1, "{s:#}");
+    assert_eq!(swaps[0]["missed_ticks"], 0, "{s:#}");
+    assert_eq!(s["all_done"], true, "not parked: {:?}", not_done(&s));
+    assert_eq!(collisions(&s), 0, "{s:#}");
+}
+
 #[test]
 fn lockstep_with_avoidance_is_byte_identical_run_to_run() {
     let dir = scratch("crowds-determinism");
