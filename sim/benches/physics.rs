@@ -1,5 +1,6 @@
 //! Physics cost per fleet size: one rapier2d step of the whole world with every robot's wheel
-//! model, the wheel model alone per robot, and reading every robot's state at a control tick.
+//! model, the wheel model alone per robot, reading every robot's state at a control tick, and a
+//! control tick's physics without and with the clearance sample.
 //! Two fleets: `configs/stress.toml`'s, sparse and all driving in free lanes (nothing sleeps,
 //! nothing touches), and a packed pile (every robot pushing into its neighbours: one island of
 //! contacts, the worst case of a jam).
@@ -135,6 +136,35 @@ fn physics_step_pile<const THREADS: u32>(bencher: Bencher, n: usize) {
     bencher
         .counter(ItemsCount::new(n))
         .bench_local(|| world.step());
+}
+
+/// A control tick's physics (4 steps) without and with the clearance sample the sim takes each
+/// tick (`sample_clearances`): the difference is the sample's cost, side by side.
+#[divan::bench(args = sizes(), consts = [false, true], sample_count = 30, sample_size = 2)]
+fn control_tick<const SAMPLE: bool>(bencher: Bencher, n: usize) {
+    let mut world = moving_world(n, 1);
+    bencher.counter(ItemsCount::new(n)).bench_local(|| {
+        for _ in 0..4 {
+            world.step();
+        }
+        if SAMPLE {
+            world.sample_clearances();
+        }
+    });
+}
+
+/// The same in the packed pile (every robot touching: the sample skips robots that touched).
+#[divan::bench(args = sizes(), consts = [false, true], sample_count = 10, sample_size = 1)]
+fn control_tick_pile<const SAMPLE: bool>(bencher: Bencher, n: usize) {
+    let mut world = pile_world(n, 1);
+    bencher.counter(ItemsCount::new(n)).bench_local(|| {
+        for _ in 0..4 {
+            world.step();
+        }
+        if SAMPLE {
+            world.sample_clearances();
+        }
+    });
 }
 
 #[divan::bench(args = sizes(), sample_count = 30)]
