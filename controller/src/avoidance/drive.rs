@@ -48,11 +48,8 @@ pub fn command_for(
     let phi = wrap(u.y.atan2(u.x) - theta);
     if speed < CREEP * limits.v_max {
         let omega = preferred.omega.clamp(-omega_max, omega_max);
-        let mut v = if speed > 0.0 { speed * phi.cos() } else { 0.0 };
-        if let Some((lo, hi)) = allowed_speeds(heading(theta), lines, limits.v_max) {
-            v = v.clamp(lo, hi);
-        }
-        return Command::new(v, omega);
+        let v = if speed > 0.0 { speed * phi.cos() } else { 0.0 };
+        return Command::new(allowed(heading(theta), v, lines, limits.v_max), omega);
     }
     // Forward toward u, or backward when u points behind.
     let turn = if phi.abs() <= std::f64::consts::FRAC_PI_2 {
@@ -61,11 +58,8 @@ pub fn command_for(
         wrap(phi + std::f64::consts::PI)
     };
     let omega = (turn / ALIGN_TIME).clamp(-omega_max, omega_max);
-    let mut v = (speed * phi.cos()).clamp(-limits.v_max, limits.v_max);
-    if let Some((lo, hi)) = allowed_speeds(heading(theta), lines, limits.v_max) {
-        v = v.clamp(lo, hi);
-    }
-    Command::new(v, omega)
+    let v = (speed * phi.cos()).clamp(-limits.v_max, limits.v_max);
+    Command::new(allowed(heading(theta), v, lines, limits.v_max), omega)
 }
 
 /// A robot driving head-on into something that stands still: the task law's turn if it turns
@@ -86,11 +80,16 @@ pub fn turn_aside(
     } else {
         -1.0
     };
-    let mut v = u.dot(&h).clamp(-limits.v_max, limits.v_max);
-    if let Some((lo, hi)) = allowed_speeds(h, lines, limits.v_max) {
-        v = v.clamp(lo, hi);
+    let v = u.dot(&h).clamp(-limits.v_max, limits.v_max);
+    Command::new(allowed(h, v, lines, limits.v_max), side * limits.omega_max)
+}
+
+/// `v` moved into the speeds along `h` that the half-planes allow, if they allow any.
+fn allowed(h: V2, v: f64, lines: &[Line], v_max: f64) -> f64 {
+    match allowed_speeds(h, lines, v_max) {
+        Some((lo, hi)) => v.clamp(lo, hi),
+        None => v,
     }
-    Command::new(v, side * limits.omega_max)
 }
 
 /// The speeds s in [−v_max, v_max] for which s·h lies in every half-plane; `None` if none.
