@@ -3,6 +3,7 @@
 //! run to run and across an identical-settings swap, what realtime does when every deadline
 //! is met, and a controller's crash or hang handled as in the other modes.
 
+use std::path::PathBuf;
 use std::time::Duration;
 
 use fleet_tests::*;
@@ -120,23 +121,31 @@ fn a_pipelined_run_drives_as_realtime_does_when_every_deadline_is_met() {
     panic!("none of 3 realtime runs met every deadline, nothing was compared: {late:#?}");
 }
 
-#[test]
-fn a_controller_that_crashes_in_a_pipelined_run_is_restarted_and_the_robots_finish() {
-    let dir = scratch("pipeline-restart");
-    let out = dir.join("run");
+/// A pipelined run of the small park scenario by the fixture controller misbehaving as
+/// `fixture` says, to a successful end: its summary.json and results folder.
+fn pipelined_fixture_run(
+    name: &str,
+    fixture: &str,
+    extra: &[&str],
+) -> (serde_json::Value, PathBuf) {
+    let out = scratch(name).join("run");
     let mut cmd = fleet();
     cmd.arg("run")
         .arg(config("tests/park-small.toml"))
         .arg("--out")
         .arg(&out)
         .args(PIPELINE)
+        .args(extra)
         .arg("--controller-bin")
         .arg(bin("fixture-controller"))
-        .env("FLEET_FIXTURE", "crash-after:40");
-    let output = run_with_watchdog(cmd, Duration::from_secs(120));
-    assert_eq!(code(output.status), 0, "{}", text(&output.stderr));
-    assert_nothing_left(&run_id(&text(&output.stdout)));
-    let s = read_json(&out.join("summary.json"));
+        .env("FLEET_FIXTURE", fixture);
+    run_to_success(cmd, name, Duration::from_secs(120));
+    (read_json(&out.join("summary.json")), out)
+}
+
+#[test]
+fn a_controller_that_crashes_in_a_pipelined_run_is_restarted_and_the_robots_finish() {
+    let (s, _) = pipelined_fixture_run("pipeline-restart", "crash-after:40", &[]);
     assert_eq!(s["controller_restarts"], 1, "{s:#}");
     assert_eq!(s["all_done"], true, "{s:#}");
     let swaps = s["swaps"].as_array().unwrap();
@@ -149,22 +158,11 @@ fn a_controller_that_crashes_in_a_pipelined_run_is_restarted_and_the_robots_fini
 /// manager replaces the controller, and the robots finish.
 #[test]
 fn a_hung_controller_in_a_pipelined_run_trips_the_watchdog_and_is_replaced() {
-    let dir = scratch("pipeline-hang");
-    let out = dir.join("run");
-    let mut cmd = fleet();
-    cmd.arg("run")
-        .arg(config("tests/park-small.toml"))
-        .arg("--out")
-        .arg(&out)
-        .args(PIPELINE)
-        .args(["--set", "timing.lockstep-timeout=1"])
-        .arg("--controller-bin")
-        .arg(bin("fixture-controller"))
-        .env("FLEET_FIXTURE", "hang-after:40");
-    let output = run_with_watchdog(cmd, Duration::from_secs(120));
-    assert_eq!(code(output.status), 0, "{}", text(&output.stderr));
-    assert_nothing_left(&run_id(&text(&output.stdout)));
-    let s = read_json(&out.join("summary.json"));
+    let (s, out) = pipelined_fixture_run(
+        "pipeline-hang",
+        "hang-after:40",
+        &["--set", "timing.lockstep-timeout=1"],
+    );
     assert_eq!(s["controller_restarts"], 1, "{s:#}");
     assert!(
         s["watchdog_stops"].as_u64().unwrap() >= 4,
