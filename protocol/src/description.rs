@@ -12,7 +12,12 @@
 //!   `controller`, every robot in `robots`);
 //! * `robots`: per robot, in id order, its `id`, `start` and final `goal` (`[x, y, θ]`), `task`
 //!   (`park`, `trajectory`, `path`), `heading_counts`, `not_before_s` and `params`;
-//! * `referee`: the tolerances every verdict uses ([`Referee`]).
+//! * `referee`: the tolerances every verdict uses ([`Referee`]);
+//! * `groups`: the controller groups, by index (the index of `StateHeader::active_epochs`):
+//!   `name`, `index`, `robots` (ascending ids: a group's command samples hold one command per
+//!   robot, in this order), `host` (`local` | `remote`), `program` (`"builtin"` or the command's
+//!   words) and `avoidance` (whether that group's controller avoids collisions; a group that
+//!   does treats the robots of groups that do not as non-cooperative).
 //!
 //! A Rust controller gets it back as a [`ResolvedScenario`] ([`resolve`]), bit for bit the
 //! sim's.
@@ -23,7 +28,9 @@ use thiserror::Error;
 use crate::layout::LAYOUT_FINGERPRINT;
 use crate::referee::{Goal, Referee};
 use crate::scenario::raw::RawScenario;
-use crate::scenario::{freeze, Overrides, ResolvedScenario, RobotParams, RobotSpec};
+use crate::scenario::{
+    freeze, ControllerProgram, Group, Host, Overrides, ResolvedScenario, RobotParams, RobotSpec,
+};
 use crate::wire::{check_wire, WireMismatch, SCHEMA_VERSION};
 
 /// The whole description.
@@ -35,6 +42,33 @@ pub struct FleetDescription {
     pub scenario: RawScenario,
     pub robots: Vec<RobotDescription>,
     pub referee: Referee,
+    pub groups: Vec<GroupDescription>,
+}
+
+/// One controller group.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GroupDescription {
+    pub name: String,
+    pub index: usize,
+    pub robots: Vec<usize>,
+    pub host: Host,
+    /// `"builtin"`, or the command's words (`["/usr/bin/python3", "/abs/park.py"]`).
+    pub program: serde_json::Value,
+    pub avoidance: bool,
+}
+
+fn group(index: usize, g: &Group) -> GroupDescription {
+    GroupDescription {
+        name: g.name.clone(),
+        index,
+        robots: g.robots.clone(),
+        host: g.host,
+        program: match &g.program {
+            ControllerProgram::Builtin => serde_json::Value::from("builtin"),
+            ControllerProgram::Command(words) => serde_json::Value::from(words.clone()),
+        },
+        avoidance: g.avoidance,
+    }
 }
 
 /// One robot, resolved.
@@ -76,6 +110,12 @@ pub fn describe(s: &ResolvedScenario) -> FleetDescription {
         scenario: freeze::to_raw(s),
         robots: s.robots.iter().map(robot).collect(),
         referee: Referee::of(s),
+        groups: s
+            .groups
+            .iter()
+            .enumerate()
+            .map(|(i, g)| group(i, g))
+            .collect(),
     }
 }
 

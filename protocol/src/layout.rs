@@ -18,7 +18,7 @@ use crate::wire::{
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Field {
     pub name: &'static str,
-    /// `f64`, `u32`, `u64`, or `u8[N]` for a byte array.
+    /// `f64`, `u32`, `u64`, or `u8[N]` / `u32[N]` for an array.
     pub ty: &'static str,
     pub offset: usize,
 }
@@ -55,7 +55,7 @@ pub const LAYOUTS: &[TypeLayout] = &[
     }),
     layout!(StateHeader, "fleet::StateHeader", {
         schema_version: "u32", flags: "u32", layout_fingerprint: "u64", tick: "u64",
-        sim_time: "f64", robot_count: "u32", active_epoch: "u32",
+        sim_time: "f64", robot_count: "u32", group_count: "u32", active_epochs: "u32[16]",
     }),
     layout!(CommandHeader, "fleet::CommandHeader", {
         schema_version: "u32", epoch: "u32", layout_fingerprint: "u64", tick: "u64",
@@ -98,7 +98,7 @@ pub const fn fnv1a64(bytes: &[u8]) -> u64 {
 /// The fingerprint of [`LAYOUTS`]: `fnv1a64(canonical_text())`. Pinned here (computing it in
 /// a `const` would need const formatting) and recomputed by a test, so that a layout change
 /// without a new fingerprint fails the tests.
-pub const LAYOUT_FINGERPRINT: u64 = 0x0880_1aec_d3a0_fe41;
+pub const LAYOUT_FINGERPRINT: u64 = 0xb554_00e8_2b36_5a6d;
 
 #[cfg(test)]
 mod tests {
@@ -108,11 +108,15 @@ mod tests {
         match ty {
             "f64" | "u64" => 8,
             "u32" => 4,
-            _ => ty
-                .strip_prefix("u8[")
-                .and_then(|n| n.strip_suffix(']'))
-                .and_then(|n| n.parse().ok())
-                .unwrap_or_else(|| panic!("unknown field type {ty}")),
+            "u8" => 1,
+            _ => {
+                let (element, n) = ty
+                    .strip_suffix(']')
+                    .and_then(|t| t.split_once('['))
+                    .unwrap_or_else(|| panic!("unknown field type {ty}"));
+                let n: usize = n.parse().unwrap_or_else(|_| panic!("bad length in {ty}"));
+                n * size_of_ty(element)
+            }
         }
     }
 

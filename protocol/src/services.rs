@@ -10,7 +10,7 @@ use thiserror::Error;
 
 use crate::wire::{
     CommandHeader, ControlRequest, DescriptionHeader, HandoverHeader, RobotCommand, RobotState,
-    RunStatus, StateHeader, SwapReply, SwapRequest,
+    RunStatus, StateHeader, SwapReply, SwapRequest, MAX_GROUPS,
 };
 
 /// The iceoryx2 service flavour every fleet process uses: inter-process, single-threaded ports.
@@ -18,7 +18,8 @@ pub type Ipc = ipc::Service;
 
 /// Sim → controllers: the fleet's state, one sample per control tick.
 pub const STATE_SERVICE: &str = "fleet/state";
-/// Controllers → sim: one command per robot, one sample per control tick.
+/// Controllers → sim: one command per robot of a group, one sample per control tick. Each
+/// controller group has its own: `fleet/commands/<group name>` ([`command_service_name`]).
 pub const COMMAND_SERVICE: &str = "fleet/commands";
 /// Sim → controllers: "a state sample is waiting".
 pub const STATE_READY_EVENT: &str = "fleet/state-ready";
@@ -28,20 +29,69 @@ pub const COMMANDS_READY_EVENT: &str = "fleet/commands-ready";
 pub const STATUS_SERVICE: &str = "fleet/status";
 /// Manager → sim: activate an epoch.
 pub const CONTROL_SERVICE: &str = "fleet/control";
-/// Old controller → new controller: the frozen task state of a live swap.
+/// Old controller → new controller: the frozen task state of a live swap, per group:
+/// `fleet/handover/<group name>` ([`handover_service_name`]).
 pub const HANDOVER_SERVICE: &str = "fleet/handover";
 /// Sim → controllers: the fleet description (the resolved scenario as JSON), once, at start.
 pub const DESCRIPTION_SERVICE: &str = "fleet/description";
 /// `fleet swap` → manager: request-response.
 pub const SWAP_SERVICE: &str = "fleet/swap";
 
-/// Publishers the command service admits: the active controller, a standby during a live swap,
-/// and spare room so that a rogue publisher is seen and refused by epoch, not by a full service.
+/// Publishers a group's command service admits: the active controller, a standby during a
+/// live swap, and spare room so that a rogue publisher is seen and refused by epoch, not by a
+/// full service.
 pub const MAX_COMMAND_PUBLISHERS: usize = 4;
-/// Subscribers of the state service: the active and the standby controller, plus tools.
-pub const MAX_STATE_SUBSCRIBERS: usize = 4;
-/// Nodes that may take part in one service.
+/// Subscribers of a group's handover service: the standby controller, plus spare room.
+pub const MAX_HANDOVER_SUBSCRIBERS: usize = 4;
+/// Subscribers of the description service: every group's active and standby controller at
+/// start, a bridge, and tools (the sample is written once; the capacity costs address space).
+pub const MAX_DESCRIPTION_SUBSCRIBERS: usize = 2 * MAX_GROUPS + 2;
+/// Nodes that may take part in one service, at least.
 pub const MAX_NODES: usize = 16;
+
+/// Subscribers of the state service in a run of `groups` controller groups: per group the
+/// active controller, a standby and a bridge, plus two tools.
+pub const fn max_state_subscribers(groups: usize) -> usize {
+    3 * groups + 2
+}
+
+/// Notifiers of the ready events in a run of `groups` groups: per group the active
+/// controller, a standby, a bridge and a spare, plus the sim and one more.
+pub const fn max_event_notifiers(groups: usize) -> usize {
+    4 * groups + 2
+}
+
+/// Nodes that may take part in a run-wide service of a run of `groups` groups.
+pub const fn max_nodes(groups: usize) -> usize {
+    let n = 4 * groups + 8;
+    if n > MAX_NODES {
+        n
+    } else {
+        MAX_NODES
+    }
+}
+
+/// Longest group name: it goes into service names and Zenoh keys.
+pub const MAX_GROUP_NAME: usize = 32;
+
+/// Whether `name` may name a controller group: 1 to [`MAX_GROUP_NAME`] characters of
+/// `A-Z a-z 0-9 _ -`.
+pub fn is_group_name(name: &str) -> bool {
+    (1..=MAX_GROUP_NAME).contains(&name.len())
+        && name
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-')
+}
+
+/// `fleet/commands/<group>`.
+pub fn command_service_name(group: &str) -> String {
+    format!("{COMMAND_SERVICE}/{group}")
+}
+
+/// `fleet/handover/<group>`.
+pub fn handover_service_name(group: &str) -> String {
+    format!("{HANDOVER_SERVICE}/{group}")
+}
 
 pub type StateService = publish_subscribe::PortFactory<Ipc, [RobotState], StateHeader>;
 pub type CommandService = publish_subscribe::PortFactory<Ipc, [RobotCommand], CommandHeader>;
@@ -57,35 +107,36 @@ pub type EventService = event::PortFactory<Ipc>;
 pub enum ServiceError {
     #[error("cannot open iceoryx2 service '{service}'")]
     Open {
-        service: &'static str,
+        service: String,
         #[source]
         source: Box<dyn std::error::Error + Send + Sync>,
     },
 }
 
-fn open_failed<E>(service: &'static str) -> impl FnOnce(E) -> ServiceError
+fn open_failed<E>(service: &str) -> impl FnOnce(E) -> ServiceError + '_
 where
     E: std::error::Error + Send + Sync + 'static,
 {
     move |e| ServiceError::Open {
-        service,
+        service: service.to_owned(),
         source: Box::new(e),
     }
 }
 
-fn name(service: &'static str) -> Result<ServiceName, ServiceError> {
+fn name(service: &str) -> Result<ServiceName, ServiceError> {
     ServiceName::new(service).map_err(open_failed(service))
 }
 
-/// The state service. One publisher (the sim): a second sim in the same domain is refused.
-/// History 1: a controller that subscribes late receives the newest state.
-pub fn state_service(node: &Node<Ipc>) -> Result<StateService, ServiceError> {
+/// The state service of a run of `groups` controller groups (the fleet description's
+/// `groups`; 1 without `[[controllers]]`). One publisher (the sim): a second sim in the same
+/// domain is refused. History 1: a controller that subscribes late receives the newest state.
+pub fn state_service(node: &Node<Ipc>, groups: usize) -> Result<StateService, ServiceError> {
     node.service_builder(&name(STATE_SERVICE)?)
         .publish_subscribe::<[RobotState]>()
         .user_header::<StateHeader>()
         .max_publishers(1)
-        .max_subscribers(MAX_STATE_SUBSCRIBERS)
-        .max_nodes(MAX_NODES)
+        .max_subscribers(max_state_subscribers(groups))
+        .max_nodes(max_nodes(groups))
         .subscriber_max_buffer_size(2)
         // A controller that starts mid-run (a restart, a standby) gets the newest state at once.
         .history_size(1)
@@ -94,10 +145,11 @@ pub fn state_service(node: &Node<Ipc>) -> Result<StateService, ServiceError> {
         .map_err(open_failed(STATE_SERVICE))
 }
 
-/// The command service. Overflow overwrites the oldest sample, so a flooding publisher can
-/// never make the sim wait.
-pub fn command_service(node: &Node<Ipc>) -> Result<CommandService, ServiceError> {
-    node.service_builder(&name(COMMAND_SERVICE)?)
+/// The command service of the group named `group`. Overflow overwrites the oldest sample, so
+/// a flooding publisher can never make the sim wait.
+pub fn command_service(node: &Node<Ipc>, group: &str) -> Result<CommandService, ServiceError> {
+    let service = command_service_name(group);
+    node.service_builder(&name(&service)?)
         .publish_subscribe::<[RobotCommand]>()
         .user_header::<CommandHeader>()
         .max_publishers(MAX_COMMAND_PUBLISHERS)
@@ -107,7 +159,7 @@ pub fn command_service(node: &Node<Ipc>) -> Result<CommandService, ServiceError>
         .history_size(0)
         .enable_safe_overflow(true)
         .open_or_create()
-        .map_err(open_failed(COMMAND_SERVICE))
+        .map_err(open_failed(&service))
 }
 
 /// The run-status service. History 1, so a manager that subscribes late sees the newest status.
@@ -139,20 +191,21 @@ pub fn control_service(node: &Node<Ipc>) -> Result<ControlService, ServiceError>
         .map_err(open_failed(CONTROL_SERVICE))
 }
 
-/// The handover of a live swap. History 1: the new controller may subscribe after the old one
-/// froze its state.
-pub fn handover_service(node: &Node<Ipc>) -> Result<HandoverService, ServiceError> {
-    node.service_builder(&name(HANDOVER_SERVICE)?)
+/// The handover of a live swap of the group named `group`. History 1: the new controller may
+/// subscribe after the old one froze its state.
+pub fn handover_service(node: &Node<Ipc>, group: &str) -> Result<HandoverService, ServiceError> {
+    let service = handover_service_name(group);
+    node.service_builder(&name(&service)?)
         .publish_subscribe::<[u8]>()
         .user_header::<HandoverHeader>()
         .max_publishers(MAX_COMMAND_PUBLISHERS)
-        .max_subscribers(MAX_STATE_SUBSCRIBERS)
+        .max_subscribers(MAX_HANDOVER_SUBSCRIBERS)
         .max_nodes(MAX_NODES)
         .subscriber_max_buffer_size(2)
         .history_size(1)
         .enable_safe_overflow(true)
         .open_or_create()
-        .map_err(open_failed(HANDOVER_SERVICE))
+        .map_err(open_failed(&service))
 }
 
 /// The fleet description. One publisher (the sim), history 1: every controller, whenever it
@@ -162,8 +215,8 @@ pub fn description_service(node: &Node<Ipc>) -> Result<DescriptionService, Servi
         .publish_subscribe::<[u8]>()
         .user_header::<DescriptionHeader>()
         .max_publishers(1)
-        .max_subscribers(MAX_STATE_SUBSCRIBERS)
-        .max_nodes(MAX_NODES)
+        .max_subscribers(MAX_DESCRIPTION_SUBSCRIBERS)
+        .max_nodes(max_nodes(MAX_GROUPS))
         .subscriber_max_buffer_size(1)
         .history_size(1)
         .enable_safe_overflow(true)
@@ -182,24 +235,29 @@ pub fn swap_service(node: &Node<Ipc>) -> Result<SwapService, ServiceError> {
         .map_err(open_failed(SWAP_SERVICE))
 }
 
-fn event_service(node: &Node<Ipc>, service: &'static str) -> Result<EventService, ServiceError> {
+fn event_service(
+    node: &Node<Ipc>,
+    service: &'static str,
+    groups: usize,
+) -> Result<EventService, ServiceError> {
     node.service_builder(&name(service)?)
         .event()
-        .max_notifiers(MAX_COMMAND_PUBLISHERS + 2)
-        .max_listeners(MAX_STATE_SUBSCRIBERS)
-        .max_nodes(MAX_NODES)
+        .max_notifiers(max_event_notifiers(groups))
+        .max_listeners(max_state_subscribers(groups))
+        .max_nodes(max_nodes(groups))
         .open_or_create()
         .map_err(open_failed(service))
 }
 
-/// "A state sample is waiting" (sim notifies, controllers listen).
-pub fn state_ready_event(node: &Node<Ipc>) -> Result<EventService, ServiceError> {
-    event_service(node, STATE_READY_EVENT)
+/// "A state sample is waiting" (sim notifies, controllers listen), in a run of `groups` groups.
+pub fn state_ready_event(node: &Node<Ipc>, groups: usize) -> Result<EventService, ServiceError> {
+    event_service(node, STATE_READY_EVENT, groups)
 }
 
-/// "A command sample is waiting" (controllers notify, the sim listens).
-pub fn commands_ready_event(node: &Node<Ipc>) -> Result<EventService, ServiceError> {
-    event_service(node, COMMANDS_READY_EVENT)
+/// "A command sample is waiting" (every group's controllers notify, the sim listens), in a
+/// run of `groups` groups.
+pub fn commands_ready_event(node: &Node<Ipc>, groups: usize) -> Result<EventService, ServiceError> {
+    event_service(node, COMMANDS_READY_EVENT, groups)
 }
 
 #[cfg(test)]
@@ -215,8 +273,11 @@ mod tests {
         {
             let a = create_node(&domain, "a").unwrap();
             let b = create_node(&domain, "b").unwrap();
-            let (sa, sb) = (state_service(&a).unwrap(), state_service(&b).unwrap());
-            let (ca, cb) = (command_service(&a).unwrap(), command_service(&b).unwrap());
+            let (sa, sb) = (state_service(&a, 1).unwrap(), state_service(&b, 1).unwrap());
+            let (ca, cb) = (
+                command_service(&a, "fleet").unwrap(),
+                command_service(&b, "fleet").unwrap(),
+            );
             let (st, stb) = (sa.static_config(), sb.static_config());
             assert_eq!(st.max_publishers(), 1);
             assert_eq!(st.max_subscribers(), stb.max_subscribers());
@@ -228,10 +289,38 @@ mod tests {
             assert!(ca.static_config().max_publishers() >= 3);
             assert!(st.max_subscribers() >= 2, "active and standby controller");
             status_service(&a).unwrap();
-            state_ready_event(&a).unwrap();
-            commands_ready_event(&b).unwrap();
+            state_ready_event(&a, 1).unwrap();
+            commands_ready_event(&b, 1).unwrap();
         }
         assert_nothing_left(&domain);
+    }
+
+    /// Each group has its own command and handover services; a run of three groups has room
+    /// on the run-wide services for every group's active and standby controller.
+    #[test]
+    fn groups_have_their_own_command_services_and_room_on_the_shared_ones() {
+        let domain = format!("svc-groups-test-{}", std::process::id());
+        {
+            let a = create_node(&domain, "a").unwrap();
+            let left = command_service(&a, "left").unwrap();
+            let right = command_service(&a, "right").unwrap();
+            assert_eq!(left.name().as_str(), "fleet/commands/left");
+            assert_eq!(right.name().as_str(), "fleet/commands/right");
+            let h = handover_service(&a, "left").unwrap();
+            assert_eq!(h.name().as_str(), "fleet/handover/left");
+            let state = state_service(&a, 3).unwrap();
+            assert!(state.static_config().max_subscribers() >= 2 * 3);
+            // A controller that knows the group count opens it with the same settings.
+            let b = create_node(&domain, "b").unwrap();
+            state_service(&b, 3).unwrap();
+            commands_ready_event(&a, 3).unwrap();
+            commands_ready_event(&b, 3).unwrap();
+        }
+        assert_nothing_left(&domain);
+        assert!(is_group_name("candidate-2_b"));
+        assert!(!is_group_name(""));
+        assert!(!is_group_name("a/b"));
+        assert!(!is_group_name(&"x".repeat(MAX_GROUP_NAME + 1)));
     }
 
     /// iceoryx2's error is kept as the source (`{:#}` shows it), not flattened to a string.
@@ -245,7 +334,7 @@ mod tests {
                 .publish_subscribe::<u64>()
                 .open_or_create()
                 .unwrap();
-            let e = state_service(&node).unwrap_err();
+            let e = state_service(&node, 1).unwrap_err();
             assert_eq!(e.to_string(), "cannot open iceoryx2 service 'fleet/state'");
             let source = std::error::Error::source(&e).expect("iceoryx2's error");
             assert!(source.to_string().contains("IncompatibleTypes"), "{source}");

@@ -14,8 +14,15 @@ use crate::scenario::Pose;
 /// command headers carry the [`LAYOUT_FINGERPRINT`](crate::layout::LAYOUT_FINGERPRINT); a
 /// state carries the referee's verdict (`task_done`); the fleet description service; the
 /// handover carries opaque bytes; a swap request may name a program; the run status names a
-/// refused epoch and why.
-pub const SCHEMA_VERSION: u32 = 4;
+/// refused epoch and why. 4: a command header carries the controller's own time
+/// (`compute_ns`). 5: controller groups: each group of robots has its own command and handover
+/// services and its own active epoch ([`StateHeader::active_epochs`]); control requests name a
+/// group and may detach one.
+pub const SCHEMA_VERSION: u32 = 5;
+
+/// Most controller groups a run may have: the state header and the run status carry one word
+/// per group in fixed arrays of this length.
+pub const MAX_GROUPS: usize = 16;
 
 pub use crate::layout::LAYOUT_FINGERPRINT;
 
@@ -74,7 +81,7 @@ wire_words! {
     RunPhase: WaitingForController, Running, Finished, Ending;
     WaitReason: Nothing, ControllerConnect, FirstCommands, Commands, Standby, SwapRequest;
     Refusal: None, Schema, Layout, RobotCount, FutureTick;
-    ControlKind: Activate;
+    ControlKind: Activate, Detach;
 }
 
 /// What the sim reports about one robot.
@@ -222,10 +229,14 @@ pub struct StateHeader {
     pub tick: u64,
     /// Simulated time at this tick (s).
     pub sim_time: f64,
-    /// Number of robots in the payload slice.
+    /// Number of robots in the payload slice (the whole fleet, every group).
     pub robot_count: u32,
-    /// The controller epoch whose commands the sim applies.
-    pub active_epoch: u32,
+    /// Controller groups in the run (1 without `[[controllers]]`; at most [`MAX_GROUPS`]).
+    pub group_count: u32,
+    /// Per group (by its index in the fleet description's `groups`): the controller epoch
+    /// whose commands the sim applies to that group's robots. A controller of group g is in
+    /// charge when `active_epochs[g]` is its epoch. Words past `group_count` are 0.
+    pub active_epochs: [u32; MAX_GROUPS],
 }
 
 /// User header of a command sample.
@@ -242,7 +253,8 @@ pub struct CommandHeader {
     pub layout_fingerprint: u64,
     /// The state tick these commands answer.
     pub tick: u64,
-    /// Number of robots in the payload slice.
+    /// Number of commands in the payload slice: one per robot of the sender's group, in the
+    /// order of that group's `robots` in the fleet description.
     pub robot_count: u32,
     /// The controller's own time on this tick (ns): from taking the state sample to
     /// sending this one, saturating at `u32::MAX`; 0 when it does not say.
@@ -252,8 +264,18 @@ pub struct CommandHeader {
 }
 
 impl StateHeader {
-    /// A header of this build's schema and layout.
-    pub fn new(flags: u32, tick: u64, sim_time: f64, robot_count: u32, active_epoch: u32) -> Self {
+    /// A header of this build's schema and layout; `active_epochs` holds one epoch per group
+    /// (at most [`MAX_GROUPS`]: the rest are ignored).
+    pub fn new(
+        flags: u32,
+        tick: u64,
+        sim_time: f64,
+        robot_count: u32,
+        active_epochs: &[u32],
+    ) -> Self {
+        let group_count = active_epochs.len().min(MAX_GROUPS);
+        let mut epochs = [0; MAX_GROUPS];
+        epochs[..group_count].copy_from_slice(&active_epochs[..group_count]);
         Self {
             schema_version: SCHEMA_VERSION,
             flags,
@@ -261,7 +283,17 @@ impl StateHeader {
             tick,
             sim_time,
             robot_count,
-            active_epoch,
+            group_count: group_count as u32,
+            active_epochs: epochs,
+        }
+    }
+
+    /// The epoch in charge of group `group` (0 for a group the header does not have).
+    pub fn active_epoch(&self, group: usize) -> u32 {
+        if group < self.group_count as usize && group < MAX_GROUPS {
+            self.active_epochs[group]
+        } else {
+            0
         }
     }
 }
@@ -361,12 +393,13 @@ pub struct RunStatus {
     pub watchdog_stops: u64,
     /// Simulated seconds per wall-clock second so far.
     pub realtime_factor: f64,
-    /// The epoch whose commands the sim applies now.
+    /// The epoch whose commands the sim applies now to group 0 (every group's: `active_epochs`).
     pub active_epoch: u32,
-    /// The highest epoch from which the sim has received a well-formed command sample (a
-    /// standby controller is ready once this reaches its epoch).
+    /// The highest epoch from which the sim has received a well-formed command sample, over
+    /// every group (per group: `newest_epochs_seen`).
     pub newest_epoch_seen: u32,
-    /// 1 while the watchdog holds robots stopped for want of commands.
+    /// 1 while the watchdog holds robots of any group stopped for want of commands (which
+    /// groups: `watchdog_groups`).
     pub watchdog_active: u32,
     /// A [`WaitReason`] word: what the sim waits for as it publishes this (0: nothing). It was
     /// a reserved zero word before.
@@ -377,6 +410,22 @@ pub struct RunStatus {
     /// never became ready.
     pub refused_epoch: u32,
     pub refusal: u32,
+    /// Controller groups in the run; the arrays below hold one entry per group (by index).
+    pub group_count: u32,
+    /// Bit g set: the watchdog holds group g's robots stopped.
+    pub watchdog_groups: u32,
+    /// Bit g set: the wait in `waiting_for` is for group g (its commands, its standby).
+    pub waiting_groups: u32,
+    /// Bit g set: group g is detached ([`ControlKind::Detach`]): lockstep does not wait for it
+    /// and its robots are held stopped until an epoch of it is activated.
+    pub detached_groups: u32,
+    /// Per group: the epoch whose commands the sim applies now.
+    pub active_epochs: [u32; MAX_GROUPS],
+    /// Per group: the highest epoch of that group from which the sim has received a
+    /// well-formed command sample (a standby is ready once this reaches its epoch).
+    pub newest_epochs_seen: [u32; MAX_GROUPS],
+    /// Per group: realtime deadline misses so far (their sum is `deadline_misses`).
+    pub group_deadline_misses: [u64; MAX_GROUPS],
 }
 
 /// Why the sim refused a command sample ([`RunStatus::refusal`]).
@@ -390,7 +439,7 @@ pub enum Refusal {
     /// The same schema version but another [`LAYOUT_FINGERPRINT`]: built against other
     /// layouts of the wire types.
     Layout = 2,
-    /// Not one command per robot of the fleet.
+    /// Not one command per robot of the sender's group.
     RobotCount = 3,
     /// An answer to a tick the sim has not published.
     FutureTick = 4,
@@ -404,7 +453,7 @@ impl Refusal {
             Self::Layout => {
                 "its samples carry another layout fingerprint (built against other wire layouts)"
             }
-            Self::RobotCount => "its samples do not hold one command per robot of the fleet",
+            Self::RobotCount => "its samples do not hold one command per robot of its group",
             Self::FutureTick => "it answers ticks the sim has not published",
         }
     }
@@ -414,9 +463,14 @@ impl Refusal {
 #[repr(u32)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ControlKind {
-    /// Apply `epoch`'s commands from the first tick ≥ `not_before_tick` at which a sample of
-    /// that epoch has been seen (lockstep: the sim waits there for it).
+    /// Apply `epoch`'s commands to group `group` from the first tick ≥ `not_before_tick` at
+    /// which a sample of that epoch has been seen (lockstep: the sim waits there for it).
+    /// Activating a detached group attaches it again.
     Activate = 1,
+    /// Stop waiting for group `group` (its controller is down: a restart's backoff, a lost
+    /// link): lockstep goes on without it, its robots held stopped by the watchdog, until an
+    /// epoch of that group is activated. `epoch` is the epoch that went down (0: any).
+    Detach = 2,
 }
 
 /// Manager → sim.
@@ -428,7 +482,8 @@ pub struct ControlRequest {
     /// A [`ControlKind`] word.
     pub kind: u32,
     pub epoch: u32,
-    pub _reserved: u32,
+    /// The group (its index in the fleet description's `groups`) the request is about.
+    pub group: u32,
     pub not_before_tick: u64,
     /// Increases with every request, so a repeated sample is not applied twice.
     pub request_id: u64,
@@ -499,6 +554,9 @@ impl HandoverHeader {
 /// Length of the text fields of a swap request or reply.
 pub const SWAP_TEXT_LEN: usize = 2048;
 
+/// Bytes of a group's name in a swap request (names are at most 32 ASCII characters).
+pub const GROUP_NAME_LEN: usize = 64;
+
 /// `fleet swap` → manager: start a controller with these settings and hand control to it.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
@@ -519,6 +577,29 @@ pub struct SwapRequest {
     /// The program to swap to, as a JSON array of its words (absolute paths, resolved by the
     /// client), or the JSON string `"builtin"` for the built-in controller.
     pub command: [u8; SWAP_TEXT_LEN],
+    /// Bytes used in `group` (0: the run's only group; refused when the run has several).
+    pub group_len: u32,
+    /// The name of the group to swap (`fleet swap --group NAME`).
+    pub group: [u8; GROUP_NAME_LEN],
+}
+
+impl SwapRequest {
+    /// The group the request names (`None`: it names none).
+    pub fn group_name(&self) -> Option<String> {
+        let len = (self.group_len as usize).min(GROUP_NAME_LEN);
+        (len > 0).then(|| String::from_utf8_lossy(&self.group[..len]).into_owned())
+    }
+
+    /// Names the group to swap; a name that does not fit is refused, never cut.
+    pub fn set_group(&mut self, name: &str) -> Result<(), TextTooLong> {
+        if name.len() > GROUP_NAME_LEN {
+            return Err(TextTooLong { len: name.len() });
+        }
+        self.group = [0; GROUP_NAME_LEN];
+        self.group[..name.len()].copy_from_slice(name.as_bytes());
+        self.group_len = name.len() as u32;
+        Ok(())
+    }
 }
 
 /// [`SwapReply::ok`]: the swap failed; the old controller stays in charge.
@@ -598,7 +679,7 @@ mod tests {
         );
         assert_eq!(
             (size_of::<StateHeader>(), align_of::<StateHeader>()),
-            (40, 8)
+            (104, 8)
         );
         assert_eq!(
             (size_of::<CommandHeader>(), align_of::<CommandHeader>()),
@@ -611,7 +692,7 @@ mod tests {
             ),
             (24, 8)
         );
-        assert_eq!((size_of::<RunStatus>(), align_of::<RunStatus>()), (88, 8));
+        assert_eq!((size_of::<RunStatus>(), align_of::<RunStatus>()), (360, 8));
         assert_eq!(
             (size_of::<ControlRequest>(), align_of::<ControlRequest>()),
             (32, 8)
@@ -620,7 +701,10 @@ mod tests {
             (size_of::<HandoverHeader>(), align_of::<HandoverHeader>()),
             (104, 8)
         );
-        assert_eq!(size_of::<SwapRequest>(), 16 + 3 * SWAP_TEXT_LEN);
+        assert_eq!(
+            size_of::<SwapRequest>(),
+            16 + 3 * SWAP_TEXT_LEN + 4 + GROUP_NAME_LEN
+        );
         assert_eq!(size_of::<SwapReply>(), 32 + SWAP_TEXT_LEN);
     }
 

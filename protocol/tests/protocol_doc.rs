@@ -92,15 +92,17 @@ fn other_layouts() -> Vec<TypeLayout> {
             robots_total: "u32", robots_done: "u32", deadline_misses: "u64",
             watchdog_stops: "u64", realtime_factor: "f64", active_epoch: "u32",
             newest_epoch_seen: "u32", watchdog_active: "u32", waiting_for: "u32",
-            refused_epoch: "u32", refusal: "u32",
+            refused_epoch: "u32", refusal: "u32", group_count: "u32", watchdog_groups: "u32",
+            waiting_groups: "u32", detached_groups: "u32", active_epochs: "u32[16]",
+            newest_epochs_seen: "u32[16]", group_deadline_misses: "u64[16]",
         }),
         layout!(ControlRequest, "fleet::ControlRequest", {
-            schema_version: "u32", kind: "u32", epoch: "u32", _reserved: "u32",
+            schema_version: "u32", kind: "u32", epoch: "u32", group: "u32",
             not_before_tick: "u64", request_id: "u64",
         }),
         layout!(SwapRequest, "fleet::SwapRequest", {
             schema_version: "u32", controller_len: "u32", sets_len: "u32", command_len: "u32",
-            controller: TEXT, sets: TEXT, command: TEXT,
+            controller: TEXT, sets: TEXT, command: TEXT, group_len: "u32", group: "u8[64]",
         }),
         layout!(SwapReply, "fleet::SwapReply", {
             schema_version: "u32", ok: "u32", from_epoch: "u32", to_epoch: "u32",
@@ -113,11 +115,15 @@ fn size_of_ty(ty: &str) -> usize {
     match ty {
         "f64" | "u64" => 8,
         "u32" => 4,
-        _ => ty
-            .strip_prefix("u8[")
-            .and_then(|n| n.strip_suffix(']'))
-            .and_then(|n| n.parse().ok())
-            .unwrap_or_else(|| panic!("unknown field type {ty}")),
+        "u8" => 1,
+        _ => {
+            let (element, n) = ty
+                .strip_suffix(']')
+                .and_then(|t| t.split_once('['))
+                .unwrap_or_else(|| panic!("unknown field type {ty}"));
+            let n: usize = n.parse().unwrap_or_else(|_| panic!("bad length in {ty}"));
+            n * size_of_ty(element)
+        }
     }
 }
 
@@ -321,7 +327,8 @@ fn event(s: &iceoryx2::service::static_config::event::StaticConfig) -> Settings 
     .collect()
 }
 
-/// The settings of every service, read from services opened through `services.rs`.
+/// The settings of every service, read from services opened through `services.rs`, for a run
+/// of one group (named `fleet`); the doc gives the formulas for more.
 fn opened_settings(domain: &str) -> BTreeMap<String, Settings> {
     let node = create_node(domain, "protocol-doc-test").unwrap();
     let mut all = BTreeMap::new();
@@ -330,11 +337,15 @@ fn opened_settings(domain: &str) -> BTreeMap<String, Settings> {
     };
     put(
         services::STATE_SERVICE,
-        pub_sub(services::state_service(&node).unwrap().static_config()),
+        pub_sub(services::state_service(&node, 1).unwrap().static_config()),
     );
     put(
-        services::COMMAND_SERVICE,
-        pub_sub(services::command_service(&node).unwrap().static_config()),
+        "fleet/commands/<group>",
+        pub_sub(
+            services::command_service(&node, "fleet")
+                .unwrap()
+                .static_config(),
+        ),
     );
     put(
         services::STATUS_SERVICE,
@@ -345,8 +356,12 @@ fn opened_settings(domain: &str) -> BTreeMap<String, Settings> {
         pub_sub(services::control_service(&node).unwrap().static_config()),
     );
     put(
-        services::HANDOVER_SERVICE,
-        pub_sub(services::handover_service(&node).unwrap().static_config()),
+        "fleet/handover/<group>",
+        pub_sub(
+            services::handover_service(&node, "fleet")
+                .unwrap()
+                .static_config(),
+        ),
     );
     put(
         services::DESCRIPTION_SERVICE,
@@ -358,12 +373,16 @@ fn opened_settings(domain: &str) -> BTreeMap<String, Settings> {
     );
     put(
         services::STATE_READY_EVENT,
-        event(services::state_ready_event(&node).unwrap().static_config()),
+        event(
+            services::state_ready_event(&node, 1)
+                .unwrap()
+                .static_config(),
+        ),
     );
     put(
         services::COMMANDS_READY_EVENT,
         event(
-            services::commands_ready_event(&node)
+            services::commands_ready_event(&node, 1)
                 .unwrap()
                 .static_config(),
         ),

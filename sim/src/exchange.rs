@@ -49,8 +49,8 @@ impl SimPorts {
     pub fn open(domain: &str, robots: usize, description: &str) -> Result<Self> {
         let node = create_node(domain, "fleet-sim")?;
         let description_pub = publish_description(&node, robots, description)?;
-        let state_service = services::state_service(&node)?;
-        let command_service = services::command_service(&node)?;
+        let state_service = services::state_service(&node, 1)?;
+        let command_service = services::command_service(&node, fleet_protocol::scenario::DEFAULT_GROUP)?;
         let state_pub = state_service
             .publisher_builder()
             .initial_max_slice_len(robots)
@@ -62,11 +62,11 @@ impl SimPorts {
             .subscriber_builder()
             .create()
             .with_context(|| format!("{COMMAND_SERVICE}: cannot create a subscriber"))?;
-        let state_ready = services::state_ready_event(&node)?
+        let state_ready = services::state_ready_event(&node, 1)?
             .notifier_builder()
             .create()
             .context("state-ready event: cannot create a notifier")?;
-        let commands_ready = services::commands_ready_event(&node)?
+        let commands_ready = services::commands_ready_event(&node, 1)?
             .listener_builder()
             .create()
             .context("commands-ready event: cannot create a listener")?;

@@ -59,11 +59,11 @@ pub fn run<C: Controller>(
                 states.len()
             );
         }
-        let active = header.active_epoch == epoch;
+        let active = header.active_epoch(0) == epoch;
         if was_active && !active {
             // Deactivated: hand over the state as of the last tick stepped, and go.
             handover.freeze(controller, epoch, last_stepped.unwrap_or(0))?;
-            info!(epoch, to = header.active_epoch, "handed over");
+            info!(epoch, to = header.active_epoch(0), "handed over");
             drop(sample);
             return linger(ports, handover, header.tick);
         }

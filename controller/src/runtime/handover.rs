@@ -50,7 +50,7 @@ impl Handover {
             None => 0,
         };
         let capacity = (2 * frozen).max(MIN_CAPACITY);
-        let service = services::handover_service(node)?;
+        let service = services::handover_service(node, fleet_protocol::scenario::DEFAULT_GROUP)?;
         let publisher = service
             .publisher_builder()
             .initial_max_slice_len(capacity)

@@ -28,8 +28,8 @@ pub struct Ports {
 
 impl Ports {
     pub fn open(node: &Node<Ipc>, robots: usize) -> Result<Self> {
-        let commands = services::command_service(node)?;
-        let state = services::state_service(node)?;
+        let commands = services::command_service(node, fleet_protocol::scenario::DEFAULT_GROUP)?;
+        let state = services::state_service(node, 1)?;
         let publisher = commands
             .publisher_builder()
             .initial_max_slice_len(robots)
@@ -39,11 +39,11 @@ impl Ports {
             .subscriber_builder()
             .create()
             .with_context(|| format!("{STATE_SERVICE}: cannot create a subscriber"))?;
-        let listener = services::state_ready_event(node)?
+        let listener = services::state_ready_event(node, 1)?
             .listener_builder()
             .create()
             .context("state-ready event: cannot create a listener")?;
-        let notifier = services::commands_ready_event(node)?
+        let notifier = services::commands_ready_event(node, 1)?
             .notifier_builder()
             .create()
             .context("commands-ready event: cannot create a notifier")?;

@@ -142,6 +142,8 @@ fn request(args: &SwapArgs) -> Result<SwapRequest, BadInput> {
         controller: [0; SWAP_TEXT_LEN],
         sets: [0; SWAP_TEXT_LEN],
         command: [0; SWAP_TEXT_LEN],
+        group_len: 0,
+        group: [0; fleet_protocol::wire::GROUP_NAME_LEN],
     };
     if let Some((program, named)) = &program {
         controller_arg::check_runnable(program, named)?;

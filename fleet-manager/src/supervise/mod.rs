@@ -394,7 +394,7 @@ impl Supervisor<'_> {
             schema_version: SCHEMA_VERSION,
             kind: ControlKind::Activate as u32,
             epoch,
-            _reserved: 0,
+            group: 0,
             not_before_tick,
             request_id: self.request_id,
         };

@@ -61,9 +61,11 @@ pub struct Link {
 impl Link {
     pub fn start(domain: &str, n: usize, pin: Pin) -> Res<Self> {
         let node = create_node(domain, "bench-sim").map_err(chain)?;
-        let state_service = services::state_service(&node).map_err(chain)?;
-        let command_service = services::command_service(&node).map_err(chain)?;
-        let state_ready_service = services::state_ready_event(&node).map_err(chain)?;
+        let state_service = services::state_service(&node, 1).map_err(chain)?;
+        let command_service =
+            services::command_service(&node, fleet_protocol::scenario::DEFAULT_GROUP)
+                .map_err(chain)?;
+        let state_ready_service = services::state_ready_event(&node, 1).map_err(chain)?;
         let sim = SimSide {
             state_pub: state_service
                 .publisher_builder()
@@ -78,7 +80,7 @@ impl Link {
                 .notifier_builder()
                 .create()
                 .map_err(|e| err("state-ready notifier")(&e))?,
-            commands_ready: services::commands_ready_event(&node)
+            commands_ready: services::commands_ready_event(&node, 1)
                 .map_err(chain)?
                 .listener_builder()
                 .create()
@@ -149,15 +151,8 @@ impl Link {
             .loan_slice_uninit(states.len())
             .map_err(|e| err("state loan")(&e))?;
         let mut sample = loan.write_from_slice(states);
-        *sample.user_header_mut() = StateHeader {
-            schema_version: SCHEMA_VERSION,
-            layout_fingerprint: fleet_protocol::wire::LAYOUT_FINGERPRINT,
-            flags,
-            tick,
-            sim_time: tick as f64 * 0.01,
-            robot_count: states.len() as u32,
-            active_epoch: 1,
-        };
+        *sample.user_header_mut() =
+            StateHeader::new(flags, tick, tick as f64 * 0.01, states.len() as u32, &[1]);
         sample.send().map_err(|e| err("state send")(&e))?;
         sim.state_ready
             .notify()
@@ -249,8 +244,9 @@ pub fn run_peer() -> Res<()> {
     let parent = std::os::unix::process::parent_id();
     {
         let node = create_node(&domain, "bench-controller").map_err(chain)?;
-        let state = services::state_service(&node).map_err(chain)?;
-        let commands = services::command_service(&node).map_err(chain)?;
+        let state = services::state_service(&node, 1).map_err(chain)?;
+        let commands = services::command_service(&node, fleet_protocol::scenario::DEFAULT_GROUP)
+            .map_err(chain)?;
         let publisher = commands
             .publisher_builder()
             .initial_max_slice_len(n)
@@ -260,12 +256,12 @@ pub fn run_peer() -> Res<()> {
             .subscriber_builder()
             .create()
             .map_err(|e| err("state subscriber")(&e))?;
-        let notifier = services::commands_ready_event(&node)
+        let notifier = services::commands_ready_event(&node, 1)
             .map_err(chain)?
             .notifier_builder()
             .create()
             .map_err(|e| err("commands-ready notifier")(&e))?;
-        let listener = services::state_ready_event(&node)
+        let listener = services::state_ready_event(&node, 1)
             .map_err(chain)?
             .listener_builder()
             .create()
@@ -303,7 +299,7 @@ pub fn run_peer() -> Res<()> {
             *out.user_header_mut() = CommandHeader {
                 schema_version: SCHEMA_VERSION,
                 layout_fingerprint: fleet_protocol::wire::LAYOUT_FINGERPRINT,
-                epoch: header.active_epoch,
+                epoch: header.active_epoch(0),
                 tick: header.tick,
                 robot_count: states.len() as u32,
                 compute_ns: 0,

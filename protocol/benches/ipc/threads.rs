@@ -54,7 +54,7 @@ impl Link {
                     let header = CommandHeader {
                         schema_version: SCHEMA_VERSION,
                         layout_fingerprint: fleet_protocol::wire::LAYOUT_FINGERPRINT,
-                        epoch: msg.header.active_epoch,
+                        epoch: msg.header.active_epoch(0),
                         tick: msg.header.tick,
                         robot_count: msg.states.len() as u32,
                         compute_ns: 0,
@@ -88,15 +88,7 @@ impl Transport for Link {
         let mut buf = std::mem::take(&mut self.state_buf);
         buf.copy_from_slice(states);
         let msg = StateMsg {
-            header: StateHeader {
-                schema_version: SCHEMA_VERSION,
-                layout_fingerprint: fleet_protocol::wire::LAYOUT_FINGERPRINT,
-                flags: 0,
-                tick,
-                sim_time: tick as f64 * 0.01,
-                robot_count: states.len() as u32,
-                active_epoch: 1,
-            },
+            header: StateHeader::new(0, tick, tick as f64 * 0.01, states.len() as u32, &[1]),
             states: buf,
             spare: std::mem::take(&mut self.command_buf),
         };

@@ -72,15 +72,8 @@ impl Transport for Link {
     fn round_trip(&mut self, tick: u64, states: &[RobotState]) -> Res<Duration> {
         let stream = self.stream.as_mut().unwrap();
         let t0 = Instant::now();
-        *self.out.header_mut() = StateHeader {
-            schema_version: SCHEMA_VERSION,
-            layout_fingerprint: fleet_protocol::wire::LAYOUT_FINGERPRINT,
-            flags: 0,
-            tick,
-            sim_time: tick as f64 * 0.01,
-            robot_count: states.len() as u32,
-            active_epoch: 1,
-        };
+        *self.out.header_mut() =
+            StateHeader::new(0, tick, tick as f64 * 0.01, states.len() as u32, &[1]);
         self.out.items_mut().copy_from_slice(states);
         stream
             .write_all(self.out.bytes())
@@ -131,7 +124,7 @@ pub fn run_peer() -> Res<()> {
         *output.header_mut() = CommandHeader {
             schema_version: SCHEMA_VERSION,
             layout_fingerprint: fleet_protocol::wire::LAYOUT_FINGERPRINT,
-            epoch: header.active_epoch,
+            epoch: header.active_epoch(0),
             tick: header.tick,
             robot_count: n as u32,
             compute_ns: 0,

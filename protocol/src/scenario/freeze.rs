@@ -127,9 +127,33 @@ pub fn to_raw(s: &ResolvedScenario) -> RawScenario {
                         .map(|(k, v)| (k.to_owned(), settings::parse_value(v)))
                         .collect(),
                     command: e.command.as_ref().map(ControllerProgram::to_value),
+                    group: s.explicit_groups.then(|| s.groups[e.group].name.clone()),
                 }),
             })
             .collect(),
+        controllers: if s.explicit_groups {
+            s.groups.iter().map(group).collect()
+        } else {
+            Vec::new()
+        },
+    }
+}
+
+fn group(g: &super::Group) -> super::raw::RawGroup {
+    super::raw::RawGroup {
+        name: g.name.clone(),
+        robots: super::groups::frozen_robot_set(&g.robots),
+        command: match &g.program {
+            ControllerProgram::Builtin => None,
+            program => Some(program.to_value()),
+        },
+        settings: g
+            .settings
+            .iter()
+            .filter_map(|kv| kv.split_once('='))
+            .map(|(k, v)| (k.to_owned(), settings::parse_value(v)))
+            .collect(),
+        host: g.host,
     }
 }
 

@@ -14,6 +14,7 @@ pub mod command;
 mod fleet;
 pub mod freeze;
 pub mod geometry;
+pub mod groups;
 pub mod limits;
 pub mod raw;
 pub mod read;
@@ -23,6 +24,7 @@ mod validate;
 use std::path::{Path, PathBuf};
 
 pub use command::ControllerProgram;
+pub use groups::{Group, Host, DEFAULT_GROUP};
 pub use raw::{GoalAssignment, Layout, Mode, RestartPolicy, Tracker};
 use thiserror::Error;
 
@@ -269,6 +271,8 @@ pub struct SwapEvent {
     pub set: Vec<String>,
     /// The program to swap to; `None`: the program of the epoch in charge.
     pub command: Option<ControllerProgram>,
+    /// The group it swaps (an index into [`ResolvedScenario::groups`]).
+    pub group: usize,
 }
 
 /// A checked scenario with its whole fleet resolved.
@@ -284,8 +288,14 @@ pub struct ResolvedScenario {
     pub parking: ParkingSettings,
     pub tracking: TrackingSettings,
     pub avoidance: AvoidanceSettings,
-    /// The program of the run's first controller (`[controller] command`).
+    /// The program of the run's first controller (`[controller] command`); with
+    /// `[[controllers]]`, each group's is in [`Group::program`] and this is the built-in one.
     pub controller_program: ControllerProgram,
+    /// The controller groups: without `[[controllers]]`, one ([`DEFAULT_GROUP`]) with every
+    /// robot and `controller_program`. Every robot is in exactly one.
+    pub groups: Vec<Group>,
+    /// Whether the groups were given (`[[controllers]]`), so the frozen form writes them back.
+    pub explicit_groups: bool,
     pub supervision: Supervision,
     pub swaps: Vec<SwapEvent>,
     pub robots: Vec<RobotSpec>,
@@ -303,6 +313,25 @@ impl ResolvedScenario {
         for swap in &mut self.swaps {
             swap.command = swap.command.take().map(|p| p.resolved_in(folder));
         }
+        for group in &mut self.groups {
+            group.program = std::mem::take(&mut group.program).resolved_in(folder);
+        }
+    }
+
+    /// Each robot's group (an index into `groups`), by robot id.
+    pub fn group_of_robots(&self) -> Vec<usize> {
+        let mut of = vec![0; self.robots.len()];
+        for (g, group) in self.groups.iter().enumerate() {
+            for &r in &group.robots {
+                of[r] = g;
+            }
+        }
+        of
+    }
+
+    /// The index of the group named `name`.
+    pub fn group_index(&self, name: &str) -> Option<usize> {
+        self.groups.iter().position(|g| g.name == name)
     }
 
     /// Control ticks in the whole duration (the last tick is at or after `duration`).

@@ -24,6 +24,27 @@ pub struct RawScenario {
     pub supervision: SupervisionSection,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub events: Vec<RawEvent>,
+    /// `[[controllers]]`: controller groups ([`super::groups`]); none: one group with every
+    /// robot.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub controllers: Vec<RawGroup>,
+}
+
+/// `[[controllers]]`: one controller group.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawGroup {
+    pub name: String,
+    /// `"rest"`, or ids and inclusive ranges: `[0, 1, "10-19"]` (checked in `groups.rs`).
+    pub robots: toml::Value,
+    /// As `[controller] command`; absent: the built-in controller.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub command: Option<toml::Value>,
+    /// `controller.*` settings for this group only: `{ "controller.parking.k1" = 0.8 }`.
+    #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
+    pub settings: toml::Table,
+    #[serde(default, skip_serializing_if = "super::groups::Host::is_local")]
+    pub host: super::groups::Host,
 }
 
 #[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
@@ -75,6 +96,9 @@ pub struct RawSwap {
     /// [`super::command::ControllerProgram::from_value`]); absent: the program of the epoch in charge.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub command: Option<toml::Value>,
+    /// The group to swap (its `[[controllers]]` name); required when the run has several.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub group: Option<String>,
 }
 
 #[derive(Debug, Deserialize, Serialize)]

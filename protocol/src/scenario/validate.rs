@@ -82,26 +82,6 @@ pub(super) fn resolve(
     let timing = timing(&c, &raw.timing, overrides)?;
     let world = world(&c, &raw.world)?;
     let defaults = robot_params(&c, "robot", &raw.robot)?;
-    let p = &raw.controller.parking;
-    c.positive("controller.parking.k1", &[p.k1])?;
-    c.positive("controller.parking.k2", &[p.k2])?;
-    c.positive("controller.parking.k3", &[p.k3])?;
-    c.positive(
-        "controller.parking.position-tolerance",
-        &[p.position_tolerance],
-    )?;
-    c.positive(
-        "controller.parking.heading-tolerance",
-        &[p.heading_tolerance],
-    )?;
-    let parking = ParkingSettings {
-        k1: p.k1,
-        k2: p.k2,
-        k3: p.k3,
-        position_tolerance: p.position_tolerance,
-        heading_tolerance: p.heading_tolerance,
-    };
-
     let controller_program = match &raw.controller.command {
         None => ControllerProgram::Builtin,
         Some(v) => {
@@ -109,33 +89,7 @@ pub(super) fn resolve(
         }
     };
 
-    let t = &raw.controller.tracking;
-    c.positive("controller.tracking.kp", &t.kp)?;
-    c.positive("controller.tracking.kd", &t.kd)?;
-    c.positive("controller.tracking.switch-distance", &[t.switch_distance])?;
-    c.positive("controller.tracking.speed-margin", &[t.speed_margin])?;
-    if t.speed_margin > 1.0 {
-        return Err(c.fail(
-            "controller.tracking.speed-margin",
-            format!(
-                "{} is above 1: the reference would exceed the limits",
-                t.speed_margin
-            ),
-        ));
-    }
-    let pp = &raw.controller.pure_pursuit;
-    c.positive("controller.pure-pursuit.lookahead", &[pp.lookahead])?;
-    c.positive("controller.pure-pursuit.min-speed", &[pp.min_speed])?;
-    let tracking = TrackingSettings {
-        kp: t.kp,
-        kd: t.kd,
-        switch_distance: t.switch_distance,
-        speed_margin: t.speed_margin,
-        lookahead: pp.lookahead,
-        min_speed: pp.min_speed,
-    };
-
-    let avoidance = super::avoidance::check(&c, &raw.controller.avoidance)?;
+    let (parking, tracking, avoidance) = controller_settings(&c, &raw.controller)?;
 
     let sup = &raw.supervision;
     seconds(
@@ -181,11 +135,15 @@ pub(super) fn resolve(
                     .map_err(|why| c.fail(format!("{key}.swap-controller.command"), why))
             })
             .transpose()?;
-        swaps.push(SwapEvent {
-            at: e.at,
-            set,
-            command,
-        });
+        swaps.push((
+            SwapEvent {
+                at: e.at,
+                set,
+                command,
+                group: 0,
+            },
+            swap.group.clone(),
+        ));
     }
 
     super::limits::check_fleet_size(&c, "robots", raw.robots.len())?;
@@ -244,6 +202,25 @@ pub(super) fn resolve(
     }
     check_placement(&c, &world, &robots)?;
 
+    let explicit_groups = !raw.controllers.is_empty();
+    let groups = if explicit_groups {
+        super::groups::resolve(&c, &raw.controllers, &raw.controller, robots.len())?
+    } else {
+        vec![super::Group::whole_fleet(
+            robots.len(),
+            controller_program.clone(),
+            avoidance.enabled,
+        )]
+    };
+    let swaps = swaps
+        .into_iter()
+        .enumerate()
+        .map(|(i, (mut swap, group))| {
+            swap.group = swap_group(&c, i, group.as_deref(), &groups)?;
+            Ok(swap)
+        })
+        .collect::<Result<Vec<_>, ScenarioError>>()?;
+
     Ok(ResolvedScenario {
         name,
         seed: raw.scenario.seed,
@@ -255,12 +232,106 @@ pub(super) fn resolve(
         tracking,
         avoidance,
         controller_program,
+        groups,
+        explicit_groups,
         supervision,
         swaps,
         robots,
         explicit_robots,
         source: None,
     })
+}
+
+/// The group an `[[events]]` swap names: required when there are several.
+fn swap_group(
+    c: &Checker,
+    event: usize,
+    name: Option<&str>,
+    groups: &[super::Group],
+) -> Result<usize, ScenarioError> {
+    let key = format!("events[{event}].swap-controller.group");
+    let names = || {
+        groups
+            .iter()
+            .map(|g| format!("{:?}", g.name))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    match name {
+        None if groups.len() == 1 => Ok(0),
+        None => Err(c.fail(
+            key,
+            format!(
+                "the run has several controller groups ({}): say which one this swap swaps",
+                names()
+            ),
+        )),
+        Some(name) => groups.iter().position(|g| g.name == name).ok_or_else(|| {
+            c.fail(
+                key,
+                format!(
+                    "{name:?} is not a group of this run (its groups: {})",
+                    names()
+                ),
+            )
+        }),
+    }
+}
+
+/// The laws' settings of a `[controller]` table, checked (the run's, or a group's with its
+/// `settings` laid over it).
+pub(super) fn controller_settings(
+    c: &Checker,
+    controller: &super::raw::ControllerSection,
+) -> Result<(ParkingSettings, TrackingSettings, super::AvoidanceSettings), ScenarioError> {
+    let p = &controller.parking;
+    c.positive("controller.parking.k1", &[p.k1])?;
+    c.positive("controller.parking.k2", &[p.k2])?;
+    c.positive("controller.parking.k3", &[p.k3])?;
+    c.positive(
+        "controller.parking.position-tolerance",
+        &[p.position_tolerance],
+    )?;
+    c.positive(
+        "controller.parking.heading-tolerance",
+        &[p.heading_tolerance],
+    )?;
+    let parking = ParkingSettings {
+        k1: p.k1,
+        k2: p.k2,
+        k3: p.k3,
+        position_tolerance: p.position_tolerance,
+        heading_tolerance: p.heading_tolerance,
+    };
+
+    let t = &controller.tracking;
+    c.positive("controller.tracking.kp", &t.kp)?;
+    c.positive("controller.tracking.kd", &t.kd)?;
+    c.positive("controller.tracking.switch-distance", &[t.switch_distance])?;
+    c.positive("controller.tracking.speed-margin", &[t.speed_margin])?;
+    if t.speed_margin > 1.0 {
+        return Err(c.fail(
+            "controller.tracking.speed-margin",
+            format!(
+                "{} is above 1: the reference would exceed the limits",
+                t.speed_margin
+            ),
+        ));
+    }
+    let pp = &controller.pure_pursuit;
+    c.positive("controller.pure-pursuit.lookahead", &[pp.lookahead])?;
+    c.positive("controller.pure-pursuit.min-speed", &[pp.min_speed])?;
+    let tracking = TrackingSettings {
+        kp: t.kp,
+        kd: t.kd,
+        switch_distance: t.switch_distance,
+        speed_margin: t.speed_margin,
+        lookahead: pp.lookahead,
+        min_speed: pp.min_speed,
+    };
+
+    let avoidance = super::avoidance::check(&c, &controller.avoidance)?;
+    Ok((parking, tracking, avoidance))
 }
 
 fn timing(

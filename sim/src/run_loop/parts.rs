@@ -239,7 +239,7 @@ impl<'a> Run<'a> {
             0
         };
         let n = self.states.len() as u32;
-        let header = StateHeader::new(flags, self.tick, t, n, self.intake.active_epoch);
+        let header = StateHeader::new(flags, self.tick, t, n, &[self.intake.active_epoch]);
         if end.is_some() {
             // Before the last state: the controllers exit on it, and the manager must know
             // those exits were asked for.

@@ -44,13 +44,13 @@ fn main() {
         "unknown mode {mode}"
     );
     let node = create_node(domain, "rogue-publisher").unwrap();
-    let service = services::command_service(&node).unwrap();
+    let service = services::command_service(&node, fleet_protocol::scenario::DEFAULT_GROUP).unwrap();
     let publisher = service
         .publisher_builder()
         .initial_max_slice_len(robots + 1)
         .create()
         .unwrap();
-    let notifier = services::commands_ready_event(&node)
+    let notifier = services::commands_ready_event(&node, 1)
         .unwrap()
         .notifier_builder()
         .create()
@@ -58,7 +58,7 @@ fn main() {
     // In the refusal modes it subscribes to the state too, as a controller does, so that a
     // sim waiting for a controller sees one connected and refuses its answers.
     let _state = (mode != "flood").then(|| {
-        services::state_service(&node)
+        services::state_service(&node, 1)
             .unwrap()
             .subscriber_builder()
             .create()

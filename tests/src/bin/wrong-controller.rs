@@ -96,18 +96,18 @@ fn main() -> ExitCode {
             }
         };
     }
-    let state = services::state_service(&node)
+    let state = services::state_service(&node, 1)
         .unwrap()
         .subscriber_builder()
         .create()
         .unwrap();
-    let commands = services::command_service(&node)
+    let commands = services::command_service(&node, fleet_protocol::scenario::DEFAULT_GROUP)
         .unwrap()
         .publisher_builder()
         .initial_max_slice_len(robots)
         .create()
         .unwrap();
-    let ready = services::commands_ready_event(&node)
+    let ready = services::commands_ready_event(&node, 1)
         .unwrap()
         .notifier_builder()
         .create()
