@@ -75,6 +75,39 @@ pub struct RobotResult {
     /// sampled each control tick (m; 0 from the first touch on; absent in a fleet of one).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub min_clearance_m: Option<f64>,
+    /// The controller group that drives it (`"fleet"` without `[[controllers]]`; absent in
+    /// summaries of older runs).
+    #[serde(default)]
+    pub group: String,
+}
+
+/// One controller group's share of the run (`summary.json`'s `groups`, in the order of the
+/// scenario's groups). The sim writes what it measured; the manager adds `program` and
+/// `restarts`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct GroupResult {
+    pub name: String,
+    /// The robots it drives (ids, ascending).
+    pub robots: Vec<usize>,
+    /// `"local"` or `"remote"`.
+    pub host: String,
+    /// Every epoch that was in charge of it, in order (its first is its index + 1).
+    pub epochs: Vec<u32>,
+    /// Realtime: ticks at whose start its answer to the tick before was not there.
+    pub deadline_misses: u64,
+    /// Its robots' watchdog stops (each robot's stop counts once until its next command).
+    pub watchdog_stops: u64,
+    /// Its robots the referee judged done at the end.
+    pub tasks_done: usize,
+    /// The round trip and the controller's own time of its applied answers (µs).
+    pub round_trip_us: Percentiles,
+    pub controller_us: Percentiles,
+    /// The manager's (absent in a summary of `fleet-sim` alone): the program of its first
+    /// epoch, and how often it restarted the group's controller.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub program: Option<crate::scenario::ControllerProgram>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub restarts: Option<u32>,
 }
 
 /// Command samples the sim did not apply, by reason.
@@ -112,6 +145,9 @@ pub struct SwapRecord {
     pub to_epoch: u32,
     /// Ticks from the switch to the first applied command of the new epoch.
     pub missed_ticks: u64,
+    /// The group whose controller was swapped (absent in summaries of older runs).
+    #[serde(default)]
+    pub group: String,
     pub max_command_jump: CommandJump,
     /// The programs of the two epochs (`"builtin"` or the command's words), filled in by the
     /// manager (the sim does not know them).
@@ -227,6 +263,10 @@ pub struct Summary {
     /// The arena and its obstacles (absent in summaries of older runs).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub world: Option<WorldLayout>,
+    /// The controller groups, in the scenario's order (one, `"fleet"`, without
+    /// `[[controllers]]`; absent in summaries of older runs).
+    #[serde(default)]
+    pub groups: Vec<GroupResult>,
     pub per_robot: Vec<RobotResult>,
 }
 

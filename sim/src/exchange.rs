@@ -7,8 +7,8 @@ use anyhow::{Context, Result};
 use fleet_protocol::clock::monotonic_ns;
 use fleet_protocol::node::create_node;
 use fleet_protocol::services::{
-    self, CommandService, Ipc, StateService, COMMAND_SERVICE, CONTROL_SERVICE, DESCRIPTION_SERVICE,
-    STATE_SERVICE, STATUS_SERVICE,
+    self, CommandService, Ipc, StateService, CONTROL_SERVICE, DESCRIPTION_SERVICE, STATE_SERVICE,
+    STATUS_SERVICE,
 };
 use fleet_protocol::wire::{
     CommandHeader, ControlRequest, DescriptionHeader, RobotCommand, RobotState, RunStatus,
@@ -29,7 +29,8 @@ const MIN_WAIT: Duration = Duration::from_millis(1);
 pub struct SimPorts {
     // Ports first: they drop before the services and the node they belong to.
     state_pub: Publisher<Ipc, [RobotState], StateHeader>,
-    cmd_sub: Subscriber<Ipc, [RobotCommand], CommandHeader>,
+    /// One per controller group, by group index.
+    cmd_subs: Vec<Subscriber<Ipc, [RobotCommand], CommandHeader>>,
     state_ready: Notifier<Ipc>,
     commands_ready: Listener<Ipc>,
     status_pub: Publisher<Ipc, RunStatus, ()>,
@@ -38,19 +39,22 @@ pub struct SimPorts {
     /// it starts (a restart, a standby).
     description_pub: Publisher<Ipc, [u8], DescriptionHeader>,
     state_service: StateService,
-    command_service: CommandService,
+    command_services: Vec<CommandService>,
+    /// `fleet/commands/<group>`, by group index (for errors).
+    command_names: Vec<String>,
     _node: Node<Ipc>,
 }
 
 impl SimPorts {
     /// Opens every port of the sim and publishes the fleet description (`description`: the
     /// JSON text of [`fleet_protocol::description::to_json`]), before anything else, so that
-    /// a controller can learn the fleet before tick 0.
-    pub fn open(domain: &str, robots: usize, description: &str) -> Result<Self> {
+    /// a controller can learn the fleet before tick 0. `groups`: the controller groups' names,
+    /// in order; each has its own command service.
+    pub fn open(domain: &str, robots: usize, groups: &[&str], description: &str) -> Result<Self> {
         let node = create_node(domain, "fleet-sim")?;
         let description_pub = publish_description(&node, robots, description)?;
-        let state_service = services::state_service(&node, 1)?;
-        let command_service = services::command_service(&node, fleet_protocol::scenario::DEFAULT_GROUP)?;
+        let g = groups.len();
+        let state_service = services::state_service(&node, g)?;
         let state_pub = state_service
             .publisher_builder()
             .initial_max_slice_len(robots)
@@ -58,15 +62,27 @@ impl SimPorts {
             .with_context(|| {
                 format!("{STATE_SERVICE}: cannot create the publisher; is another sim running in this domain?")
             })?;
-        let cmd_sub = command_service
-            .subscriber_builder()
-            .create()
-            .with_context(|| format!("{COMMAND_SERVICE}: cannot create a subscriber"))?;
-        let state_ready = services::state_ready_event(&node, 1)?
+        let mut command_services = Vec::with_capacity(g);
+        let mut cmd_subs = Vec::with_capacity(g);
+        let command_names: Vec<String> = groups
+            .iter()
+            .map(|name| services::command_service_name(name))
+            .collect();
+        for (group, service_name) in groups.iter().zip(&command_names) {
+            let service = services::command_service(&node, group)?;
+            cmd_subs.push(
+                service
+                    .subscriber_builder()
+                    .create()
+                    .with_context(|| format!("{service_name}: cannot create a subscriber"))?,
+            );
+            command_services.push(service);
+        }
+        let state_ready = services::state_ready_event(&node, g)?
             .notifier_builder()
             .create()
             .context("state-ready event: cannot create a notifier")?;
-        let commands_ready = services::commands_ready_event(&node, 1)?
+        let commands_ready = services::commands_ready_event(&node, g)?
             .listener_builder()
             .create()
             .context("commands-ready event: cannot create a listener")?;
@@ -82,20 +98,26 @@ impl SimPorts {
             control_sub,
             description_pub,
             state_pub,
-            cmd_sub,
+            cmd_subs,
             state_ready,
             commands_ready,
             status_pub,
             state_service,
-            command_service,
+            command_services,
+            command_names,
             _node: node,
         })
     }
 
-    /// A controller is there: it subscribes to state and publishes commands.
-    pub fn controller_connected(&self) -> bool {
-        self.state_service.dynamic_config().number_of_subscribers() > 0
-            && self.command_service.dynamic_config().number_of_publishers() > 0
+    /// Bit g set: no controller of group g is there yet (none subscribes to state, or none
+    /// publishes on the group's command service). 0: every group's controller is there.
+    pub fn controllers_missing(&self) -> u32 {
+        let nobody_reads = self.state_service.dynamic_config().number_of_subscribers() == 0;
+        self.command_services
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| nobody_reads || c.dynamic_config().number_of_publishers() == 0)
+            .fold(0, |mask, (g, _)| mask | 1u32 << g)
     }
 
     /// Delivers the description (history) to controllers that subscribed since the last call.
@@ -140,18 +162,20 @@ impl SimPorts {
         }
     }
 
-    /// Hands every waiting command sample, oldest first, to `take`, with the publisher it came
-    /// from (which iceoryx2 vouches for: a process cannot fake it).
+    /// Hands every waiting command sample to `take`, group by group in group order, each
+    /// group's oldest first, with its group's index and the publisher it came from (which
+    /// iceoryx2 vouches for: a process cannot fake it).
     pub fn drain_commands(
         &self,
-        mut take: impl FnMut(&CommandHeader, &[RobotCommand], UniquePublisherId),
+        mut take: impl FnMut(usize, &CommandHeader, &[RobotCommand], UniquePublisherId),
     ) -> Result<()> {
-        while let Some(sample) = self
-            .cmd_sub
-            .receive()
-            .with_context(|| format!("{COMMAND_SERVICE}: receive failed"))?
-        {
-            take(sample.user_header(), sample.payload(), sample.origin());
+        for (g, sub) in self.cmd_subs.iter().enumerate() {
+            while let Some(sample) = sub
+                .receive()
+                .with_context(|| format!("{}: receive failed", self.command_names[g]))?
+            {
+                take(g, sample.user_header(), sample.payload(), sample.origin());
+            }
         }
         Ok(())
     }
@@ -218,7 +242,7 @@ mod tests {
         let (done_tx, done_rx) = std::sync::mpsc::channel();
         let d = domain.clone();
         std::thread::spawn(move || {
-            let ports = SimPorts::open(&d, 1, "{}").unwrap();
+            let ports = SimPorts::open(&d, 1, &["fleet"], "{}").unwrap();
             for nanos in [0, 1, 500, 999_999] {
                 ports
                     .wait_for_commands(Duration::from_nanos(nanos))

@@ -57,11 +57,15 @@ impl Heartbeat {
         Ok(())
     }
 
-    /// Publishes, now, that the sim waits at `tick` for `reason`.
+    /// Publishes, now, that the sim waits at `tick` for `reason` (for the groups in
+    /// `status.waiting_groups`, which the waits set; no wait: none).
     pub fn waiting(&mut self, ports: &SimPorts, tick: u64, reason: WaitReason) -> Result<()> {
         self.status.tick = tick;
         self.status.sim_time = tick as f64 * self.control_dt;
         self.status.waiting_for = reason as u32;
+        if reason == WaitReason::Nothing {
+            self.status.waiting_groups = 0;
+        }
         self.publish(ports)
     }
 

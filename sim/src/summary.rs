@@ -1,10 +1,12 @@
 //! The run's `summary.json`, from what the loop measured.
 
-use fleet_protocol::results::{Percentiles, RobotResult, Summary, SwapRecord, WorldLayout};
+use fleet_protocol::results::{
+    GroupResult, Percentiles, RobotResult, Summary, SwapRecord, WorldLayout,
+};
 use fleet_protocol::scenario::{ResolvedScenario, Task};
 use fleet_protocol::wire::RobotState;
 
-use crate::intake::Counters;
+use crate::intake::{Counters, GroupGate};
 use crate::record::TaskTracker;
 use crate::timings::Timings;
 use crate::world::FleetWorld;
@@ -18,6 +20,8 @@ pub struct Measured<'a> {
     pub tracker: &'a TaskTracker,
     pub counters: &'a Counters,
     pub swaps: &'a [SwapRecord],
+    /// Each group's gate at the end (its epochs), by group index.
+    pub gates: &'a [GroupGate<iceoryx2::identifiers::UniquePublisherId>],
     /// Sorted in place for their percentiles.
     pub timings: &'a mut Timings,
     pub ticks: u64,
@@ -27,7 +31,7 @@ pub struct Measured<'a> {
 
 /// The sim's summary: every field it measured. The manager's own fields
 /// (`controller_restarts`, `resources`, the swaps' programs) are left to it.
-pub fn summarise(m: Measured<'_>) -> Summary {
+pub fn summarise(mut m: Measured<'_>) -> Summary {
     let Measured {
         scenario: s,
         states,
@@ -38,6 +42,7 @@ pub fn summarise(m: Measured<'_>) -> Summary {
         ..
     } = m;
     let sim_time = ticks as f64 * s.timing.control_dt();
+    let group_of = s.group_of_robots();
     let per_robot: Vec<RobotResult> = s
         .robots
         .iter()
@@ -73,10 +78,14 @@ pub fn summarise(m: Measured<'_>) -> Summary {
                 max_cmd_omega: only_tracking(stats.max_cmd_omega),
                 collisions: m.world.contacts().collisions(i),
                 min_clearance_m: m.world.contacts().min_clearance(i),
+                group: s.groups[group_of[i]].name.clone(),
             }
         })
         .collect();
     let c = m.counters;
+    let round_trip_us = Percentiles::of(&mut m.timings.round_trip_us);
+    let controller_us = Percentiles::of(&mut m.timings.controller_us);
+    let groups = group_results(&mut m, &per_robot, (round_trip_us, controller_us));
     Summary {
         scenario: s.name.clone(),
         robots: s.robots.len(),
@@ -96,10 +105,11 @@ pub fn summarise(m: Measured<'_>) -> Summary {
         samples_ignored: c.ignored,
         swaps: m.swaps.to_vec(),
         controller_restarts: None,
-        round_trip_us: Percentiles::of(&mut m.timings.round_trip_us),
+        groups,
+        round_trip_us,
         tick_jitter_us: Percentiles::of(&mut m.timings.tick_jitter_us),
         sim_us: Percentiles::of(&mut m.timings.sim_us),
-        controller_us: Percentiles::of(&mut m.timings.controller_us),
+        controller_us,
         collisions: m.world.contacts().total(),
         resources: None,
         all_done: per_robot.iter().all(|r| r.done),
@@ -111,4 +121,45 @@ pub fn summarise(m: Measured<'_>) -> Summary {
         }),
         per_robot,
     }
+}
+
+/// Each group's share: its robots, host, epochs, misses, watchdog stops, tasks done, and the
+/// percentiles of its answers (with one group, the run's `totals`: round trip, controller).
+fn group_results(
+    m: &mut Measured<'_>,
+    per_robot: &[RobotResult],
+    totals: (Percentiles, Percentiles),
+) -> Vec<GroupResult> {
+    let s = m.scenario;
+    s.groups
+        .iter()
+        .enumerate()
+        .map(|(g, group)| {
+            let counters = m.counters.groups.get(g).copied().unwrap_or_default();
+            let (round_trip_us, controller_us) = match m.timings.groups.get_mut(g) {
+                Some(t) => (
+                    Percentiles::of(&mut t.round_trip_us),
+                    Percentiles::of(&mut t.controller_us),
+                ),
+                None => totals,
+            };
+            GroupResult {
+                name: group.name.clone(),
+                robots: group.robots.clone(),
+                host: group.host.as_str().to_owned(),
+                epochs: m
+                    .gates
+                    .get(g)
+                    .map(|gate| gate.epochs.clone())
+                    .unwrap_or_default(),
+                deadline_misses: counters.deadline_misses,
+                watchdog_stops: counters.watchdog_stops,
+                tasks_done: group.robots.iter().filter(|&&r| per_robot[r].done).count(),
+                round_trip_us,
+                controller_us,
+                program: None,
+                restarts: None,
+            }
+        })
+        .collect()
 }

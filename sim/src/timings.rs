@@ -18,6 +18,15 @@ pub struct Timings {
     /// The controller's own time on each applied answer (its header's `compute_ns`; answers
     /// that say 0, nothing, are left out).
     pub controller_us: Vec<f64>,
+    /// Per controller group, with several (with one, its series are the totals above).
+    pub groups: Vec<GroupTimings>,
+}
+
+/// One group's round trips and controller times (µs).
+#[derive(Debug, Default)]
+pub struct GroupTimings {
+    pub round_trip_us: Vec<f64>,
+    pub controller_us: Vec<f64>,
 }
 
 /// When the sim published the state that a sample answers, and when it began to wait for
@@ -29,32 +38,63 @@ pub struct Stamps {
 }
 
 impl Timings {
-    pub fn new(ticks: u64, realtime: bool) -> Self {
+    /// Series for a run of `ticks` control ticks; per group when `groups` > 1.
+    pub fn new(ticks: u64, realtime: bool, groups: usize) -> Self {
         let reserve = ticks.min(RESERVE_TICKS) as usize + 1;
         Self {
             round_trip_us: Vec::with_capacity(reserve),
             tick_jitter_us: Vec::with_capacity(if realtime { reserve } else { 0 }),
             sim_us: Vec::with_capacity(reserve),
             controller_us: Vec::with_capacity(reserve),
+            groups: if groups > 1 {
+                (0..groups)
+                    .map(|_| GroupTimings {
+                        round_trip_us: Vec::with_capacity(reserve),
+                        controller_us: Vec::with_capacity(reserve),
+                    })
+                    .collect()
+            } else {
+                Vec::new()
+            },
         }
     }
 
-    /// The controller's own time on an applied answer, as its header says (0: it does not).
-    pub fn controller(&mut self, compute_ns: u32) {
-        if compute_ns > 0 {
-            self.controller_us.push(f64::from(compute_ns) / 1e3);
+    /// Group `g`'s applied answer: its round trip (as [`Timings::round_trip`]) and the
+    /// controller's own time, into the totals and (with several groups) the group's series.
+    pub fn answer(
+        &mut self,
+        g: usize,
+        stamps: Stamps,
+        sent_at_ns: u64,
+        now_ns: u64,
+        compute_ns: u32,
+    ) {
+        let trip = self.round_trip(stamps, sent_at_ns, now_ns);
+        let own = self.controller(compute_ns);
+        if let Some(group) = self.groups.get_mut(g) {
+            group.round_trip_us.push(trip);
+            group.controller_us.extend(own);
         }
+    }
+
+    /// The controller's own time on an applied answer, as its header says (0: it does not);
+    /// returns what it noted.
+    pub fn controller(&mut self, compute_ns: u32) -> Option<f64> {
+        let us = (compute_ns > 0).then(|| f64::from(compute_ns) / 1e3);
+        self.controller_us.extend(us);
+        us
     }
 
     /// The round trip of a sample sent at `sent_at_ns` and taken at `now_ns`: held since it was
     /// sent if it arrived while the sim was busy; since now if the sim was already waiting
-    /// (then the wake-up is part of the round trip).
-    pub fn round_trip(&mut self, stamps: Stamps, sent_at_ns: u64, now_ns: u64) {
+    /// (then the wake-up is part of the round trip). Returns it (µs).
+    pub fn round_trip(&mut self, stamps: Stamps, sent_at_ns: u64, now_ns: u64) -> f64 {
         let held = match stamps.waiting_since_ns {
             Some(since) if sent_at_ns >= since => now_ns,
             _ => sent_at_ns.max(stamps.published_ns),
         };
-        self.round_trip_us
-            .push(held.saturating_sub(stamps.published_ns) as f64 / 1e3);
+        let us = held.saturating_sub(stamps.published_ns) as f64 / 1e3;
+        self.round_trip_us.push(us);
+        us
     }
 }

@@ -1,6 +1,6 @@
-//! Applying an admitted command sample: each command through the guard to the wheels, the
-//! controller's report noted, the watchdog fed, the round trip and the controller's own time
-//! measured.
+//! Applying an admitted command sample of a controller group: each command through the guard
+//! to its robot's wheels, the controller's report noted, the group's watchdog fed, the round
+//! trip and the controller's own time measured.
 
 use fleet_protocol::clock::monotonic_ns;
 use fleet_protocol::results::CommandJump;
@@ -27,18 +27,20 @@ pub struct Applying<'r> {
 }
 
 impl Applying<'_> {
-    /// Applies one admitted sample: each command through the guard to the wheels, the
-    /// controller's report noted, the watchdog fed, the round trip measured. Returns the
-    /// largest change of command.
+    /// Applies one admitted sample of group `g`: command j to robot `groups[g].robots[j]`,
+    /// through the guard to the wheels, the controller's report noted, the group's watchdog
+    /// fed, the round trip measured. Returns the largest change of command.
     pub fn apply(
         &mut self,
+        g: usize,
         h: &CommandHeader,
         payload: &[RobotCommand],
         stamps: Stamps,
     ) -> CommandJump {
         let t = h.tick as f64 * self.s.timing.control_dt();
         let mut jump = CommandJump::default();
-        for (i, (cmd, spec)) in payload.iter().zip(&self.s.robots).enumerate() {
+        for (cmd, &i) in payload.iter().zip(&self.s.groups[g].robots) {
+            let spec = &self.s.robots[i];
             let ((v, omega), verdict) = guard::check(cmd, &spec.params);
             match verdict {
                 Verdict::Applied => {}
@@ -57,10 +59,9 @@ impl Applying<'_> {
             };
             self.tracker.report_command(i, &said, &self.applied[i], t);
         }
-        self.watchdog.fed();
+        self.watchdog.fed(g);
         self.timings
-            .round_trip(stamps, h.sent_at_ns, monotonic_ns());
-        self.timings.controller(h.compute_ns);
+            .answer(g, stamps, h.sent_at_ns, monotonic_ns(), h.compute_ns);
         jump
     }
 }

@@ -9,8 +9,7 @@ use fleet_protocol::results::Summary;
 use fleet_protocol::scenario::{Mode, ResolvedScenario};
 use fleet_protocol::shutdown;
 use fleet_protocol::wire::{
-    ControlKind, RobotState, RunPhase, RunStatus, StateHeader, WaitReason, SCHEMA_VERSION,
-    STATE_FLAG_END_OF_RUN,
+    RobotState, RunPhase, RunStatus, StateHeader, WaitReason, SCHEMA_VERSION, STATE_FLAG_END_OF_RUN,
 };
 use tracing::{error, info, warn};
 
@@ -19,7 +18,7 @@ use super::waits;
 use super::SimConfig;
 use crate::exchange::SimPorts;
 use crate::heartbeat::Heartbeat;
-use crate::intake::{Counters, Due, Intake, PendingSwap};
+use crate::intake::{Controlled, Counters, Due, Intake};
 use crate::judge::Judge;
 use crate::record::{Applied, TaskTracker, TrajectoryCsv};
 use crate::summary::{summarise, Measured};
@@ -38,7 +37,7 @@ pub struct Run<'a> {
     pub beat: Heartbeat,
     /// The rapier world and the robots' wheels.
     pub world: FleetWorld,
-    /// The gate of the command service: epochs, swaps, refusals.
+    /// The gates of the groups' command services: epochs, swaps, refusals.
     pub intake: Intake<'a>,
     /// The command each robot's wheels follow now (after the guard).
     pub applied: Vec<Applied>,
@@ -60,8 +59,6 @@ pub struct Run<'a> {
     pub published_ns: u64,
     /// The sim's own time on the tick so far (its waits left out).
     busy: Duration,
-    /// The newest manager request taken (requests are numbered).
-    last_request: u64,
     /// The next scripted swap to wait for (with a manager carrying them out).
     next_script: usize,
     /// A results file that cannot be written (a full disk) ends the run at the next tick; the
@@ -75,7 +72,10 @@ impl<'a> Run<'a> {
     pub fn start(cfg: &'a SimConfig) -> Result<Self> {
         let s = &cfg.scenario;
         let n = s.robots.len();
-        let ports = SimPorts::open(&cfg.domain, n, &fleet_protocol::description::to_json(s))?;
+        let names: Vec<&str> = s.groups.iter().map(|g| g.name.as_str()).collect();
+        let description = fleet_protocol::description::to_json(s);
+        let ports = SimPorts::open(&cfg.domain, n, &names, &description)?;
+        let intake = Intake::new(s, cfg.active_epoch);
         let csv = match &cfg.out_dir {
             Some(dir) => TrajectoryCsv::create(&dir.join("trajectories.csv"), cfg.record_every)?,
             None => None,
@@ -88,12 +88,14 @@ impl<'a> Run<'a> {
                 duration: s.duration,
                 robots_total: n as u32,
                 active_epoch: cfg.active_epoch,
+                group_count: s.groups.len() as u32,
+                active_epochs: intake.active_epochs(),
                 ..Default::default()
             },
             s.timing.control_dt(),
         );
         beat.publish(&ports)?;
-        waits::for_controller(&ports, &mut beat, cfg.startup_timeout)?;
+        waits::for_controller(&ports, &mut beat, &intake, cfg.startup_timeout)?;
         info!(
             robots = n,
             mode = s.timing.mode.as_str(),
@@ -110,13 +112,17 @@ impl<'a> Run<'a> {
             ports,
             beat,
             world: FleetWorld::new(s),
-            intake: Intake::new(s, cfg.active_epoch),
+            intake,
             applied: vec![Applied::STOP; n],
-            watchdog: Watchdog::new(n),
+            watchdog: Watchdog::new(n, s.groups.iter().map(|g| g.robots.clone()).collect()),
             judge: Judge::new(s),
             tracker: TaskTracker::new(n),
-            counters: Counters::default(),
-            timings: Timings::new(s.total_ticks(), s.timing.mode == Mode::Realtime),
+            counters: Counters::new(s.groups.len()),
+            timings: Timings::new(
+                s.total_ticks(),
+                s.timing.mode == Mode::Realtime,
+                s.groups.len(),
+            ),
             states: vec![RobotState::default(); n],
             csv,
             view,
@@ -125,7 +131,6 @@ impl<'a> Run<'a> {
             tick: 0,
             published_ns: 0,
             busy: Duration::ZERO,
-            last_request: 0,
             next_script: 0,
             write_failed: None,
         })
@@ -136,22 +141,21 @@ impl<'a> Run<'a> {
         self.tick as f64 * self.s.timing.control_dt()
     }
 
-    /// Takes the manager's requests: a new epoch to activate.
+    /// Takes the manager's requests: an epoch of a group to activate, a group to detach (its
+    /// robots stopped at once, and held so until an epoch of it is activated).
     pub fn take_control(&mut self) -> Result<()> {
-        let (intake, last_request) = (&mut self.intake, &mut self.last_request);
+        let mut detached = 0u32;
+        let intake = &mut self.intake;
         self.ports.drain_control(|req| {
-            if req.schema_version != SCHEMA_VERSION || req.request_id <= *last_request {
-                return;
+            if let Controlled::Detached(g) = intake.control(req) {
+                detached |= 1 << g;
             }
-            *last_request = req.request_id;
-            if ControlKind::from_wire(req.kind) == Some(ControlKind::Activate) {
-                // Activating the epoch already active withdraws a pending switch.
-                intake.pending = (req.epoch != intake.active_epoch).then_some(PendingSwap {
-                    epoch: req.epoch,
-                    not_before_tick: req.not_before_tick,
-                });
-            }
-        })
+        })?;
+        if detached != 0 {
+            self.stop_groups(detached);
+            self.report_full(WaitReason::Nothing)?;
+        }
+        Ok(())
     }
 
     /// Before state k: the description served to newcomers, the manager's requests, the
@@ -165,39 +169,58 @@ impl<'a> Run<'a> {
         self.take_control()?;
         self.await_scripted_swaps()?;
         let tick = self.tick;
-        let Some((swap, ready)) = self.intake.swap_due(tick) else {
-            return Ok(());
-        };
-        // Before the first state there is nothing for a standby to answer (a controller that
-        // died before answering tick 0, restarted): switch, and the first-commands wait gives
-        // the new one the startup timeout.
-        let ready = ready || tick == 0 || (wait_for_standby && waits::for_standby(self, swap)?);
-        if ready {
-            self.intake.switch(tick);
+        let mut switched = false;
+        for g in 0..self.intake.groups.len() {
+            let Some((swap, ready)) = self.intake.groups[g].swap_due(tick) else {
+                continue;
+            };
+            // Before the first state there is nothing for a standby to answer (a controller
+            // that died before answering tick 0, restarted): switch, and the first-commands
+            // wait gives the new one the startup timeout.
+            let ready =
+                ready || tick == 0 || (wait_for_standby && waits::for_standby(self, g, swap)?);
+            if ready {
+                self.intake.switch(g, tick);
+                switched = true;
+            } else if wait_for_standby {
+                warn!(
+                    group = %self.intake.groups[g].name,
+                    epoch = swap.epoch,
+                    "the standby controller never answered: keeping the active one"
+                );
+                self.intake.groups[g].pending = None;
+            }
+        }
+        if switched {
             // Before state k says so: the old controller exits on seeing it, and the manager
             // must know that exit was asked for.
             self.report_full(WaitReason::Nothing)?;
-        } else if wait_for_standby {
-            warn!(
-                epoch = swap.epoch,
-                "the standby controller never answered: keeping the active one"
-            );
-            self.intake.pending = None;
         }
         Ok(())
     }
 
-    /// With a manager: at each scripted swap's tick, waits until it has asked for the switch.
+    /// With a manager: at each scripted swap's tick, waits until it has asked for the switch
+    /// of the swap's group (unless that group has already switched as often as it was
+    /// scripted to).
     fn await_scripted_swaps(&mut self) -> Result<()> {
         let t = self.t();
         while self.cfg.await_swaps
             && self.next_script < self.s.swaps.len()
             && t >= self.s.swaps[self.next_script].at - 1e-9
         {
-            if self.intake.pending.is_none() && self.intake.swaps.len() == self.next_script {
+            let g = self.s.swaps[self.next_script].group;
+            let scripted_before = self.s.swaps[..self.next_script]
+                .iter()
+                .filter(|e| e.group == g)
+                .count();
+            let gate = self.intake.groups.get(g);
+            if gate.is_some_and(|gate| {
+                gate.pending.is_none() && gate.epochs.len() == scripted_before + 1
+            }) {
+                self.beat.status.waiting_groups = 1 << g;
                 self.report_full(WaitReason::SwapRequest)?;
                 let deadline = Instant::now() + self.cfg.startup_timeout;
-                while self.intake.pending.is_none()
+                while self.intake.groups[g].pending.is_none()
                     && Instant::now() < deadline
                     && shutdown::requested().is_none()
                 {
@@ -239,7 +262,8 @@ impl<'a> Run<'a> {
             0
         };
         let n = self.states.len() as u32;
-        let header = StateHeader::new(flags, self.tick, t, n, &[self.intake.active_epoch]);
+        let epochs = self.intake.active_epochs();
+        let header = StateHeader::new(flags, self.tick, t, n, &epochs[..self.s.groups.len()]);
         if end.is_some() {
             // Before the last state: the controllers exit on it, and the manager must know
             // those exits were asked for.
@@ -279,18 +303,22 @@ impl<'a> Run<'a> {
             counters,
             timings,
         };
-        ports.drain_commands(|h, payload, origin| {
-            if intake.admit(h, payload.len(), origin, due, &mut to.counters.ignored) {
-                let jump = to.apply(h, payload, stamps);
-                intake.applied(h.tick, jump);
+        ports.drain_commands(|g, h, payload, origin| {
+            if intake.admit(g, h, payload.len(), origin, due, &mut to.counters.ignored) {
+                let jump = to.apply(g, h, payload, stamps);
+                intake.applied(g, h.tick, jump);
             }
         })
     }
 
-    /// Stops every robot: no fresh command in time.
-    pub fn stop_all(&mut self) {
-        self.watchdog
-            .stop_all(&mut self.world, &mut self.applied, &mut self.counters);
+    /// Stops the robots of the groups whose bits are set in `mask`.
+    pub fn stop_groups(&mut self, mask: u32) {
+        for g in 0..self.s.groups.len() {
+            if mask & (1 << g) != 0 {
+                self.watchdog
+                    .stop_group(g, &mut self.world, &mut self.applied, &mut self.counters);
+            }
+        }
     }
 
     /// The CSV row and the recording of the tick, then physics k → k+1 with the commands
@@ -350,9 +378,22 @@ impl<'a> Run<'a> {
         status.deadline_misses = self.counters.deadline_misses;
         status.watchdog_stops = self.counters.watchdog_stops;
         status.realtime_factor = sim_time / self.started.elapsed().as_secs_f64().max(1e-9);
-        status.active_epoch = self.intake.active_epoch;
-        status.newest_epoch_seen = self.intake.newest_epoch_seen;
+        let groups = self.s.groups.len();
+        status.group_count = groups as u32;
+        status.active_epochs = self.intake.active_epochs();
+        status.newest_epochs_seen = self.intake.newest_epochs_seen();
+        status.active_epoch = status.active_epochs[0];
+        status.newest_epoch_seen = status.newest_epochs_seen.iter().copied().max().unwrap_or(0);
         status.watchdog_active = u32::from(self.watchdog.active());
+        status.watchdog_groups = self.watchdog.groups_stopped();
+        status.detached_groups = self.intake.detached();
+        for (misses, c) in status
+            .group_deadline_misses
+            .iter_mut()
+            .zip(&self.counters.groups)
+        {
+            *misses = c.deadline_misses;
+        }
         note_refusal(status, &self.intake);
         self.beat.report(&self.ports, self.tick, reason)
     }
@@ -371,6 +412,7 @@ impl<'a> Run<'a> {
             tracker: &self.tracker,
             counters: &self.counters,
             swaps: &self.intake.swaps,
+            gates: &self.intake.groups,
             timings: &mut self.timings,
             ticks: self.tick,
             wall_s: wall,

@@ -12,8 +12,8 @@
 //!   one's first (k), as in realtime.
 //! - Realtime: tick k starts at `origin + k/control-hz` of wall clock; the commands of tick
 //!   k−1, taken as they came, drive physics k → k+1 (one tick of actuation delay); what is
-//!   not there by the start of tick k is a deadline miss. Tick 0 waits for its commands as
-//!   lockstep does.
+//!   not there by the start of tick k is a deadline miss (of that group: each group's answer
+//!   counts on its own). Tick 0 waits for its commands as lockstep does.
 
 use std::time::{Duration, Instant};
 
@@ -125,8 +125,9 @@ impl Run<'_> {
     }
 
     /// Realtime, at the start of tick k: the jitter, what arrived for tick k−1 at the very
-    /// boundary (it was due by now), a deadline miss if it is not there, the watchdog if
-    /// nothing fresh came for `command-timeout`.
+    /// boundary (it was due by now), per group a deadline miss if its answer is not there,
+    /// and the watchdog for the robots of a group that sent nothing fresh for
+    /// `command-timeout`.
     fn take_at_slot(&mut self) -> Result<()> {
         let slot = self.origin + Duration::from_secs_f64(self.t());
         let late = Instant::now().saturating_duration_since(slot);
@@ -140,13 +141,18 @@ impl Run<'_> {
             waiting_since_ns: None,
         };
         self.take_commands(due, stamps)?;
-        if self.intake.last_tick != Some(self.tick - 1) {
-            self.counters.deadline_misses += 1;
-            debug!(tick = self.tick, last = ?self.intake.last_tick, "deadline miss");
+        let mut starved = 0u32;
+        for g in 0..self.intake.groups.len() {
+            let last = self.intake.groups[g].last_tick;
+            if last != Some(self.tick - 1) {
+                self.counters.deadline_miss(g);
+                debug!(tick = self.tick, group = g, last = ?last, "deadline miss");
+            }
+            if self.watchdog.starved_for(g) > self.s.timing.command_timeout {
+                starved |= 1 << g;
+            }
         }
-        if self.watchdog.starved_for() > self.s.timing.command_timeout {
-            self.stop_all();
-        }
+        self.stop_groups(starved);
         Ok(())
     }
 

@@ -1,10 +1,10 @@
-//! The sim's waits: for a controller to connect, for an answer (lockstep), for a standby to
-//! be ready. Each blocks on the commands-ready event in steps of at most [`MAX_WAIT`], keeps
+//! The sim's waits: for every group's controller to connect, for every attached group's
+//! answer (lockstep), for a group's standby to be ready. Each blocks on the commands-ready event in steps of at most [`MAX_WAIT`], keeps
 //! the heartbeat saying what it waits for, and ends early on a stop request.
 
 use std::time::{Duration, Instant};
 
-use anyhow::{bail, Result};
+use anyhow::{anyhow, bail, Result};
 use fleet_protocol::shutdown;
 use fleet_protocol::wire::{Refusal, WaitReason};
 use tracing::warn;
@@ -12,7 +12,7 @@ use tracing::warn;
 use super::parts::{note_refusal, Run};
 use crate::exchange::SimPorts;
 use crate::heartbeat::Heartbeat;
-use crate::intake::{Due, PendingSwap};
+use crate::intake::{Due, Intake, PendingSwap};
 use crate::timings::Stamps;
 
 /// Longest single wait, so that a stop request is seen promptly.
@@ -43,10 +43,11 @@ fn until(
     }
 }
 
-/// Lockstep: waits for the answer to state `answer` (published at `stamps.published_ns`),
-/// up to the startup timeout at tick 0 and `lockstep-timeout` after; without it every robot
-/// stops (the watchdog) and the run goes on, except at tick 0, where it is an error. A
-/// restarted controller can take over meanwhile (its answer to `answer` switches to it).
+/// Lockstep: waits for every attached group's answer to state `answer` (published at
+/// `stamps.published_ns`), up to the startup timeout at tick 0 and `lockstep-timeout` after;
+/// the robots of a group still without it then stop (the watchdog) and the run goes on,
+/// except at tick 0, where it is an error naming the group. A restarted controller can take
+/// over meanwhile (its answer to `answer` switches its group to it).
 pub fn for_answer(run: &mut Run<'_>, answer: u64, stamps: Stamps) -> Result<()> {
     let first = run.tick == 0;
     let timeout = if first {
@@ -59,7 +60,7 @@ pub fn for_answer(run: &mut Run<'_>, answer: u64, stamps: Stamps) -> Result<()> 
     } else {
         WaitReason::Commands
     };
-    let epoch_before = run.intake.active_epoch;
+    let epochs_before = run.intake.active_epochs();
     let due = Due {
         oldest: answer,
         takeover_at: Some(answer),
@@ -70,41 +71,81 @@ pub fn for_answer(run: &mut Run<'_>, answer: u64, stamps: Stamps) -> Result<()> 
         // A restarted controller can take over while the sim waits for a dead one.
         run.take_control()?;
         run.take_commands(due, stamps)?;
-        Ok(run.intake.last_tick == Some(answer))
+        let missing = run.intake.missing(answer);
+        run.beat.status.waiting_groups = missing;
+        Ok(missing == 0)
     })?;
+    run.beat.status.waiting_groups = 0;
     if !got && shutdown::requested().is_none() {
+        let missing = run.intake.missing(answer);
         if first {
-            let (epoch, why) = run.intake.refused;
-            if why != Refusal::None && epoch == run.intake.active_epoch {
-                bail!(
-                    "the controller of epoch {epoch} was refused: {}",
-                    why.as_str()
-                );
-            }
-            bail!(
-                "the controller connected but did not answer the first state within {:?}",
-                run.cfg.startup_timeout
+            return Err(first_answer_missing(run, missing));
+        }
+        if run.s.groups.len() == 1 {
+            warn!(
+                tick = run.tick,
+                answer, "no commands within lockstep-timeout: stopping every robot"
+            );
+        } else {
+            warn!(
+                tick = run.tick,
+                answer,
+                "no commands within lockstep-timeout from group {}: stopping its robots",
+                run.intake.describe(missing)
             );
         }
-        warn!(
-            tick = run.tick,
-            answer, "no commands within lockstep-timeout: stopping every robot"
-        );
-        run.stop_all();
+        run.stop_groups(missing);
     }
-    if run.intake.active_epoch != epoch_before {
+    if run.intake.active_epochs() != epochs_before {
         // Switched mid-wait: said before the next state retires the old controller.
         run.report_full(WaitReason::Nothing)?;
     }
     Ok(())
 }
 
-/// Lockstep: waits until the standby of `swap` has published (it answers every state it
-/// sees). Returns whether it did within the startup timeout.
-pub fn for_standby(run: &mut Run<'_>, swap: PendingSwap) -> Result<bool> {
-    let tick = run.intake.last_tick.unwrap_or(0);
+/// Why tick 0 failed: a group in `missing` (the first, or the one whose epoch was refused)
+/// never answered the first state.
+fn first_answer_missing(run: &Run<'_>, missing: u32) -> anyhow::Error {
+    let gates = &run.intake.groups;
+    let (epoch, why) = run.intake.refused;
+    let in_missing = |g: usize| missing & (1 << g) != 0;
+    let refused = (why != Refusal::None)
+        .then(|| (0..gates.len()).find(|&g| in_missing(g) && gates[g].active_epoch == epoch))
+        .flatten();
+    let g = refused
+        .or_else(|| (0..gates.len()).find(|&g| in_missing(g)))
+        .unwrap_or(0);
+    let whose = if gates.len() == 1 {
+        format!("the controller of epoch {}", gates[g].active_epoch)
+    } else {
+        format!(
+            "the controller of group `{}` (epoch {})",
+            gates[g].name, gates[g].active_epoch
+        )
+    };
+    if refused.is_some() {
+        return anyhow!("{whose} was refused: {}", why.as_str());
+    }
+    if gates.len() == 1 {
+        // As it always said: a lone controller is not named.
+        return anyhow!(
+            "the controller connected but did not answer the first state within {:?}",
+            run.cfg.startup_timeout
+        );
+    }
+    anyhow!(
+        "{whose} connected but did not answer the first state within {:?}",
+        run.cfg.startup_timeout
+    )
+}
+
+/// Lockstep: waits until the standby of `swap` for group `g` has published (it answers every
+/// state it sees). Returns whether it did within the startup timeout.
+pub fn for_standby(run: &mut Run<'_>, g: usize, swap: PendingSwap) -> Result<bool> {
+    // Before state `tick`: every answer to an earlier one is in, or late and stale.
+    let tick = run.tick;
     let due = Due {
-        oldest: tick + 1,
+        oldest: tick,
         takeover_at: None,
     };
     let stamps = Stamps {
@@ -112,27 +153,48 @@ pub fn for_standby(run: &mut Run<'_>, swap: PendingSwap) -> Result<bool> {
         waiting_since_ns: None,
     };
     let deadline = Instant::now() + run.cfg.startup_timeout;
-    until(run, deadline, (tick + 1, WaitReason::Standby), |run| {
+    let ready = until(run, deadline, (tick, WaitReason::Standby), |run| {
         run.take_commands(due, stamps)?;
-        Ok(run.intake.newest_epoch_seen >= swap.epoch)
-    })
+        run.beat.status.waiting_groups = 1 << g;
+        Ok(run.intake.groups[g].newest_epoch_seen >= swap.epoch)
+    });
+    run.beat.status.waiting_groups = 0;
+    ready
 }
 
-/// Before tick 0: waits until a controller is subscribed and publishing, so that no tick is
-/// lost at start-up.
-pub fn for_controller(ports: &SimPorts, beat: &mut Heartbeat, timeout: Duration) -> Result<()> {
+/// Before tick 0: waits until every group's controller is there (one subscribed to state,
+/// and one publishing on each group's command service), so that no tick is lost at start-up.
+pub fn for_controller(
+    ports: &SimPorts,
+    beat: &mut Heartbeat,
+    intake: &Intake<'_>,
+    timeout: Duration,
+) -> Result<()> {
     let deadline = Instant::now() + timeout;
+    beat.status.waiting_groups = ports.controllers_missing();
     beat.waiting(ports, 0, WaitReason::ControllerConnect)?;
-    while !ports.controller_connected() {
+    loop {
+        let missing = ports.controllers_missing();
+        beat.status.waiting_groups = missing;
+        if missing == 0 {
+            break;
+        }
         ports.serve_description();
         beat.keep_alive(ports, 0, WaitReason::ControllerConnect)?;
         if shutdown::requested().is_some() {
             return Ok(()); // the loop's first tick ends the run as interrupted
         }
         if Instant::now() >= deadline {
-            bail!("no controller connected within {timeout:?}");
+            if intake.groups.len() == 1 {
+                bail!("no controller connected within {timeout:?}");
+            }
+            bail!(
+                "no controller of group {} connected within {timeout:?}",
+                intake.describe(missing)
+            );
         }
         std::thread::sleep(Duration::from_millis(5));
     }
+    beat.status.waiting_groups = 0;
     Ok(())
 }
