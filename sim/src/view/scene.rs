@@ -174,7 +174,9 @@ pub fn poses(f: &Frame) -> PosesInFrame {
 /// `/robots`: each robot's footprint (blue driving, green done, red stalled or stopped by the
 /// watchdog), a heading arrow, its reference point while it tracks one, and its id in small
 /// fleets. Small fleets get an entity per robot (`robot-<id>`, selectable in Foxglove, with its
-/// task and state as metadata); large ones one entity for all, which is cheaper to encode.
+/// task, state and controller group as metadata; with several groups its label names its
+/// group); large ones one entity for all (`robots`), or with several groups one per group
+/// (`robots-<group>`, its name as metadata), which is cheaper to encode.
 pub fn robots(s: &ResolvedScenario, f: &Frame) -> SceneUpdate {
     let ns = f.time_ns();
     let n = f.states.len();
@@ -184,6 +186,23 @@ pub fn robots(s: &ResolvedScenario, f: &Frame) -> SceneUpdate {
                 let mut e = entity(&format!("robot-{i}"), ns);
                 add_robot(&mut e, s, f, i, true);
                 e.metadata = robot_metadata(s, f, i);
+                e
+            })
+            .collect()
+    } else if s.groups.len() > 1 {
+        s.groups
+            .iter()
+            .map(|group| {
+                let mut e = entity(&format!("robots-{}", group.name), ns);
+                e.cubes.reserve(group.robots.len());
+                e.arrows.reserve(group.robots.len());
+                for &i in group.robots.iter().filter(|&&i| i < n) {
+                    add_robot(&mut e, s, f, i, false);
+                }
+                e.metadata = vec![KeyValuePair {
+                    key: "group".into(),
+                    value: group.name.clone(),
+                }];
                 e
             })
             .collect()
@@ -216,7 +235,16 @@ fn robot_metadata(s: &ResolvedScenario, f: &Frame, i: usize) -> Vec<KeyValuePair
             "collisions",
             &f.collisions.get(i).copied().unwrap_or(0).to_string(),
         ),
+        pair("group", group_of(s, i)),
     ]
+}
+
+/// The name of robot `i`'s controller group.
+fn group_of(s: &ResolvedScenario, i: usize) -> &str {
+    s.groups
+        .iter()
+        .find(|g| g.robots.binary_search(&i).is_ok())
+        .map_or("", |g| g.name.as_str())
 }
 
 /// Robot `i`'s primitives, added to `e`; `labelled`: with its id above it.
@@ -266,7 +294,11 @@ fn add_robot(e: &mut SceneEntity, s: &ResolvedScenario, f: &Frame, i: usize, lab
             font_size: 14.0,
             scale_invariant: true,
             color: Some(rgba(0.1, 0.1, 0.1, 1.0)),
-            text: i.to_string(),
+            text: if s.groups.len() > 1 {
+                format!("{i} {}", group_of(s, i))
+            } else {
+                i.to_string()
+            },
         });
     }
 }
@@ -330,6 +362,52 @@ mod tests {
             ),
             (ENTITY_PER_ROBOT_UP_TO + 1, ENTITY_PER_ROBOT_UP_TO + 1, 0, 1)
         );
+    }
+
+    /// Ten robots in two groups (`left`: 0-5, `right`: the rest), or more.
+    fn two_groups(n: usize) -> (ResolvedScenario, Frame) {
+        let text = format!(
+            "[scenario]\nduration = 10.0\n[world]\nsize = [80.0, 80.0]\n[fleet]\ncount = {n}\n\
+             [[controllers]]\nname = \"left\"\nrobots = [\"0-5\"]\n\
+             [[controllers]]\nname = \"right\"\nrobots = \"rest\"\n"
+        );
+        let s = scenario::parse(&text, "test", "test", &Overrides::default()).unwrap();
+        let f = Frame {
+            states: vec![RobotState::default(); n],
+            applied: vec![Applied::STOP; n],
+            reported: vec![Reported::default(); n],
+            done: vec![false; n],
+            ..Default::default()
+        };
+        (s, f)
+    }
+
+    #[test]
+    fn each_robot_carries_its_group() {
+        let (s, f) = two_groups(10);
+        let scene = robots(&s, &f);
+        let group = |i: usize| {
+            let e = &scene.entities[i];
+            let pair = e.metadata.iter().find(|p| p.key == "group").unwrap();
+            (pair.value.clone(), e.texts[0].text.clone())
+        };
+        assert_eq!(group(5), ("left".into(), "5 left".into()));
+        assert_eq!(group(6), ("right".into(), "6 right".into()));
+        // One group: the label stays the id alone, the metadata names the group.
+        let (s, f) = fleet(3);
+        let scene = robots(&s, &f);
+        assert_eq!(scene.entities[1].texts[0].text, "1");
+        assert!(scene.entities[1]
+            .metadata
+            .iter()
+            .any(|p| p.key == "group" && p.value == "fleet"));
+        // A large fleet of two groups: an entity per group.
+        let (s, f) = two_groups(ENTITY_PER_ROBOT_UP_TO + 10);
+        let scene = robots(&s, &f);
+        let names: Vec<_> = scene.entities.iter().map(|e| e.id.as_str()).collect();
+        assert_eq!(names, ["robots-left", "robots-right"]);
+        assert_eq!(scene.entities[0].cubes.len(), 6);
+        assert_eq!(scene.entities[1].cubes.len(), ENTITY_PER_ROBOT_UP_TO + 4);
     }
 
     #[test]
