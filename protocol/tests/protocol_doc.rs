@@ -327,9 +327,19 @@ fn event(s: &iceoryx2::service::static_config::event::StaticConfig) -> Settings 
     .collect()
 }
 
+/// The doc's heading for a service of services.rs: a group's own services are documented once,
+/// as `fleet/commands/<group>` and `fleet/handover/<group>`.
+fn documented_name(name: &str) -> String {
+    if name == services::COMMAND_SERVICE || name == services::HANDOVER_SERVICE {
+        format!("{name}/<group>")
+    } else {
+        name.to_owned()
+    }
+}
+
 /// The settings of every service, read from services opened through `services.rs`, for a run
-/// of one group (named `fleet`); the doc gives the formulas for more.
-fn opened_settings(domain: &str) -> BTreeMap<String, Settings> {
+/// of `groups` groups (a group's own services are opened for one named `fleet`).
+fn opened_settings(domain: &str, groups: usize) -> BTreeMap<String, Settings> {
     let node = create_node(domain, "protocol-doc-test").unwrap();
     let mut all = BTreeMap::new();
     let mut put = |name: &str, s: Settings| {
@@ -337,7 +347,11 @@ fn opened_settings(domain: &str) -> BTreeMap<String, Settings> {
     };
     put(
         services::STATE_SERVICE,
-        pub_sub(services::state_service(&node, 1).unwrap().static_config()),
+        pub_sub(
+            services::state_service(&node, groups)
+                .unwrap()
+                .static_config(),
+        ),
     );
     put(
         "fleet/commands/<group>",
@@ -374,7 +388,7 @@ fn opened_settings(domain: &str) -> BTreeMap<String, Settings> {
     put(
         services::STATE_READY_EVENT,
         event(
-            services::state_ready_event(&node, 1)
+            services::state_ready_event(&node, groups)
                 .unwrap()
                 .static_config(),
         ),
@@ -382,7 +396,7 @@ fn opened_settings(domain: &str) -> BTreeMap<String, Settings> {
     put(
         services::COMMANDS_READY_EVENT,
         event(
-            services::commands_ready_event(&node, 1)
+            services::commands_ready_event(&node, groups)
                 .unwrap()
                 .static_config(),
         ),
@@ -411,21 +425,99 @@ fn opened_settings(domain: &str) -> BTreeMap<String, Settings> {
     all
 }
 
+/// A setting's value as the doc gives it, for a run of `groups` groups: a number, or a formula
+/// in `G` (the number of groups) of integers, `+`, products (`3G`, `3*G`) and `max(a, b)`.
+/// `None`: not a number nor such a formula (then the cell is compared as text).
+fn evaluate(cell: &str, groups: u64) -> Option<u64> {
+    fn expr(s: &[u8], i: &mut usize, g: u64) -> Option<u64> {
+        let mut sum = term(s, i, g)?;
+        while s.get(*i) == Some(&b'+') {
+            *i += 1;
+            sum += term(s, i, g)?;
+        }
+        Some(sum)
+    }
+    fn term(s: &[u8], i: &mut usize, g: u64) -> Option<u64> {
+        let mut product = factor(s, i, g)?;
+        loop {
+            match s.get(*i) {
+                Some(b'*') => *i += 1,
+                Some(b'G' | b'm' | b'(') => {}
+                Some(c) if c.is_ascii_digit() => {}
+                _ => return Some(product),
+            }
+            product *= factor(s, i, g)?;
+        }
+    }
+    fn factor(s: &[u8], i: &mut usize, g: u64) -> Option<u64> {
+        let rest = &s[*i..];
+        if rest.first() == Some(&b'G') {
+            *i += 1;
+            Some(g)
+        } else if rest.starts_with(b"max(") {
+            *i += 4;
+            let a = expr(s, i, g)?;
+            (s.get(*i) == Some(&b',')).then_some(())?;
+            *i += 1;
+            let b = expr(s, i, g)?;
+            (s.get(*i) == Some(&b')')).then_some(())?;
+            *i += 1;
+            Some(a.max(b))
+        } else if rest.first() == Some(&b'(') {
+            *i += 1;
+            let a = expr(s, i, g)?;
+            (s.get(*i) == Some(&b')')).then_some(())?;
+            *i += 1;
+            Some(a)
+        } else {
+            let digits = rest.iter().take_while(|c| c.is_ascii_digit()).count();
+            *i += digits;
+            std::str::from_utf8(&rest[..digits]).ok()?.parse().ok()
+        }
+    }
+    let s: Vec<u8> = cell.bytes().filter(|c| !c.is_ascii_whitespace()).collect();
+    let mut i = 0;
+    let value = expr(&s, &mut i, groups)?;
+    (i == s.len()).then_some(value)
+}
+
+#[test]
+fn the_formula_reader_reads_the_doc_s_formulas() {
+    assert_eq!(evaluate("16", 3), Some(16));
+    assert_eq!(evaluate("3G + 2", 3), Some(11));
+    assert_eq!(evaluate("max(16, 4G + 8)", 1), Some(16));
+    assert_eq!(evaluate("max(16, 4G + 8)", 3), Some(20));
+    assert_eq!(evaluate("2 * 16 + 2", 1), Some(34));
+    assert_eq!(evaluate("true", 1), None);
+    assert_eq!(evaluate("slice of u8", 1), None);
+}
+
+/// The groups counts the settings are checked at: one (every scenario without
+/// `[[controllers]]`), a few, and the most.
+const GROUP_COUNTS: [usize; 4] = [1, 2, 3, fleet_protocol::wire::MAX_GROUPS];
+
 #[test]
 fn every_service_is_documented_with_its_settings() {
-    let domain = format!("protocol-doc-{}", std::process::id());
-    let opened = opened_settings(&domain);
-    // The node and its services are gone: remove the domain's global segment too.
-    let config = fleet_protocol::domain::domain_config(&domain).unwrap();
-    // SAFETY: the only node of this test's own domain is gone.
-    let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<services::Ipc>(&config) };
+    let opened: Vec<(usize, BTreeMap<String, Settings>)> = GROUP_COUNTS
+        .iter()
+        .map(|&groups| {
+            let domain = format!("protocol-doc-{}-g{groups}", std::process::id());
+            let opened = opened_settings(&domain, groups);
+            // The node and its services are gone: remove the domain's global segment too.
+            let config = fleet_protocol::domain::domain_config(&domain).unwrap();
+            // SAFETY: the only node of this test's own domain is gone.
+            let _ =
+                unsafe { iceoryx2::testing::remove_global_mgmt_segment::<services::Ipc>(&config) };
+            (groups, opened)
+        })
+        .collect();
 
     let doc = doc();
     let mut diffs = Vec::new();
     let names = service_names();
     assert!(names.len() >= 9, "services.rs: found only {names:?}");
-    for name in &names {
-        let Some(want) = opened.get(name) else {
+    for name in names.iter().map(|n| documented_name(n)) {
+        let Some(_) = opened[0].1.get(&name) else {
             diffs.push(format!(
                 "services.rs names {name}, which this test does not open: add it to \
                  opened_settings"
@@ -450,21 +542,35 @@ fn every_service_is_documented_with_its_settings() {
             .filter(|r| r.len() == 2)
             .map(|r| (r[0].as_str(), r[1].as_str()))
             .collect();
-        for (key, value) in want {
-            match documented.get(key) {
-                Some(v) if v == value => {}
-                Some(v) => diffs.push(format!(
-                    "{DOC}, {name}: {key} is {v:?} in the doc, {value:?} in the code"
-                )),
-                None => diffs.push(format!(
-                    "{DOC}, {name}: no row {key:?} (the code says {value:?})"
-                )),
+        for (groups, all) in &opened {
+            let want = &all[&name];
+            for (key, value) in want {
+                let Some(&v) = documented.get(key) else {
+                    if *groups == 1 {
+                        diffs.push(format!(
+                            "{DOC}, {name}: no row {key:?} (the code says {value:?})"
+                        ));
+                    }
+                    continue;
+                };
+                let doc_value = match (evaluate(v, *groups as u64), value.parse::<u64>()) {
+                    (Some(n), Ok(_)) => n.to_string(),
+                    _ => v.to_owned(),
+                };
+                if doc_value != *value {
+                    diffs.push(format!(
+                        "{DOC}, {name}: {key} is {v:?} in the doc ({doc_value} for {groups} \
+                         groups), {value:?} in the code"
+                    ));
+                }
             }
-        }
-        for key in documented.keys().filter(|k| !want.contains_key(**k)) {
-            diffs.push(format!(
-                "{DOC}, {name}: row {key:?} is not a setting this test checks"
-            ));
+            if *groups == 1 {
+                for key in documented.keys().filter(|k| !want.contains_key(**k)) {
+                    diffs.push(format!(
+                        "{DOC}, {name}: row {key:?} is not a setting this test checks"
+                    ));
+                }
+            }
         }
     }
     assert!(diffs.is_empty(), "\n{}", diffs.join("\n"));
@@ -546,7 +652,10 @@ fn every_wire_word_is_documented() {
         ),
         (
             "### ControlKind",
-            want(&[(ControlKind::Activate as u32, "activate")]),
+            want(&[
+                (ControlKind::Activate as u32, "activate"),
+                (ControlKind::Detach as u32, "detach"),
+            ]),
         ),
         (
             "### State flags",
@@ -585,8 +694,8 @@ fn keys(v: &serde_json::Value) -> Vec<String> {
         .unwrap_or_default()
 }
 
-/// Every key of the description's JSON (top level, a robot, its params, the referee) has its
-/// row in the doc.
+/// Every key of the description's JSON (top level, a robot, its params, the referee, a group)
+/// has its row in the doc.
 #[test]
 fn every_description_key_is_documented() {
     use fleet_protocol::scenario::{self, Overrides};
@@ -595,12 +704,14 @@ fn every_description_key_is_documented() {
     let json: serde_json::Value =
         serde_json::from_str(&fleet_protocol::description::to_json(&s)).unwrap();
     let robot = &json["robots"][0];
+    let group = &json["groups"][0];
     let doc = doc();
     let mut diffs = Vec::new();
     for (heading, object) in [
         ("## The fleet description (JSON)", &json),
         ("`robots[i]`:", robot),
         ("`referee`:", &json["referee"]),
+        ("`groups[g]`:", group),
     ] {
         let rows = match section(&doc, heading) {
             Ok((_, _, rows)) => rows,
