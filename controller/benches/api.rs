@@ -10,7 +10,7 @@ use std::path::Path;
 
 use divan::counter::ItemsCount;
 use divan::Bencher;
-use fleet_controller::api::{Controller, RobotCommand, RobotState, Tick};
+use fleet_controller::api::{Controller, GroupInfo, RobotCommand, RobotState, Tick};
 use fleet_controller::builtin::Builtin;
 use fleet_protocol::scenario::{self, Overrides, ResolvedScenario};
 
@@ -56,6 +56,7 @@ fn builtin_step(bencher: Bencher) {
         })
         .collect();
     let mut commands = vec![RobotCommand::default(); ROBOTS];
+    let group = GroupInfo::whole_fleet(&fleet);
     let mut tick = 0u64;
     bencher.counter(ItemsCount::new(ROBOTS)).bench_local(|| {
         tick += 1;
@@ -64,6 +65,7 @@ fn builtin_step(bencher: Bencher) {
             time: tick as f64 * fleet.timing.control_dt(),
             fleet: &fleet,
             states: &states,
+            group: &group,
         };
         controller.step(&t, &mut commands);
         black_box(&mut commands);

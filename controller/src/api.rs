@@ -1,15 +1,24 @@
 //! Write your own fleet controller: implement [`Controller`], hand it to [`run`].
 //!
 //! [`run`] is the whole controller process: the standard arguments (`--domain`, `--epoch`,
-//! `--scenario`, `--scenario-sha256`, `--no-handover`, `--set`, each with its `FLEET_*`
-//! environment variable), the iceoryx2 node and ports, the fleet description from the wire,
-//! this epoch's settings, the state/command loop (epochs, standby, handover, end of run),
-//! signals, cleanup and the exit code. A controller only computes commands:
+//! `--group`, `--scenario`, `--scenario-sha256`, `--no-handover`, `--set`, each with its
+//! `FLEET_*` environment variable), the iceoryx2 node and ports, the fleet description from
+//! the wire, this epoch's settings, the state/command loop (epochs, standby, handover, end of
+//! run), signals, cleanup and the exit code. A controller only computes commands:
 //!
-//! * [`Controller::step`] gets each tick (its number, the simulated time, the fleet and the
-//!   measured states where they lie in shared memory) and fills the loaned command sample, one
-//!   command per robot, every element preset to a stop command (`v = ω = 0`, no reference,
-//!   task active, phase parking). It is called only while this controller is in charge.
+//! * [`Controller::step`] gets each tick (its number, the simulated time, the fleet, its
+//!   [`GroupInfo`] and the measured states where they lie in shared memory) and fills the
+//!   loaned command sample, one command per robot of its group, every element preset to a
+//!   stop command (`v = ω = 0`, no reference, task active, phase parking). It is called only
+//!   while this controller is in charge of its group.
+//!
+//! Controller groups: a scenario's `[[controllers]]` split the fleet into groups, each driven
+//! by its own controller process (`--group NAME`, `FLEET_GROUP`; without it, the
+//! description's only group). A controller reads every robot's state (`tick.states`, the
+//! whole fleet, by robot id) but commands only its group's robots: `commands[j]` drives
+//! robot `tick.group.robots[j]`. Index through `tick.group.robots`. Without
+//! `[[controllers]]` there is one group with every robot (`robots = 0..n`), so a controller
+//! that indexes `0..n` is right there unchanged.
 //! * [`Controller::state_format`], [`freeze`](Controller::freeze) and
 //!   [`thaw`](Controller::thaw): its own state as bytes, handed to its successor at a live swap
 //!   (only to one of the same format name and version), so that the swap is bumpless.
@@ -44,8 +53,44 @@ pub struct Tick<'a> {
     /// this epoch's controller settings.
     pub fleet: &'a Fleet,
     /// The measured state of every robot at this tick, in robot id order (the sample in
-    /// shared memory), with the referee's verdict (`task_done`).
+    /// shared memory), with the referee's verdict (`task_done`): the whole fleet, every group.
     pub states: &'a [RobotState],
+    /// This controller's group: `commands[j]` of [`Controller::step`] drives
+    /// `states[group.robots[j]]`'s robot.
+    pub group: &'a GroupInfo,
+}
+
+/// The controller group a controller process drives.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct GroupInfo {
+    /// Its name (`[[controllers]] name`; `fleet` without `[[controllers]]`).
+    pub name: String,
+    /// Its index in [`Fleet::groups`] (the word of the state header's `active_epochs`).
+    pub index: usize,
+    /// The ids of the robots it commands, ascending: one command per robot, in this order.
+    pub robots: Vec<usize>,
+}
+
+impl GroupInfo {
+    /// Group `index` of `fleet`.
+    pub fn of(fleet: &Fleet, index: usize) -> Self {
+        let g = &fleet.groups[index];
+        Self {
+            name: g.name.clone(),
+            index,
+            robots: g.robots.clone(),
+        }
+    }
+
+    /// One group of every robot of `fleet` (`robots = 0..n`), as a run without
+    /// `[[controllers]]` has: for tests and benches that step a controller by hand.
+    pub fn whole_fleet(fleet: &Fleet) -> Self {
+        Self {
+            name: fleet_protocol::scenario::DEFAULT_GROUP.to_owned(),
+            index: 0,
+            robots: (0..fleet.robots.len()).collect(),
+        }
+    }
 }
 
 /// What a controller is made from.
@@ -53,15 +98,20 @@ pub struct Tick<'a> {
 pub struct Setup {
     /// The fleet from the sim's description, with this epoch's `[controller]` settings.
     pub fleet: Fleet,
-    /// This controller's epoch (1 for the first controller of a run).
+    /// This controller's epoch (one counter for the whole run: group g's first is g + 1, so 1
+    /// for the first controller of a run of one group).
     pub epoch: u32,
     /// The run's iceoryx2 domain.
     pub domain: String,
+    /// The group this controller drives (`--group`): its robots are the ones it commands.
+    pub group: GroupInfo,
 }
 
 /// A fleet controller.
 pub trait Controller {
-    /// One tick: fill `commands` (one per robot, in robot id order; each preset to a stop).
+    /// One tick: fill `commands`, one per robot of the group: `commands[j]` drives robot
+    /// `tick.group.robots[j]` (whose state is `tick.states[tick.group.robots[j]]`); each
+    /// preset to a stop.
     fn step(&mut self, tick: &Tick, commands: &mut [RobotCommand]);
 
     /// The format of [`freeze`](Self::freeze)'s bytes; `None`: nothing to hand over.

@@ -12,7 +12,11 @@
 //!    the obstacle horizon (kept whatever happens), one per neighbour among the `neighbours`
 //!    nearest within reach of the time horizon, found through a grid built once per tick
 //!    ([`grid`]). A moving neighbour takes half the avoidance; a parked one (the referee's
-//!    verdict) is a static obstacle and this robot takes all of it. Against anything that
+//!    verdict) is a static obstacle and this robot takes all of it. Neighbours are the whole
+//!    fleet, every controller group's robots: a moving robot of a group whose controller runs
+//!    no avoidance (`groups[..].avoidance == false`) is non-cooperative, it will not yield,
+//!    so this robot takes all of the avoidance against it too (reciprocal avoidance across
+//!    groups holds only between groups that all run it). Against anything that
 //!    stands still (walls, obstacles, parked robots) the radius is the footprint's
 //!    circumscribed circle plus [`STILL_MARGIN`] (none: nothing there moves unforeseen; the
 //!    rows of `configs/crowd.toml` are too tight for the full margin), shrunk to
@@ -106,6 +110,9 @@ pub struct Avoidance {
     robots: Vec<RobotProfile>,
     /// Per robot: the distance from its goal to the nearest wall or obstacle.
     goal_room: Vec<f64>,
+    /// Per robot: whether it takes its half of the avoidance (its group runs avoidance);
+    /// against one that does not, a robot takes all of it.
+    cooperative: Vec<bool>,
     statics: Statics,
     settings: AvoidanceSettings,
     dt: f64,
@@ -130,9 +137,11 @@ impl Avoidance {
         let goal_room = robots.iter().map(|r| statics.distance(r.goal)).collect();
         let max_radius = robots.iter().map(|r| r.radius).fold(0.0, f64::max);
         let max_speed = robots.iter().map(|r| r.limits.v_max).fold(0.0, f64::max);
+        let cooperative = vec![true; robots.len()];
         Self {
             robots,
             goal_room,
+            cooperative,
             statics,
             settings,
             dt,
@@ -147,7 +156,16 @@ impl Avoidance {
         }
     }
 
-    /// The layer of a fleet, with its `[controller.avoidance]` settings.
+    /// Says which robots take their half of the avoidance (`cooperative[i]`: robot `i`'s
+    /// group runs avoidance); every robot does until this is called.
+    pub fn with_cooperative(mut self, cooperative: Vec<bool>) -> Self {
+        assert_eq!(cooperative.len(), self.robots.len(), "one flag per robot");
+        self.cooperative = cooperative;
+        self
+    }
+
+    /// The layer of a fleet, with its `[controller.avoidance]` settings; a robot of a group
+    /// without avoidance (`fleet.groups[..].avoidance`) is non-cooperative.
     pub fn for_fleet(fleet: &ResolvedScenario) -> Self {
         let robots = fleet
             .robots
@@ -162,12 +180,18 @@ impl Avoidance {
                 }
             })
             .collect();
+        let cooperative = fleet
+            .group_of_robots()
+            .iter()
+            .map(|&g| fleet.groups[g].avoidance)
+            .collect();
         Self::new(
             robots,
             Statics::of(&fleet.world),
             fleet.avoidance,
             fleet.timing.control_dt(),
         )
+        .with_cooperative(cooperative)
     }
 
     /// How far a neighbour of robot `i` can be and still matter within the horizon (m), at
@@ -189,6 +213,37 @@ impl Avoidance {
             states.len() == n && preferred.len() == n && out.len() == n,
             "one state, preferred command and output per robot"
         );
+        self.prepare(states);
+        for i in 0..n {
+            out[i] = self.command(i, states, preferred[i]);
+        }
+    }
+
+    /// The commands of some robots (a controller group's) for one tick, among the whole
+    /// fleet: `out[j]` is for robot `robots[j]`, from `preferred[j]`; `states` is every
+    /// robot's, in robot id order (all of them are neighbours). A robot id out of range gets
+    /// its preferred command.
+    pub fn apply_to(
+        &mut self,
+        states: &[RobotState],
+        robots: &[usize],
+        preferred: &[Command],
+        out: &mut [Command],
+    ) {
+        let n = self.robots.len();
+        assert!(
+            states.len() == n && preferred.len() == robots.len() && out.len() == robots.len(),
+            "every robot's state, one preferred command and output per robot driven"
+        );
+        self.prepare(states);
+        for ((o, &i), &p) in out.iter_mut().zip(robots).zip(preferred) {
+            *o = if i < n { self.command(i, states, p) } else { p };
+        }
+    }
+
+    /// Every robot's body and the neighbour grid of this tick's states.
+    fn prepare(&mut self, states: &[RobotState]) {
+        let n = self.robots.len();
         self.bodies.clear();
         self.bodies.extend(states.iter().map(|s| Body {
             position: V2::new(s.x, s.y),
@@ -203,9 +258,6 @@ impl Avoidance {
             .extend(self.bodies.iter().map(|b| b.position));
         let cell = (0..n).map(|i| self.reach(i)).fold(0.0, f64::max);
         self.grid.build(&self.positions, cell);
-        for i in 0..n {
-            out[i] = self.command(i, states, preferred[i]);
-        }
     }
 
     /// Robot `i`'s command.
@@ -292,11 +344,13 @@ impl Avoidance {
                     )
                 } else {
                     let combined = profile.radius + other.radius;
+                    // Half against a robot that yields too; all of it against one that won't.
+                    let responsibility = if self.cooperative[j] { 0.5 } else { 1.0 };
                     orca::neighbour_line(
                         &me,
                         &self.bodies[j],
                         combined,
-                        0.5,
+                        responsibility,
                         settings.time_horizon,
                         dt,
                         away_if_coincident(i, j),

@@ -380,3 +380,47 @@ fn one_neighbour_is_the_nearest_and_a_tie_goes_to_the_lower_id() {
     assert_eq!(commands_of_0(&[0, 1, 2], 1), with_1);
     assert_ne!(commands_of_0(&[0, 2], 1), with_1, "the two differ");
 }
+
+/// Across controller groups: robot 0's group runs avoidance; robot 1 comes at it head-on.
+/// Against a robot of a group that also runs it (cooperative) robot 0 takes half of the
+/// avoidance; against one of a group that does not (it will not yield) all of it, so its
+/// command moves farther from its preferred one. `apply_to` of one group's robots is
+/// `apply`'s for them, every robot a neighbour.
+#[test]
+fn a_robot_yields_in_full_to_a_neighbour_of_a_group_without_avoidance() {
+    let starts = [
+        Pose::new(0.0, 0.0, 0.0),
+        Pose::new(1.6, 0.05, std::f64::consts::PI),
+    ];
+    let mut run = Run::new(&starts, &starts, &open(30.0));
+    for s in &mut run.states {
+        s.v = 0.4;
+    }
+    let preferred = [Command::new(0.4, 0.0), Command::new(0.4, 0.0)];
+    let mut all = [Command::ZERO; 2];
+    run.avoidance.apply(&run.states, &preferred, &mut all);
+    let mut reciprocal = [Command::ZERO];
+    run.avoidance
+        .apply_to(&run.states, &[0], &preferred[..1], &mut reciprocal);
+    assert_eq!(
+        reciprocal[0], all[0],
+        "a group's robots get what apply gives them"
+    );
+    assert_ne!(reciprocal[0], preferred[0], "the encounter needs avoiding");
+    let mut against_non_cooperative = run.avoidance.clone().with_cooperative(vec![true, false]);
+    let mut full = [Command::ZERO];
+    against_non_cooperative.apply_to(&run.states, &[0], &preferred[..1], &mut full);
+    let wanted = super::drive::velocity_of(0.0, preferred[0]);
+    let change = |c: Command| (super::drive::velocity_of(0.0, c) - wanted).norm();
+    assert!(
+        change(full[0]) > change(reciprocal[0]) + 1e-6,
+        "full responsibility {:?} must yield more than half {:?}",
+        full[0],
+        reciprocal[0]
+    );
+    // The non-cooperative flag is about the neighbour: robot 1's own group not avoiding does
+    // not change what robot 1 would be given, were it driven with avoidance.
+    let mut one = [Command::ZERO];
+    against_non_cooperative.apply_to(&run.states, &[1], &preferred[1..], &mut one);
+    assert_eq!(one[0], all[1]);
+}

@@ -4,12 +4,14 @@
 use std::path::PathBuf;
 
 use clap::{CommandFactory, FromArgMatches, Parser};
+use fleet_protocol::scenario::ResolvedScenario;
 use fleet_protocol::wire::SCHEMA_VERSION;
 
 use crate::api::BadInput;
 
 /// The arguments `fleet run` passes every controller it starts (`--domain D --epoch E
-/// --scenario FILE --scenario-sha256 HEX [--no-handover]`), and `--set` for a run by hand.
+/// --group NAME --scenario FILE --scenario-sha256 HEX [--no-handover]`), and `--set` for a
+/// run by hand.
 #[derive(Debug, Clone, clap::Args)]
 pub struct StandardArgs {
     /// iceoryx2 domain of the run (the sim's --domain): processes in one domain see each
@@ -35,6 +37,10 @@ pub struct StandardArgs {
         requires = "scenario"
     )]
     pub scenario_sha256: Option<String>,
+    /// The controller group this controller drives (`[[controllers]] name`). Without it: the
+    /// fleet description's only group (an error when it has several).
+    #[arg(long, env = "FLEET_GROUP", value_name = "NAME")]
+    pub group: Option<String>,
     /// Override one controller setting, e.g. --set controller.parking.k1=0.8 (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
@@ -65,6 +71,34 @@ impl StandardArgs {
             Some("rebuild") => Ok(Takeover::Rebuild),
             Some(other) => Err(BadInput(format!(
                 "FLEET_TAKEOVER={other}: expected `handover` or `rebuild`"
+            ))),
+        }
+    }
+
+    /// The index of this controller's group among `fleet`'s: `--group`'s, or the only one;
+    /// bad input naming the groups when the name is unknown, or absent with several groups.
+    pub fn group_index(&self, fleet: &ResolvedScenario) -> Result<usize, BadInput> {
+        let names = || {
+            fleet
+                .groups
+                .iter()
+                .map(|g| g.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        match &self.group {
+            Some(name) => fleet.group_index(name).ok_or_else(|| {
+                BadInput(format!(
+                    "--group {name}: the fleet has no such controller group (its groups: {})",
+                    names()
+                ))
+            }),
+            None if fleet.groups.len() == 1 => Ok(0),
+            None => Err(BadInput(format!(
+                "the fleet has {} controller groups ({}): say which this controller drives \
+                 with --group NAME (or FLEET_GROUP)",
+                fleet.groups.len(),
+                names()
             ))),
         }
     }
@@ -101,5 +135,53 @@ pub fn parse(name: &str, about: &str) -> StandardArgs {
     match Generic::from_arg_matches(&matches) {
         Ok(g) => g.standard,
         Err(e) => e.exit(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use fleet_protocol::scenario::{self, ControllerProgram, Group, Overrides};
+
+    use super::*;
+
+    fn args(group: Option<&str>) -> StandardArgs {
+        let mut argv = vec!["c", "--domain", "d"];
+        if let Some(g) = group {
+            argv.extend(["--group", g]);
+        }
+        Generic::try_parse_from(argv).unwrap().standard
+    }
+
+    /// The demo fleet split in two groups, "left" (robot 0) and "right" (the rest).
+    fn two_groups() -> ResolvedScenario {
+        let demo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/demo.toml");
+        let mut fleet = scenario::load(&demo, &Overrides::default()).unwrap();
+        let n = fleet.robots.len();
+        let group = |name: &str, robots: Vec<usize>| Group {
+            name: name.into(),
+            robots,
+            ..Group::whole_fleet(n, ControllerProgram::Builtin, false)
+        };
+        fleet.groups = vec![group("left", vec![0]), group("right", (1..n).collect())];
+        fleet
+    }
+
+    #[test]
+    fn the_group_is_the_named_one_or_the_only_one_else_bad_input_naming_the_groups() {
+        let two = two_groups();
+        assert_eq!(args(Some("right")).group_index(&two).unwrap(), 1);
+        let unknown = args(Some("middle")).group_index(&two).unwrap_err();
+        assert!(unknown.0.contains("--group middle"), "{unknown}");
+        assert!(unknown.0.contains("left, right"), "{unknown}");
+        if std::env::var_os("FLEET_GROUP").is_none() {
+            let absent = args(None).group_index(&two).unwrap_err();
+            assert!(
+                absent.0.contains("2 controller groups (left, right)"),
+                "{absent}"
+            );
+            let mut one = two.clone();
+            one.groups.truncate(1);
+            assert_eq!(args(None).group_index(&one).unwrap(), 0);
+        }
     }
 }

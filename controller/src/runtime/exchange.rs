@@ -1,6 +1,8 @@
-//! The state/command loop of a controller process: wait for a state sample, step the
-//! controller on it where it lies in shared memory, answer with one loaned command sample;
-//! epochs (active, standby, deactivated), the takeover of a live swap, the end of the run.
+//! The state/command loop of a controller process: wait for a state sample (the whole
+//! fleet's), step the controller on it where it lies in shared memory, answer with one loaned
+//! command sample of one command per robot of its group; epochs (active while the state
+//! header's `active_epochs[group]` is its own, standby, deactivated), the takeover of a live
+//! swap, the end of the run.
 //!
 //! It blocks on the state-ready event (no spinning) with a short timeout, so that it also
 //! notices a stop request or a sim that went away.
@@ -34,6 +36,8 @@ pub fn run<C: Controller>(
     takeover: Takeover,
 ) -> Result<Stop> {
     let n = setup.fleet.robots.len();
+    let groups = setup.fleet.groups.len();
+    let (g, group_len) = (setup.group.index, setup.group.robots.len());
     let epoch = setup.epoch;
     let stop = RobotCommand::parking(0.0, 0.0, false);
     let mut was_active = false;
@@ -59,11 +63,17 @@ pub fn run<C: Controller>(
                 states.len()
             );
         }
-        let active = header.active_epoch(0) == epoch;
+        if header.group_count as usize != groups {
+            bail!(
+                "the sim's state names {} controller groups but its fleet description {groups}",
+                header.group_count
+            );
+        }
+        let active = header.active_epoch(g) == epoch;
         if was_active && !active {
             // Deactivated: hand over the state as of the last tick stepped, and go.
             handover.freeze(controller, epoch, last_stepped.unwrap_or(0))?;
-            info!(epoch, to = header.active_epoch(0), "handed over");
+            info!(epoch, to = header.active_epoch(g), "handed over");
             drop(sample);
             return linger(ports, handover, header.tick);
         }
@@ -72,6 +82,7 @@ pub fn run<C: Controller>(
             time: header.sim_time,
             fleet: &setup.fleet,
             states,
+            group: &setup.group,
         };
         if active && !was_active && header.tick > 0 {
             // Taking over mid-run.
@@ -95,7 +106,7 @@ pub fn run<C: Controller>(
             stop,
             || {
                 let sent_ns = monotonic_ns();
-                let mut h = CommandHeader::new(epoch, header.tick, n as u32, sent_ns);
+                let mut h = CommandHeader::new(epoch, header.tick, group_len as u32, sent_ns);
                 h.compute_ns = compute_ns(taken_ns, sent_ns);
                 h
             },

@@ -40,12 +40,13 @@ pub fn receive(node: &Node<Ipc>, overrides: &Overrides) -> Result<Result<Resolve
             check_wire(h.schema_version, h.layout_fingerprint)?;
             let text = sample.payload();
             let text = &text[..(h.text_len as usize).min(text.len())];
-            let fleet = match description::resolve(text, overrides) {
+            let mut fleet = match description::resolve(text, overrides) {
                 Ok(fleet) => fleet,
                 // This epoch's settings do not fit: bad input.
                 Err(DescriptionError::Scenario(e)) => return Err(e.into()),
                 Err(e) => return Err(e.into()),
             };
+            groups_as_described(&mut fleet, text)?;
             if fleet.robots.len() != h.robot_count as usize {
                 bail!(
                     "the fleet description lists {} robots but its header says {}",
@@ -61,4 +62,27 @@ pub fn receive(node: &Node<Ipc>, overrides: &Overrides) -> Result<Result<Resolve
         }
         std::thread::sleep(POLL);
     }
+}
+
+/// The groups as the sim described them. Resolving with this epoch's settings recomputes
+/// every group's `avoidance` over this controller's `[controller]` table, which is right for
+/// its own group only: the others' are the description's as the sim resolves it (what their
+/// controllers run).
+fn groups_as_described(fleet: &mut ResolvedScenario, text: &[u8]) -> Result<()> {
+    if fleet.groups.len() == 1 {
+        return Ok(()); // its own group's: right
+    }
+    let described = description::resolve(text, &Overrides::default())?.groups;
+    let same = described.len() == fleet.groups.len()
+        && described
+            .iter()
+            .zip(&fleet.groups)
+            .all(|(d, g)| d.name == g.name && d.robots == g.robots);
+    if !same {
+        bail!("the fleet description's groups are not the ones its scenario resolves to");
+    }
+    for (g, d) in fleet.groups.iter_mut().zip(&described) {
+        g.avoidance = d.avoidance;
+    }
+    Ok(())
 }

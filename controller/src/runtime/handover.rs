@@ -5,7 +5,7 @@
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
-use fleet_protocol::services::{self, HandoverService, Ipc, HANDOVER_SERVICE};
+use fleet_protocol::services::{self, HandoverService, Ipc};
 use fleet_protocol::shutdown;
 use fleet_protocol::wire::{check_wire, HandoverHeader, LAYOUT_FINGERPRINT, SCHEMA_VERSION};
 use iceoryx2::node::Node;
@@ -27,6 +27,8 @@ pub struct Handover {
     capacity: usize,
     /// After the ports (they drop first): how many handover publishers there are.
     service: HandoverService,
+    /// `fleet/handover/<group>`, for errors.
+    name: String,
 }
 
 /// What came from the predecessor.
@@ -44,28 +46,36 @@ impl Handover {
     /// fixed: a successor maps its predecessor's data segment when it connects, and a segment
     /// grown at freezing time (iceoryx2's dynamic allocation) reached it too late, after the
     /// predecessor had gone: the handover was lost.
-    pub fn open(node: &Node<Ipc>, robots: usize, controller: &impl Controller) -> Result<Self> {
+    /// `group` is the controller's group (its own handover service), `robots` its size.
+    pub fn open(
+        node: &Node<Ipc>,
+        group: &str,
+        robots: usize,
+        controller: &impl Controller,
+    ) -> Result<Self> {
         let frozen = match controller.state_format() {
             Some(_) => controller.freeze().len(),
             None => 0,
         };
         let capacity = (2 * frozen).max(MIN_CAPACITY);
-        let service = services::handover_service(node, fleet_protocol::scenario::DEFAULT_GROUP)?;
+        let name = services::handover_service_name(group);
+        let service = services::handover_service(node, group)?;
         let publisher = service
             .publisher_builder()
             .initial_max_slice_len(capacity)
             .create()
-            .with_context(|| format!("{HANDOVER_SERVICE}: cannot create a publisher"))?;
+            .with_context(|| format!("{name}: cannot create a publisher"))?;
         let subscriber = service
             .subscriber_builder()
             .create()
-            .with_context(|| format!("{HANDOVER_SERVICE}: cannot create a subscriber"))?;
+            .with_context(|| format!("{name}: cannot create a subscriber"))?;
         Ok(Self {
             publisher,
             subscriber,
             robots,
             capacity,
             service,
+            name,
         })
     }
 
@@ -113,7 +123,7 @@ impl Handover {
         let loan = self
             .publisher
             .loan_slice_uninit(bytes.len())
-            .with_context(|| format!("{HANDOVER_SERVICE}: loan failed"))?;
+            .with_context(|| format!("{}: loan failed", self.name))?;
         let mut sample = loan.write_from_slice(&bytes);
         *sample.user_header_mut() = HandoverHeader {
             schema_version: SCHEMA_VERSION,
@@ -127,7 +137,7 @@ impl Handover {
         };
         sample
             .send()
-            .with_context(|| format!("{HANDOVER_SERVICE}: send failed"))?;
+            .with_context(|| format!("{}: send failed", self.name))?;
         Ok(())
     }
 
@@ -149,7 +159,7 @@ impl Handover {
             while let Some(sample) = self
                 .subscriber
                 .receive()
-                .with_context(|| format!("{HANDOVER_SERVICE}: receive failed"))?
+                .with_context(|| format!("{}: receive failed", self.name))?
             {
                 let h = sample.user_header();
                 if check_wire(h.schema_version, h.layout_fingerprint).is_err()
@@ -241,7 +251,7 @@ mod tests {
         within_20_s("alone", |domain| {
             let node = create_node(&domain, "successor").unwrap();
             let mut successor = Counter(0);
-            let handover = Handover::open(&node, 1, &successor).unwrap();
+            let handover = Handover::open(&node, "fleet", 1, &successor).unwrap();
             let got = handover
                 .thaw(&mut successor, 4, Duration::from_secs(60))
                 .unwrap();
@@ -258,9 +268,9 @@ mod tests {
             let node_a = create_node(&domain, "predecessor").unwrap();
             let node_b = create_node(&domain, "successor").unwrap();
             let predecessor = Counter(42);
-            let old = Handover::open(&node_a, 1, &predecessor).unwrap();
+            let old = Handover::open(&node_a, "fleet", 1, &predecessor).unwrap();
             let mut successor = Counter(0);
-            let new = Handover::open(&node_b, 1, &successor).unwrap();
+            let new = Handover::open(&node_b, "fleet", 1, &successor).unwrap();
             old.keep_connected();
             old.freeze(&predecessor, 1, 6).unwrap();
             let other_tick = new
@@ -273,6 +283,27 @@ mod tests {
                 .unwrap();
             assert_eq!((right_tick, successor.0), (Received::Thawed, 42));
             drop((old, new));
+        });
+    }
+
+    /// Each group hands over on its own service: a successor of group "right" never thaws
+    /// group "left"'s state, even of the right tick.
+    #[test]
+    fn a_successor_thaws_only_its_own_groups_handover() {
+        within_20_s("groups", |domain| {
+            let node_a = create_node(&domain, "left-predecessor").unwrap();
+            let node_b = create_node(&domain, "right-successor").unwrap();
+            let predecessor = Counter(42);
+            let left = Handover::open(&node_a, "left", 1, &predecessor).unwrap();
+            let mut successor = Counter(0);
+            let right = Handover::open(&node_b, "right", 1, &successor).unwrap();
+            left.keep_connected();
+            left.freeze(&predecessor, 1, 9).unwrap();
+            let got = right
+                .thaw(&mut successor, 9, Duration::from_millis(300))
+                .unwrap();
+            assert_eq!((got, successor.0), (Received::Nothing, 0));
+            drop((left, right));
         });
     }
 }

@@ -19,7 +19,7 @@ use fleet_protocol::node::create_node;
 use fleet_protocol::ScenarioError;
 use tracing::info;
 
-use crate::api::{BadInput, Controller, Setup};
+use crate::api::{BadInput, Controller, GroupInfo, Setup};
 use args::StandardArgs;
 
 /// Why a controller stopped.
@@ -88,16 +88,26 @@ fn run<C: Controller>(
         Ok(fleet) => fleet,
         Err(signal) => return Ok(Stop::Signal(signal)),
     };
+    let group = GroupInfo::of(&fleet, args.group_index(&fleet)?);
     let setup = Setup {
         fleet,
         epoch: args.epoch,
         domain: args.domain.clone(),
+        group,
     };
     let mut controller = make(&setup)?;
-    let n = setup.fleet.robots.len();
-    let mut ports = ports::Ports::open(&node, n)?;
-    let handover = handover::Handover::open(&node, n, &controller)?;
-    info!(robots = n, epoch = args.epoch, domain = %args.domain, "controller ready");
+    let groups = setup.fleet.groups.len();
+    let (name, robots) = (&setup.group.name, setup.group.robots.len());
+    let mut ports = ports::Ports::open(&node, name, groups, robots)?;
+    let handover = handover::Handover::open(&node, name, robots, &controller)?;
+    info!(
+        group = %name,
+        robots,
+        fleet = setup.fleet.robots.len(),
+        epoch = args.epoch,
+        domain = %args.domain,
+        "controller ready"
+    );
     exchange::run(&mut controller, &setup, &mut ports, &handover, takeover)
     // The ports drop here, before the node.
 }

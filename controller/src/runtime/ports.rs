@@ -1,10 +1,11 @@
 //! The ports of the state/command exchange: the state subscriber and its ready event, the
-//! command publisher and its ready event (settings from `fleet_protocol::services`).
+//! command publisher of the controller's group and the commands-ready event (settings from
+//! `fleet_protocol::services`).
 
 use std::time::Duration;
 
 use anyhow::{Context, Result};
-use fleet_protocol::services::{self, Ipc, StateService, COMMAND_SERVICE, STATE_SERVICE};
+use fleet_protocol::services::{self, Ipc, StateService, STATE_SERVICE};
 use fleet_protocol::wire::{CommandHeader, RobotCommand, RobotState, StateHeader};
 use iceoryx2::node::Node;
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
@@ -23,27 +24,32 @@ pub struct Ports {
     publisher: Publisher<Ipc, [RobotCommand], CommandHeader>,
     notifier: Notifier<Ipc>,
     robots: usize,
+    /// `fleet/commands/<group>`, for errors.
+    command_service: String,
     seen_sim: bool,
 }
 
 impl Ports {
-    pub fn open(node: &Node<Ipc>, robots: usize) -> Result<Self> {
-        let commands = services::command_service(node, fleet_protocol::scenario::DEFAULT_GROUP)?;
-        let state = services::state_service(node, 1)?;
+    /// The ports of a controller of group `group` (of `robots` robots) in a run of `groups`
+    /// groups: its group's command service, the run's state service and events.
+    pub fn open(node: &Node<Ipc>, group: &str, groups: usize, robots: usize) -> Result<Self> {
+        let command_service = services::command_service_name(group);
+        let commands = services::command_service(node, group)?;
+        let state = services::state_service(node, groups)?;
         let publisher = commands
             .publisher_builder()
             .initial_max_slice_len(robots)
             .create()
-            .with_context(|| format!("{COMMAND_SERVICE}: cannot create a publisher"))?;
+            .with_context(|| format!("{command_service}: cannot create a publisher"))?;
         let subscriber = state
             .subscriber_builder()
             .create()
             .with_context(|| format!("{STATE_SERVICE}: cannot create a subscriber"))?;
-        let listener = services::state_ready_event(node, 1)?
+        let listener = services::state_ready_event(node, groups)?
             .listener_builder()
             .create()
             .context("state-ready event: cannot create a listener")?;
-        let notifier = services::commands_ready_event(node, 1)?
+        let notifier = services::commands_ready_event(node, groups)?
             .notifier_builder()
             .create()
             .context("commands-ready event: cannot create a notifier")?;
@@ -54,6 +60,7 @@ impl Ports {
             publisher,
             notifier,
             robots,
+            command_service,
             seen_sim: false,
         })
     }
@@ -96,12 +103,12 @@ impl Ports {
         let loan = self
             .publisher
             .loan_slice_uninit(self.robots)
-            .with_context(|| format!("{COMMAND_SERVICE}: loan failed"))?;
+            .with_context(|| format!("{}: loan failed", self.command_service))?;
         let mut out = loan.write_from_fn(|_| stop);
         fill(out.payload_mut());
         *out.user_header_mut() = header();
         out.send()
-            .with_context(|| format!("{COMMAND_SERVICE}: send failed"))?;
+            .with_context(|| format!("{}: send failed", self.command_service))?;
         self.notifier
             .notify()
             .context("commands-ready event: notify failed")?;

@@ -1,7 +1,7 @@
 //! The built-in controller's own handover state: per robot what is not a function of the
 //! state sample, frozen by the old controller and thawed by the new one at a live swap. On the
-//! wire it is opaque bytes (state format [`FORMAT`], version [`VERSION`]): 32 bytes per robot,
-//! little-endian, in the field order below.
+//! wire it is opaque bytes (state format [`FORMAT`], version [`VERSION`]): 32 bytes per robot
+//! of the controller's group, in the group's order, little-endian, in the field order below.
 
 /// The state format's name in the handover header.
 pub const FORMAT: &str = "fleet-builtin";

@@ -1,5 +1,5 @@
-//! A fleet controller to start from: every robot turns towards its goal and drives there,
-//! then turns in place to the goal's heading and stops. Build it with
+//! A fleet controller to start from: every robot of its controller group turns towards its
+//! goal and drives there, then turns in place to the goal's heading and stops. Build it with
 //! `cargo build --release --manifest-path examples/rust/Cargo.toml`, run it with
 //! `fleet run configs/demo.toml --controller-bin target/release/example-controller`.
 
@@ -12,7 +12,7 @@ use fleet_controller::api::{self, Controller, RobotCommand, Setup, TaskStatus, T
 const K_V: f64 = 0.8;
 const K_W: f64 = 2.0;
 
-/// Per robot: whether it has arrived at its goal position.
+/// Per robot of its group: whether it has arrived at its goal position.
 struct GoToGoal {
     arrived: Vec<bool>,
 }
@@ -25,8 +25,11 @@ fn wrap(a: f64) -> f64 {
 impl Controller for GoToGoal {
     fn step(&mut self, tick: &Tick, commands: &mut [RobotCommand]) {
         let tolerance = &tick.fleet.parking; // this epoch's position and heading tolerances
-        let robots = tick.fleet.robots.iter().zip(tick.states);
-        for ((robot, s), (c, arrived)) in robots.zip(commands.iter_mut().zip(&mut self.arrived)) {
+                                             // commands[j] drives robot tick.group.robots[j] (every robot without [[controllers]]);
+                                             // tick.states holds the whole fleet, by robot id.
+        let ids = tick.group.robots.iter();
+        for (&id, (c, arrived)) in ids.zip(commands.iter_mut().zip(&mut self.arrived)) {
+            let (robot, s) = (&tick.fleet.robots[id], &tick.states[id]);
             let goal = robot.task.final_goal();
             let (dx, dy) = (goal.x - s.x, goal.y - s.y);
             // Arrive within half the tolerance; leave only when pushed beyond it.
@@ -55,7 +58,7 @@ impl Controller for GoToGoal {
 
 fn make(setup: &Setup) -> anyhow::Result<GoToGoal> {
     Ok(GoToGoal {
-        arrived: vec![false; setup.fleet.robots.len()],
+        arrived: vec![false; setup.group.robots.len()],
     })
 }
 

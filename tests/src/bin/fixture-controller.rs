@@ -19,6 +19,11 @@
 //!   at once: proves a swap to a controller that fails to come up keeps the old one.
 //! * `bad-commands` — epoch 1 sends NaN to robot 0, far beyond the limits to robot 1, stops
 //!   to the rest: proves bad commands are never applied as given, and are counted.
+//!
+//! It drives its controller group (`--group NAME` / `FLEET_GROUP`, as every controller):
+//! "epoch 1" above is the group's first epoch (group g's is g + 1; `fail-at-start:K` fails
+//! in it and in epochs 1 to K), and "robot 0, 1" the group's first two robots.
+//! `FLEET_FIXTURE=MODE[:K]@GROUP` makes only the group named GROUP misbehave.
 
 use std::process::ExitCode;
 use std::time::Duration;
@@ -54,9 +59,13 @@ impl Controller for Fixture {
                 }
             }
             Misbehaviour::BadCommands => {
-                // The rest keep the stop they were preset to.
-                commands[0] = RobotCommand::parking(f64::NAN, 0.0, false);
-                commands[1] = RobotCommand::parking(5.0, 0.0, false);
+                // The group's first two robots; the rest keep the stop they were preset to.
+                if let Some(c) = commands.get_mut(0) {
+                    *c = RobotCommand::parking(f64::NAN, 0.0, false);
+                }
+                if let Some(c) = commands.get_mut(1) {
+                    *c = RobotCommand::parking(5.0, 0.0, false);
+                }
             }
             _ => self.builtin.step(tick, commands),
         }
@@ -82,17 +91,28 @@ impl Controller for Fixture {
 
 fn main() -> ExitCode {
     let fixture = std::env::var("FLEET_FIXTURE").unwrap_or_default();
+    // `MODE[:K][@GROUP]`: only the group named GROUP misbehaves (the others are the built-in
+    // controller); without @GROUP every group does.
+    let (fixture, only_group) = fixture
+        .split_once('@')
+        .map_or((fixture.as_str(), None), |(f, g)| (f, Some(g.to_owned())));
     let (mode, k) = fixture
         .split_once(':')
-        .map_or((fixture.as_str(), 0), |(m, k)| (m, k.parse().unwrap_or(0)));
+        .map_or((fixture, 0), |(m, k)| (m, k.parse().unwrap_or(0)));
     api::run("fixture-controller", |setup| {
         let epoch = setup.epoch;
+        // The group's first epoch: group g's is g + 1.
+        let first = setup.group.index as u32 + 1;
+        let mode = match &only_group {
+            Some(name) if *name != setup.group.name => "",
+            _ => mode,
+        };
         let misbehaviour = match mode {
-            "fail-at-start" if u64::from(epoch) <= k.max(1) => {
+            "fail-at-start" if epoch == first || u64::from(epoch) <= k.max(1) => {
                 bail!("failing at start on purpose")
             }
-            "crash-on-swap" if epoch > 1 => bail!("failing on purpose (epoch {epoch})"),
-            _ if epoch > 1 => Misbehaviour::None,
+            "crash-on-swap" if epoch > first => bail!("failing on purpose (epoch {epoch})"),
+            _ if epoch > first => Misbehaviour::None,
             "crash-after" => Misbehaviour::CrashAfter(k),
             "hang-after" => Misbehaviour::HangAfter(k),
             "exit-after" => Misbehaviour::ExitAfter(k),

@@ -2,7 +2,7 @@
 //! can, until stopped, it publishes, by MODE:
 //!
 //! * `flood` (the default) — samples under a foreign epoch answering a tick never published,
-//!   samples claiming the active epoch (an impostor: another publisher owns it), and samples
+//!   samples claiming the active epoch 1 (an impostor: another publisher owns it), and samples
 //!   of another foreign epoch with the wrong robot count. Proves that the sim refuses them (by
 //!   tick, by publisher, by count, counting each), that a flood cannot stall it, and that the
 //!   run is unchanged by it.
@@ -19,7 +19,11 @@
 //!
 //! It prints `publishing` once its first samples of every kind are out.
 //!
-//! Usage: rogue-publisher DOMAIN ROBOTS [MODE]
+//! It publishes on the command service of the group `--group NAME` (else `FLEET_GROUP`, else
+//! the one group of a run without `[[controllers]]`), ROBOTS being that group's size, in a
+//! run of `--groups G` groups (default 1).
+//!
+//! Usage: rogue-publisher DOMAIN ROBOTS [MODE] [--group NAME] [--groups G]
 
 use fleet_protocol::clock::monotonic_ns;
 use fleet_protocol::node::create_node;
@@ -30,7 +34,11 @@ use fleet_protocol::wire::{CommandHeader, RobotCommand, SCHEMA_VERSION};
 fn main() {
     shutdown::install();
     fleet_protocol::node::quiet_iceoryx2_logs();
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let group = take_option(&mut args, "--group")
+        .or_else(|| std::env::var("FLEET_GROUP").ok().filter(|g| !g.is_empty()))
+        .unwrap_or_else(|| fleet_protocol::scenario::DEFAULT_GROUP.to_owned());
+    let groups: usize = take_option(&mut args, "--groups").map_or(1, |g| g.parse().unwrap());
     let (domain, robots): (&str, usize) = (&args[0], args[1].parse().unwrap());
     let mode = args.get(2).map_or("flood", String::as_str);
     let (mode, rogue_epoch) = mode
@@ -44,13 +52,13 @@ fn main() {
         "unknown mode {mode}"
     );
     let node = create_node(domain, "rogue-publisher").unwrap();
-    let service = services::command_service(&node, fleet_protocol::scenario::DEFAULT_GROUP).unwrap();
+    let service = services::command_service(&node, &group).unwrap();
     let publisher = service
         .publisher_builder()
         .initial_max_slice_len(robots + 1)
         .create()
         .unwrap();
-    let notifier = services::commands_ready_event(&node, 1)
+    let notifier = services::commands_ready_event(&node, groups)
         .unwrap()
         .notifier_builder()
         .create()
@@ -58,7 +66,7 @@ fn main() {
     // In the refusal modes it subscribes to the state too, as a controller does, so that a
     // sim waiting for a controller sees one connected and refuses its answers.
     let _state = (mode != "flood").then(|| {
-        services::state_service(&node, 1)
+        services::state_service(&node, groups)
             .unwrap()
             .subscriber_builder()
             .create()
@@ -112,4 +120,12 @@ fn main() {
             std::thread::yield_now();
         }
     }
+}
+
+/// Removes `name VALUE` from `args`, returning VALUE.
+fn take_option(args: &mut Vec<String>, name: &str) -> Option<String> {
+    let at = args.iter().position(|a| a == name)?;
+    let value = args.get(at + 1).cloned().expect("an option's value");
+    args.drain(at..at + 2);
+    Some(value)
 }

@@ -1,8 +1,9 @@
 //! A controller program that speaks the wire wrongly, for the launch tests: started by the
 //! manager like any controller (`fleet run --controller "wrong-controller MODE"`, the
 //! standard arguments appended, its domain, epoch and scenario taken from `FLEET_DOMAIN`,
-//! `FLEET_EPOCH` and `FLEET_SCENARIO`), it subscribes to the state and publishes commands as a
-//! controller does, so the sim takes it for one, and publishes by MODE, until stopped:
+//! `FLEET_EPOCH` and `FLEET_SCENARIO`, its group from `--group` or `FLEET_GROUP`), it
+//! subscribes to the state and publishes commands on its group's service as a controller
+//! does, so the sim takes it for one, and publishes by MODE, until stopped:
 //!
 //! * `wrong-layout` — samples of its epoch with the right schema but another layout
 //!   fingerprint (a program built against other wire layouts of the same size);
@@ -13,7 +14,7 @@
 //! Proves that the manager names the sim's refusal at once (the run's start, a swap) instead
 //! of waiting for the startup timeout, and leaves nothing behind.
 //!
-//! Usage: wrong-controller MODE [standard arguments, ignored]
+//! Usage: wrong-controller MODE [standard arguments: only --group is read]
 
 use std::process::ExitCode;
 use std::time::Duration;
@@ -47,11 +48,32 @@ fn main() -> ExitCode {
         eprintln!("wrong-controller: FLEET_DOMAIN and FLEET_EPOCH must be set");
         return ExitCode::from(2);
     };
-    // The fleet's size, from the frozen scenario it is given (as a controller sizes its
-    // ports before the sim publishes anything).
+    // Its group's size and the run's groups, from the frozen scenario it is given (as a
+    // controller sizes its ports before the sim publishes anything).
     let scenario = std::env::var_os("FLEET_SCENARIO").map(std::path::PathBuf::from);
-    let robots = match scenario.map(|p| scenario::load(&p, &Overrides::default())) {
-        Some(Ok(s)) => s.robots.len(),
+    let (group, groups, robots) = match scenario.map(|p| scenario::load(&p, &Overrides::default()))
+    {
+        Some(Ok(s)) => {
+            let g = match group_arg() {
+                None if s.groups.len() == 1 => 0,
+                None => {
+                    eprintln!("wrong-controller: --group or FLEET_GROUP must name the group");
+                    return ExitCode::from(2);
+                }
+                Some(name) => match s.group_index(&name) {
+                    Some(g) => g,
+                    None => {
+                        eprintln!("wrong-controller: no controller group {name:?}");
+                        return ExitCode::from(2);
+                    }
+                },
+            };
+            (
+                s.groups[g].name.clone(),
+                s.groups.len(),
+                s.groups[g].robots.len(),
+            )
+        }
         Some(Err(e)) => {
             eprintln!("wrong-controller: {e}");
             return ExitCode::from(2);
@@ -96,23 +118,26 @@ fn main() -> ExitCode {
             }
         };
     }
-    let state = services::state_service(&node, 1)
+    let state = services::state_service(&node, groups)
         .unwrap()
         .subscriber_builder()
         .create()
         .unwrap();
-    let commands = services::command_service(&node, fleet_protocol::scenario::DEFAULT_GROUP)
+    let commands = services::command_service(&node, &group)
         .unwrap()
         .publisher_builder()
         .initial_max_slice_len(robots)
         .create()
         .unwrap();
-    let ready = services::commands_ready_event(&node, 1)
+    let ready = services::commands_ready_event(&node, groups)
         .unwrap()
         .notifier_builder()
         .create()
         .unwrap();
-    eprintln!("wrong-controller: epoch {epoch}, {robots} robots, publishing {mode} samples");
+    eprintln!(
+        "wrong-controller: epoch {epoch}, group {group} of {robots} robots, publishing {mode} \
+         samples"
+    );
     while shutdown::requested().is_none() {
         let (layout_fingerprint, tick) = match mode.as_str() {
             "wrong-layout" => (!LAYOUT_FINGERPRINT, 0),
@@ -137,4 +162,17 @@ fn main() -> ExitCode {
     drop((ready, commands, state));
     drop(node);
     ExitCode::from(143)
+}
+
+/// `--group NAME` among the standard arguments, else `FLEET_GROUP`.
+fn group_arg() -> Option<String> {
+    let args: Vec<String> = std::env::args().collect();
+    args.iter()
+        .position(|a| a == "--group")
+        .and_then(|i| args.get(i + 1).cloned())
+        .or_else(|| {
+            args.iter()
+                .find_map(|a| a.strip_prefix("--group=").map(str::to_owned))
+        })
+        .or_else(|| std::env::var("FLEET_GROUP").ok().filter(|g| !g.is_empty()))
 }
