@@ -1,8 +1,8 @@
-//! `fleet check SCENARIO`: validate and print what the scenario resolves to (`--json`: the
-//! fleet description the sim publishes).
+//! `fleet check SCENARIO`: validate and print what the scenario resolves to, its controller
+//! groups included (`--json`: the fleet description the sim publishes).
 
 use anyhow::Result;
-use fleet_protocol::scenario::{self, AvoidanceSettings, Overrides};
+use fleet_protocol::scenario::{self, groups, AvoidanceSettings, Group, Overrides};
 
 use super::BadInput;
 use crate::cli::CheckArgs;
@@ -84,7 +84,43 @@ pub fn execute(args: &CheckArgs) -> Result<u8> {
     }
     let tasks: Vec<String> = kinds.iter().map(|(k, n)| format!("{n} {k}")).collect();
     println!("  tasks      {}", tasks.join(", "));
+    print_groups(&s);
     Ok(0)
+}
+
+/// The controller groups: one line each with its robots, program, host, avoidance and
+/// settings.
+fn print_groups(s: &scenario::ResolvedScenario) {
+    let implicit = if s.explicit_groups {
+        ""
+    } else {
+        " (no [[controllers]]: one group with every robot)"
+    };
+    println!("  groups     {}{implicit}", s.groups.len());
+    let width = s.groups.iter().map(|g| g.name.len()).max().unwrap_or(0);
+    for g in &s.groups {
+        println!("    {:width$}  {}", g.name, group_line(g));
+    }
+}
+
+/// `robots 0-9,12 (11), program builtin, host local, avoidance off[, settings K=V …]`.
+fn group_line(g: &Group) -> String {
+    let mut line = format!(
+        "robots {} ({}), program {}, host {}, avoidance {}",
+        groups::list_ids(&g.robots),
+        g.robots.len(),
+        if g.host.is_local() {
+            escaped(&g.program.to_string()).into_owned()
+        } else {
+            "the one `fleet join` runs".to_owned()
+        },
+        g.host.as_str(),
+        if g.avoidance { "on" } else { "off" }
+    );
+    if !g.settings.is_empty() {
+        line.push_str(&format!(", settings {}", escaped(&g.settings.join(" "))));
+    }
+    line
 }
 
 /// `off`, or `on` with its settings.
