@@ -1,4 +1,5 @@
-"""Drive every robot to its goal position, then turn it to its goal heading (README)."""
+"""Drive every robot of its group to its goal position, then turn it to its goal heading
+(README)."""
 import numpy as np
 
 import fleet
@@ -10,7 +11,10 @@ def wrap(a):
 
 class GoToGoal(fleet.Controller):
     def step(self, tick, states, commands):
-        goal, p = self.fleet.goals, self.fleet.params
+        ids = self.group.robots  # commands[j] drives robot ids[j]; states is the whole fleet
+        states = states[ids]
+        goal = self.fleet.goals[ids]
+        p = {name: values[ids] for name, values in self.fleet.params.items()}
         dx, dy = goal[:, 0] - states["x"], goal[:, 1] - states["y"]
         distance = np.hypot(dx, dy)
         bearing = wrap(np.arctan2(dy, dx) - states["theta"])

@@ -10,7 +10,9 @@ operation (controller/src/laws/parking.rs, angle.rs, limits.rs, controller/src/t
 so through the real sim its trajectories match the built-in's up to the last bits of a few
 atan2 values.
 
-Every robot is driven to its final goal. With a fleet of park tasks only, the latch is handed
+Every robot of its controller group is driven to its final goal (``self.group.robots``: the
+whole fleet without ``[[controllers]]``; the states are indexed by it, and ``commands[j]`` is
+robot ``self.group.robots[j]``'s). With a group of park tasks only, the latch is handed
 over in the built-in controller's own state format ("fleet-builtin" v1), so a live swap
 between this controller and the built-in one keeps every robot's latch in both directions.
 Otherwise, or with PARK_PY_OWN_FORMAT=1 in the environment, it goes over in this program's own
@@ -50,21 +52,25 @@ def sinc(x):
 
 
 class Park(fleet.Controller):
-    """Parks every robot at its goal with the built-in's parking law and latch."""
+    """Parks every robot of its group at its goal with the built-in's parking law and latch."""
 
     def setup(self):
         p = self.settings["parking"]
         self.k1, self.k2, self.k3 = float(p["k1"]), float(p["k2"]), float(p["k3"])
         self.ptol = float(p["position-tolerance"])
         self.htol = float(p["heading-tolerance"])
-        goals = self.fleet.goals
+        ids = self.group.robots
+        # The whole fleet in id order (one group): the states need no gathering.
+        self.ids = None if np.array_equal(ids, np.arange(self.fleet.n)) else ids
+        goals = self.fleet.goals[ids]
         self.gx, self.gy, self.gth = goals[:, 0].copy(), goals[:, 1].copy(), goals[:, 2].copy()
         self.gc, self.gs = np.cos(self.gth), np.sin(self.gth)
-        self.v_max = self.fleet.params["v_max"]
-        self.omega_max = self.fleet.params["omega_max"]
-        self.parked = np.zeros(self.fleet.n, dtype=bool)
+        self.v_max = self.fleet.params["v_max"][ids]
+        self.omega_max = self.fleet.params["omega_max"][ids]
+        self.m = len(ids)
+        self.parked = np.zeros(self.m, dtype=bool)
         own = os.environ.get("PARK_PY_OWN_FORMAT", "") not in ("", "0")
-        if not own and all(t == "park" for t in self.fleet.tasks):
+        if not own and all(self.fleet.tasks[i] == "park" for i in ids):
             self.state_format = ("fleet-builtin", 1)
         else:
             self.state_format = ("park-py", 1)
@@ -80,11 +86,13 @@ class Park(fleet.Controller):
         return rho, alpha, wrap(alpha + heading), heading
 
     def step(self, tick, states, commands):
+        if self.ids is not None:
+            states = states[self.ids]  # the group's robots, in the order of ``commands``
         with np.errstate(all="ignore"):  # a non-finite state is handled below, not warned of
             self.drive(states, commands)
 
     def drive(self, states, commands):
-        """The commands and the latch for ``states``."""
+        """The commands and the latch for ``states`` (the group's robots')."""
         x, y, th = states["x"], states["y"], states["theta"]
         finite = np.isfinite(x) & np.isfinite(y) & np.isfinite(th)
         rho, alpha, delta, heading = self.polar(x, y, th)
@@ -113,14 +121,14 @@ class Park(fleet.Controller):
 
     def freeze(self):
         if self.state_format[0] == "fleet-builtin":
-            s = np.zeros(self.fleet.n, dtype=BUILTIN_SNAPSHOT)
+            s = np.zeros(self.m, dtype=BUILTIN_SNAPSHOT)
             s["phase"] = fleet.PHASE_PARKING
             s["parked"] = self.parked
             return s.tobytes()
         return np.packbits(self.parked).tobytes()
 
     def thaw(self, data):
-        n = self.fleet.n
+        n = self.m
         if self.state_format[0] == "fleet-builtin":
             if len(data) != n * BUILTIN_SNAPSHOT.itemsize:
                 return False

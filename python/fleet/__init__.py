@@ -20,7 +20,7 @@ layout fingerprint checks), epochs, standby, handover, the end of the run and th
 """
 
 from .controller import Controller, Tick, run
-from .description import TASK_KINDS, Fleet, Referee, Timing
+from .description import TASK_KINDS, Fleet, Group, Referee, Timing
 from .errors import BadInput, FleetError, Mismatch
 from .wire import (
     COMMAND_DTYPE, LAYOUT_FINGERPRINT, PHASE_PARKING, PHASE_TRACKING, SCHEMA_VERSION,
@@ -29,7 +29,7 @@ from .wire import (
 )
 
 __all__ = [
-    "Controller", "Tick", "run", "Fleet", "Referee", "Timing", "TASK_KINDS",
+    "Controller", "Tick", "run", "Fleet", "Group", "Referee", "Timing", "TASK_KINDS",
     "FleetError", "BadInput", "Mismatch", "STATE_DTYPE", "COMMAND_DTYPE", "SCHEMA_VERSION",
     "LAYOUT_FINGERPRINT", "TASK_ACTIVE", "TASK_DONE", "PHASE_PARKING", "PHASE_TRACKING",
     "STATUS_OK", "STATUS_COLLIDING", "STATUS_STALLED", "STATUS_WATCHDOG_STOPPED",

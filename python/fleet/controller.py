@@ -38,9 +38,17 @@ class Controller:
 
     The runtime builds the controller with no arguments, sets :attr:`fleet` (a
     :class:`fleet.Fleet`: goals, limits, world, timing, as numpy arrays and plain values),
+    :attr:`group` (the controller group it drives: ``name``, ``index``, ``robots``),
     :attr:`settings` (this epoch's ``[controller]`` table as a dict with the TOML's keys, e.g.
     ``self.settings["parking"]["k1"]``), :attr:`epoch` and :attr:`domain`, then calls
     :meth:`setup` once before the first tick.
+
+    Controller groups: a scenario's ``[[controllers]]`` split the fleet into groups, each
+    driven by its own controller process (``--group NAME`` / ``FLEET_GROUP``). ``states`` is
+    the whole fleet (row i is robot id i); ``commands`` has one row per robot of the group:
+    ``commands[j]`` drives robot ``self.group.robots[j]``, so index the states through it
+    (``states[self.group.robots]``, ``self.fleet.goals[self.group.robots]``). Without
+    ``[[controllers]]`` the one group holds every robot (``robots`` is ``0..n-1``).
 
     Set :attr:`state_format` to ``(name, version)`` to hand your own state over at a live
     swap to a controller of the same format (:meth:`freeze` / :meth:`thaw`, override both);
@@ -52,13 +60,16 @@ class Controller:
     state_format: tuple[str, int] | None = None
 
     fleet = None
+    #: The controller group it drives (a :class:`fleet.Group`: ``name``, ``index``,
+    #: ``robots`` as an int64 numpy array of robot ids).
+    group = None
     settings: dict = {}
     epoch: int = 0
     domain: str = ""
 
     def setup(self) -> None:
-        """Called once, after :attr:`fleet`, :attr:`settings` and :attr:`epoch` are set and
-        before the first tick: precompute per-robot arrays here."""
+        """Called once, after :attr:`fleet`, :attr:`group`, :attr:`settings` and
+        :attr:`epoch` are set and before the first tick: precompute per-robot arrays here."""
 
     def step(self, tick: Tick, states: np.ndarray, commands: np.ndarray) -> None:
         """Fill ``commands`` for ``states`` at ``tick``.
@@ -69,7 +80,8 @@ class Controller:
         omega, ref_x, ref_y, tracking_error, reference_duration, task_status, phase) is a view
         of the loaned command sample, prefilled with stop commands (v = ω = 0, no reference:
         NaN, task active, phase parking). Both are valid only during this call: do not keep
-        them, copy what you need (``states["x"].copy()``). Row i is robot id i.
+        them, copy what you need (``states["x"].copy()``). Row i of ``states`` is robot id i
+        (the whole fleet); row j of ``commands`` is robot ``self.group.robots[j]`` (the group's).
         """
         raise NotImplementedError(f"{type(self).__name__}.step")
 

@@ -3,7 +3,8 @@ arrays (one row per robot, in id order) and plain values.
 
 The JSON is the one ``protocol/src/description.rs`` writes (``fleet check SCENARIO --json``
 prints the same): ``schema_version``, ``layout_fingerprint``, ``scenario`` (the frozen scenario,
-kebab-case keys as in the TOML file), ``robots`` and ``referee``.
+kebab-case keys as in the TOML file), ``robots``, ``referee`` and ``groups`` (the controller
+groups: ``name``, ``index``, ``robots``, ``host``, ``program``, ``avoidance``).
 """
 
 from __future__ import annotations
@@ -46,6 +47,23 @@ class Timing:
     duration: float
 
 
+@dataclass(frozen=True, eq=False)
+class Group:
+    """A controller group: ``name``, ``index`` (its word in the state header's
+    ``active_epochs``), ``robots`` (the ids it commands, ascending, as an int64 numpy array:
+    its command samples hold one command per robot, in this order), ``host`` (``local`` or
+    ``remote``), ``program`` (``"builtin"`` or the command's words) and ``avoidance`` (whether
+    its controller avoids collisions). Without ``[[controllers]]`` a run has one group,
+    ``fleet``, of every robot."""
+
+    name: str
+    index: int
+    robots: np.ndarray
+    host: str = "local"
+    program: object = "builtin"
+    avoidance: bool = False
+
+
 @dataclass(frozen=True)
 class Fleet:
     """The fleet of a run, from the description on the wire.
@@ -56,7 +74,8 @@ class Fleet:
     ``not_before`` (s), ``params`` (name → array of n: mass, wheel_radius, wheel_separation,
     max_wheel_torque, v_max, omega_max), ``footprints`` (n×2). Besides: ``referee``,
     ``timing``, ``world`` (the scenario's world table: size, obstacles, friction),
-    ``scenario`` (the whole frozen scenario, as a dict with the TOML's keys) and ``name``.
+    ``scenario`` (the whole frozen scenario, as a dict with the TOML's keys), ``name`` and
+    ``groups`` (the controller groups, by index: :class:`Group`; :meth:`group` by name).
     """
 
     n: int
@@ -74,6 +93,11 @@ class Fleet:
     scenario: dict
     name: str = ""
     robots: list = field(default_factory=list, repr=False)
+    groups: tuple = ()
+
+    def group(self, name: str) -> Group | None:
+        """The group named ``name``, or None."""
+        return next((g for g in self.groups if g.name == name), None)
 
 
 def _check_versions(schema, fingerprint) -> None:
@@ -125,6 +149,7 @@ def _fleet(d: dict) -> Fleet:
     timing = scenario["timing"]
     control_hz = float(timing["control-hz"])
     ref = d["referee"]
+    groups = _groups(d["groups"], n)
     return Fleet(
         n=n,
         starts=pose("start"),
@@ -154,4 +179,26 @@ def _fleet(d: dict) -> Fleet:
         scenario=scenario,
         name=str(scenario["scenario"].get("name") or ""),
         robots=robots,
+        groups=groups,
     )
+
+
+def _groups(listed: list, n: int) -> tuple:
+    """The description's ``groups``, checked: indices 0.. in order, every robot in exactly one."""
+    groups = []
+    owner = np.full(n, -1, dtype=np.int64)
+    for i, g in enumerate(listed):
+        if int(g["index"]) != i:
+            raise ValueError(f"groups[{i}] has index {g['index']}")
+        ids = np.array([int(r) for r in g["robots"]], dtype=np.int64)
+        if (ids.size == 0 or ids.min() < 0 or ids.max() >= n or np.unique(ids).size != ids.size
+                or (owner[ids] != -1).any()):
+            raise ValueError(f"groups[{i}] ({g['name']!r}): robots not of one group each")
+        owner[ids] = i
+        groups.append(Group(
+            name=str(g["name"]), index=i, robots=ids, host=str(g.get("host", "local")),
+            program=g.get("program", "builtin"), avoidance=bool(g.get("avoidance", False)),
+        ))
+    if not groups or (owner == -1).any():
+        raise ValueError("groups do not cover every robot")
+    return tuple(groups)

@@ -10,7 +10,7 @@ import time
 import iceoryx2 as iox2
 
 from .errors import FleetError
-from .services import HANDOVER_SERVICE, handover_service
+from .services import handover_service, handover_service_name
 from .views import header_at, slice_len
 from .wire import LAYOUT_FINGERPRINT, SCHEMA_VERSION, STATE_FORMAT_LEN, HandoverHeader
 
@@ -39,8 +39,11 @@ class Handover:
     segment when it connects: a segment grown at freezing time (iceoryx2's dynamic allocation)
     reaches it too late, after the predecessor has gone, and the handover is lost."""
 
-    def __init__(self, node, robots: int, frozen_len: int = 0):
-        self.service = handover_service(node)
+    def __init__(self, node, group: str, robots: int, frozen_len: int = 0):
+        """The ports of group ``group``'s handover service (``fleet/handover/<group>``), for
+        a group of ``robots`` robots."""
+        self.name = handover_service_name(group)
+        self.service = handover_service(node, group)
         self.robots = robots
         self.capacity = max(MIN_CAPACITY, 2 * frozen_len)
         self.subscriber = self.service.subscriber_builder().create()
@@ -77,7 +80,7 @@ class Handover:
             del h
             loan.assume_init().send()
         except iox2.LoanError as e:
-            raise FleetError(f"{HANDOVER_SERVICE}: cannot loan a sample: {e!r}") from e
+            raise FleetError(f"{self.name}: cannot loan a sample: {e!r}") from e
 
     def connect(self) -> None:
         """Connects the publisher to subscribers that came since the last call (a standby's):

@@ -1,10 +1,10 @@
 """What a launched controller is told: its command line and environment, and this epoch's
 settings from the frozen scenario file.
 
-The manager starts a controller as ``PROGRAM ... --domain D --epoch E --scenario FILE
---scenario-sha256 HEX [--no-handover]``, with the same in ``FLEET_DOMAIN``, ``FLEET_EPOCH``,
-``FLEET_SCENARIO``, ``FLEET_SCENARIO_SHA256`` and ``FLEET_TAKEOVER`` (``handover`` or
-``rebuild``). An argument wins over its variable.
+The manager starts a controller as ``PROGRAM ... --domain D --epoch E --group NAME --scenario
+FILE --scenario-sha256 HEX [--no-handover]``, with the same in ``FLEET_DOMAIN``,
+``FLEET_EPOCH``, ``FLEET_GROUP``, ``FLEET_SCENARIO``, ``FLEET_SCENARIO_SHA256`` and
+``FLEET_TAKEOVER`` (``handover`` or ``rebuild``). An argument wins over its variable.
 """
 
 from __future__ import annotations
@@ -30,7 +30,8 @@ MAX_SCENARIO_BYTES = 64 << 20
 class Launch:
     """A controller's launch: ``domain``, ``epoch``, ``scenario`` (path or None),
     ``scenario_sha256`` (or None), ``handover`` (False: rebuild at takeover, ``--no-handover``),
-    ``sets`` (``--set controller.KEY=VALUE`` lines, for a run by hand)."""
+    ``sets`` (``--set controller.KEY=VALUE`` lines, for a run by hand), ``group`` (the
+    controller group's name, ``--group``; None: the description's only group)."""
 
     domain: str
     epoch: int
@@ -38,6 +39,7 @@ class Launch:
     scenario_sha256: str | None
     handover: bool
     sets: tuple = ()
+    group: str | None = None
 
 
 class _Parser(argparse.ArgumentParser):
@@ -71,6 +73,9 @@ def parse_launch(argv: list[str] | None = None, env: dict | None = None, prog: s
                    help="iceoryx2 domain of the run (FLEET_DOMAIN)")
     p.add_argument("--epoch", default=env.get("FLEET_EPOCH", "1"),
                    help="epoch this controller publishes under, 1 or more (FLEET_EPOCH)")
+    p.add_argument("--group", default=env.get("FLEET_GROUP") or None, metavar="NAME",
+                   help="the controller group this controller drives; without it, the fleet "
+                        "description's only group (FLEET_GROUP)")
     p.add_argument("--scenario", default=env.get("FLEET_SCENARIO"),
                    help="this epoch's frozen scenario: its [controller] table gives the "
                         "settings (FLEET_SCENARIO)")
@@ -107,7 +112,28 @@ def parse_launch(argv: list[str] | None = None, env: dict | None = None, prog: s
     if not 1 <= epoch <= 0xFFFFFFFF:
         raise BadInput(f"--epoch {epoch}: must be 1 or more (and fit 32 bits)")
     handover = not (a.no_handover or takeover == "rebuild")
-    return Launch(a.domain, epoch, a.scenario, a.scenario_sha256, handover, tuple(a.sets))
+    return Launch(a.domain, epoch, a.scenario, a.scenario_sha256, handover, tuple(a.sets),
+                  a.group)
+
+
+def choose_group(fleet, name: str | None):
+    """The :class:`~fleet.description.Group` of ``fleet`` this controller drives: the one
+    named ``name``, or the only one; :class:`~fleet.errors.BadInput` naming the groups when
+    the name is unknown, or missing and the fleet has several."""
+    names = ", ".join(g.name for g in fleet.groups)
+    if name is not None:
+        group = fleet.group(name)
+        if group is None:
+            raise BadInput(
+                f"--group {name}: the fleet has no such controller group (its groups: {names})"
+            )
+        return group
+    if len(fleet.groups) == 1:
+        return fleet.groups[0]
+    raise BadInput(
+        f"the fleet has {len(fleet.groups)} controller groups ({names}): say which this "
+        "controller drives with --group NAME (or FLEET_GROUP)"
+    )
 
 
 def parse_set(line: str) -> tuple[list[str], object]:

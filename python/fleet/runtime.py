@@ -3,11 +3,14 @@ the Rust runtime does it.
 
 1. A node in the run's domain, iceoryx2's signal handling off, SIGINT/SIGTERM handled here.
 2. Wait for the fleet description; check its schema and layout fingerprint; build the Fleet.
-3. Per state sample (newest only): check it; an epoch that was active and no longer is freezes
+3. Its controller group (``--group``, else the description's only one): it reads the whole
+   fleet's state and answers with one command per robot of its group, on its group's command
+   service; it is in charge while the state header's ``active_epochs[group]`` is its epoch.
+4. Per state sample (newest only): check it; an epoch that was active and no longer is freezes
    its state to the handover service and exits; one that becomes active mid-run thaws its
    predecessor's state (or rebuilds); a standby answers each tick once, the active one every
    tick; the end-of-run flag is answered, then the process exits.
-4. Ports deleted before the node, so nothing of this process stays in /dev/shm.
+5. Ports deleted before the node, so nothing of this process stays in /dev/shm.
 """
 
 from __future__ import annotations
@@ -162,6 +165,7 @@ class Runtime:
         settings, epoch and domain, and set up; its ``state_format`` checked."""
         ctrl = self.cls()
         ctrl.fleet = fleet
+        ctrl.group = launch.choose_group(fleet, self.launch.group)
         ctrl.settings = self.settings(fleet)
         ctrl.epoch = self.launch.epoch
         ctrl.domain = self.launch.domain
@@ -185,21 +189,26 @@ class Runtime:
         fleet = self.wait_for_description()
         ctrl = self.make_controller(fleet)
         n, epoch = fleet.n, self.launch.epoch
+        group, groups = ctrl.group, len(fleet.groups)
+        g, m = group.index, len(group.robots)
 
-        commands = command_service(self.node)
-        state = state_service(self.node)
+        commands = command_service(self.node, group.name)
+        state = state_service(self.node, groups)
         self.services += [commands, state]
-        publisher = self._port(commands.publisher_builder().initial_max_slice_len(n).create())
+        publisher = self._port(commands.publisher_builder().initial_max_slice_len(m).create())
         subscriber = self._port(state.subscriber_builder().create())
-        listener = self._port(state_ready_event(self.node).listener_builder().create())
-        notifier = self._port(commands_ready_event(self.node).notifier_builder().create())
+        listener = self._port(state_ready_event(self.node, groups).listener_builder().create())
+        notifier = self._port(
+            commands_ready_event(self.node, groups).notifier_builder().create()
+        )
         frozen = ctrl.freeze() if ctrl.state_format is not None else b""
-        self.handover = Handover(self.node, n, len(frozen))
-        _log(f"controller ready: {n} robots, epoch {epoch}, domain {self.launch.domain}")
+        self.handover = Handover(self.node, group.name, m, len(frozen))
+        _log(f"controller ready: group {group.name} of {m} robots (fleet of {n}), epoch "
+             f"{epoch}, domain {self.launch.domain}")
 
         state_view = SliceView(STATE_DTYPE, n, writeable=False)
-        command_view = SliceView(COMMAND_DTYPE, n, writeable=True)
-        stop_commands = _stop_commands(n)
+        command_view = SliceView(COMMAND_DTYPE, m, writeable=True)
+        stop_commands = _stop_commands(m)
         stop_address, stop_bytes = stop_commands.ctypes.data, stop_commands.nbytes
         clock = time.perf_counter_ns
         monotonic_ns = time.monotonic_ns
@@ -227,13 +236,18 @@ class Runtime:
             taken_ns = monotonic_ns()
             try:
                 h = StateHeader.from_address(newest.user_header_ptr)
-                tick, flags, active_epoch = h.tick, h.flags, h.active_epoch
+                tick, flags, active_epoch = h.tick, h.flags, h.active_epoch(g)
                 if h.schema_version != SCHEMA_VERSION or h.layout_fingerprint != LAYOUT_FINGERPRINT:
                     self._check_header("state", h.schema_version, h.layout_fingerprint)
                 if h.robot_count != n or slice_len(newest) != n:
                     raise FleetError(
                         f"the sim publishes {slice_len(newest)} robots but its fleet "
                         f"description has {n}"
+                    )
+                if h.group_count != groups:
+                    raise FleetError(
+                        f"the sim's state names {h.group_count} controller groups but its "
+                        f"fleet description {groups}"
                     )
                 states = state_view.at(newest.payload_ptr)
                 now = Tick(tick, h.sim_time)
@@ -254,7 +268,7 @@ class Runtime:
                 if last_tick is not None and tick <= last_tick and not active:
                     continue  # a standby answers each tick once
                 last_tick = tick
-                loan = publisher.loan_slice_uninit(n)
+                loan = publisher.loan_slice_uninit(m)
                 address = loan.payload_ptr
                 ctypes.memmove(address, stop_address, stop_bytes)  # 10x np.copyto's speed
                 out = command_view.at(address)
@@ -268,7 +282,7 @@ class Runtime:
                 ch.epoch = epoch
                 ch.layout_fingerprint = LAYOUT_FINGERPRINT
                 ch.tick = tick
-                ch.robot_count = n
+                ch.robot_count = m
                 sent_ns = monotonic_ns()
                 # The controller's own time on this tick: from taking the sample to sending.
                 ch.compute_ns = min(sent_ns - taken_ns, _U32_MAX)

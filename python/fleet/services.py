@@ -11,7 +11,8 @@ import iceoryx2 as iox2
 
 from .errors import FleetError
 from .wire import (
-    CommandHeader, DescriptionHeader, HandoverHeader, RobotCommand, RobotState, StateHeader,
+    MAX_GROUPS, CommandHeader, DescriptionHeader, HandoverHeader, RobotCommand, RobotState,
+    StateHeader,
 )
 
 STATE_SERVICE = "fleet/state"
@@ -21,10 +22,38 @@ COMMANDS_READY_EVENT = "fleet/commands-ready"
 HANDOVER_SERVICE = "fleet/handover"
 DESCRIPTION_SERVICE = "fleet/description"
 
-#: ``MAX_COMMAND_PUBLISHERS``, ``MAX_STATE_SUBSCRIBERS``, ``MAX_NODES`` of services.rs.
+#: ``MAX_COMMAND_PUBLISHERS``, ``MAX_HANDOVER_SUBSCRIBERS``, ``MAX_NODES`` of services.rs.
 MAX_COMMAND_PUBLISHERS = 4
-MAX_STATE_SUBSCRIBERS = 4
+MAX_HANDOVER_SUBSCRIBERS = 4
 MAX_NODES = 16
+#: ``MAX_DESCRIPTION_SUBSCRIBERS`` (2 × MAX_GROUPS + 2) and ``MAX_GROUP_NAME`` of services.rs.
+MAX_DESCRIPTION_SUBSCRIBERS = 2 * MAX_GROUPS + 2
+MAX_GROUP_NAME = 32
+
+
+def max_state_subscribers(groups: int) -> int:
+    """Subscribers of the state service in a run of ``groups`` groups: 3G + 2."""
+    return 3 * groups + 2
+
+
+def max_event_notifiers(groups: int) -> int:
+    """Notifiers of the ready events in a run of ``groups`` groups: 4G + 2."""
+    return 4 * groups + 2
+
+
+def max_nodes(groups: int) -> int:
+    """Nodes of a run-wide service in a run of ``groups`` groups: max(16, 4G + 8)."""
+    return max(MAX_NODES, 4 * groups + 8)
+
+
+def command_service_name(group: str) -> str:
+    """``fleet/commands/<group>``."""
+    return f"{COMMAND_SERVICE}/{group}"
+
+
+def handover_service_name(group: str) -> str:
+    """``fleet/handover/<group>``."""
+    return f"{HANDOVER_SERVICE}/{group}"
 
 
 def domain_prefix(domain: str) -> str:
@@ -65,23 +94,26 @@ def _pubsub(node, service, payload, header):
     )
 
 
-def state_service(node):
-    """Sim → controllers: the fleet's state, one sample per control tick."""
+def state_service(node, groups: int = 1):
+    """Sim → controllers: the fleet's state, one sample per control tick, in a run of
+    ``groups`` controller groups (the description's ``groups``)."""
     return _open(STATE_SERVICE, lambda: (
         _pubsub(node, STATE_SERVICE, RobotState, StateHeader)
         .max_publishers(1)
-        .max_subscribers(MAX_STATE_SUBSCRIBERS)
-        .max_nodes(MAX_NODES)
+        .max_subscribers(max_state_subscribers(groups))
+        .max_nodes(max_nodes(groups))
         .subscriber_max_buffer_size(2)
         .history_size(1)
         .enable_safe_overflow(True)
     ))
 
 
-def command_service(node):
-    """Controllers → sim: one command per robot, one sample per control tick."""
-    return _open(COMMAND_SERVICE, lambda: (
-        _pubsub(node, COMMAND_SERVICE, RobotCommand, CommandHeader)
+def command_service(node, group: str):
+    """Controllers → sim: one command per robot of the group named ``group``, one sample per
+    control tick (``fleet/commands/<group>``)."""
+    service = command_service_name(group)
+    return _open(service, lambda: (
+        _pubsub(node, service, RobotCommand, CommandHeader)
         .max_publishers(MAX_COMMAND_PUBLISHERS)
         .max_subscribers(2)
         .max_nodes(MAX_NODES)
@@ -91,12 +123,14 @@ def command_service(node):
     ))
 
 
-def handover_service(node):
-    """Old controller → new controller: the frozen state of a live swap."""
-    return _open(HANDOVER_SERVICE, lambda: (
-        _pubsub(node, HANDOVER_SERVICE, ctypes.c_uint8, HandoverHeader)
+def handover_service(node, group: str):
+    """Old controller → new controller of the group named ``group``: the frozen state of a
+    live swap (``fleet/handover/<group>``)."""
+    service = handover_service_name(group)
+    return _open(service, lambda: (
+        _pubsub(node, service, ctypes.c_uint8, HandoverHeader)
         .max_publishers(MAX_COMMAND_PUBLISHERS)
-        .max_subscribers(MAX_STATE_SUBSCRIBERS)
+        .max_subscribers(MAX_HANDOVER_SUBSCRIBERS)
         .max_nodes(MAX_NODES)
         .subscriber_max_buffer_size(2)
         .history_size(1)
@@ -109,33 +143,32 @@ def description_service(node):
     return _open(DESCRIPTION_SERVICE, lambda: (
         _pubsub(node, DESCRIPTION_SERVICE, ctypes.c_uint8, DescriptionHeader)
         .max_publishers(1)
-        .max_subscribers(MAX_STATE_SUBSCRIBERS)
-        .max_nodes(MAX_NODES)
+        .max_subscribers(MAX_DESCRIPTION_SUBSCRIBERS)
+        .max_nodes(max_nodes(MAX_GROUPS))
         .subscriber_max_buffer_size(1)
         .history_size(1)
         .enable_safe_overflow(True)
     ))
 
 
-def _event(node, service):
+def _event(node, service, groups):
     return _open(service, lambda: (
         node.service_builder(iox2.ServiceName.new(service))
         .event()
-        .max_notifiers(MAX_COMMAND_PUBLISHERS + 2)
-        .max_listeners(MAX_STATE_SUBSCRIBERS)
-        .max_nodes(MAX_NODES)
+        .max_notifiers(max_event_notifiers(groups))
+        .max_listeners(max_state_subscribers(groups))
+        .max_nodes(max_nodes(groups))
     ))
 
 
-def state_ready_event(node):
+def state_ready_event(node, groups: int = 1):
     """"A state sample is waiting" (the sim notifies, controllers listen)."""
-    return _event(node, STATE_READY_EVENT)
+    return _event(node, STATE_READY_EVENT, groups)
 
 
-def commands_ready_event(node):
-    """"A command sample is waiting" (controllers notify, the sim listens)."""
-    return _event(node, COMMANDS_READY_EVENT)
-
+def commands_ready_event(node, groups: int = 1):
+    """"A command sample is waiting" (every group's controllers notify, the sim listens)."""
+    return _event(node, COMMANDS_READY_EVENT, groups)
 
 
 def release_domain_if_unused(domain: str) -> None:

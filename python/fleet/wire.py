@@ -15,7 +15,11 @@ import ctypes
 import numpy as np
 
 #: Version of every layout and of what its fields mean (``SCHEMA_VERSION`` in wire.rs).
-SCHEMA_VERSION = 4
+SCHEMA_VERSION = 5
+
+#: Most controller groups a run may have (``MAX_GROUPS``): the state header carries one active
+#: epoch per group in a fixed array of this length.
+MAX_GROUPS = 16
 
 #: State header flag: the last state sample of the run; a controller answers it and exits.
 STATE_FLAG_END_OF_RUN = 1
@@ -62,17 +66,27 @@ class RobotCommand(ctypes.Structure):
 
 
 class StateHeader(ctypes.Structure):
-    """User header of a state sample (``fleet::StateHeader``)."""
+    """User header of a state sample (``fleet::StateHeader``, 104 bytes): ``robot_count`` is
+    the whole fleet's; per controller group ``g`` (its index in the description's ``groups``),
+    ``active_epochs[g]`` is the epoch whose commands the sim applies to that group's robots
+    (words past ``group_count`` are 0)."""
 
     _fields_ = [
         ("schema_version", u32), ("flags", u32), ("layout_fingerprint", u64), ("tick", u64),
-        ("sim_time", f64), ("robot_count", u32), ("active_epoch", u32),
+        ("sim_time", f64), ("robot_count", u32), ("group_count", u32),
+        ("active_epochs", u32 * MAX_GROUPS),
     ]
 
     @staticmethod
     def type_name() -> str:
         """The iceoryx2 type name of the Rust struct."""
         return "fleet::StateHeader"
+
+    def active_epoch(self, group: int) -> int:
+        """The epoch in charge of group ``group`` (0 for a group the header does not have)."""
+        if 0 <= group < min(self.group_count, MAX_GROUPS):
+            return int(self.active_epochs[group])
+        return 0
 
 
 class CommandHeader(ctypes.Structure):
@@ -131,12 +145,16 @@ LAYOUT_TYPES = (
 
 
 def _type_word(ctype) -> str:
-    """The type word of layout.rs for a field's ctype: f64, u32, u64 or u8[N]."""
+    """The type word of layout.rs for a field's ctype: f64, u32, u64, or u8[N] / u32[N] for an
+    array."""
     if issubclass(ctype, ctypes.Array):
-        if ctype._type_ is not ctypes.c_uint8:
+        if ctype._type_ not in (ctypes.c_uint8, ctypes.c_uint32):
             raise TypeError(f"no layout word for an array of {ctype._type_.__name__}")
-        return f"u8[{ctype._length_}]"
-    words = {ctypes.c_double: "f64", ctypes.c_uint32: "u32", ctypes.c_uint64: "u64"}
+        return f"{_type_word(ctype._type_)}[{ctype._length_}]"
+    words = {
+        ctypes.c_double: "f64", ctypes.c_uint32: "u32", ctypes.c_uint64: "u64",
+        ctypes.c_uint8: "u8",
+    }
     for t, word in words.items():
         if ctype is t:
             return word

@@ -103,6 +103,8 @@ def minimal(**changes):
         }],
         "referee": {"position_tolerance": 0.05, "heading_tolerance": 0.1,
                     "rest_speed": 0.02, "rest_yaw_rate": 0.05},
+        "groups": [{"name": "fleet", "index": 0, "robots": [0], "host": "local",
+                    "program": "builtin", "avoidance": False}],
     }
     d.update(changes)
     return json.dumps(d)
@@ -128,3 +130,36 @@ def test_another_layout_is_refused_naming_both():
 def test_a_malformed_description_is_an_error_not_a_crash(text):
     with pytest.raises(FleetError, match="fleet description"):
         description.parse(text)
+
+
+def _two_robots(groups):
+    d = json.loads(minimal())
+    d["robots"].append(dict(d["robots"][0], id=1))
+    d["groups"] = groups
+    return json.dumps(d)
+
+
+def test_the_groups_come_with_their_robots_as_int_arrays():
+    f = description.parse(_two_robots([
+        {"name": "left", "index": 0, "robots": [1], "host": "local", "program": "builtin",
+         "avoidance": True},
+        {"name": "right", "index": 1, "robots": [0], "host": "remote",
+         "program": ["python3", "park.py"], "avoidance": False},
+    ]))
+    assert [g.name for g in f.groups] == ["left", "right"]
+    assert f.group("right").robots.tolist() == [0] and f.group("right").robots.dtype == np.int64
+    assert (f.groups[0].avoidance, f.groups[1].host) == (True, "remote")
+    assert f.group("middle") is None
+
+
+@pytest.mark.parametrize("groups", [
+    [],
+    [{"name": "a", "index": 0, "robots": [0]}],
+    [{"name": "a", "index": 0, "robots": [0, 1]}, {"name": "b", "index": 1, "robots": [1]}],
+    [{"name": "a", "index": 0, "robots": [0, 0, 1]}],
+    [{"name": "a", "index": 1, "robots": [0, 1]}],
+    [{"name": "a", "index": 0, "robots": [0, 2]}],
+])
+def test_groups_that_do_not_cover_each_robot_once_are_an_error(groups):
+    with pytest.raises(FleetError, match="fleet description"):
+        description.parse(_two_robots(groups))

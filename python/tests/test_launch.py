@@ -86,3 +86,34 @@ def test_settings_are_the_description_then_the_file_then_the_sets(tmp_path):
         "parking": {"k1": 0.8, "k2": 1.2, "k3": 0.7}, "tracking": {"kp": [2.0, 2.0]}}
     rt.launch, rt.file_settings = launch.parse_launch(["--domain", "d"], {}), None
     assert rt.settings(fleet) == fleet.scenario["controller"]
+
+
+def _fleet_of_groups(*names):
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from fleet.description import Group
+    groups = tuple(Group(name=n, index=i, robots=np.array([i])) for i, n in enumerate(names))
+    return SimpleNamespace(groups=groups, group=lambda name: next(
+        (g for g in groups if g.name == name), None))
+
+
+def test_the_group_is_the_named_one_or_the_only_one():
+    a = launch.parse_launch(["--domain", "d", "--group", "right"], {"FLEET_GROUP": "left"})
+    b = launch.parse_launch(["--domain", "d"], {"FLEET_GROUP": "left"})
+    c = launch.parse_launch(["--domain", "d"], {"FLEET_GROUP": ""})
+    assert (a.group, b.group, c.group) == ("right", "left", None)
+    two = _fleet_of_groups("left", "right")
+    assert launch.choose_group(two, "right").index == 1
+    assert launch.choose_group(_fleet_of_groups("fleet"), None).name == "fleet"
+
+
+@pytest.mark.parametrize("name, message", [
+    ("middle", r"--group middle: .*no such controller group \(its groups: left, right\)"),
+    (None, r"2 controller groups \(left, right\): say which .* --group NAME"),
+])
+def test_an_unknown_or_missing_group_among_several_is_bad_input_naming_them(name, message):
+    with pytest.raises(BadInput, match=message) as e:
+        launch.choose_group(_fleet_of_groups("left", "right"), name)
+    assert e.value.exit_code == 2

@@ -50,12 +50,15 @@ def rust_command(x, y, th, g):
     return clip(v, VMAX), clip(w, WMAX), False
 
 
-def controller(goals):
+def controller(goals, robots=None):
+    """park.py over a fleet of ``goals``, driving the group of ``robots`` (default: all)."""
     n = len(goals)
     c = park.Park()
     c.fleet = SimpleNamespace(
         n=n, goals=np.array(goals, dtype=float), tasks=("park",) * n,
         params={"v_max": np.full(n, VMAX), "omega_max": np.full(n, WMAX)})
+    ids = np.arange(n) if robots is None else np.array(robots, dtype=np.int64)
+    c.group = fleet.Group(name="fleet" if robots is None else "g", index=0, robots=ids)
     c.settings = {"parking": {"k1": K1, "k2": K2, "k3": K3, "position-tolerance": PTOL,
                               "heading-tolerance": HTOL}}
     c.setup()
@@ -65,7 +68,7 @@ def controller(goals):
 def step(c, poses):
     states = np.zeros(len(poses), dtype=fleet.STATE_DTYPE)
     states["x"], states["y"], states["theta"] = np.array(poses, dtype=float).T
-    commands = np.zeros(len(poses), dtype=fleet.COMMAND_DTYPE)
+    commands = np.zeros(len(c.group.robots), dtype=fleet.COMMAND_DTYPE)
     c.step(fleet.Tick(0, 0.0), states, commands)
     return commands
 
@@ -126,3 +129,16 @@ def test_the_latch_survives_freeze_and_thaw_in_the_builtin_format():
     assert d.thaw(data) is True
     assert d.parked.tolist() == [True, False, True]
     assert d.thaw(data[:-1]) is False
+
+
+def test_a_group_drives_only_its_robots_each_as_the_whole_fleet_would():
+    goals = [[0.0, 0.0, 0.0], [1.0, 1.0, 0.0], [2.0, 0.0, 0.0], [3.0, 3.0, 1.0]]
+    poses = [[-1.0, 0.5, 0.2], [2.0, 2.0, 1.0], [2.5, -0.5, -0.4], [0.0, 0.0, 0.0]]
+    whole = step(controller(goals), poses)
+    group = controller(goals, robots=[1, 3])
+    ours = step(group, poses)
+    assert len(ours) == 2  # commands[j] drives robot group.robots[j]
+    for j, robot in enumerate([1, 3]):
+        assert (ours[j]["v"], ours[j]["omega"]) == (whole[robot]["v"], whole[robot]["omega"])
+    # The group's handover holds its own robots only (the built-in's 32 bytes each).
+    assert len(group.freeze()) == 2 * park.BUILTIN_SNAPSHOT.itemsize

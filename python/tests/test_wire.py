@@ -13,7 +13,7 @@ from harness import REPO, binary, run
 
 LAYOUT_RS = REPO / "protocol" / "src" / "layout.rs"
 PROTOCOL_MD = REPO / "docs" / "PROTOCOL.md"
-TYPE_SIZES = {"f64": 8, "u64": 8, "u32": 4}
+TYPE_SIZES = {"f64": 8, "u64": 8, "u32": 4, "u8": 1}
 
 
 def rust_layouts():
@@ -25,8 +25,9 @@ def rust_layouts():
         fields, offset = [], 0
         for name, ty in re.findall(r'(\w+):\s*"([^"]+)"', m.group(3)):
             fields.append((name, ty, offset))
-            array = re.fullmatch(r"u8\[(\d+)\]", ty)
-            offset += int(array.group(1)) if array else TYPE_SIZES[ty]
+            array = re.fullmatch(r"(\w+)\[(\d+)\]", ty)
+            offset += (int(array.group(2)) * TYPE_SIZES[array.group(1)] if array
+                       else TYPE_SIZES[ty])
         out.append((m.group(2), fields, offset))
     assert len(out) == 6, f"layout.rs: found {len(out)} layouts"
     return out
