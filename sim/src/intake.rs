@@ -319,6 +319,19 @@ impl<'a, O: Copy + Eq> Intake<'a, O> {
         self.mask(|gate| !gate.detached && !gate.answered(tick))
     }
 
+    /// The groups a lockstep wait for `tick`'s answer waits for: the attached ones still
+    /// [`missing`](Self::missing). When every group is detached there is nobody to pace the
+    /// run: the wait is then for all of them, as without detaching (each tick waits up to
+    /// `lockstep-timeout`, and an activation mid-wait takes over), so that a lockstep run does
+    /// not race to its end while its only controller restarts.
+    pub fn awaited(&self, tick: u64) -> u32 {
+        if self.groups.iter().all(|gate| gate.detached) {
+            self.mask(|gate| !gate.answered(tick))
+        } else {
+            self.missing(tick)
+        }
+    }
+
     /// Bit g set: group g is detached.
     pub fn detached(&self) -> u32 {
         self.mask(|gate| gate.detached)

@@ -148,11 +148,25 @@ fn detach_stops_the_wait_and_activation_attaches_again() {
     );
     assert_eq!(i.detached(), 0b10);
     assert_eq!(i.missing(5), 0b01, "not waiting for right");
+    assert_eq!(i.awaited(5), 0b01);
+    // With left detached too, nobody paces the run: the wait is for both again.
+    assert_eq!(
+        i.control(&request(ControlKind::Detach, 0, 0, 10)),
+        Controlled::Detached(0)
+    );
+    assert_eq!((i.missing(5), i.awaited(5)), (0, 0b11));
+    i.control(&request(ControlKind::Activate, 0, 1, 11));
+    assert_eq!(
+        i.detached(),
+        0b10,
+        "left attached again under its own epoch"
+    );
+    assert!(i.groups[0].pending.is_none());
     // What still comes from the epoch that went down is not applied.
     assert!(!offer(&mut i, 1, header(2, 5, 4), 8, due(5)));
     // Its restart under epoch 3 is activated: attached, waited for, and takes over.
     assert_eq!(
-        i.control(&request(ControlKind::Activate, 1, 3, 3)),
+        i.control(&request(ControlKind::Activate, 1, 3, 12)),
         Controlled::Activated(1)
     );
     assert_eq!(i.detached(), 0);

@@ -44,7 +44,7 @@ fn until(
 }
 
 /// Lockstep: waits for every attached group's answer to state `answer` (published at
-/// `stamps.published_ns`), up to the startup timeout at tick 0 and `lockstep-timeout` after;
+/// `stamps.published_ns`; with every group detached, for all: [`Intake::awaited`]), up to the startup timeout at tick 0 and `lockstep-timeout` after;
 /// the robots of a group still without it then stop (the watchdog) and the run goes on,
 /// except at tick 0, where it is an error naming the group. A restarted controller can take
 /// over meanwhile (its answer to `answer` switches its group to it).
@@ -71,13 +71,13 @@ pub fn for_answer(run: &mut Run<'_>, answer: u64, stamps: Stamps) -> Result<()> 
         // A restarted controller can take over while the sim waits for a dead one.
         run.take_control()?;
         run.take_commands(due, stamps)?;
-        let missing = run.intake.missing(answer);
+        let missing = run.intake.awaited(answer);
         run.beat.status.waiting_groups = missing;
         Ok(missing == 0)
     })?;
     run.beat.status.waiting_groups = 0;
     if !got && shutdown::requested().is_none() {
-        let missing = run.intake.missing(answer);
+        let missing = run.intake.awaited(answer);
         if first {
             return Err(first_answer_missing(run, missing));
         }
