@@ -136,3 +136,92 @@ fn check_prints_the_resolved_scenario_or_the_error() {
     assert_eq!(code(output.status), 2);
     assert!(text(&output.stderr).contains("robots[0].park"));
 }
+
+#[test]
+fn check_prints_the_controller_groups() {
+    let mut cmd = fleet();
+    cmd.args(["check"]).arg(config("groups.toml"));
+    let output = run_with_watchdog(cmd, Duration::from_secs(30));
+    let stdout = text(&output.stdout);
+    assert_eq!(code(output.status), 0, "{}", text(&output.stderr));
+    assert!(stdout.contains("  groups     2\n"), "{stdout}");
+    assert!(
+        stdout.contains(
+            "    baseline  robots 6-35 (30), program builtin, host local, avoidance off\n"
+        ),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains(
+            "    brisk     robots 0-5 (6), program builtin, host local, avoidance off, \
+             settings controller.parking.k1=0.8 controller.parking.k2=1.6\n"
+        ),
+        "{stdout}"
+    );
+
+    let mut cmd = fleet();
+    cmd.args(["check"]).arg(config("groups-remote.toml"));
+    let output = run_with_watchdog(cmd, Duration::from_secs(30));
+    let stdout = text(&output.stdout);
+    assert_eq!(code(output.status), 0, "{}", text(&output.stderr));
+    assert!(
+        stdout.contains("away  robots 0-3 (4), program the one `fleet join` runs, host remote"),
+        "{stdout}"
+    );
+
+    // Without [[controllers]]: one group, "fleet", with every robot.
+    let mut cmd = fleet();
+    cmd.args(["check"]).arg(config("demo.toml"));
+    let output = run_with_watchdog(cmd, Duration::from_secs(30));
+    let stdout = text(&output.stdout);
+    assert!(
+        stdout.contains("  groups     1 (no [[controllers]]: one group with every robot)\n"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("    fleet  robots 0-35 (36), program builtin"),
+        "{stdout}"
+    );
+}
+
+#[test]
+fn bad_controller_groups_are_refused_naming_the_group() {
+    let dir = scratch("bad-groups");
+    let base = std::fs::read_to_string(config("tests/park-small.toml")).unwrap();
+    let cases = [
+        (
+            "overlap.toml",
+            "[[controllers]]\nname = \"a\"\nrobots = [0, 1]\n\
+             [[controllers]]\nname = \"b\"\nrobots = [\"1-3\"]\n",
+            "controllers[1] (\"b\").robots`: robot 1 is already in controllers[0] (\"a\")",
+        ),
+        (
+            "unclaimed.toml",
+            "[[controllers]]\nname = \"a\"\nrobots = [0, 1]\n",
+            "robots 2-3 belong to no group",
+        ),
+        (
+            "unknown.toml",
+            "[[controllers]]\nname = \"a\"\nrobots = [0, 9]\n\
+             [[controllers]]\nname = \"b\"\nrobots = \"rest\"\n",
+            "controllers[0] (\"a\").robots`: robot 9 is not in the fleet",
+        ),
+        (
+            "run-command.toml",
+            "[controller]\ncommand = \"builtin\"\n\
+             [[controllers]]\nname = \"a\"\nrobots = \"rest\"\n",
+            "`controller.command`: with [[controllers]]",
+        ),
+        (
+            "swap-group.toml",
+            "[[controllers]]\nname = \"a\"\nrobots = [0]\n\
+             [[controllers]]\nname = \"b\"\nrobots = \"rest\"\n\
+             [[events]]\nat = 1.0\nswap-controller = { set = {} }\n",
+            "`events[0].swap-controller.group`: the run has several controller groups",
+        ),
+    ];
+    for (name, groups, needle) in cases {
+        let file = write_scenario(&dir, name, &format!("{base}\n{groups}"));
+        refused(&[&file.display().to_string()], needle);
+    }
+}
