@@ -63,6 +63,10 @@ pub struct SwapArgs {
     /// --scenario FILE, relative to FILE's folder).
     #[arg(long, value_name = "CMD ARGS")]
     pub controller: Option<String>,
+    /// The controller group to swap (a `[[controllers]]` name; `fleet list` shows them). It may
+    /// be left out only when the run has one group; the other groups keep driving.
+    #[arg(long, value_name = "NAME")]
+    pub group: Option<String>,
 }
 
 #[derive(Debug, Args)]
@@ -164,8 +168,9 @@ pub struct RunArgs {
     /// the current folder, a bare name looked up in PATH), e.g. --controller "python3
     /// examples/python/park.py"; `builtin` for the built-in one (which fleet runs from its
     /// own executable). The manager appends --domain D --epoch E --scenario FILE
-    /// --scenario-sha256 HEX [--no-handover] and sets FLEET_DOMAIN, FLEET_EPOCH,
-    /// FLEET_SCENARIO, FLEET_SCENARIO_SHA256, FLEET_TAKEOVER, FLEET_SCHEMA_VERSION.
+    /// --group NAME --scenario-sha256 HEX [--no-handover] and sets FLEET_DOMAIN, FLEET_EPOCH,
+    /// FLEET_GROUP, FLEET_SCENARIO, FLEET_SCENARIO_SHA256, FLEET_TAKEOVER,
+    /// FLEET_SCHEMA_VERSION. Only without `[[controllers]]` (each group names its own program).
     #[arg(long, value_name = "CMD ARGS", conflicts_with = "controller_bin")]
     pub controller: Option<String>,
     /// The controller program as one path (an alias of --controller for a program without
@@ -175,8 +180,9 @@ pub struct RunArgs {
     /// Override one scenario setting for this run, e.g. --set scenario.duration=20 (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
-    /// Pin the sim and the controller to one core (`same`: core 0; the cheapest handoff for a
-    /// lockstep exchange) or to two (`split`: sim on core 0, controller on core 1).
+    /// Pin the sim and the controllers to one core (`same`: core 0; the cheapest handoff for a
+    /// lockstep exchange), to two (`split`: sim on core 0, every controller on core 1), or
+    /// spread the groups (`spread`: sim on core 0, group i's controller on core (i+1) % ncpu).
     #[arg(long, value_enum, default_value_t = Pin::None)]
     pub pin: Pin,
 }
@@ -189,15 +195,27 @@ pub enum Pin {
     Same,
     /// Sim on core 0, controllers on core 1.
     Split,
+    /// Sim on core 0, group i's controller on core (i+1) % ncpu (the groups use the other
+    /// cores first).
+    Spread,
 }
 
 impl Pin {
-    /// The cores of the sim and of the controllers.
-    pub fn cores(self) -> (Option<usize>, Option<usize>) {
+    /// The sim's core.
+    pub fn sim_core(self) -> Option<usize> {
         match self {
-            Pin::None => (None, None),
-            Pin::Same => (Some(0), Some(0)),
-            Pin::Split => (Some(0), Some(1)),
+            Pin::None => None,
+            Pin::Same | Pin::Split | Pin::Spread => Some(0),
+        }
+    }
+
+    /// The core of group `group`'s controller on a machine of `ncpu` cores.
+    pub fn controller_core(self, group: usize, ncpu: usize) -> Option<usize> {
+        match self {
+            Pin::None => None,
+            Pin::Same => Some(0),
+            Pin::Split => Some(1),
+            Pin::Spread => Some((group + 1) % ncpu.max(1)),
         }
     }
 
@@ -206,6 +224,7 @@ impl Pin {
             Pin::None => "none",
             Pin::Same => "same",
             Pin::Split => "split",
+            Pin::Spread => "spread",
         }
     }
 }

@@ -31,7 +31,7 @@ impl Progress {
     }
 
     pub fn line(s: &RunStatus) -> String {
-        format!(
+        let mut line = format!(
             "tick {:>7}  t {:>7.2}/{:.0} s  {:>6.1}× real time  done {}/{}  misses {}  watchdog {}",
             s.tick,
             s.sim_time,
@@ -41,7 +41,31 @@ impl Progress {
             s.robots_total,
             s.deadline_misses,
             s.watchdog_stops
-        )
+        );
+        line.push_str(&Self::groups(s));
+        line
+    }
+
+    /// With several groups: each group's epoch in charge, `!` after a group whose robots the
+    /// watchdog holds, `~` after a detached one (`  epochs 1 5! 3~`).
+    fn groups(s: &RunStatus) -> String {
+        let n = (s.group_count as usize).min(s.active_epochs.len());
+        if n < 2 {
+            return String::new();
+        }
+        let marks: Vec<String> = (0..n)
+            .map(|g| {
+                let mark = if s.detached_groups & (1 << g) != 0 {
+                    "~"
+                } else if s.watchdog_groups & (1 << g) != 0 {
+                    "!"
+                } else {
+                    ""
+                };
+                format!("{}{mark}", s.active_epochs[g])
+            })
+            .collect();
+        format!("  epochs {}", marks.join(" "))
     }
 
     /// `[#######-------------]  35%`: simulated time against the run's duration.
@@ -99,6 +123,24 @@ mod tests {
             deadline_misses: 1,
             ..Default::default()
         }
+    }
+
+    #[test]
+    fn several_groups_show_their_epochs_and_marks() {
+        let mut s = status(1.0, 60.0);
+        assert!(
+            !Progress::line(&s).contains("epochs"),
+            "one group: as before"
+        );
+        s.group_count = 3;
+        s.active_epochs[..3].copy_from_slice(&[1, 5, 3]);
+        s.watchdog_groups = 0b010;
+        s.detached_groups = 0b100;
+        assert!(
+            Progress::line(&s).ends_with("  epochs 1 5! 3~"),
+            "{}",
+            Progress::line(&s)
+        );
     }
 
     #[test]

@@ -74,6 +74,24 @@ pub struct RunRecord {
     /// `fleet swap` waits that long for the answer (plus a margin).
     #[serde(default)]
     pub startup_timeout_s: Option<f64>,
+    /// The run's controller groups, updated when an epoch takes charge of one (empty in the
+    /// record of an older `fleet`).
+    #[serde(default)]
+    pub groups: Vec<GroupRecord>,
+}
+
+/// A controller group as `fleet list` shows it.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct GroupRecord {
+    pub name: String,
+    /// Its robots as ranges (`0-9,12`).
+    pub robots: String,
+    /// The program of the epoch in charge (`builtin`, or its words).
+    pub program: String,
+    /// The epoch in charge (0: none, between a failure and its restart).
+    pub epoch: u32,
+    /// `local` or `remote`.
+    pub host: String,
 }
 
 impl RunRecord {

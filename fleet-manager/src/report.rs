@@ -3,11 +3,42 @@
 use std::fmt::Write;
 
 use fleet_protocol::results::Summary;
+use fleet_protocol::scenario::groups::list_ids;
 
 use crate::escape::escaped;
 
 /// Robots listed one by one up to this fleet size; larger fleets get aggregates.
 const LIST_UP_TO: usize = 12;
+
+/// One row per controller group (only when the run has several): its robots, program,
+/// epochs, misses, stops, restarts and tasks done.
+fn groups_table(out: &mut String, s: &Summary) {
+    if s.groups.len() < 2 {
+        return;
+    }
+    let _ = writeln!(
+        out,
+        "  {:<16}  {:<14}  {:<9}  {:>6}  {:>7}  {:>8}  {:>6}  program",
+        "group", "robots", "epochs", "misses", "wd stop", "restarts", "done"
+    );
+    for g in &s.groups {
+        let epochs: Vec<String> = g.epochs.iter().map(u32::to_string).collect();
+        let program = g.program.as_ref().map_or("-".to_owned(), |p| p.to_string());
+        let restarts = g.restarts.map_or("-".to_owned(), |n| n.to_string());
+        let _ = writeln!(
+            out,
+            "  {:<16}  {:<14}  {:<9}  {:>6}  {:>7}  {:>8}  {:>6}  {}",
+            escaped(&g.name),
+            list_ids(&g.robots),
+            epochs.join(","),
+            g.deadline_misses,
+            g.watchdog_stops,
+            restarts,
+            format!("{}/{}", g.tasks_done, g.robots.len()),
+            escaped(&program)
+        );
+    }
+}
 
 pub fn render(s: &Summary) -> String {
     let mut out = String::new();
@@ -45,6 +76,7 @@ pub fn render(s: &Summary) -> String {
             "  controller restarts {restarts} (events.jsonl says why)"
         );
     }
+    groups_table(&mut out, s);
     if s.per_robot.len() <= LIST_UP_TO {
         let _ = writeln!(
             out,

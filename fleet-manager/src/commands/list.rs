@@ -1,4 +1,5 @@
-//! `fleet list`: the runs alive on this host.
+//! `fleet list`: the runs alive on this host, and each run's controller groups (robots,
+//! program, epoch in charge) when it has several.
 
 use anyhow::Result;
 
@@ -26,6 +27,18 @@ pub fn execute() -> Result<u8> {
             escaped(&r.out_dir),
             escaped(r.active_program.as_deref().unwrap_or("-"))
         );
+        if r.groups.len() > 1 {
+            for g in &r.groups {
+                let host = if g.host == "local" { "" } else { " (remote)" };
+                println!(
+                    "  group {:<16} robots {:<20} epoch {:>3}  {}{host}",
+                    escaped(&g.name),
+                    escaped(&g.robots),
+                    g.epoch,
+                    escaped(&g.program),
+                );
+            }
+        }
     }
     Ok(0)
 }

@@ -36,6 +36,7 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
     }
     let mut scenario = chosen.scenario;
     choose_program(args, &mut scenario)?;
+    check_hosts(&scenario)?;
     fleet_protocol::reference::check_all(&scenario)
         .map_err(|e| BadInput(format!("{}: {e}", chosen.from)))?;
     check_view_args(args)?;
@@ -66,6 +67,7 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
         active_program: Some(scenario.controller_program.to_string()),
         children: Vec::new(),
         startup_timeout_s: Some(args.startup_timeout),
+        groups: Vec::new(),
     };
     let registration = registry::register(&record)?;
     println!(
@@ -105,10 +107,14 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
         sim_bin: &sim_bin,
         pin: args.pin,
     };
-    let report = supervise(&setup, |children, epoch, program| {
+    let report = supervise(&setup, |children, groups| {
         record.children = children;
-        record.active_epoch = epoch;
-        record.active_program = Some(program.to_string());
+        // The first group's, as before groups (an older `fleet list` reads these).
+        if let Some(first) = groups.first() {
+            record.active_epoch = first.epoch;
+            record.active_program = Some(first.program.clone());
+        }
+        record.groups = groups;
         registration.update(&record)
     });
     // Every child has ended here; the domain's files can go.
@@ -137,6 +143,7 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
             restarts: report.restarts,
             resources: report.resources,
             programs: &report.programs,
+            groups: &report.groups,
         };
         run_summary::add_manager_fields(&mut s, &fields);
         if let Err(e) = run_summary::write(&out_dir, &s) {
@@ -289,7 +296,8 @@ fn file_safe(name: &str) -> String {
 }
 
 /// The run's first program: `--controller` (or `--controller-bin`) over the scenario's
-/// `[controller] command`; it, and every scripted swap's, must be a program that can be
+/// `[controller] command` (with `[[controllers]]` each group's `command`, and the flags are
+/// refused); it, every group's and every scripted swap's must be a program that can be
 /// started (checked before anything starts: exit 2 naming it).
 fn choose_program(args: &RunArgs, scenario: &mut ResolvedScenario) -> Result<(), BadInput> {
     let from_flag = match (&args.controller, &args.controller_bin) {
@@ -297,12 +305,31 @@ fn choose_program(args: &RunArgs, scenario: &mut ResolvedScenario) -> Result<(),
         (None, Some(path)) => Some(("--controller-bin", controller_arg::from_bin(path)?)),
         (None, None) => None,
     };
-    match from_flag {
-        Some((flag, program)) => {
-            controller_arg::check_runnable(&program, flag)?;
-            scenario.controller_program = program;
+    if scenario.explicit_groups {
+        if let Some((flag, _)) = from_flag {
+            return Err(BadInput(format!(
+                "{flag}: the scenario has [[controllers]] (groups {}): each group names its                  own program (`command` in its [[controllers]] entry)",
+                group_names(scenario)
+            )));
         }
-        None => controller_arg::check_runnable(&scenario.controller_program, "controller.command")?,
+        for (i, g) in scenario.groups.iter().enumerate() {
+            let key = format!("controllers[{i}] ({:?}).command", g.name);
+            controller_arg::check_runnable(&g.program, &key)?;
+        }
+    } else {
+        match from_flag {
+            Some((flag, program)) => {
+                controller_arg::check_runnable(&program, flag)?;
+                scenario.controller_program = program;
+            }
+            None => {
+                controller_arg::check_runnable(&scenario.controller_program, "controller.command")?
+            }
+        }
+        // The one group's program is the run's.
+        for g in &mut scenario.groups {
+            g.program = scenario.controller_program.clone();
+        }
     }
     for (i, swap) in scenario.swaps.iter().enumerate() {
         if let Some(program) = &swap.command {
@@ -311,6 +338,25 @@ fn choose_program(args: &RunArgs, scenario: &mut ResolvedScenario) -> Result<(),
         }
     }
     Ok(())
+}
+
+/// `a, b`: the scenario's group names, for messages.
+fn group_names(scenario: &ResolvedScenario) -> String {
+    let names: Vec<&str> = scenario.groups.iter().map(|g| g.name.as_str()).collect();
+    names.join(", ")
+}
+
+/// A remote group (`host = "remote"`) needs the Zenoh bridge to relay its samples: refused
+/// before anything starts while `fleet run` has none.
+fn check_hosts(scenario: &ResolvedScenario) -> Result<(), BadInput> {
+    match scenario.groups.iter().find(|g| !g.host.is_local()) {
+        Some(g) => Err(BadInput(format!(
+            "group {:?} has host = \"remote\": remote groups need the bridge, which this \
+             build of fleet does not have",
+            g.name
+        ))),
+        None => Ok(()),
+    }
 }
 
 #[cfg(test)]

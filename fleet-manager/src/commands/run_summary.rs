@@ -1,7 +1,8 @@
 //! `summary.json` under `fleet run`, one owner per field: the sim writes every field it
 //! measured (it runs alone too, `fleet-sim --out`, and its file is complete for what it knows);
 //! the manager then adds the fields only it knows — `controller_restarts`, `resources`, each
-//! swap's `from_program` / `to_program` — and changes nothing else. The sim's fields go back
+//! swap's `from_program` / `to_program`, each group's `program` and `restarts` — and changes
+//! nothing else. The sim's fields go back
 //! as they came: the same typed summary, floats read and written exactly (serde_json's
 //! `float_roundtrip`), checked by the test below. A summary the manager cannot read is an error
 //! naming the file, never a silent "no summary".
@@ -13,12 +14,16 @@ use anyhow::{Context, Result};
 use fleet_protocol::results::{Resources, Summary};
 use fleet_protocol::scenario::ControllerProgram;
 
+use crate::supervise::GroupReport;
+
 /// What only the manager knows of a run.
 pub struct ManagerFields<'a> {
     pub restarts: u32,
     pub resources: Resources,
     /// The program of each controller epoch.
     pub programs: &'a BTreeMap<u32, ControllerProgram>,
+    /// Per group: its first program and its restarts (matched to the sim's by name).
+    pub groups: &'a [GroupReport],
 }
 
 /// The sim's `summary.json` in `dir`: none if there is none (the sim did not get that far);
@@ -42,6 +47,12 @@ pub fn add_manager_fields(s: &mut Summary, m: &ManagerFields<'_>) {
     for swap in &mut s.swaps {
         swap.from_program = m.programs.get(&swap.from_epoch).cloned();
         swap.to_program = m.programs.get(&swap.to_epoch).cloned();
+    }
+    for group in &mut s.groups {
+        if let Some(ours) = m.groups.iter().find(|g| g.name == group.name) {
+            group.program = Some(ours.program.clone());
+            group.restarts = Some(ours.restarts);
+        }
     }
 }
 
@@ -99,6 +110,7 @@ mod tests {
             restarts: 2,
             resources: Resources::default(),
             programs: &programs,
+            groups: &[],
         };
         add_manager_fields(&mut s, &fields);
         write(&dir, &s).unwrap();
@@ -120,6 +132,39 @@ mod tests {
             serde_json::to_string(&sim).unwrap()
         );
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn each_group_gets_its_program_and_restarts_by_name() {
+        let mut s = sim_summary();
+        for name in ["a", "b"] {
+            s.groups.push(fleet_protocol::results::GroupResult {
+                name: name.into(),
+                ..Default::default()
+            });
+        }
+        let groups = [
+            GroupReport {
+                name: "b".into(),
+                restarts: 1,
+                program: ControllerProgram::Command(vec!["x".into()]),
+            },
+            GroupReport {
+                name: "a".into(),
+                restarts: 0,
+                program: ControllerProgram::Builtin,
+            },
+        ];
+        let fields = ManagerFields {
+            restarts: 1,
+            resources: Resources::default(),
+            programs: &BTreeMap::new(),
+            groups: &groups,
+        };
+        add_manager_fields(&mut s, &fields);
+        assert_eq!(s.groups[0].restarts, Some(0));
+        assert_eq!(s.groups[0].program, Some(ControllerProgram::Builtin));
+        assert_eq!(s.groups[1].restarts, Some(1));
     }
 
     #[test]

@@ -23,7 +23,7 @@ const DEFAULT_STARTUP_TIMEOUT: Duration = Duration::from_secs(30);
 pub fn execute(args: &SwapArgs) -> Result<u8> {
     // The input is checked (and the file read) before the run is looked up or asked anything:
     // the manager only ever gets text that fits, never a path to read.
-    let request = request(args)?;
+    let mut request = request(args)?;
     let runs = registry::live_runs()?;
     let Some(run) = runs.iter().find(|r| r.id == args.run) else {
         let known: Vec<&str> = runs.iter().map(|r| r.id.as_str()).collect();
@@ -38,6 +38,12 @@ pub fn execute(args: &SwapArgs) -> Result<u8> {
         ))
         .into());
     };
+    check_group(args, run)?;
+    if let Some(name) = &args.group {
+        request
+            .set_group(name)
+            .map_err(|_| BadInput(format!("--group {name}: not a group name (too long)")))?;
+    }
 
     let node = create_node(&run.domain, &format!("fleet-swap-{}", std::process::id()))?;
     let client = services::swap_service(&node)?
@@ -88,6 +94,30 @@ pub fn execute(args: &SwapArgs) -> Result<u8> {
             ));
         }
         std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// `--group` may be left out only when the run has one group, and must name one of the run's
+/// (as its registry record lists them; the manager checks again).
+fn check_group(args: &SwapArgs, run: &registry::RunRecord) -> Result<(), BadInput> {
+    let names = || {
+        let names: Vec<&str> = run.groups.iter().map(|g| g.name.as_str()).collect();
+        names.join(", ")
+    };
+    match &args.group {
+        None if run.groups.len() > 1 => Err(BadInput(format!(
+            "run {} has groups {}: say which to swap with --group NAME",
+            run.id,
+            names()
+        ))),
+        Some(name) if !run.groups.is_empty() && !run.groups.iter().any(|g| &g.name == name) => {
+            Err(BadInput(format!(
+                "--group {name}: run {} has no such group (its groups: {})",
+                run.id,
+                names()
+            )))
+        }
+        _ => Ok(()),
     }
 }
 

@@ -1,9 +1,13 @@
-//! Supervising a run: the sim, the active controller, and at most one standby being brought
-//! in (a scripted swap, `fleet swap`, or a restart after a failure).
+//! Supervising a run: the sim and, per controller group, the controller in charge and at
+//! most one standby being brought in (a scripted swap, `fleet swap`, or a restart after a
+//! failure). Groups are supervised apart: one failing never ends the others, unless it has
+//! exhausted its restarts.
 
 mod bring_in;
 mod controller_launch;
+mod epoch_scenario;
 mod events;
+mod group;
 mod sim_watch;
 mod swap_server;
 mod watch;
@@ -18,6 +22,7 @@ use fleet_protocol::cli::RunTarget;
 use fleet_protocol::node::create_node;
 use fleet_protocol::ranges;
 use fleet_protocol::results::Resources;
+use fleet_protocol::scenario::groups::list_ids;
 use fleet_protocol::scenario::{ControllerProgram, ResolvedScenario, RestartPolicy};
 use fleet_protocol::services;
 use fleet_protocol::shutdown;
@@ -32,12 +37,13 @@ use serde_json::json;
 use crate::cli::Pin;
 use crate::launch::{describe, ChildProcess, Program};
 use crate::progress::Progress;
-use crate::registry::ChildRecord;
+use crate::registry::{ChildRecord, GroupRecord};
 use crate::resources::Monitor;
 use controller_launch::{EpochLaunch, Takeover};
 use events::EventLog;
+use group::{GroupStatus, GroupSup, Purpose, Standby};
 use sim_watch::SimWatch;
-use swap_server::{answer, PendingReply, SwapServer};
+use swap_server::{answer, SwapServer};
 
 const STOP_GRACE: Duration = Duration::from_secs(10);
 const CONTROLLER_EXIT_GRACE: Duration = Duration::from_secs(3);
@@ -87,9 +93,21 @@ pub enum Outcome {
     Interrupted(i32),
 }
 
+/// What the manager knows of one group at the end of the run.
+pub struct GroupReport {
+    pub name: String,
+    /// How often its controller was restarted.
+    pub restarts: u32,
+    /// The program of its first epoch.
+    pub program: ControllerProgram,
+}
+
 pub struct Report {
     pub outcome: Outcome,
+    /// Restarts over every group.
     pub restarts: u32,
+    /// Per group, in the scenario's order.
+    pub groups: Vec<GroupReport>,
     pub resources: Resources,
     /// Why `events.jsonl` is incomplete (a write failed), if it is.
     pub events_failed: Option<String>,
@@ -97,51 +115,27 @@ pub struct Report {
     pub programs: BTreeMap<u32, ControllerProgram>,
 }
 
-/// Why a standby is being brought in.
-enum Purpose {
-    /// The scenario's `[[events]]` swap number i.
-    Scripted(usize),
-    /// `fleet swap`, answered when done.
-    Cli(Option<PendingReply>),
-    /// The active controller failed.
-    Restart,
-}
-
-struct Standby {
-    epoch: u32,
-    child: ChildProcess,
-    purpose: Purpose,
-    since: Instant,
-}
-
 struct Supervisor<'a> {
     setup: &'a RunSetup<'a>,
     events: EventLog,
     control: Publisher<services::Ipc, ControlRequest, ()>,
+    /// One counter for the run's requests (the sim applies each id once, in order).
     request_id: u64,
+    /// One counter for the run's epochs, so that an epoch names its group: group g's first is
+    /// g + 1, and every swap or restart of any group takes the next.
     next_epoch: u32,
-    active: Option<(u32, ChildProcess)>,
-    standby: Option<Standby>,
-    retiring: Vec<ChildProcess>,
-    next_script: usize,
-    restarts: u32,
-    restart_at: Option<Instant>,
+    groups: Vec<GroupSup>,
     status: RunStatus,
-    watchdog_since: Option<Instant>,
-    last_request: ControlRequest,
-    last_sent: Instant,
-    /// The epoch of the controller that failed last (what a restart replaces).
-    failed_epoch: u32,
-    /// What each controller epoch was started from: its frozen scenario and its program (a
+    /// What each controller epoch was started from: its group, frozen scenario and program (a
     /// restart gets those of the controller it replaces).
     launches: BTreeMap<u32, EpochLaunch>,
-    /// Since when the active controller has been seen exited with 0, before the sim said why.
-    exit_zero_since: Option<Instant>,
+    /// Cores of this machine (for `--pin spread`).
+    ncpu: usize,
 }
 
 pub fn supervise(
     setup: &RunSetup,
-    mut registered: impl FnMut(Vec<ChildRecord>, u32, &ControllerProgram) -> Result<()>,
+    mut registered: impl FnMut(Vec<ChildRecord>, Vec<GroupRecord>) -> Result<()>,
 ) -> Result<Report> {
     let node = create_node(setup.domain, "fleet-manager")?;
     let status_sub = services::status_service(&node)?
@@ -154,51 +148,53 @@ pub fn supervise(
         .with_context(|| format!("{}: cannot create publisher", services::CONTROL_SERVICE))?;
     let swaps = SwapServer::open(&node)?;
 
-    let (sim_core, _) = setup.pin.cores();
     let mut sim = ChildProcess::spawn(
         "fleet-sim",
         setup.sim_bin,
         &sim_args(setup),
         &[],
         &setup.out_dir.join("sim.log"),
-        sim_core,
+        setup.pin.sim_core(),
     )?;
     let mut monitor = Monitor::new(setup.domain);
     let mut last_sample = Instant::now();
+    let group_count = setup.scenario.groups.len();
     let mut sup = Supervisor {
         setup,
         events: EventLog::create(&setup.out_dir.join("events.jsonl"))?,
         control,
         request_id: 0,
-        next_epoch: 2,
-        active: None,
-        standby: None,
-        retiring: Vec::new(),
-        next_script: 0,
-        restarts: 0,
-        restart_at: None,
+        next_epoch: group_count as u32 + 1,
+        groups: setup
+            .scenario
+            .groups
+            .iter()
+            .enumerate()
+            .map(|(i, g)| GroupSup::new(i, &g.name, g.host))
+            .collect(),
         status: RunStatus::default(),
-        watchdog_since: None,
-        last_request: ControlRequest::default(),
-        last_sent: Instant::now(),
-        failed_epoch: 0,
-        launches: [(1, EpochLaunch::of_run(setup))].into(),
-        exit_zero_since: None,
+        launches: BTreeMap::new(),
+        ncpu: std::thread::available_parallelism().map_or(1, |n| n.get()),
     };
+    for g in 0..group_count {
+        let epoch = g as u32 + 1;
+        let launch = epoch_scenario::first_launch(setup, g).map_err(anyhow::Error::msg)?;
+        sup.launches.insert(epoch, launch);
+        if !sup.groups[g].host.is_local() {
+            continue; // the bridge's (supervise/remote.rs)
+        }
+        let first = sup.spawn_controller(epoch, Takeover::Handover)?;
+        let fields = json!({ "epoch": epoch, "pid": first.pid(), "program": sup.program_of(epoch).to_json() });
+        sup.event(g, "controller-started", fields);
+        sup.groups[g].active = Some((epoch, first));
+    }
     let lockstep_timeout = Duration::from_secs_f64(setup.scenario.timing.lockstep_timeout);
     let mut sim_watch = SimWatch::new(setup.startup_timeout, lockstep_timeout);
-    let first = sup.spawn_controller(1, Takeover::Handover)?;
-    sup.events.log(
-        0.0,
-        "controller-started",
-        json!({ "epoch": 1, "pid": first.pid(), "program": sup.program_of(1).to_json() }),
-    );
-    sup.active = Some((1, first));
     // The record only helps a later command clean up after a killed manager: a run whose
     // record cannot be updated (a full /tmp) goes on, and says so once.
     let mut record_failed = false;
-    let mut update_record = |children, epoch, program: &ControllerProgram| {
-        if let Err(e) = registered(children, epoch, program) {
+    let mut update_record = |children, groups| {
+        if let Err(e) = registered(children, groups) {
             if !std::mem::replace(&mut record_failed, true) {
                 eprintln!(
                     "fleet: warning: the run goes on, but its registry record is not up to date \
@@ -208,7 +204,7 @@ pub fn supervise(
             }
         }
     };
-    update_record(sup.children(&sim), 1, &sup.program_of(1));
+    update_record(sup.children(&sim), sup.group_records());
 
     let mut progress = Progress::new();
     let total = setup.scenario.robots.len();
@@ -239,21 +235,17 @@ pub fn supervise(
             last_sample = Instant::now();
             monitor.sample(sim.pid(), &sup.controller_pids());
         }
-        let before = sup.active.as_ref().map(|(e, _)| *e);
+        let before = sup.active_epochs();
         if let Err(why) = sup.watch_controllers() {
             break Outcome::ControllerFailed(why);
         }
         sup.take_swap_requests(&swaps);
-        sup.start_scripted_swap();
+        sup.start_scripted_swaps();
         // Delivers the newest request to a sim that subscribed after it was sent.
         let _ = sup.control.update_connections();
-        if sup.standby.is_some() && sup.last_sent.elapsed() > RESEND_EVERY {
-            sup.resend_request();
-        }
-        let after = sup.active.as_ref().map(|(e, _)| *e);
-        if before != after {
-            let epoch = after.unwrap_or(0);
-            update_record(sup.children(&sim), epoch, &sup.program_of(epoch));
+        sup.resend_requests();
+        if before != sup.active_epochs() {
+            update_record(sup.children(&sim), sup.group_records());
         }
         std::thread::sleep(POLL);
     };
@@ -290,7 +282,15 @@ pub fn supervise(
         sim.stop(STOP_GRACE);
     }
     sup.stop_controllers(matches!(outcome, Outcome::SimFinished));
-    let restarts = sup.restarts;
+    let groups = sup
+        .groups
+        .iter()
+        .map(|g| GroupReport {
+            name: g.name.clone(),
+            restarts: g.restarts,
+            program: sup.program_of(g.index as u32 + 1),
+        })
+        .collect::<Vec<_>>();
     let events_failed = sup.events.failure();
     let programs = sup
         .launches
@@ -304,7 +304,8 @@ pub fn supervise(
     drop(node);
     Ok(Report {
         outcome,
-        restarts,
+        restarts: groups.iter().map(|g| g.restarts).sum(),
+        groups,
         resources: monitor.finish(),
         events_failed,
         programs,
@@ -312,41 +313,90 @@ pub fn supervise(
 }
 
 impl Supervisor<'_> {
+    /// Whether the run has several groups (messages then name the group).
+    fn several(&self) -> bool {
+        self.groups.len() > 1
+    }
+
+    /// Appends an event about group `g` (its name in `"group"`).
+    fn event(&mut self, g: usize, event: &str, mut fields: serde_json::Value) {
+        if let Some(obj) = fields.as_object_mut() {
+            obj.insert("group".into(), self.groups[g].name.clone().into());
+        }
+        self.events.log(self.status.sim_time, event, fields);
+    }
+
+    /// What the sim's status says of group `g`.
+    fn seen(&self, g: usize) -> GroupStatus<'_> {
+        GroupStatus(&self.status, g)
+    }
+
+    /// The epoch in charge of each group, by the manager's account.
+    fn active_epochs(&self) -> Vec<u32> {
+        self.groups.iter().map(GroupSup::active_epoch).collect()
+    }
+
     /// A run that ended while a failed controller was not yet replaced did not complete under
     /// control: why, if so.
     fn unfinished_restart(&self) -> Option<String> {
-        let replacing = |s: &&Standby| {
-            matches!(s.purpose, Purpose::Restart) && s.epoch != self.status.active_epoch
-        };
-        if let Some(sb) = self.standby.as_ref().filter(replacing) {
-            return Some(format!(
-                "the restarted controller (epoch {}) never became ready: the run ended {:.1} s \
-                 after it was started, with the fleet stopped",
-                sb.epoch,
-                sb.since.elapsed().as_secs_f64()
-            ));
-        }
-        self.restart_at.map(|_| {
-            format!(
-                "the run ended before the failed controller (epoch {}) was restarted",
-                self.failed_epoch
-            )
+        self.groups.iter().find_map(|g| {
+            let which = g.named(self.several());
+            let replacing = |s: &&Standby| {
+                matches!(s.purpose, Purpose::Restart)
+                    && s.epoch != self.seen(g.index).active_epoch()
+            };
+            if let Some(sb) = g.standby.as_ref().filter(replacing) {
+                return Some(format!(
+                    "{which}the restarted controller (epoch {}) never became ready: the run \
+                     ended {:.1} s after it was started, with its robots stopped",
+                    sb.epoch,
+                    sb.since.elapsed().as_secs_f64()
+                ));
+            }
+            g.restart_at.map(|_| {
+                format!(
+                    "{which}the run ended before the failed controller (epoch {}) was restarted",
+                    g.failed_epoch
+                )
+            })
         })
     }
 
     fn controller_pids(&self) -> Vec<u32> {
-        let mut v: Vec<u32> = self.active.iter().map(|(_, c)| c.pid()).collect();
-        v.extend(self.standby.iter().map(|s| s.child.pid()));
-        v.extend(self.retiring.iter().map(ChildProcess::pid));
-        v
+        self.groups
+            .iter()
+            .flat_map(GroupSup::children)
+            .map(ChildProcess::pid)
+            .collect()
     }
 
     fn children(&self, sim: &ChildProcess) -> Vec<ChildRecord> {
         let mut v = vec![sim.record()];
-        v.extend(self.active.iter().map(|(_, c)| c.record()));
-        v.extend(self.standby.iter().map(|s| s.child.record()));
-        v.extend(self.retiring.iter().map(ChildProcess::record));
+        v.extend(
+            self.groups
+                .iter()
+                .flat_map(GroupSup::children)
+                .map(ChildProcess::record),
+        );
         v
+    }
+
+    /// What `fleet list` shows of each group now.
+    fn group_records(&self) -> Vec<GroupRecord> {
+        self.groups
+            .iter()
+            .zip(&self.setup.scenario.groups)
+            .map(|(g, spec)| {
+                let epoch = g.active_epoch();
+                GroupRecord {
+                    name: g.name.clone(),
+                    robots: list_ids(&spec.robots),
+                    program: self.program_of(epoch).to_string(),
+                    epoch,
+                    host: g.host.as_str().to_owned(),
+                }
+            })
+            .collect()
     }
 
     /// What `epoch` is (or would be) started from: its own launch, else the run's.
@@ -354,7 +404,7 @@ impl Supervisor<'_> {
         self.launches
             .get(&epoch)
             .cloned()
-            .unwrap_or_else(|| EpochLaunch::of_run(self.setup))
+            .unwrap_or_else(|| EpochLaunch::of_run(self.setup, 0))
     }
 
     /// The program of `epoch`.
@@ -362,9 +412,16 @@ impl Supervisor<'_> {
         self.launch_of(epoch).program
     }
 
-    /// Starts the controller of `epoch` from its launch (frozen scenario and program).
+    /// Starts the controller of `epoch` from its launch (group, frozen scenario and program).
     fn spawn_controller(&self, epoch: u32, takeover: Takeover) -> Result<ChildProcess> {
-        controller_launch::spawn(self.setup, epoch, &self.launch_of(epoch), takeover)
+        let launch = self.launch_of(epoch);
+        if !self.groups[launch.group].host.is_local() {
+            anyhow::bail!(
+                "group {:?} is remote: remote groups need the bridge",
+                self.groups[launch.group].name
+            );
+        }
+        controller_launch::spawn(self.setup, epoch, &launch, takeover, self.ncpu)
     }
 
     /// The refusal of `epoch`'s samples by the sim, if the sim refused them and never took
@@ -373,7 +430,8 @@ impl Supervisor<'_> {
     /// cannot make it fail.
     fn refusal_of(&self, epoch: u32) -> Option<Refusal> {
         let s = &self.status;
-        if s.refused_epoch != epoch || s.newest_epoch_seen >= epoch {
+        let g = self.launch_of(epoch).group;
+        if s.refused_epoch != epoch || self.seen(g).newest_epoch_seen() >= epoch {
             return None;
         }
         Refusal::from_wire(s.refusal).filter(|r| *r != Refusal::None)
@@ -388,24 +446,50 @@ impl Supervisor<'_> {
         )
     }
 
-    fn request_activation(&mut self, epoch: u32, not_before_tick: u64) {
-        self.request_id += 1;
-        self.last_request = ControlRequest {
-            schema_version: SCHEMA_VERSION,
-            kind: ControlKind::Activate as u32,
-            epoch,
-            group: 0,
-            not_before_tick,
-            request_id: self.request_id,
-        };
-        self.resend_request();
+    /// Asks the sim to apply `epoch`'s commands to group `g` from `not_before_tick` (it
+    /// attaches the group again if it was detached).
+    fn request_activation(&mut self, g: usize, epoch: u32, not_before_tick: u64) {
+        self.send_request(g, ControlKind::Activate, epoch, not_before_tick);
     }
 
-    /// Sends the newest request again (same id: the sim applies it once). A request can be
-    /// lost if it goes out before the sim subscribed; while a standby waits, it is repeated.
-    fn resend_request(&mut self) {
-        let _ = self.control.send_copy(self.last_request);
-        self.last_sent = Instant::now();
+    /// Asks the sim not to wait for group `g`, whose controller (`epoch`) is down until its
+    /// restart: lockstep goes on with the other groups, this one's robots held stopped.
+    fn request_detach(&mut self, g: usize, epoch: u32) {
+        self.send_request(g, ControlKind::Detach, epoch, 0);
+    }
+
+    fn send_request(&mut self, g: usize, kind: ControlKind, epoch: u32, not_before_tick: u64) {
+        self.request_id += 1;
+        self.groups[g].last_request = Some(ControlRequest {
+            schema_version: SCHEMA_VERSION,
+            kind: kind as u32,
+            epoch,
+            group: g as u32,
+            not_before_tick,
+            request_id: self.request_id,
+        });
+        self.resend_request(g);
+    }
+
+    /// Sends group `g`'s newest request again (same id: the sim applies it once). A request
+    /// can be lost if it goes out before the sim subscribed; while a standby waits or a
+    /// restart's backoff runs, it is repeated.
+    fn resend_request(&mut self, g: usize) {
+        if let Some(request) = self.groups[g].last_request {
+            let _ = self.control.send_copy(request);
+        }
+        self.groups[g].last_sent = Instant::now();
+    }
+
+    /// Repeats the requests of the groups that wait for the sim.
+    fn resend_requests(&mut self) {
+        for g in 0..self.groups.len() {
+            let group = &self.groups[g];
+            let waiting = group.standby.is_some() || group.restart_at.is_some();
+            if waiting && group.last_sent.elapsed() > RESEND_EVERY {
+                self.resend_request(g);
+            }
+        }
     }
 
     /// Whether the sim has said the run is ending (or over): controllers are asked to exit.
@@ -416,31 +500,46 @@ impl Supervisor<'_> {
         )
     }
 
-    /// A controller of `epoch` failed: in events.jsonl, and a line on the terminal (`which`
-    /// says which controller, before its name).
-    fn controller_failed(&mut self, epoch: u32, why: &str, which: &str) {
+    /// A controller of group `g` (`epoch`) failed: in events.jsonl, and a line on the terminal
+    /// (`which` says which controller, before its name).
+    fn controller_failed(&mut self, g: usize, epoch: u32, why: &str, which: &str) {
         let sim_time = self.status.sim_time;
-        self.events.log(
-            sim_time,
+        let program = self.program_of(epoch).to_json();
+        self.event(
+            g,
             "controller-failed",
-            json!({ "epoch": epoch, "program": self.program_of(epoch).to_json(), "why": why }),
+            json!({ "epoch": epoch, "program": program, "why": why }),
         );
         let first_line = why.lines().next().unwrap_or_default();
+        let group = self.groups[g].named(self.several());
         notice(&format!(
-            "fleet: warning: at t = {sim_time:.2} s {which}{first_line}"
+            "fleet: warning: at t = {sim_time:.2} s {group}{which}{first_line}"
         ));
     }
 
-    /// Schedules a restart after the backoff, if `[supervision]` allows one more; false if not.
-    fn schedule_restart(&mut self) -> bool {
+    /// Schedules a restart of group `g` after the backoff, if `[supervision]` allows the
+    /// group one more, and detaches the group meanwhile if another group drives (lockstep
+    /// goes on with those); false if not.
+    fn schedule_restart(&mut self, g: usize) -> bool {
         let policy = &self.setup.scenario.supervision;
-        if policy.restart == RestartPolicy::Never || self.restarts >= policy.max_restarts {
+        let restarts = self.groups[g].restarts;
+        if policy.restart == RestartPolicy::Never || restarts >= policy.max_restarts {
             return false;
         }
         // Doubled per restart, at most the longest backoff allowed (no overflow).
-        let doublings = self.restarts.min(32) as i32;
+        let doublings = restarts.min(32) as i32;
         let backoff = (policy.backoff * 2f64.powi(doublings)).min(ranges::MAX_BACKOFF_S);
-        self.restart_at = Some(Instant::now() + Duration::from_secs_f64(backoff));
+        self.groups[g].restart_at = Some(Instant::now() + Duration::from_secs_f64(backoff));
+        // Only while another group drives: a lockstep sim with every group detached would
+        // race to the end of the run waiting for nobody.
+        let others_drive = self
+            .groups
+            .iter()
+            .any(|o| o.index != g && o.active.is_some() && o.restart_at.is_none());
+        if others_drive {
+            let failed = self.groups[g].failed_epoch;
+            self.request_detach(g, failed);
+        }
         true
     }
 
@@ -450,28 +549,30 @@ impl Supervisor<'_> {
         } else {
             Duration::ZERO
         };
-        if let Some((_, c)) = self.active.as_mut() {
-            if run_finished {
-                c.wait_or_kill(grace);
-            } else {
+        for g in &mut self.groups {
+            if let Some((_, c)) = g.active.as_mut() {
+                if run_finished {
+                    c.wait_or_kill(grace);
+                } else {
+                    c.stop(STOP_GRACE);
+                }
+            }
+            if let Some(mut sb) = g.standby.take() {
+                sb.child.stop(STOP_GRACE);
+                if let Purpose::Cli(Some(reply)) = sb.purpose {
+                    answer(
+                        reply,
+                        false,
+                        0,
+                        sb.epoch,
+                        0,
+                        "the run ended before the swap",
+                    );
+                }
+            }
+            for c in &mut g.retiring {
                 c.stop(STOP_GRACE);
             }
-        }
-        if let Some(mut sb) = self.standby.take() {
-            sb.child.stop(STOP_GRACE);
-            if let Purpose::Cli(Some(reply)) = sb.purpose {
-                answer(
-                    reply,
-                    false,
-                    0,
-                    sb.epoch,
-                    0,
-                    "the run ended before the swap",
-                );
-            }
-        }
-        for c in &mut self.retiring {
-            c.stop(STOP_GRACE);
         }
     }
 }

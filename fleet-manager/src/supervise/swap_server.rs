@@ -23,6 +23,8 @@ pub struct SwapAsk {
     /// TOML text of a `[controller]` table to replace the run's (the client read the file).
     pub controller: Option<String>,
     pub sets: Vec<String>,
+    /// The group to swap (`None`: the request names none, which only a one-group run takes).
+    pub group: Option<String>,
     /// The program to swap to (`None`: the program of the epoch in charge), or why the
     /// request's `command` is not one (a refusal: bad input).
     pub program: Result<Option<ControllerProgram>, String>,
@@ -63,6 +65,7 @@ impl SwapServer {
                 .filter(|l| !l.trim().is_empty())
                 .map(str::to_owned)
                 .collect(),
+            group: r.group_name(),
             reply: request,
         }))
     }

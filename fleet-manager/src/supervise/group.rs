@@ -1,0 +1,163 @@
+//! One controller group under supervision: its controller in charge, the standby being brought
+//! in, the ones retiring, its restarts, and what the sim's status says of it.
+
+use std::time::Instant;
+
+use fleet_protocol::scenario::Host;
+use fleet_protocol::wire::{ControlRequest, RunStatus, MAX_GROUPS};
+
+use crate::launch::ChildProcess;
+
+use super::swap_server::PendingReply;
+
+/// Why a standby is being brought in.
+pub(super) enum Purpose {
+    /// The scenario's `[[events]]` swap number i.
+    Scripted(usize),
+    /// `fleet swap`, answered when done.
+    Cli(Option<PendingReply>),
+    /// The active controller failed.
+    Restart,
+}
+
+pub(super) struct Standby {
+    pub epoch: u32,
+    pub child: ChildProcess,
+    pub purpose: Purpose,
+    pub since: Instant,
+}
+
+/// The supervision of group `index` (its index in the scenario's and the description's
+/// `groups`).
+pub(super) struct GroupSup {
+    pub index: usize,
+    pub name: String,
+    /// A remote group has no child here: the bridge drives it.
+    pub host: Host,
+    pub active: Option<(u32, ChildProcess)>,
+    pub standby: Option<Standby>,
+    pub retiring: Vec<ChildProcess>,
+    /// Restarts of this group so far (`[supervision] max-restarts` bounds each group's).
+    pub restarts: u32,
+    pub restart_at: Option<Instant>,
+    pub watchdog_since: Option<Instant>,
+    /// The epoch of this group's controller that failed last (what a restart replaces).
+    pub failed_epoch: u32,
+    /// Since when the active controller has been seen exited with 0, before the sim said why.
+    pub exit_zero_since: Option<Instant>,
+    /// The first of the scenario's `[[events]]` swaps not yet carried out (or skipped); this
+    /// group's next one is the first from here whose group is this one.
+    pub next_script: usize,
+    /// This group's newest control request (repeated while a standby waits).
+    pub last_request: Option<ControlRequest>,
+    pub last_sent: Instant,
+}
+
+impl GroupSup {
+    pub fn new(index: usize, name: &str, host: Host) -> Self {
+        Self {
+            index,
+            name: name.to_owned(),
+            host,
+            active: None,
+            standby: None,
+            retiring: Vec::new(),
+            restarts: 0,
+            restart_at: None,
+            watchdog_since: None,
+            failed_epoch: 0,
+            exit_zero_since: None,
+            next_script: 0,
+            last_request: None,
+            last_sent: Instant::now(),
+        }
+    }
+
+    /// The epoch of the controller in charge of this group (0: none).
+    pub fn active_epoch(&self) -> u32 {
+        self.active.as_ref().map_or(0, |(e, _)| *e)
+    }
+
+    /// Every process of this group that lives (for sampling and the registry).
+    pub fn children(&self) -> impl Iterator<Item = &ChildProcess> {
+        self.active
+            .iter()
+            .map(|(_, c)| c)
+            .chain(self.standby.iter().map(|s| &s.child))
+            .chain(self.retiring.iter())
+    }
+
+    /// `group "candidate"`: how messages name it (empty for the one group of a run without
+    /// `[[controllers]]`, so that those messages read as before).
+    pub fn named(&self, several: bool) -> String {
+        if several {
+            format!("group {:?}: ", self.name)
+        } else {
+            String::new()
+        }
+    }
+}
+
+/// What the sim's status says of group `g`. A sim that does not fill the per-group words
+/// (`group_count` 0) has one group, whose words are the scalars.
+pub(super) struct GroupStatus<'a>(pub &'a RunStatus, pub usize);
+
+impl GroupStatus<'_> {
+    fn per_group(&self) -> bool {
+        self.0.group_count > 0 && self.1 < MAX_GROUPS
+    }
+
+    /// The epoch whose commands the sim applies to this group's robots.
+    pub fn active_epoch(&self) -> u32 {
+        if self.per_group() {
+            self.0.active_epochs[self.1]
+        } else {
+            self.0.active_epoch
+        }
+    }
+
+    /// The highest epoch of this group the sim has taken a well-formed sample from.
+    pub fn newest_epoch_seen(&self) -> u32 {
+        if self.per_group() {
+            self.0.newest_epochs_seen[self.1]
+        } else {
+            self.0.newest_epoch_seen
+        }
+    }
+
+    /// Whether the sim's watchdog holds this group's robots stopped.
+    pub fn watchdog(&self) -> bool {
+        if self.per_group() {
+            self.0.watchdog_groups & (1 << self.1) != 0
+        } else {
+            self.0.watchdog_active != 0
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_groups_words_are_its_own_and_an_old_status_is_one_group() {
+        let mut s = RunStatus {
+            active_epoch: 1,
+            newest_epoch_seen: 1,
+            watchdog_active: 1,
+            ..Default::default()
+        };
+        assert_eq!(GroupStatus(&s, 0).active_epoch(), 1);
+        assert!(GroupStatus(&s, 0).watchdog());
+        s.group_count = 2;
+        s.active_epochs[..2].copy_from_slice(&[1, 5]);
+        s.newest_epochs_seen[..2].copy_from_slice(&[1, 4]);
+        s.watchdog_groups = 0b10;
+        let b = GroupStatus(&s, 1);
+        assert_eq!(
+            (b.active_epoch(), b.newest_epoch_seen(), b.watchdog()),
+            (5, 4, true)
+        );
+        assert!(!GroupStatus(&s, 0).watchdog());
+    }
+}
