@@ -2,10 +2,15 @@
 //! Zenoh configurations of the bridge (inside `fleet run`) and of `fleet join`, the per-run
 //! secret, and the relay threads of both sides.
 
+pub mod bridge;
 pub mod frame;
+pub mod join;
 pub mod keys;
+pub mod messages;
 pub mod secret;
 pub mod zconfig;
 
 #[cfg(test)]
 mod loopback_tests;
+#[cfg(test)]
+mod relay_tests;
