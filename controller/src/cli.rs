@@ -14,8 +14,10 @@ use crate::runtime::args::StandardArgs;
 /// parking law), trajectories (flatness tracking) and paths (flatness or pure pursuit), each
 /// parked at its end — and answers every control tick with one command sample. It takes the
 /// fleet from the description the sim publishes and its settings from --scenario's
-/// [controller] table when given. `fleet run` starts it; by hand, start it beside `fleet-sim
-/// --scenario FILE --domain D` with the same --domain (--scenario is optional).
+/// [controller] table when given. With [[controllers]] it drives one controller group's
+/// robots (--group NAME), reading every robot's state. `fleet run` starts it; by hand, start
+/// it beside `fleet-sim --scenario FILE --domain D` with the same --domain (--scenario is
+/// optional).
 #[derive(Debug, Parser)]
 #[command(name = "fleet-controller", version)]
 pub struct Args {
