@@ -234,6 +234,51 @@ fn publish_description(
 mod tests {
     use super::*;
 
+    /// Each group's command service is its own: the sim drains them in group order and says
+    /// which group each sample came on; a group whose controller is not there is named.
+    #[test]
+    fn each_group_has_its_own_command_service_drained_in_group_order() {
+        let domain = format!("sim-groups-test-{}", std::process::id());
+        {
+            let ports = SimPorts::open(&domain, 3, &["left", "right"], "{}").unwrap();
+            assert_eq!(ports.controllers_missing(), 0b11);
+            let node = create_node(&domain, "controllers").unwrap();
+            let state_sub = services::state_service(&node, 2)
+                .unwrap()
+                .subscriber_builder()
+                .create()
+                .unwrap();
+            let publisher = |group: &str, robots: usize| {
+                services::command_service(&node, group)
+                    .unwrap()
+                    .publisher_builder()
+                    .initial_max_slice_len(robots)
+                    .create()
+                    .unwrap()
+            };
+            // Right's controller first: left's is still missing.
+            let right = publisher("right", 1);
+            assert_eq!(ports.controllers_missing(), 0b01);
+            let left = publisher("left", 2);
+            assert_eq!(ports.controllers_missing(), 0);
+            let send = |p: &Publisher<Ipc, [RobotCommand], CommandHeader>, epoch: u32, n: usize| {
+                let loan = p.loan_slice_uninit(n).unwrap();
+                let mut sample = loan.write_from_fn(|_| RobotCommand::default());
+                sample.user_header_mut().epoch = epoch;
+                sample.send().unwrap();
+            };
+            send(&right, 2, 1);
+            send(&left, 1, 2);
+            let mut seen = Vec::new();
+            ports
+                .drain_commands(|g, h, payload, _| seen.push((g, h.epoch, payload.len())))
+                .unwrap();
+            assert_eq!(seen, [(0, 1, 2), (1, 2, 1)]);
+            drop((state_sub, left, right, node, ports));
+        }
+        fleet_protocol::node::release_domain_if_unused(&domain);
+    }
+
     /// A wait of less than a microsecond once blocked forever (SO_RCVTIMEO of zero): every
     /// wait must end, whatever its length.
     #[test]
