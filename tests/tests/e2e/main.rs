@@ -11,6 +11,7 @@ mod crowds;
 mod description;
 mod determinism;
 mod faults;
+mod groups;
 mod half_made;
 mod input_files;
 mod isolation;
