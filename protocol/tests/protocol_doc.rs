@@ -2,7 +2,8 @@
 //! must be the code's: every wire type's name, size, alignment and fields (offset, name, type,
 //! in order), the layout fingerprint and its canonical text, the schema version in the title,
 //! and every service's iceoryx2 settings, read back from services opened by the very functions
-//! every process uses.
+//! every process uses (a setting that depends on the number of controller groups G is a
+//! formula in G in the doc, checked at G = 1, 2, 3 and 16).
 
 use core::mem::{align_of, offset_of, size_of};
 use std::collections::BTreeMap;
