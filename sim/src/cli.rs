@@ -15,9 +15,10 @@ use crate::run_loop::{self, SimConfig};
 use crate::view::ViewConfig;
 
 /// Physics process of a fleet run: steps the rapier2d world, publishes the fleet's state over
-/// iceoryx2 at every control tick and applies the controller's commands. Usually started by
+/// iceoryx2 at every control tick and applies the controllers' commands. Usually started by
 /// `fleet run`; start it by hand beside `fleet-controller` with the same --scenario, --robots
-/// and --domain.
+/// and --domain: one controller per `[[controllers]]` group (`--group NAME`, under epoch
+/// --epoch + g for the g-th group: 1, 2, ... by default).
 #[derive(Debug, Parser)]
 #[command(name = "fleet-sim", version)]
 pub struct Args {

@@ -113,7 +113,11 @@ impl<'a, O: Copy + Eq> Intake<'a, O> {
             .iter()
             .enumerate()
             .map(|(g, group)| {
-                GroupGate::new(&group.name, group.robots.len(), first_epoch + g as u32)
+                GroupGate::new(
+                    &group.name,
+                    group.robots.len(),
+                    first_epoch.saturating_add(g as u32),
+                )
             })
             .collect();
         Self {
