@@ -86,3 +86,43 @@ fn groups_as_described(fleet: &mut ResolvedScenario, text: &[u8]) -> Result<()> 
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use fleet_protocol::scenario;
+
+    use super::*;
+
+    /// The demo fleet in two groups: "careful" (robots 0-3) runs avoidance through its own
+    /// settings, "careless" (the rest) does not.
+    fn described() -> String {
+        let demo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/demo.toml");
+        let text = std::fs::read_to_string(demo).unwrap()
+            + "\n[[controllers]]\nname = \"careful\"\nrobots = [\"0-3\"]\n\
+               settings = { \"controller.avoidance.enabled\" = true }\n\
+               [[controllers]]\nname = \"careless\"\nrobots = \"rest\"\n";
+        let s = scenario::parse(&text, "test", "demo", &Overrides::default()).unwrap();
+        assert_eq!(
+            s.groups.iter().map(|g| g.avoidance).collect::<Vec<_>>(),
+            [true, false]
+        );
+        description::to_json(&s)
+    }
+
+    /// The careful group's controller resolves the description with its own settings (the
+    /// avoidance on in its `[controller]`); the careless group still does not avoid, as the
+    /// description says, so its robots are non-cooperative neighbours.
+    #[test]
+    fn other_groups_avoidance_is_the_descriptions_not_this_epochs_settings() {
+        let text = described();
+        let own = Overrides {
+            sets: vec!["controller.avoidance.enabled=true".into()],
+            ..Default::default()
+        };
+        let mut fleet = description::resolve(text.as_bytes(), &own).unwrap();
+        assert!(fleet.avoidance.enabled);
+        groups_as_described(&mut fleet, text.as_bytes()).unwrap();
+        let avoidance: Vec<_> = fleet.groups.iter().map(|g| g.avoidance).collect();
+        assert_eq!(avoidance, [true, false]);
+    }
+}
