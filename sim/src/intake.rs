@@ -147,6 +147,12 @@ impl<'a, O: Copy + Eq> Intake<'a, O> {
         if h.epoch == gate.active_epoch && gate.active_origin.is_some_and(|o| o != origin) {
             return Refusal::None;
         }
+        // Another group's epoch on this group's service is not that epoch's fault (its own
+        // controller publishes on its own service): ignored by epoch, never a refusal that
+        // would name the other group's controller.
+        if self.of_another_group(g, h.epoch) {
+            return Refusal::None;
+        }
         let n = gate.robots;
         if h.robot_count as usize != n || payload_len != n {
             return Refusal::RobotCount;
@@ -155,6 +161,14 @@ impl<'a, O: Copy + Eq> Intake<'a, O> {
             return Refusal::FutureTick;
         }
         Refusal::None
+    }
+
+    /// Whether `epoch` is in charge of, or being brought in for, a group other than `g`.
+    fn of_another_group(&self, g: usize, epoch: u32) -> bool {
+        self.groups.iter().enumerate().any(|(other, gate)| {
+            other != g
+                && (gate.active_epoch == epoch || gate.pending.is_some_and(|p| p.epoch == epoch))
+        })
     }
 
     /// Counts a refused sample, keeps it as the newest refusal, and logs it once per epoch

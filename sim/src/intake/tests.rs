@@ -89,6 +89,10 @@ fn a_sample_of_one_groups_epoch_on_anothers_service_is_ignored() {
     assert_eq!(ignored.epoch, 1);
     assert_eq!(i.groups[1].last_tick, None);
     assert_eq!(i.groups[0].last_tick, None, "nor counted for left");
+    // Nor with left's robot count: not a refusal that would name left's controller.
+    assert!(!i.admit(1, &header(1, 0, 6), 6, 7, NOW, &mut ignored));
+    assert_eq!((ignored.epoch, ignored.robot_count), (2, 0));
+    assert_eq!(i.refused.1, fleet_protocol::wire::Refusal::None);
     // Each on its own service is.
     assert!(offer(&mut i, 0, header(1, 0, 6), 7, NOW));
     assert!(offer(&mut i, 1, header(2, 0, 4), 8, NOW));
