@@ -101,3 +101,74 @@ fn each_group_drives_its_own_robots_and_a_controller_without_its_group_is_refuse
     let baseline = groups.iter().find(|g| g["name"] == "baseline").unwrap();
     assert_eq!(baseline["tasks_done"], 30, "{s:#}");
 }
+
+/// configs/obstacles.toml (a flatness path, a pure-pursuit path and a trajectory: tracker
+/// state to hand over) in two controller groups, with `events` appended.
+fn obstacles_in_groups(dir: &std::path::Path, name: &str, events: &str) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(config("obstacles.toml")).unwrap()
+        + "\n[[controllers]]\nname = \"flat\"\nrobots = [0, 2]\n\
+           \n[[controllers]]\nname = \"pursuit\"\nrobots = \"rest\"\n"
+        + events;
+    write_scenario(dir, name, &text)
+}
+
+fn run_lockstep(scenario: &std::path::Path, out: &std::path::Path) -> serde_json::Value {
+    let mut cmd = fleet();
+    cmd.arg("run")
+        .arg(scenario)
+        .arg("--out")
+        .arg(out)
+        .arg("--no-plot");
+    run_to_success(
+        cmd,
+        &scenario.display().to_string(),
+        Duration::from_secs(180),
+    );
+    read_json(&out.join("summary.json"))
+}
+
+/// Each group's live swap (identical settings) hands over on that group's own handover
+/// service, with that group's robots only: the tracker states go across, and the lockstep
+/// run is byte-identical to the one without swaps.
+#[test]
+fn an_identical_swap_of_each_group_hands_over_per_group_and_changes_nothing() {
+    let dir = scratch("controller-groups-swap");
+    let plain = obstacles_in_groups(&dir, "plain.toml", "");
+    let swapped = obstacles_in_groups(
+        &dir,
+        "swapped.toml",
+        "\n[[events]]\nat = 10.0\nswap-controller = { group = \"pursuit\", set = {} }\n\
+         \n[[events]]\nat = 12.0\nswap-controller = { group = \"flat\", set = {} }\n",
+    );
+    run_lockstep(&plain, &dir.join("plain"));
+    let s = run_lockstep(&swapped, &dir.join("swapped"));
+    let swaps = s["swaps"].as_array().unwrap();
+    assert_eq!(swaps.len(), 2, "{s:#}");
+    assert!(swaps.iter().all(|w| w["missed_ticks"] == 0), "{swaps:?}");
+    // Group 0 ("flat") starts under epoch 1, group 1 ("pursuit") under 2; the swaps take 3
+    // and 4, each taking over its own group's state.
+    let mut took_over = Vec::new();
+    for log in ["controller-e3.log", "controller-e4.log"] {
+        let log = std::fs::read_to_string(dir.join("swapped").join(log)).unwrap();
+        let from = ["from=1", "from=2"].into_iter().find(|f| log.contains(f));
+        let group = ["group=flat", "group=pursuit"]
+            .into_iter()
+            .find(|g| log.contains(g));
+        assert!(log.contains("took over the handed-over state"), "{log}");
+        took_over.push((group, from));
+    }
+    took_over.sort();
+    assert_eq!(
+        took_over,
+        [
+            (Some("group=flat"), Some("from=1")),
+            (Some("group=pursuit"), Some("from=2"))
+        ]
+    );
+    let a = std::fs::read(dir.join("plain/trajectories.csv")).unwrap();
+    let b = std::fs::read(dir.join("swapped/trajectories.csv")).unwrap();
+    assert!(
+        a == b,
+        "a group's swap changed the trajectories: its handover was not exact"
+    );
+}
