@@ -1,10 +1,13 @@
 //! trajectories.png: the arena, its obstacles, and every robot's path from start to final
 //! pose, with its goal, its reference when it tracked one, the robots not done in red, and a
-//! dark triangle at the final pose of each robot that collided with another.
+//! dark triangle at the final pose of each robot that collided with another. With several
+//! controller groups, a colour per group (and the legend lists the groups).
 
 use std::path::Path;
 
 use anyhow::Result;
+use fleet_protocol::results::Summary;
+use fleet_protocol::scenario::groups::list_ids;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -112,6 +115,7 @@ fn paint(run: &RunData, pixels: &mut [u8]) -> Result<()> {
     }
 
     let n = s.per_robot.len();
+    let colours = robot_colours(s);
     let sizes = Sizes::for_fleet(n);
     let point = |p: &[f64; 2]| (p[0], p[1]);
     // Paths, then references dashed over them; a path that has a reference is drawn wide and
@@ -121,9 +125,9 @@ fn paint(run: &RunData, pixels: &mut [u8]) -> Result<()> {
     let tracked = |t: &Track| t.reference.len() > 1;
     for (i, (_, track)) in robots().filter(|(_, (r, _))| r.done) {
         let style = if tracked(track) {
-            tracked_path_colour(i, n).stroke_width(sizes.path + 3)
+            tracked_path_colour(colours[i]).stroke_width(sizes.path + 3)
         } else {
-            palette::robot(i, n).stroke_width(sizes.path)
+            colours[i].stroke_width(sizes.path)
         };
         lines::draw(&mut chart, track.path.iter().map(point), style)?;
     }
@@ -132,7 +136,7 @@ fn paint(run: &RunData, pixels: &mut [u8]) -> Result<()> {
             track.reference.iter().map(point),
             8,
             5,
-            palette::robot(i, n).stroke_width(sizes.path),
+            colours[i].stroke_width(sizes.path),
         ))?;
     }
     for (_, (_, track)) in robots().filter(|(_, (r, _))| !r.done) {
@@ -146,7 +150,7 @@ fn paint(run: &RunData, pixels: &mut [u8]) -> Result<()> {
         (0.015 * span, 1)
     };
     for (i, r) in s.per_robot.iter().enumerate() {
-        let colour = palette::robot(i, n);
+        let colour = colours[i];
         let [gx, gy, gth] = r.goal;
         if sizes.heading_ticks {
             chart.draw_series(std::iter::once(PathElement::new(
@@ -211,12 +215,16 @@ fn paint(run: &RunData, pixels: &mut [u8]) -> Result<()> {
 fn entries(run: &RunData) -> Result<Vec<Entry>> {
     let s = &run.summary;
     let n = s.per_robot.len();
-    let first = palette::robot(0, n);
+    let colours = robot_colours(s);
+    let first = colours.first().copied().unwrap_or(palette::robot(0, n));
+    let by_group = s.groups.len() > 1;
     let mut e = vec![
         Entry::new(Key::Heading, "Key"),
         Entry::new(
             Key::Line(first, 2),
-            if n > 1 {
+            if by_group {
+                "path (a colour per group)"
+            } else if n > 1 {
                 "path (a colour per robot)"
             } else {
                 "path"
@@ -226,7 +234,7 @@ fn entries(run: &RunData) -> Result<Vec<Entry>> {
     if run.tracks.iter().any(|t| t.reference.len() > 1) {
         e.push(Entry::new(Key::Dashed(first), "reference"));
         e.push(Entry::new(
-            Key::Line(tracked_path_colour(0, n), 5),
+            Key::Line(tracked_path_colour(first), 5),
             "path of a tracking task",
         ));
     }
@@ -257,20 +265,35 @@ fn entries(run: &RunData) -> Result<Vec<Entry>> {
         };
         e.push(Entry::new(Key::Triangle(palette::COLLIDED), text));
     }
+    if by_group {
+        e.push(Entry::new(Key::Note, ""));
+        e.push(Entry::new(Key::Heading, "Groups"));
+        for (g, group) in s.groups.iter().enumerate() {
+            e.push(Entry::new(
+                Key::Line(palette::robot(g, s.groups.len()), 3),
+                format!(
+                    "{}: robots {}",
+                    crate::escape::escaped(&group.name),
+                    list_ids(&group.robots)
+                ),
+            ));
+        }
+    }
     if n <= NAMED {
         e.push(Entry::new(Key::Note, ""));
         e.push(Entry::new(Key::Heading, "Robots"));
         for (i, r) in s.per_robot.iter().enumerate() {
-            let colour = if r.done {
-                palette::robot(i, n)
-            } else {
-                palette::FAILED
-            };
+            let colour = if r.done { colours[i] } else { palette::FAILED };
             let outcome = if r.done { "done" } else { "NOT DONE" };
+            let group = if by_group {
+                format!(" [{}]", crate::escape::escaped(&r.group))
+            } else {
+                String::new()
+            };
             e.push(Entry::new(
                 Key::Line(colour, 3),
                 format!(
-                    "{} {}: {outcome}, {:.3} m",
+                    "{} {}{group}: {outcome}, {:.3} m",
                     r.id, r.task, r.position_error_m
                 ),
             ));
@@ -282,8 +305,25 @@ fn entries(run: &RunData) -> Result<Vec<Entry>> {
     Ok(e)
 }
 
-fn tracked_path_colour(i: usize, n: usize) -> RGBColor {
-    palette::lighter(palette::robot(i, n), 0.6)
+fn tracked_path_colour(colour: RGBColor) -> RGBColor {
+    palette::lighter(colour, 0.6)
+}
+
+/// Each robot's colour (by `per_robot` index): one per robot, or with several controller
+/// groups one per group (each robot's group read from summary.json).
+fn robot_colours(s: &Summary) -> Vec<RGBColor> {
+    let n = s.per_robot.len();
+    let groups = s.groups.len();
+    if groups < 2 {
+        return (0..n).map(|i| palette::robot(i, n)).collect();
+    }
+    s.per_robot
+        .iter()
+        .map(|r| {
+            let g = s.groups.iter().position(|g| g.name == r.group).unwrap_or(0);
+            palette::robot(g, groups)
+        })
+        .collect()
 }
 
 fn builder<'a, 'b>(

@@ -35,6 +35,8 @@ pub(super) struct GroupSup {
     /// A remote group has no child here: the bridge drives it.
     pub host: Host,
     pub active: Option<(u32, ChildProcess)>,
+    /// A remote group's epoch in charge (its join runs it; `None` while it is down).
+    pub remote_epoch: Option<u32>,
     pub standby: Option<Standby>,
     pub retiring: Vec<ChildProcess>,
     /// Restarts of this group so far (`[supervision] max-restarts` bounds each group's).
@@ -60,6 +62,7 @@ impl GroupSup {
             name: name.to_owned(),
             host,
             active: None,
+            remote_epoch: None,
             standby: None,
             retiring: Vec::new(),
             restarts: 0,
@@ -75,7 +78,10 @@ impl GroupSup {
 
     /// The epoch of the controller in charge of this group (0: none).
     pub fn active_epoch(&self) -> u32 {
-        self.active.as_ref().map_or(0, |(e, _)| *e)
+        match &self.active {
+            Some((e, _)) => *e,
+            None => self.remote_epoch.unwrap_or(0),
+        }
     }
 
     /// Every process of this group that lives (for sampling and the registry).
