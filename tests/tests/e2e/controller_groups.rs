@@ -172,3 +172,43 @@ fn an_identical_swap_of_each_group_hands_over_per_group_and_changes_nothing() {
         "a group's swap changed the trajectories: its handover was not exact"
     );
 }
+
+/// Head-on, 10 cm off each other's line: robot 0's group runs avoidance (its own
+/// `settings`), robot 1's does not. Robot 1 does not yield (it drives its line exactly); robot
+/// 0, for which robot 1 is a non-cooperative neighbour, gets out of its way: no collision.
+#[test]
+fn a_group_with_avoidance_keeps_clear_of_a_group_without_it_which_does_not_yield() {
+    let dir = scratch("controller-groups-avoidance");
+    let scenario = write_scenario(
+        &dir,
+        "head-on.toml",
+        "[scenario]\nname = \"head-on\"\nduration = 60.0\n[world]\nsize = [20.0, 10.0]\n\
+         [[robots]]\nstart = [-6.0, 0.05, 0.0]\npark = [6.0, 0.05, 0.0]\n\
+         [[robots]]\nstart = [6.0, -0.05, 3.14159]\npark = [-6.0, -0.05, 3.14159]\n\
+         [[controllers]]\nname = \"careful\"\nrobots = [0]\n\
+         settings = { \"controller.avoidance.enabled\" = true }\n\
+         [[controllers]]\nname = \"careless\"\nrobots = [1]\n",
+    );
+    let out = dir.join("run");
+    let s = run_lockstep(&scenario, &out);
+    assert_eq!(
+        (&s["all_done"], &s["collisions"]),
+        (&true.into(), &0.into()),
+        "{s:#}"
+    );
+    let csv = std::fs::read_to_string(out.join("trajectories.csv")).unwrap();
+    let (mut straight, mut aside) = (true, 0.0f64);
+    for row in csv.lines().skip(1) {
+        let cells: Vec<&str> = row.split(',').collect();
+        let y: f64 = cells[3].parse().unwrap();
+        match cells[1] {
+            "0" => aside = aside.max((y - 0.05).abs()),
+            _ => straight &= (y + 0.05).abs() < 1e-3,
+        }
+    }
+    assert!(
+        straight,
+        "robot 1's group runs no avoidance: it keeps its line"
+    );
+    assert!(aside > 0.3, "robot 0 stepped aside only {aside} m");
+}
