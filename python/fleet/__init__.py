@@ -14,6 +14,11 @@ the shared-memory samples, and call :func:`run`::
 
     fleet.run(GoToGoal)
 
+With controller groups (a scenario's ``[[controllers]]``) each group runs its own controller
+process (``--group NAME``): ``states`` is the whole fleet, ``commands`` has one row per robot of
+``self.group.robots`` (index the states and ``self.fleet`` arrays through it). Without
+``[[controllers]]`` the one group holds every robot, as above.
+
 The package speaks the fleet's wire protocol over the official iceoryx2 bindings: the run's
 domain, the services' settings, the start-up handshake (the fleet description, the schema and
 layout fingerprint checks), epochs, standby, handover, the end of the run and the clean-up.
