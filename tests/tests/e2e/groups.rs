@@ -402,3 +402,53 @@ fn a_groups_settings_are_its_first_epochs_own_frozen_scenario() {
     let log = std::fs::read_to_string(out.join("controller-e2.log")).unwrap();
     assert!(log.contains("group=b"), "{log}");
 }
+
+#[test]
+fn a_group_out_of_restarts_fails_the_run_naming_it() {
+    let dir = scratch("groups-no-restart");
+    let groups = format!(
+        "{}\n[supervision]\nmax-restarts = 0\n",
+        two_groups(Some(&fixture_command()))
+    );
+    let scenario = with_groups(&dir, "crash.toml", "tests/restart-realtime.toml", &groups);
+    let out = dir.join("run");
+    let (child, domain) = start_with_fixture(&scenario, &out, "crash-after:40@b");
+    let output = wait_with_watchdog(child, Duration::from_secs(120));
+    let stderr = text(&output.stderr);
+    assert_eq!(code(output.status), 1, "{stderr}");
+    assert_nothing_left(&domain);
+    assert!(
+        stderr.contains("group \"b\""),
+        "the error names the group: {stderr}"
+    );
+    let s = read_json(&out.join("summary.json"));
+    assert_eq!(group(&s, "b")["restarts"], 0, "{s:#}");
+}
+
+#[test]
+fn controller_flags_are_refused_beside_controller_groups() {
+    let dir = scratch("groups-flags");
+    let scenario = with_groups(&dir, "g.toml", "tests/park-small.toml", &two_groups(None));
+    for flag in [
+        &["--controller", "builtin"][..],
+        &[
+            "--controller-bin",
+            bin("fixture-controller").to_str().unwrap(),
+        ][..],
+    ] {
+        let mut cmd = fleet();
+        cmd.arg("run")
+            .arg(&scenario)
+            .arg("--out")
+            .arg(dir.join("run"))
+            .args(flag);
+        let output = run_with_watchdog(cmd, Duration::from_secs(60));
+        let stderr = text(&output.stderr);
+        assert_eq!(code(output.status), 2, "{flag:?}: {stderr}");
+        assert!(
+            stderr.contains("[[controllers]]") && stderr.contains("a, b"),
+            "{flag:?}: {stderr}"
+        );
+        assert!(!dir.join("run").exists(), "nothing started");
+    }
+}
