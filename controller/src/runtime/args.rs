@@ -38,7 +38,7 @@ pub struct StandardArgs {
     )]
     pub scenario_sha256: Option<String>,
     /// The controller group this controller drives (`[[controllers]] name`). Without it: the
-    /// fleet description's only group (an error when it has several).
+    /// fleet description's only group (an error when it has several); empty is none.
     #[arg(long, env = "FLEET_GROUP", value_name = "NAME")]
     pub group: Option<String>,
     /// Override one controller setting, e.g. --set controller.parking.k1=0.8 (repeatable).
@@ -86,7 +86,8 @@ impl StandardArgs {
                 .collect::<Vec<_>>()
                 .join(", ")
         };
-        match &self.group {
+        // FLEET_GROUP= (empty) is no group, as an unset one.
+        match self.group.as_deref().filter(|name| !name.is_empty()) {
             Some(name) => fleet.group_index(name).ok_or_else(|| {
                 BadInput(format!(
                     "--group {name}: the fleet has no such controller group (its groups: {})",
@@ -174,6 +175,8 @@ mod tests {
         assert!(unknown.0.contains("--group middle"), "{unknown}");
         assert!(unknown.0.contains("left, right"), "{unknown}");
         if std::env::var_os("FLEET_GROUP").is_none() {
+            let empty = args(Some("")).group_index(&two).unwrap_err();
+            assert!(empty.0.contains("say which"), "{empty}");
             let absent = args(None).group_index(&two).unwrap_err();
             assert!(
                 absent.0.contains("2 controller groups (left, right)"),
