@@ -38,6 +38,40 @@ pub enum Command {
     /// Remove what dead runs left in /dev/shm and iceoryx2's folders (runs clean up after
     /// themselves; this is for processes killed with SIGKILL, e.g. started by hand).
     Clean(CleanArgs),
+    /// Run a remote group (`host = "remote"`) of a run on another host: connect to the run's
+    /// bridge (Zenoh), mirror its fleet in a local iceoryx2 domain and run the group's
+    /// controller here, unchanged. Exit 0 when the run ended, 1 when it was refused or lost,
+    /// 2 for bad input (a secret file others may read, a malformed endpoint).
+    Join(JoinArgs),
+}
+
+/// `fleet join` (commands/join.rs).
+#[derive(Debug, Args)]
+pub struct JoinArgs {
+    /// The run's bridge: the endpoint `fleet run` printed (tcp/HOST:PORT).
+    #[arg(long, value_name = "ENDPOINT")]
+    pub connect: String,
+    /// The remote group to run (a `[[controllers]]` name with host = "remote").
+    #[arg(long, value_name = "NAME")]
+    pub group: String,
+    /// The controller program ("CMD ARGS", or `builtin`, the default): run with the standard
+    /// arguments (--domain, --epoch, --group, --scenario, --scenario-sha256).
+    #[arg(long, value_name = "CMD ARGS")]
+    pub controller: Option<String>,
+    /// The run's secret (64 hex digits; only its owner may read it). Without it: the secret of
+    /// the run on this host whose bridge listens on --connect.
+    #[arg(long, value_name = "FILE", env = "FLEET_SECRET_FILE")]
+    pub secret_file: Option<PathBuf>,
+    /// A Zenoh config file (JSON5) read first (TLS, buffers); fleet's keys win.
+    #[arg(long, value_name = "FILE")]
+    pub zenoh_config: Option<PathBuf>,
+    /// Seconds to connect and be welcomed (more than 0, at most 86400).
+    #[arg(long, default_value_t = 30.0, value_name = "SECONDS",
+          value_parser = fleet_protocol::ranges::timeout_flag)]
+    pub timeout: f64,
+    /// Folder for the join's files (the frozen scenarios, the controllers' logs).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
 }
 
 /// Exit codes: 0 the new controller is in charge; 1 it failed to come up (the old one stays
@@ -185,6 +219,15 @@ pub struct RunArgs {
     /// spread the groups (`spread`: sim on core 0, group i's controller on core (i+1) % ncpu).
     #[arg(long, value_enum, default_value_t = Pin::None)]
     pub pin: Pin,
+    // Remote groups (the Zenoh bridge, supervise/remote.rs).
+    /// Where the bridge of the remote groups (`host = "remote"`) listens for `fleet join`:
+    /// a Zenoh endpoint tcp/HOST:PORT (port 0: a free one, printed). Only with a remote group.
+    #[arg(long, value_name = "ENDPOINT", default_value = fleet_remote::zconfig::DEFAULT_LISTEN)]
+    pub listen: String,
+    /// A Zenoh config file (JSON5) read first for the bridge (TLS, buffers, interfaces); the
+    /// endpoint, scouting (off), the links (tcp) and the authentication are fleet's.
+    #[arg(long, value_name = "FILE")]
+    pub zenoh_config: Option<PathBuf>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -257,5 +300,24 @@ impl From<ModeArg> for Mode {
             ModeArg::Lockstep => Mode::Lockstep,
             ModeArg::Realtime => Mode::Realtime,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Pin;
+
+    #[test]
+    fn spread_puts_group_i_on_core_i_plus_1_and_split_keeps_every_group_on_core_1() {
+        let on = |pin: Pin, ncpu| -> Vec<_> {
+            (0..3).map(|g| pin.controller_core(g, ncpu)).collect()
+        };
+        assert_eq!(on(Pin::Spread, 2), [Some(1), Some(0), Some(1)]);
+        assert_eq!(on(Pin::Spread, 4), [Some(1), Some(2), Some(3)]);
+        assert_eq!(on(Pin::Split, 4), [Some(1); 3]);
+        assert_eq!(on(Pin::Same, 4), [Some(0); 3]);
+        assert_eq!(on(Pin::None, 4), [None; 3]);
+        assert_eq!(Pin::Spread.controller_core(0, 1), Some(0), "one core: all on it");
+        assert_eq!(Pin::Spread.sim_core(), Some(0));
     }
 }

@@ -111,15 +111,41 @@ impl Secret {
 pub struct SecretFiles {
     pub secret: PathBuf,
     pub users: PathBuf,
+    /// Where the bridge listens (written once known): a join on this host finds the run's
+    /// secret by its `--connect` endpoint.
+    pub listen: PathBuf,
 }
 
 impl SecretFiles {
-    /// `<dir>/<run>.secret` and `<dir>/<run>.zenoh-users`.
+    /// `<dir>/<run>.secret`, `<dir>/<run>.zenoh-users` and `<dir>/<run>.listen`.
     pub fn of(dir: &Path, run: &str) -> Self {
         Self {
             secret: dir.join(format!("{run}.secret")),
             users: dir.join(format!("{run}.zenoh-users")),
+            listen: dir.join(format!("{run}.listen")),
         }
+    }
+
+    /// Writes where the bridge listens.
+    pub fn write_listen(&self, locator: &str) -> Result<(), SecretError> {
+        write_private(&self.listen, &format!("{locator}\n"))
+    }
+
+    /// The secret of the live run in `dir` whose bridge listens on `endpoint` (same host, same
+    /// user: `fleet join` without `--secret-file`).
+    pub fn find(dir: &Path, endpoint: &str) -> Option<Secret> {
+        let entries = std::fs::read_dir(dir).ok()?;
+        for entry in entries.flatten() {
+            let path = entry.path();
+            if path.extension().and_then(|e| e.to_str()) != Some("listen") {
+                continue;
+            }
+            let listens = std::fs::read_to_string(&path).ok()?;
+            if listens.trim() == endpoint {
+                return Secret::read_file(&path.with_extension("secret")).ok();
+            }
+        }
+        None
     }
 
     /// Writes both (mode 0600, never over an existing file).
@@ -136,6 +162,7 @@ impl SecretFiles {
     pub fn remove(&self) {
         let _ = std::fs::remove_file(&self.secret);
         let _ = std::fs::remove_file(&self.users);
+        let _ = std::fs::remove_file(&self.listen);
     }
 }
 
@@ -191,9 +218,15 @@ mod tests {
             format!("fleet-join:{}\n", secret.hex())
         );
         assert_eq!(Secret::read_file(&files.secret).unwrap(), secret);
+        files.write_listen("tcp/127.0.0.1:5").unwrap();
+        assert_eq!(
+            SecretFiles::find(&dir, "tcp/127.0.0.1:5"),
+            Some(secret.clone())
+        );
+        assert_eq!(SecretFiles::find(&dir, "tcp/127.0.0.1:6"), None);
         assert!(files.write(&secret).is_err(), "never over an existing file");
         files.remove();
-        assert!(!files.secret.exists() && !files.users.exists());
+        assert!(!files.secret.exists() && !files.users.exists() && !files.listen.exists());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

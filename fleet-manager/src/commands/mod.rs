@@ -3,6 +3,7 @@
 mod check;
 mod clean;
 mod controller_arg;
+mod join;
 mod list;
 pub mod plot;
 mod run;
@@ -35,6 +36,7 @@ pub fn execute(cli: Cli) -> u8 {
         Command::List => list::execute(),
         Command::Stress(args) => stress::execute(&args),
         Command::Plot(args) => plot::execute(&args),
+        Command::Join(args) => join::execute(&args),
     };
     match result {
         Ok(code) => code,

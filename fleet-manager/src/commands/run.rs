@@ -36,7 +36,7 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
     }
     let mut scenario = chosen.scenario;
     choose_program(args, &mut scenario)?;
-    check_hosts(&scenario)?;
+    check_hosts(&scenario, args)?;
     fleet_protocol::reference::check_all(&scenario)
         .map_err(|e| BadInput(format!("{}: {e}", chosen.from)))?;
     check_view_args(args)?;
@@ -107,7 +107,9 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
         sim_bin: &sim_bin,
         pin: args.pin,
     };
-    let report = supervise(&setup, |children, groups| {
+    let remote =
+        crate::supervise::start_bridge(&setup, &args.listen, args.zenoh_config.as_deref())?;
+    let report = supervise(&setup, remote, |children, groups| {
         record.children = children;
         // The first group's, as before groups (an older `fleet list` reads these).
         if let Some(first) = groups.first() {
@@ -346,17 +348,20 @@ fn group_names(scenario: &ResolvedScenario) -> String {
     names.join(", ")
 }
 
-/// A remote group (`host = "remote"`) needs the Zenoh bridge to relay its samples: refused
-/// before anything starts while `fleet run` has none.
-fn check_hosts(scenario: &ResolvedScenario) -> Result<(), BadInput> {
-    match scenario.groups.iter().find(|g| !g.host.is_local()) {
-        Some(g) => Err(BadInput(format!(
-            "group {:?} has host = \"remote\": remote groups need the bridge, which this \
-             build of fleet does not have",
-            g.name
-        ))),
-        None => Ok(()),
+/// `--listen` and `--zenoh-config` belong to a run with a remote group (`host = "remote"`),
+/// whose bridge they configure; the endpoint is checked before anything starts.
+fn check_hosts(scenario: &ResolvedScenario, args: &RunArgs) -> Result<(), BadInput> {
+    let remote = scenario.groups.iter().any(|g| !g.host.is_local());
+    let default_listen = args.listen == fleet_remote::zconfig::DEFAULT_LISTEN;
+    if !remote && (!default_listen || args.zenoh_config.is_some()) {
+        return Err(BadInput(
+            "--listen and --zenoh-config are for a run with a remote group (host = \"remote\"); \
+             this scenario has none"
+                .into(),
+        ));
     }
+    fleet_remote::zconfig::check_endpoint(&args.listen)
+        .map_err(|e| BadInput(format!("--listen: {e}")))
 }
 
 #[cfg(test)]

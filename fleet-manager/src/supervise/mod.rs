@@ -4,10 +4,12 @@
 //! exhausted its restarts.
 
 mod bring_in;
-mod controller_launch;
+pub(crate) mod controller_launch;
 mod epoch_scenario;
 mod events;
 mod group;
+mod remote;
+mod remote_link;
 mod sim_watch;
 mod swap_server;
 mod watch;
@@ -45,6 +47,8 @@ use group::{GroupStatus, GroupSup, Purpose, Standby};
 use sim_watch::SimWatch;
 use swap_server::{answer, SwapServer};
 
+pub use remote::start_bridge;
+pub use remote_link::{RemoteEvent, RemoteLink, RemoteOrder};
 const STOP_GRACE: Duration = Duration::from_secs(10);
 const CONTROLLER_EXIT_GRACE: Duration = Duration::from_secs(3);
 const POLL: Duration = Duration::from_millis(20);
@@ -133,10 +137,20 @@ struct Supervisor<'a> {
     ncpu: usize,
 }
 
+/// Supervises the run of `setup`: its sim, its local groups' controllers, and through `remote`
+/// (the bridge, supervise/remote.rs; required when a group is remote) its remote groups.
+/// `registered` is told the run's processes and groups whenever they change.
 pub fn supervise(
     setup: &RunSetup,
+    mut remote: Option<Box<dyn RemoteLink>>,
     mut registered: impl FnMut(Vec<ChildRecord>, Vec<GroupRecord>) -> Result<()>,
 ) -> Result<Report> {
+    if let (None, Some(g)) = (
+        &remote,
+        setup.scenario.groups.iter().find(|g| !g.host.is_local()),
+    ) {
+        anyhow::bail!("group {:?} is remote: remote groups need the bridge", g.name);
+    }
     let node = create_node(setup.domain, "fleet-manager")?;
     let status_sub = services::status_service(&node)?
         .subscriber_builder()
@@ -239,6 +253,11 @@ pub fn supervise(
         if let Err(why) = sup.watch_controllers() {
             break Outcome::ControllerFailed(why);
         }
+        if let Some(link) = remote.as_deref_mut() {
+            if let Err(why) = sup.watch_remote(link) {
+                break Outcome::ControllerFailed(why);
+            }
+        }
         sup.take_swap_requests(&swaps);
         sup.start_scripted_swaps();
         // Delivers the newest request to a sim that subscribed after it was sent.
@@ -282,6 +301,12 @@ pub fn supervise(
         sim.stop(STOP_GRACE);
     }
     sup.stop_controllers(matches!(outcome, Outcome::SimFinished));
+    if let Some(link) = remote.take() {
+        link.stop(match &outcome {
+            Outcome::SimFinished => "the run is over",
+            _ => "the run could not complete",
+        });
+    }
     let groups = sup
         .groups
         .iter()
@@ -353,7 +378,8 @@ impl Supervisor<'_> {
                     sb.since.elapsed().as_secs_f64()
                 ));
             }
-            g.restart_at.map(|_| {
+            let remote_down = !g.host.is_local() && g.remote_epoch.is_none();
+            (g.restart_at.is_some() || remote_down).then(|| {
                 format!(
                     "{which}the run ended before the failed controller (epoch {}) was restarted",
                     g.failed_epoch

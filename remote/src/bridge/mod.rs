@@ -159,6 +159,10 @@ impl Bridge {
             let _ = session.close().wait();
             return Err(BridgeError::NoLocator(locators));
         };
+        if let Err(e) = files.write_listen(&locator) {
+            let _ = session.close().wait();
+            return Err(e.into());
+        }
         let stop = Arc::new(AtomicBool::new(false));
         let (tx, events) = mpsc::channel();
         let flags: Vec<Arc<GroupFlags>> = setup.groups.iter().map(|_| Arc::default()).collect();

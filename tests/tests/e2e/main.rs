@@ -24,6 +24,7 @@ mod ranges;
 mod recording;
 mod referee;
 mod refusals;
+mod remote;
 mod stress;
 mod summary_fields;
 mod supervision;

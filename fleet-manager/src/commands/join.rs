@@ -1,0 +1,253 @@
+//! `fleet join`: a remote group of a run, on this host. Connects to the run's bridge (Zenoh,
+//! the run's secret), mirrors the fleet in a local iceoryx2 domain of its own (the fleet
+//! description, then every state), and runs the group's controller there with the standard
+//! launch, unchanged, under the epochs the run's manager grants; the controller's command
+//! samples go back to the run.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use anyhow::{Context, Result};
+use fleet_protocol::scenario::{freeze, ControllerProgram};
+use fleet_protocol::shutdown;
+use fleet_remote::join::{JoinError, JoinLink, JoinSetup, LinkEvent};
+use fleet_remote::messages::{Order, Report};
+use fleet_remote::secret::{Secret, SecretFiles};
+
+use super::{BadInput, EXIT_FAILED};
+use crate::cleanup::clean_domain;
+use crate::cli::JoinArgs;
+use crate::launch::{describe, ChildProcess, Program};
+use crate::supervise::controller_launch::{standard_args, EpochLaunch, Takeover};
+
+const STOP_GRACE: Duration = Duration::from_secs(5);
+
+pub fn execute(args: &JoinArgs) -> Result<u8> {
+    fleet_remote::zconfig::check_endpoint(&args.connect)
+        .map_err(|e| BadInput(format!("--connect: {e}")))?;
+    if !fleet_protocol::services::is_group_name(&args.group) {
+        return Err(BadInput(format!("--group {:?} is not a group name", args.group)).into());
+    }
+    let secret = match &args.secret_file {
+        Some(file) => Secret::read_file(file).map_err(|e| BadInput(e.to_string()))?,
+        None => find_secret(&args.connect, Duration::from_secs_f64(args.timeout))?,
+    };
+    let program = match &args.controller {
+        Some(text) => super::controller_arg::from_flag(text)?,
+        None => ControllerProgram::Builtin,
+    };
+    super::controller_arg::check_runnable(&program, "--controller")?;
+    let pid = std::process::id();
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs").join(format!("join-{}-{pid}", args.group)));
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+    let setup = JoinSetup {
+        connect: args.connect.clone(),
+        group: args.group.clone(),
+        secret,
+        zenoh_config: args.zenoh_config.clone(),
+        timeout: Duration::from_secs_f64(args.timeout),
+        program: program.to_string(),
+        host_name: host_name(),
+    };
+    let mut link = match JoinLink::connect(&setup) {
+        Ok(link) => link,
+        Err(JoinError::Config(e)) => return Err(BadInput(e.to_string()).into()),
+        Err(e) => {
+            eprintln!("fleet: error: {e}");
+            return Ok(EXIT_FAILED);
+        }
+    };
+    let domain = join_domain(&args.group, pid);
+    println!(
+        "fleet: joined run {} as group {:?} ({} robots); its domain here: {domain}, files in {}",
+        link.run_id(),
+        args.group,
+        link.welcome().robots.len(),
+        out.display()
+    );
+    let result = serve(&mut link, &domain, &out, &args.group, &program);
+    link.close();
+    clean_domain(&domain);
+    match result {
+        Ok(code) => Ok(code),
+        Err(e) => {
+            eprintln!("fleet: error: {e:#}");
+            Ok(EXIT_FAILED)
+        }
+    }
+}
+
+/// The secret of the run on this host whose bridge listens on `endpoint`, waiting up to
+/// `timeout` for that run to start.
+fn find_secret(endpoint: &str, timeout: Duration) -> Result<Secret> {
+    let dir = crate::registry::private_dir()?;
+    let until = std::time::Instant::now() + timeout;
+    loop {
+        if let Some(secret) = SecretFiles::find(&dir, endpoint) {
+            return Ok(secret);
+        }
+        if std::time::Instant::now() >= until || shutdown::requested().is_some() {
+            return Err(BadInput(format!(
+                "no run on this host listens on {endpoint} (waited {:.0} s): give the run's \
+                 secret with --secret-file",
+                timeout.as_secs_f64()
+            ))
+            .into());
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+/// The join's own domain: `j<pid>-<group>` (at most 48 characters).
+fn join_domain(group: &str, pid: u32) -> String {
+    let mut d = format!("j{pid}-{group}");
+    d.truncate(fleet_protocol::domain::MAX_DOMAIN_LEN);
+    d
+}
+
+fn host_name() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|h| h.trim().to_owned())
+        .unwrap_or_else(|_| "?".into())
+}
+
+/// Runs the orders until the run ends (0) or the join cannot go on (1).
+fn serve(
+    link: &mut JoinLink,
+    domain: &str,
+    out: &Path,
+    group: &str,
+    program: &ControllerProgram,
+) -> Result<u8> {
+    link.start(domain)?;
+    let mut child: Option<(u32, ChildProcess)> = None;
+    let end_seen = |link: &JoinLink| {
+        link.state
+            .end_seen
+            .load(std::sync::atomic::Ordering::Acquire)
+    };
+    loop {
+        if let Some(signal) = shutdown::requested() {
+            if let Some((_, c)) = child.as_mut() {
+                c.stop(STOP_GRACE);
+            }
+            return Ok(shutdown::exit_code_for(signal));
+        }
+        if link.state.failed.load(std::sync::atomic::Ordering::Acquire) {
+            let why = link
+                .state
+                .failure
+                .lock()
+                .map(|s| s.clone())
+                .unwrap_or_default();
+            anyhow::bail!("{why}");
+        }
+        if let Some((epoch, c)) = child.as_mut() {
+            if let Some(status) = c.try_exit() {
+                if status.success() && end_seen(link) {
+                    println!("fleet: the run ended; the controller (epoch {epoch}) exited 0");
+                    return Ok(0);
+                }
+                link.report(&Report::Exited {
+                    epoch: *epoch,
+                    status: describe(status),
+                    log_tail: c.log_tail(8),
+                });
+                eprintln!("fleet: the controller (epoch {epoch}) {}", describe(status));
+                child = None;
+            }
+        }
+        match link.next(Duration::from_millis(50)) {
+            None | Some(LinkEvent::BridgeBack) => {}
+            Some(LinkEvent::Order(Order::Start {
+                epoch,
+                takeover,
+                scenario,
+                sha256,
+            })) => {
+                if let Some((_, mut old)) = child.take() {
+                    old.stop(STOP_GRACE);
+                }
+                let takeover = if takeover == "rebuild" {
+                    Takeover::Rebuild
+                } else {
+                    Takeover::Handover
+                };
+                let c = start_controller(
+                    domain, out, group, program, epoch, &scenario, &sha256, takeover,
+                )?;
+                println!("fleet: epoch {epoch}: controller started (pid {})", c.pid());
+                child = Some((epoch, c));
+            }
+            Some(LinkEvent::Order(Order::Kill { epoch })) => {
+                if let Some((e, c)) = child.as_mut().filter(|(e, _)| *e == epoch) {
+                    eprintln!("fleet: epoch {e}: killed on the run's order");
+                    c.stop(Duration::ZERO);
+                }
+            }
+            Some(LinkEvent::Order(Order::Stop { reason })) => {
+                let ended = end_seen(link);
+                if let Some((_, c)) = child.as_mut() {
+                    if ended {
+                        c.wait_or_kill(STOP_GRACE);
+                    } else {
+                        c.stop(STOP_GRACE);
+                    }
+                }
+                println!("fleet: the run stopped this join: {reason}");
+                return Ok(if ended { 0 } else { EXIT_FAILED });
+            }
+            Some(LinkEvent::BridgeGone) => {
+                let ended = end_seen(link);
+                if let Some((_, c)) = child.as_mut() {
+                    if ended {
+                        c.wait_or_kill(STOP_GRACE);
+                    } else {
+                        c.stop(STOP_GRACE);
+                    }
+                }
+                if ended {
+                    return Ok(0);
+                }
+                eprintln!(
+                    "fleet: error: the run's bridge is gone (the run ended or the link was lost)"
+                );
+                return Ok(EXIT_FAILED);
+            }
+        }
+    }
+}
+
+/// Writes the epoch's frozen scenario here (its fingerprint checked) and starts the
+/// controller with the standard arguments in the join's domain.
+#[allow(clippy::too_many_arguments)]
+fn start_controller(
+    domain: &str,
+    out: &Path,
+    group: &str,
+    program: &ControllerProgram,
+    epoch: u32,
+    scenario: &str,
+    sha256: &str,
+    takeover: Takeover,
+) -> Result<ChildProcess> {
+    let path = out.join(format!("scenario-e{epoch}.toml"));
+    let written = freeze::write(&path, scenario)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    if written != sha256 {
+        anyhow::bail!("the scenario of epoch {epoch} arrived altered (its SHA-256 differs)");
+    }
+    let launch = EpochLaunch {
+        group: 0,
+        path,
+        sha256: written,
+        program: program.clone(),
+    };
+    let (args, env) = standard_args(domain, epoch, group, &launch, takeover);
+    let log = out.join(format!("controller-e{epoch}.log"));
+    let bin = Program::controller(program)?;
+    ChildProcess::spawn("fleet-controller", &bin, &args, &env, &log, None)
+}

@@ -1,0 +1,177 @@
+//! The bridge of a run's remote groups (`host = "remote"`), as the manager's [`RemoteLink`]:
+//! fleet-remote's [`Bridge`] runs in this process (one Zenoh session, relay threads with their
+//! own iceoryx2 nodes); its events become [`RemoteEvent`]s, the manager's [`RemoteOrder`]s
+//! become orders to the joins. The supervision itself is `remote_link.rs`'s.
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use fleet_remote::bridge::{Bridge, BridgeEvent, BridgeGroup, BridgeSetup};
+use fleet_remote::messages::Order;
+
+use super::controller_launch::Takeover;
+use super::remote_link::{RemoteEvent, RemoteLink, RemoteOrder};
+use super::RunSetup;
+
+/// The bridge, with what the manager's groups are to it.
+pub struct RemoteGroups {
+    bridge: Bridge,
+    /// Per remote group (the bridge's order): its index among the run's groups.
+    index: Vec<usize>,
+    /// Per remote group: whether a join ever came.
+    joined: Vec<bool>,
+    started: Instant,
+    startup_timeout: Duration,
+    /// The startup timeout's failure was reported.
+    timed_out: bool,
+}
+
+/// Starts the bridge when the run has a remote group (`None` otherwise) and prints where
+/// joins connect.
+pub fn start_bridge(
+    setup: &RunSetup,
+    listen: &str,
+    zenoh_config: Option<&Path>,
+) -> Result<Option<Box<dyn RemoteLink>>> {
+    let s = setup.scenario;
+    let index: Vec<usize> = (0..s.groups.len())
+        .filter(|&g| !s.groups[g].host.is_local())
+        .collect();
+    if index.is_empty() {
+        return Ok(None);
+    }
+    let bridge = Bridge::start(BridgeSetup {
+        domain: setup.domain.to_owned(),
+        run_id: setup.domain.to_owned(),
+        group_count: s.groups.len(),
+        robot_count: s.robots.len(),
+        groups: index
+            .iter()
+            .map(|&g| BridgeGroup {
+                name: s.groups[g].name.clone(),
+                index: g,
+                robots: s.groups[g].robots.clone(),
+            })
+            .collect(),
+        listen: listen.to_owned(),
+        zenoh_config: zenoh_config.map(Path::to_owned),
+        secret_dir: crate::registry::private_dir()?,
+    })
+    .context("cannot start the bridge of the remote groups")?;
+    let names: Vec<&str> = index.iter().map(|&g| s.groups[g].name.as_str()).collect();
+    println!(
+        "fleet: remote groups ({}) listen on {}: on their host, fleet join --connect {} --group NAME",
+        names.join(", "),
+        bridge.locator(),
+        bridge.locator()
+    );
+    let n = index.len();
+    Ok(Some(Box::new(RemoteGroups {
+        bridge,
+        index,
+        joined: vec![false; n],
+        started: Instant::now(),
+        startup_timeout: setup.startup_timeout,
+        timed_out: false,
+    })))
+}
+
+impl RemoteGroups {
+    fn position(&self, g: usize) -> Option<usize> {
+        self.index.iter().position(|&i| i == g)
+    }
+
+    fn name(&self, r: usize) -> &str {
+        &self.bridge.groups()[r].name
+    }
+}
+
+impl RemoteLink for RemoteGroups {
+    fn poll(&mut self) -> Vec<RemoteEvent> {
+        let mut out = Vec::new();
+        for event in self.bridge.poll() {
+            out.push(match event {
+                BridgeEvent::Joined { group, program, .. } => {
+                    self.joined[group] = true;
+                    RemoteEvent::Joined {
+                        group: self.index[group],
+                        program,
+                    }
+                }
+                BridgeEvent::Lost { group } => RemoteEvent::Lost {
+                    group: self.index[group],
+                    why: "its join was lost (the process or the link)".into(),
+                },
+                BridgeEvent::Exited {
+                    group,
+                    epoch,
+                    status,
+                    log_tail,
+                } => RemoteEvent::Exited {
+                    group: self.index[group],
+                    epoch,
+                    why: if log_tail.trim().is_empty() {
+                        status
+                    } else {
+                        format!("{status} (last lines of its log):\n{log_tail}")
+                    },
+                },
+                BridgeEvent::Refused { reason } => RemoteEvent::Refused { reason },
+                BridgeEvent::Failed { group, reason } => RemoteEvent::Failed {
+                    group: self.index.get(group).copied().unwrap_or(self.index[0]),
+                    reason,
+                },
+            });
+        }
+        // Tick 0 waits for every remote group: one that never joined is named.
+        if !self.timed_out && self.started.elapsed() > self.startup_timeout {
+            if let Some(r) = (0..self.index.len()).find(|&r| !self.joined[r]) {
+                self.timed_out = true;
+                out.push(RemoteEvent::Failed {
+                    group: self.index[r],
+                    reason: format!(
+                        "no join within the startup timeout ({:.0} s): start `fleet join \
+                         --connect {} --group {}` on its host",
+                        self.startup_timeout.as_secs_f64(),
+                        self.bridge.locator(),
+                        self.name(r)
+                    ),
+                });
+            }
+        }
+        out
+    }
+
+    fn order(&mut self, group: usize, order: RemoteOrder) -> Result<(), String> {
+        let r = self
+            .position(group)
+            .ok_or_else(|| format!("group {group} is not remote"))?;
+        let order = match order {
+            RemoteOrder::Start {
+                epoch,
+                launch,
+                takeover,
+            } => {
+                let scenario = std::fs::read_to_string(&launch.path)
+                    .map_err(|e| format!("cannot read {}: {e}", launch.path.display()))?;
+                Order::Start {
+                    epoch,
+                    takeover: match takeover {
+                        Takeover::Handover => "handover",
+                        Takeover::Rebuild => "rebuild",
+                    }
+                    .into(),
+                    scenario,
+                    sha256: launch.sha256,
+                }
+            }
+            RemoteOrder::Kill { epoch } => Order::Kill { epoch },
+        };
+        self.bridge.order(r, &order).map_err(|e| e.to_string())
+    }
+
+    fn stop(self: Box<Self>, reason: &str) {
+        self.bridge.stop(reason);
+    }
+}

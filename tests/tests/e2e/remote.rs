@@ -1,0 +1,237 @@
+//! A group on another host, over Zenoh, with both "hosts" on 127.0.0.1: `fleet run` with a
+//! remote group listens (its bridge), `fleet join` runs the group's controller in a domain of
+//! its own; what crosses is the run's state and the group's commands.
+
+use std::os::unix::process::CommandExt;
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+use fleet_tests::*;
+
+const LIMIT: Duration = Duration::from_secs(120);
+
+fn scenario(dir: &Path, host: &str) -> std::path::PathBuf {
+    write_scenario(
+        dir,
+        &format!("remote-{host}.toml"),
+        &format!(
+            r#"
+[scenario]
+name = "remote-{host}"
+seed = 5
+duration = 6.0
+
+[world]
+size = [16.0, 16.0]
+
+[fleet]
+count = 8
+goals = "ordered"
+goal-heading = 0.0
+spacing = 1.6
+start-region = [-7.5, -4.0, -1.5, 4.0]
+goal-region = [1.5, -4.0, 7.5, 4.0]
+
+[[controllers]]
+name = "home"
+robots = "rest"
+
+[[controllers]]
+name = "away"
+robots = ["0-3"]
+host = "{host}"
+"#
+        ),
+    )
+}
+
+/// A port nothing listens on now (bound, then let go).
+fn free_endpoint() -> String {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    format!("tcp/127.0.0.1:{}", l.local_addr().unwrap().port())
+}
+
+fn start(mut cmd: Command) -> Child {
+    cmd.stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .process_group(0)
+        .spawn()
+        .unwrap()
+}
+
+fn join(endpoint: &str, out: &Path, extra: &[&str]) -> Command {
+    let mut cmd = fleet();
+    cmd.args(["join", "--connect", endpoint, "--group", "away", "--out"])
+        .arg(out)
+        .args(extra);
+    cmd
+}
+
+/// The join's own domain, as it printed it.
+fn join_domain(stdout: &str) -> String {
+    stdout
+        .split("its domain here: ")
+        .nth(1)
+        .and_then(|rest| rest.split(',').next())
+        .unwrap_or_else(|| panic!("no join domain in:\n{stdout}"))
+        .to_owned()
+}
+
+fn assert_secret_gone(run: &str) {
+    let dir = fleet_protocol::registry::registry_dir();
+    for ext in ["secret", "zenoh-users", "listen"] {
+        let f = dir.join(format!("{run}.{ext}"));
+        assert!(!f.exists(), "{} left behind", f.display());
+    }
+}
+
+/// A remote group drives its robots exactly as the same group run locally: lockstep through
+/// the bridge is byte-identical; the run and the join leave nothing behind.
+#[test]
+fn a_remote_group_drives_byte_identical_to_the_same_group_run_locally() {
+    let dir = scratch("remote-identical");
+    let local_out = dir.join("local");
+    let mut local = fleet();
+    local
+        .arg("run")
+        .arg(scenario(&dir, "local"))
+        .arg("--out")
+        .arg(&local_out)
+        .arg("--no-plot");
+    run_to_success(local, "the local run", LIMIT);
+
+    let endpoint = free_endpoint();
+    let remote_out = dir.join("remote");
+    let mut run = fleet();
+    run.arg("run")
+        .arg(scenario(&dir, "remote"))
+        .args(["--out"])
+        .arg(&remote_out)
+        .args(["--no-plot", "--listen", &endpoint]);
+    let run = start(run);
+    let joined = run_with_watchdog(join(&endpoint, &dir.join("join"), &[]), LIMIT);
+    let run = wait_with_watchdog(run, LIMIT);
+    let (run_out, join_out) = (text(&run.stdout), text(&joined.stdout));
+    assert_eq!(
+        code(run.status),
+        0,
+        "run:\n{run_out}\n{}",
+        text(&run.stderr)
+    );
+    assert_eq!(
+        code(joined.status),
+        0,
+        "join:\n{join_out}\n{}",
+        text(&joined.stderr)
+    );
+    assert!(
+        run_out.contains(&format!("listen on {endpoint}")),
+        "{run_out}"
+    );
+    let a = std::fs::read(local_out.join("trajectories.csv")).unwrap();
+    let b = std::fs::read(remote_out.join("trajectories.csv")).unwrap();
+    assert!(
+        a == b,
+        "the remote group's trajectories differ from the local group's"
+    );
+    let id = run_id(&run_out);
+    assert_nothing_left(&id);
+    assert_nothing_left(&join_domain(&join_out));
+    assert_secret_gone(&id);
+}
+
+/// A secret file that others may read is refused (exit 2) before anything connects.
+#[test]
+fn a_secret_file_others_may_read_is_refused_before_connecting() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = scratch("remote-secret-mode");
+    let secret = dir.join("secret");
+    std::fs::write(&secret, "ab".repeat(32)).unwrap();
+    std::fs::set_permissions(&secret, std::fs::Permissions::from_mode(0o644)).unwrap();
+    let out = run_with_watchdog(
+        join(
+            &free_endpoint(),
+            &dir.join("join"),
+            &["--secret-file", secret.to_str().unwrap()],
+        ),
+        LIMIT,
+    );
+    let err = text(&out.stderr);
+    assert_eq!(code(out.status), 2, "{err}");
+    assert!(
+        err.contains("may be read by others") && err.contains("chmod 600"),
+        "{err}"
+    );
+}
+
+/// No join within the startup timeout: the run fails (exit 1) naming the remote group, and
+/// leaves nothing behind (its secret files neither).
+#[test]
+fn a_remote_group_that_never_joins_fails_the_run_naming_it() {
+    let dir = scratch("remote-nobody");
+    let mut run = fleet();
+    run.arg("run")
+        .arg(scenario(&dir, "remote"))
+        .arg("--out")
+        .arg(dir.join("out"))
+        .args([
+            "--no-plot",
+            "--startup-timeout",
+            "3",
+            "--listen",
+            &free_endpoint(),
+        ]);
+    let out = run_with_watchdog(run, LIMIT);
+    let (stdout, stderr) = (text(&out.stdout), text(&out.stderr));
+    assert_eq!(code(out.status), 1, "{stdout}\n{stderr}");
+    assert!(stderr.contains("\"away\""), "the group is named:\n{stderr}");
+    let id = run_id(&stdout);
+    assert_nothing_left(&id);
+    assert_secret_gone(&id);
+}
+
+/// A join with a wrong secret is refused (exit 1) and gets nothing; the run goes on and
+/// completes with the right join.
+#[test]
+fn a_join_with_a_wrong_secret_is_refused_and_the_run_completes_with_the_right_one() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = scratch("remote-wrong-secret");
+    let wrong = dir.join("wrong");
+    std::fs::write(&wrong, "cd".repeat(32)).unwrap();
+    std::fs::set_permissions(&wrong, std::fs::Permissions::from_mode(0o600)).unwrap();
+    let endpoint = free_endpoint();
+    let mut run = fleet();
+    run.arg("run")
+        .arg(scenario(&dir, "remote"))
+        .arg("--out")
+        .arg(dir.join("out"))
+        .args(["--no-plot", "--listen", &endpoint]);
+    let run = start(run);
+    let secret = wrong.to_str().unwrap();
+    let bad = join(
+        &endpoint,
+        &dir.join("bad"),
+        &["--secret-file", secret, "--timeout", "3"],
+    );
+    let refused = run_with_watchdog(bad, LIMIT);
+    let err = text(&refused.stderr);
+    assert_eq!(code(refused.status), 1, "{err}");
+    assert!(err.contains("refused"), "{err}");
+    let joined = run_with_watchdog(join(&endpoint, &dir.join("good"), &[]), LIMIT);
+    let run = wait_with_watchdog(run, LIMIT);
+    let run_out = text(&run.stdout);
+    assert_eq!(code(run.status), 0, "{run_out}\n{}", text(&run.stderr));
+    assert_eq!(code(joined.status), 0, "{}", text(&joined.stderr));
+    let summary = read_json(&dir.join("out").join("summary.json"));
+    let away = summary["groups"]
+        .as_array()
+        .and_then(|g| g.iter().find(|g| g["name"] == "away"))
+        .cloned()
+        .unwrap_or_default();
+    assert_eq!(away["restarts"], 0, "the refused join got no epoch: {away}");
+    let id = run_id(&run_out);
+    assert_nothing_left(&id);
+    assert_nothing_left(&join_domain(&text(&joined.stdout)));
+    assert_secret_gone(&id);
+}
