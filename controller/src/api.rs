@@ -11,14 +11,6 @@
 //!   loaned command sample, one command per robot of its group, every element preset to a
 //!   stop command (`v = ω = 0`, no reference, task active, phase parking). It is called only
 //!   while this controller is in charge of its group.
-//!
-//! Controller groups: a scenario's `[[controllers]]` split the fleet into groups, each driven
-//! by its own controller process (`--group NAME`, `FLEET_GROUP`; without it, the
-//! description's only group). A controller reads every robot's state (`tick.states`, the
-//! whole fleet, by robot id) but commands only its group's robots: `commands[j]` drives
-//! robot `tick.group.robots[j]`. Index through `tick.group.robots`. Without
-//! `[[controllers]]` there is one group with every robot (`robots = 0..n`), so a controller
-//! that indexes `0..n` is right there unchanged.
 //! * [`Controller::state_format`], [`freeze`](Controller::freeze) and
 //!   [`thaw`](Controller::thaw): its own state as bytes, handed to its successor at a live swap
 //!   (only to one of the same format name and version), so that the swap is bumpless.
@@ -26,6 +18,14 @@
 //!   format): rebuild it from the measured state.
 //!
 //! The built-in controller is one implementation ([`crate::builtin`]).
+//!
+//! Controller groups: a scenario's `[[controllers]]` split the fleet into groups, each driven
+//! by its own controller process (`--group NAME`, `FLEET_GROUP`; without it, the
+//! description's only group). A controller reads every robot's state (`tick.states`, the
+//! whole fleet, by robot id) but commands only its group's robots: `commands[j]` drives
+//! robot `tick.group.robots[j]`. Index through `tick.group.robots`
+//! ([`Tick::group_states`]). Without `[[controllers]]` there is one group with every robot
+//! (`robots = 0..n`), so a controller that indexes `0..n` is right there unchanged.
 
 use std::fmt::Display;
 use std::process::ExitCode;
@@ -58,6 +58,18 @@ pub struct Tick<'a> {
     /// This controller's group: `commands[j]` of [`Controller::step`] drives
     /// `states[group.robots[j]]`'s robot.
     pub group: &'a GroupInfo,
+}
+
+impl<'a> Tick<'a> {
+    /// The robots of the group with their states, in the order of the command sample:
+    /// `(id, state)` for `commands[j]`, j = 0, 1, ….
+    pub fn group_states(&self) -> impl Iterator<Item = (usize, &'a RobotState)> + 'a {
+        let states = self.states;
+        self.group
+            .robots
+            .iter()
+            .filter_map(move |&id| states.get(id).map(|s| (id, s)))
+    }
 }
 
 /// The controller group a controller process drives.
@@ -156,4 +168,37 @@ pub struct BadInput(pub String);
 /// `error` as a [`BadInput`], for `make` to return.
 pub fn bad_input(error: impl Display) -> anyhow::Error {
     anyhow::Error::new(BadInput(error.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn group_states_are_the_groups_robots_in_command_order() {
+        let demo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/demo.toml");
+        let fleet = fleet_protocol::scenario::load(&demo, &Default::default()).unwrap();
+        let states: Vec<RobotState> = (0..fleet.robots.len())
+            .map(|i| RobotState {
+                x: i as f64,
+                ..Default::default()
+            })
+            .collect();
+        let group = GroupInfo {
+            name: "g".into(),
+            index: 1,
+            robots: vec![3, 7, 20],
+        };
+        let tick = Tick {
+            tick: 0,
+            time: 0.0,
+            fleet: &fleet,
+            states: &states,
+            group: &group,
+        };
+        let seen: Vec<_> = tick.group_states().map(|(id, s)| (id, s.x)).collect();
+        assert_eq!(seen, [(3, 3.0), (7, 7.0), (20, 20.0)]);
+        let whole = GroupInfo::whole_fleet(&fleet);
+        assert_eq!(whole.robots, (0..fleet.robots.len()).collect::<Vec<_>>());
+    }
 }

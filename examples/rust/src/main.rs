@@ -25,11 +25,11 @@ fn wrap(a: f64) -> f64 {
 impl Controller for GoToGoal {
     fn step(&mut self, tick: &Tick, commands: &mut [RobotCommand]) {
         let tolerance = &tick.fleet.parking; // this epoch's position and heading tolerances
-                                             // commands[j] drives robot tick.group.robots[j] (every robot without [[controllers]]);
-                                             // tick.states holds the whole fleet, by robot id.
-        let ids = tick.group.robots.iter();
-        for (&id, (c, arrived)) in ids.zip(commands.iter_mut().zip(&mut self.arrived)) {
-            let (robot, s) = (&tick.fleet.robots[id], &tick.states[id]);
+                                             // commands[j] drives the j-th robot of the group (every robot without
+                                             // [[controllers]]); tick.states holds the whole fleet, by robot id.
+        let mine = tick.group_states();
+        for ((id, s), (c, arrived)) in mine.zip(commands.iter_mut().zip(&mut self.arrived)) {
+            let robot = &tick.fleet.robots[id];
             let goal = robot.task.final_goal();
             let (dx, dy) = (goal.x - s.x, goal.y - s.y);
             // Arrive within half the tolerance; leave only when pushed beyond it.
