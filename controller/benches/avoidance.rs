@@ -9,6 +9,8 @@
 //!
 //! - `apply`: [`Avoidance::apply`], the whole layer for one tick (grid, walls, neighbours,
 //!   half-planes, solve, (V, ω)): what the built-in controller adds per tick.
+//! - `apply_to_half`: [`Avoidance::apply_to`] for one of two controller groups (half the
+//!   robots) among the whole fleet: what one group's controller adds per tick.
 //! - `grid`: building the neighbour grid and finding every robot's 10 nearest within reach.
 //! - `solve_direct` / `solve_dodgy`: the per-robot solve alone over precomputed neighbour lists
 //!   (half-planes and linear program; no walls), f64 vs dodgy_2d's f32.
@@ -135,6 +137,20 @@ fn apply(bencher: Bencher, n: usize) {
     bencher
         .counter(ItemsCount::new(n))
         .bench_local(|| a.apply(black_box(&c.states), &c.preferred, &mut out));
+}
+
+/// One of two controller groups (the even ids: half the fleet) among the whole fleet: what a
+/// group's controller adds per tick (the grid is still the whole fleet's).
+#[divan::bench(args = SIZES)]
+fn apply_to_half(bencher: Bencher, n: usize) {
+    let c = crowd(n);
+    let mut a = layer(&c);
+    let robots: Vec<usize> = (0..n).step_by(2).collect();
+    let preferred: Vec<Command> = robots.iter().map(|&i| c.preferred[i]).collect();
+    let mut out = vec![Command::ZERO; robots.len()];
+    bencher
+        .counter(ItemsCount::new(robots.len()))
+        .bench_local(|| a.apply_to(black_box(&c.states), &robots, &preferred, &mut out));
 }
 
 #[divan::bench(args = SIZES)]
