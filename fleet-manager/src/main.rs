@@ -10,7 +10,8 @@ fn main() -> ExitCode {
     if let Some(code) = fleet_manager::embedded::run_if_child() {
         return code;
     }
-    fleet_protocol::process::start("warn");
+    // Zenoh (remote groups) warns of its own configuration choices (gossip off): errors only.
+    fleet_protocol::process::start("warn,zenoh=error");
     let cli = Cli::parse();
     ExitCode::from(fleet_manager::commands::execute(cli))
 }

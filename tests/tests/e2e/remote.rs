@@ -235,3 +235,55 @@ fn a_join_with_a_wrong_secret_is_refused_and_the_run_completes_with_the_right_on
     assert_nothing_left(&join_domain(&text(&joined.stdout)));
     assert_secret_gone(&id);
 }
+
+/// `fleet join` killed (SIGKILL) mid-run and started again: the group resumes under a new
+/// epoch, counted as a restart; the other group kept driving; the run completes and nothing
+/// is left (the killed join's domain is cleaned by the next join).
+#[test]
+fn a_killed_join_started_again_resumes_the_group_under_a_new_epoch() {
+    let dir = scratch("remote-rejoin");
+    let endpoint = free_endpoint();
+    let out = dir.join("out");
+    let mut run = fleet();
+    run.arg("run")
+        .arg(scenario(&dir, "remote"))
+        .arg("--out")
+        .arg(&out)
+        .args([
+            "--no-plot",
+            "--mode",
+            "realtime",
+            "--set",
+            "scenario.duration=8",
+        ])
+        .args(["--listen", &endpoint]);
+    let run = start(run);
+    let first = start(join(&endpoint, &dir.join("first"), &[]));
+    wait_until(Duration::from_secs(30), "the run's record", || {
+        domain_of(&out).is_some()
+    });
+    let domain = domain_of(&out).unwrap();
+    wait_for_tick(&domain, 50, Duration::from_secs(30));
+    // SAFETY: kill takes plain integers; the pid is our own child's.
+    unsafe { libc::kill(first.id() as i32, libc::SIGKILL) };
+    let first = wait_with_watchdog(first, LIMIT);
+    let first_domain = join_domain(&text(&first.stdout));
+    let second = run_with_watchdog(join(&endpoint, &dir.join("second"), &[]), LIMIT);
+    let run = wait_with_watchdog(run, LIMIT);
+    let run_out = text(&run.stdout);
+    assert_eq!(code(run.status), 0, "{run_out}\n{}", text(&run.stderr));
+    assert_eq!(code(second.status), 0, "{}", text(&second.stderr));
+    let summary = read_json(&out.join("summary.json"));
+    let groups = summary["groups"].as_array().unwrap();
+    let away = groups.iter().find(|g| g["name"] == "away").unwrap();
+    let home = groups.iter().find(|g| g["name"] == "home").unwrap();
+    assert_eq!(away["restarts"], 1, "{away}");
+    assert_eq!(home["restarts"], 0, "{home}");
+    let epochs = away["epochs"].as_array().cloned().unwrap_or_default();
+    assert!(epochs.len() >= 2, "a new epoch for the group: {away}");
+    let id = run_id(&run_out);
+    assert_nothing_left(&id);
+    assert_nothing_left(&first_domain);
+    assert_nothing_left(&join_domain(&text(&second.stdout)));
+    assert_secret_gone(&id);
+}
