@@ -17,5 +17,8 @@ fn refuses_a_bad_domain_and_a_missing_scenario() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     let out = Command::new(ctl).arg("--help").output().unwrap();
-    assert!(String::from_utf8_lossy(&out.stdout).contains("--epoch"));
+    let help = String::from_utf8_lossy(&out.stdout);
+    for word in ["--epoch", "--group <NAME>", "FLEET_GROUP", "[[controllers]]"] {
+        assert!(help.contains(word), "--help lacks {word}: {help}");
+    }
 }
