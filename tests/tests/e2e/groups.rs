@@ -202,13 +202,29 @@ fn finish(child: Child, domain: &str, out: &Path) -> (serde_json::Value, String)
     (read_json(&out.join("summary.json")), events + &stderr)
 }
 
+/// Lockstep (its watchdog trips only after `lockstep-timeout` without an answer, so no
+/// timing decides which group is stopped), long enough that the run is still on when the
+/// failed group's restart comes: it ends when every robot has parked, that group's after its
+/// restart.
+const LONG_LOCKSTEP: [&str; 4] = [
+    "--set",
+    "scenario.duration=3600",
+    "--set",
+    "timing.lockstep-timeout=1",
+];
+
 #[test]
 fn a_crash_in_one_group_stops_and_restarts_only_that_group() {
     let dir = scratch("groups-crash");
     let groups = two_groups(Some(&fixture_command()));
-    let scenario = with_groups(&dir, "crash.toml", "tests/restart-realtime.toml", &groups);
+    let scenario = with_groups(&dir, "crash.toml", "tests/park-small.toml", &groups);
     let out = dir.join("run");
-    let (child, domain) = start_with_fixture(&scenario, &out, "crash-after:40@b");
+    let (child, domain) = start_run_with_env(
+        &scenario,
+        &out,
+        &LONG_LOCKSTEP,
+        &[("FLEET_FIXTURE", "crash-after:40@b")],
+    );
     let (s, events) = finish(child, &domain, &out);
     assert_eq!(s["all_done"], true, "{s:#}");
     let (a, b) = (group(&s, "a"), group(&s, "b"));
@@ -233,19 +249,12 @@ fn a_crash_in_one_group_stops_and_restarts_only_that_group() {
 fn a_hang_in_one_group_in_lockstep_detaches_it_and_the_others_drive_on() {
     let dir = scratch("groups-hang");
     let groups = two_groups(Some(&fixture_command()));
-    // Long enough that the run is still on when b's restart comes (it ends when every robot
-    // has parked, b's after its restart).
     let scenario = with_groups(&dir, "hang.toml", "tests/park-small.toml", &groups);
     let out = dir.join("run");
     let (child, domain) = start_run_with_env(
         &scenario,
         &out,
-        &[
-            "--set",
-            "scenario.duration=3600",
-            "--set",
-            "timing.lockstep-timeout=1",
-        ],
+        &LONG_LOCKSTEP,
         &[("FLEET_FIXTURE", "hang-after:40@b")],
     );
     let (s, events) = finish(child, &domain, &out);
@@ -268,7 +277,20 @@ fn a_stalled_group_in_realtime_misses_deadlines_and_the_other_does_not() {
     let groups = two_groups(Some(&fixture_command()));
     let scenario = with_groups(&dir, "stall.toml", "tests/restart-realtime.toml", &groups);
     let out = dir.join("run");
-    let (child, domain) = start_with_fixture(&scenario, &out, "hang-after:40@b");
+    // A period of 100 ms and a watchdog of 1 s: slack that a loaded machine does not eat, so
+    // the group that answers never misses; the stalled one misses every tick until its
+    // restart.
+    let (child, domain) = start_run_with_env(
+        &scenario,
+        &out,
+        &[
+            "--set",
+            "timing.control-hz=10",
+            "--set",
+            "timing.command-timeout=1",
+        ],
+        &[("FLEET_FIXTURE", "hang-after:40@b")],
+    );
     let (s, _) = finish(child, &domain, &out);
     let (a, b) = (group(&s, "a"), group(&s, "b"));
     assert!(b["deadline_misses"].as_u64().unwrap() > 0, "{s:#}");
