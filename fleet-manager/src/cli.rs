@@ -118,7 +118,8 @@ pub struct StressArgs {
     /// Folder for stress.json and each size's run (default: a new folder under runs/).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Core placement of the sim and the controller.
+    /// Core placement of the sim and the controllers (as `fleet run --pin`; `spread`: a core
+    /// per controller group).
     #[arg(long, value_enum, default_value_t = Pin::None)]
     pub pin: Pin,
 }
@@ -309,15 +310,18 @@ mod tests {
 
     #[test]
     fn spread_puts_group_i_on_core_i_plus_1_and_split_keeps_every_group_on_core_1() {
-        let on = |pin: Pin, ncpu| -> Vec<_> {
-            (0..3).map(|g| pin.controller_core(g, ncpu)).collect()
-        };
+        let on =
+            |pin: Pin, ncpu| -> Vec<_> { (0..3).map(|g| pin.controller_core(g, ncpu)).collect() };
         assert_eq!(on(Pin::Spread, 2), [Some(1), Some(0), Some(1)]);
         assert_eq!(on(Pin::Spread, 4), [Some(1), Some(2), Some(3)]);
         assert_eq!(on(Pin::Split, 4), [Some(1); 3]);
         assert_eq!(on(Pin::Same, 4), [Some(0); 3]);
         assert_eq!(on(Pin::None, 4), [None; 3]);
-        assert_eq!(Pin::Spread.controller_core(0, 1), Some(0), "one core: all on it");
+        assert_eq!(
+            Pin::Spread.controller_core(0, 1),
+            Some(0),
+            "one core: all on it"
+        );
         assert_eq!(Pin::Spread.sim_core(), Some(0));
     }
 }

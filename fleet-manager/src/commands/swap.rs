@@ -74,8 +74,12 @@ pub fn execute(args: &SwapArgs) -> Result<u8> {
                 .into());
             }
             if reply.ok == SWAP_IN_CHARGE {
+                let group = args
+                    .group
+                    .as_ref()
+                    .map_or(String::new(), |g| format!(" of group {g}"));
                 println!(
-                    "run {}: controller epoch {} is in charge (was {}), from tick {}",
+                    "run {}: controller epoch {} is in charge{group} (was {}), from tick {}",
                     run.id, reply.to_epoch, reply.from_epoch, reply.at_tick
                 );
                 return Ok(0);

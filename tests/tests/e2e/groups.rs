@@ -364,7 +364,7 @@ fn fleet_swap_and_list_speak_of_groups() {
         text(&ok.stderr)
     );
     assert!(
-        text(&ok.stdout).contains("epoch 3 is in charge"),
+        text(&ok.stdout).contains("epoch 3 is in charge of group b"),
         "{}",
         text(&ok.stdout)
     );
