@@ -104,6 +104,29 @@ fn two_builtin_groups_with_identical_settings_are_byte_identical_to_one_group() 
 }
 
 #[test]
+fn two_groups_with_avoidance_cross_a_circle_byte_identical_to_one_group() {
+    // Fifty robots meet in the centre: every one's avoidance reads neighbours of both groups,
+    // all cooperative (both groups run avoidance), as in one group.
+    let dir = scratch("groups-circle");
+    let groups = "[[controllers]]\nname = \"even\"\nrobots = [\"0-24\"]\n\n\
+                  [[controllers]]\nname = \"odd\"\nrobots = \"rest\"\n";
+    let split = with_groups(&dir, "split.toml", "circle.toml", groups);
+    let args = [
+        "--set",
+        "controller.avoidance.enabled=true",
+        "--set",
+        "scenario.duration=30",
+    ];
+    run_ok(&dir, "one", &config("circle.toml"), &args);
+    let two = run_ok(&dir, "two", &split, &args);
+    assert!(
+        csv(&dir, "one") == csv(&dir, "two"),
+        "avoidance across two groups changed the trajectories"
+    );
+    assert_eq!(group(&two, "odd")["robots"].as_array().unwrap().len(), 25);
+}
+
+#[test]
 fn a_scripted_swap_of_one_group_to_identical_settings_is_byte_identical_and_misses_nothing() {
     let dir = scratch("groups-scripted-swap");
     let groups = two_groups(None);
