@@ -149,7 +149,10 @@ pub fn supervise(
         &remote,
         setup.scenario.groups.iter().find(|g| !g.host.is_local()),
     ) {
-        anyhow::bail!("group {:?} is remote: remote groups need the bridge", g.name);
+        anyhow::bail!(
+            "group {:?} is remote: remote groups need the bridge",
+            g.name
+        );
     }
     let node = create_node(setup.domain, "fleet-manager")?;
     let status_sub = services::status_service(&node)?
@@ -203,7 +206,13 @@ pub fn supervise(
         sup.groups[g].active = Some((epoch, first));
     }
     let lockstep_timeout = Duration::from_secs_f64(setup.scenario.timing.lockstep_timeout);
-    let mut sim_watch = SimWatch::new(setup.startup_timeout, lockstep_timeout);
+    let names = setup
+        .scenario
+        .groups
+        .iter()
+        .map(|g| g.name.clone())
+        .collect();
+    let mut sim_watch = SimWatch::new(setup.startup_timeout, lockstep_timeout, names);
     // The record only helps a later command clean up after a killed manager: a run whose
     // record cannot be updated (a full /tmp) goes on, and says so once.
     let mut record_failed = false;

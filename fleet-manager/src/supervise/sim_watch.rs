@@ -21,6 +21,8 @@ const FINISHING: Duration = Duration::from_secs(120);
 const MARGIN: Duration = Duration::from_secs(10);
 
 pub struct SimWatch {
+    /// The run's controller groups (named in a wait for some of them, when there are several).
+    groups: Vec<String>,
     startup_timeout: Duration,
     lockstep_timeout: Duration,
     started: Instant,
@@ -32,9 +34,10 @@ pub struct SimWatch {
 }
 
 impl SimWatch {
-    pub fn new(startup_timeout: Duration, lockstep_timeout: Duration) -> Self {
+    pub fn new(startup_timeout: Duration, lockstep_timeout: Duration, groups: Vec<String>) -> Self {
         let now = Instant::now();
         Self {
+            groups,
             startup_timeout,
             lockstep_timeout,
             started: now,
@@ -122,14 +125,30 @@ impl SimWatch {
         let waited = self.position_since.elapsed();
         (waited > bound + MARGIN).then(|| {
             format!(
-                "fleet-sim is stuck at tick {}: it has waited for {} for {}, longer than its \
+                "fleet-sim is stuck at tick {}: it has waited for {}{} for {}, longer than its \
                  bound of {}",
                 status.tick,
                 reason.as_str(),
+                self.of_groups(status.waiting_groups),
                 secs(waited),
                 secs(bound)
             )
         })
+    }
+}
+
+impl SimWatch {
+    /// ` (group b)`: the groups a wait is for, when the run has several.
+    fn of_groups(&self, bits: u32) -> String {
+        if self.groups.len() < 2 || bits == 0 {
+            return String::new();
+        }
+        let names: Vec<&str> = (0..self.groups.len().min(32))
+            .filter(|g| bits & (1 << g) != 0)
+            .map(|g| self.groups[g].as_str())
+            .collect();
+        let s = if names.len() == 1 { "" } else { "s" };
+        format!(" (group{s} {})", names.join(", "))
     }
 }
 
@@ -148,9 +167,14 @@ mod tests {
 
     #[test]
     fn a_wait_within_its_bound_is_progress_and_a_longer_one_is_not() {
-        let mut w = SimWatch::new(Duration::from_secs(30), Duration::from_secs(5));
+        let mut w = SimWatch::new(
+            Duration::from_secs(30),
+            Duration::from_secs(5),
+            vec!["a".into(), "b".into()],
+        );
         let status = RunStatus {
             tick: 7,
+            waiting_groups: 0b10,
             phase: RunPhase::Running as u32,
             waiting_for: WaitReason::Commands as u32,
             ..Default::default()
@@ -162,7 +186,7 @@ mod tests {
         w.heard(&status);
         let why = w.check(std::process::id()).expect("stuck");
         assert!(
-            why.contains("tick 7") && why.contains("the tick's commands"),
+            why.contains("tick 7") && why.contains("the tick's commands (group b)"),
             "{why}"
         );
         // Waiting for the standby has the startup timeout as its bound.
@@ -176,7 +200,7 @@ mod tests {
 
     #[test]
     fn silence_is_a_stuck_sim_except_while_it_writes_its_results() {
-        let mut w = SimWatch::new(Duration::from_secs(30), Duration::from_secs(5));
+        let mut w = SimWatch::new(Duration::from_secs(30), Duration::from_secs(5), Vec::new());
         w.heard(&RunStatus {
             phase: RunPhase::Running as u32,
             ..Default::default()
