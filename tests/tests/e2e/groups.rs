@@ -497,3 +497,53 @@ fn controller_flags_are_refused_beside_controller_groups() {
         assert!(!dir.join("run").exists(), "nothing started");
     }
 }
+
+/// The `--group` of process `pid`'s command line, if it has one.
+fn group_arg(pid: u32) -> Option<String> {
+    let cmdline = std::fs::read(format!("/proc/{pid}/cmdline")).ok()?;
+    let args: Vec<String> = cmdline
+        .split(|b| *b == 0)
+        .map(|a| String::from_utf8_lossy(a).into_owned())
+        .collect();
+    let i = args.iter().position(|a| a == "--group")?;
+    args.get(i + 1).cloned()
+}
+
+/// `Cpus_allowed_list` of process `pid`.
+fn cpus_of(pid: u32) -> String {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap();
+    let line = status
+        .lines()
+        .find(|l| l.starts_with("Cpus_allowed_list:"))
+        .unwrap();
+    line.split(':').nth(1).unwrap().trim().to_owned()
+}
+
+#[test]
+fn pin_spread_puts_each_groups_controller_on_its_own_core() {
+    let ncpu = std::thread::available_parallelism().unwrap().get();
+    let dir = scratch("groups-spread");
+    let groups = "[[controllers]]\nname = \"a\"\nrobots = [\"0-3\"]\n\n\
+                  [[controllers]]\nname = \"b\"\nrobots = \"rest\"\n";
+    let scenario = with_groups(&dir, "spread.toml", "tests/long-realtime.toml", groups);
+    let out = dir.join("run");
+    let (child, domain) = start_run(&scenario, &out, &["--pin", "spread"]);
+    let mut seen = std::collections::BTreeMap::new();
+    wait_until(Duration::from_secs(10), "both groups' controllers", || {
+        for pid in processes_of(&domain) {
+            if let Some(g) = group_arg(pid) {
+                seen.insert(g, cpus_of(pid));
+            }
+        }
+        seen.len() == 2
+    });
+    let sim = cpus_of(child_pid(&domain, "fleet-sim"));
+    unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+    let output = wait_with_watchdog(child, Duration::from_secs(60));
+    assert_eq!(code(output.status), 143, "{}", text(&output.stderr));
+    assert_nothing_left(&domain);
+    // Group i on core (i + 1) % ncpu; the sim (read before the end) on core 0.
+    assert_eq!(seen["a"], (1 % ncpu).to_string(), "{seen:?}");
+    assert_eq!(seen["b"], (2 % ncpu).to_string(), "{seen:?}");
+    assert_eq!(sim, "0");
+}
