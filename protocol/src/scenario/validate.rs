@@ -330,7 +330,7 @@ pub(super) fn controller_settings(
         min_speed: pp.min_speed,
     };
 
-    let avoidance = super::avoidance::check(&c, &controller.avoidance)?;
+    let avoidance = super::avoidance::check(c, &controller.avoidance)?;
     Ok((parking, tracking, avoidance))
 }
 
