@@ -21,6 +21,8 @@ pub struct RemoteGroups {
     index: Vec<usize>,
     /// Per remote group: whether a join ever came.
     joined: Vec<bool>,
+    /// Per remote group: the program of the join connected now (`None`: no join now).
+    live: Vec<Option<String>>,
     started: Instant,
     startup_timeout: Duration,
     /// The startup timeout's failure was reported.
@@ -71,6 +73,7 @@ pub fn start_bridge(
         bridge,
         index,
         joined: vec![false; n],
+        live: vec![None; n],
         started: Instant::now(),
         startup_timeout: setup.startup_timeout,
         timed_out: false,
@@ -91,38 +94,52 @@ impl RemoteLink for RemoteGroups {
     fn poll(&mut self) -> Vec<RemoteEvent> {
         let mut out = Vec::new();
         for event in self.bridge.poll() {
-            out.push(match event {
+            match event {
                 BridgeEvent::Joined { group, program, .. } => {
                     self.joined[group] = true;
-                    RemoteEvent::Joined {
+                    self.live[group] = Some(program.clone());
+                    out.push(RemoteEvent::Joined {
                         group: self.index[group],
                         program,
-                    }
+                    });
                 }
-                BridgeEvent::Lost { group } => RemoteEvent::Lost {
-                    group: self.index[group],
-                    why: "its join was lost (the process or the link)".into(),
-                },
+                BridgeEvent::Lost { group } => {
+                    self.live[group] = None;
+                    out.push(RemoteEvent::Lost {
+                        group: self.index[group],
+                        why: "its join was lost (the process or the link)".into(),
+                    });
+                }
                 BridgeEvent::Exited {
                     group,
                     epoch,
                     status,
                     log_tail,
-                } => RemoteEvent::Exited {
-                    group: self.index[group],
-                    epoch,
-                    why: if log_tail.trim().is_empty() {
-                        status
-                    } else {
-                        format!("{status} (last lines of its log):\n{log_tail}")
-                    },
-                },
-                BridgeEvent::Refused { reason } => RemoteEvent::Refused { reason },
-                BridgeEvent::Failed { group, reason } => RemoteEvent::Failed {
+                } => {
+                    out.push(RemoteEvent::Exited {
+                        group: self.index[group],
+                        epoch,
+                        why: if log_tail.trim().is_empty() {
+                            status
+                        } else {
+                            format!("{status} (last lines of its log):\n{log_tail}")
+                        },
+                    });
+                    // The join is still there, without a controller: it waits for an epoch
+                    // again, as a join that just came does.
+                    if let Some(program) = self.live[group].clone() {
+                        out.push(RemoteEvent::Joined {
+                            group: self.index[group],
+                            program,
+                        });
+                    }
+                }
+                BridgeEvent::Refused { reason } => out.push(RemoteEvent::Refused { reason }),
+                BridgeEvent::Failed { group, reason } => out.push(RemoteEvent::Failed {
                     group: self.index.get(group).copied().unwrap_or(self.index[0]),
                     reason,
-                },
-            });
+                }),
+            }
         }
         // Tick 0 waits for every remote group: one that never joined is named.
         if !self.timed_out && self.started.elapsed() > self.startup_timeout {

@@ -287,3 +287,120 @@ fn a_killed_join_started_again_resumes_the_group_under_a_new_epoch() {
     assert_nothing_left(&join_domain(&text(&second.stdout)));
     assert_secret_gone(&id);
 }
+
+/// A TCP relay on loopback that holds every chunk `delay`, and every `spike_every`-th chunk
+/// `spike` more, before passing it on, in order, both ways: a slow, jittery link between the
+/// join and the bridge (no root, no netem needed). It ends with its connections.
+fn delaying_relay(upstream: String, delay: Duration, spike_every: u64, spike: Duration) -> String {
+    use std::io::{Read, Write};
+    use std::net::{TcpListener, TcpStream};
+    use std::time::Instant;
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let endpoint = format!("tcp/{}", listener.local_addr().unwrap());
+    let pump = move |mut from: TcpStream, mut to: TcpStream| {
+        let (tx, rx) = std::sync::mpsc::channel::<(Instant, Vec<u8>)>();
+        std::thread::spawn(move || {
+            for (due, chunk) in rx {
+                std::thread::sleep(due.saturating_duration_since(Instant::now()));
+                if to.write_all(&chunk).is_err() {
+                    break;
+                }
+            }
+            let _ = to.shutdown(std::net::Shutdown::Both);
+        });
+        std::thread::spawn(move || {
+            let mut buf = vec![0u8; 1 << 16];
+            let mut chunks = 0u64;
+            while let Ok(n) = from.read(&mut buf) {
+                chunks += 1;
+                let extra = if chunks % spike_every == 0 {
+                    spike
+                } else {
+                    Duration::ZERO
+                };
+                let due = Instant::now() + delay + extra;
+                if n == 0 || tx.send((due, buf[..n].to_vec())).is_err() {
+                    break;
+                }
+            }
+        });
+    };
+    std::thread::spawn(move || {
+        for client in listener.incoming().flatten() {
+            let Ok(server) = TcpStream::connect(upstream.trim_start_matches("tcp/")) else {
+                continue;
+            };
+            let _ = client.set_nodelay(true);
+            let _ = server.set_nodelay(true);
+            pump(client.try_clone().unwrap(), server.try_clone().unwrap());
+            pump(server, client);
+        }
+    });
+    endpoint
+}
+
+/// In realtime at 50 Hz (a tick every 20 ms) behind a link that holds each chunk 5 ms each way
+/// and every 25th 30 ms more, the remote group's answers to those ticks come late: its deadline
+/// misses are counted, its robots are not starved for the command timeout (100 ms), and the
+/// run completes (nothing stuck, nothing left).
+#[test]
+fn a_slow_link_counts_the_remote_groups_misses_and_the_run_completes() {
+    let dir = scratch("remote-slow");
+    let endpoint = free_endpoint();
+    let out = dir.join("out");
+    let mut run = fleet();
+    run.arg("run")
+        .arg(scenario(&dir, "remote"))
+        .arg("--out")
+        .arg(&out)
+        .args([
+            "--no-plot",
+            "--mode",
+            "realtime",
+            "--set",
+            "scenario.duration=4",
+        ])
+        .args(["--listen", &endpoint]);
+    let run = start(run);
+    let relay = delaying_relay(
+        endpoint,
+        Duration::from_millis(5),
+        25,
+        Duration::from_millis(30),
+    );
+    wait_until(Duration::from_secs(30), "the run's record", || {
+        domain_of(&out).is_some()
+    });
+    let id = domain_of(&out).unwrap();
+    let secret = fleet_protocol::registry::registry_dir().join(format!("{id}.secret"));
+    assert!(
+        wait_for_file(&secret, Duration::from_secs(30)),
+        "no secret file"
+    );
+    let joined = run_with_watchdog(
+        join(
+            &relay,
+            &dir.join("join"),
+            &["--secret-file", secret.to_str().unwrap()],
+        ),
+        LIMIT,
+    );
+    let run = wait_with_watchdog(run, LIMIT);
+    let run_out = text(&run.stdout);
+    assert_eq!(code(run.status), 0, "{run_out}\n{}", text(&run.stderr));
+    assert_eq!(code(joined.status), 0, "{}", text(&joined.stderr));
+    let summary = read_json(&out.join("summary.json"));
+    let away = summary["groups"]
+        .as_array()
+        .and_then(|g| g.iter().find(|g| g["name"] == "away"))
+        .cloned()
+        .unwrap();
+    assert!(away["deadline_misses"].as_u64().unwrap() > 0, "{away}");
+    assert_eq!(
+        away["restarts"], 0,
+        "a slow link is not a hung controller: {away}"
+    );
+    assert_nothing_left(&id);
+    assert_nothing_left(&join_domain(&text(&joined.stdout)));
+    assert_secret_gone(&id);
+}
