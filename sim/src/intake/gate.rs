@@ -76,12 +76,16 @@ impl<O> GroupGate<O> {
     }
 
     /// The manager's Detach of `epoch` (0: whichever is active). Returns whether it detached
-    /// the group: a Detach of an epoch no longer in charge is stale and changes nothing.
+    /// the group: a Detach of an epoch no longer in charge is stale and changes nothing. A
+    /// pending swap goes with it: its standby is down too (the manager kills a swap's standby
+    /// when the controller it replaces fails), so it is never switched to nor waited for; the
+    /// next Activate brings in the successor.
     pub fn detach(&mut self, epoch: u32) -> bool {
         if epoch != 0 && epoch != self.active_epoch {
             return false;
         }
         self.detached = true;
+        self.pending = None;
         true
     }
 }

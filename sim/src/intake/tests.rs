@@ -230,3 +230,26 @@ fn a_standby_takes_over_only_its_own_group() {
     );
     assert_eq!(i.groups[0].active_epoch, 1);
 }
+
+#[test]
+fn detach_drops_the_pending_swap_so_a_dead_standby_never_takes_over() {
+    let s = two_groups();
+    let mut i: Intake<'_, u32> = Intake::new(&s, 1);
+    i.newest_published = Some(4);
+    // right's swap to epoch 3 is under way; its standby publishes once, then right's
+    // controller in charge (epoch 2) fails and the manager detaches right (the standby is
+    // killed with it).
+    i.control(&request(ControlKind::Activate, 1, 3, 1));
+    assert!(!offer(&mut i, 1, header(3, 4, 4), 9, NOW));
+    assert!(i.groups[1].swap_due(4).is_some());
+    assert_eq!(
+        i.control(&request(ControlKind::Detach, 1, 2, 2)),
+        Controlled::Detached(1)
+    );
+    assert_eq!(i.groups[1].swap_due(4), None, "nothing left to switch to");
+    // Even a lockstep wait's takeover of what the dead standby had sent switches nothing.
+    assert!(!offer(&mut i, 1, header(3, 4, 4), 9, due(4)));
+    assert_eq!(i.groups[1].active_epoch, 2);
+    assert_eq!(i.groups[1].epochs, vec![2]);
+    assert!(i.swaps.is_empty());
+}
