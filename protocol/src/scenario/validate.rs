@@ -212,7 +212,7 @@ pub(super) fn resolve(
             avoidance.enabled,
         )]
     };
-    let swaps = swaps
+    let mut swaps = swaps
         .into_iter()
         .enumerate()
         .map(|(i, (mut swap, group))| {
@@ -220,6 +220,10 @@ pub(super) fn resolve(
             Ok(swap)
         })
         .collect::<Result<Vec<_>, ScenarioError>>()?;
+    // In time order (a stable sort: a tie keeps the file's order), whatever the file's: the
+    // sim and the manager walk this one list (`[[events]]` are often written per group), and
+    // the frozen scenario writes it back sorted. Errors above name the file's indices.
+    swaps.sort_by(|a, b| a.at.total_cmp(&b.at));
 
     Ok(ResolvedScenario {
         name,

@@ -107,3 +107,57 @@ fn a_jam_is_identical_run_to_run_and_on_one_or_two_physics_workers() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `[[events]]` written per group, out of time order (group baseline's swap at 9 s first, then
+/// brisk's at 6 s): the scenario's swaps are taken in time order, so the lockstep sim holds at
+/// 6 s for brisk's swap as at 9 s for baseline's. Each switch lands on its scripted tick, and
+/// two runs are byte-identical (taken in file order, brisk's Activate landed at whatever tick
+/// its controller was ready, a wall-clock matter).
+#[test]
+fn two_groups_events_out_of_time_order_are_identical_run_to_run() {
+    let dir = scratch("determinism-events-order");
+    let events = "\n[[events]]\nat = 9.0\n\
+                  swap-controller = { group = \"baseline\", set = { \"controller.parking.k1\" = 0.7 } }\n\
+                  \n[[events]]\nat = 6.0\n\
+                  swap-controller = { group = \"brisk\", set = { \"controller.parking.k1\" = 0.4 } }\n";
+    let text = std::fs::read_to_string(config("groups.toml")).unwrap() + events;
+    let scenario = write_scenario(&dir, "reversed.toml", &text);
+    let run = |name: &str| -> (Vec<u8>, serde_json::Value) {
+        let out = dir.join(name);
+        let mut cmd = fleet();
+        cmd.arg("run")
+            .arg(&scenario)
+            .args(["--mode", "lockstep", "--no-plot"])
+            .args(["--set", "scenario.duration=12"])
+            .arg("--out")
+            .arg(&out);
+        run_to_success(cmd, name, Duration::from_secs(180));
+        (
+            std::fs::read(out.join("trajectories.csv")).unwrap(),
+            read_json(&out.join("summary.json")),
+        )
+    };
+    let (a, summary) = run("a");
+    let (b, _) = run("b");
+    let swaps = summary["swaps"].as_array().unwrap();
+    let at = |group: &str| {
+        swaps
+            .iter()
+            .find(|s| s["group"] == group)
+            .unwrap_or_else(|| panic!("no swap of {group}: {summary:#}"))["at_tick"]
+            .as_u64()
+            .unwrap()
+    };
+    // 50 Hz control (the default): 6 s is tick 300, 9 s tick 450.
+    assert_eq!(
+        (at("brisk"), at("baseline")),
+        (300, 450),
+        "each group switched at its scripted time: {summary:#}"
+    );
+    assert!(!a.is_empty());
+    assert!(
+        a == b,
+        "trajectories.csv differs between two runs with events out of time order"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

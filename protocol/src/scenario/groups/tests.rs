@@ -216,3 +216,44 @@ swap-controller = { group = "far", set = { "controller.parking.k1" = 0.7 } }
     assert_eq!(back.swaps, s.swaps);
     assert_eq!(back.groups, s.groups);
 }
+
+#[test]
+fn events_are_taken_in_time_order_whatever_their_file_order() {
+    // Written per group: a's at 20 s, then b's at 5 s, then a second of b's at 20 s (a tie
+    // keeps the file's order). The sim and the manager walk one list: it is in time order.
+    let s = parse_groups(
+        r#"
+[[controllers]]
+name = "a"
+robots = "rest"
+[[controllers]]
+name = "b"
+robots = [0]
+[[events]]
+at = 20.0
+swap-controller = { group = "a", set = { "controller.parking.k1" = 0.7 } }
+[[events]]
+at = 5.0
+swap-controller = { group = "b", set = { "controller.parking.k1" = 0.6 } }
+[[events]]
+at = 20.0
+swap-controller = { group = "b", set = {} }
+"#,
+    )
+    .unwrap();
+    let order: Vec<(f64, usize, usize)> = s
+        .swaps
+        .iter()
+        .map(|e| (e.at, e.group, e.set.len()))
+        .collect();
+    assert_eq!(order, [(5.0, 1, 1), (20.0, 0, 1), (20.0, 1, 0)]);
+    // The frozen form writes them back sorted: every reader agrees on the indices.
+    let back = parse(
+        &freeze::to_toml(&s).unwrap(),
+        "f.toml",
+        "g",
+        &Overrides::default(),
+    )
+    .unwrap();
+    assert_eq!(back.swaps, s.swaps);
+}
