@@ -246,7 +246,8 @@ pub(super) fn resolve(
     })
 }
 
-/// The group an `[[events]]` swap names: required when there are several.
+/// The group an `[[events]]` swap names: required when there are several; a local one (a
+/// remote group's controller is started on its host, by `fleet join`).
 fn swap_group(
     c: &Checker,
     event: usize,
@@ -261,25 +262,38 @@ fn swap_group(
             .collect::<Vec<_>>()
             .join(", ")
     };
-    match name {
-        None if groups.len() == 1 => Ok(0),
-        None => Err(c.fail(
-            key,
-            format!(
-                "the run has several controller groups ({}): say which one this swap swaps",
-                names()
-            ),
-        )),
+    let g = match name {
+        None if groups.len() == 1 => 0,
+        None => {
+            return Err(c.fail(
+                key,
+                format!(
+                    "the run has several controller groups ({}): say which one this swap swaps",
+                    names()
+                ),
+            ))
+        }
         Some(name) => groups.iter().position(|g| g.name == name).ok_or_else(|| {
             c.fail(
-                key,
+                &key,
                 format!(
                     "{name:?} is not a group of this run (its groups: {})",
                     names()
                 ),
             )
-        }),
+        })?,
+    };
+    if !groups[g].host.is_local() {
+        return Err(c.fail(
+            key,
+            format!(
+                "{:?} is a remote group: it is swapped on its host's side (`fleet join` \
+                 restarts its controller), not by [[events]]",
+                groups[g].name
+            ),
+        ));
     }
+    Ok(g)
 }
 
 /// The laws' settings of a `[controller]` table, checked (the run's, or a group's with its
