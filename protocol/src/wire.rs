@@ -469,7 +469,8 @@ pub enum ControlKind {
     Activate = 1,
     /// Stop waiting for group `group` (its controller is down: a restart's backoff, a lost
     /// link): lockstep goes on without it, its robots held stopped by the watchdog, until an
-    /// epoch of that group is activated. `epoch` is the epoch that went down (0: any).
+    /// epoch of that group is activated. `epoch` is the epoch that went down, in charge or
+    /// pending (a restart that died before it took over; 0: any).
     Detach = 2,
 }
 

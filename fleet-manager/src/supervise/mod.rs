@@ -572,8 +572,11 @@ impl Supervisor<'_> {
             .iter()
             .any(|o| o.index != g && o.active.is_some() && o.restart_at.is_none());
         if others_drive {
-            let failed = self.groups[g].failed_epoch;
-            self.request_detach(g, failed);
+            // Epoch 0: whichever the sim has in charge or pending. The group has no live
+            // controller now, and the sim may never have switched to the one that failed (a
+            // restart that died before it took over) or may have switched already to a swap's
+            // standby that is killed with the failed one.
+            self.request_detach(g, 0);
         }
         true
     }

@@ -75,13 +75,15 @@ impl<O> GroupGate<O> {
         self.detached = false;
     }
 
-    /// The manager's Detach of `epoch` (0: whichever is active). Returns whether it detached
-    /// the group: a Detach of an epoch no longer in charge is stale and changes nothing. A
-    /// pending swap goes with it: its standby is down too (the manager kills a swap's standby
-    /// when the controller it replaces fails), so it is never switched to nor waited for; the
-    /// next Activate brings in the successor.
+    /// The manager's Detach of `epoch` (0: whichever is active or pending). Returns whether
+    /// it detached the group: a Detach of an epoch neither in charge nor pending is stale and
+    /// changes nothing. The pending epoch counts: a restart that died before it took over was
+    /// never in charge. A pending swap goes with it: its standby is down too (the manager
+    /// kills a swap's standby when the controller it replaces fails), so it is never switched
+    /// to nor waited for; the next Activate brings in the successor.
     pub fn detach(&mut self, epoch: u32) -> bool {
-        if epoch != 0 && epoch != self.active_epoch {
+        let pending = self.pending.is_some_and(|p| p.epoch == epoch);
+        if epoch != 0 && epoch != self.active_epoch && !pending {
             return false;
         }
         self.detached = true;

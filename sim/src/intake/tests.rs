@@ -253,3 +253,32 @@ fn detach_drops_the_pending_swap_so_a_dead_standby_never_takes_over() {
     assert_eq!(i.groups[1].epochs, vec![2]);
     assert!(i.swaps.is_empty());
 }
+
+#[test]
+fn a_detach_of_the_pending_epoch_or_of_any_detaches() {
+    let s = two_groups();
+    let mut i: Intake<'_, u32> = Intake::new(&s, 1);
+    // right's restart (epoch 3) is activated but dies before it takes over: the sim never
+    // switched to it, yet its Detach is not stale.
+    i.control(&request(ControlKind::Activate, 1, 3, 1));
+    assert_eq!(
+        i.control(&request(ControlKind::Detach, 1, 3, 2)),
+        Controlled::Detached(1)
+    );
+    assert_eq!((i.detached(), i.groups[1].pending), (0b10, None));
+    // Its next restart (4): a Detach of "any" epoch detaches too.
+    i.control(&request(ControlKind::Activate, 1, 4, 3));
+    assert_eq!(i.detached(), 0);
+    assert_eq!(
+        i.control(&request(ControlKind::Detach, 1, 0, 4)),
+        Controlled::Detached(1)
+    );
+    assert_eq!((i.detached(), i.groups[1].pending), (0b10, None));
+    // An epoch that is neither in charge nor pending is stale.
+    i.control(&request(ControlKind::Activate, 1, 5, 5));
+    assert_eq!(
+        i.control(&request(ControlKind::Detach, 1, 4, 6)),
+        Controlled::Nothing
+    );
+    assert_eq!(i.groups[1].pending.map(|p| p.epoch), Some(5));
+}

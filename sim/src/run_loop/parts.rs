@@ -179,6 +179,9 @@ impl<'a> Run<'a> {
             // wait gives the new one the startup timeout.
             let ready =
                 ready || tick == 0 || (wait_for_standby && waits::for_standby(self, g, swap)?);
+            if self.intake.groups[g].pending != Some(swap) {
+                continue; // withdrawn while the sim waited (its standby died: a Detach)
+            }
             if ready {
                 self.intake.switch(g, tick);
                 switched = true;

@@ -140,7 +140,9 @@ fn first_answer_missing(run: &Run<'_>, missing: u32) -> anyhow::Error {
 }
 
 /// Lockstep: waits until the standby of `swap` for group `g` has published (it answers every
-/// state it sees). Returns whether it did within the startup timeout.
+/// state it sees), or until the manager withdraws the swap (a Detach after the standby
+/// died, another Activate). Returns whether the standby is ready within the startup timeout;
+/// the caller checks that the swap is still pending.
 pub fn for_standby(run: &mut Run<'_>, g: usize, swap: PendingSwap) -> Result<bool> {
     // Before state `tick`: every answer to an earlier one is in, or late and stale.
     let tick = run.tick;
@@ -154,9 +156,11 @@ pub fn for_standby(run: &mut Run<'_>, g: usize, swap: PendingSwap) -> Result<boo
     };
     let deadline = Instant::now() + run.cfg.startup_timeout;
     let ready = until(run, deadline, (tick, WaitReason::Standby), |run| {
+        run.take_control()?;
         run.take_commands(due, stamps)?;
         run.beat.status.waiting_groups = 1 << g;
-        Ok(run.intake.groups[g].newest_epoch_seen >= swap.epoch)
+        let gate = &run.intake.groups[g];
+        Ok(gate.pending != Some(swap) || gate.newest_epoch_seen >= swap.epoch)
     });
     run.beat.status.waiting_groups = 0;
     ready

@@ -15,6 +15,11 @@
 //!   tick: proves a restart before the first tick takes over (the sim used to wait for the
 //!   standby to answer a state it had not published yet), and that a restart that fails is
 //!   restarted again within `max-restarts`.
+//! * `crash-then-fail:K` — epoch 1 drives K ticks, then aborts; the run's first new epoch
+//!   (G + 1 in a run of G groups: the restart, when nothing was swapped before) exits with an
+//!   error before it answers a tick; later epochs are the real controller: proves a restart
+//!   that fails before it takes over leaves its group detached (the others drive on) until
+//!   the next restart.
 //! * `crash-on-swap` — epoch 1 is the real controller; every later epoch exits with an error
 //!   at once: proves a swap to a controller that fails to come up keeps the old one.
 //! * `bad-commands` — epoch 1 sends NaN to robot 0, far beyond the limits to robot 1, stops
@@ -112,8 +117,11 @@ fn main() -> ExitCode {
                 bail!("failing at start on purpose")
             }
             "crash-on-swap" if epoch > first => bail!("failing on purpose (epoch {epoch})"),
+            "crash-then-fail" if epoch == setup.fleet.groups.len() as u32 + 1 => {
+                bail!("failing at start on purpose (the restart, epoch {epoch})")
+            }
             _ if epoch > first => Misbehaviour::None,
-            "crash-after" => Misbehaviour::CrashAfter(k),
+            "crash-after" | "crash-then-fail" => Misbehaviour::CrashAfter(k),
             "hang-after" => Misbehaviour::HangAfter(k),
             "exit-after" => Misbehaviour::ExitAfter(k),
             "bad-commands" => Misbehaviour::BadCommands,

@@ -269,6 +269,53 @@ fn a_crash_in_one_group_stops_and_restarts_only_that_group() {
 }
 
 #[test]
+fn a_restart_that_fails_before_it_takes_over_leaves_its_group_detached() {
+    // b's first controller crashes, its restart (epoch 3) fails at start, the next (4)
+    // drives. The sim was never switched to epoch 3: the Detach after its failure must still
+    // detach b (and end the lockstep wait for 3), or every group waits for a dead standby
+    // for the startup timeout, then for b's dead epoch 2 a lockstep-timeout per tick.
+    let dir = scratch("groups-failed-restart");
+    let groups = two_groups(Some(&fixture_command()));
+    let scenario = with_groups(&dir, "fail.toml", "tests/park-small.toml", &groups);
+    let out = dir.join("run");
+    let (child, domain) = start_run_with_env(
+        &scenario,
+        &out,
+        &LONG_LOCKSTEP,
+        &[("FLEET_FIXTURE", "crash-then-fail:40@b")],
+    );
+    let (s, events) = finish(child, &domain, &out);
+    assert_eq!(s["all_done"], true, "{s:#}");
+    let (a, b) = (group(&s, "a"), group(&s, "b"));
+    assert_eq!(b["restarts"], 2, "{s:#}");
+    assert_eq!(
+        b["epochs"],
+        serde_json::json!([2, 4]),
+        "3 never took over: {s:#}"
+    );
+    assert_eq!(
+        (a["restarts"].as_u64(), a["watchdog_stops"].as_u64()),
+        (Some(0), Some(0))
+    );
+    assert!(
+        events
+            .lines()
+            .any(|l| l.contains("\"swap-failed\"") && l.contains("\"epoch\":3")),
+        "{events}"
+    );
+    let sim_log = std::fs::read_to_string(out.join("sim.log")).unwrap();
+    assert_eq!(
+        sim_log.matches("group detached").count(),
+        2,
+        "b detached after each failure: {sim_log}"
+    );
+    assert!(
+        !sim_log.contains("standby controller never answered"),
+        "nobody waited for the dead standby: {sim_log}"
+    );
+}
+
+#[test]
 fn a_hang_in_one_group_in_lockstep_detaches_it_and_the_others_drive_on() {
     let dir = scratch("groups-hang");
     let groups = two_groups(Some(&fixture_command()));
