@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 
 use clap::{CommandFactory, FromArgMatches, Parser};
+use fleet_protocol::scenario::groups::{self, GroupChoice};
 use fleet_protocol::scenario::ResolvedScenario;
 use fleet_protocol::wire::SCHEMA_VERSION;
 
@@ -78,30 +79,21 @@ impl StandardArgs {
     /// The index of this controller's group among `fleet`'s: `--group`'s, or the only one;
     /// bad input naming the groups when the name is unknown, or absent with several groups.
     pub fn group_index(&self, fleet: &ResolvedScenario) -> Result<usize, BadInput> {
-        let names = || {
-            fleet
-                .groups
-                .iter()
-                .map(|g| g.name.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
-        };
+        let names: Vec<&str> = fleet.groups.iter().map(|g| g.name.as_str()).collect();
         // FLEET_GROUP= (empty) is no group, as an unset one.
-        match self.group.as_deref().filter(|name| !name.is_empty()) {
-            Some(name) => fleet.group_index(name).ok_or_else(|| {
-                BadInput(format!(
-                    "--group {name}: the fleet has no such controller group (its groups: {})",
-                    names()
-                ))
-            }),
-            None if fleet.groups.len() == 1 => Ok(0),
-            None => Err(BadInput(format!(
+        let name = self.group.as_deref().filter(|name| !name.is_empty());
+        groups::choose(&names, name).map_err(|e| match e {
+            GroupChoice::Unknown { name, names } => BadInput(format!(
+                "--group {name}: the fleet has no such controller group (its groups: {})",
+                groups::group_names(&names)
+            )),
+            GroupChoice::Ambiguous { names } => BadInput(format!(
                 "the fleet has {} controller groups ({}): say which this controller drives \
                  with --group NAME (or FLEET_GROUP)",
-                fleet.groups.len(),
-                names()
-            ))),
-        }
+                names.len(),
+                groups::group_names(&names)
+            )),
+        })
     }
 
     /// `FLEET_SCHEMA_VERSION`, if the manager set it, is this build's.

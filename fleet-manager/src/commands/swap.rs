@@ -4,6 +4,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Context, Result};
 use fleet_protocol::node::create_node;
+use fleet_protocol::scenario::groups::{self, GroupChoice};
 use fleet_protocol::scenario::{raw::ControllerSection, settings, ControllerProgram};
 use fleet_protocol::services;
 use fleet_protocol::wire::{
@@ -104,24 +105,23 @@ pub fn execute(args: &SwapArgs) -> Result<u8> {
 /// `--group` may be left out only when the run has one group, and must name one of the run's
 /// (as its registry record lists them; the manager checks again).
 fn check_group(args: &SwapArgs, run: &registry::RunRecord) -> Result<(), BadInput> {
-    let names = || {
-        let names: Vec<&str> = run.groups.iter().map(|g| g.name.as_str()).collect();
-        names.join(", ")
-    };
-    match &args.group {
-        None if run.groups.len() > 1 => Err(BadInput(format!(
+    // A record without groups (an older run's) leaves the check to the manager.
+    if run.groups.is_empty() {
+        return Ok(());
+    }
+    let names: Vec<&str> = run.groups.iter().map(|g| g.name.as_str()).collect();
+    match groups::choose(&names, args.group.as_deref()) {
+        Ok(_) => Ok(()),
+        Err(GroupChoice::Ambiguous { names }) => Err(BadInput(format!(
             "run {} has groups {}: say which to swap with --group NAME",
             run.id,
-            names()
+            groups::group_names(&names)
         ))),
-        Some(name) if !run.groups.is_empty() && !run.groups.iter().any(|g| &g.name == name) => {
-            Err(BadInput(format!(
-                "--group {name}: run {} has no such group (its groups: {})",
-                run.id,
-                names()
-            )))
-        }
-        _ => Ok(()),
+        Err(GroupChoice::Unknown { name, names }) => Err(BadInput(format!(
+            "--group {name}: run {} has no such group (its groups: {})",
+            run.id,
+            groups::group_names(&names)
+        ))),
     }
 }
 

@@ -4,6 +4,7 @@
 //! the epoch's program into the epoch's own copy, and brings the new controller in
 //! ([`Supervisor::bring_in`]). A swap of one group leaves the others driving.
 
+use fleet_protocol::scenario::groups::{self, GroupChoice};
 use fleet_protocol::scenario::ControllerProgram;
 use fleet_protocol::wire::RunPhase;
 use serde_json::json;
@@ -84,25 +85,17 @@ impl Supervisor<'_> {
     /// The group a `fleet swap` request names: its index, or why not (the request is refused:
     /// bad input).
     fn group_of_request(&self, ask: &SwapAsk) -> Result<usize, String> {
-        let names = || {
-            self.groups
-                .iter()
-                .map(|g| g.name.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
-        };
-        match &ask.group {
-            None if self.groups.len() == 1 => Ok(0),
-            None => Err(format!(
+        let names: Vec<&str> = self.groups.iter().map(|g| g.name.as_str()).collect();
+        groups::choose(&names, ask.group.as_deref()).map_err(|e| match e {
+            GroupChoice::Ambiguous { names } => format!(
                 "this run has groups {}: say which with --group",
-                names()
-            )),
-            Some(name) => self
-                .groups
-                .iter()
-                .position(|g| &g.name == name)
-                .ok_or_else(|| format!("this run has no group {name:?} (its groups: {})", names())),
-        }
+                groups::group_names(&names)
+            ),
+            GroupChoice::Unknown { name, names } => format!(
+                "this run has no group {name:?} (its groups: {})",
+                groups::group_names(&names)
+            ),
+        })
     }
 
     /// Takes `fleet swap` requests: checked first (bad settings never start a process).

@@ -11,6 +11,9 @@ use super::{settings, ControllerProgram, ScenarioError};
 use crate::services::{is_group_name, MAX_GROUP_NAME};
 use crate::wire::MAX_GROUPS;
 
+mod choose;
+pub use choose::{choose, group_names, GroupChoice};
+
 /// The name of the one group of a scenario without `[[controllers]]`.
 pub const DEFAULT_GROUP: &str = "fleet";
 

@@ -3,6 +3,7 @@
 
 use std::collections::HashMap;
 
+use super::groups::GroupChoice;
 use super::raw::{RawObstacle, RawScenario, RobotEntry, RobotSection};
 use super::{
     fleet, geometry, ControllerProgram, Obstacle, Overrides, ParkingSettings, Pose,
@@ -255,34 +256,28 @@ fn swap_group(
     groups: &[super::Group],
 ) -> Result<usize, ScenarioError> {
     let key = format!("events[{event}].swap-controller.group");
-    let names = || {
-        groups
-            .iter()
-            .map(|g| format!("{:?}", g.name))
-            .collect::<Vec<_>>()
-            .join(", ")
+    let names: Vec<&str> = groups.iter().map(|g| g.name.as_str()).collect();
+    // Quoted, as TOML writes them.
+    let quoted = |names: &[String]| {
+        let quoted: Vec<String> = names.iter().map(|n| format!("{n:?}")).collect();
+        super::groups::group_names(&quoted)
     };
-    let g = match name {
-        None if groups.len() == 1 => 0,
-        None => {
-            return Err(c.fail(
-                key,
-                format!(
-                    "the run has several controller groups ({}): say which one this swap swaps",
-                    names()
-                ),
-            ))
-        }
-        Some(name) => groups.iter().position(|g| g.name == name).ok_or_else(|| {
-            c.fail(
-                &key,
-                format!(
-                    "{name:?} is not a group of this run (its groups: {})",
-                    names()
-                ),
-            )
-        })?,
-    };
+    let g = super::groups::choose(&names, name).map_err(|e| match e {
+        GroupChoice::Ambiguous { names } => c.fail(
+            &key,
+            format!(
+                "the run has several controller groups ({}): say which one this swap swaps",
+                quoted(&names)
+            ),
+        ),
+        GroupChoice::Unknown { name, names } => c.fail(
+            &key,
+            format!(
+                "{name:?} is not a group of this run (its groups: {})",
+                quoted(&names)
+            ),
+        ),
+    })?;
     if !groups[g].host.is_local() {
         return Err(c.fail(
             key,
