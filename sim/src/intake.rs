@@ -50,10 +50,19 @@ impl Counters {
         }
     }
 
-    /// A realtime deadline miss of group `g`.
-    pub fn deadline_miss(&mut self, g: usize) {
-        self.deadline_misses += 1;
-        self.groups[g].deadline_misses += 1;
+    /// Realtime, at the start of tick `tick + 1`: a deadline miss of each attached group
+    /// whose answer to `tick` is not there. A detached group owes none: its controller is
+    /// down (the watchdog holds its robots stopped, and the manager restarts it). Returns the
+    /// groups that missed (bit g).
+    pub fn deadline_missed<O: Copy + Eq>(&mut self, intake: &Intake<'_, O>, tick: u64) -> u32 {
+        let late = intake.missing(tick);
+        for (g, counters) in self.groups.iter_mut().enumerate() {
+            if late & (1 << g) != 0 {
+                self.deadline_misses += 1;
+                counters.deadline_misses += 1;
+            }
+        }
+        late
     }
 
     /// A watchdog stop of a robot of group `g`.

@@ -6,7 +6,7 @@ use fleet_protocol::wire::{
     CommandHeader, ControlKind, ControlRequest, LAYOUT_FINGERPRINT, SCHEMA_VERSION,
 };
 
-use super::{Controlled, Due, Intake};
+use super::{Controlled, Counters, Due, Intake};
 
 /// Ten robots: group 0 `left` has 0-5 (six), group 1 `right` has 6-9 (four).
 fn two_groups() -> ResolvedScenario {
@@ -281,4 +281,30 @@ fn a_detach_of_the_pending_epoch_or_of_any_detaches() {
         Controlled::Nothing
     );
     assert_eq!(i.groups[1].pending.map(|p| p.epoch), Some(5));
+}
+
+#[test]
+fn a_detached_group_misses_no_deadline() {
+    let s = two_groups();
+    let mut i: Intake<'_, u32> = Intake::new(&s, 1);
+    let mut c = Counters::new(2);
+    i.newest_published = Some(4);
+    assert!(offer(&mut i, 0, header(1, 4, 6), 7, NOW));
+    // right (its controller down, a restart's backoff) is detached: held stopped by the
+    // watchdog, it owes no answer.
+    i.control(&request(ControlKind::Detach, 1, 0, 1));
+    assert_eq!(c.deadline_missed(&i, 4), 0);
+    // left's answer to 5 is late; right still owes none.
+    assert_eq!(c.deadline_missed(&i, 5), 0b01);
+    // Attached again (its restart activated), right misses like any group.
+    i.control(&request(ControlKind::Activate, 1, 3, 2));
+    assert_eq!(c.deadline_missed(&i, 6), 0b11);
+    assert_eq!(
+        (
+            c.deadline_misses,
+            c.groups[0].deadline_misses,
+            c.groups[1].deadline_misses
+        ),
+        (3, 2, 1)
+    );
 }

@@ -141,13 +141,12 @@ impl Run<'_> {
             waiting_since_ns: None,
         };
         self.take_commands(due, stamps)?;
+        let late = self.counters.deadline_missed(&self.intake, self.tick - 1);
+        if late != 0 {
+            debug!(tick = self.tick, groups = late, "deadline miss");
+        }
         let mut starved = 0u32;
         for g in 0..self.intake.groups.len() {
-            let last = self.intake.groups[g].last_tick;
-            if last != Some(self.tick - 1) {
-                self.counters.deadline_miss(g);
-                debug!(tick = self.tick, group = g, last = ?last, "deadline miss");
-            }
             if self.watchdog.starved_for(g) > self.s.timing.command_timeout {
                 starved |= 1 << g;
             }
