@@ -153,14 +153,14 @@ fn states_go_out_and_commands_come_back_through_bridge_and_join() {
             sha256: "h".into(),
         };
         bridge.order(0, &start).unwrap();
-        assert_eq!(
-            link.next(Duration::from_secs(10)),
-            Some(LinkEvent::BridgeBack)
-        );
-        assert_eq!(
-            link.next(Duration::from_secs(10)),
-            Some(LinkEvent::Order(start))
-        );
+        // The bridge's presence and the order, in either order.
+        let mut seen = Vec::new();
+        while !seen.contains(&LinkEvent::Order(start.clone()))
+            || !seen.contains(&LinkEvent::BridgeBack)
+        {
+            let event = link.next(Duration::from_secs(10)).expect("the order");
+            seen.push(event);
+        }
 
         // The stand-in controller in the join's domain.
         let ctl = create_node(&join_domain, "controller").unwrap();

@@ -165,6 +165,7 @@ impl Bridge {
         }
         let stop = Arc::new(AtomicBool::new(false));
         let (tx, events) = mpsc::channel();
+        watch_refusals(tx.clone());
         let flags: Vec<Arc<GroupFlags>> = setup.groups.iter().map(|_| Arc::default()).collect();
         let mut bridge = Self {
             session: session.clone(),
@@ -291,6 +292,32 @@ impl Drop for Bridge {
         self.files.remove();
     }
 }
+
+/// Zenoh refuses a join without the run's secret before any session exists, and says so only
+/// in its log (`zenoh_transport::unicast::establishment`, debug): each such line is a refusal.
+fn watch_refusals(events: mpsc::Sender<BridgeEvent>) {
+    let events = std::sync::Mutex::new(events);
+    fleet_protocol::process::log_watch::on_event(move |_target, message| {
+        if let Some(at) = message.find(REFUSAL_TEXT) {
+            let reason = format!(
+                "Zenoh's authentication refused a connection (wrong or no secret): {}",
+                // Without Zenoh's source location.
+                message[at..]
+                    .split(" at /")
+                    .next()
+                    .unwrap_or_default()
+                    .trim()
+            );
+            if let Ok(tx) = events.lock() {
+                let _ = tx.send(BridgeEvent::Refused { reason });
+            }
+        }
+    });
+}
+
+/// What Zenoh's usrpwd authentication puts in the log line of a refused link (pinned by the
+/// e2e test with a wrong secret: a Zenoh upgrade that rewords it fails that test).
+pub const REFUSAL_TEXT: &str = "UsrPwd extension";
 
 /// The locator to print: the one of the listen endpoint's host, else the first.
 fn pick_locator(listen: &str, locators: &[String]) -> Option<String> {

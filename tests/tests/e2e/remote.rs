@@ -230,6 +230,24 @@ fn a_join_with_a_wrong_secret_is_refused_and_the_run_completes_with_the_right_on
         .cloned()
         .unwrap_or_default();
     assert_eq!(away["restarts"], 0, "the refused join got no epoch: {away}");
+    assert_eq!(
+        away["epochs"],
+        serde_json::json!([2]),
+        "no epoch for the refused join: {away}"
+    );
+    let events = std::fs::read_to_string(dir.join("out").join("events.jsonl")).unwrap();
+    let refused = events
+        .lines()
+        .filter(|l| l.contains("\"join-refused\""))
+        .count();
+    assert!(
+        refused >= 1,
+        "the refusal is counted in events.jsonl:\n{events}"
+    );
+    assert!(
+        events.contains("UsrPwd"),
+        "Zenoh's reason is kept:\n{events}"
+    );
     let id = run_id(&run_out);
     assert_nothing_left(&id);
     assert_nothing_left(&join_domain(&text(&joined.stdout)));
