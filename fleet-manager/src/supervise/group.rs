@@ -104,6 +104,15 @@ impl GroupSup {
     }
 }
 
+/// Whether a group other than `g` drives now (a controller in charge, local or remote, and
+/// no restart pending): only then is `g` detached while it is down, since a lockstep sim with
+/// every group detached would race to the end of the run waiting for nobody.
+pub(super) fn others_drive(groups: &[GroupSup], g: usize) -> bool {
+    groups
+        .iter()
+        .any(|o| o.index != g && o.active_epoch() != 0 && o.restart_at.is_none())
+}
+
 /// What the sim's status says of group `g`. A sim that does not fill the per-group words
 /// (`group_count` 0) has one group, whose words are the scalars.
 pub(super) struct GroupStatus<'a>(pub &'a RunStatus, pub usize);
@@ -144,6 +153,20 @@ impl GroupStatus<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_remote_group_in_charge_drives_and_one_that_is_down_does_not() {
+        let mut groups = vec![
+            GroupSup::new(0, "a", Host::Local),
+            GroupSup::new(1, "b", Host::Remote),
+        ];
+        // a's controller failed; b's join runs epoch 2.
+        groups[1].remote_epoch = Some(2);
+        assert!(others_drive(&groups, 0), "b drives, remotely");
+        groups[1].remote_epoch = None;
+        assert!(!others_drive(&groups, 0), "b is down too");
+        assert!(!others_drive(&groups, 1), "a has no controller");
+    }
 
     #[test]
     fn a_groups_words_are_its_own_and_an_old_status_is_one_group() {

@@ -565,13 +565,7 @@ impl Supervisor<'_> {
         let doublings = restarts.min(32) as i32;
         let backoff = (policy.backoff * 2f64.powi(doublings)).min(ranges::MAX_BACKOFF_S);
         self.groups[g].restart_at = Some(Instant::now() + Duration::from_secs_f64(backoff));
-        // Only while another group drives: a lockstep sim with every group detached would
-        // race to the end of the run waiting for nobody.
-        let others_drive = self
-            .groups
-            .iter()
-            .any(|o| o.index != g && o.active.is_some() && o.restart_at.is_none());
-        if others_drive {
+        if group::others_drive(&self.groups, g) {
             // Epoch 0: whichever the sim has in charge or pending. The group has no live
             // controller now, and the sim may never have switched to the one that failed (a
             // restart that died before it took over) or may have switched already to a swap's
