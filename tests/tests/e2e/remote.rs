@@ -422,3 +422,62 @@ fn a_slow_link_counts_the_remote_groups_misses_and_the_run_completes() {
     assert_nothing_left(&join_domain(&text(&joined.stdout)));
     assert_secret_gone(&id);
 }
+
+/// Two runs with remote groups side by side: each listens on its own port with its own
+/// secret; a join with run A's secret at run B's endpoint is refused; each run completes with
+/// its own join, and neither leaves anything behind.
+#[test]
+fn two_runs_side_by_side_keep_their_joins_apart() {
+    let dir = scratch("remote-two-runs");
+    let (a_end, b_end) = (free_endpoint(), free_endpoint());
+    let start_run = |name: &str, endpoint: &str| {
+        let mut run = fleet();
+        run.arg("run")
+            .arg(scenario(&dir, "remote"))
+            .arg("--out")
+            .arg(dir.join(name))
+            .args(["--no-plot", "--listen", endpoint]);
+        start(run)
+    };
+    let (a, b) = (start_run("a", &a_end), start_run("b", &b_end));
+    wait_until(Duration::from_secs(30), "both runs' records", || {
+        domain_of(&dir.join("a")).is_some() && domain_of(&dir.join("b")).is_some()
+    });
+    let a_id = domain_of(&dir.join("a")).unwrap();
+    let a_secret = fleet_protocol::registry::registry_dir().join(format!("{a_id}.secret"));
+    assert!(
+        wait_for_file(&a_secret, Duration::from_secs(30)),
+        "no secret of run A"
+    );
+    let secret = a_secret.to_str().unwrap();
+    let crossed = run_with_watchdog(
+        join(
+            &b_end,
+            &dir.join("crossed"),
+            &["--secret-file", secret, "--timeout", "3"],
+        ),
+        LIMIT,
+    );
+    assert_eq!(code(crossed.status), 1, "{}", text(&crossed.stderr));
+    let join_a = start(join(&a_end, &dir.join("join-a"), &[]));
+    let join_b = run_with_watchdog(join(&b_end, &dir.join("join-b"), &[]), LIMIT);
+    let join_a = wait_with_watchdog(join_a, LIMIT);
+    for (run, name) in [(a, "A"), (b, "B")] {
+        let out = wait_with_watchdog(run, LIMIT);
+        let stdout = text(&out.stdout);
+        assert_eq!(
+            code(out.status),
+            0,
+            "run {name}:\n{stdout}\n{}",
+            text(&out.stderr)
+        );
+        let id = run_id(&stdout);
+        assert_nothing_left(&id);
+        assert_secret_gone(&id);
+    }
+    for joined in [join_a, join_b] {
+        let stdout = text(&joined.stdout);
+        assert_eq!(code(joined.status), 0, "{stdout}\n{}", text(&joined.stderr));
+        assert_nothing_left(&join_domain(&stdout));
+    }
+}
