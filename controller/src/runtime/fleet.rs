@@ -65,9 +65,10 @@ pub fn receive(node: &Node<Ipc>, overrides: &Overrides) -> Result<Result<Resolve
 }
 
 /// The groups as the sim described them. Resolving with this epoch's settings recomputes
-/// every group's `avoidance` over this controller's `[controller]` table, which is right for
-/// its own group only: the others' are the description's as the sim resolves it (what their
-/// controllers run).
+/// every group's `avoidance` over this controller's `[controller]` table, which is wrong for
+/// the others: theirs are the description's as the sim resolves it (what their controllers
+/// ran at the start). Its own group's is this epoch's ([`own_group_avoidance`], once the
+/// group is known).
 fn groups_as_described(fleet: &mut ResolvedScenario, text: &[u8]) -> Result<()> {
     if fleet.groups.len() == 1 {
         return Ok(()); // its own group's: right
@@ -85,6 +86,15 @@ fn groups_as_described(fleet: &mut ResolvedScenario, text: &[u8]) -> Result<()> 
         g.avoidance = d.avoidance;
     }
     Ok(())
+}
+
+/// This controller's own group (index `own`) avoids as its resolved settings say (this
+/// epoch's, a swap's included): the description's flag is the group's at the start of the run.
+/// The other groups keep the description's (it is published once).
+pub fn own_group_avoidance(fleet: &mut ResolvedScenario, own: usize) {
+    if let Some(g) = fleet.groups.get_mut(own) {
+        g.avoidance = fleet.avoidance.enabled;
+    }
 }
 
 #[cfg(test)]
@@ -124,5 +134,32 @@ mod tests {
         groups_as_described(&mut fleet, text.as_bytes()).unwrap();
         let avoidance: Vec<_> = fleet.groups.iter().map(|g| g.avoidance).collect();
         assert_eq!(avoidance, [true, false]);
+    }
+
+    /// A swap turns the careless group's avoidance on, and another the careful one's off: each
+    /// controller's own group avoids as its settings say, the other group as described.
+    #[test]
+    fn the_own_groups_avoidance_is_this_epochs_settings() {
+        let text = described();
+        let resolve = |set: &str, own: usize| {
+            let sets = Overrides {
+                sets: vec![set.into()],
+                ..Default::default()
+            };
+            let mut fleet = description::resolve(text.as_bytes(), &sets).unwrap();
+            groups_as_described(&mut fleet, text.as_bytes()).unwrap();
+            own_group_avoidance(&mut fleet, own);
+            fleet.groups.iter().map(|g| g.avoidance).collect::<Vec<_>>()
+        };
+        assert_eq!(
+            resolve("controller.avoidance.enabled=true", 1),
+            [true, true],
+            "careless swapped to avoidance: its own robots are cooperative to it"
+        );
+        assert_eq!(
+            resolve("controller.avoidance.enabled=false", 0),
+            [false, false],
+            "careful swapped to no avoidance"
+        );
     }
 }

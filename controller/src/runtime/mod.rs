@@ -84,11 +84,13 @@ fn run<C: Controller>(
     let takeover = args.takeover()?;
     let overrides = settings::overrides(args)?;
     let node = create_node(&args.domain, &format!("{name}-e{}", args.epoch))?;
-    let fleet = match fleet::receive(&node, &overrides)? {
+    let mut fleet = match fleet::receive(&node, &overrides)? {
         Ok(fleet) => fleet,
         Err(signal) => return Ok(Stop::Signal(signal)),
     };
-    let group = GroupInfo::of(&fleet, args.group_index(&fleet)?);
+    let own = args.group_index(&fleet)?;
+    fleet::own_group_avoidance(&mut fleet, own);
+    let group = GroupInfo::of(&fleet, own);
     let setup = Setup {
         fleet,
         epoch: args.epoch,
