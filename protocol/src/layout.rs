@@ -100,24 +100,33 @@ pub const fn fnv1a64(bytes: &[u8]) -> u64 {
 /// without a new fingerprint fails the tests.
 pub const LAYOUT_FINGERPRINT: u64 = 0xb554_00e8_2b36_5a6d;
 
+/// The size in bytes of a hand-written field type ([`Field::ty`]: `u8`, `u32`, `u64`, `f64`,
+/// or `T[n]` of those), `None` for any other text. For the tests that check the tables (here
+/// and against docs/PROTOCOL.md).
+#[doc(hidden)]
+pub fn size_of_ty(ty: &str) -> Option<usize> {
+    match ty {
+        "f64" | "u64" => Some(8),
+        "u32" => Some(4),
+        "u8" => Some(1),
+        _ => {
+            let (element, n) = ty.strip_suffix(']')?.split_once('[')?;
+            n.parse::<usize>().ok()?.checked_mul(size_of_ty(element)?)
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn size_of_ty(ty: &str) -> usize {
-        match ty {
-            "f64" | "u64" => 8,
-            "u32" => 4,
-            "u8" => 1,
-            _ => {
-                let (element, n) = ty
-                    .strip_suffix(']')
-                    .and_then(|t| t.split_once('['))
-                    .unwrap_or_else(|| panic!("unknown field type {ty}"));
-                let n: usize = n.parse().unwrap_or_else(|_| panic!("bad length in {ty}"));
-                n * size_of_ty(element)
-            }
-        }
+    #[test]
+    fn field_type_sizes() {
+        assert_eq!(size_of_ty("u32"), Some(4));
+        assert_eq!(size_of_ty("f64[3]"), Some(24));
+        assert_eq!(size_of_ty("u8[64]"), Some(64));
+        assert_eq!(size_of_ty("u16"), None);
+        assert_eq!(size_of_ty("u8[x]"), None);
     }
 
     /// The hand-written field types agree with the compiler's layout: fields in order, no gap,
@@ -132,7 +141,10 @@ mod tests {
                     "{}.{}: a gap or an overlap",
                     t.type_name, f.name
                 );
-                end = f.offset + size_of_ty(f.ty);
+                end = f.offset
+                    + size_of_ty(f.ty).unwrap_or_else(|| {
+                        panic!("{}.{}: unknown field type", t.type_name, f.name)
+                    });
             }
             assert_eq!(end, t.size, "{}: fields do not fill it", t.type_name);
         }

@@ -112,22 +112,6 @@ fn other_layouts() -> Vec<TypeLayout> {
     ]
 }
 
-fn size_of_ty(ty: &str) -> usize {
-    match ty {
-        "f64" | "u64" => 8,
-        "u32" => 4,
-        "u8" => 1,
-        _ => {
-            let (element, n) = ty
-                .strip_suffix(']')
-                .and_then(|t| t.split_once('['))
-                .unwrap_or_else(|| panic!("unknown field type {ty}"));
-            let n: usize = n.parse().unwrap_or_else(|_| panic!("bad length in {ty}"));
-            n * size_of_ty(element)
-        }
-    }
-}
-
 /// The differences between a type's table in the doc and its layout in the code.
 fn layout_differences(doc: &str, t: &TypeLayout) -> Vec<String> {
     let (heading, columns, rows) = match section(doc, &format!("### `{}`", t.type_name)) {
@@ -205,7 +189,9 @@ fn the_extra_layouts_are_right() {
                 "{}.{}: a gap or an overlap",
                 t.type_name, f.name
             );
-            end = f.offset + size_of_ty(f.ty);
+            end = f.offset
+                + layout::size_of_ty(f.ty)
+                    .unwrap_or_else(|| panic!("{}.{}: unknown field type", t.type_name, f.name));
         }
         assert!(
             end <= t.size && t.size - end < t.align,
