@@ -82,8 +82,8 @@ pub struct RobotResult {
 }
 
 /// One controller group's share of the run (`summary.json`'s `groups`, in the order of the
-/// scenario's groups). The sim writes what it measured; the manager adds `program` and
-/// `restarts`.
+/// scenario's groups). The sim writes what it measured; the manager adds `program`,
+/// `programs` and `restarts`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct GroupResult {
     pub name: String,
@@ -102,10 +102,13 @@ pub struct GroupResult {
     /// The round trip and the controller's own time of its applied answers (µs).
     pub round_trip_us: Percentiles,
     pub controller_us: Percentiles,
-    /// The manager's (absent in a summary of `fleet-sim` alone): the program of its first
-    /// epoch, and how often it restarted the group's controller.
+    /// The manager's (absent in a summary of `fleet-sim` alone): the program in charge at
+    /// the end (its last epoch's), the program of each of `epochs` (in their order), and how
+    /// often it restarted the group's controller.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub program: Option<crate::scenario::ControllerProgram>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub programs: Option<Vec<crate::scenario::ControllerProgram>>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub restarts: Option<u32>,
 }

@@ -158,6 +158,7 @@ fn group_results(
                 round_trip_us,
                 controller_us,
                 program: None,
+                programs: None,
                 restarts: None,
             }
         })

@@ -1,7 +1,8 @@
 //! `summary.json` under `fleet run`, one owner per field: the sim writes every field it
 //! measured (it runs alone too, `fleet-sim --out`, and its file is complete for what it knows);
 //! the manager then adds the fields only it knows — `controller_restarts`, `resources`, each
-//! swap's `from_program` / `to_program`, each group's `program` and `restarts` — and changes
+//! swap's `from_program` / `to_program`, each group's `program` (in charge at the end),
+//! `programs` (one per epoch) and `restarts` — and changes
 //! nothing else. The sim's fields go back
 //! as they came: the same typed summary, floats read and written exactly (serde_json's
 //! `float_roundtrip`), checked by the test below. A summary the manager cannot read is an error
@@ -22,7 +23,7 @@ pub struct ManagerFields<'a> {
     pub resources: Resources,
     /// The program of each controller epoch.
     pub programs: &'a BTreeMap<u32, ControllerProgram>,
-    /// Per group: its first program and its restarts (matched to the sim's by name).
+    /// Per group: its restarts (matched to the sim's by name).
     pub groups: &'a [GroupReport],
 }
 
@@ -49,8 +50,15 @@ pub fn add_manager_fields(s: &mut Summary, m: &ManagerFields<'_>) {
         swap.to_program = m.programs.get(&swap.to_epoch).cloned();
     }
     for group in &mut s.groups {
+        // Each epoch's program, as the sim listed the epochs (every one was started here).
+        let programs: Option<Vec<_>> = group
+            .epochs
+            .iter()
+            .map(|e| m.programs.get(e).cloned())
+            .collect();
+        group.program = programs.as_ref().and_then(|p| p.last().cloned());
+        group.programs = programs.filter(|p| !p.is_empty());
         if let Some(ours) = m.groups.iter().find(|g| g.name == group.name) {
-            group.program = Some(ours.program.clone());
             group.restarts = Some(ours.restarts);
         }
     }
@@ -137,9 +145,10 @@ mod tests {
     #[test]
     fn each_group_gets_its_program_and_restarts_by_name() {
         let mut s = sim_summary();
-        for name in ["a", "b"] {
+        for (name, epoch) in [("a", 1), ("b", 2)] {
             s.groups.push(fleet_protocol::results::GroupResult {
                 name: name.into(),
+                epochs: vec![epoch],
                 ..Default::default()
             });
         }
@@ -147,24 +156,64 @@ mod tests {
             GroupReport {
                 name: "b".into(),
                 restarts: 1,
-                program: ControllerProgram::Command(vec!["x".into()]),
             },
             GroupReport {
                 name: "a".into(),
                 restarts: 0,
-                program: ControllerProgram::Builtin,
             },
         ];
+        let x = ControllerProgram::Command(vec!["x".into()]);
+        let programs = BTreeMap::from([(1, ControllerProgram::Builtin), (2, x.clone())]);
         let fields = ManagerFields {
             restarts: 1,
             resources: Resources::default(),
-            programs: &BTreeMap::new(),
+            programs: &programs,
             groups: &groups,
         };
         add_manager_fields(&mut s, &fields);
         assert_eq!(s.groups[0].restarts, Some(0));
         assert_eq!(s.groups[0].program, Some(ControllerProgram::Builtin));
-        assert_eq!(s.groups[1].restarts, Some(1));
+        assert_eq!(
+            (s.groups[1].restarts, &s.groups[1].program),
+            (Some(1), &Some(x))
+        );
+    }
+
+    #[test]
+    fn a_groups_program_is_the_one_in_charge_at_the_end() {
+        let mut s = sim_summary();
+        s.groups.push(fleet_protocol::results::GroupResult {
+            name: "b".into(),
+            epochs: vec![2, 3],
+            ..Default::default()
+        });
+        let python = ControllerProgram::Command(vec!["python3".into(), "park.py".into()]);
+        let programs = BTreeMap::from([
+            (1, ControllerProgram::Builtin),
+            (2, ControllerProgram::Builtin),
+            (3, python.clone()),
+        ]);
+        let groups = [GroupReport {
+            name: "b".into(),
+            restarts: 0,
+        }];
+        let fields = ManagerFields {
+            restarts: 0,
+            resources: Resources::default(),
+            programs: &programs,
+            groups: &groups,
+        };
+        add_manager_fields(&mut s, &fields);
+        assert_eq!(
+            s.groups[0].program,
+            Some(python.clone()),
+            "b was swapped to park.py"
+        );
+        assert_eq!(
+            s.groups[0].programs,
+            Some(vec![ControllerProgram::Builtin, python]),
+            "one per epoch"
+        );
     }
 
     #[test]

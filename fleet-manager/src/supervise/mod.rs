@@ -102,8 +102,6 @@ pub struct GroupReport {
     pub name: String,
     /// How often its controller was restarted.
     pub restarts: u32,
-    /// The program of its first epoch.
-    pub program: ControllerProgram,
 }
 
 pub struct Report {
@@ -322,7 +320,6 @@ pub fn supervise(
         .map(|g| GroupReport {
             name: g.name.clone(),
             restarts: g.restarts,
-            program: sup.program_of(g.index as u32 + 1),
         })
         .collect::<Vec<_>>();
     let events_failed = sup.events.failure();

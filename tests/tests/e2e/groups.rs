@@ -162,6 +162,11 @@ fn a_scripted_swap_of_one_group_to_identical_settings_is_byte_identical_and_miss
         "a was not swapped"
     );
     assert_eq!(group(&s, "b")["epochs"], serde_json::json!([2, 3]));
+    assert_eq!(
+        group(&s, "b")["programs"],
+        serde_json::json!(["builtin", "builtin"]),
+        "a program per epoch: {s:#}"
+    );
     let events = std::fs::read_to_string(dir.join("swapped/events.jsonl")).unwrap();
     assert!(
         events
