@@ -164,7 +164,7 @@ pub fn decode<H: FrameHeader>(bytes: &[u8]) -> Result<Decoded<'_, H>, FrameError
     let seq = u64::from_le_bytes(bytes[8..16].try_into().expect("8 bytes"));
     let (header_len, item_len) = (std::mem::size_of::<H>(), std::mem::size_of::<H::Item>());
     let body = &bytes[PREFIX_LEN..];
-    if body.len() < header_len || (body.len() - header_len) % item_len != 0 {
+    if body.len() < header_len || !(body.len() - header_len).is_multiple_of(item_len) {
         return Err(FrameError::Length {
             len: bytes.len(),
             header: header_len,
