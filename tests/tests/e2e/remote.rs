@@ -331,7 +331,7 @@ fn delaying_relay(upstream: String, delay: Duration, spike_every: u64, spike: Du
             let mut chunks = 0u64;
             while let Ok(n) = from.read(&mut buf) {
                 chunks += 1;
-                let extra = if chunks % spike_every == 0 {
+                let extra = if chunks.is_multiple_of(spike_every) {
                     spike
                 } else {
                     Duration::ZERO
