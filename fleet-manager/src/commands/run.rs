@@ -310,7 +310,8 @@ fn choose_program(args: &RunArgs, scenario: &mut ResolvedScenario) -> Result<(),
     if scenario.explicit_groups {
         if let Some((flag, _)) = from_flag {
             return Err(BadInput(format!(
-                "{flag}: the scenario has [[controllers]] (groups {}): each group names its                  own program (`command` in its [[controllers]] entry)",
+                "{flag}: the scenario has [[controllers]] (groups {}): each group names its \
+                 own program (`command` in its [[controllers]] entry)",
                 group_names(scenario)
             )));
         }

@@ -546,6 +546,10 @@ fn controller_flags_are_refused_beside_controller_groups() {
             stderr.contains("[[controllers]]") && stderr.contains("a, b"),
             "{flag:?}: {stderr}"
         );
+        assert!(
+            stderr.contains("each group names its own program (`command` in its"),
+            "{flag:?}: {stderr}"
+        );
         assert!(!dir.join("run").exists(), "nothing started");
     }
 }
