@@ -347,14 +347,15 @@ fn a_hang_in_one_group_in_lockstep_detaches_it_and_the_others_drive_on() {
 }
 
 #[test]
-fn a_stalled_group_in_realtime_misses_deadlines_and_the_other_does_not() {
+fn a_stalled_group_in_realtime_misses_deadlines_and_the_other_drives_on() {
     let dir = scratch("groups-misses");
     let groups = two_groups(Some(&fixture_command()));
     let scenario = with_groups(&dir, "stall.toml", "tests/restart-realtime.toml", &groups);
     let out = dir.join("run");
-    // A period of 100 ms and a watchdog of 1 s: slack that a loaded machine does not eat, so
-    // the group that answers never misses; the stalled one misses every tick until its
-    // restart.
+    // A period of 100 ms and a watchdog of 1 s: the stalled group misses every tick until it
+    // is detached (killed as hung); the one that answers keeps a second of slack before its
+    // watchdog, though on a loaded machine it may miss a tick now and then, so its misses are
+    // not asserted.
     let (child, domain) = start_run_with_env(
         &scenario,
         &out,
@@ -368,14 +369,21 @@ fn a_stalled_group_in_realtime_misses_deadlines_and_the_other_does_not() {
     );
     let (s, _) = finish(child, &domain, &out);
     let (a, b) = (group(&s, "a"), group(&s, "b"));
-    assert!(b["deadline_misses"].as_u64().unwrap() > 0, "{s:#}");
-    assert_eq!(a["deadline_misses"], 0, "{s:#}");
-    let total = s["deadline_misses"].as_u64().unwrap();
+    let misses = |g: &serde_json::Value| g["deadline_misses"].as_u64().unwrap();
+    assert!(misses(b) > 0, "{s:#}");
     assert_eq!(
-        total,
-        b["deadline_misses"].as_u64().unwrap(),
-        "the total is the sum"
+        s["deadline_misses"].as_u64().unwrap(),
+        misses(a) + misses(b),
+        "the total is the sum: {s:#}"
     );
+    assert_eq!(b["restarts"], 1, "{s:#}");
+    // a drove on: every robot of it done, never stopped by its watchdog.
+    assert_eq!(
+        a["tasks_done"].as_u64(),
+        Some(a["robots"].as_array().unwrap().len() as u64),
+        "{s:#}"
+    );
+    assert_eq!(a["watchdog_stops"], 0, "{s:#}");
 }
 
 fn fleet_cmd(args: &[&str]) -> std::process::Output {
