@@ -110,7 +110,7 @@ pub struct Intake<'a, O = UniquePublisherId> {
     pub refused: (u32, Refusal),
     /// Refusals already logged: once per epoch and reason.
     logged_refusals: HashSet<(u32, u32)>,
-    /// The newest manager request taken (requests are numbered).
+    /// The newest manager request for a group the run does not have (logged once).
     last_request: u64,
 }
 
@@ -302,15 +302,18 @@ impl<'a, O: Copy + Eq> Intake<'a, O> {
     }
 
     /// Takes one manager request: activate an epoch of a group, or detach a group. A repeat
-    /// (request ids increase), another schema, an unknown kind or group changes nothing (an
-    /// unknown group is logged).
+    /// (request ids increase; compared per group), another schema, an unknown kind or group
+    /// changes nothing (an unknown group is logged once per request).
     pub fn control(&mut self, req: &ControlRequest) -> Controlled {
-        if req.schema_version != SCHEMA_VERSION || req.request_id <= self.last_request {
+        if req.schema_version != SCHEMA_VERSION {
             return Controlled::Nothing;
         }
-        self.last_request = req.request_id;
         let g = req.group as usize;
         let Some(gate) = self.groups.get_mut(g) else {
+            if req.request_id <= self.last_request {
+                return Controlled::Nothing;
+            }
+            self.last_request = req.request_id;
             warn!(
                 group = req.group,
                 epoch = req.epoch,
@@ -321,6 +324,10 @@ impl<'a, O: Copy + Eq> Intake<'a, O> {
             );
             return Controlled::Nothing;
         };
+        if req.request_id <= gate.last_request {
+            return Controlled::Nothing;
+        }
+        gate.last_request = req.request_id;
         match ControlKind::from_wire(req.kind) {
             Some(ControlKind::Activate) => {
                 if gate.detached {

@@ -34,6 +34,10 @@ pub struct GroupGate<O> {
     /// Detached (`ControlKind::Detach`): the sim does not wait for it, and its robots stay
     /// stopped, until an epoch of it is activated.
     pub detached: bool,
+    /// The id of the newest manager request applied to this group (ids increase per run; a
+    /// repeat or an older one is not applied again). Per group, so that a request of one
+    /// group resent after another group's newer one is still taken.
+    pub last_request: u64,
 }
 
 impl<O> GroupGate<O> {
@@ -49,6 +53,7 @@ impl<O> GroupGate<O> {
             last_tick: None,
             active_origin: None,
             detached: false,
+            last_request: 0,
         }
     }
 

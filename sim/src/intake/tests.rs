@@ -308,3 +308,26 @@ fn a_detached_group_misses_no_deadline() {
         (3, 2, 1)
     );
 }
+
+/// Request ids are compared per group: group 0's request resent after group 1's newer one
+/// (the first copy lost, say, to a full buffer) is still taken.
+#[test]
+fn a_groups_request_resent_after_another_groups_newer_one_is_taken() {
+    let s = two_groups();
+    let mut i: Intake<'_, u32> = Intake::new(&s, 1);
+    assert_eq!(
+        i.control(&request(ControlKind::Activate, 1, 4, 6)),
+        Controlled::Activated(1)
+    );
+    assert_eq!(
+        i.control(&request(ControlKind::Activate, 0, 3, 5)),
+        Controlled::Activated(0)
+    );
+    assert_eq!(
+        i.control(&request(ControlKind::Activate, 0, 3, 5)),
+        Controlled::Nothing,
+        "a repeat of group 0's own request"
+    );
+    assert_eq!(i.groups[0].pending.map(|p| p.epoch), Some(3));
+    assert_eq!(i.groups[1].pending.map(|p| p.epoch), Some(4));
+}
