@@ -2,7 +2,7 @@
 
 use std::fmt::Write;
 
-use fleet_protocol::results::Summary;
+use fleet_protocol::results::{RemoteResult, Summary};
 use fleet_protocol::scenario::groups::list_ids;
 
 use crate::escape::escaped;
@@ -11,7 +11,8 @@ use crate::escape::escaped;
 const LIST_UP_TO: usize = 12;
 
 /// One row per controller group (only when the run has several): its robots, program,
-/// epochs, misses, stops, restarts and tasks done.
+/// epochs, misses, stops, restarts and tasks done; a remote group's program says where its
+/// joins ran, and the run's refused joins follow the table.
 fn groups_table(out: &mut String, s: &Summary) {
     if s.groups.len() < 2 {
         return;
@@ -23,7 +24,10 @@ fn groups_table(out: &mut String, s: &Summary) {
     );
     for g in &s.groups {
         let epochs: Vec<String> = g.epochs.iter().map(u32::to_string).collect();
-        let program = g.program.as_ref().map_or("-".to_owned(), |p| p.to_string());
+        let mut program = g.program.as_ref().map_or("-".to_owned(), |p| p.to_string());
+        if let Some(r) = &g.remote {
+            program = format!("{program} {}", remote_cell(r));
+        }
         let restarts = g.restarts.map_or("-".to_owned(), |n| n.to_string());
         let _ = writeln!(
             out,
@@ -38,6 +42,26 @@ fn groups_table(out: &mut String, s: &Summary) {
             escaped(&program)
         );
     }
+    if let Some(n) = s.joins_refused.filter(|n| *n > 0) {
+        let _ = writeln!(out, "  joins refused {n} (events.jsonl says why)");
+    }
+}
+
+/// "(remote on hostA,hostB: 2 joins, 1 link lost)"
+fn remote_cell(r: &RemoteResult) -> String {
+    let mut hosts = r.hosts.clone();
+    hosts.dedup();
+    let on = if hosts.is_empty() {
+        "never joined".to_owned()
+    } else {
+        format!("on {}", hosts.join(","))
+    };
+    let joins = if r.joins == 1 { "join" } else { "joins" };
+    let lost = if r.links_lost == 1 { "link" } else { "links" };
+    format!(
+        "(remote {on}: {} {joins}, {} {lost} lost)",
+        r.joins, r.links_lost
+    )
 }
 
 pub fn render(s: &Summary) -> String {
@@ -187,4 +211,23 @@ fn contacts_line(s: &Summary) -> String {
         let _ = write!(line, "   smallest clearance {c:.3} m (robot {id})");
     }
     line
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_remote_groups_row_says_where_it_ran_and_how_often_it_joined() {
+        let r = RemoteResult {
+            joins: 2,
+            links_lost: 1,
+            hosts: vec!["pi".into(), "pi".into()],
+        };
+        assert_eq!(remote_cell(&r), "(remote on pi: 2 joins, 1 link lost)");
+        assert_eq!(
+            remote_cell(&RemoteResult::default()),
+            "(remote never joined: 0 joins, 0 links lost)"
+        );
+    }
 }

@@ -111,6 +111,22 @@ pub struct GroupResult {
     pub programs: Option<Vec<crate::scenario::ControllerProgram>>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub restarts: Option<u32>,
+    /// The manager's, for a remote group (`host = "remote"`) only: its joins and its link.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub remote: Option<RemoteResult>,
+}
+
+/// A remote group's joins over the run (the manager's: `summary.json`'s `groups[*].remote`).
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RemoteResult {
+    /// Joins of the group that connected and were welcomed (each `fleet join` counts once,
+    /// however many controllers it ran).
+    pub joins: u32,
+    /// Times the group's join was lost while the run went on (its process, or the link): each
+    /// trips the group's watchdog, and the next join resumes it under a new epoch.
+    pub links_lost: u32,
+    /// The host name of each join, in order.
+    pub hosts: Vec<String>,
 }
 
 /// Command samples the sim did not apply, by reason.
@@ -238,6 +254,12 @@ pub struct Summary {
     /// controller.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub controller_restarts: Option<u32>,
+    /// The manager's, when the run has a remote group: joins refused (a wrong or no secret,
+    /// an unknown group, a group already joined, another build). A refused join gets no
+    /// epoch, and Zenoh refuses a wrong secret before the join could name its group: the run
+    /// counts them, not a group.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joins_refused: Option<u32>,
     pub round_trip_us: Percentiles,
     /// Realtime: how late each tick started against its wall-clock slot (µs).
     pub tick_jitter_us: Percentiles,

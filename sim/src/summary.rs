@@ -105,6 +105,7 @@ pub fn summarise(mut m: Measured<'_>) -> Summary {
         samples_ignored: c.ignored,
         swaps: m.swaps.to_vec(),
         controller_restarts: None,
+        joins_refused: None,
         groups,
         round_trip_us,
         tick_jitter_us: Percentiles::of(&mut m.timings.tick_jitter_us),
@@ -160,6 +161,7 @@ fn group_results(
                 program: None,
                 programs: None,
                 restarts: None,
+                remote: None,
             }
         })
         .collect()

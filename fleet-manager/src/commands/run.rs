@@ -146,6 +146,7 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
             resources: report.resources,
             programs: &report.programs,
             groups: &report.groups,
+            joins_refused: report.joins_refused,
         };
         run_summary::add_manager_fields(&mut s, &fields);
         if let Err(e) = run_summary::write(&out_dir, &s) {

@@ -2,7 +2,8 @@
 //! measured (it runs alone too, `fleet-sim --out`, and its file is complete for what it knows);
 //! the manager then adds the fields only it knows — `controller_restarts`, `resources`, each
 //! swap's `from_program` / `to_program`, each group's `program` (in charge at the end),
-//! `programs` (one per epoch) and `restarts` — and changes
+//! `programs` (one per epoch), `restarts` and a remote group's `remote` (joins, links lost,
+//! hosts), and the run's `joins_refused` with a remote group — and changes
 //! nothing else. The sim's fields go back
 //! as they came: the same typed summary, floats read and written exactly (serde_json's
 //! `float_roundtrip`), checked by the test below. A summary the manager cannot read is an error
@@ -23,8 +24,10 @@ pub struct ManagerFields<'a> {
     pub resources: Resources,
     /// The program of each controller epoch.
     pub programs: &'a BTreeMap<u32, ControllerProgram>,
-    /// Per group: its restarts (matched to the sim's by name).
+    /// Per group: its restarts and a remote group's joins (matched to the sim's by name).
     pub groups: &'a [GroupReport],
+    /// Joins refused (`None`: the run has no remote group).
+    pub joins_refused: Option<u32>,
 }
 
 /// The sim's `summary.json` in `dir`: none if there is none (the sim did not get that far);
@@ -44,6 +47,7 @@ pub fn read(dir: &Path) -> Result<Option<Summary>> {
 /// Sets the manager's own fields, and only those.
 pub fn add_manager_fields(s: &mut Summary, m: &ManagerFields<'_>) {
     s.controller_restarts = Some(m.restarts);
+    s.joins_refused = m.joins_refused;
     s.resources = Some(m.resources);
     for swap in &mut s.swaps {
         swap.from_program = m.programs.get(&swap.from_epoch).cloned();
@@ -60,6 +64,7 @@ pub fn add_manager_fields(s: &mut Summary, m: &ManagerFields<'_>) {
         group.programs = programs.filter(|p| !p.is_empty());
         if let Some(ours) = m.groups.iter().find(|g| g.name == group.name) {
             group.restarts = Some(ours.restarts);
+            group.remote = ours.remote.clone();
         }
     }
 }
@@ -119,6 +124,7 @@ mod tests {
             resources: Resources::default(),
             programs: &programs,
             groups: &[],
+            joins_refused: None,
         };
         add_manager_fields(&mut s, &fields);
         write(&dir, &s).unwrap();
@@ -156,10 +162,12 @@ mod tests {
             GroupReport {
                 name: "b".into(),
                 restarts: 1,
+                remote: None,
             },
             GroupReport {
                 name: "a".into(),
                 restarts: 0,
+                remote: None,
             },
         ];
         let x = ControllerProgram::Command(vec!["x".into()]);
@@ -169,6 +177,7 @@ mod tests {
             resources: Resources::default(),
             programs: &programs,
             groups: &groups,
+            joins_refused: None,
         };
         add_manager_fields(&mut s, &fields);
         assert_eq!(s.groups[0].restarts, Some(0));
@@ -196,12 +205,14 @@ mod tests {
         let groups = [GroupReport {
             name: "b".into(),
             restarts: 0,
+            remote: None,
         }];
         let fields = ManagerFields {
             restarts: 0,
             resources: Resources::default(),
             programs: &programs,
             groups: &groups,
+            joins_refused: None,
         };
         add_manager_fields(&mut s, &fields);
         assert_eq!(
@@ -213,6 +224,50 @@ mod tests {
             s.groups[0].programs,
             Some(vec![ControllerProgram::Builtin, python]),
             "one per epoch"
+        );
+    }
+
+    #[test]
+    fn a_remote_groups_joins_and_the_runs_refusals_are_written() {
+        let mut s = sim_summary();
+        s.groups.push(fleet_protocol::results::GroupResult {
+            name: "away".into(),
+            host: "remote".into(),
+            epochs: vec![1, 2],
+            ..Default::default()
+        });
+        let away = fleet_protocol::results::RemoteResult {
+            joins: 2,
+            links_lost: 1,
+            hosts: vec!["a".into(), "b".into()],
+        };
+        let groups = [GroupReport {
+            name: "away".into(),
+            restarts: 1,
+            remote: Some(away.clone()),
+        }];
+        let fields = ManagerFields {
+            restarts: 1,
+            resources: Resources::default(),
+            programs: &BTreeMap::new(),
+            groups: &groups,
+            joins_refused: Some(3),
+        };
+        add_manager_fields(&mut s, &fields);
+        let json = serde_json::to_value(&s).unwrap();
+        assert_eq!(json["joins_refused"], 3);
+        assert_eq!(json["groups"][0]["remote"]["joins"], 2);
+        assert_eq!(json["groups"][0]["remote"]["links_lost"], 1);
+        assert_eq!(
+            json["groups"][0]["remote"]["hosts"],
+            serde_json::json!(["a", "b"])
+        );
+        let back: Summary = serde_json::from_value(json).unwrap();
+        assert_eq!(back.groups[0].remote, Some(away));
+        let local = serde_json::to_value(sim_summary()).unwrap();
+        assert!(
+            local.get("joins_refused").is_none(),
+            "absent without a remote group"
         );
     }
 

@@ -3,6 +3,7 @@
 
 use std::time::Instant;
 
+use fleet_protocol::results::RemoteResult;
 use fleet_protocol::scenario::Host;
 use fleet_protocol::wire::{ControlRequest, RunStatus, MAX_GROUPS};
 
@@ -53,6 +54,8 @@ pub(super) struct GroupSup {
     /// This group's newest control request (repeated while a standby waits).
     pub last_request: Option<ControlRequest>,
     pub last_sent: Instant,
+    /// A remote group's joins and lost links, for `summary.json` (`None`: a local group).
+    pub remote: Option<RemoteResult>,
 }
 
 impl GroupSup {
@@ -73,6 +76,7 @@ impl GroupSup {
             next_script: 0,
             last_request: None,
             last_sent: Instant::now(),
+            remote: (!host.is_local()).then(RemoteResult::default),
         }
     }
 

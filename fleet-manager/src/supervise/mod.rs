@@ -23,7 +23,7 @@ use anyhow::{Context, Result};
 use fleet_protocol::cli::RunTarget;
 use fleet_protocol::node::create_node;
 use fleet_protocol::ranges;
-use fleet_protocol::results::Resources;
+use fleet_protocol::results::{RemoteResult, Resources};
 use fleet_protocol::scenario::groups::list_ids;
 use fleet_protocol::scenario::{ControllerProgram, ResolvedScenario, RestartPolicy};
 use fleet_protocol::services;
@@ -102,6 +102,8 @@ pub struct GroupReport {
     pub name: String,
     /// How often its controller was restarted.
     pub restarts: u32,
+    /// A remote group's joins and lost links (`None` for a local group).
+    pub remote: Option<RemoteResult>,
 }
 
 pub struct Report {
@@ -115,6 +117,8 @@ pub struct Report {
     pub events_failed: Option<String>,
     /// The program of each controller epoch that was started.
     pub programs: BTreeMap<u32, ControllerProgram>,
+    /// Joins refused (`None` without a remote group).
+    pub joins_refused: Option<u32>,
 }
 
 struct Supervisor<'a> {
@@ -133,6 +137,8 @@ struct Supervisor<'a> {
     launches: BTreeMap<u32, EpochLaunch>,
     /// Cores of this machine (for `--pin spread`).
     ncpu: usize,
+    /// Joins the bridge refused (no group: supervise/remote_link.rs).
+    joins_refused: u32,
 }
 
 /// Supervises the run of `setup`: its sim, its local groups' controllers, and through `remote`
@@ -190,6 +196,7 @@ pub fn supervise(
         status: RunStatus::default(),
         launches: BTreeMap::new(),
         ncpu: std::thread::available_parallelism().map_or(1, |n| n.get()),
+        joins_refused: 0,
     };
     for g in 0..group_count {
         let epoch = g as u32 + 1;
@@ -320,8 +327,10 @@ pub fn supervise(
         .map(|g| GroupReport {
             name: g.name.clone(),
             restarts: g.restarts,
+            remote: g.remote.clone(),
         })
         .collect::<Vec<_>>();
+    let joins_refused = remote_groups(setup).then_some(sup.joins_refused);
     let events_failed = sup.events.failure();
     let programs = sup
         .launches
@@ -340,7 +349,13 @@ pub fn supervise(
         resources: monitor.finish(),
         events_failed,
         programs,
+        joins_refused,
     })
+}
+
+/// Whether the run has a group on another host.
+fn remote_groups(setup: &RunSetup) -> bool {
+    setup.scenario.groups.iter().any(|g| !g.host.is_local())
 }
 
 impl Supervisor<'_> {

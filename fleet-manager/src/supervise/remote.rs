@@ -21,8 +21,9 @@ pub struct RemoteGroups {
     index: Vec<usize>,
     /// Per remote group: whether a join ever came.
     joined: Vec<bool>,
-    /// Per remote group: the program of the join connected now (`None`: no join now).
-    live: Vec<Option<String>>,
+    /// Per remote group: the program and host of the join connected now (`None`: no join
+    /// now).
+    live: Vec<Option<(String, String)>>,
     started: Instant,
     startup_timeout: Duration,
     /// The startup timeout's failure was reported.
@@ -95,12 +96,19 @@ impl RemoteLink for RemoteGroups {
         let mut out = Vec::new();
         for event in self.bridge.poll() {
             match event {
-                BridgeEvent::Joined { group, program, .. } => {
+                BridgeEvent::Joined {
+                    group,
+                    program,
+                    host,
+                    ..
+                } => {
                     self.joined[group] = true;
-                    self.live[group] = Some(program.clone());
+                    self.live[group] = Some((program.clone(), host.clone()));
                     out.push(RemoteEvent::Joined {
                         group: self.index[group],
                         program,
+                        host,
+                        connected: true,
                     });
                 }
                 BridgeEvent::Lost { group } => {
@@ -127,10 +135,12 @@ impl RemoteLink for RemoteGroups {
                     });
                     // The join is still there, without a controller: it waits for an epoch
                     // again, as a join that just came does.
-                    if let Some(program) = self.live[group].clone() {
+                    if let Some((program, host)) = self.live[group].clone() {
                         out.push(RemoteEvent::Joined {
                             group: self.index[group],
                             program,
+                            host,
+                            connected: false,
                         });
                     }
                 }

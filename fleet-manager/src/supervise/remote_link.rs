@@ -17,8 +17,14 @@ use super::{notice, Supervisor, HUNG_AFTER};
 /// `groups`).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum RemoteEvent {
-    /// A join of `group` is connected and waits for its epoch (a [`RemoteOrder::Start`]).
-    Joined { group: usize, program: String },
+    /// A join of `group` waits for its epoch (a [`RemoteOrder::Start`]): one that just
+    /// connected from `host` (`connected`), or the one there whose controller exited.
+    Joined {
+        group: usize,
+        program: String,
+        host: String,
+        connected: bool,
+    },
     /// The join of `group` is gone (its process, or the link).
     Lost { group: usize, why: String },
     /// The join of `group` says its controller of `epoch` exited.
@@ -62,14 +68,29 @@ impl Supervisor<'_> {
     pub(super) fn watch_remote(&mut self, link: &mut dyn RemoteLink) -> Result<(), String> {
         for event in link.poll() {
             match event {
-                RemoteEvent::Joined { group, program } => {
+                RemoteEvent::Joined {
+                    group,
+                    program,
+                    host,
+                    connected,
+                } => {
+                    if let (true, Some(r)) = (connected, self.groups[group].remote.as_mut()) {
+                        r.joins += 1;
+                        r.hosts.push(host);
+                    }
                     self.remote_joined(link, group, &program)?
                 }
-                RemoteEvent::Lost { group, why } => self.remote_down(group, None, &why)?,
+                RemoteEvent::Lost { group, why } => {
+                    if let Some(r) = self.groups[group].remote.as_mut() {
+                        r.links_lost += 1;
+                    }
+                    self.remote_down(group, None, &why)?
+                }
                 RemoteEvent::Exited { group, epoch, why } => {
                     self.remote_down(group, Some(epoch), &why)?
                 }
                 RemoteEvent::Refused { reason } => {
+                    self.joins_refused += 1;
                     self.events.log(
                         self.status.sim_time,
                         "join-refused",

@@ -248,6 +248,14 @@ fn a_join_with_a_wrong_secret_is_refused_and_the_run_completes_with_the_right_on
         events.contains("UsrPwd"),
         "Zenoh's reason is kept:\n{events}"
     );
+    // The run's results count it too; the right join is the group's only one.
+    let counted = summary["joins_refused"].as_u64().unwrap_or_default();
+    assert!(counted >= 1, "summary.json counts the refusal: {summary}");
+    assert_eq!(
+        (&away["remote"]["joins"], &away["remote"]["links_lost"]),
+        (&serde_json::json!(1), &serde_json::json!(0)),
+        "{away}"
+    );
     let id = run_id(&run_out);
     assert_nothing_left(&id);
     assert_nothing_left(&join_domain(&text(&joined.stdout)));
@@ -299,6 +307,19 @@ fn a_killed_join_started_again_resumes_the_group_under_a_new_epoch() {
     assert_eq!(home["restarts"], 0, "{home}");
     let epochs = away["epochs"].as_array().cloned().unwrap_or_default();
     assert!(epochs.len() >= 2, "a new epoch for the group: {away}");
+    // The results say so: two joins, one lost link, each join's host; no refusal.
+    assert_eq!(away["remote"]["joins"], 2, "{away}");
+    assert_eq!(away["remote"]["links_lost"], 1, "{away}");
+    assert_eq!(
+        away["remote"]["hosts"].as_array().map(Vec::len),
+        Some(2),
+        "{away}"
+    );
+    assert_eq!(summary["joins_refused"], 0, "{summary}");
+    assert!(
+        home.get("remote").is_none(),
+        "a local group has none: {home}"
+    );
     let id = run_id(&run_out);
     assert_nothing_left(&id);
     assert_nothing_left(&first_domain);
