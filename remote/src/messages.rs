@@ -46,6 +46,17 @@ pub enum Order {
         scenario: String,
         sha256: String,
     },
+    /// Start a standby of the group under `epoch` with this frozen scenario, beside the
+    /// controller in charge, which hands over to it in the join's domain (a swap: the
+    /// handover never crosses the link). `program`: the standby's program as JSON
+    /// (`"builtin"` or its words), resolved on the join's host; `None`: the join's own.
+    Standby {
+        epoch: u32,
+        scenario: String,
+        sha256: String,
+        #[serde(default)]
+        program: Option<String>,
+    },
     /// Kill the controller of `epoch` (hung, or replaced).
     Kill { epoch: u32 },
     /// The run is over or gave up: stop everything.
@@ -61,9 +72,17 @@ pub enum Report {
         epoch: u32,
         status: String,
         log_tail: String,
+        /// The join has no controller now and waits for an epoch (false: a standby that
+        /// exited while the controller in charge goes on).
+        #[serde(default = "yes")]
+        waiting: bool,
     },
     /// A frame arrived out of order (a link fault: over TCP it never should).
     OutOfOrder { count: u64 },
+}
+
+fn yes() -> bool {
+    true
 }
 
 #[cfg(test)]
@@ -85,6 +104,7 @@ mod tests {
             epoch: 3,
             status: "exit status: 1".into(),
             log_tail: "boom".into(),
+            waiting: true,
         };
         let text = serde_json::to_string(&r).unwrap();
         assert_eq!(serde_json::from_str::<Report>(&text).unwrap(), r);

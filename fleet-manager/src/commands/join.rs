@@ -154,6 +154,10 @@ fn serve(
 ) -> Result<u8> {
     link.start(domain)?;
     let mut child: Option<(u32, ChildProcess)> = None;
+    // A swap's standby, beside `child` until the old one hands over (and exits 0).
+    let mut standby: Option<(u32, ChildProcess)> = None;
+    // The program a swap named last (`--controller` of `fleet swap`): later epochs run it.
+    let mut program = program.clone();
     let end_seen = |link: &JoinLink| {
         link.state
             .end_seen
@@ -161,7 +165,7 @@ fn serve(
     };
     loop {
         if let Some(signal) = shutdown::requested() {
-            if let Some((_, c)) = child.as_mut() {
+            for (_, c) in child.iter_mut().chain(standby.iter_mut()) {
                 c.stop(STOP_GRACE);
             }
             return Ok(shutdown::exit_code_for(signal));
@@ -175,16 +179,42 @@ fn serve(
                 .unwrap_or_default();
             anyhow::bail!("{why}");
         }
+        if let Some((epoch, c)) = standby.as_mut() {
+            if let Some(status) = c.try_exit() {
+                link.report(&Report::Exited {
+                    epoch: *epoch,
+                    status: describe(status),
+                    log_tail: c.log_tail(8),
+                    waiting: child.is_none(),
+                });
+                eprintln!("fleet: the standby (epoch {epoch}) {}", describe(status));
+                standby = None;
+            }
+        }
         if let Some((epoch, c)) = child.as_mut() {
             if let Some(status) = c.try_exit() {
                 if status.success() && end_seen(link) {
                     println!("fleet: the run ended; the controller (epoch {epoch}) exited 0");
+                    if let Some((_, sb)) = standby.as_mut() {
+                        sb.wait_or_kill(STOP_GRACE);
+                    }
                     return Ok(0);
+                }
+                if status.success() && standby.is_some() {
+                    // It handed over to the standby (a swap): the standby is in charge.
+                    let (next, c) = standby.take().expect("checked");
+                    println!("fleet: epoch {epoch} handed over to epoch {next}");
+                    child = Some((next, c));
+                    continue;
+                }
+                if let Some((_, mut sb)) = standby.take() {
+                    sb.stop(STOP_GRACE); // it cannot get a handover now
                 }
                 link.report(&Report::Exited {
                     epoch: *epoch,
                     status: describe(status),
                     log_tail: c.log_tail(8),
+                    waiting: true,
                 });
                 eprintln!("fleet: the controller (epoch {epoch}) {}", describe(status));
                 child = None;
@@ -198,7 +228,7 @@ fn serve(
                 scenario,
                 sha256,
             })) => {
-                if let Some((_, mut old)) = child.take() {
+                for (_, mut old) in child.take().into_iter().chain(standby.take()) {
                     old.stop(STOP_GRACE);
                 }
                 let takeover = if takeover == "rebuild" {
@@ -207,20 +237,60 @@ fn serve(
                     Takeover::Handover
                 };
                 let c = start_controller(
-                    domain, out, group, program, epoch, &scenario, &sha256, takeover,
+                    domain, out, group, &program, epoch, &scenario, &sha256, takeover,
                 )?;
                 println!("fleet: epoch {epoch}: controller started (pid {})", c.pid());
                 child = Some((epoch, c));
             }
+            Some(LinkEvent::Order(Order::Standby {
+                epoch,
+                scenario,
+                sha256,
+                program: named,
+            })) => {
+                if let Some((_, mut old)) = standby.take() {
+                    old.stop(STOP_GRACE);
+                }
+                let started = standby_program(named.as_deref(), &program).and_then(|p| {
+                    let c = start_controller(
+                        domain,
+                        out,
+                        group,
+                        &p,
+                        epoch,
+                        &scenario,
+                        &sha256,
+                        Takeover::Handover,
+                    )?;
+                    Ok((p, c))
+                });
+                match started {
+                    Ok((p, c)) => {
+                        println!("fleet: epoch {epoch}: standby started (pid {})", c.pid());
+                        program = p;
+                        standby = Some((epoch, c));
+                    }
+                    Err(e) => {
+                        eprintln!("fleet: epoch {epoch}: the standby could not start: {e:#}");
+                        link.report(&Report::Exited {
+                            epoch,
+                            status: format!("could not start: {e:#}"),
+                            log_tail: String::new(),
+                            waiting: child.is_none(),
+                        });
+                    }
+                }
+            }
             Some(LinkEvent::Order(Order::Kill { epoch })) => {
-                if let Some((e, c)) = child.as_mut().filter(|(e, _)| *e == epoch) {
+                let both = child.iter_mut().chain(standby.iter_mut());
+                if let Some((e, c)) = both.into_iter().find(|(e, _)| *e == epoch) {
                     eprintln!("fleet: epoch {e}: killed on the run's order");
                     c.stop(Duration::ZERO);
                 }
             }
             Some(LinkEvent::Order(Order::Stop { reason })) => {
                 let ended = end_seen(link);
-                if let Some((_, c)) = child.as_mut() {
+                for (_, c) in child.iter_mut().chain(standby.iter_mut()) {
                     if ended {
                         c.wait_or_kill(STOP_GRACE);
                     } else {
@@ -232,7 +302,7 @@ fn serve(
             }
             Some(LinkEvent::BridgeGone) => {
                 let ended = end_seen(link);
-                if let Some((_, c)) = child.as_mut() {
+                for (_, c) in child.iter_mut().chain(standby.iter_mut()) {
                     if ended {
                         c.wait_or_kill(STOP_GRACE);
                     } else {
@@ -249,6 +319,18 @@ fn serve(
             }
         }
     }
+}
+
+/// The program of a swap's standby: the one the swap names (`"builtin"` or its words as
+/// JSON, resolved against this host's cwd and PATH), else the join's own.
+fn standby_program(named: Option<&str>, own: &ControllerProgram) -> Result<ControllerProgram> {
+    let Some(text) = named else {
+        return Ok(own.clone());
+    };
+    let program = ControllerProgram::from_json(text)
+        .map_err(|e| anyhow::anyhow!("the swap's program: {e}"))?;
+    super::controller_arg::check_runnable(&program, "the swap's --controller")?;
+    Ok(program)
 }
 
 /// Writes the epoch's frozen scenario here (its fingerprint checked) and starts the

@@ -11,17 +11,17 @@ use serde_json::json;
 
 use super::epoch_scenario;
 use super::swap_server::{answer, refuse, SwapAsk, SwapServer};
-use super::{Purpose, Supervisor, Takeover, SCRIPTED_LEAD};
+use super::{Purpose, RemoteLink, Supervisor, Takeover, SCRIPTED_LEAD};
 
 impl Supervisor<'_> {
     /// Brings in the standby of each group's next scripted swap, shortly before its time.
-    pub(super) fn start_scripted_swaps(&mut self) {
+    pub(super) fn start_scripted_swaps(&mut self, mut link: Option<&mut (dyn RemoteLink + 'static)>) {
         for g in 0..self.groups.len() {
-            self.start_scripted_swap(g);
+            self.start_scripted_swap(g, link.as_deref_mut());
         }
     }
 
-    fn start_scripted_swap(&mut self, g: usize) {
+    fn start_scripted_swap(&mut self, g: usize, link: Option<&mut (dyn RemoteLink + 'static)>) {
         let swaps = &self.setup.scenario.swaps;
         // This group's next one: the scenario's swaps of other groups are theirs.
         let group = &mut self.groups[g];
@@ -32,11 +32,7 @@ impl Supervisor<'_> {
         let phase = RunPhase::from_wire(self.status.phase);
         let running = (phase == Some(RunPhase::Running) || self.status.tick > 0) && !ending;
         let group = &self.groups[g];
-        if !running
-            || group.standby.is_some()
-            || group.active.is_none()
-            || group.restart_at.is_some()
-            || group.next_script >= swaps.len()
+        if !running || group.busy() || group.next_script >= swaps.len()
         {
             return;
         }
@@ -54,9 +50,15 @@ impl Supervisor<'_> {
             .command
             .clone()
             .unwrap_or_else(|| self.active_program(g));
+        let named = swap.command.clone();
         let started = epoch_scenario::resolve(self.setup, g, &swap.set, None)
             .and_then(|s| self.write_frozen(epoch, g, &s, program.clone()))
-            .and_then(|()| self.bring_in(epoch, Purpose::Scripted(i), Takeover::Handover, tick));
+            .and_then(|()| match self.groups[g].host.is_local() {
+                true => self
+                    .bring_in(epoch, Purpose::Scripted(i), Takeover::Handover, tick)
+                    .map(|_| ()),
+                false => self.bring_in_remote(link, epoch, Purpose::Scripted(i), named, tick),
+            });
         match started {
             Ok(_) => self.event(
                 g,
@@ -99,7 +101,11 @@ impl Supervisor<'_> {
     }
 
     /// Takes `fleet swap` requests: checked first (bad settings never start a process).
-    pub(super) fn take_swap_requests(&mut self, server: &SwapServer) {
+    pub(super) fn take_swap_requests(
+        &mut self,
+        server: &SwapServer,
+        link: Option<&mut (dyn RemoteLink + 'static)>,
+    ) {
         let Ok(Some(ask)) = server.next() else { return };
         let g = match self.group_of_request(&ask) {
             Ok(g) => g,
@@ -112,17 +118,7 @@ impl Supervisor<'_> {
         };
         let group = &self.groups[g];
         let active = group.active_epoch();
-        if !group.host.is_local() {
-            let why = format!(
-                "group {:?} is remote: it is swapped on its host's side (`fleet join` \
-                 restarts its controller)",
-                group.name
-            );
-            self.event(g, "swap-refused", json!({ "why": why }));
-            refuse(ask.reply, active, &why);
-            return;
-        }
-        if group.standby.is_some() || group.active.is_none() || group.restart_at.is_some() {
+        if group.busy() {
             let busy = format!(
                 "{}another swap or a restart is in progress: try again",
                 group.named(self.several())
@@ -131,6 +127,8 @@ impl Supervisor<'_> {
             return;
         }
         let epoch = self.next_epoch;
+        // A remote group's program is resolved on its host (by its join).
+        let named = ask.program.clone().ok().flatten();
         let resolved = ask
             .program
             .clone()
@@ -160,8 +158,15 @@ impl Supervisor<'_> {
             "scenario": self.launches.get(&epoch).map(|f| &f.path),
             "scripted": false,
         });
-        match self.bring_in(epoch, Purpose::Cli(Some(ask.reply)), Takeover::Handover, 0) {
-            Ok(_) => self.event(g, "swap-requested", fields),
+        let purpose = Purpose::Cli(Some(ask.reply));
+        let started = match self.groups[g].host.is_local() {
+            true => self
+                .bring_in(epoch, purpose, Takeover::Handover, 0)
+                .map(|_| ()),
+            false => self.bring_in_remote(link, epoch, purpose, named, 0),
+        };
+        match started {
+            Ok(()) => self.event(g, "swap-requested", fields),
             Err(why) => self.event(
                 g,
                 "swap-failed",

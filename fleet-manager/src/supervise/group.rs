@@ -28,6 +28,14 @@ pub(super) struct Standby {
     pub since: Instant,
 }
 
+/// A remote group's standby: its join runs it beside the controller in charge, which hands
+/// over to it on the join's side.
+pub(super) struct RemoteStandby {
+    pub epoch: u32,
+    pub purpose: Purpose,
+    pub since: Instant,
+}
+
 /// The supervision of group `index` (its index in the scenario's and the description's
 /// `groups`).
 pub(super) struct GroupSup {
@@ -39,6 +47,8 @@ pub(super) struct GroupSup {
     /// A remote group's epoch in charge (its join runs it; `None` while it is down).
     pub remote_epoch: Option<u32>,
     pub standby: Option<Standby>,
+    /// A remote group's standby (its join runs it).
+    pub remote_standby: Option<RemoteStandby>,
     pub retiring: Vec<ChildProcess>,
     /// Restarts of this group so far (`[supervision] max-restarts` bounds each group's).
     pub restarts: u32,
@@ -67,6 +77,7 @@ impl GroupSup {
             active: None,
             remote_epoch: None,
             standby: None,
+            remote_standby: None,
             retiring: Vec::new(),
             restarts: 0,
             restart_at: None,
@@ -85,6 +96,16 @@ impl GroupSup {
         match &self.active {
             Some((e, _)) => *e,
             None => self.remote_epoch.unwrap_or(0),
+        }
+    }
+
+    /// Whether a swap must wait: a standby in flight, no controller in charge, or a restart
+    /// pending.
+    pub fn busy(&self) -> bool {
+        if self.host.is_local() {
+            self.standby.is_some() || self.active.is_none() || self.restart_at.is_some()
+        } else {
+            self.remote_standby.is_some() || self.remote_epoch.is_none()
         }
     }
 

@@ -272,8 +272,8 @@ pub fn supervise(
                 break Outcome::ControllerFailed(why);
             }
         }
-        sup.take_swap_requests(&swaps);
-        sup.start_scripted_swaps();
+        sup.take_swap_requests(&swaps, remote.as_deref_mut());
+        sup.start_scripted_swaps(remote.as_deref_mut());
         // Delivers the newest request to a sim that subscribed after it was sent.
         let _ = sup.control.update_connections();
         sup.resend_requests();
@@ -532,7 +532,9 @@ impl Supervisor<'_> {
     fn resend_requests(&mut self) {
         for g in 0..self.groups.len() {
             let group = &self.groups[g];
-            let waiting = group.standby.is_some() || group.restart_at.is_some();
+            let waiting = group.standby.is_some()
+                || group.remote_standby.is_some()
+                || group.restart_at.is_some();
             if waiting && group.last_sent.elapsed() > RESEND_EVERY {
                 self.resend_request(g);
             }
@@ -612,6 +614,11 @@ impl Supervisor<'_> {
                         0,
                         "the run ended before the swap",
                     );
+                }
+            }
+            if let Some(sb) = g.remote_standby.take() {
+                if let Purpose::Cli(Some(reply)) = sb.purpose {
+                    answer(reply, false, 0, sb.epoch, 0, "the run ended before the swap");
                 }
             }
             for c in &mut g.retiring {

@@ -123,6 +123,7 @@ impl RemoteLink for RemoteGroups {
                     epoch,
                     status,
                     log_tail,
+                    waiting,
                 } => {
                     out.push(RemoteEvent::Exited {
                         group: self.index[group],
@@ -135,7 +136,7 @@ impl RemoteLink for RemoteGroups {
                     });
                     // The join is still there, without a controller: it waits for an epoch
                     // again, as a join that just came does.
-                    if let Some((program, host)) = self.live[group].clone() {
+                    if let Some((program, host)) = self.live[group].clone().filter(|_| waiting) {
                         out.push(RemoteEvent::Joined {
                             group: self.index[group],
                             program,
@@ -193,6 +194,17 @@ impl RemoteLink for RemoteGroups {
                     sha256: launch.sha256,
                 }
             }
+            RemoteOrder::Standby {
+                epoch,
+                launch,
+                program,
+            } => Order::Standby {
+                epoch,
+                scenario: std::fs::read_to_string(&launch.path)
+                    .map_err(|e| format!("cannot read {}: {e}", launch.path.display()))?,
+                sha256: launch.sha256,
+                program: program.map(|p| p.to_json().to_string()),
+            },
             RemoteOrder::Kill { epoch } => Order::Kill { epoch },
         };
         self.bridge.order(r, &order).map_err(|e| e.to_string())

@@ -7,10 +7,12 @@
 
 use std::time::Instant;
 
-use fleet_protocol::scenario::RestartPolicy;
+use fleet_protocol::scenario::{ControllerProgram, RestartPolicy};
 use serde_json::json;
 
 use super::controller_launch::{EpochLaunch, Takeover};
+use super::group::{Purpose, RemoteStandby};
+use super::swap_server::answer;
 use super::{notice, Supervisor, HUNG_AFTER};
 
 /// What a remote group's link reports (`group`: the group's index in the scenario's
@@ -47,6 +49,14 @@ pub enum RemoteOrder {
         epoch: u32,
         launch: EpochLaunch,
         takeover: Takeover,
+    },
+    /// Start a standby of the group under `epoch` beside the controller in charge (a swap:
+    /// the old one hands over to it on the join's side); `program`: the one a swap names
+    /// (resolved on the join's host), `None`: the join's own.
+    Standby {
+        epoch: u32,
+        launch: EpochLaunch,
+        program: Option<ControllerProgram>,
     },
     /// Kill the controller of `epoch` (hung).
     Kill { epoch: u32 },
@@ -87,7 +97,15 @@ impl Supervisor<'_> {
                     self.remote_down(group, None, &why)?
                 }
                 RemoteEvent::Exited { group, epoch, why } => {
-                    self.remote_down(group, Some(epoch), &why)?
+                    if self.groups[group]
+                        .remote_standby
+                        .as_ref()
+                        .is_some_and(|sb| sb.epoch == epoch)
+                    {
+                        self.remote_standby_failed(group, &why);
+                    } else {
+                        self.remote_down(group, Some(epoch), &why)?
+                    }
                 }
                 RemoteEvent::Refused { reason } => {
                     self.joins_refused += 1;
@@ -106,6 +124,7 @@ impl Supervisor<'_> {
             }
         }
         for g in 0..self.groups.len() {
+            self.watch_remote_standby(link, g);
             let Some(epoch) = self.groups[g].remote_epoch else {
                 continue;
             };
@@ -127,6 +146,107 @@ impl Supervisor<'_> {
             }
         }
         Ok(())
+    }
+
+    /// Brings in a standby of remote group `g` under `epoch` (its launch in `launches`): the
+    /// join is told to start it beside the controller in charge, the sim asked to switch the
+    /// group to it from `not_before_tick`. The epoch is taken whether or not the order goes
+    /// out; a `fleet swap` that asked is answered if it cannot.
+    pub(super) fn bring_in_remote(
+        &mut self,
+        link: Option<&mut (dyn RemoteLink + 'static)>,
+        epoch: u32,
+        purpose: Purpose,
+        program: Option<ControllerProgram>,
+        not_before_tick: u64,
+    ) -> Result<(), String> {
+        self.next_epoch = self.next_epoch.max(epoch + 1);
+        let launch = self.launch_of(epoch);
+        let g = launch.group;
+        let sent = match link {
+            Some(link) => link.order(
+                g,
+                RemoteOrder::Standby {
+                    epoch,
+                    launch,
+                    program,
+                },
+            ),
+            None => Err("the run has no bridge".into()),
+        };
+        if let Err(why) = sent {
+            let why = format!("cannot order the standby from the join: {why}");
+            if let Purpose::Cli(Some(reply)) = purpose {
+                answer(reply, false, self.groups[g].active_epoch(), epoch, 0, &why);
+            }
+            return Err(why);
+        }
+        self.request_activation(g, epoch, not_before_tick);
+        self.groups[g].remote_standby = Some(RemoteStandby {
+            epoch,
+            purpose,
+            since: Instant::now(),
+        });
+        Ok(())
+    }
+
+    /// Remote group `g`'s standby: in charge once the sim switched to it; dropped (and
+    /// killed) if it never took over within the startup timeout.
+    fn watch_remote_standby(&mut self, link: &mut dyn RemoteLink, g: usize) {
+        let Some(sb) = self.groups[g].remote_standby.as_ref() else {
+            return;
+        };
+        let epoch = sb.epoch;
+        if self.seen(g).active_epoch() == epoch {
+            let sb = self.groups[g].remote_standby.take().expect("checked");
+            let from = self.groups[g].remote_epoch.unwrap_or(self.groups[g].failed_epoch);
+            let tick = self.status.tick;
+            self.groups[g].remote_epoch = Some(epoch);
+            self.groups[g].watchdog_since = None;
+            let fields = json!({
+                "from_epoch": from,
+                "to_epoch": epoch,
+                "tick": tick,
+                "from_program": self.program_of(from).to_json(),
+                "to_program": self.program_of(epoch).to_json(),
+                "host": "remote",
+            });
+            self.event(g, "swap-done", fields);
+            match sb.purpose {
+                Purpose::Cli(Some(reply)) => answer(reply, true, from, epoch, tick, "swapped"),
+                Purpose::Scripted(i) => self.groups[g].next_script = i + 1,
+                Purpose::Cli(None) | Purpose::Restart => {}
+            }
+        } else if sb.since.elapsed() > self.setup.startup_timeout {
+            let _ = link.order(g, RemoteOrder::Kill { epoch });
+            let why = format!(
+                "the new remote controller (epoch {epoch}) did not take over within {:?}",
+                self.setup.startup_timeout
+            );
+            self.remote_standby_failed(g, &why);
+        }
+    }
+
+    /// Remote group `g`'s standby failed (`why`): the controller in charge stays.
+    fn remote_standby_failed(&mut self, g: usize, why: &str) {
+        let Some(sb) = self.groups[g].remote_standby.take() else {
+            return;
+        };
+        let active = self.groups[g].active_epoch();
+        if active != 0 {
+            self.request_activation(g, active, 0); // withdraw the pending switch
+        }
+        let program = self.program_of(sb.epoch).to_json();
+        self.event(
+            g,
+            "swap-failed",
+            json!({ "epoch": sb.epoch, "program": program, "why": why, "host": "remote" }),
+        );
+        match sb.purpose {
+            Purpose::Cli(Some(reply)) => answer(reply, false, active, sb.epoch, 0, why),
+            Purpose::Scripted(i) => self.groups[g].next_script = i + 1,
+            Purpose::Cli(None) | Purpose::Restart => {}
+        }
     }
 
     /// A join of remote group `g` waits: its epoch (the group's first on its first join, else
@@ -201,6 +321,13 @@ impl Supervisor<'_> {
         };
         if epoch.is_some_and(|e| e != active) {
             return Ok(()); // an older epoch's word
+        }
+        // A swap in flight loses its old controller (its join stops the standby too).
+        if let Some(sb) = self.groups[g].remote_standby.take() {
+            if let Purpose::Cli(Some(reply)) = sb.purpose {
+                let why = "the active controller failed during the swap";
+                answer(reply, false, active, sb.epoch, 0, why);
+            }
         }
         self.groups[g].remote_epoch = None;
         self.groups[g].failed_epoch = active;

@@ -247,8 +247,8 @@ pub(super) fn resolve(
     })
 }
 
-/// The group an `[[events]]` swap names: required when there are several; a local one (a
-/// remote group's controller is started on its host, by `fleet join`).
+/// The group an `[[events]]` swap names: required when there are several (a remote group's
+/// standby is started on its host, by its `fleet join`, on the manager's order).
 fn swap_group(
     c: &Checker,
     event: usize,
@@ -278,16 +278,6 @@ fn swap_group(
             ),
         ),
     })?;
-    if !groups[g].host.is_local() {
-        return Err(c.fail(
-            key,
-            format!(
-                "{:?} is a remote group: it is swapped on its host's side (`fleet join` \
-                 restarts its controller), not by [[events]]",
-                groups[g].name
-            ),
-        ));
-    }
     Ok(g)
 }
 

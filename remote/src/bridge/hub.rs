@@ -271,12 +271,14 @@ impl Hub {
                 epoch,
                 status,
                 log_tail,
+                waiting,
             }) => {
                 let _ = self.events.send(BridgeEvent::Exited {
                     group: g,
                     epoch,
                     status,
                     log_tail,
+                    waiting,
                 });
             }
             Ok(Report::OutOfOrder { count }) => {

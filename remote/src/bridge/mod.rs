@@ -72,6 +72,9 @@ pub enum BridgeEvent {
         epoch: u32,
         status: String,
         log_tail: String,
+        /// The join waits for an epoch now (false: a standby exited, the controller in
+        /// charge goes on).
+        waiting: bool,
     },
     /// A join was refused (the reason names it); it got no epoch.
     Refused { reason: String },

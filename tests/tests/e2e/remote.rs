@@ -12,9 +12,18 @@ use fleet_tests::*;
 const LIMIT: Duration = Duration::from_secs(120);
 
 fn scenario(dir: &Path, host: &str) -> std::path::PathBuf {
+    scenario_with(dir, host, "")
+}
+
+/// The scenario with `extra` TOML after it (`[[events]]`), in a file of its own.
+fn scenario_with(dir: &Path, host: &str, extra: &str) -> std::path::PathBuf {
+    let file = match extra {
+        "" => format!("remote-{host}.toml"),
+        _ => format!("remote-{host}-extra.toml"),
+    };
     write_scenario(
         dir,
-        &format!("remote-{host}.toml"),
+        &file,
         &format!(
             r#"
 [scenario]
@@ -41,6 +50,7 @@ robots = "rest"
 name = "away"
 robots = ["0-3"]
 host = "{host}"
+{extra}
 "#
         ),
     )
@@ -501,4 +511,137 @@ fn two_runs_side_by_side_keep_their_joins_apart() {
         assert_eq!(code(joined.status), 0, "{stdout}\n{}", text(&joined.stderr));
         assert_nothing_left(&join_domain(&stdout));
     }
+}
+
+/// The summary's group named `name`.
+fn group_of(summary: &serde_json::Value, name: &str) -> serde_json::Value {
+    summary["groups"]
+        .as_array()
+        .and_then(|g| g.iter().find(|g| g["name"] == name))
+        .cloned()
+        .unwrap_or_else(|| panic!("no group {name:?} in {summary}"))
+}
+
+/// A scripted identical-settings swap of the remote group in lockstep: its join starts the
+/// standby in its own domain beside the controller in charge, which hands over there and
+/// exits 0 (the join goes on); the trajectories are byte-identical to the run without the
+/// swap, the swap misses no tick, the group was never restarted.
+#[test]
+fn a_scripted_swap_of_a_remote_group_is_bumpless_and_byte_identical() {
+    let dir = scratch("remote-scripted-swap");
+    let plain_out = dir.join("plain");
+    let mut plain = fleet();
+    plain
+        .arg("run")
+        .arg(scenario(&dir, "local"))
+        .arg("--out")
+        .arg(&plain_out)
+        .arg("--no-plot");
+    run_to_success(plain, "the run without the swap", LIMIT);
+
+    let endpoint = free_endpoint();
+    let out = dir.join("swapped");
+    let events = "[[events]]\nat = 2.0\nswap-controller = { group = \"away\", set = {} }";
+    let mut run = fleet();
+    run.arg("run")
+        .arg(scenario_with(&dir, "remote", events))
+        .arg("--out")
+        .arg(&out)
+        .args(["--no-plot", "--listen", &endpoint]);
+    let run = start(run);
+    let joined = run_with_watchdog(join(&endpoint, &dir.join("join"), &[]), LIMIT);
+    let run = wait_with_watchdog(run, LIMIT);
+    let (run_out, join_out) = (text(&run.stdout), text(&joined.stdout));
+    assert_eq!(code(run.status), 0, "run:\n{run_out}\n{}", text(&run.stderr));
+    assert_eq!(
+        code(joined.status),
+        0,
+        "join:\n{join_out}\n{}",
+        text(&joined.stderr)
+    );
+    assert!(
+        join_out.contains("epoch 2 handed over to epoch 3"),
+        "the old controller handed over on the join's side:\n{join_out}"
+    );
+    let summary = read_json(&out.join("summary.json"));
+    let swaps = summary["swaps"].as_array().cloned().unwrap_or_default();
+    assert_eq!(swaps.len(), 1, "{summary:#}");
+    assert_eq!(
+        (swaps[0]["from_epoch"].as_u64(), swaps[0]["to_epoch"].as_u64()),
+        (Some(2), Some(3)),
+        "{swaps:?}"
+    );
+    assert_eq!(swaps[0]["missed_ticks"], 0, "{swaps:?}");
+    let away = group_of(&summary, "away");
+    assert_eq!(away["restarts"], 0, "a swap is not a restart: {away}");
+    assert_eq!(away["epochs"], serde_json::json!([2, 3]), "{away}");
+    let a = std::fs::read(plain_out.join("trajectories.csv")).unwrap();
+    let b = std::fs::read(out.join("trajectories.csv")).unwrap();
+    assert!(a == b, "the remote swap changed the trajectories");
+    let id = run_id(&run_out);
+    assert_nothing_left(&id);
+    assert_nothing_left(&join_domain(&join_out));
+    assert_secret_gone(&id);
+}
+
+/// `fleet swap RUN --group away` of a live realtime run: the manager orders the standby from
+/// the join, activates it, the old one hands over on the join's side; `fleet swap` says which
+/// epoch took charge, the swap record shows no missed tick, the join exits 0 at the end.
+#[test]
+fn fleet_swap_of_a_remote_group_hands_over_on_the_joins_side() {
+    let dir = scratch("remote-cli-swap");
+    let endpoint = free_endpoint();
+    let out = dir.join("out");
+    let mut run = fleet();
+    run.arg("run")
+        .arg(scenario(&dir, "remote"))
+        .arg("--out")
+        .arg(&out)
+        .args([
+            "--no-plot",
+            "--mode",
+            "realtime",
+            "--set",
+            "scenario.duration=8",
+        ])
+        .args(["--listen", &endpoint]);
+    let run = start(run);
+    let joined = start(join(&endpoint, &dir.join("join"), &[]));
+    wait_until(Duration::from_secs(30), "the run's record", || {
+        domain_of(&out).is_some()
+    });
+    let domain = domain_of(&out).unwrap();
+    wait_for_tick(&domain, 50, Duration::from_secs(30));
+    let mut swap = fleet();
+    swap.args(["swap", &domain, "--group", "away", "--set", "controller.parking.k1=0.9"]);
+    let swapped = run_with_watchdog(swap, LIMIT);
+    let swap_out = text(&swapped.stdout);
+    assert_eq!(code(swapped.status), 0, "{swap_out}\n{}", text(&swapped.stderr));
+    assert!(swap_out.contains("epoch 3 is in charge"), "{swap_out}");
+    let joined = wait_with_watchdog(joined, LIMIT);
+    let run = wait_with_watchdog(run, LIMIT);
+    let (run_out, join_out) = (text(&run.stdout), text(&joined.stdout));
+    assert_eq!(code(run.status), 0, "run:\n{run_out}\n{}", text(&run.stderr));
+    assert_eq!(
+        code(joined.status),
+        0,
+        "join:\n{join_out}\n{}",
+        text(&joined.stderr)
+    );
+    assert!(join_out.contains("epoch 2 handed over to epoch 3"), "{join_out}");
+    let summary = read_json(&out.join("summary.json"));
+    let swaps = summary["swaps"].as_array().cloned().unwrap_or_default();
+    assert_eq!(swaps.len(), 1, "{summary:#}");
+    assert_eq!(swaps[0]["to_epoch"], 3, "{swaps:?}");
+    assert_eq!(swaps[0]["missed_ticks"], 0, "{swaps:?}");
+    let away = group_of(&summary, "away");
+    assert_eq!(away["restarts"], 0, "{away}");
+    assert_eq!(away["epochs"], serde_json::json!([2, 3]), "{away}");
+    // The standby ran with the swap's settings, written on the join's side.
+    let frozen = std::fs::read_to_string(dir.join("join").join("scenario-e3.toml")).unwrap();
+    assert!(frozen.contains("0.9"), "{frozen}");
+    let id = run_id(&run_out);
+    assert_nothing_left(&id);
+    assert_nothing_left(&join_domain(&join_out));
+    assert_secret_gone(&id);
 }

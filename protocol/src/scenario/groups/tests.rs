@@ -170,10 +170,6 @@ fn every_bad_group_is_refused_naming_the_group() {
             "[[controllers]]\nname = \"a\"\nrobots = \"rest\"\n[[events]]\nat = 1.0\nswap-controller = { group = \"z\", set = {} }",
             "\"z\" is not a group of this run",
         ),
-        (
-            "[[controllers]]\nname = \"a\"\nrobots = \"rest\"\n[[controllers]]\nname = \"far\"\nrobots = [0]\nhost = \"remote\"\n[[events]]\nat = 1.0\nswap-controller = { group = \"far\", set = {} }",
-            "`events[0].swap-controller.group`: \"far\" is a remote group",
-        ),
     ];
     for (groups, wanted) in cases {
         let e = refused(groups);
@@ -202,14 +198,14 @@ robots = [19]
 host = "remote"
 [[events]]
 at = 1.0
-swap-controller = { group = "a", set = { "controller.parking.k1" = 0.7 } }
+swap-controller = { group = "far", set = { "controller.parking.k1" = 0.7 } }
 "#,
     )
     .unwrap();
     assert_eq!(s.groups[0].settings, ["controller.avoidance.enabled=true"]);
     assert!(s.groups[0].avoidance && !s.groups[1].avoidance);
     assert_eq!(s.groups[1].host, Host::Remote);
-    assert_eq!(s.swaps[0].group, 0);
+    assert_eq!(s.swaps[0].group, 1, "a remote group's swap is its join's to start");
     let back = parse(
         &freeze::to_toml(&s).unwrap(),
         "f.toml",
