@@ -48,7 +48,8 @@ pub enum Command {
 /// `fleet join` (commands/join.rs).
 #[derive(Debug, Args)]
 pub struct JoinArgs {
-    /// The run's bridge: the endpoint `fleet run` printed (tcp/HOST:PORT).
+    /// The run's bridge: the endpoint `fleet run` printed (tcp/HOST:PORT; tls/HOST:PORT only
+    /// in a build with Zenoh's transport_tls feature).
     #[arg(long, value_name = "ENDPOINT")]
     pub connect: String,
     /// The remote group to run (a `[[controllers]]` name with host = "remote").
@@ -62,14 +63,17 @@ pub struct JoinArgs {
     /// the run on this host whose bridge listens on --connect.
     #[arg(long, value_name = "FILE", env = "FLEET_SECRET_FILE")]
     pub secret_file: Option<PathBuf>,
-    /// A Zenoh config file (JSON5) read first (TLS, buffers); fleet's keys win.
+    /// A Zenoh config file (JSON5) read first (TLS files, buffers); fleet's keys win: the
+    /// endpoint, scouting (off), the link protocol, the lease and the authentication.
     #[arg(long, value_name = "FILE")]
     pub zenoh_config: Option<PathBuf>,
-    /// Seconds to connect and be welcomed (more than 0, at most 86400).
+    /// Seconds to find the run's secret on this host (without --secret-file), connect and be
+    /// welcomed (more than 0, at most 86400).
     #[arg(long, default_value_t = 30.0, value_name = "SECONDS",
           value_parser = fleet_protocol::ranges::timeout_flag)]
     pub timeout: f64,
-    /// Folder for the join's files (the frozen scenarios, the controllers' logs).
+    /// Folder for the join's files (the frozen scenarios, the controllers' logs); default
+    /// runs/join-<group>-<pid>.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
 }
@@ -193,8 +197,8 @@ pub struct RunArgs {
     #[arg(long)]
     pub no_plot: bool,
     /// Seconds to wait for the processes to start and a controller to answer its first tick
-    /// (also the time a new controller gets to take over at a swap or restart); more than 0, at
-    /// most 86400 (a day).
+    /// (also the time a new controller gets to take over at a swap or restart, and the time a
+    /// remote group's `fleet join` gets to come); more than 0, at most 86400 (a day).
     #[arg(long, default_value_t = 30.0, value_name = "SECONDS",
           value_parser = fleet_protocol::ranges::timeout_flag)]
     pub startup_timeout: f64,
@@ -222,11 +226,13 @@ pub struct RunArgs {
     pub pin: Pin,
     // Remote groups (the Zenoh bridge, supervise/remote.rs).
     /// Where the bridge of the remote groups (`host = "remote"`) listens for `fleet join`:
-    /// a Zenoh endpoint tcp/HOST:PORT (port 0: a free one, printed). Only with a remote group.
+    /// a Zenoh endpoint tcp/HOST:PORT (port 0: a free one, printed; tls/HOST:PORT
+    /// only in a build with Zenoh's transport_tls feature). Only with a remote group.
     #[arg(long, value_name = "ENDPOINT", default_value = fleet_remote::zconfig::DEFAULT_LISTEN)]
     pub listen: String,
     /// A Zenoh config file (JSON5) read first for the bridge (TLS, buffers, interfaces); the
-    /// endpoint, scouting (off), the links (tcp) and the authentication are fleet's.
+    /// endpoint, scouting (off), the link protocol (--listen's), the lease and the
+    /// authentication are fleet's.
     #[arg(long, value_name = "FILE")]
     pub zenoh_config: Option<PathBuf>,
 }
