@@ -21,6 +21,9 @@ use crate::launch::{describe, ChildProcess, Program};
 use crate::supervise::controller_launch::{standard_args, EpochLaunch, Takeover};
 
 const STOP_GRACE: Duration = Duration::from_secs(5);
+/// A controller that has answered, then sends no command this long while states keep
+/// arriving, is hung (the manager's local rule, HUNG_AFTER, applied on the join's side).
+const HUNG_AFTER: Duration = Duration::from_secs(1);
 
 pub fn execute(args: &JoinArgs) -> Result<u8> {
     fleet_remote::zconfig::check_endpoint(&args.connect)
@@ -158,6 +161,9 @@ fn serve(
     let mut standby: Option<(u32, ChildProcess)> = None;
     // The program a swap named last (`--controller` of `fleet swap`): later epochs run it.
     let mut program = program.clone();
+    let mut hang = HangWatch::default();
+    // The epoch killed as hung (its exit is reported so).
+    let mut hung: Option<u32> = None;
     let end_seen = |link: &JoinLink| {
         link.state
             .end_seen
@@ -192,6 +198,16 @@ fn serve(
             }
         }
         if let Some((epoch, c)) = child.as_mut() {
+            let (states, commands) = relayed(link);
+            if standby.is_none() && hang.hung(*epoch, states, commands) {
+                eprintln!(
+                    "fleet: epoch {epoch}: the controller sent no command for {:?} while \
+                     states arrived: killed as hung",
+                    HUNG_AFTER
+                );
+                c.signal(libc::SIGKILL);
+                hung = Some(*epoch);
+            }
             if let Some(status) = c.try_exit() {
                 if status.success() && end_seen(link) {
                     println!("fleet: the run ended; the controller (epoch {epoch}) exited 0");
@@ -210,13 +226,21 @@ fn serve(
                 if let Some((_, mut sb)) = standby.take() {
                     sb.stop(STOP_GRACE); // it cannot get a handover now
                 }
+                let status = match hung.take() {
+                    Some(e) if e == *epoch => format!(
+                        "stopped answering (no command for {HUNG_AFTER:?} while states \
+                         arrived): killed by its join ({})",
+                        describe(status)
+                    ),
+                    _ => describe(status),
+                };
                 link.report(&Report::Exited {
                     epoch: *epoch,
-                    status: describe(status),
+                    status: status.clone(),
                     log_tail: c.log_tail(8),
                     waiting: true,
                 });
-                eprintln!("fleet: the controller (epoch {epoch}) {}", describe(status));
+                eprintln!("fleet: the controller (epoch {epoch}) {status}");
                 child = None;
             }
         }
@@ -321,14 +345,69 @@ fn serve(
     }
 }
 
+/// States and command samples relayed so far.
+fn relayed(link: &JoinLink) -> (u64, u64) {
+    use std::sync::atomic::Ordering::Acquire;
+    (
+        link.state.states_relayed.load(Acquire),
+        link.state.commands_relayed.load(Acquire),
+    )
+}
+
+/// Watches the controller in charge for a hang: once it has answered, no command sample for
+/// [`HUNG_AFTER`] while states keep arriving. The join decides, not the run's manager: over a
+/// slow link the sim's watchdog cannot tell a hung controller from a late one.
+#[derive(Default)]
+struct HangWatch {
+    epoch: u32,
+    commands: u64,
+    /// States relayed when the last command came (or the epoch was first seen).
+    states: u64,
+    since: Option<std::time::Instant>,
+    /// The controller has sent a command since it started.
+    answered: bool,
+}
+
+impl HangWatch {
+    fn hung(&mut self, epoch: u32, states: u64, commands: u64) -> bool {
+        if epoch != self.epoch {
+            *self = Self {
+                epoch,
+                commands,
+                states,
+                since: Some(std::time::Instant::now()),
+                answered: false,
+            };
+            return false;
+        }
+        if commands != self.commands {
+            self.commands = commands;
+            self.states = states;
+            self.since = Some(std::time::Instant::now());
+            self.answered = true;
+            return false;
+        }
+        let quiet = self.since.is_some_and(|t| t.elapsed() > HUNG_AFTER);
+        // Two states at least: one may be the one it is still answering.
+        if self.answered && quiet && states >= self.states + 2 {
+            self.since = None; // once per epoch
+            self.answered = false;
+            return true;
+        }
+        false
+    }
+}
+
 /// The program of a swap's standby: the one the swap names (`"builtin"` or its words as
 /// JSON, resolved against this host's cwd and PATH), else the join's own.
 fn standby_program(named: Option<&str>, own: &ControllerProgram) -> Result<ControllerProgram> {
     let Some(text) = named else {
         return Ok(own.clone());
     };
+    let here = std::env::current_dir().context("no current folder")?;
     let program = ControllerProgram::from_json(text)
-        .map_err(|e| anyhow::anyhow!("the swap's program: {e}"))?;
+        .map_err(|e| anyhow::anyhow!("the swap's program: {e}"))?
+        .resolved_in(&here);
     super::controller_arg::check_runnable(&program, "the swap's --controller")?;
     Ok(program)
 }

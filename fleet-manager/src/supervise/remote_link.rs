@@ -13,7 +13,7 @@ use serde_json::json;
 use super::controller_launch::{EpochLaunch, Takeover};
 use super::group::{Purpose, RemoteStandby};
 use super::swap_server::answer;
-use super::{notice, Supervisor, HUNG_AFTER};
+use super::{notice, Supervisor};
 
 /// What a remote group's link reports (`group`: the group's index in the scenario's
 /// `groups`).
@@ -73,7 +73,7 @@ pub trait RemoteLink {
 }
 
 impl Supervisor<'_> {
-    /// Takes the link's reports and watches the remote groups for a hang. An error ends the
+    /// Takes the link's reports and watches the remote groups' standbys. An error ends the
     /// run (why, naming the group).
     pub(super) fn watch_remote(&mut self, link: &mut dyn RemoteLink) -> Result<(), String> {
         for event in link.poll() {
@@ -123,27 +123,11 @@ impl Supervisor<'_> {
                 }
             }
         }
+        // A hung remote controller is its join's to find (no command from it while states
+        // arrive; the join kills it and reports the exit): over a slow link, the sim's
+        // watchdog alone cannot tell a hung controller from a late one.
         for g in 0..self.groups.len() {
             self.watch_remote_standby(link, g);
-            let Some(epoch) = self.groups[g].remote_epoch else {
-                continue;
-            };
-            let held = self.seen(g).watchdog() && self.seen(g).active_epoch() == epoch;
-            if !held {
-                self.groups[g].watchdog_since = None;
-                continue;
-            }
-            let since = *self.groups[g]
-                .watchdog_since
-                .get_or_insert_with(Instant::now);
-            if since.elapsed() > HUNG_AFTER {
-                let _ = link.order(g, RemoteOrder::Kill { epoch });
-                let why = format!(
-                    "the remote controller (epoch {epoch}) stopped answering: the sim's \
-                     watchdog stopped its robots"
-                );
-                self.remote_down(g, Some(epoch), &why)?;
-            }
         }
         Ok(())
     }

@@ -77,6 +77,7 @@ impl CommandsOut {
                     .put(bytes)
                     .wait()
                     .map_err(|e| format!("{}: put failed: {e}", self.key))?;
+                self.state.commands_relayed.fetch_add(1, Ordering::AcqRel);
             }
         }
         Ok(())

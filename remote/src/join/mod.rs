@@ -72,6 +72,8 @@ pub struct LinkState {
     /// The last state (end-of-run flag) went through.
     pub end_seen: AtomicBool,
     pub states_relayed: AtomicU64,
+    /// Command samples of the join's controllers sent to the bridge.
+    pub commands_relayed: AtomicU64,
     pub out_of_order: AtomicU64,
     /// A relay thread failed (its text in [`LinkState::failure`]).
     pub failed: AtomicBool,

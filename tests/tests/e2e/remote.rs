@@ -645,3 +645,53 @@ fn fleet_swap_of_a_remote_group_hands_over_on_the_joins_side() {
     assert_nothing_left(&join_domain(&join_out));
     assert_secret_gone(&id);
 }
+
+/// A remote controller that hangs (alive, no command) is found by its join: no command from
+/// it for a second while states arrive; the join kills it and reports the exit, the manager
+/// restarts the group through the join under a new epoch (one restart), the other group is
+/// untouched, the run and the join complete, nothing is left.
+#[test]
+fn a_hung_remote_controller_is_killed_by_its_join_and_restarted() {
+    let dir = scratch("remote-hang");
+    let endpoint = free_endpoint();
+    let out = dir.join("out");
+    let mut run = fleet();
+    run.arg("run")
+        .arg(scenario(&dir, "remote"))
+        .arg("--out")
+        .arg(&out)
+        .args([
+            "--no-plot",
+            "--mode",
+            "realtime",
+            "--set",
+            "scenario.duration=8",
+        ])
+        .args(["--listen", &endpoint]);
+    let run = start(run);
+    let fixture = bin("fixture-controller").display().to_string();
+    let mut joining = join(&endpoint, &dir.join("join"), &["--controller", &fixture]);
+    joining.env("FLEET_FIXTURE", "hang-after:40@away");
+    let joined = run_with_watchdog(joining, LIMIT);
+    let run = wait_with_watchdog(run, LIMIT);
+    let (run_out, join_out) = (text(&run.stdout), text(&joined.stdout));
+    let join_err = text(&joined.stderr);
+    assert_eq!(code(run.status), 0, "run:\n{run_out}\n{}", text(&run.stderr));
+    assert_eq!(code(joined.status), 0, "join:\n{join_out}\n{join_err}");
+    assert!(join_err.contains("killed as hung"), "{join_err}");
+    let summary = read_json(&out.join("summary.json"));
+    let away = group_of(&summary, "away");
+    let home = group_of(&summary, "home");
+    assert_eq!(away["restarts"], 1, "{away}");
+    assert_eq!(away["epochs"], serde_json::json!([2, 3]), "{away}");
+    assert_eq!(home["restarts"], 0, "{home}");
+    let events = std::fs::read_to_string(out.join("events.jsonl")).unwrap();
+    assert!(
+        events.contains("stopped answering") && events.contains("killed by its join"),
+        "the manager says why:\n{events}"
+    );
+    let id = run_id(&run_out);
+    assert_nothing_left(&id);
+    assert_nothing_left(&join_domain(&join_out));
+    assert_secret_gone(&id);
+}
