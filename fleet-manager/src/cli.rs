@@ -40,8 +40,9 @@ pub enum Command {
     Clean(CleanArgs),
     /// Run a remote group (`host = "remote"`) of a run on another host: connect to the run's
     /// bridge (Zenoh), mirror its fleet in a local iceoryx2 domain and run the group's
-    /// controller here, unchanged. Exit 0 when the run ended, 1 when it was refused or lost,
-    /// 2 for bad input (a secret file others may read, a malformed endpoint).
+    /// controller here, unchanged; a lost link stops the controller and joins again. Exit 0
+    /// when the run ended, 1 when it was refused or the link stayed lost for --give-up, 2 for
+    /// bad input (a secret file others may read, a malformed endpoint).
     Join(JoinArgs),
 }
 
@@ -72,6 +73,11 @@ pub struct JoinArgs {
     #[arg(long, default_value_t = 30.0, value_name = "SECONDS",
           value_parser = fleet_protocol::ranges::timeout_flag)]
     pub timeout: f64,
+    /// Seconds to keep trying to join again after the link to the run is lost (its controller
+    /// is stopped meanwhile; more than 0, at most 86400); then exit 1.
+    #[arg(long, default_value_t = 60.0, value_name = "SECONDS",
+          value_parser = fleet_protocol::ranges::timeout_flag)]
+    pub give_up: f64,
     /// Folder for the join's files (the frozen scenarios, the controllers' logs); default
     /// runs/join-<group>-<pid>.
     #[arg(long, value_name = "DIR")]

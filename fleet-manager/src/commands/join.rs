@@ -72,15 +72,84 @@ pub fn execute(args: &JoinArgs) -> Result<u8> {
         link.welcome().robots.len(),
         out.display()
     );
-    let result = serve(&mut link, &domain, &out, &args.group, &program);
-    link.close();
-    clean_domain(&domain);
-    match result {
-        Ok(code) => Ok(code),
-        Err(e) => {
-            eprintln!("fleet: error: {e:#}");
-            Ok(EXIT_FAILED)
+    let mut program = program;
+    let give_up = Duration::from_secs_f64(args.give_up);
+    loop {
+        let result = serve(&mut link, &domain, &out, &args.group, &mut program);
+        link.close();
+        clean_domain(&domain);
+        match result {
+            Ok(Served::Exit(code)) => return Ok(code),
+            Ok(Served::Lost) => {}
+            Err(e) => {
+                eprintln!("fleet: error: {e:#}");
+                return Ok(EXIT_FAILED);
+            }
         }
+        eprintln!(
+            "fleet: the link to the run is lost: its controller is stopped; joining again \
+             (for up to {:.0} s, --give-up)",
+            give_up.as_secs_f64()
+        );
+        link = match rejoin(&setup, give_up) {
+            Ok(link) => link,
+            Err(Rejoin::Signal(signal)) => return Ok(shutdown::exit_code_for(signal)),
+            Err(Rejoin::Failed(why)) => {
+                eprintln!("fleet: error: {why}");
+                return Ok(EXIT_FAILED);
+            }
+        };
+        println!(
+            "fleet: joined run {} again as group {:?}",
+            link.run_id(),
+            args.group
+        );
+    }
+}
+
+/// How [`serve`] ended.
+enum Served {
+    /// The join is done: exit with this code.
+    Exit(u8),
+    /// The link to the run was lost (the controller is stopped): join again.
+    Lost,
+}
+
+enum Rejoin {
+    Signal(i32),
+    Failed(String),
+}
+
+/// Joins the run again after a lost link, trying until `give_up` has passed (Zenoh cannot
+/// connect while the link is down; the bridge may still hold the group for its lease).
+fn rejoin(setup: &JoinSetup, give_up: Duration) -> Result<JoinLink, Rejoin> {
+    let until = std::time::Instant::now() + give_up;
+    let mut last = String::new();
+    loop {
+        if let Some(signal) = shutdown::requested() {
+            return Err(Rejoin::Signal(signal));
+        }
+        let left = until.saturating_duration_since(std::time::Instant::now());
+        if left.is_zero() {
+            return Err(Rejoin::Failed(format!(
+                "the link to the run at {} did not come back within {:.0} s (--give-up): {last}",
+                setup.connect,
+                give_up.as_secs_f64()
+            )));
+        }
+        let mut attempt = setup.clone();
+        attempt.timeout = left.clamp(Duration::from_millis(100), Duration::from_secs(5));
+        match JoinLink::connect(&attempt) {
+            Ok(link) => return Ok(link),
+            Err(JoinError::Refused { reason, .. }) if !reason.contains("already joined") => {
+                return Err(Rejoin::Failed(format!(
+                    "the run at {} refused this join again: {reason}",
+                    setup.connect
+                )))
+            }
+            Err(e) => last = e.to_string(),
+        }
+        std::thread::sleep(Duration::from_millis(250));
     }
 }
 
@@ -153,14 +222,13 @@ fn serve(
     domain: &str,
     out: &Path,
     group: &str,
-    program: &ControllerProgram,
-) -> Result<u8> {
+    program: &mut ControllerProgram,
+) -> Result<Served> {
     link.start(domain)?;
     let mut child: Option<(u32, ChildProcess)> = None;
     // A swap's standby, beside `child` until the old one hands over (and exits 0).
     let mut standby: Option<(u32, ChildProcess)> = None;
-    // The program a swap named last (`--controller` of `fleet swap`): later epochs run it.
-    let mut program = program.clone();
+    // `program`: the one a swap named last (`--controller` of `fleet swap`) runs later epochs.
     let mut hang = HangWatch::default();
     // The epoch killed as hung (its exit is reported so).
     let mut hung: Option<u32> = None;
@@ -174,7 +242,7 @@ fn serve(
             for (_, c) in child.iter_mut().chain(standby.iter_mut()) {
                 c.stop(STOP_GRACE);
             }
-            return Ok(shutdown::exit_code_for(signal));
+            return Ok(Served::Exit(shutdown::exit_code_for(signal)));
         }
         if link.state.failed.load(std::sync::atomic::Ordering::Acquire) {
             let why = link
@@ -214,7 +282,7 @@ fn serve(
                     if let Some((_, sb)) = standby.as_mut() {
                         sb.wait_or_kill(STOP_GRACE);
                     }
-                    return Ok(0);
+                    return Ok(Served::Exit(0));
                 }
                 if status.success() && standby.is_some() {
                     // It handed over to the standby (a swap): the standby is in charge.
@@ -261,7 +329,7 @@ fn serve(
                     Takeover::Handover
                 };
                 let c = start_controller(
-                    domain, out, group, &program, epoch, &scenario, &sha256, takeover,
+                    domain, out, group, program, epoch, &scenario, &sha256, takeover,
                 )?;
                 println!("fleet: epoch {epoch}: controller started (pid {})", c.pid());
                 child = Some((epoch, c));
@@ -275,7 +343,7 @@ fn serve(
                 if let Some((_, mut old)) = standby.take() {
                     old.stop(STOP_GRACE);
                 }
-                let started = standby_program(named.as_deref(), &program).and_then(|p| {
+                let started = standby_program(named.as_deref(), program).and_then(|p| {
                     let c = start_controller(
                         domain,
                         out,
@@ -291,7 +359,7 @@ fn serve(
                 match started {
                     Ok((p, c)) => {
                         println!("fleet: epoch {epoch}: standby started (pid {})", c.pid());
-                        program = p;
+                        *program = p;
                         standby = Some((epoch, c));
                     }
                     Err(e) => {
@@ -322,7 +390,7 @@ fn serve(
                     }
                 }
                 println!("fleet: the run stopped this join: {reason}");
-                return Ok(if ended { 0 } else { EXIT_FAILED });
+                return Ok(Served::Exit(if ended { 0 } else { EXIT_FAILED }));
             }
             Some(LinkEvent::BridgeGone) => {
                 let ended = end_seen(link);
@@ -334,12 +402,11 @@ fn serve(
                     }
                 }
                 if ended {
-                    return Ok(0);
+                    return Ok(Served::Exit(0));
                 }
-                eprintln!(
-                    "fleet: error: the run's bridge is gone (the run ended or the link was lost)"
-                );
-                return Ok(EXIT_FAILED);
+                // Never two controllers of one group: this one is stopped before the run's
+                // manager, which sees the link go too, restarts the group under a new epoch.
+                return Ok(Served::Lost);
             }
         }
     }

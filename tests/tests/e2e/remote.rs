@@ -695,3 +695,197 @@ fn a_hung_remote_controller_is_killed_by_its_join_and_restarted() {
     assert_nothing_left(&join_domain(&join_out));
     assert_secret_gone(&id);
 }
+
+/// A plain TCP relay on loopback between a join and the bridge that the test can break (every
+/// connection shut, the port let go) and start again on the same port: a lost link and its
+/// return.
+struct BreakableRelay {
+    port: u16,
+    upstream: String,
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    conns: std::sync::Arc<std::sync::Mutex<Vec<std::net::TcpStream>>>,
+    accept: Option<std::thread::JoinHandle<()>>,
+}
+
+impl BreakableRelay {
+    fn start(upstream: &str, port: u16) -> Self {
+        use std::sync::atomic::Ordering;
+        let listener = std::net::TcpListener::bind(("127.0.0.1", port)).unwrap();
+        listener.set_nonblocking(true).unwrap();
+        let port = listener.local_addr().unwrap().port();
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let conns = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let (s, c, up) = (stop.clone(), conns.clone(), upstream.to_owned());
+        let accept = std::thread::spawn(move || {
+            while !s.load(Ordering::Acquire) {
+                let Ok((client, _)) = listener.accept() else {
+                    std::thread::sleep(Duration::from_millis(10));
+                    continue;
+                };
+                client.set_nonblocking(false).unwrap();
+                let Ok(server) = std::net::TcpStream::connect(up.trim_start_matches("tcp/")) else {
+                    continue;
+                };
+                for (mut from, mut to) in [
+                    (client.try_clone().unwrap(), server.try_clone().unwrap()),
+                    (server.try_clone().unwrap(), client.try_clone().unwrap()),
+                ] {
+                    std::thread::spawn(move || {
+                        let _ = std::io::copy(&mut from, &mut to);
+                        let _ = to.shutdown(std::net::Shutdown::Both);
+                    });
+                }
+                c.lock().unwrap().extend([client, server]);
+            }
+        });
+        Self {
+            port,
+            upstream: upstream.to_owned(),
+            stop,
+            conns,
+            accept: Some(accept),
+        }
+    }
+
+    fn endpoint(&self) -> String {
+        format!("tcp/127.0.0.1:{}", self.port)
+    }
+
+    /// Shuts every connection and lets the port go.
+    fn break_link(&mut self) {
+        self.stop.store(true, std::sync::atomic::Ordering::Release);
+        if let Some(t) = self.accept.take() {
+            t.join().unwrap();
+        }
+        for c in self.conns.lock().unwrap().drain(..) {
+            let _ = c.shutdown(std::net::Shutdown::Both);
+        }
+    }
+}
+
+impl Drop for BreakableRelay {
+    fn drop(&mut self) {
+        self.break_link();
+    }
+}
+
+/// The link between the join and the run is lost (the relay between them is killed) and
+/// comes back on the same port: the join stops its controller but stays, joins again, and
+/// the group resumes under a new epoch, counted as a restart and a lost link; every robot is
+/// done, the join exits 0 at the end, nothing is left.
+#[test]
+fn a_lost_link_that_comes_back_resumes_the_group_under_a_new_epoch() {
+    let dir = scratch("remote-link-lost");
+    let endpoint = free_endpoint();
+    let out = dir.join("out");
+    let mut run = fleet();
+    run.arg("run")
+        .arg(scenario(&dir, "remote"))
+        .arg("--out")
+        .arg(&out)
+        .args([
+            "--no-plot",
+            "--mode",
+            "realtime",
+            "--set",
+            "scenario.duration=30",
+        ])
+        .args(["--listen", &endpoint]);
+    let run = start(run);
+    let mut relay = BreakableRelay::start(&endpoint, 0);
+    wait_until(Duration::from_secs(30), "the run's record", || {
+        domain_of(&out).is_some()
+    });
+    let id = domain_of(&out).unwrap();
+    let secret = fleet_protocol::registry::registry_dir().join(format!("{id}.secret"));
+    assert!(
+        wait_for_file(&secret, Duration::from_secs(30)),
+        "no secret file"
+    );
+    let joined = start(join(
+        &relay.endpoint(),
+        &dir.join("join"),
+        &["--secret-file", secret.to_str().unwrap()],
+    ));
+    wait_for_tick(&id, 50, Duration::from_secs(30));
+    relay.break_link();
+    let events = out.join("events.jsonl");
+    wait_until(Duration::from_secs(30), "the manager sees the link go", || {
+        std::fs::read_to_string(&events).is_ok_and(|e| e.contains("\"controller-failed\""))
+    });
+    let relay = BreakableRelay::start(&relay.upstream, relay.port);
+    let joined = wait_with_watchdog(joined, LIMIT);
+    let run = wait_with_watchdog(run, LIMIT);
+    drop(relay);
+    let (run_out, join_out) = (text(&run.stdout), text(&joined.stdout));
+    let join_err = text(&joined.stderr);
+    assert_eq!(code(run.status), 0, "run:\n{run_out}\n{}", text(&run.stderr));
+    assert_eq!(code(joined.status), 0, "join:\n{join_out}\n{join_err}");
+    assert!(join_err.contains("the link to the run is lost"), "{join_err}");
+    assert!(join_out.contains("joined run") && join_out.contains("again"), "{join_out}");
+    let summary = read_json(&out.join("summary.json"));
+    let away = group_of(&summary, "away");
+    assert_eq!(away["restarts"], 1, "{away}");
+    assert_eq!(away["epochs"], serde_json::json!([2, 3]), "{away}");
+    assert_eq!(away["remote"]["links_lost"], 1, "{away}");
+    assert_eq!(group_of(&summary, "home")["restarts"], 0, "{summary:#}");
+    assert_eq!(summary["all_done"], true, "every robot is done: {summary:#}");
+    assert_nothing_left(&id);
+    assert_nothing_left(&join_domain(&join_out));
+    assert_secret_gone(&id);
+}
+
+/// The link never comes back: the join stops its controller, tries for --give-up seconds,
+/// then exits 1 saying so; nothing of the join is left.
+#[test]
+fn a_join_whose_link_never_comes_back_gives_up() {
+    let dir = scratch("remote-give-up");
+    let endpoint = free_endpoint();
+    let out = dir.join("out");
+    let mut run = fleet();
+    run.arg("run")
+        .arg(scenario(&dir, "remote"))
+        .arg("--out")
+        .arg(&out)
+        .args([
+            "--no-plot",
+            "--mode",
+            "realtime",
+            "--set",
+            "scenario.duration=30",
+        ])
+        .args(["--listen", &endpoint]);
+    let run = start(run);
+    let mut relay = BreakableRelay::start(&endpoint, 0);
+    wait_until(Duration::from_secs(30), "the run's record", || {
+        domain_of(&out).is_some()
+    });
+    let id = domain_of(&out).unwrap();
+    let secret = fleet_protocol::registry::registry_dir().join(format!("{id}.secret"));
+    assert!(
+        wait_for_file(&secret, Duration::from_secs(30)),
+        "no secret file"
+    );
+    let joined = start(join(
+        &relay.endpoint(),
+        &dir.join("join"),
+        &["--secret-file", secret.to_str().unwrap(), "--give-up", "3"],
+    ));
+    wait_for_tick(&id, 50, Duration::from_secs(30));
+    relay.break_link();
+    let joined = wait_with_watchdog(joined, LIMIT);
+    let (join_out, join_err) = (text(&joined.stdout), text(&joined.stderr));
+    assert_eq!(code(joined.status), 1, "join:\n{join_out}\n{join_err}");
+    assert!(
+        join_err.contains("did not come back within 3 s (--give-up)"),
+        "{join_err}"
+    );
+    assert_nothing_left(&join_domain(&join_out));
+    // The run, its group down for good, is stopped.
+    // SAFETY: kill takes plain integers; the pid is our own child's.
+    unsafe { libc::kill(run.id() as i32, libc::SIGTERM) };
+    let run = wait_with_watchdog(run, LIMIT);
+    assert_ne!(code(run.status), 0, "{}", text(&run.stderr));
+    assert_nothing_left(&id);
+    assert_secret_gone(&id);
+}
