@@ -15,7 +15,10 @@ use super::{Purpose, RemoteLink, Supervisor, Takeover, SCRIPTED_LEAD};
 
 impl Supervisor<'_> {
     /// Brings in the standby of each group's next scripted swap, shortly before its time.
-    pub(super) fn start_scripted_swaps(&mut self, mut link: Option<&mut (dyn RemoteLink + 'static)>) {
+    pub(super) fn start_scripted_swaps(
+        &mut self,
+        mut link: Option<&mut (dyn RemoteLink + 'static)>,
+    ) {
         for g in 0..self.groups.len() {
             self.start_scripted_swap(g, link.as_deref_mut());
         }
@@ -32,8 +35,7 @@ impl Supervisor<'_> {
         let phase = RunPhase::from_wire(self.status.phase);
         let running = (phase == Some(RunPhase::Running) || self.status.tick > 0) && !ending;
         let group = &self.groups[g];
-        if !running || group.busy() || group.next_script >= swaps.len()
-        {
+        if !running || group.busy() || group.next_script >= swaps.len() {
             return;
         }
         let i = group.next_script;

@@ -618,7 +618,14 @@ impl Supervisor<'_> {
             }
             if let Some(sb) = g.remote_standby.take() {
                 if let Purpose::Cli(Some(reply)) = sb.purpose {
-                    answer(reply, false, 0, sb.epoch, 0, "the run ended before the swap");
+                    answer(
+                        reply,
+                        false,
+                        0,
+                        sb.epoch,
+                        0,
+                        "the run ended before the swap",
+                    );
                 }
             }
             for c in &mut g.retiring {

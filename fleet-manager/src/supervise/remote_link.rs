@@ -183,7 +183,9 @@ impl Supervisor<'_> {
         let epoch = sb.epoch;
         if self.seen(g).active_epoch() == epoch {
             let sb = self.groups[g].remote_standby.take().expect("checked");
-            let from = self.groups[g].remote_epoch.unwrap_or(self.groups[g].failed_epoch);
+            let from = self.groups[g]
+                .remote_epoch
+                .unwrap_or(self.groups[g].failed_epoch);
             let tick = self.status.tick;
             self.groups[g].remote_epoch = Some(epoch);
             self.groups[g].watchdog_since = None;

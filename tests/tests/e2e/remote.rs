@@ -552,7 +552,12 @@ fn a_scripted_swap_of_a_remote_group_is_bumpless_and_byte_identical() {
     let joined = run_with_watchdog(join(&endpoint, &dir.join("join"), &[]), LIMIT);
     let run = wait_with_watchdog(run, LIMIT);
     let (run_out, join_out) = (text(&run.stdout), text(&joined.stdout));
-    assert_eq!(code(run.status), 0, "run:\n{run_out}\n{}", text(&run.stderr));
+    assert_eq!(
+        code(run.status),
+        0,
+        "run:\n{run_out}\n{}",
+        text(&run.stderr)
+    );
     assert_eq!(
         code(joined.status),
         0,
@@ -567,7 +572,10 @@ fn a_scripted_swap_of_a_remote_group_is_bumpless_and_byte_identical() {
     let swaps = summary["swaps"].as_array().cloned().unwrap_or_default();
     assert_eq!(swaps.len(), 1, "{summary:#}");
     assert_eq!(
-        (swaps[0]["from_epoch"].as_u64(), swaps[0]["to_epoch"].as_u64()),
+        (
+            swaps[0]["from_epoch"].as_u64(),
+            swaps[0]["to_epoch"].as_u64()
+        ),
         (Some(2), Some(3)),
         "{swaps:?}"
     );
@@ -613,22 +621,42 @@ fn fleet_swap_of_a_remote_group_hands_over_on_the_joins_side() {
     let domain = domain_of(&out).unwrap();
     wait_for_tick(&domain, 50, Duration::from_secs(30));
     let mut swap = fleet();
-    swap.args(["swap", &domain, "--group", "away", "--set", "controller.parking.k1=0.9"]);
+    swap.args([
+        "swap",
+        &domain,
+        "--group",
+        "away",
+        "--set",
+        "controller.parking.k1=0.9",
+    ]);
     let swapped = run_with_watchdog(swap, LIMIT);
     let swap_out = text(&swapped.stdout);
-    assert_eq!(code(swapped.status), 0, "{swap_out}\n{}", text(&swapped.stderr));
+    assert_eq!(
+        code(swapped.status),
+        0,
+        "{swap_out}\n{}",
+        text(&swapped.stderr)
+    );
     assert!(swap_out.contains("epoch 3 is in charge"), "{swap_out}");
     let joined = wait_with_watchdog(joined, LIMIT);
     let run = wait_with_watchdog(run, LIMIT);
     let (run_out, join_out) = (text(&run.stdout), text(&joined.stdout));
-    assert_eq!(code(run.status), 0, "run:\n{run_out}\n{}", text(&run.stderr));
+    assert_eq!(
+        code(run.status),
+        0,
+        "run:\n{run_out}\n{}",
+        text(&run.stderr)
+    );
     assert_eq!(
         code(joined.status),
         0,
         "join:\n{join_out}\n{}",
         text(&joined.stderr)
     );
-    assert!(join_out.contains("epoch 2 handed over to epoch 3"), "{join_out}");
+    assert!(
+        join_out.contains("epoch 2 handed over to epoch 3"),
+        "{join_out}"
+    );
     let summary = read_json(&out.join("summary.json"));
     let swaps = summary["swaps"].as_array().cloned().unwrap_or_default();
     assert_eq!(swaps.len(), 1, "{summary:#}");
@@ -676,7 +704,12 @@ fn a_hung_remote_controller_is_killed_by_its_join_and_restarted() {
     let run = wait_with_watchdog(run, LIMIT);
     let (run_out, join_out) = (text(&run.stdout), text(&joined.stdout));
     let join_err = text(&joined.stderr);
-    assert_eq!(code(run.status), 0, "run:\n{run_out}\n{}", text(&run.stderr));
+    assert_eq!(
+        code(run.status),
+        0,
+        "run:\n{run_out}\n{}",
+        text(&run.stderr)
+    );
     assert_eq!(code(joined.status), 0, "join:\n{join_out}\n{join_err}");
     assert!(join_err.contains("killed as hung"), "{join_err}");
     let summary = read_json(&out.join("summary.json"));
@@ -810,26 +843,42 @@ fn a_lost_link_that_comes_back_resumes_the_group_under_a_new_epoch() {
     wait_for_tick(&id, 50, Duration::from_secs(30));
     relay.break_link();
     let events = out.join("events.jsonl");
-    wait_until(Duration::from_secs(30), "the manager sees the link go", || {
-        std::fs::read_to_string(&events).is_ok_and(|e| e.contains("\"controller-failed\""))
-    });
+    wait_until(
+        Duration::from_secs(30),
+        "the manager sees the link go",
+        || std::fs::read_to_string(&events).is_ok_and(|e| e.contains("\"controller-failed\"")),
+    );
     let relay = BreakableRelay::start(&relay.upstream, relay.port);
     let joined = wait_with_watchdog(joined, LIMIT);
     let run = wait_with_watchdog(run, LIMIT);
     drop(relay);
     let (run_out, join_out) = (text(&run.stdout), text(&joined.stdout));
     let join_err = text(&joined.stderr);
-    assert_eq!(code(run.status), 0, "run:\n{run_out}\n{}", text(&run.stderr));
+    assert_eq!(
+        code(run.status),
+        0,
+        "run:\n{run_out}\n{}",
+        text(&run.stderr)
+    );
     assert_eq!(code(joined.status), 0, "join:\n{join_out}\n{join_err}");
-    assert!(join_err.contains("the link to the run is lost"), "{join_err}");
-    assert!(join_out.contains("joined run") && join_out.contains("again"), "{join_out}");
+    assert!(
+        join_err.contains("the link to the run is lost"),
+        "{join_err}"
+    );
+    assert!(
+        join_out.contains("joined run") && join_out.contains("again"),
+        "{join_out}"
+    );
     let summary = read_json(&out.join("summary.json"));
     let away = group_of(&summary, "away");
     assert_eq!(away["restarts"], 1, "{away}");
     assert_eq!(away["epochs"], serde_json::json!([2, 3]), "{away}");
     assert_eq!(away["remote"]["links_lost"], 1, "{away}");
     assert_eq!(group_of(&summary, "home")["restarts"], 0, "{summary:#}");
-    assert_eq!(summary["all_done"], true, "every robot is done: {summary:#}");
+    assert_eq!(
+        summary["all_done"], true,
+        "every robot is done: {summary:#}"
+    );
     assert_nothing_left(&id);
     assert_nothing_left(&join_domain(&join_out));
     assert_secret_gone(&id);
