@@ -104,7 +104,8 @@ pub struct SwapArgs {
     /// Swap to another program: "CMD ARGS" split like a shell would (relative paths against
     /// the current folder, checked here to exist), or `builtin` for the built-in controller.
     /// Without it: the program of the controller in charge (or the `[controller] command` of
-    /// --scenario FILE, relative to FILE's folder).
+    /// --scenario FILE, relative to FILE's folder). For a remote group it names a program on
+    /// the group's host, found there by its `fleet join` (against its folder and PATH).
     #[arg(long, value_name = "CMD ARGS")]
     pub controller: Option<String>,
     /// The controller group to swap (a `[[controllers]]` name; `fleet list` shows them). It may

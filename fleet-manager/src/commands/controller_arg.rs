@@ -15,6 +15,15 @@ use crate::escape::escaped;
 
 /// The program `--controller TEXT` names: `builtin`, or TEXT split like a shell would.
 pub fn from_flag(text: &str) -> Result<ControllerProgram, BadInput> {
+    let program = words_of_flag(text)?;
+    let bad = |why: &str| BadInput(format!("--controller {}: {why}", escaped(text)));
+    let here = std::env::current_dir().map_err(|e| bad(&format!("no current folder: {e}")))?;
+    Ok(program.resolved_in(&here))
+}
+
+/// The program `--controller TEXT` names, its words as given (not resolved here: the program
+/// of a remote group is on its own host, resolved there by its join).
+pub fn words_of_flag(text: &str) -> Result<ControllerProgram, BadInput> {
     if text.trim() == BUILTIN {
         return Ok(ControllerProgram::Builtin);
     }
@@ -22,9 +31,7 @@ pub fn from_flag(text: &str) -> Result<ControllerProgram, BadInput> {
     let words = shlex::split(text).ok_or_else(|| {
         bad("cannot split it into words (an unclosed quote, or a trailing backslash?)")
     })?;
-    let program = ControllerProgram::from_words(words).map_err(|e| bad(&e))?;
-    let here = std::env::current_dir().map_err(|e| bad(&format!("no current folder: {e}")))?;
-    Ok(program.resolved_in(&here))
+    ControllerProgram::from_words(words).map_err(|e| bad(&e))
 }
 
 /// The program `--controller-bin PATH` names: PATH alone, as one word (relative to the

@@ -24,7 +24,7 @@ const DEFAULT_STARTUP_TIMEOUT: Duration = Duration::from_secs(30);
 pub fn execute(args: &SwapArgs) -> Result<u8> {
     // The input is checked (and the file read) before the run is looked up or asked anything:
     // the manager only ever gets text that fits, never a path to read.
-    let mut request = request(args)?;
+    let mut request = request(args, group_is_remote(args))?;
     let runs = registry::live_runs()?;
     let Some(run) = runs.iter().find(|r| r.id == args.run) else {
         let known: Vec<&str> = runs.iter().map(|r| r.id.as_str()).collect();
@@ -125,11 +125,27 @@ fn check_group(args: &SwapArgs, run: &registry::RunRecord) -> Result<(), BadInpu
     }
 }
 
+/// Whether the group `fleet swap` names (or the run's only one) is on another host, by the
+/// run's record (false when the run or its groups are not found: the lookup after says so).
+fn group_is_remote(args: &SwapArgs) -> bool {
+    let Ok(runs) = registry::live_runs() else {
+        return false;
+    };
+    let Some(run) = runs.iter().find(|r| r.id == args.run) else {
+        return false;
+    };
+    let names: Vec<&str> = run.groups.iter().map(|g| g.name.as_str()).collect();
+    groups::choose(&names, args.group.as_deref())
+        .ok()
+        .and_then(|g| run.groups.get(g))
+        .is_some_and(|g| g.host == "remote")
+}
+
 /// The swap request: `--set` lines, the `[controller]` table of `--scenario FILE` (read
 /// here, a regular file of bounded size, checked against the schema) and the program
 /// (`--controller`, else that table's `command`; checked here to exist), each within the
 /// wire's [`SWAP_TEXT_LEN`] bytes: what does not fit is refused, never cut.
-fn request(args: &SwapArgs) -> Result<SwapRequest, BadInput> {
+fn request(args: &SwapArgs, remote: bool) -> Result<SwapRequest, BadInput> {
     for set in &args.sets {
         if !set.contains('=') {
             return Err(BadInput(format!(
@@ -141,7 +157,10 @@ fn request(args: &SwapArgs) -> Result<SwapRequest, BadInput> {
         }
         settings::check_swap_setting(set).map_err(|why| BadInput(format!("--set {set}: {why}")))?;
     }
+    // A remote group's `--controller` names a program on its host: its join resolves and
+    // checks it there.
     let mut program = match &args.controller {
+        Some(text) if remote => Some((controller_arg::words_of_flag(text)?, String::new())),
         Some(text) => Some((controller_arg::from_flag(text)?, "--controller".to_owned())),
         None => None,
     };
@@ -180,7 +199,13 @@ fn request(args: &SwapArgs) -> Result<SwapRequest, BadInput> {
         group: [0; fleet_protocol::wire::GROUP_NAME_LEN],
     };
     if let Some((program, named)) = &program {
-        controller_arg::check_runnable(program, named)?;
+        let named = match named.as_str() {
+            "" => "--controller",
+            _ => {
+                controller_arg::check_runnable(program, named)?;
+                named
+            }
+        };
         let json = program.to_json().to_string();
         request.command_len = put_text(&mut request.command, &json).map_err(|e| {
             BadInput(format!(

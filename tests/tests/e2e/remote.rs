@@ -592,9 +592,11 @@ fn a_scripted_swap_of_a_remote_group_is_bumpless_and_byte_identical() {
     assert_secret_gone(&id);
 }
 
-/// `fleet swap RUN --group away` of a live realtime run: the manager orders the standby from
-/// the join, activates it, the old one hands over on the join's side; `fleet swap` says which
-/// epoch took charge, the swap record shows no missed tick, the join exits 0 at the end.
+/// `fleet swap RUN --group away --controller ./remote-ctl` of a live realtime run: the program
+/// is found by the join on its host (relative to its folder, not fleet swap's); the manager
+/// orders the standby from the join, activates it, the old one hands over on the join's side;
+/// `fleet swap` says which epoch took charge, the swap record shows no missed tick, the join
+/// exits 0 at the end.
 #[test]
 fn fleet_swap_of_a_remote_group_hands_over_on_the_joins_side() {
     let dir = scratch("remote-cli-swap");
@@ -614,7 +616,15 @@ fn fleet_swap_of_a_remote_group_hands_over_on_the_joins_side() {
         ])
         .args(["--listen", &endpoint]);
     let run = start(run);
-    let joined = start(join(&endpoint, &dir.join("join"), &[]));
+    // The "remote host"'s folder holds the program the swap names (relative to it: only the
+    // join can resolve it); the fixture is the built-in controller after the group's first
+    // epoch.
+    let host = dir.join("remote-host");
+    std::fs::create_dir_all(&host).unwrap();
+    std::os::unix::fs::symlink(bin("fixture-controller"), host.join("remote-ctl")).unwrap();
+    let mut joining = join(&endpoint, &dir.join("join"), &[]);
+    joining.current_dir(&host);
+    let joined = start(joining);
     wait_until(Duration::from_secs(30), "the run's record", || {
         domain_of(&out).is_some()
     });
@@ -628,6 +638,8 @@ fn fleet_swap_of_a_remote_group_hands_over_on_the_joins_side() {
         "away",
         "--set",
         "controller.parking.k1=0.9",
+        "--controller",
+        "./remote-ctl",
     ]);
     let swapped = run_with_watchdog(swap, LIMIT);
     let swap_out = text(&swapped.stdout);
@@ -662,6 +674,11 @@ fn fleet_swap_of_a_remote_group_hands_over_on_the_joins_side() {
     assert_eq!(swaps.len(), 1, "{summary:#}");
     assert_eq!(swaps[0]["to_epoch"], 3, "{swaps:?}");
     assert_eq!(swaps[0]["missed_ticks"], 0, "{swaps:?}");
+    assert_eq!(
+        swaps[0]["to_program"],
+        serde_json::json!(["./remote-ctl"]),
+        "{swaps:?}"
+    );
     let away = group_of(&summary, "away");
     assert_eq!(away["restarts"], 0, "{away}");
     assert_eq!(away["epochs"], serde_json::json!([2, 3]), "{away}");
