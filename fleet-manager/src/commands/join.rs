@@ -509,3 +509,31 @@ fn start_controller(
     let bin = Program::controller(program)?;
     ChildProcess::spawn("fleet-controller", &bin, &args, &env, &log, None)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_controller_that_answered_then_went_quiet_while_states_came_is_hung() {
+        let mut w = HangWatch::default();
+        assert!(!w.hung(2, 10, 0), "a new epoch starts the watch");
+        std::thread::sleep(HUNG_AFTER + Duration::from_millis(50));
+        assert!(!w.hung(2, 50, 0), "it never answered: still starting up");
+        assert!(!w.hung(2, 51, 1), "it answered");
+        assert!(!w.hung(2, 60, 1), "quiet, but not for long yet");
+        std::thread::sleep(HUNG_AFTER + Duration::from_millis(50));
+        assert!(w.hung(2, 70, 1), "quiet for a second while states came");
+        assert!(!w.hung(2, 90, 1), "reported once");
+        assert!(!w.hung(3, 90, 1), "the next epoch is watched anew");
+    }
+
+    #[test]
+    fn a_quiet_controller_is_not_hung_when_no_state_comes() {
+        let mut w = HangWatch::default();
+        w.hung(2, 10, 0);
+        w.hung(2, 11, 1);
+        std::thread::sleep(HUNG_AFTER + Duration::from_millis(50));
+        assert!(!w.hung(2, 12, 1), "one state more may be the one it answers");
+    }
+}
