@@ -534,6 +534,9 @@ mod tests {
         w.hung(2, 10, 0);
         w.hung(2, 11, 1);
         std::thread::sleep(HUNG_AFTER + Duration::from_millis(50));
-        assert!(!w.hung(2, 12, 1), "one state more may be the one it answers");
+        assert!(
+            !w.hung(2, 12, 1),
+            "one state more may be the one it answers"
+        );
     }
 }
