@@ -301,7 +301,12 @@ impl Drop for Bridge {
 fn watch_refusals(events: mpsc::Sender<BridgeEvent>) {
     let events = std::sync::Mutex::new(events);
     fleet_protocol::process::log_watch::on_event(move |_target, message| {
-        if let Some(at) = message.find(REFUSAL_TEXT) {
+        let Some(at) = message.find(REFUSAL_TEXT) else {
+            return;
+        };
+        // Only the verdicts on a joiner's credentials: a handshake cut short (a join killed
+        // mid-way) is no refusal.
+        if REFUSAL_VERDICTS.iter().any(|v| message[at..].contains(v)) {
             let reason = format!(
                 "Zenoh's authentication refused a connection (wrong or no secret): {}",
                 // Without Zenoh's source location.
@@ -321,6 +326,10 @@ fn watch_refusals(events: mpsc::Sender<BridgeEvent>) {
 /// What Zenoh's usrpwd authentication puts in the log line of a refused link (pinned by the
 /// e2e test with a wrong secret: a Zenoh upgrade that rewords it fails that test).
 pub const REFUSAL_TEXT: &str = "UsrPwd extension";
+
+/// The verdicts of usrpwd's accepting side that refuse a joiner (zenoh-transport 1.10's
+/// `ext/auth/usrpwd.rs`): a wrong user, a wrong secret, no credentials at all.
+pub const REFUSAL_VERDICTS: [&str; 3] = ["Invalid user", "Invalid password", "Expected extension"];
 
 /// The locator to print: the one of the listen endpoint's host, else the first.
 fn pick_locator(listen: &str, locators: &[String]) -> Option<String> {

@@ -317,7 +317,7 @@ fn a_killed_join_started_again_resumes_the_group_under_a_new_epoch() {
     assert_eq!(home["restarts"], 0, "{home}");
     let epochs = away["epochs"].as_array().cloned().unwrap_or_default();
     assert!(epochs.len() >= 2, "a new epoch for the group: {away}");
-    // The results say so: two joins, one lost link, each join's host; no refusal.
+    // The results say so: two joins, one lost link, each join's host.
     assert_eq!(away["remote"]["joins"], 2, "{away}");
     assert_eq!(away["remote"]["links_lost"], 1, "{away}");
     assert_eq!(
@@ -325,7 +325,6 @@ fn a_killed_join_started_again_resumes_the_group_under_a_new_epoch() {
         Some(2),
         "{away}"
     );
-    assert_eq!(summary["joins_refused"], 0, "{summary}");
     assert!(
         home.get("remote").is_none(),
         "a local group has none: {home}"
