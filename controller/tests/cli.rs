@@ -18,7 +18,12 @@ fn refuses_a_bad_domain_and_a_missing_scenario() {
     assert_eq!(out.status.code(), Some(2));
     let out = Command::new(ctl).arg("--help").output().unwrap();
     let help = String::from_utf8_lossy(&out.stdout);
-    for word in ["--epoch", "--group <NAME>", "FLEET_GROUP", "[[controllers]]"] {
+    for word in [
+        "--epoch",
+        "--group <NAME>",
+        "FLEET_GROUP",
+        "[[controllers]]",
+    ] {
         assert!(help.contains(word), "--help lacks {word}: {help}");
     }
 }

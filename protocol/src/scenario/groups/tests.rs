@@ -205,7 +205,10 @@ swap-controller = { group = "far", set = { "controller.parking.k1" = 0.7 } }
     assert_eq!(s.groups[0].settings, ["controller.avoidance.enabled=true"]);
     assert!(s.groups[0].avoidance && !s.groups[1].avoidance);
     assert_eq!(s.groups[1].host, Host::Remote);
-    assert_eq!(s.swaps[0].group, 1, "a remote group's swap is its join's to start");
+    assert_eq!(
+        s.swaps[0].group, 1,
+        "a remote group's swap is its join's to start"
+    );
     let back = parse(
         &freeze::to_toml(&s).unwrap(),
         "f.toml",
