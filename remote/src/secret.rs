@@ -140,9 +140,14 @@ impl SecretFiles {
             if path.extension().and_then(|e| e.to_str()) != Some("listen") {
                 continue;
             }
-            let listens = std::fs::read_to_string(&path).ok()?;
+            // One unreadable entry (a run ending meanwhile) does not end the search.
+            let Ok(listens) = std::fs::read_to_string(&path) else {
+                continue;
+            };
             if listens.trim() == endpoint {
-                return Secret::read_file(&path.with_extension("secret")).ok();
+                if let Ok(secret) = Secret::read_file(&path.with_extension("secret")) {
+                    return Some(secret);
+                }
             }
         }
         None

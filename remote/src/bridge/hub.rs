@@ -5,7 +5,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Sender;
 use std::sync::Arc;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use fleet_protocol::node::create_node;
 use fleet_protocol::services;
@@ -21,6 +21,8 @@ use crate::keys::Keys;
 use crate::messages::{JoinHello, JoinWelcome, Report};
 
 const TICK: Duration = Duration::from_millis(20);
+/// How long a welcomed join has to declare its liveliness token before its seat is freed.
+const WELCOME_LAPSES: Duration = Duration::from_secs(30);
 
 pub(super) struct Hub {
     domain: String,
@@ -41,8 +43,11 @@ pub(super) struct Hub {
 /// A group's join, as far as the hub knows.
 #[derive(Default)]
 struct Seat {
-    /// The hello of the join that was welcomed, until its token comes.
+    /// The hello of the join that was welcomed, until its token comes, and when it was
+    /// welcomed: a join that dies between its welcome and its token frees the seat after
+    /// [`WELCOME_LAPSES`], or its group could never join again.
     welcomed: Option<JoinHello>,
+    welcomed_at: Option<Instant>,
     /// Its token is here: it has joined.
     live: bool,
 }
@@ -135,6 +140,19 @@ impl Hub {
             while let Ok(Some(sample)) = self.alive.try_recv() {
                 self.liveliness(&sample, &mut seats);
             }
+            for (seat, group) in seats.iter_mut().zip(&self.groups) {
+                if !seat.live
+                    && seat
+                        .welcomed_at
+                        .is_some_and(|t| t.elapsed() > WELCOME_LAPSES)
+                {
+                    tracing::warn!(
+                        "the join welcomed for group {:?} never came up: its seat is free again",
+                        group.name
+                    );
+                    *seat = Seat::default();
+                }
+            }
             while let Ok(Some(sample)) = self.reports.try_recv() {
                 self.report(&sample);
             }
@@ -146,6 +164,14 @@ impl Hub {
     fn refuse(&self, query: &Query, reason: String) {
         let _ = query.reply_err(reason.clone()).wait();
         let _ = self.events.send(BridgeEvent::Refused { reason });
+    }
+
+    /// Answers "not now" without counting a refusal: the hello of a group whose seat is
+    /// taken is, as a rule, its own join asking again (every 250 ms) while the bridge still
+    /// holds its old link.
+    fn decline(&self, query: &Query, reason: String) {
+        tracing::debug!("{reason}");
+        let _ = query.reply_err(reason).wait();
     }
 
     fn group_names(&self) -> String {
@@ -193,7 +219,7 @@ impl Hub {
         let seat = &seats[g];
         if seat.live || seat.welcomed.is_some() {
             let from = seat.welcomed.as_ref().map_or("?", |h| h.host_name.as_str());
-            self.refuse(
+            self.decline(
                 query,
                 format!("group {:?} is already joined (from {from})", hello.group),
             );
@@ -207,7 +233,7 @@ impl Hub {
             return;
         };
         if seats[g].live || seats[g].welcomed.is_some() {
-            self.refuse(&query, format!("group {:?} is already joined", hello.group));
+            self.decline(&query, format!("group {:?} is already joined", hello.group));
             return;
         }
         let group = &self.groups[g];
@@ -221,7 +247,10 @@ impl Hub {
         };
         let bytes = serde_json::to_vec(&welcome).expect("a welcome is JSON");
         match query.reply(self.keys.join(&group.name), bytes).wait() {
-            Ok(()) => seats[g].welcomed = Some(hello),
+            Ok(()) => {
+                seats[g].welcomed = Some(hello);
+                seats[g].welcomed_at = Some(Instant::now());
+            }
             Err(e) => tracing::warn!("the welcome of group {:?} was not sent: {e}", group.name),
         }
     }
