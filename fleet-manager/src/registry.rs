@@ -284,6 +284,8 @@ pub fn reap_dead_runs() -> Result<Vec<Reaped>> {
             None
         } else {
             let cleaned = clean_domain(&record.domain);
+            // A remote group's secret files go with the run (its bridge died with it).
+            fleet_remote::secret::SecretFiles::of(&registry_dir(), &record.domain).remove();
             let _ = fs::remove_file(&path);
             Some(cleaned)
         };

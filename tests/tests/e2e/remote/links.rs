@@ -308,7 +308,11 @@ fn a_lost_link_that_comes_back_resumes_the_group_under_a_new_epoch() {
 #[test]
 fn a_join_whose_link_never_comes_back_gives_up() {
     let LinkBroken {
-        id, run, joined, ..
+        out,
+        id,
+        run,
+        joined,
+        ..
     } = link_broken("remote-give-up", &["--give-up", "3"]);
     let joined = wait_with_watchdog(joined, LIMIT);
     let (join_out, join_err) = (text(&joined.stdout), text(&joined.stderr));
@@ -318,11 +322,21 @@ fn a_join_whose_link_never_comes_back_gives_up() {
         "{join_err}"
     );
     assert_nothing_left(&join_domain(&join_out));
-    // The run, its group down for good, is stopped.
+    // The run saw the group's link go (its group down for good); then it is stopped.
+    let events = out.join("events.jsonl");
+    wait_until(
+        Duration::from_secs(30),
+        "the run sees away's link go",
+        || {
+            std::fs::read_to_string(&events).is_ok_and(|e| {
+                e.lines()
+                    .any(|l| l.contains("\"controller-failed\"") && l.contains("\"away\""))
+            })
+        },
+    );
     // SAFETY: kill takes plain integers; the pid is our own child's.
     unsafe { libc::kill(run.id() as i32, libc::SIGTERM) };
-    let run = wait_with_watchdog(run, LIMIT);
-    assert_ne!(code(run.status), 0, "{}", text(&run.stderr));
+    wait_with_watchdog(run, LIMIT);
     assert_nothing_left(&id);
     assert_secret_gone(&id);
 }
