@@ -134,6 +134,22 @@ pub fn join_config(
     Ok(c)
 }
 
+/// A publisher of relayed samples: blocking congestion control (Zenoh's default for puts is to
+/// drop under congestion, and lockstep must never lose a sample; the link is TCP, so what is
+/// put arrives, in order) and express (no batching delay).
+pub fn reliable_publisher(
+    session: &zenoh::Session,
+    key: &str,
+) -> Result<zenoh::pubsub::Publisher<'static>, String> {
+    use zenoh::Wait;
+    session
+        .declare_publisher(key.to_owned())
+        .congestion_control(zenoh::qos::CongestionControl::Block)
+        .express(true)
+        .wait()
+        .map_err(|e| format!("{key}: cannot publish: {e}"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -11,7 +11,6 @@ use fleet_protocol::node::create_node;
 use fleet_protocol::services;
 use fleet_protocol::wire::StateHeader;
 use iceoryx2::port::listener::ListenerWaitError;
-use zenoh::qos::CongestionControl;
 use zenoh::Wait;
 
 use super::{BridgeEvent, BridgeGroup, BridgeSetup, GroupFlags};
@@ -79,13 +78,7 @@ impl StateOut {
             .listener_builder()
             .create()
             .map_err(|e| format!("state-ready: cannot listen: {e}"))?;
-        let publisher = self
-            .session
-            .declare_publisher(self.key.clone())
-            .congestion_control(CongestionControl::Block)
-            .express(true)
-            .wait()
-            .map_err(|e| format!("{}: cannot publish: {e}", self.key))?;
+        let publisher = crate::zconfig::reliable_publisher(&self.session, &self.key)?;
         let mut seq = 0u64;
         let mut newest: Option<Vec<u8>> = None;
         while !self.stop.load(Ordering::Acquire) {

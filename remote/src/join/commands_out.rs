@@ -8,7 +8,6 @@ use std::time::Duration;
 use fleet_protocol::node::create_node;
 use fleet_protocol::services;
 use iceoryx2::port::listener::ListenerWaitError;
-use zenoh::qos::CongestionControl;
 use zenoh::Wait;
 
 use super::LinkState;
@@ -51,13 +50,7 @@ impl CommandsOut {
             .listener_builder()
             .create()
             .map_err(|e| format!("commands-ready: cannot listen: {e}"))?;
-        let publisher = self
-            .session
-            .declare_publisher(self.key.clone())
-            .congestion_control(CongestionControl::Block)
-            .express(true)
-            .wait()
-            .map_err(|e| format!("{}: cannot publish: {e}", self.key))?;
+        let publisher = crate::zconfig::reliable_publisher(&self.session, &self.key)?;
         if let Some(r) = ready.take() {
             r.wait();
         }

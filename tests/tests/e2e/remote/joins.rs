@@ -191,20 +191,7 @@ fn a_killed_join_started_again_resumes_the_group_under_a_new_epoch() {
     let dir = scratch("remote-rejoin");
     let endpoint = free_endpoint();
     let out = dir.join("out");
-    let mut run = fleet();
-    run.arg("run")
-        .arg(scenario(&dir, "remote"))
-        .arg("--out")
-        .arg(&out)
-        .args([
-            "--no-plot",
-            "--mode",
-            "realtime",
-            "--set",
-            "scenario.duration=8",
-        ])
-        .args(["--listen", &endpoint]);
-    let run = start(run);
+    let run = start(realtime_run(&dir, &out, &endpoint, 8));
     let first = start(join(&endpoint, &dir.join("first"), &[]));
     wait_until(Duration::from_secs(30), "the run's record", || {
         domain_of(&out).is_some()

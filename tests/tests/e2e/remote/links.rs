@@ -66,35 +66,14 @@ fn a_slow_link_counts_the_remote_groups_misses_and_the_run_completes() {
     let dir = scratch("remote-slow");
     let endpoint = free_endpoint();
     let out = dir.join("out");
-    let mut run = fleet();
-    run.arg("run")
-        .arg(scenario(&dir, "remote"))
-        .arg("--out")
-        .arg(&out)
-        .args([
-            "--no-plot",
-            "--mode",
-            "realtime",
-            "--set",
-            "scenario.duration=4",
-        ])
-        .args(["--listen", &endpoint]);
-    let run = start(run);
+    let run = start(realtime_run(&dir, &out, &endpoint, 4));
     let relay = delaying_relay(
         endpoint,
         Duration::from_millis(5),
         25,
         Duration::from_millis(30),
     );
-    wait_until(Duration::from_secs(30), "the run's record", || {
-        domain_of(&out).is_some()
-    });
-    let id = domain_of(&out).unwrap();
-    let secret = fleet_protocol::registry::registry_dir().join(format!("{id}.secret"));
-    assert!(
-        wait_for_file(&secret, Duration::from_secs(30)),
-        "no secret file"
-    );
+    let (id, secret) = record_and_secret(&out);
     let joined = run_with_watchdog(
         join(
             &relay,
@@ -210,30 +189,9 @@ fn link_broken(name: &str, join_extra: &[&str]) -> LinkBroken {
     let dir = scratch(name);
     let endpoint = free_endpoint();
     let out = dir.join("out");
-    let mut run = fleet();
-    run.arg("run")
-        .arg(scenario(&dir, "remote"))
-        .arg("--out")
-        .arg(&out)
-        .args([
-            "--no-plot",
-            "--mode",
-            "realtime",
-            "--set",
-            "scenario.duration=30",
-        ])
-        .args(["--listen", &endpoint]);
-    let run = start(run);
+    let run = start(realtime_run(&dir, &out, &endpoint, 30));
     let mut relay = BreakableRelay::start(&endpoint, 0);
-    wait_until(Duration::from_secs(30), "the run's record", || {
-        domain_of(&out).is_some()
-    });
-    let id = domain_of(&out).unwrap();
-    let secret = fleet_protocol::registry::registry_dir().join(format!("{id}.secret"));
-    assert!(
-        wait_for_file(&secret, Duration::from_secs(30)),
-        "no secret file"
-    );
+    let (id, secret) = record_and_secret(&out);
     let mut flags = vec!["--secret-file", secret.to_str().unwrap()];
     flags.extend_from_slice(join_extra);
     let joined = start(join(&relay.endpoint(), &dir.join("join"), &flags));

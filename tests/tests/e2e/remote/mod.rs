@@ -110,3 +110,32 @@ fn group_of(summary: &serde_json::Value, name: &str) -> serde_json::Value {
         .cloned()
         .unwrap_or_else(|| panic!("no group {name:?} in {summary}"))
 }
+
+/// `fleet run` of the remote scenario in realtime for `seconds` simulated seconds, results in
+/// `out`, its bridge listening on `endpoint`.
+fn realtime_run(dir: &Path, out: &Path, endpoint: &str, seconds: u32) -> Command {
+    let mut run = fleet();
+    run.arg("run")
+        .arg(scenario(dir, "remote"))
+        .arg("--out")
+        .arg(out)
+        .args(["--no-plot", "--mode", "realtime", "--set"])
+        .arg(format!("scenario.duration={seconds}"))
+        .args(["--listen", endpoint]);
+    run
+}
+
+/// Waits for the run writing to `out` to register and to write its secret: its id and the
+/// secret file.
+fn record_and_secret(out: &Path) -> (String, std::path::PathBuf) {
+    wait_until(Duration::from_secs(30), "the run's record", || {
+        domain_of(out).is_some()
+    });
+    let id = domain_of(out).unwrap();
+    let secret = fleet_protocol::registry::registry_dir().join(format!("{id}.secret"));
+    assert!(
+        wait_for_file(&secret, Duration::from_secs(30)),
+        "no secret file"
+    );
+    (id, secret)
+}

@@ -87,20 +87,7 @@ fn fleet_swap_of_a_remote_group_hands_over_on_the_joins_side() {
     let dir = scratch("remote-cli-swap");
     let endpoint = free_endpoint();
     let out = dir.join("out");
-    let mut run = fleet();
-    run.arg("run")
-        .arg(scenario(&dir, "remote"))
-        .arg("--out")
-        .arg(&out)
-        .args([
-            "--no-plot",
-            "--mode",
-            "realtime",
-            "--set",
-            "scenario.duration=8",
-        ])
-        .args(["--listen", &endpoint]);
-    let run = start(run);
+    let run = start(realtime_run(&dir, &out, &endpoint, 8));
     // The "remote host"'s folder holds the program the swap names (relative to it: only the
     // join can resolve it); the fixture is the built-in controller after the group's first
     // epoch.
@@ -185,20 +172,7 @@ fn a_hung_remote_controller_is_killed_by_its_join_and_restarted() {
     let dir = scratch("remote-hang");
     let endpoint = free_endpoint();
     let out = dir.join("out");
-    let mut run = fleet();
-    run.arg("run")
-        .arg(scenario(&dir, "remote"))
-        .arg("--out")
-        .arg(&out)
-        .args([
-            "--no-plot",
-            "--mode",
-            "realtime",
-            "--set",
-            "scenario.duration=8",
-        ])
-        .args(["--listen", &endpoint]);
-    let run = start(run);
+    let run = start(realtime_run(&dir, &out, &endpoint, 8));
     let fixture = bin("fixture-controller").display().to_string();
     let mut joining = join(&endpoint, &dir.join("join"), &["--controller", &fixture]);
     joining.env("FLEET_FIXTURE", "hang-after:40@away");
