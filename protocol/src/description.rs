@@ -12,6 +12,12 @@
 //!   `controller`, every robot in `robots`);
 //! * `robots`: per robot, in id order, its `id`, `start` and final `goal` (`[x, y, θ]`), `task`
 //!   (`park`, `trajectory`, `path`), `heading_counts`, `not_before_s` and `params`;
+//! * `robots[i].reference` (trajectory and path tasks only): what a controller needs to plan
+//!   ahead offline ([`ReferenceDescription`]): the time-scaled duration, the time origin (the
+//!   reference's t = 0 is tick 0: t = tick / control-hz), the grid step, the length, and the
+//!   geometry before time scaling: a trajectory's cubic coefficients, a path's spline (knots,
+//!   chord-length parameters, moments) and cruise speed. The reference itself, at every tick,
+//!   is in each state sample (`ref_*`, `path_*`);
 //! * `referee`: the tolerances every verdict uses ([`Referee`]);
 //! * `groups`: the controller groups, by index (the index of `StateHeader::active_epochs`):
 //!   `name`, `index`, `robots` (ascending ids: a group's command samples hold one command per
@@ -27,6 +33,7 @@ use thiserror::Error;
 
 use crate::layout::LAYOUT_FINGERPRINT;
 use crate::referee::{Goal, Referee};
+use crate::reference::{self, Geometry, Reference};
 use crate::scenario::raw::RawScenario;
 use crate::scenario::{
     freeze, ControllerProgram, Group, Host, Overrides, ResolvedScenario, RobotParams, RobotSpec,
@@ -87,9 +94,85 @@ pub struct RobotDescription {
     pub not_before_s: f64,
     /// mass, footprint, wheel_radius, wheel_separation, max_wheel_torque, v_max, omega_max.
     pub params: RobotParams,
+    /// Trajectory and path tasks: the task's reference (absent for a park task).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference: Option<ReferenceDescription>,
 }
 
-fn robot(spec: &RobotSpec) -> RobotDescription {
+/// A tracking task's reference, for planning ahead (`docs/PROTOCOL.md`, "The task's
+/// reference", says how to rebuild it).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReferenceDescription {
+    /// The reference's duration after time scaling (s).
+    pub duration_s: f64,
+    /// Simulated time of the reference's t = 0 (s): 0, tick 0.
+    pub time_origin_s: f64,
+    /// Step of the reference's uniform time grid after scaling (s, ≤ 0.02).
+    pub grid_dt_s: f64,
+    /// Length of the polyline through the grid's positions (m).
+    pub length_m: f64,
+    /// Trajectories: x(t) = Σ cx[i] tⁱ, y(t) = Σ cy[i] tⁱ on [0, duration_s] before time
+    /// scaling.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cubic: Option<CubicDescription>,
+    /// Paths: the C² spline through the start and the waypoints, driven at `speed`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spline: Option<SplineDescription>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CubicDescription {
+    pub cx: [f64; 4],
+    pub cy: [f64; 4],
+    /// The task's own duration (s), before time scaling.
+    pub duration_s: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SplineDescription {
+    /// The knots `[x, y]`: the robot's start, then the waypoints.
+    pub knots: Vec<[f64; 2]>,
+    /// The chord-length parameter u_i of each knot (u_0 = 0).
+    pub u: Vec<f64>,
+    /// The second derivatives `[x'', y'']` of P(u) at each knot.
+    pub moments: Vec<[f64; 2]>,
+    /// The cruise speed before time scaling (m/s).
+    pub speed: f64,
+}
+
+fn reference_of(spec: &RobotSpec, built: Option<&Reference>) -> Option<ReferenceDescription> {
+    let built = built?;
+    let geometry = reference::geometry(spec).ok().flatten()?;
+    let (cubic, spline) = match geometry {
+        Geometry::Cubic(c) => (
+            Some(CubicDescription {
+                cx: c.cx,
+                cy: c.cy,
+                duration_s: c.duration,
+            }),
+            None,
+        ),
+        Geometry::Spline { spline, speed } => (
+            None,
+            Some(SplineDescription {
+                knots: spline.knots().iter().map(|p| [p.x, p.y]).collect(),
+                u: spline.knot_parameters().to_vec(),
+                moments: spline.moments().iter().map(|m| [m.x, m.y]).collect(),
+                speed,
+            }),
+        ),
+    };
+    Some(ReferenceDescription {
+        duration_s: built.duration(),
+        time_origin_s: 0.0,
+        grid_dt_s: built.dt(),
+        length_m: built.length(),
+        cubic,
+        spline,
+    })
+}
+
+fn robot(spec: &RobotSpec, built: Option<&Reference>) -> RobotDescription {
     let goal = Goal::of(spec);
     RobotDescription {
         id: spec.id,
@@ -99,16 +182,36 @@ fn robot(spec: &RobotSpec) -> RobotDescription {
         heading_counts: goal.heading_counts,
         not_before_s: goal.not_before,
         params: spec.params,
+        reference: reference_of(spec, built),
     }
 }
 
-/// The description of a resolved scenario.
+/// The description of a resolved scenario, building each task's reference (a reference that
+/// cannot be built is left out: the manager refuses such a scenario before anything starts).
 pub fn describe(s: &ResolvedScenario) -> FleetDescription {
+    let built: Vec<Option<Reference>> = s
+        .robots
+        .iter()
+        .map(|spec| reference::build(spec, s).ok().flatten())
+        .collect();
+    describe_with(s, built.iter().map(Option::as_ref))
+}
+
+/// The description of a resolved scenario whose references are already built (in id order).
+pub fn describe_with<'a>(
+    s: &ResolvedScenario,
+    references: impl IntoIterator<Item = Option<&'a Reference>>,
+) -> FleetDescription {
     FleetDescription {
         schema_version: SCHEMA_VERSION,
         layout_fingerprint: format!("{LAYOUT_FINGERPRINT:#018x}"),
         scenario: freeze::to_raw(s),
-        robots: s.robots.iter().map(robot).collect(),
+        robots: s
+            .robots
+            .iter()
+            .zip(references)
+            .map(|(spec, built)| robot(spec, built))
+            .collect(),
         referee: Referee::of(s),
         groups: s
             .groups
@@ -122,6 +225,14 @@ pub fn describe(s: &ResolvedScenario) -> FleetDescription {
 /// The description as compact JSON text, as it goes on the wire.
 pub fn to_json(s: &ResolvedScenario) -> String {
     serde_json::to_string(&describe(s)).expect("a description always serialises")
+}
+
+/// As [`to_json`], with the references already built (in id order).
+pub fn to_json_with<'a>(
+    s: &ResolvedScenario,
+    references: impl IntoIterator<Item = Option<&'a Reference>>,
+) -> String {
+    serde_json::to_string(&describe_with(s, references)).expect("a description always serialises")
 }
 
 /// Why a description could not be used.

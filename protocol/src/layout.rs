@@ -48,6 +48,8 @@ pub const LAYOUTS: &[TypeLayout] = &[
     layout!(RobotState, "fleet::RobotState", {
         x: "f64", y: "f64", theta: "f64", v: "f64", omega: "f64",
         wheel_left: "f64", wheel_right: "f64", status: "u32", task_done: "u32",
+        ref_x: "f64", ref_y: "f64", ref_theta: "f64", ref_v: "f64", ref_omega: "f64",
+        ref_accel: "f64", path_progress: "f64", path_x: "f64", path_y: "f64",
     }),
     layout!(RobotCommand, "fleet::RobotCommand", {
         v: "f64", omega: "f64", ref_x: "f64", ref_y: "f64", tracking_error: "f64",
@@ -98,7 +100,7 @@ pub const fn fnv1a64(bytes: &[u8]) -> u64 {
 /// The fingerprint of [`LAYOUTS`]: `fnv1a64(canonical_text())`. Pinned here (computing it in
 /// a `const` would need const formatting) and recomputed by a test, so that a layout change
 /// without a new fingerprint fails the tests.
-pub const LAYOUT_FINGERPRINT: u64 = 0xb554_00e8_2b36_5a6d;
+pub const LAYOUT_FINGERPRINT: u64 = 0x610c_2582_0897_89bc;
 
 /// The size in bytes of a hand-written field type ([`Field::ty`]: `u8`, `u32`, `u64`, `f64`,
 /// or `T[n]` of those), `None` for any other text. For the tests that check the tables (here

@@ -52,13 +52,29 @@ pub struct RobotResult {
     /// did or it is not done now). Its own view only: `done` and `done_at_s` are the referee's.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub claimed_done_at_s: Option<f64>,
-    /// Tracking tasks only: the error to the reference while tracking (m) — to the
-    /// time-indexed reference for the flatness tracker, to the nearest point of the path for
-    /// pure pursuit.
+    /// Tracking tasks only, measured by the referee against the task's own reference (the one
+    /// the sim publishes), whatever the controller reports (m): for a trajectory, the distance
+    /// from the robot to the reference at the same time, while t ≤ the reference's duration;
+    /// for a path, the distance to the path (cross-track) until the robot's progress reaches
+    /// its end or the task is done. RMS and max over those ticks, and the error at the last.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tracking_rms_m: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tracking_max_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tracking_final_m: Option<f64>,
+    /// Path tasks only: the referee's progress along the path at the end, and its length (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub path_progress_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub path_length_m: Option<f64>,
+    /// Tracking tasks only: the controller's own claim of its tracking error (RMS and max of
+    /// the `tracking_error` its commands carried, to its own reference point), beside the
+    /// referee's; absent when it never reported one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub claimed_tracking_rms_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub claimed_tracking_max_m: Option<f64>,
     /// Tracking tasks only: the reference's duration after time scaling (s).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reference_duration_s: Option<f64>,
@@ -102,6 +118,12 @@ pub struct GroupResult {
     /// The round trip and the controller's own time of its applied answers (µs).
     pub round_trip_us: Percentiles,
     pub controller_us: Percentiles,
+    /// With tracking tasks among its robots: the referee's tracking error over all of them
+    /// (RMS over every measured tick of every such robot, the largest max; m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tracking_rms_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tracking_max_m: Option<f64>,
     /// The manager's (absent in a summary of `fleet-sim` alone): the program in charge at
     /// the end (its last epoch's), the program of each of `epochs` (in their order), and how
     /// often it restarted the group's controller.
@@ -276,6 +298,13 @@ pub struct Summary {
     /// begins touching counts once, however long it stays).
     #[serde(default)]
     pub collisions: u64,
+    /// With tracking tasks in the run: the referee's tracking error over every such robot
+    /// (RMS over all their measured ticks, the largest max; m). Per robot and per group in
+    /// `per_robot` and `groups`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tracking_rms_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tracking_max_m: Option<f64>,
     /// Filled in by the manager: what the run's processes used.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub resources: Option<Resources>,

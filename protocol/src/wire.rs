@@ -17,8 +17,9 @@ use crate::scenario::Pose;
 /// refused epoch and why. 4: a command header carries the controller's own time
 /// (`compute_ns`). 5: controller groups: each group of robots has its own command and handover
 /// services and its own active epoch ([`StateHeader::active_epochs`]); control requests name a
-/// group and may detach one.
-pub const SCHEMA_VERSION: u32 = 5;
+/// group and may detach one. 6: a state carries the task's reference at its tick, computed by
+/// the sim (`ref_*`, and a path's progress and closest point: `path_*`).
+pub const SCHEMA_VERSION: u32 = 6;
 
 /// Most controller groups a run may have: the state header and the run status carry one word
 /// per group in fixed arrays of this length.
@@ -112,7 +113,7 @@ impl RobotStatus {
 
 /// One robot's state at a control tick, as measured in the physics world.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("fleet::RobotState")]
 pub struct RobotState {
     /// Position (m) and heading (rad, counter-clockwise from world x) of the chassis centre.
@@ -131,12 +132,122 @@ pub struct RobotState {
     /// from the measured state and the tolerances of the scenario as resolved at start, the
     /// same for every controller ([`crate::referee`]).
     pub task_done: u32,
+    /// The task's reference at this tick's time (t = tick / control-hz from tick 0), computed
+    /// by the sim from the scenario as resolved at start ([`crate::reference::build`], then
+    /// [`Reference::sample`](crate::reference::Reference::sample)); NaN for a park task. Past
+    /// the reference's end: its last pose at rest (speeds and acceleration 0).
+    pub ref_x: f64,
+    pub ref_y: f64,
+    pub ref_theta: f64,
+    /// Reference speed (m/s, ≥ 0: a reference drives forward), yaw rate (rad/s) and rate of
+    /// change of speed along the heading (m/s²): with them ẋ = V cos θ, ẏ = V sin θ,
+    /// ẍ = a cos θ − V ω sin θ, ÿ = a sin θ + V ω cos θ.
+    pub ref_v: f64,
+    pub ref_omega: f64,
+    pub ref_accel: f64,
+    /// Path tasks only (NaN otherwise): the referee's progress along the path (the arc length
+    /// of the path's point nearest to the robot, searched ahead of the last progress only, so
+    /// it never decreases; m) and that point.
+    pub path_progress: f64,
+    pub path_x: f64,
+    pub path_y: f64,
 }
 
 impl RobotState {
     /// The measured pose.
     pub fn pose(&self) -> Pose {
         Pose::new(self.x, self.y, self.theta)
+    }
+
+    /// The task's reference at this tick as the sim published it (None for a park task).
+    pub fn reference(&self) -> Option<PublishedReference> {
+        self.ref_x.is_finite().then_some(PublishedReference {
+            x: self.ref_x,
+            y: self.ref_y,
+            theta: self.ref_theta,
+            v: self.ref_v,
+            omega: self.ref_omega,
+            accel: self.ref_accel,
+        })
+    }
+
+    /// A path task's progress (m) and the path's point nearest to the robot, as the referee
+    /// measured them (None for other tasks).
+    pub fn path_point(&self) -> Option<(f64, [f64; 2])> {
+        self.path_progress
+            .is_finite()
+            .then_some((self.path_progress, [self.path_x, self.path_y]))
+    }
+
+    /// Sets the reference fields to "none" (NaN): a park task.
+    pub fn clear_reference(&mut self) {
+        self.ref_x = f64::NAN;
+        self.ref_y = f64::NAN;
+        self.ref_theta = f64::NAN;
+        self.ref_v = f64::NAN;
+        self.ref_omega = f64::NAN;
+        self.ref_accel = f64::NAN;
+        self.clear_path_point();
+    }
+
+    /// Sets the path fields to "none" (NaN): not a path task.
+    pub fn clear_path_point(&mut self) {
+        self.path_progress = f64::NAN;
+        self.path_x = f64::NAN;
+        self.path_y = f64::NAN;
+    }
+}
+
+impl Default for RobotState {
+    /// At the origin, at rest, status ok, not done, no reference (NaN).
+    fn default() -> Self {
+        let mut s = Self {
+            x: 0.0,
+            y: 0.0,
+            theta: 0.0,
+            v: 0.0,
+            omega: 0.0,
+            wheel_left: 0.0,
+            wheel_right: 0.0,
+            status: 0,
+            task_done: 0,
+            ref_x: 0.0,
+            ref_y: 0.0,
+            ref_theta: 0.0,
+            ref_v: 0.0,
+            ref_omega: 0.0,
+            ref_accel: 0.0,
+            path_progress: 0.0,
+            path_x: 0.0,
+            path_y: 0.0,
+        };
+        s.clear_reference();
+        s
+    }
+}
+
+/// The reference of one robot at one tick, as a state sample carries it
+/// ([`RobotState::reference`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PublishedReference {
+    pub x: f64,
+    pub y: f64,
+    pub theta: f64,
+    pub v: f64,
+    pub omega: f64,
+    /// dV/dt along the heading (m/s²).
+    pub accel: f64,
+}
+
+impl PublishedReference {
+    /// The flat outputs' velocity (ẋ, ẏ) and acceleration (ẍ, ÿ).
+    pub fn flat_derivatives(&self) -> ([f64; 2], [f64; 2]) {
+        let (s, c) = self.theta.sin_cos();
+        let vw = self.v * self.omega;
+        (
+            [self.v * c, self.v * s],
+            [self.accel * c - vw * s, self.accel * s + vw * c],
+        )
     }
 }
 
@@ -673,7 +784,10 @@ mod tests {
     /// The layouts are the contract with other builds: pin them.
     #[test]
     fn layouts_are_pinned() {
-        assert_eq!((size_of::<RobotState>(), align_of::<RobotState>()), (64, 8));
+        assert_eq!(
+            (size_of::<RobotState>(), align_of::<RobotState>()),
+            (136, 8)
+        );
         assert_eq!(
             (size_of::<RobotCommand>(), align_of::<RobotCommand>()),
             (56, 8)

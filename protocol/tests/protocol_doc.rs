@@ -681,22 +681,51 @@ fn keys(v: &serde_json::Value) -> Vec<String> {
         .unwrap_or_default()
 }
 
-/// Every key of the description's JSON (top level, a robot, its params, the referee, a group)
-/// has its row in the doc.
+/// The union of the keys of several JSON objects, as one object with null values.
+fn union(objects: impl IntoIterator<Item = serde_json::Value>) -> serde_json::Value {
+    let mut all = serde_json::Map::new();
+    for o in objects {
+        for k in keys(&o) {
+            all.insert(k, serde_json::Value::Null);
+        }
+    }
+    serde_json::Value::Object(all)
+}
+
+/// Every key of the description's JSON (top level, a robot, its params, its reference, the
+/// referee, a group) has its row in the doc: of a fleet with park, trajectory and path tasks.
 #[test]
 fn every_description_key_is_documented() {
     use fleet_protocol::scenario::{self, Overrides};
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/demo.toml");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/mixed.toml");
     let s = scenario::load(&path, &Overrides::default()).unwrap();
     let json: serde_json::Value =
         serde_json::from_str(&fleet_protocol::description::to_json(&s)).unwrap();
-    let robot = &json["robots"][0];
+    let robots = json["robots"].as_array().unwrap();
+    let robot = union(robots.iter().cloned());
+    let references: Vec<serde_json::Value> = robots
+        .iter()
+        .filter_map(|r| r.get("reference").cloned())
+        .collect();
+    let reference = union(references.iter().cloned());
+    let cubic = union(references.iter().filter_map(|r| r.get("cubic").cloned()));
+    let spline = union(references.iter().filter_map(|r| r.get("spline").cloned()));
+    for (name, object) in [
+        ("reference", &reference),
+        ("cubic", &cubic),
+        ("spline", &spline),
+    ] {
+        assert!(!keys(object).is_empty(), "mixed.toml has no {name}");
+    }
     let group = &json["groups"][0];
     let doc = doc();
     let mut diffs = Vec::new();
     for (heading, object) in [
         ("## The fleet description (JSON)", &json),
-        ("`robots[i]`:", robot),
+        ("`robots[i]`:", &robot),
+        ("`robots[i].reference`:", &reference),
+        ("`reference.cubic`:", &cubic),
+        ("`reference.spline`:", &spline),
         ("`referee`:", &json["referee"]),
         ("`groups[g]`:", group),
     ] {
@@ -722,7 +751,7 @@ fn every_description_key_is_documented() {
         .and_then(|(_, _, rows)| rows.into_iter().find(|r| r[0] == "params"))
         .map(|r| r.join(" "))
         .unwrap_or_default();
-    for key in keys(&robot["params"]) {
+    for key in keys(&robots[0]["params"]) {
         if !params.contains(&key) {
             diffs.push(format!("{DOC}: the `params` row does not name {key}"));
         }

@@ -76,6 +76,12 @@ class Fleet:
     ``timing``, ``world`` (the scenario's world table: size, obstacles, friction),
     ``scenario`` (the whole frozen scenario, as a dict with the TOML's keys), ``name`` and
     ``groups`` (the controller groups, by index: :class:`Group`; :meth:`group` by name).
+
+    Tracking tasks: ``reference_duration`` (n: the time-scaled duration of each robot's
+    reference, s; NaN for a park task) and ``references`` (per robot the description's
+    ``reference`` dict, or None: time origin, grid step, length, and the geometry before time
+    scaling, a trajectory's ``cubic`` or a path's ``spline``). The reference at each tick is in
+    the states (``ref_*``, ``path_*``).
     """
 
     n: int
@@ -94,6 +100,8 @@ class Fleet:
     name: str = ""
     robots: list = field(default_factory=list, repr=False)
     groups: tuple = ()
+    reference_duration: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    references: tuple = field(default=(), repr=False)
 
     def group(self, name: str) -> Group | None:
         """The group named ``name``, or None."""
@@ -180,6 +188,10 @@ def _fleet(d: dict) -> Fleet:
         name=str(scenario["scenario"].get("name") or ""),
         robots=robots,
         groups=groups,
+        reference_duration=np.array(
+            [float(r["reference"]["duration_s"]) if r.get("reference") else np.nan
+             for r in robots], dtype=np.float64),
+        references=tuple(r.get("reference") for r in robots),
     )
 
 

@@ -15,7 +15,7 @@ import ctypes
 import numpy as np
 
 #: Version of every layout and of what its fields mean (``SCHEMA_VERSION`` in wire.rs).
-SCHEMA_VERSION = 5
+SCHEMA_VERSION = 6
 
 #: Most controller groups a run may have (``MAX_GROUPS``): the state header carries one active
 #: epoch per group in a fixed array of this length.
@@ -38,11 +38,16 @@ f64, u32, u64 = ctypes.c_double, ctypes.c_uint32, ctypes.c_uint64
 
 
 class RobotState(ctypes.Structure):
-    """One robot's measured state at a control tick (``fleet::RobotState``, 64 bytes)."""
+    """One robot's measured state at a control tick (``fleet::RobotState``, 136 bytes), with
+    the referee's verdict (``task_done``) and the task's reference at the tick, computed by the
+    sim: ``ref_x``, ``ref_y``, ``ref_theta``, ``ref_v``, ``ref_omega``, ``ref_accel`` (NaN for a
+    park task), and a path task's ``path_progress``, ``path_x``, ``path_y`` (NaN otherwise)."""
 
     _fields_ = [
         ("x", f64), ("y", f64), ("theta", f64), ("v", f64), ("omega", f64),
         ("wheel_left", f64), ("wheel_right", f64), ("status", u32), ("task_done", u32),
+        ("ref_x", f64), ("ref_y", f64), ("ref_theta", f64), ("ref_v", f64), ("ref_omega", f64),
+        ("ref_accel", f64), ("path_progress", f64), ("path_x", f64), ("path_y", f64),
     ]
 
     @staticmethod

@@ -4,7 +4,7 @@
 //!  0  u32 magic = FRAME_MAGIC ("1FLZ" little-endian: fleet-zenoh frame v1)
 //!  4  u32 kind  = 1 state | 2 commands
 //!  8  u64 seq   = per key, from 0, +1 per put
-//! 16  header bytes (StateHeader 104 B | CommandHeader 40 B), then count × 64 | 56 B
+//! 16  header bytes (StateHeader 104 B | CommandHeader 40 B), then count × 136 | 56 B
 //! ```
 //! Every field is little-endian, as iceoryx2 holds them on the hosts we run on; a big-endian
 //! peer reads the magic wrong and is refused. The header's own schema version and layout
@@ -61,7 +61,7 @@ unsafe impl Plain for RobotCommand {}
 const _: () = {
     assert!(std::mem::size_of::<StateHeader>() == 104);
     assert!(std::mem::size_of::<CommandHeader>() == 40);
-    assert!(std::mem::size_of::<RobotState>() == 64);
+    assert!(std::mem::size_of::<RobotState>() == 136);
     assert!(std::mem::size_of::<RobotCommand>() == 56);
 };
 
@@ -232,6 +232,15 @@ mod tests {
             theta: 0.1,
             status: 3,
             task_done: 1,
+            ref_x: 1.0 + i as f64,
+            ref_y: 2.0,
+            ref_theta: -0.5,
+            ref_v: 0.4,
+            ref_omega: 0.1,
+            ref_accel: -0.25,
+            path_progress: 3.0 * i as f64,
+            path_x: 6.5,
+            path_y: 7.5,
             ..Default::default()
         }
     }
@@ -241,7 +250,7 @@ mod tests {
         let states: Vec<RobotState> = (0..5).map(state).collect();
         let header = StateHeader::new(1, 42, 2.1, 5, &[3, 7]);
         let bytes = encode(9, &header, &states);
-        assert_eq!(bytes.len(), 16 + 104 + 5 * 64);
+        assert_eq!(bytes.len(), 16 + 104 + 5 * 136);
         assert_eq!(&bytes[0..4], b"1FLZ");
         let d = decode::<StateHeader>(&bytes).unwrap();
         assert_eq!(d.seq, 9);

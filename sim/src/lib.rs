@@ -11,6 +11,7 @@ pub mod intake;
 pub mod judge;
 pub mod physics_threads;
 pub mod record;
+pub mod reference;
 pub mod run_loop;
 pub mod summary;
 pub mod timings;

@@ -10,9 +10,13 @@ use fleet_protocol::wire::RobotState;
 
 use crate::answer::Said;
 
-pub const CSV_HEADER: &str = "t,robot,x,y,theta,v,omega,cmd_v,cmd_omega,ref_x,ref_y";
+/// `ref_x,ref_y`: the task's reference at the tick, as the sim publishes it (the referee's;
+/// empty for a park task); `claimed_ref_x,claimed_ref_y`: the reference point the controller
+/// says it tracks (empty when it says none).
+pub const CSV_HEADER: &str =
+    "t,robot,x,y,theta,v,omega,cmd_v,cmd_omega,ref_x,ref_y,claimed_ref_x,claimed_ref_y";
 
-/// The command the sim applies to a robot, with the reference the controller reported.
+/// The command the sim applies to a robot, with the reference the controller claims to track.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Applied {
     pub v: f64,
@@ -77,6 +81,10 @@ impl TrajectoryCsv {
                 "{t:.3},{i},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},",
                 s.x, s.y, s.theta, s.v, s.omega, c.v, c.omega
             )?;
+            match s.reference() {
+                Some(r) => write!(self.out, "{:.6},{:.6},", r.x, r.y)?,
+                None => write!(self.out, ",,")?,
+            }
             match c.reference {
                 Some([x, y]) => writeln!(self.out, "{x:.6},{y:.6}")?,
                 None => writeln!(self.out, ",")?,
@@ -93,7 +101,8 @@ impl TrajectoryCsv {
     }
 }
 
-/// Tracking statistics of one robot, from what its controller reported.
+/// Tracking statistics of one robot, from what its controller reported: its claims (the
+/// referee's own measurement is [`crate::reference::TrackingError`]).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct TrackingStats {
     pub sum_sq: f64,
@@ -273,7 +282,7 @@ mod tests {
         assert_eq!(lines.len(), 3, "ticks 0 and 2 only: {text}");
         assert_eq!(
             lines[1],
-            "0.000,0,1.000000,-2.500000,0.000000,0.000000,0.000000,0.250000,-0.125000,,"
+            "0.000,0,1.000000,-2.500000,0.000000,0.000000,0.000000,0.250000,-0.125000,,,,"
         );
         assert!(TrajectoryCsv::create(&path, 0).unwrap().is_none());
         std::fs::remove_dir_all(&dir).unwrap();

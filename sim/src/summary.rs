@@ -8,6 +8,7 @@ use fleet_protocol::wire::RobotState;
 
 use crate::intake::{Counters, GroupGate};
 use crate::record::TaskTracker;
+use crate::reference::{TaskReferences, TrackingError};
 use crate::timings::Timings;
 use crate::world::FleetWorld;
 
@@ -18,6 +19,7 @@ pub struct Measured<'a> {
     /// The last states published.
     pub states: &'a [RobotState],
     pub tracker: &'a TaskTracker,
+    pub references: &'a TaskReferences,
     pub counters: &'a Counters,
     pub swaps: &'a [SwapRecord],
     /// Each group's gate at the end (its epochs), by group index.
@@ -55,6 +57,12 @@ pub fn summarise(mut m: Measured<'_>) -> Summary {
             let tracks = !matches!(spec.task, Task::Park { .. });
             let stats = tracker.tracking(i);
             let only_tracking = |x: f64| tracks.then_some(x);
+            let claimed = |x: f64| (tracks && stats.samples > 0).then_some(x);
+            let refereed = m.references.error(i);
+            let path_length = match spec.task {
+                Task::Path { .. } => m.references.length(i),
+                _ => None,
+            };
             let heading_error = if spec.task.ends_parked() {
                 d.sin().atan2(d.cos()).abs()
             } else {
@@ -71,9 +79,14 @@ pub fn summarise(mut m: Measured<'_>) -> Summary {
                 done: done_at_s.is_some(),
                 done_at_s,
                 claimed_done_at_s: tracker.claimed_at(i),
-                tracking_rms_m: only_tracking(stats.rms()),
-                tracking_max_m: only_tracking(stats.max),
-                reference_duration_s: only_tracking(stats.reference_duration),
+                tracking_rms_m: refereed.map(TrackingError::rms),
+                tracking_max_m: refereed.map(|e| e.max),
+                tracking_final_m: refereed.map(|e| e.last),
+                path_progress_m: m.references.progress(i),
+                path_length_m: path_length,
+                claimed_tracking_rms_m: claimed(stats.rms()),
+                claimed_tracking_max_m: claimed(stats.max),
+                reference_duration_s: m.references.duration(i),
                 max_cmd_v: only_tracking(stats.max_cmd_v),
                 max_cmd_omega: only_tracking(stats.max_cmd_omega),
                 collisions: m.world.contacts().collisions(i),
@@ -86,6 +99,7 @@ pub fn summarise(mut m: Measured<'_>) -> Summary {
     let round_trip_us = Percentiles::of(&mut m.timings.round_trip_us);
     let controller_us = Percentiles::of(&mut m.timings.controller_us);
     let groups = group_results(&mut m, &per_robot, (round_trip_us, controller_us));
+    let (tracking_rms_m, tracking_max_m) = tracking_over(m.references, 0..s.robots.len());
     Summary {
         scenario: s.name.clone(),
         robots: s.robots.len(),
@@ -112,6 +126,8 @@ pub fn summarise(mut m: Measured<'_>) -> Summary {
         sim_us: Percentiles::of(&mut m.timings.sim_us),
         controller_us,
         collisions: m.world.contacts().total(),
+        tracking_rms_m,
+        tracking_max_m,
         resources: None,
         all_done: per_robot.iter().all(|r| r.done),
         ended_by: ended_by.to_owned(),
@@ -144,6 +160,8 @@ fn group_results(
                 ),
                 None => totals,
             };
+            let (tracking_rms_m, tracking_max_m) =
+                tracking_over(m.references, group.robots.iter().copied());
             GroupResult {
                 name: group.name.clone(),
                 robots: group.robots.clone(),
@@ -158,6 +176,8 @@ fn group_results(
                 tasks_done: group.robots.iter().filter(|&&r| per_robot[r].done).count(),
                 round_trip_us,
                 controller_us,
+                tracking_rms_m,
+                tracking_max_m,
                 program: None,
                 programs: None,
                 restarts: None,
@@ -165,4 +185,18 @@ fn group_results(
             }
         })
         .collect()
+}
+
+/// The referee's tracking error over the tracking robots among `robots`: (RMS, max), or
+/// (None, None) if none of them tracks.
+fn tracking_over(
+    references: &TaskReferences,
+    robots: impl Iterator<Item = usize>,
+) -> (Option<f64>, Option<f64>) {
+    let errors: Vec<&TrackingError> = robots.filter_map(|i| references.error(i)).collect();
+    if errors.is_empty() {
+        return (None, None);
+    }
+    let all = TrackingError::combine(errors);
+    (Some(all.rms()), Some(all.max))
 }

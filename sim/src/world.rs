@@ -180,8 +180,9 @@ impl FleetWorld {
                 wheel_left: r.spin[0] as f64,
                 wheel_right: r.spin[1] as f64,
                 status: status as u32,
-                // The referee's verdict is filled in by the run loop.
+                // The referee's verdict and the task's reference are filled in by the run loop.
                 task_done: 0,
+                ..*s
             };
         }
     }

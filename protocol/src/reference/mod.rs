@@ -19,9 +19,11 @@ use nalgebra::Point2;
 use thiserror::Error;
 
 use crate::scenario::{ResolvedScenario, RobotSpec, Task, GRAVITY};
-use cubic::{BoundaryState, CubicTrajectory};
+use cubic::BoundaryState;
+pub use cubic::CubicTrajectory;
 pub use limits::Limits;
-use spline::{Spline, StartTangent};
+pub use spline::Spline;
+use spline::StartTangent;
 use time_scaling::{scale, TimeScaling};
 pub use trajectory::Reference;
 
@@ -42,6 +44,54 @@ pub fn max_acceleration(spec: &RobotSpec, friction: f64) -> f64 {
     (2.0 * p.max_wheel_torque / (p.wheel_radius * p.mass)).min(friction * GRAVITY)
 }
 
+/// A tracking task's geometry before time scaling: the cubic flat outputs of a trajectory, or
+/// the spline of a path with its cruise speed.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Geometry {
+    Cubic(CubicTrajectory),
+    Spline { spline: Spline, speed: f64 },
+}
+
+/// The geometry of a robot's tracking task (None for a park task).
+pub fn geometry(spec: &RobotSpec) -> Result<Option<Geometry>, ReferenceError> {
+    let fail = |reason: String| ReferenceError {
+        robot: spec.id,
+        reason,
+    };
+    let s = spec.start;
+    Ok(match &spec.task {
+        Task::Park { .. } => None,
+        Task::Trajectory {
+            goal,
+            duration,
+            start_speed,
+            goal_speed,
+        } => {
+            let start = BoundaryState::new(s.x, s.y, s.theta, *start_speed);
+            let end = BoundaryState::new(goal.x, goal.y, goal.theta, *goal_speed);
+            let cubic =
+                CubicTrajectory::solve(start, end, *duration).map_err(|e| fail(e.to_string()))?;
+            Some(Geometry::Cubic(cubic))
+        }
+        Task::Path {
+            waypoints, speed, ..
+        } => {
+            let points: Vec<Point2<f64>> =
+                waypoints.iter().map(|w| Point2::new(w[0], w[1])).collect();
+            let spline = Spline::through(
+                Point2::new(s.x, s.y),
+                &points,
+                StartTangent::Heading(s.theta),
+            )
+            .map_err(|e| fail(e.to_string()))?;
+            Some(Geometry::Spline {
+                spline,
+                speed: *speed,
+            })
+        }
+    })
+}
+
 /// The time-scaled reference of a tracking task (None for a park task), checked clear of the
 /// walls and obstacles.
 pub fn build(
@@ -52,36 +102,14 @@ pub fn build(
         robot: spec.id,
         reason,
     };
-    let s = spec.start;
-    let raw = match &spec.task {
-        Task::Park { .. } => return Ok(None),
-        Task::Trajectory {
-            goal,
-            duration,
-            start_speed,
-            goal_speed,
-        } => {
-            let start = BoundaryState::new(s.x, s.y, s.theta, *start_speed);
-            let end = BoundaryState::new(goal.x, goal.y, goal.theta, *goal_speed);
-            CubicTrajectory::solve(start, end, *duration)
-                .map_err(|e| fail(e.to_string()))?
-                .reference(REFERENCE_DT)
-                .map_err(|e| fail(e.to_string()))?
-        }
-        Task::Path {
-            waypoints, speed, ..
-        } => {
-            let points: Vec<Point2<f64>> =
-                waypoints.iter().map(|w| Point2::new(w[0], w[1])).collect();
-            Spline::through(
-                Point2::new(s.x, s.y),
-                &points,
-                StartTangent::Heading(s.theta),
-            )
-            .map_err(|e| fail(e.to_string()))?
-            .reference(*speed, REFERENCE_DT)
-            .map_err(|e| fail(e.to_string()))?
-        }
+    let raw = match geometry(spec)? {
+        None => return Ok(None),
+        Some(Geometry::Cubic(cubic)) => cubic
+            .reference(REFERENCE_DT)
+            .map_err(|e| fail(e.to_string()))?,
+        Some(Geometry::Spline { spline, speed }) => spline
+            .reference(speed, REFERENCE_DT)
+            .map_err(|e| fail(e.to_string()))?,
     };
     let options = TimeScaling {
         a_max: Some(max_acceleration(spec, scenario.world.friction)),

@@ -127,6 +127,21 @@ impl Spline {
         Ok(spline)
     }
 
+    /// The knots: the start, then the waypoints.
+    pub fn knots(&self) -> &[Point2<f64>] {
+        &self.knots
+    }
+
+    /// The chord-length parameter at each knot (u_0 = 0).
+    pub fn knot_parameters(&self) -> &[f64] {
+        &self.u
+    }
+
+    /// The moments (P''(u_i), x and y) at each knot.
+    pub fn moments(&self) -> &[Vector2<f64>] {
+        &self.m
+    }
+
     /// Range of the chord-length parameter: [0, u_max].
     pub fn parameter_length(&self) -> f64 {
         self.u[self.u.len() - 1]

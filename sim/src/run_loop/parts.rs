@@ -21,6 +21,7 @@ use crate::heartbeat::Heartbeat;
 use crate::intake::{Controlled, Counters, Due, Intake};
 use crate::judge::Judge;
 use crate::record::{Applied, TaskTracker, TrajectoryCsv};
+use crate::reference::TaskReferences;
 use crate::summary::{summarise, Measured};
 use crate::timings::{Stamps, Timings};
 use crate::view::{Seen, View};
@@ -45,6 +46,8 @@ pub struct Run<'a> {
     /// The referee, and each robot's task as it judged it and as its controller reported it.
     pub judge: Judge,
     pub tracker: TaskTracker,
+    /// Every task's reference, published in the state, and the referee's error to it.
+    pub references: TaskReferences,
     pub counters: Counters,
     pub timings: Timings,
     /// The states of the tick, as published.
@@ -73,7 +76,8 @@ impl<'a> Run<'a> {
         let s = &cfg.scenario;
         let n = s.robots.len();
         let names: Vec<&str> = s.groups.iter().map(|g| g.name.as_str()).collect();
-        let description = fleet_protocol::description::to_json(s);
+        let references = TaskReferences::build(s)?;
+        let description = fleet_protocol::description::to_json_with(s, references.references());
         let ports = SimPorts::open(&cfg.domain, n, &names, &description)?;
         let intake = Intake::new(s, cfg.active_epoch);
         let csv = match &cfg.out_dir {
@@ -117,6 +121,7 @@ impl<'a> Run<'a> {
             watchdog: Watchdog::new(n, s.groups.iter().map(|g| g.robots.clone()).collect()),
             judge: Judge::new(s),
             tracker: TaskTracker::new(n),
+            references,
             counters: Counters::new(s.groups.len()),
             timings: Timings::new(
                 s.total_ticks(),
@@ -248,6 +253,8 @@ impl<'a> Run<'a> {
             .read_states(&mut self.states, self.watchdog.stopped());
         // The referee's verdicts: in the state sample, and what ends the run when all done.
         self.judge.judge(&mut self.states, t, &mut self.tracker);
+        // The task's reference at this tick, and the referee's error to it.
+        self.references.fill(&mut self.states, self.tick);
         let end = if self.write_failed.is_some() {
             Some("write-failed")
         } else if shutdown::requested().is_some() {
@@ -413,6 +420,7 @@ impl<'a> Run<'a> {
             world: &self.world,
             states: &self.states,
             tracker: &self.tracker,
+            references: &self.references,
             counters: &self.counters,
             swaps: &self.intake.swaps,
             gates: &self.intake.groups,

@@ -50,7 +50,7 @@ fn a_small_fleet_parks_and_leaves_nothing_behind() {
     let mut lines = csv.lines();
     assert_eq!(
         lines.next(),
-        Some("t,robot,x,y,theta,v,omega,cmd_v,cmd_omega,ref_x,ref_y")
+        Some("t,robot,x,y,theta,v,omega,cmd_v,cmd_omega,ref_x,ref_y,claimed_ref_x,claimed_ref_y")
     );
     let ticks = summary["ticks"].as_u64().unwrap() as usize;
     assert_eq!(

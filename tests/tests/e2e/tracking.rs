@@ -6,6 +6,11 @@ use std::time::Duration;
 use fleet_tests::*;
 
 fn run(scenario: &str) -> serde_json::Value {
+    run_with_csv(scenario).0
+}
+
+/// The run's summary and its trajectories.csv.
+fn run_with_csv(scenario: &str) -> (serde_json::Value, String) {
     let dir = scratch("tracking");
     let out = dir.join("run");
     let mut cmd = fleet();
@@ -14,8 +19,10 @@ fn run(scenario: &str) -> serde_json::Value {
     assert_eq!(code(output.status), 0, "{}", text(&output.stderr));
     assert_nothing_left(&run_id(&text(&output.stdout)));
     let csv = std::fs::read_to_string(out.join("trajectories.csv")).unwrap();
-    assert!(csv.starts_with("t,robot,x,y,theta,v,omega,cmd_v,cmd_omega,ref_x,ref_y\n"));
-    read_json(&out.join("summary.json"))
+    assert!(csv.starts_with(
+        "t,robot,x,y,theta,v,omega,cmd_v,cmd_omega,ref_x,ref_y,claimed_ref_x,claimed_ref_y\n"
+    ));
+    (read_json(&out.join("summary.json")), csv)
 }
 
 fn assert_tracked(summary: &serde_json::Value, rms_bound: f64, max_bound: f64) {
@@ -36,7 +43,50 @@ fn assert_tracked(summary: &serde_json::Value, rms_bound: f64, max_bound: f64) {
         assert!(r["max_cmd_v"].as_f64().unwrap() <= 0.5 + 1e-9);
         assert!(r["max_cmd_omega"].as_f64().unwrap() <= 1.0 + 1e-9);
         assert!(r["reference_duration_s"].as_f64().unwrap() > 0.0);
+        // The controller's own claim, beside the referee's measurement.
+        let claimed = r["claimed_tracking_rms_m"].as_f64().unwrap();
+        assert!(
+            claimed > 0.0 && claimed < rms_bound,
+            "robot {}: {claimed}",
+            r["id"]
+        );
+        assert!(
+            r["tracking_final_m"].as_f64().unwrap() <= max + 1e-12,
+            "{r}"
+        );
     }
+    let tracking: Vec<f64> = summary["groups"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|g| g["tracking_rms_m"].as_f64())
+        .collect();
+    assert!(
+        !tracking.is_empty(),
+        "no group has a tracking RMS: {summary:#}"
+    );
+    assert!(summary["tracking_rms_m"].as_f64().unwrap() > 0.0);
+}
+
+/// The built-in controller's flatness tracker follows the reference the sim publishes: the
+/// point it says it tracks (`claimed_ref_*`) is the published one (`ref_*`) at every tick it
+/// tracks, through the real processes.
+#[test]
+fn the_builtin_tracks_the_published_reference() {
+    let (summary, csv) = run_with_csv("course.toml");
+    assert_tracked(&summary, 0.02, 0.05);
+    let mut tracked = 0;
+    for line in csv.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        assert_eq!(f.len(), 13, "{line}");
+        // Every row of a trajectory task has the published reference.
+        assert!(!f[9].is_empty() && !f[10].is_empty(), "{line}");
+        if !f[11].is_empty() {
+            assert_eq!((f[9], f[10]), (f[11], f[12]), "{line}");
+            tracked += 1;
+        }
+    }
+    assert!(tracked > 500, "{tracked} rows while tracking");
 }
 
 #[test]
