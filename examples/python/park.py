@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The built-in controller's park task, ported to numpy and vectorised over the fleet.
 
-The parking law of shared/theory/CONTROL.md (Aicardi et al. 1995, V = k1·ρ·cos α), with the
+The parking law of docs/CONTROL.md (Aicardi et al. 1995, V = k1·ρ·cos α), with the
 built-in's gains (`[controller.parking]`), its saturation (V and ω each clipped to the robot's
 v-max and omega-max; a non-finite command becomes a stop), its turn in place below the
 position tolerance (V = 0, ω = −k2·θ'), and its parked latch: a parked robot commands zero

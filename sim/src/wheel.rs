@@ -1,10 +1,10 @@
 //! The wheel–ground model of a differential-drive robot: per physics step, per wheel, a motor
 //! with a torque limit and a contact patch whose traction and lateral forces are bounded by μN.
 //!
-//! The tyre is solved implicitly at velocity level (`shared/notes/rapier2d-0.36.md`: an
-//! explicit spring-like tyre is unstable at 200 Hz for stiff tyres): the forces are the ones
-//! that would remove the patch's slip within the step, given the body's and the wheels'
-//! inertia, then clipped to the friction circle. The two drive wheels are solved together,
+//! The tyre is solved implicitly at velocity level (an explicit spring-like tyre is unstable
+//! at 200 Hz for stiff tyres): the forces are the ones that would remove the patch's slip
+//! within the step, given the body's and the wheels' inertia, then clipped to the friction
+//! circle. The two drive wheels are solved together,
 //! because each one's force also moves the other's patch through the body's rotation.
 
 use fleet_protocol::scenario::GRAVITY;

@@ -1,5 +1,5 @@
 //! Trajectory tracking for the flat unicycle by dynamic feedback linearisation
-//! (`shared/theory/CONTROL.md`, "Trajectory tracking for flat systems", q = 2).
+//! (`docs/CONTROL.md`, "The flatness tracker"; q = 2 derivatives of the flat outputs).
 //!
 //! With the speed V made a state (an integrator, V̇ = a), the unicycle's second derivatives are
 //! ẍ = a cos θ − V ω sin θ, ÿ = a sin θ + V ω cos θ: linear in (a, ω) through the matrix

@@ -1,4 +1,4 @@
-//! Control laws of `shared/theory/CONTROL.md`, with no IPC in them: functions of the robot's
+//! Control laws of `docs/CONTROL.md`, with no IPC in them: functions of the robot's
 //! pose, its goal and the gains, returning a command. The references they track, the poses
 //! and the limits are the protocol crate's ([`fleet_protocol::reference`]), shared with the
 //! manager's checks.

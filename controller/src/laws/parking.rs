@@ -1,5 +1,6 @@
 //! Pose stabilisation ("parking"), Aicardi–Casalino–Bicchi–Balestrino 1995, as
-//! `shared/theory/CONTROL.md` states it (with V = k1·ρ·cos α: the lecture's eq. 19 drops ρ).
+//! `docs/CONTROL.md` states it (with V = k1·ρ·cos α: without ρ in V the ω below would not cancel
+//! the Lyapunov function's cross term; docs/CONTROL.md, "Why ρ is in V").
 
 use nalgebra::{Isometry2, Point2, Vector2};
 

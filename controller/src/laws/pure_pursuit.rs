@@ -1,4 +1,4 @@
-//! Pure pursuit (`shared/theory/CONTROL.md`, "Pure pursuit"), with the speed regulated the way
+//! Pure pursuit (`docs/CONTROL.md`, "Pure pursuit with regulated speed"), with the speed regulated the way
 //! Nav2's Regulated Pure Pursuit does it.
 //!
 //! Each step:
