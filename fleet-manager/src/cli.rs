@@ -161,7 +161,8 @@ pub struct RunArgs {
     /// the demo built into fleet (fleet says which it ran).
     pub scenario: Option<PathBuf>,
     /// Folder for the results (default: a new folder under runs/). One run at a time: a run
-    /// locks it (.fleet.lock) while it lives, and a second run given it exits 2.
+    /// locks it (.fleet.lock, removed when the run ends) while it lives, and a second run
+    /// given it exits 2.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Reuse an --out folder that holds a finished run's results: its summary, CSV, plots,

@@ -2,11 +2,19 @@
 //! `.fleet.lock` in it for as long as it lives, a second run given the same folder is refused
 //! naming the holder, and a folder that holds a finished run's results is not written over
 //! unless the user says so (`--overwrite`, which first removes the files a run writes).
+//!
+//! The run removes the lock file when it ends, however it ends short of SIGKILL (a finished
+//! run's folder holds its results, not a lock). The holder unlinks it while it still holds
+//! the lock, and a claimer that got the lock checks that the file it locked is still the one
+//! at the path (same device and inode) and tries again if not: a claimer that opened the file
+//! just before the holder removed it locks a file no one else can find, and must not count
+//! that as the folder's lock. A file left by a killed run is locked by no one and claimed as
+//! before.
 
 use std::fs::{self, File};
 use std::io::{Read, Seek, Write};
 use std::os::fd::AsRawFd;
-use std::os::unix::fs::OpenOptionsExt;
+use std::os::unix::fs::{MetadataExt, OpenOptionsExt};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
@@ -33,12 +41,35 @@ const RUN_FILES: &[&str] = &[
     "scenario.toml",
 ];
 
-/// The claim on a results folder; the lock is released when it is dropped (or the process
-/// ends, however it ends).
+/// The claim on a results folder; the lock is released and its file removed when it is
+/// dropped (the lock alone when the process ends otherwise, e.g. killed).
 #[derive(Debug)]
 pub struct OutDirLock {
-    _file: File,
+    file: File,
+    path: PathBuf,
 }
+
+impl Drop for OutDirLock {
+    /// Removes the lock file while the lock is still held (the module's documentation says
+    /// why a claimer then cannot mistake the removed file for the folder's lock).
+    fn drop(&mut self) {
+        if same_file(&self.file, &self.path) {
+            let _ = fs::remove_file(&self.path);
+        }
+    }
+}
+
+/// Whether `path` names the very file `file` is open on (not removed, not replaced).
+fn same_file(file: &File, path: &Path) -> bool {
+    match (file.metadata(), fs::symlink_metadata(path)) {
+        (Ok(open), Ok(named)) => open.dev() == named.dev() && open.ino() == named.ino(),
+        _ => false,
+    }
+}
+
+/// How often a claim opens the lock file again when the holder removed it under the claim
+/// (each time means another run ended in between: a few at most).
+const CLAIM_TRIES: usize = 100;
 
 /// Creates `dir` if needed and claims it for run `run_id`: exit 2 if another live run holds
 /// it, or if it holds a finished run's results and `overwrite` is not set.
@@ -47,31 +78,53 @@ pub fn claim(dir: &Path, run_id: &str, overwrite: bool) -> Result<OutDirLock> {
     fs::create_dir_all(dir)
         .map_err(|e| BadInput(format!("cannot create the output folder {}: {e}", shown())))?;
     let path = dir.join(LOCK_FILE);
-    let mut file = File::options()
-        .read(true)
-        .write(true)
-        .create(true)
-        .truncate(false)
-        .custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK)
-        .open(&path)
-        .map_err(|e| BadInput(format!("cannot use the output folder {}: {e}", shown())))?;
-    // SAFETY: flock takes a descriptor we own and plain flags.
-    if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } != 0 {
-        let mut holder = String::new();
-        let _ = (&file).take(256).read_to_string(&mut holder);
-        let holder = holder.trim();
-        return Err(BadInput(format!(
-            "the output folder {} is in use by another run ({}); wait for it or choose another \
-             --out",
-            shown(),
-            if holder.is_empty() {
-                "run id unknown".to_owned()
-            } else {
-                escaped(holder).into_owned()
-            }
-        ))
-        .into());
+    let mut lock = None;
+    for _ in 0..CLAIM_TRIES {
+        let file = File::options()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK)
+            .open(&path)
+            .map_err(|e| BadInput(format!("cannot use the output folder {}: {e}", shown())))?;
+        // SAFETY: flock takes a descriptor we own and plain flags.
+        if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } != 0 {
+            let mut holder = String::new();
+            let _ = (&file).take(256).read_to_string(&mut holder);
+            let holder = holder.trim();
+            return Err(BadInput(format!(
+                "the output folder {} is in use by another run ({}); wait for it or choose \
+                 another --out",
+                shown(),
+                if holder.is_empty() {
+                    "run id unknown".to_owned()
+                } else {
+                    escaped(holder).into_owned()
+                }
+            ))
+            .into());
+        }
+        // Locked; but a run that ended between our open and our lock removed the file we
+        // hold: then it is no one's lock, and the next open makes the folder's.
+        if same_file(&file, &path) {
+            lock = Some(OutDirLock {
+                file,
+                path: path.clone(),
+            });
+            break;
+        }
     }
+    let Some(mut lock) = lock else {
+        return Err(anyhow::anyhow!(
+            "cannot claim the output folder {}: its lock file was removed under each of {} \
+             tries",
+            shown(),
+            CLAIM_TRIES
+        ));
+    };
+    // From here on an error drops the claim, which removes the lock file again: a refused
+    // run leaves nothing of its own in the folder.
     if let Some(found) = RESULTS.iter().find(|f| dir.join(f).exists()) {
         if !overwrite {
             return Err(BadInput(format!(
@@ -84,11 +137,12 @@ pub fn claim(dir: &Path, run_id: &str, overwrite: bool) -> Result<OutDirLock> {
         remove_run_files(dir)?;
     }
     let holder = format!("run {run_id}, pid {}\n", std::process::id());
+    let file = &mut lock.file;
     file.set_len(0)
         .and_then(|()| file.rewind())
         .and_then(|()| file.write_all(holder.as_bytes()))
         .with_context(|| format!("cannot write to the output folder {}", shown()))?;
-    Ok(OutDirLock { _file: file })
+    Ok(lock)
 }
 
 /// Below this much free space, a failed run's message says the disk is full.
@@ -160,13 +214,59 @@ mod tests {
     fn a_held_folder_is_refused_naming_the_holder_and_free_again_after() {
         let dir = scratch("held");
         let first = claim(&dir, "run-a", false).unwrap();
+        assert!(dir.join(LOCK_FILE).exists(), "held: the lock file is there");
         let err = claim(&dir, "run-b", false).unwrap_err().to_string();
         assert!(
             err.contains("in use by another run (run run-a, pid"),
             "{err}"
         );
+        assert!(
+            dir.join(LOCK_FILE).exists(),
+            "a refused claim leaves the holder's file"
+        );
         drop(first);
-        claim(&dir, "run-b", false).unwrap();
+        assert!(!dir.join(LOCK_FILE).exists(), "released: the file is gone");
+        let second = claim(&dir, "run-b", false).unwrap();
+        assert!(claim(&dir, "run-c", false).is_err(), "and it is held again");
+        drop(second);
+        assert!(!dir.join(LOCK_FILE).exists());
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_lock_file_removed_by_its_holder_is_no_ones_lock() {
+        let dir = scratch("stale");
+        let first = claim(&dir, "run-a", false).unwrap();
+        // A claimer that opened the file just before the holder removed it...
+        let late = File::open(dir.join(LOCK_FILE)).unwrap();
+        drop(first);
+        // ...gets the lock on a file no one can find any more: not the folder's.
+        // SAFETY: flock takes a descriptor we own and plain flags.
+        assert_eq!(
+            unsafe { libc::flock(late.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) },
+            0
+        );
+        assert!(!same_file(&late, &dir.join(LOCK_FILE)));
+        // The folder's lock is the file at the path, and the next claim makes and holds it.
+        let next = claim(&dir, "run-b", false).unwrap();
+        assert!(same_file(&next.file, &dir.join(LOCK_FILE)));
+        assert!(claim(&dir, "run-c", false).is_err());
+        drop((late, next));
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_file_left_by_a_killed_run_is_claimed() {
+        let dir = scratch("killed");
+        fs::create_dir_all(&dir).unwrap();
+        fs::write(dir.join(LOCK_FILE), "run gone, pid 1\n").unwrap();
+        let lock = claim(&dir, "run-a", false).unwrap();
+        assert_eq!(
+            fs::read_to_string(dir.join(LOCK_FILE)).unwrap(),
+            format!("run run-a, pid {}\n", std::process::id())
+        );
+        drop(lock);
+        assert!(!dir.join(LOCK_FILE).exists());
         fs::remove_dir_all(&dir).unwrap();
     }
 
@@ -181,6 +281,10 @@ mod tests {
         assert!(
             err.contains("finished run's results (summary.json)"),
             "{err}"
+        );
+        assert!(
+            !dir.join(LOCK_FILE).exists(),
+            "a refused claim leaves no lock file in a finished run's folder"
         );
         let lock = claim(&dir, "run-a", true).unwrap();
         assert!(!dir.join("summary.json").exists());

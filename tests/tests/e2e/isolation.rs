@@ -202,6 +202,8 @@ fn a_second_run_on_a_busy_results_folder_is_refused_naming_the_first() {
         &["--set", "scenario.duration=6", "--no-plot"],
     );
     let first_pid = first.id();
+    let lock = out.join(".fleet.lock");
+    assert!(lock.exists(), "the live run holds its folder's lock file");
     let mut second = fleet();
     second
         .arg("run")
@@ -224,6 +226,10 @@ fn a_second_run_on_a_busy_results_folder_is_refused_naming_the_first() {
 
     let first = wait_with_watchdog(first, LIMIT);
     assert_eq!(code(first.status), 0, "{}", all_output(&first));
+    assert!(
+        !lock.exists(),
+        "a finished run's folder keeps no .fleet.lock (the refused second run left none)"
+    );
     let summary = read_json(&out.join("summary.json"));
     assert_eq!(
         summary["scenario"], "long-realtime",
@@ -251,8 +257,10 @@ fn a_finished_results_folder_is_reused_only_with_overwrite() {
         }
         output
     };
+    let lock = out.join(".fleet.lock");
     let first = run("tests/park-small.toml", &[]);
     assert_eq!(code(first.status), 0, "{}", all_output(&first));
+    assert!(!lock.exists(), "a completed run removes its lock file");
 
     let again = run(
         "tests/long-lockstep.toml",
@@ -264,6 +272,7 @@ fn a_finished_results_folder_is_reused_only_with_overwrite() {
         stderr.contains("finished run's results") && stderr.contains("--overwrite"),
         "{stderr}"
     );
+    assert!(!lock.exists(), "a refused run leaves no lock file behind");
     assert_eq!(
         read_json(&out.join("summary.json"))["scenario"],
         "park-small"
@@ -278,6 +287,15 @@ fn a_finished_results_folder_is_reused_only_with_overwrite() {
         read_json(&out.join("summary.json"))["scenario"],
         "long-lockstep"
     );
+    assert!(!lock.exists());
+
+    // A failed run (its controller exits at once and is never restarted) removes it too.
+    let failed = run(
+        "tests/never-restart.toml",
+        &["--controller", "false", "--overwrite"],
+    );
+    assert_eq!(code(failed.status), 1, "{}", all_output(&failed));
+    assert!(!lock.exists(), "a failed run removes its lock file");
 }
 
 /// What a terminal must never get raw from a scenario: ESC, BEL, CR, CSI (U+009B).
