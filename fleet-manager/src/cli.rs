@@ -26,9 +26,10 @@ pub enum Command {
     /// List the runs alive on this host: their ids, sizes, the controller epoch in charge and its
     /// program.
     List,
-    /// Run a scenario in realtime at growing fleet sizes (a doubling ramp from 1000, then
-    /// bisection) and find the largest that holds real time (a whole run that exited 0 and ended
-    /// by its duration, zero deadline misses, zero sim overruns, no controller restart); writes
+    /// Run a scenario in realtime at growing fleet sizes (a doubling ramp from --start, 1000,
+    /// up to --max-robots, 64000, then bisection) and find the largest that holds real time (a
+    /// whole run that exited 0 and ended by its duration, zero deadline misses, zero sim
+    /// overruns, no controller restart), with the built-in controller or --controller; writes
     /// DIR/stress.json. A scenario that cannot run in realtime is refused up front.
     Stress(StressArgs),
     /// Draw a finished run: RUN_DIR/trajectories.png (arena, paths, goals, failures, robots that
@@ -115,13 +116,42 @@ pub struct SwapArgs {
 }
 
 #[derive(Debug, Args)]
+#[command(
+    after_help = "Exit codes: 0 the sizes ran (whether each held real time is in the \
+    table, the last line and stress.json); 1 stress itself failed (e.g. it cannot write \
+    stress.json); 2 bad input (a flag out of range, --start above --max-robots, a scenario or \
+    controller that fleet run would refuse), nothing run; 130 interrupted by Ctrl-C, 143 by \
+    SIGTERM (the sizes so far are reported)."
+)]
 pub struct StressArgs {
     /// Scenario file (TOML); its fleet is resized with --robots. Default: ./configs/stress.toml
     /// if it is there, else the stress scenario built into fleet.
     pub scenario: Option<PathBuf>,
-    /// Fleet sizes to run, instead of the ramp (comma-separated total sizes, as in fleet run).
-    #[arg(long, value_delimiter = ',', value_name = "N,N,...")]
+    /// Fleet sizes to run, instead of the ramp (comma-separated total sizes, as in fleet run,
+    /// each 1 to 100000), in the order given.
+    #[arg(long, value_delimiter = ',', value_name = "N,N,...",
+          conflicts_with_all = ["start", "max_robots"])]
     pub robots: Vec<usize>,
+    /// The ramp's first fleet size (1 to 100000, at most --max-robots); the ramp doubles it
+    /// until a size does not hold real time or the next would pass --max-robots.
+    #[arg(long, default_value_t = RAMP_START, value_name = "N",
+          value_parser = fleet_size_flag)]
+    pub start: usize,
+    /// The ramp's cap: its largest fleet size (1 to 100000). The ramp runs it last when
+    /// doubling would pass it, and stops there ("all sizes held … up to --max-robots N").
+    #[arg(long, default_value_t = RAMP_CAP, value_name = "N",
+          value_parser = fleet_size_flag)]
+    pub max_robots: usize,
+    /// The controller program to stress, as `fleet run --controller` takes it: "CMD ARGS"
+    /// split like a shell would, run without one (relative paths against the current folder),
+    /// or `builtin` (the default: the scenario's `[controller] command`, else the built-in
+    /// one). Checked before any size runs; every size's `fleet run` gets it.
+    #[arg(long, value_name = "CMD ARGS", conflicts_with = "controller_bin")]
+    pub controller: Option<String>,
+    /// The controller program as one path (an alias of --controller for a program without
+    /// arguments).
+    #[arg(long, value_name = "PATH")]
+    pub controller_bin: Option<PathBuf>,
     /// Simulated (= wall-clock) seconds per size (more than 0, at most 86400).
     #[arg(long, default_value_t = 10.0, value_name = "SECONDS",
           value_parser = fleet_protocol::ranges::duration_flag)]
@@ -133,6 +163,26 @@ pub struct StressArgs {
     /// per controller group).
     #[arg(long, value_enum, default_value_t = Pin::None)]
     pub pin: Pin,
+}
+
+/// `fleet stress`'s ramp starts at this fleet size unless `--start` says otherwise.
+pub const RAMP_START: usize = 1000;
+/// … and stops at this one unless `--max-robots` says otherwise.
+pub const RAMP_CAP: usize = 64_000;
+
+/// A clap value parser for a fleet size (`fleet stress --start`, `--max-robots`): a whole
+/// number of robots from 1 to the limit of a run.
+fn fleet_size_flag(text: &str) -> Result<usize, String> {
+    let max = fleet_protocol::scenario::limits::MAX_ROBOTS;
+    let n: usize = text
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{text}` is not a number of robots"))?;
+    if (1..=max).contains(&n) {
+        Ok(n)
+    } else {
+        Err(format!("must be a fleet size in [1, {max}], got {n}"))
+    }
 }
 
 #[derive(Debug, Args)]

@@ -303,7 +303,21 @@ fn file_safe(name: &str) -> String {
 /// refused); it, every group's and every scripted swap's must be a program that can be
 /// started (checked before anything starts: exit 2 naming it).
 fn choose_program(args: &RunArgs, scenario: &mut ResolvedScenario) -> Result<(), BadInput> {
-    let from_flag = match (&args.controller, &args.controller_bin) {
+    choose_program_from(
+        args.controller.as_deref(),
+        args.controller_bin.as_deref(),
+        scenario,
+    )
+}
+
+/// [`choose_program`] from the two flags' values (`fleet stress` takes the same flags and
+/// passes them on to every size's `fleet run`).
+pub(super) fn choose_program_from(
+    controller: Option<&str>,
+    controller_bin: Option<&Path>,
+    scenario: &mut ResolvedScenario,
+) -> Result<(), BadInput> {
+    let from_flag = match (controller, controller_bin) {
         (Some(text), _) => Some(("--controller", controller_arg::from_flag(text)?)),
         (None, Some(path)) => Some(("--controller-bin", controller_arg::from_bin(path)?)),
         (None, None) => None,

@@ -159,10 +159,11 @@ fn a_sim_that_cannot_keep_up_never_reads_as_held() {
     );
     assert_eq!(size["held"], false, "{size}");
     assert_eq!(report["max_robots"], 0, "{report:#}");
-    assert!(
-        stdout.contains("(zero deadline misses, zero overruns): 0 robots"),
-        "{stdout}"
-    );
+    assert_eq!(report["all_held"], false, "{report:#}");
+    let verdict =
+        "no size held real time (zero deadline misses, zero overruns); did not hold: 4000";
+    assert_eq!(report["verdict"], verdict, "{report:#}");
+    assert!(stdout.contains(verdict), "{stdout}");
     let row = stdout
         .lines()
         .find(|l| l.trim_start().starts_with("4000 "))
@@ -170,5 +171,84 @@ fn a_sim_that_cannot_keep_up_never_reads_as_held() {
     assert!(row.trim_end().ends_with("no"), "held: no in {row}");
     let log = std::fs::read_to_string(out.join("robots-4000.log")).unwrap();
     assert_nothing_left(&run_id(&log));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `--start` and `--max-robots` bound the ramp and `--controller` runs one's own program at
+/// every size: a ramp of 2 then 3 robots (the cap, run last) of the example controller. Which
+/// sizes held is the machine's business; the test checks that the sizes are the ramp's, that
+/// each ran the program asked for, and that the verdict says what the sizes showed.
+#[test]
+fn a_capped_ramp_runs_ones_own_controller_and_its_verdict_is_what_the_sizes_showed() {
+    let dir = scratch("stress-capped");
+    let out = dir.join("stress");
+    let program = bin("example-controller");
+    let mut cmd = fleet();
+    cmd.args([
+        "stress",
+        "--start",
+        "2",
+        "--max-robots",
+        "3",
+        "--seconds",
+        "0.5",
+    ])
+    .args(["--pin", "same", "--controller"])
+    .arg(program.display().to_string())
+    .arg("--out")
+    .arg(&out);
+    let output = run_with_watchdog(cmd, Duration::from_secs(120));
+    let stdout = text(&output.stdout);
+    assert_eq!(code(output.status), 0, "{stdout}{}", text(&output.stderr));
+    let report = read_json(&out.join("stress.json"));
+    assert!(
+        report["controller"]
+            .as_str()
+            .is_some_and(|c| c.contains("example-controller")),
+        "{report:#}"
+    );
+    let sizes = report["sizes"].as_array().unwrap();
+    let robots: Vec<u64> = sizes
+        .iter()
+        .map(|s| s["robots"].as_u64().unwrap())
+        .collect();
+    assert_eq!(robots[0], 2, "the ramp starts at --start: {report:#}");
+    assert!(robots.iter().all(|&n| (1..=3).contains(&n)), "{robots:?}");
+    for size in sizes {
+        let run_dir = std::path::Path::new(size["run_dir"].as_str().unwrap());
+        let summary = read_json(&run_dir.join("summary.json"));
+        assert!(
+            summary["groups"][0]["program"]
+                .to_string()
+                .contains("example-controller"),
+            "each size ran the program asked for: {}",
+            summary["groups"][0]
+        );
+        assert!(
+            !run_dir.join(".fleet.lock").exists(),
+            "a finished run keeps no lock file"
+        );
+        let log =
+            std::fs::read_to_string(out.join(format!("robots-{}.log", size["robots"]))).unwrap();
+        assert_nothing_left(&run_id(&log));
+    }
+    let held: Vec<bool> = sizes.iter().map(|s| s["held"] == true).collect();
+    let verdict = report["verdict"].as_str().unwrap();
+    assert!(stdout.contains(verdict), "printed: {stdout}");
+    if held.iter().all(|h| *h) {
+        assert_eq!(robots, [2, 3], "all held: the ramp ran up to its cap");
+        assert_eq!(report["all_held"], true);
+        assert_eq!(
+            verdict,
+            "all sizes held real time (zero deadline misses, zero overruns) up to \
+             --max-robots 3: the largest fleet in real time is at least 3 robots"
+        );
+    } else {
+        assert_eq!(report["all_held"], false);
+        assert!(
+            verdict.contains("did not hold") && !verdict.contains("all sizes held"),
+            "{verdict}"
+        );
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
