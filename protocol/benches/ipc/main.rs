@@ -17,8 +17,9 @@
 //! (transport, N) and kept alive; the transports are interleaved in rounds (order rotating each
 //! round) so host noise hits all three alike, each batch starts with discarded warm-up trips.
 //!
+//! From the repository's root:
+//!
 //! ```text
-//! cd /work/main
 //! cargo bench -p fleet-protocol --bench ipc                        # pin=same (default)
 //! FLEET_BENCH_PIN=split cargo bench -p fleet-protocol --bench ipc  # bench on cpu 0, peer on 1
 //! FLEET_BENCH_PIN=none  cargo bench -p fleet-protocol --bench ipc  # the scheduler decides
