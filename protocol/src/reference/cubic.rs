@@ -1,5 +1,5 @@
-//! The course's trajectory generation (`shared/theory/CONTROL.md`, "Differential flatness of
-//! the unicycle"): x(t) and y(t) as cubics in the basis 1, t, t², t³ (8 coefficients) meeting
+//! The course's trajectory generation (`docs/PROTOCOL.md`, "The task's reference";
+//! `docs/CONTROL.md`, differential flatness of the unicycle): x(t) and y(t) as cubics in the basis 1, t, t², t³ (8 coefficients) meeting
 //! a pose and a speed at t = 0 and at t = t_f.
 //!
 //! The boundary conditions are x(0) = x0, ẋ(0) = V0 cos θ0, x(t_f) = xf, ẋ(t_f) = Vf cos θf,

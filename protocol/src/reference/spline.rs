@@ -1,6 +1,6 @@
-//! A smooth path through waypoints as flat outputs (`shared/theory/CONTROL.md`: "through several
-//! waypoints, a piecewise polynomial (C¹ or C² spline) in x and y is the same idea"), driven at
-//! a constant cruise speed.
+//! A smooth path through waypoints as flat outputs (`docs/PROTOCOL.md`, "The task's
+//! reference": a piecewise polynomial in x and y through the waypoints), driven at a constant
+//! cruise speed.
 //!
 //! Geometry: knots P_0 = the robot's start position, then the waypoints in order. x(u) and y(u)
 //! are C² cubic splines in the cumulative chord length u (u_0 = 0, u_{i+1} = u_i + |P_{i+1} − P_i|),

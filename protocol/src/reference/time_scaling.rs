@@ -1,5 +1,5 @@
-//! Per-point time scaling for the bounds |V| ≤ V_max, |ω| ≤ ω_max (`shared/theory/CONTROL.md`,
-//! "Time scaling"): the same geometric path, retimed so that it is slowed exactly where it is
+//! Per-point time scaling for the bounds |V| ≤ V_max, |ω| ≤ ω_max (`docs/PROTOCOL.md`, "The
+//! task's reference", time scaling): the same geometric path, retimed so that it is slowed exactly where it is
 //! infeasible and keeps its timing elsewhere.
 //!
 //! At each sample k the feasible speed is Ṽ_k = min(V_k, m·V_max, m·ω_max·V_k/|ω_k|), with m

@@ -1,5 +1,5 @@
-//! Reference trajectories of the unicycle as its flat outputs, `shared/theory/CONTROL.md`
-//! ("Differential flatness of the unicycle").
+//! Reference trajectories of the unicycle as its flat outputs (`docs/PROTOCOL.md`, "The task's
+//! reference"; `docs/CONTROL.md`, differential flatness).
 //!
 //! The flat outputs z = (x, y) and their first two derivatives determine the rest:
 //! θ = atan2(ẏ, ẋ), V = √(ẋ² + ẏ²) (taken ≥ 0: a reference drives forward), and
