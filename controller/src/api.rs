@@ -53,7 +53,10 @@ pub struct Tick<'a> {
     /// this epoch's controller settings.
     pub fleet: &'a Fleet,
     /// The measured state of every robot at this tick, in robot id order (the sample in
-    /// shared memory), with the referee's verdict (`task_done`): the whole fleet, every group.
+    /// shared memory), with the referee's verdict (`task_done`) and the task's reference at
+    /// this tick as the sim computes it ([`RobotState::reference`]: pose, V, ω, dV/dt; a
+    /// path's progress and nearest point, [`RobotState::path_point`]): the whole fleet, every
+    /// group. Read in place, no copy.
     pub states: &'a [RobotState],
     /// This controller's group: `commands[j]` of [`Controller::step`] drives
     /// `states[group.robots[j]]`'s robot.

@@ -100,11 +100,15 @@ pub fn render(s: &Summary) -> String {
             "  controller restarts {restarts} (events.jsonl says why)"
         );
     }
+    if let Some(line) = tracking_line(s) {
+        let _ = writeln!(out, "{line}");
+    }
     groups_table(&mut out, s);
+    let tracks = s.tracking_rms_m.is_some();
     if s.per_robot.len() <= LIST_UP_TO {
         let _ = writeln!(
             out,
-            "  {:>5}  {:<6}  {:>9}  {:>11}  {:>6}  {:>8}  {:>10}  {:>9}",
+            "  {:>5}  {:<6}  {:>9}  {:>11}  {:>6}  {:>8}  {:>10}  {:>9}{}",
             "robot",
             "task",
             "pos err m",
@@ -112,16 +116,22 @@ pub fn render(s: &Summary) -> String {
             "done",
             "done at",
             "collisions",
-            "clear m"
+            "clear m",
+            if tracks { "  track rms m" } else { "" }
         );
         for r in &s.per_robot {
             let at = r.done_at_s.map_or("-".to_owned(), |t| format!("{t:.2} s"));
             let clear = r
                 .min_clearance_m
                 .map_or("-".to_owned(), |c| format!("{c:.3}"));
+            let track = match (tracks, r.tracking_rms_m) {
+                (false, _) => String::new(),
+                (true, Some(e)) => format!("  {e:>11.4}"),
+                (true, None) => format!("  {:>11}", "-"),
+            };
             let _ = writeln!(
                 out,
-                "  {:>5}  {:<6}  {:>9.3}  {:>11.3}  {:>6}  {:>8}  {:>10}  {:>9}",
+                "  {:>5}  {:<6}  {:>9.3}  {:>11.3}  {:>6}  {:>8}  {:>10}  {:>9}{}",
                 r.id,
                 escaped(&r.task),
                 r.position_error_m,
@@ -129,7 +139,8 @@ pub fn render(s: &Summary) -> String {
                 r.done,
                 at,
                 r.collisions,
-                clear
+                clear,
+                track
             );
         }
     } else {
@@ -192,6 +203,21 @@ pub fn render(s: &Summary) -> String {
         }
     }
     out
+}
+
+/// "  tracking (referee) RMS 0.0035 m  max 0.0172 m (robot 2)": with tracking tasks only.
+fn tracking_line(s: &Summary) -> Option<String> {
+    let rms = s.tracking_rms_m?;
+    let mut line = format!("  tracking (referee) RMS {rms:.4} m");
+    let worst = s
+        .per_robot
+        .iter()
+        .filter_map(|r| r.tracking_max_m.map(|m| (m, r.id)))
+        .max_by(|a, b| a.0.total_cmp(&b.0));
+    if let Some((max, id)) = worst {
+        let _ = write!(line, "  max {max:.4} m (robot {id})");
+    }
+    Some(line)
 }
 
 /// "  collisions 3 (4 robots in one)   smallest clearance 0.000 m (robot 7)"

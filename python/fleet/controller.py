@@ -75,8 +75,11 @@ class Controller:
         """Fill ``commands`` for ``states`` at ``tick``.
 
         ``states`` is a read-only numpy structured array (dtype :data:`fleet.STATE_DTYPE`: x,
-        y, theta, v, omega, wheel_left, wheel_right, status, task_done), a zero-copy view of
-        the state sample in shared memory; ``commands`` (dtype :data:`fleet.COMMAND_DTYPE`: v,
+        y, theta, v, omega, wheel_left, wheel_right, status, task_done, and the task's
+        reference at this tick as the sim computes it: ref_x, ref_y, ref_theta, ref_v,
+        ref_omega, ref_accel, NaN for a park task; a path's path_progress, path_x, path_y, NaN
+        otherwise), a zero-copy view of the state sample in shared memory (``states["ref_x"]``
+        is a view too, no copy); ``commands`` (dtype :data:`fleet.COMMAND_DTYPE`: v,
         omega, ref_x, ref_y, tracking_error, reference_duration, task_status, phase) is a view
         of the loaned command sample, prefilled with stop commands (v = ω = 0, no reference:
         NaN, task active, phase parking). Both are valid only during this call: do not keep

@@ -1,6 +1,8 @@
 //! Physics cost per fleet size: one rapier2d step of the whole world with every robot's wheel
 //! model, the wheel model alone per robot, reading every robot's state at a control tick, and a
-//! control tick's physics without and with the clearance sample.
+//! control tick's physics without and with the clearance sample, and a control tick's state
+//! read-out without and with the task references the sim publishes (`TaskReferences::fill`)
+//! for a fleet of trajectory tasks and of path tasks.
 //! Two fleets: `configs/stress.toml`'s, sparse and all driving in free lanes (nothing sleeps,
 //! nothing touches), and a packed pile (every robot pushing into its neighbours: one island of
 //! contacts, the worst case of a jam).
@@ -18,8 +20,9 @@
 
 use divan::counter::ItemsCount;
 use divan::{black_box, Bencher};
-use fleet_protocol::scenario::{self, Overrides};
+use fleet_protocol::scenario::{self, Overrides, Task, Tracker};
 use fleet_protocol::wire::{RobotState, RobotStatus};
+use fleet_sim::reference::TaskReferences;
 use fleet_sim::wheel::{self, BodyMotion, Drive};
 use fleet_sim::world::FleetWorld;
 
@@ -164,6 +167,62 @@ fn control_tick_pile<const SAMPLE: bool>(bencher: Bencher, n: usize) {
         if SAMPLE {
             world.sample_clearances();
         }
+    });
+}
+
+/// Lanes of the tracking fleets (m): each robot's straight 4 m from its start, 10 s at
+/// 0.4 m/s, so that 10,000 references fit in memory (each sample is ≈ 100 bytes).
+const LANE: f64 = 4.0;
+
+/// The stress fleet of `n` robots, each tracking a straight `LANE` along x: a trajectory
+/// (`kind` 1) or a path (2) at 0.4 m/s; park tasks (0) as the stress fleet has them, on the
+/// same lanes.
+fn tracking_scenario(n: usize, kind: u8) -> scenario::ResolvedScenario {
+    let mut s = stress_scenario(n, 1);
+    for spec in &mut s.robots {
+        let goal = scenario::Pose::new(spec.start.x + LANE, spec.start.y, spec.start.theta);
+        spec.task = match kind {
+            0 => Task::Park { goal },
+            1 => Task::Trajectory {
+                goal,
+                duration: LANE / 0.4,
+                start_speed: 0.4,
+                goal_speed: 0.4,
+            },
+            _ => Task::Path {
+                waypoints: vec![[goal.x, goal.y]],
+                speed: 0.4,
+                tracker: Tracker::Flatness,
+                park: None,
+            },
+        };
+    }
+    s
+}
+
+/// The sim's per-tick state work at 10,000 robots without (`KIND` 0, park tasks) and with the
+/// references it publishes (1: trajectories, 2: paths): the read-out of every state, then
+/// `TaskReferences::fill` (each robot's reference at the tick, a path's progress, the
+/// referee's error). Compare with `control_tick` (the physics of the same tick) for its share
+/// of the sim's time.
+#[divan::bench(args = sizes(), consts = [0, 1, 2], sample_count = 30, sample_size = 4)]
+fn state_with_references<const KIND: u8>(bencher: Bencher, n: usize) {
+    let s = tracking_scenario(n, KIND);
+    let mut references = TaskReferences::build(&s).expect("straight lanes stay in the arena");
+    let mut world = FleetWorld::new(&s);
+    for i in 0..n {
+        world.set_command(i, 0.4, 0.0);
+    }
+    for _ in 0..200 {
+        world.step();
+    }
+    let mut states = vec![RobotState::default(); n];
+    let watchdog = vec![false; n];
+    let mut tick = 50;
+    bencher.counter(ItemsCount::new(n)).bench_local(|| {
+        world.read_states(black_box(&mut states), &watchdog);
+        references.fill(&mut states, tick);
+        tick += 1;
     });
 }
 

@@ -151,7 +151,7 @@ fn a_run_is_plotted_into_two_images() {
     fs::copy(dir.join("summary.json"), broken.join("summary.json")).unwrap();
     let csv = fs::read_to_string(dir.join("trajectories.csv")).unwrap();
     let mut lines: Vec<&str> = csv.lines().take(5).collect();
-    lines[2] = "0.000,1,not-a-number,0,0,0,0,0,0,,";
+    lines[2] = "0.000,1,not-a-number,0,0,0,0,0,0,,,,";
     fs::write(broken.join("trajectories.csv"), lines.join("\n")).unwrap();
     let out = fleet(&["plot", broken.to_str().unwrap()], Duration::from_secs(60));
     let stderr = String::from_utf8_lossy(&out.stderr);

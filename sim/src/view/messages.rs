@@ -46,8 +46,12 @@ pub struct RobotStatusView {
     pub body: String,
     /// Distance to the task's final goal (m).
     pub distance_to_goal: f64,
-    /// Error to the reference while tracking (m); 0 otherwise.
+    /// The referee's error to the task's reference (m; 0 for a park task): to the reference at
+    /// this time for a trajectory, to the path (cross-track) for a path.
     pub tracking_error: f64,
+    /// The error the controller reports to its own reference point while it tracks (m; 0
+    /// otherwise): its claim.
+    pub claimed_tracking_error: f64,
     pub v: f64,
     pub omega: f64,
     /// Contact starts with another robot so far.

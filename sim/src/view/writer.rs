@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use crossbeam::channel::{Receiver, RecvTimeoutError, Sender};
 use fleet_protocol::scenario::ResolvedScenario;
-use fleet_protocol::wire::RobotStatus;
+use fleet_protocol::wire::{RobotState, RobotStatus};
 use foxglove::messages::{log::Level, Log};
 use foxglove::{McapWriterHandle, WebSocketServerHandle};
 use tracing::warn;
@@ -189,6 +189,16 @@ fn commands(f: &Frame) -> FleetCommands {
     }
 }
 
+/// The referee's tracking error of a robot at its state's tick, from the reference the state
+/// carries: the distance to the path's nearest point for a path, else to the reference.
+fn referee_error(r: &RobotState) -> Option<f64> {
+    let to = |x: f64, y: f64| (r.x - x).hypot(r.y - y);
+    match r.path_point() {
+        Some((_, p)) => Some(to(p[0], p[1])),
+        None => r.reference().map(|q| to(q.x, q.y)),
+    }
+}
+
 fn status(s: &ResolvedScenario, f: &Frame) -> FleetStatus {
     let robots: Vec<RobotStatusView> = f
         .states
@@ -212,7 +222,8 @@ fn status(s: &ResolvedScenario, f: &Frame) -> FleetStatus {
                     .map_or("unknown", RobotStatus::as_str)
                     .into(),
                 distance_to_goal: (r.x - goal.x).hypot(r.y - goal.y),
-                tracking_error: reported.tracking_error.unwrap_or(0.0),
+                tracking_error: referee_error(r).unwrap_or(0.0),
+                claimed_tracking_error: reported.tracking_error.unwrap_or(0.0),
                 v: r.v,
                 omega: r.omega,
                 collisions: f.collisions.get(i).copied().unwrap_or(0),

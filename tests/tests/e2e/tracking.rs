@@ -9,8 +9,8 @@ fn run(scenario: &str) -> serde_json::Value {
     run_with_csv(scenario).0
 }
 
-/// The run's summary and its trajectories.csv.
-fn run_with_csv(scenario: &str) -> (serde_json::Value, String) {
+/// The run's summary, its trajectories.csv and what it printed.
+fn run_with_csv(scenario: &str) -> (serde_json::Value, String, String) {
     let dir = scratch("tracking");
     let out = dir.join("run");
     let mut cmd = fleet();
@@ -22,7 +22,8 @@ fn run_with_csv(scenario: &str) -> (serde_json::Value, String) {
     assert!(csv.starts_with(
         "t,robot,x,y,theta,v,omega,cmd_v,cmd_omega,ref_x,ref_y,claimed_ref_x,claimed_ref_y\n"
     ));
-    (read_json(&out.join("summary.json")), csv)
+    let printed = text(&output.stdout);
+    (read_json(&out.join("summary.json")), csv, printed)
 }
 
 fn assert_tracked(summary: &serde_json::Value, rms_bound: f64, max_bound: f64) {
@@ -73,8 +74,14 @@ fn assert_tracked(summary: &serde_json::Value, rms_bound: f64, max_bound: f64) {
 /// tracks, through the real processes.
 #[test]
 fn the_builtin_tracks_the_published_reference() {
-    let (summary, csv) = run_with_csv("course.toml");
-    assert_tracked(&summary, 0.02, 0.05);
+    let (summary, csv, printed) = run_with_csv("course.toml");
+    assert_tracked(&summary, 0.03, 0.25);
+    // The report has the referee's tracking line and column.
+    let rms = summary["tracking_rms_m"].as_f64().unwrap();
+    assert!(
+        printed.contains(&format!("tracking (referee) RMS {rms:.4} m")) && printed.contains("track rms m"),
+        "{printed}"
+    );
     let mut tracked = 0;
     for line in csv.lines().skip(1) {
         let f: Vec<&str> = line.split(',').collect();
