@@ -29,6 +29,7 @@ const RUN_FILES: &[&str] = &[
     "trajectories.png",
     "errors.png",
     "events.jsonl",
+    "sim-events.jsonl",
     "sim.log",
     "scenario.toml",
 ];

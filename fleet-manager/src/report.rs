@@ -7,6 +7,8 @@ use fleet_protocol::scenario::groups::list_ids;
 
 use crate::escape::escaped;
 
+mod late;
+
 /// Robots listed one by one up to this fleet size; larger fleets get aggregates.
 const LIST_UP_TO: usize = 12;
 
@@ -100,6 +102,7 @@ pub fn render(s: &Summary) -> String {
             "  controller restarts {restarts} (events.jsonl says why)"
         );
     }
+    late::late_lines(&mut out, s);
     groups_table(&mut out, s);
     if s.per_robot.len() <= LIST_UP_TO {
         let _ = writeln!(

@@ -176,6 +176,44 @@ pub struct SwapRecord {
     pub to_program: Option<crate::scenario::ControllerProgram>,
 }
 
+/// A realtime deadline miss (`summary.json`'s `first_deadline_miss` / `last_deadline_miss`,
+/// and a `deadline-miss` line of `events.jsonl`): group `group`'s answer to state `tick` was
+/// not there at the start of the next tick.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct DeadlineMiss {
+    /// The tick whose answer was missing, and its simulated time (s).
+    pub tick: u64,
+    pub at_s: f64,
+    pub group: String,
+    /// The epoch in charge of the group then.
+    pub epoch: u32,
+    /// That epoch had just taken over (a swap or a restart) and not answered yet: the miss is
+    /// one of the swap's `missed_ticks`, not the host's.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub taking_over: bool,
+    /// The epoch a swap or restart of the group was bringing in then (its standby starting
+    /// beside the controller in charge), if one was.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub swapping_to: Option<u32>,
+    /// From publishing state `tick` to the deadline (µs): no answer had come by then, so its
+    /// round trip, if it came at all, was longer.
+    pub waited_us: f64,
+}
+
+/// A realtime sim overrun (`summary.json`'s `first_sim_overrun` / `last_sim_overrun`, and a
+/// `sim-overrun` line of `events.jsonl`): the physics of `tick` ended after the next tick's
+/// start.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SimOverrun {
+    /// The tick, and its simulated time (s).
+    pub tick: u64,
+    pub at_s: f64,
+    /// The sim's own time on the tick (µs; as `sim_us` measures it).
+    pub tick_us: f64,
+    /// How long after the next tick's start its physics ended (µs).
+    pub late_us: f64,
+}
+
 /// CPU and memory of the run's processes, sampled by the manager from /proc.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Resources {
@@ -243,6 +281,16 @@ pub struct Summary {
     pub deadline_misses: u64,
     /// Realtime ticks whose own physics did not finish within the tick.
     pub sim_overruns: u64,
+    /// Realtime: the first and the last deadline miss and sim overrun, located (absent when
+    /// there was none; `events.jsonl` lists the first 100 of each kind).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub first_deadline_miss: Option<DeadlineMiss>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub last_deadline_miss: Option<DeadlineMiss>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub first_sim_overrun: Option<SimOverrun>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub last_sim_overrun: Option<SimOverrun>,
     pub watchdog_stops: u64,
     /// Commands with NaN or ±inf: never applied, the robot is stopped instead.
     pub commands_rejected: u64,

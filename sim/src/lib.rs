@@ -9,6 +9,7 @@ pub mod guard;
 pub mod heartbeat;
 pub mod intake;
 pub mod judge;
+pub mod late;
 pub mod physics_threads;
 pub mod record;
 pub mod run_loop;

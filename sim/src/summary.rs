@@ -99,6 +99,11 @@ pub fn summarise(mut m: Measured<'_>) -> Summary {
         realtime_factor: if wall > 0.0 { sim_time / wall } else { 0.0 },
         deadline_misses: c.deadline_misses,
         sim_overruns: c.sim_overruns,
+        // Located by the loop (`late.rs`), which fills them in.
+        first_deadline_miss: None,
+        last_deadline_miss: None,
+        first_sim_overrun: None,
+        last_sim_overrun: None,
         watchdog_stops: c.watchdog_stops,
         commands_rejected: c.commands_rejected,
         commands_clamped: c.commands_clamped,

@@ -10,6 +10,7 @@ mod events;
 mod group;
 mod remote;
 mod remote_link;
+mod sim_events;
 mod sim_watch;
 mod swap_server;
 mod watch;
@@ -44,6 +45,7 @@ use crate::resources::Monitor;
 use controller_launch::{EpochLaunch, Takeover};
 use events::EventLog;
 use group::{GroupStatus, GroupSup, Purpose, Standby};
+use sim_events::SimEvents;
 use sim_watch::SimWatch;
 use swap_server::{answer, SwapServer};
 
@@ -235,6 +237,7 @@ pub fn supervise(
     update_record(sup.children(&sim), sup.group_records());
 
     let mut progress = Progress::new();
+    let mut sim_events = SimEvents::new(setup.out_dir);
     let total = setup.scenario.robots.len();
     let outcome = loop {
         if let Some(signal) = shutdown::requested() {
@@ -259,6 +262,7 @@ pub fn supervise(
         if let Some(why) = sim_watch.check(sim.pid()) {
             break Outcome::SimFailed(why);
         }
+        sim_events.take(&mut sup.events);
         if last_sample.elapsed() >= SAMPLE_EVERY {
             last_sample = Instant::now();
             monitor.sample(sim.pid(), &sup.controller_pids());
@@ -331,6 +335,8 @@ pub fn supervise(
         })
         .collect::<Vec<_>>();
     let joins_refused = remote_groups(setup).then_some(sup.joins_refused);
+    // The sim has ended: its last located events (and the count of the rest) go in.
+    sim_events.finish(&mut sup.events);
     let events_failed = sup.events.failure();
     let programs = sup
         .launches

@@ -20,6 +20,7 @@ use crate::exchange::SimPorts;
 use crate::heartbeat::Heartbeat;
 use crate::intake::{Controlled, Counters, Due, Intake};
 use crate::judge::Judge;
+use crate::late::Late;
 use crate::record::{Applied, TaskTracker, TrajectoryCsv};
 use crate::summary::{summarise, Measured};
 use crate::timings::{Stamps, Timings};
@@ -46,6 +47,8 @@ pub struct Run<'a> {
     pub judge: Judge,
     pub tracker: TaskTracker,
     pub counters: Counters,
+    /// Realtime's misses and overruns, located (`late.rs`).
+    pub late: Late,
     pub timings: Timings,
     /// The states of the tick, as published.
     pub states: Vec<RobotState>,
@@ -118,6 +121,7 @@ impl<'a> Run<'a> {
             judge: Judge::new(s),
             tracker: TaskTracker::new(n),
             counters: Counters::new(s.groups.len()),
+            late: Late::new(cfg.out_dir.as_deref())?,
             timings: Timings::new(
                 s.total_ticks(),
                 s.timing.mode == Mode::Realtime,
@@ -421,6 +425,12 @@ impl<'a> Run<'a> {
             wall_s: wall,
             ended_by,
         });
+        if let Err(e) = self.late.finish(summary.sim_time_s) {
+            error!("{e:#}");
+            self.write_failed.get_or_insert(e);
+        }
+        (summary.first_deadline_miss, summary.last_deadline_miss) = self.late.misses();
+        (summary.first_sim_overrun, summary.last_sim_overrun) = self.late.overruns();
         if let Some(view) = self.view.take() {
             view.note(
                 format!(

@@ -19,10 +19,11 @@ use std::time::{Duration, Instant};
 
 use anyhow::Result;
 use fleet_protocol::clock::monotonic_ns;
+use fleet_protocol::results::{DeadlineMiss, SimOverrun};
 use fleet_protocol::scenario::{Mode, Timing};
 use fleet_protocol::shutdown;
 use fleet_protocol::wire::WaitReason;
-use tracing::debug;
+use tracing::{debug, error};
 
 use super::parts::{EndedBy, Run};
 use super::waits::{self, MAX_WAIT};
@@ -144,6 +145,7 @@ impl Run<'_> {
         let late = self.counters.deadline_missed(&self.intake, self.tick - 1);
         if late != 0 {
             debug!(tick = self.tick, groups = late, "deadline miss");
+            self.locate_misses(late);
         }
         let mut starved = 0u32;
         for g in 0..self.intake.groups.len() {
@@ -155,6 +157,39 @@ impl Run<'_> {
         Ok(())
     }
 
+    /// Locates the deadline misses of the groups in `groups` (bit g): their answer to the
+    /// tick before this one was not there at its start.
+    fn locate_misses(&mut self, groups: u32) {
+        let tick = self.tick - 1;
+        let waited_us = monotonic_ns().saturating_sub(self.published_ns) as f64 / 1e3;
+        let at_s = tick as f64 * self.s.timing.control_dt();
+        let mut written = Ok(());
+        for (g, gate) in self.intake.groups.iter().enumerate() {
+            if groups & (1 << g) == 0 || written.is_err() {
+                continue;
+            }
+            written = self.late.missed(DeadlineMiss {
+                tick,
+                at_s,
+                group: gate.name.clone(),
+                epoch: gate.active_epoch,
+                taking_over: gate.open_swap.is_some(),
+                swapping_to: gate.pending.map(|p| p.epoch),
+                waited_us,
+            });
+        }
+        self.note_written(written);
+    }
+
+    /// A located miss or overrun that could not be written ends the run, as a CSV row that
+    /// cannot be written does.
+    fn note_written(&mut self, written: Result<()>) {
+        if let Err(e) = written {
+            error!("{e:#}; ending the run");
+            self.write_failed.get_or_insert(e);
+        }
+    }
+
     /// Realtime, after physics: an overrun if physics ended past the next tick's start, then
     /// the commands of this tick taken as they come until that start. Blocks on the
     /// commands-ready event while the next tick is far; a socket timeout is rounded up to the
@@ -163,8 +198,17 @@ impl Run<'_> {
     fn pace_to_next_slot(&mut self) -> Result<()> {
         let dt = self.s.timing.control_dt();
         let next = self.origin + Duration::from_secs_f64((self.tick + 1) as f64 * dt);
-        if Instant::now() > next {
+        let now = Instant::now();
+        if now > next {
             self.counters.sim_overruns += 1;
+            let overrun = SimOverrun {
+                tick: self.tick,
+                at_s: self.t(),
+                tick_us: self.timings.sim_us.last().copied().unwrap_or(0.0),
+                late_us: (now - next).as_secs_f64() * 1e6,
+            };
+            let written = self.late.overran(overrun);
+            self.note_written(written);
         }
         let due = Due {
             oldest: self.tick,
