@@ -152,8 +152,11 @@ pub struct CleanArgs {
 #[derive(Debug, Args)]
 #[command(
     after_help = "Exit codes: 0 the run completed (every task done, or the duration \
-    reached); 1 a process failed and the run could not complete; 2 bad input (CLI or scenario), \
-    nothing started; 130 interrupted by Ctrl-C, 143 by SIGTERM (results so far still written).",
+    reached); 1 a process failed and the run could not complete: the sim, or a controller that \
+    failed for good (its restarts used up or not allowed by [supervision], or the run ended \
+    while a group had no controller in charge; the message says when and quotes its log's last \
+    lines); 2 bad input (CLI or scenario), nothing started; 130 interrupted by Ctrl-C, 143 by \
+    SIGTERM (results so far still written).",
     group(clap::ArgGroup::new("view").args(["record", "live"]).multiple(true))
 )]
 pub struct RunArgs {

@@ -12,6 +12,7 @@ mod remote;
 mod remote_link;
 mod sim_events;
 mod sim_watch;
+mod status;
 mod swap_server;
 mod watch;
 
@@ -47,6 +48,7 @@ use events::EventLog;
 use group::{GroupStatus, GroupSup, Purpose, Standby};
 use sim_events::SimEvents;
 use sim_watch::SimWatch;
+use status::StatusFeed;
 use swap_server::{answer, SwapServer};
 
 pub use remote::start_bridge;
@@ -133,7 +135,9 @@ struct Supervisor<'a> {
     /// g + 1, and every swap or restart of any group takes the next.
     next_epoch: u32,
     groups: Vec<GroupSup>,
+    /// The sim's newest report, and where they come from (status.rs).
     status: RunStatus,
+    feed: StatusFeed,
     /// What each controller epoch was started from: its group, frozen scenario and program (a
     /// restart gets those of the controller it replaces).
     launches: BTreeMap<u32, EpochLaunch>,
@@ -161,10 +165,7 @@ pub fn supervise(
         );
     }
     let node = create_node(setup.domain, "fleet-manager")?;
-    let status_sub = services::status_service(&node)?
-        .subscriber_builder()
-        .create()
-        .with_context(|| format!("{}: cannot subscribe", services::STATUS_SERVICE))?;
+    let feed = StatusFeed::open(&node, setup.scenario.robots.len())?;
     let control = services::control_service(&node)?
         .publisher_builder()
         .create()
@@ -196,6 +197,7 @@ pub fn supervise(
             .map(|(i, g)| GroupSup::new(i, &g.name, g.host))
             .collect(),
         status: RunStatus::default(),
+        feed,
         launches: BTreeMap::new(),
         ncpu: std::thread::available_parallelism().map_or(1, |n| n.get()),
         joins_refused: 0,
@@ -238,7 +240,6 @@ pub fn supervise(
 
     let mut progress = Progress::new();
     let mut sim_events = SimEvents::new(setup.out_dir);
-    let total = setup.scenario.robots.len();
     let outcome = loop {
         if let Some(signal) = shutdown::requested() {
             break Outcome::Interrupted(signal);
@@ -250,12 +251,7 @@ pub fn supervise(
                 Outcome::SimFailed(failure(&sim, status))
             };
         }
-        let mut newest = None;
-        while let Ok(Some(sample)) = status_sub.receive() {
-            newest = Some(*sample.payload());
-        }
-        if let Some(s) = newest.filter(|s| s.robots_total as usize == total) {
-            sup.status = s;
+        if let Some(s) = sup.take_status() {
             sim_watch.heard(&s);
             progress.update(&s);
         }
@@ -288,11 +284,7 @@ pub fn supervise(
     };
     progress.finish();
     // The sim's last words (it reports before it exits): whether a restart had taken over.
-    while let Ok(Some(sample)) = status_sub.receive() {
-        if sample.payload().robots_total as usize == total {
-            sup.status = *sample.payload();
-        }
-    }
+    sup.take_status();
     let outcome = match (outcome, sup.unfinished_restart()) {
         (Outcome::SimFinished, Some(why)) => Outcome::ControllerFailed(why),
         (outcome, _) => outcome,
@@ -346,7 +338,6 @@ pub fn supervise(
     // Ports before the node they belong to.
     drop(sup);
     drop(swaps);
-    drop(status_sub);
     drop(node);
     Ok(Report {
         outcome,
@@ -371,11 +362,16 @@ impl Supervisor<'_> {
     }
 
     /// Appends an event about group `g` (its name in `"group"`).
-    fn event(&mut self, g: usize, event: &str, mut fields: serde_json::Value) {
+    fn event(&mut self, g: usize, event: &str, fields: serde_json::Value) {
+        self.event_at(g, self.status.sim_time, event, fields);
+    }
+
+    /// [`Self::event`] at simulated time `sim_time`.
+    fn event_at(&mut self, g: usize, sim_time: f64, event: &str, mut fields: serde_json::Value) {
         if let Some(obj) = fields.as_object_mut() {
             obj.insert("group".into(), self.groups[g].name.clone().into());
         }
-        self.events.log(self.status.sim_time, event, fields);
+        self.events.log(sim_time, event, fields);
     }
 
     /// What the sim's status says of group `g`.
@@ -555,21 +551,28 @@ impl Supervisor<'_> {
         )
     }
 
-    /// A controller of group `g` (`epoch`) failed: in events.jsonl, and a line on the terminal
-    /// (`which` says which controller, before its name).
+    /// A controller of group `g` (`epoch`) failed: in events.jsonl, and on the terminal
+    /// (`which` says which controller, before its name), with the lines of its log that `why`
+    /// quotes, at the simulated time it failed.
     fn controller_failed(&mut self, g: usize, epoch: u32, why: &str, which: &str) {
-        let sim_time = self.status.sim_time;
+        let sim_time = self.sim_time_now();
         let program = self.program_of(epoch).to_json();
-        self.event(
+        self.event_at(
             g,
+            sim_time,
             "controller-failed",
             json!({ "epoch": epoch, "program": program, "why": why }),
         );
-        let first_line = why.lines().next().unwrap_or_default();
+        let mut lines = why.lines();
+        let first_line = lines.next().unwrap_or_default();
         let group = self.groups[g].named(self.several());
         notice(&format!(
             "fleet: warning: at t = {sim_time:.2} s {group}{which}{first_line}"
         ));
+        for line in lines {
+            // Indented: a quoted line never reads as one of fleet's own.
+            eprintln!("    {}", crate::escape::escaped(line));
+        }
     }
 
     /// Schedules a restart of group `g` after the backoff, if `[supervision]` allows the

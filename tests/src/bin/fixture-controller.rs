@@ -7,6 +7,13 @@
 //!
 //! * `crash-after:K` — epoch 1 drives K ticks, then aborts: proves the watchdog stops the
 //!   robots and the manager restarts a controller that crashed.
+//! * `panic-after:K` — epoch 1 drives K ticks, then panics in `step` (its message on stderr,
+//!   as a Python controller's traceback when `step` raises): proves the manager shows the
+//!   last lines of its log, the simulated time it failed at, and fails the run when it cannot
+//!   restart it.
+//! * `panic-from:K` — every epoch panics in `step` at the first tick ≥ K it steps (a bug in
+//!   the controller that its restarts meet again): proves a controller that fails for good,
+//!   its restarts exhausted, fails the run.
 //! * `hang-after:K` — epoch 1 drives K ticks, then stops answering but stays alive: proves a
 //!   hung controller is detected through the sim's watchdog, killed and replaced.
 //! * `exit-after:K` — epoch 1 drives K ticks, then exits with status 0 (a bug's clean exit):
@@ -42,6 +49,8 @@ use fleet_protocol::shutdown;
 enum Misbehaviour {
     None,
     CrashAfter(u64),
+    PanicAfter(u64),
+    PanicFrom(u64),
     HangAfter(u64),
     ExitAfter(u64),
     BadCommands,
@@ -57,6 +66,18 @@ impl Controller for Fixture {
     fn step(&mut self, tick: &Tick, commands: &mut [RobotCommand]) {
         match self.misbehaviour {
             Misbehaviour::CrashAfter(k) if self.stepped >= k => std::process::abort(),
+            Misbehaviour::PanicAfter(k) if self.stepped >= k => {
+                panic!(
+                    "step failed on purpose at tick {} (t = {:.2} s)",
+                    tick.tick, tick.time
+                )
+            }
+            Misbehaviour::PanicFrom(k) if tick.tick >= k => {
+                panic!(
+                    "step failed on purpose at tick {} (t = {:.2} s)",
+                    tick.tick, tick.time
+                )
+            }
             Misbehaviour::ExitAfter(k) if self.stepped >= k => std::process::exit(0),
             Misbehaviour::HangAfter(k) if self.stepped >= k => {
                 while shutdown::requested().is_none() {
@@ -120,8 +141,10 @@ fn main() -> ExitCode {
             "crash-then-fail" if epoch == setup.fleet.groups.len() as u32 + 1 => {
                 bail!("failing at start on purpose (the restart, epoch {epoch})")
             }
+            "panic-from" => Misbehaviour::PanicFrom(k),
             _ if epoch > first => Misbehaviour::None,
             "crash-after" | "crash-then-fail" => Misbehaviour::CrashAfter(k),
+            "panic-after" => Misbehaviour::PanicAfter(k),
             "hang-after" => Misbehaviour::HangAfter(k),
             "exit-after" => Misbehaviour::ExitAfter(k),
             "bad-commands" => Misbehaviour::BadCommands,
