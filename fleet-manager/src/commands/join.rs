@@ -46,7 +46,7 @@ pub fn execute(args: &JoinArgs) -> Result<u8> {
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join(format!("join-{}-{pid}", args.group)));
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-    let setup = JoinSetup {
+    let mut setup = JoinSetup {
         connect: args.connect.clone(),
         group: args.group.clone(),
         secret,
@@ -91,6 +91,9 @@ pub fn execute(args: &JoinArgs) -> Result<u8> {
              (for up to {:.0} s, --give-up)",
             give_up.as_secs_f64()
         );
+        // The hello names what this join runs now (a swap may have changed it), for the
+        // run's results.
+        setup.program = program.to_string();
         link = match rejoin(&setup, give_up) {
             Ok(link) => link,
             Err(Rejoin::Signal(signal)) => return Ok(shutdown::exit_code_for(signal)),
@@ -228,7 +231,9 @@ fn serve(
     let mut child: Option<(u32, ChildProcess)> = None;
     // A swap's standby, beside `child` until the old one hands over (and exits 0).
     let mut standby: Option<(u32, ChildProcess)> = None;
-    // `program`: the one a swap named last (`--controller` of `fleet swap`) runs later epochs.
+    // `program`: the one a swap named last (`--controller` of `fleet swap`) runs later epochs,
+    // from the moment its standby took over (`standby_runs` until then).
+    let mut standby_runs: Option<ControllerProgram> = None;
     let mut hang = HangWatch::default();
     // The epoch killed as hung (its exit is reported so).
     let mut hung: Option<u32> = None;
@@ -263,6 +268,7 @@ fn serve(
                 });
                 eprintln!("fleet: the standby (epoch {epoch}) {}", describe(status));
                 standby = None;
+                standby_runs = None;
             }
         }
         if let Some((epoch, c)) = child.as_mut() {
@@ -287,6 +293,9 @@ fn serve(
                 if status.success() && standby.is_some() {
                     // It handed over to the standby (a swap): the standby is in charge.
                     let (next, c) = standby.take().expect("checked");
+                    if let Some(p) = standby_runs.take() {
+                        *program = p;
+                    }
                     println!("fleet: epoch {epoch} handed over to epoch {next}");
                     child = Some((next, c));
                     continue;
@@ -359,7 +368,7 @@ fn serve(
                 match started {
                     Ok((p, c)) => {
                         println!("fleet: epoch {epoch}: standby started (pid {})", c.pid());
-                        *program = p;
+                        standby_runs = Some(p);
                         standby = Some((epoch, c));
                     }
                     Err(e) => {

@@ -7,6 +7,7 @@
 
 use std::time::Instant;
 
+use fleet_protocol::scenario::command::BUILTIN;
 use fleet_protocol::scenario::{ControllerProgram, RestartPolicy};
 use serde_json::json;
 
@@ -88,7 +89,10 @@ impl Supervisor<'_> {
                         r.joins += 1;
                         r.hosts.push(host);
                     }
-                    self.remote_joined(link, group, &program)?
+                    // A join that just connected runs its own program (the one it names in
+                    // its hello); the one there runs the program of the epoch that went down.
+                    let runs = connected.then(|| join_program(&program));
+                    self.remote_joined(link, group, runs)?
                 }
                 RemoteEvent::Lost { group, why } => {
                     if let Some(r) = self.groups[group].remote.as_mut() {
@@ -237,11 +241,13 @@ impl Supervisor<'_> {
 
     /// A join of remote group `g` waits: its epoch (the group's first on its first join, else
     /// the run's next, a restart), the sim asked to switch to it, and the join told to start.
+    /// `program`: what the join runs, when it is not the program of the epoch that went down
+    /// (a join that just connected runs its own); the epoch's program in the results.
     fn remote_joined(
         &mut self,
         link: &mut dyn RemoteLink,
         g: usize,
-        program: &str,
+        program: Option<ControllerProgram>,
     ) -> Result<(), String> {
         if let Some(epoch) = self.groups[g].remote_epoch {
             // The join in charge came again (it reconnected): the old epoch is down.
@@ -269,6 +275,11 @@ impl Supervisor<'_> {
             self.launches.insert(epoch, replaced);
             (epoch, Takeover::Rebuild)
         };
+        if let Some(program) = program {
+            let launch = self.launch_of(epoch);
+            self.launches
+                .insert(epoch, EpochLaunch { program, ..launch });
+        }
         let launch = self.launch_of(epoch);
         link.order(
             g,
@@ -290,6 +301,7 @@ impl Supervisor<'_> {
             "controller-restarted"
         };
         let restarts = self.groups[g].restarts;
+        let program = self.program_of(epoch).to_json();
         self.event(
             g,
             event,
@@ -340,5 +352,37 @@ impl Supervisor<'_> {
             self.groups[g].name
         ));
         Ok(())
+    }
+}
+
+/// The program a join names in its hello: `builtin`, or its words as a shell would read them
+/// back (`ControllerProgram`'s display form, which `fleet join` sends). Text that does not
+/// split into words is kept as one word, so that it is never taken for the built-in one.
+fn join_program(text: &str) -> ControllerProgram {
+    if text == BUILTIN {
+        return ControllerProgram::Builtin;
+    }
+    shlex::split(text)
+        .and_then(|words| ControllerProgram::from_words(words).ok())
+        .unwrap_or_else(|| ControllerProgram::Command(vec![text.to_owned()]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_joins_program_reads_back_from_its_hello() {
+        for p in [
+            ControllerProgram::Builtin,
+            ControllerProgram::Command(vec!["python3".into(), "track.py".into()]),
+            ControllerProgram::Command(vec!["/opt/my ctl".into(), "it's".into(), "-x".into()]),
+        ] {
+            assert_eq!(join_program(&p.to_string()), p, "{p}");
+        }
+        assert_eq!(
+            join_program("'unclosed"),
+            ControllerProgram::Command(vec!["'unclosed".into()])
+        );
     }
 }
