@@ -10,6 +10,7 @@ mod crowd_inputs;
 mod crowds;
 mod description;
 mod determinism;
+mod failures;
 mod faults;
 mod groups;
 mod half_made;

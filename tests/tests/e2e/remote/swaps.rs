@@ -10,7 +10,9 @@ use super::*;
 /// A scripted identical-settings swap of the remote group in lockstep: its join starts the
 /// standby in its own domain beside the controller in charge, which hands over there and
 /// exits 0 (the join goes on); the trajectories are byte-identical to the run without the
-/// swap, the swap misses no tick, the group was never restarted.
+/// swap, the swap misses no tick, the group was never restarted. The join runs a program of
+/// its own (the fixture, which is the built-in controller when it does not misbehave): the
+/// results name it, not the scenario's built-in one.
 #[test]
 fn a_scripted_swap_of_a_remote_group_is_bumpless_and_byte_identical() {
     let dir = scratch("remote-scripted-swap");
@@ -34,7 +36,9 @@ fn a_scripted_swap_of_a_remote_group_is_bumpless_and_byte_identical() {
         .arg(&out)
         .args(["--no-plot", "--listen", &endpoint]);
     let run = start(run);
-    let joined = run_with_watchdog(join(&endpoint, &dir.join("join"), &[]), LIMIT);
+    let fixture = bin("fixture-controller").display().to_string();
+    let joining = join(&endpoint, &dir.join("join"), &["--controller", &fixture]);
+    let joined = run_with_watchdog(joining, LIMIT);
     let run = wait_with_watchdog(run, LIMIT);
     let (run_out, join_out) = (text(&run.stdout), text(&joined.stdout));
     assert_eq!(
@@ -65,9 +69,30 @@ fn a_scripted_swap_of_a_remote_group_is_bumpless_and_byte_identical() {
         "{swaps:?}"
     );
     assert_eq!(swaps[0]["missed_ticks"], 0, "{swaps:?}");
+    let ran = serde_json::json!([fixture]);
+    assert_eq!(swaps[0]["from_program"], ran, "{swaps:?}");
+    assert_eq!(swaps[0]["to_program"], ran, "{swaps:?}");
     let away = group_of(&summary, "away");
     assert_eq!(away["restarts"], 0, "a swap is not a restart: {away}");
     assert_eq!(away["epochs"], serde_json::json!([2, 3]), "{away}");
+    assert_eq!(away["program"], ran, "{away}");
+    assert_eq!(
+        away["programs"],
+        serde_json::json!([[fixture], [fixture]]),
+        "{away}"
+    );
+    let row = run_out
+        .lines()
+        .find(|l| l.trim_start().starts_with("away "))
+        .unwrap_or_else(|| panic!("no row for away:\n{run_out}"));
+    assert!(row.contains(&fixture), "the report names what ran: {row}");
+    let events = std::fs::read_to_string(out.join("events.jsonl")).unwrap();
+    assert!(
+        events.lines().any(|l| l.contains("\"controller-started\"")
+            && l.contains("\"away\"")
+            && l.contains(&fixture)),
+        "{events}"
+    );
     let a = std::fs::read(plain_out.join("trajectories.csv")).unwrap();
     let b = std::fs::read(out.join("trajectories.csv")).unwrap();
     assert!(a == b, "the remote swap changed the trajectories");
@@ -193,6 +218,13 @@ fn a_hung_remote_controller_is_killed_by_its_join_and_restarted() {
     let home = group_of(&summary, "home");
     assert_eq!(away["restarts"], 1, "{away}");
     assert_eq!(away["epochs"], serde_json::json!([2, 3]), "{away}");
+    // The join's program ran both epochs (its restart too), not the scenario's built-in.
+    assert_eq!(away["program"], serde_json::json!([fixture]), "{away}");
+    assert_eq!(
+        away["programs"],
+        serde_json::json!([[fixture], [fixture]]),
+        "{away}"
+    );
     assert_eq!(home["restarts"], 0, "{home}");
     let events = std::fs::read_to_string(out.join("events.jsonl")).unwrap();
     assert!(
