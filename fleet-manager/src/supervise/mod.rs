@@ -384,9 +384,24 @@ impl Supervisor<'_> {
         self.groups.iter().map(GroupSup::active_epoch).collect()
     }
 
-    /// A run that ended while a failed controller was not yet replaced did not complete under
-    /// control: why, if so.
-    fn unfinished_restart(&self) -> Option<String> {
+    /// A run that ended while a group had no controller in charge did not complete under
+    /// control: a failed controller not yet replaced, or the one in charge already ended with
+    /// a failure that the manager had not seen yet (the sim's end came first). Why, if so.
+    fn unfinished_restart(&mut self) -> Option<String> {
+        let several = self.several();
+        for g in &mut self.groups {
+            let which = g.named(several);
+            if let Some((_, child)) = g.active.as_mut() {
+                if let Some(status) = child.try_exit().filter(|s| !s.success()) {
+                    let why = format!(
+                        "{which}{} {} before the run ended",
+                        child.label,
+                        describe(status)
+                    );
+                    return Some(with_log_tail(child, why));
+                }
+            }
+        }
         self.groups.iter().find_map(|g| {
             let which = g.named(self.several());
             let replacing = |s: &&Standby| {

@@ -97,6 +97,28 @@ fn a_controller_that_fails_in_step_is_reported_when_it_failed_with_its_log_and_f
     assert_nothing_left(&run_id(&stdout));
 }
 
+/// A controller that crashes on the run's last state (tick 100 of a 2 s run) ends the run
+/// with no controller in charge: exit 1 whichever the manager sees first, the crash (a
+/// restart the run ends before) or the sim's end (a failure it had not seen yet; this one
+/// used to exit 0).
+#[test]
+fn a_controller_that_crashes_on_the_last_state_fails_the_run() {
+    let dir = scratch("crash-at-end");
+    let out = dir.join("run");
+    let args = [
+        "--set",
+        "scenario.duration=2",
+        "--set",
+        "scenario.stop-when-done=false",
+    ];
+    let output = run_fixture(&out, "crash-after:100", &args);
+    let (stdout, stderr) = (text(&output.stdout), text(&output.stderr));
+    assert_eq!(code(output.status), 1, "{stdout}\n{stderr}");
+    assert!(stderr.contains("the run could not complete"), "{stderr}");
+    assert_eq!(read_json(&out.join("summary.json"))["ended_by"], "duration");
+    assert_nothing_left(&run_id(&stdout));
+}
+
 /// Realtime, `restart = "never"`: the controller panics in `step` at tick 140 (t = 2.8 s; or
 /// the first it sees after).
 /// The failure is reported no earlier than that, the run exits 1, and the ticks it left
