@@ -165,10 +165,10 @@ impl Run<'_> {
         let at_s = tick as f64 * self.s.timing.control_dt();
         let mut written = Ok(());
         for (g, gate) in self.intake.groups.iter().enumerate() {
-            if groups & (1 << g) == 0 || written.is_err() {
+            if groups & (1 << g) == 0 {
                 continue;
             }
-            written = self.late.missed(DeadlineMiss {
+            let this = self.late.missed(DeadlineMiss {
                 tick,
                 at_s,
                 group: gate.name.clone(),
@@ -177,6 +177,7 @@ impl Run<'_> {
                 swapping_to: gate.pending.map(|p| p.epoch),
                 waited_us,
             });
+            written = written.and(this);
         }
         self.note_written(written);
     }
