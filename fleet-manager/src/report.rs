@@ -7,6 +7,8 @@ use fleet_protocol::scenario::groups::list_ids;
 
 use crate::escape::escaped;
 
+mod late;
+
 /// Robots listed one by one up to this fleet size; larger fleets get aggregates.
 const LIST_UP_TO: usize = 12;
 
@@ -103,6 +105,7 @@ pub fn render(s: &Summary) -> String {
     if let Some(line) = tracking_line(s) {
         let _ = writeln!(out, "{line}");
     }
+    late::late_lines(&mut out, s);
     groups_table(&mut out, s);
     let tracks = s.tracking_rms_m.is_some();
     if s.per_robot.len() <= LIST_UP_TO {

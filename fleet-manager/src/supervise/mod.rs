@@ -10,7 +10,9 @@ mod events;
 mod group;
 mod remote;
 mod remote_link;
+mod sim_events;
 mod sim_watch;
+mod status;
 mod swap_server;
 mod watch;
 
@@ -44,7 +46,9 @@ use crate::resources::Monitor;
 use controller_launch::{EpochLaunch, Takeover};
 use events::EventLog;
 use group::{GroupStatus, GroupSup, Purpose, Standby};
+use sim_events::SimEvents;
 use sim_watch::SimWatch;
+use status::StatusFeed;
 use swap_server::{answer, SwapServer};
 
 pub use remote::start_bridge;
@@ -131,7 +135,9 @@ struct Supervisor<'a> {
     /// g + 1, and every swap or restart of any group takes the next.
     next_epoch: u32,
     groups: Vec<GroupSup>,
+    /// The sim's newest report, and where they come from (status.rs).
     status: RunStatus,
+    feed: StatusFeed,
     /// What each controller epoch was started from: its group, frozen scenario and program (a
     /// restart gets those of the controller it replaces).
     launches: BTreeMap<u32, EpochLaunch>,
@@ -159,10 +165,7 @@ pub fn supervise(
         );
     }
     let node = create_node(setup.domain, "fleet-manager")?;
-    let status_sub = services::status_service(&node)?
-        .subscriber_builder()
-        .create()
-        .with_context(|| format!("{}: cannot subscribe", services::STATUS_SERVICE))?;
+    let feed = StatusFeed::open(&node, setup.scenario.robots.len())?;
     let control = services::control_service(&node)?
         .publisher_builder()
         .create()
@@ -194,6 +197,7 @@ pub fn supervise(
             .map(|(i, g)| GroupSup::new(i, &g.name, g.host))
             .collect(),
         status: RunStatus::default(),
+        feed,
         launches: BTreeMap::new(),
         ncpu: std::thread::available_parallelism().map_or(1, |n| n.get()),
         joins_refused: 0,
@@ -235,7 +239,7 @@ pub fn supervise(
     update_record(sup.children(&sim), sup.group_records());
 
     let mut progress = Progress::new();
-    let total = setup.scenario.robots.len();
+    let mut sim_events = SimEvents::new(setup.out_dir);
     let outcome = loop {
         if let Some(signal) = shutdown::requested() {
             break Outcome::Interrupted(signal);
@@ -247,18 +251,14 @@ pub fn supervise(
                 Outcome::SimFailed(failure(&sim, status))
             };
         }
-        let mut newest = None;
-        while let Ok(Some(sample)) = status_sub.receive() {
-            newest = Some(*sample.payload());
-        }
-        if let Some(s) = newest.filter(|s| s.robots_total as usize == total) {
-            sup.status = s;
+        if let Some(s) = sup.take_status() {
             sim_watch.heard(&s);
             progress.update(&s);
         }
         if let Some(why) = sim_watch.check(sim.pid()) {
             break Outcome::SimFailed(why);
         }
+        sim_events.take(&mut sup.events);
         if last_sample.elapsed() >= SAMPLE_EVERY {
             last_sample = Instant::now();
             monitor.sample(sim.pid(), &sup.controller_pids());
@@ -284,11 +284,7 @@ pub fn supervise(
     };
     progress.finish();
     // The sim's last words (it reports before it exits): whether a restart had taken over.
-    while let Ok(Some(sample)) = status_sub.receive() {
-        if sample.payload().robots_total as usize == total {
-            sup.status = *sample.payload();
-        }
-    }
+    sup.take_status();
     let outcome = match (outcome, sup.unfinished_restart()) {
         (Outcome::SimFinished, Some(why)) => Outcome::ControllerFailed(why),
         (outcome, _) => outcome,
@@ -331,6 +327,8 @@ pub fn supervise(
         })
         .collect::<Vec<_>>();
     let joins_refused = remote_groups(setup).then_some(sup.joins_refused);
+    // The sim has ended: its last located events (and the count of the rest) go in.
+    sim_events.finish(&mut sup.events);
     let events_failed = sup.events.failure();
     let programs = sup
         .launches
@@ -340,7 +338,6 @@ pub fn supervise(
     // Ports before the node they belong to.
     drop(sup);
     drop(swaps);
-    drop(status_sub);
     drop(node);
     Ok(Report {
         outcome,
@@ -365,11 +362,16 @@ impl Supervisor<'_> {
     }
 
     /// Appends an event about group `g` (its name in `"group"`).
-    fn event(&mut self, g: usize, event: &str, mut fields: serde_json::Value) {
+    fn event(&mut self, g: usize, event: &str, fields: serde_json::Value) {
+        self.event_at(g, self.status.sim_time, event, fields);
+    }
+
+    /// [`Self::event`] at simulated time `sim_time`.
+    fn event_at(&mut self, g: usize, sim_time: f64, event: &str, mut fields: serde_json::Value) {
         if let Some(obj) = fields.as_object_mut() {
             obj.insert("group".into(), self.groups[g].name.clone().into());
         }
-        self.events.log(self.status.sim_time, event, fields);
+        self.events.log(sim_time, event, fields);
     }
 
     /// What the sim's status says of group `g`.
@@ -382,9 +384,24 @@ impl Supervisor<'_> {
         self.groups.iter().map(GroupSup::active_epoch).collect()
     }
 
-    /// A run that ended while a failed controller was not yet replaced did not complete under
-    /// control: why, if so.
-    fn unfinished_restart(&self) -> Option<String> {
+    /// A run that ended while a group had no controller in charge did not complete under
+    /// control: a failed controller not yet replaced, or the one in charge already ended with
+    /// a failure that the manager had not seen yet (the sim's end came first). Why, if so.
+    fn unfinished_restart(&mut self) -> Option<String> {
+        let several = self.several();
+        for g in &mut self.groups {
+            let which = g.named(several);
+            if let Some((_, child)) = g.active.as_mut() {
+                if let Some(status) = child.try_exit().filter(|s| !s.success()) {
+                    let why = format!(
+                        "{which}{} {} before the run ended",
+                        child.label,
+                        describe(status)
+                    );
+                    return Some(with_log_tail(child, why));
+                }
+            }
+        }
         self.groups.iter().find_map(|g| {
             let which = g.named(self.several());
             let replacing = |s: &&Standby| {
@@ -549,21 +566,28 @@ impl Supervisor<'_> {
         )
     }
 
-    /// A controller of group `g` (`epoch`) failed: in events.jsonl, and a line on the terminal
-    /// (`which` says which controller, before its name).
+    /// A controller of group `g` (`epoch`) failed: in events.jsonl, and on the terminal
+    /// (`which` says which controller, before its name), with the lines of its log that `why`
+    /// quotes, at the simulated time it failed.
     fn controller_failed(&mut self, g: usize, epoch: u32, why: &str, which: &str) {
-        let sim_time = self.status.sim_time;
+        let sim_time = self.sim_time_now();
         let program = self.program_of(epoch).to_json();
-        self.event(
+        self.event_at(
             g,
+            sim_time,
             "controller-failed",
             json!({ "epoch": epoch, "program": program, "why": why }),
         );
-        let first_line = why.lines().next().unwrap_or_default();
+        let mut lines = why.lines();
+        let first_line = lines.next().unwrap_or_default();
         let group = self.groups[g].named(self.several());
         notice(&format!(
             "fleet: warning: at t = {sim_time:.2} s {group}{which}{first_line}"
         ));
+        for line in lines {
+            // Indented: a quoted line never reads as one of fleet's own.
+            eprintln!("    {}", crate::escape::escaped(line));
+        }
     }
 
     /// Schedules a restart of group `g` after the backoff, if `[supervision]` allows the

@@ -20,6 +20,7 @@ use crate::exchange::SimPorts;
 use crate::heartbeat::Heartbeat;
 use crate::intake::{Controlled, Counters, Due, Intake};
 use crate::judge::Judge;
+use crate::late::Late;
 use crate::record::{Applied, TaskTracker, TrajectoryCsv};
 use crate::reference::TaskReferences;
 use crate::summary::{summarise, Measured};
@@ -49,6 +50,8 @@ pub struct Run<'a> {
     /// Every task's reference, published in the state, and the referee's error to it.
     pub references: TaskReferences,
     pub counters: Counters,
+    /// Realtime's misses and overruns, located (`late.rs`).
+    pub late: Late,
     pub timings: Timings,
     /// The states of the tick, as published.
     pub states: Vec<RobotState>,
@@ -123,6 +126,7 @@ impl<'a> Run<'a> {
             tracker: TaskTracker::new(n),
             references,
             counters: Counters::new(s.groups.len()),
+            late: Late::new(cfg.out_dir.as_deref())?,
             timings: Timings::new(
                 s.total_ticks(),
                 s.timing.mode == Mode::Realtime,
@@ -429,6 +433,12 @@ impl<'a> Run<'a> {
             wall_s: wall,
             ended_by,
         });
+        if let Err(e) = self.late.finish(summary.sim_time_s) {
+            error!("{e:#}");
+            self.write_failed.get_or_insert(e);
+        }
+        (summary.first_deadline_miss, summary.last_deadline_miss) = self.late.misses();
+        (summary.first_sim_overrun, summary.last_sim_overrun) = self.late.overruns();
         if let Some(view) = self.view.take() {
             view.note(
                 format!(
