@@ -9,7 +9,10 @@ import sys
 
 import numpy as np
 
-from harness import REPO, assert_nothing_left, fleet_run, python_command, trajectories
+from fleet.description import parse
+from harness import (
+    REPO, assert_nothing_left, binary, fleet_run, python_command, run, trajectories,
+)
 
 COURSE = REPO / "configs" / "course.toml"
 TRACK = REPO / "examples" / "python" / "track.py"
@@ -40,6 +43,11 @@ def test_the_published_reference_is_in_every_state_and_track_py_follows_it(tmp_p
     assert track["tracking_max_m"] <= 2.0 * builtin["tracking_max_m"], (track, builtin)
     # Its claim is kept beside the referee's numbers, under its own name.
     assert track["claimed_tracking_rms_m"] > 0.0
+    # The description says what the referee measured against: the reference's duration.
+    described = parse(run([binary("fleet"), "check", COURSE, "--json"], 60, cwd=REPO).stdout)
+    assert described.reference_duration[0] == builtin["reference_duration_s"]
+    r = described.references[0]
+    assert r["time_origin_s"] == 0.0 and len(r["cubic"]["cx"]) == 4 and "spline" not in r
     # The CSV's ref_x/ref_y are the referee's: the same in both runs (same task, same ticks).
     h, a = trajectories(tmp_path / "builtin")
     _, b = trajectories(tmp_path / "track")

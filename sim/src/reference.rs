@@ -8,9 +8,12 @@
 //! and dV/dt), and a path task also its progress and the path's point nearest to the robot.
 //!
 //! The referee's error ([`TrackingError`]): for a trajectory, the distance from the robot to
-//! the reference at the same time, measured while t ≤ the reference's duration; for a path,
-//! the distance to the path (cross-track), measured until the robot's progress reaches the
-//! path's end or the referee judges the task done. Never from what a controller reports.
+//! the reference at the same time; for a path, the distance to the path (cross-track). Both
+//! are measured from tick 0 until the tracking part of the task is over: for a trajectory
+//! until the reference itself comes within `switch-distance` (`[controller.tracking]`, as
+//! resolved at start) of its end by arc length, for a path until the robot's progress does,
+//! or the referee judges the task done. The last stretch is the approach to the final pose,
+//! judged by the parking tolerances, not as tracking. Never from what a controller reports.
 
 use fleet_protocol::reference::trajectory::Path;
 use fleet_protocol::reference::{self, Reference, ReferenceError};
@@ -72,8 +75,6 @@ enum Kind {
         progress: f64,
         /// How far ahead of the progress the nearest point is searched (m).
         window: f64,
-        /// Reached the end of the path, or done: no longer measured.
-        over: bool,
     },
 }
 
@@ -81,12 +82,16 @@ struct RobotReference {
     reference: Reference,
     kind: Kind,
     error: TrackingError,
+    /// The tracking part is over (near the end, or done): no longer measured.
+    over: bool,
 }
 
 /// Every robot's reference (None for a park task) and the referee's error to it.
 pub struct TaskReferences {
     tasks: Vec<Option<RobotReference>>,
     control_dt: f64,
+    /// Tracking is measured until this close to the end (m, by arc length).
+    switch_distance: f64,
 }
 
 impl TaskReferences {
@@ -104,7 +109,6 @@ impl TaskReferences {
                     Task::Path { .. } => Kind::Path {
                         progress: 0.0,
                         window: 2.0 * spec.params.v_max * control_dt + PROGRESS_SKIN,
-                        over: false,
                     },
                     _ => Kind::Trajectory,
                 };
@@ -112,10 +116,15 @@ impl TaskReferences {
                     reference,
                     kind,
                     error: TrackingError::default(),
+                    over: false,
                 }))
             })
             .collect::<Result<Vec<_>, ReferenceError>>()?;
-        Ok(Self { tasks, control_dt })
+        Ok(Self {
+            tasks,
+            control_dt,
+            switch_distance: s.tracking.switch_distance,
+        })
     }
 
     /// Whether any robot has a trajectory or path task.
@@ -140,28 +149,24 @@ impl TaskReferences {
             let (s, c) = r.theta.sin_cos();
             state.ref_accel = r.ax * c + r.ay * s;
             let here = Point2::new(state.x, state.y);
-            match &mut task.kind {
-                Kind::Trajectory => {
-                    if t <= task.reference.duration() + 1e-9 {
-                        task.error.add((here - r.position()).norm());
-                    }
-                }
-                Kind::Path {
-                    progress,
-                    window,
-                    over,
-                } => {
-                    let path: &Path = task.reference.path();
+            let path: &Path = task.reference.path();
+            let (error, along) = match &mut task.kind {
+                Kind::Trajectory => ((here - r.position()).norm(), arc_at(&task.reference, t)),
+                Kind::Path { progress, window } => {
                     let nearest = path.nearest_between(here, *progress, *progress + *window);
                     *progress = nearest.arc_length;
                     state.path_progress = nearest.arc_length;
                     state.path_x = nearest.point.x;
                     state.path_y = nearest.point.y;
-                    if !*over {
-                        task.error.add(nearest.distance);
-                        *over = state.task_done != 0 || *progress >= path.length() - 1e-9;
-                    }
+                    (nearest.distance, nearest.arc_length)
                 }
+            };
+            // Tick 0 is always measured, however short the reference.
+            task.over = task.over
+                || state.task_done != 0
+                || (along > path.length() - self.switch_distance && task.error.samples > 0);
+            if !task.over {
+                task.error.add(error);
             }
         }
     }
@@ -193,6 +198,13 @@ impl TaskReferences {
     pub fn duration(&self, i: usize) -> Option<f64> {
         self.tasks[i].as_ref().map(|t| t.reference.duration())
     }
+}
+
+/// Arc length of `reference`'s polyline at its grid point at or before time `t`.
+fn arc_at(reference: &Reference, t: f64) -> f64 {
+    let arcs = reference.path().arc_lengths();
+    let i = ((t / reference.dt()).floor().max(0.0) as usize).min(arcs.len() - 1);
+    arcs[i]
 }
 
 #[cfg(test)]

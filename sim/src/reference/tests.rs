@@ -89,11 +89,19 @@ fn a_trajectory_robot_is_measured_against_the_reference_at_the_same_time() {
         refs.fill(&mut states, tick);
     }
     let e = refs.error(0).unwrap();
-    // Measured up to the reference's end only.
-    assert_eq!(e.samples, ticks + 1);
+    // Measured until the reference comes within switch-distance of its end.
+    let arcs = r.path().arc_lengths();
+    let measured = (0..=ticks)
+        .take_while(|&k| {
+            let i = ((k as f64 * dt / r.dt()).floor() as usize).min(arcs.len() - 1);
+            arcs[i] <= r.length() - s.tracking.switch_distance
+        })
+        .count() as u64;
+    assert!(measured > ticks / 2 + 10 && measured < ticks, "{measured} of {ticks}");
+    assert_eq!(e.samples, measured);
     assert!((e.max - 0.5).abs() < 1e-12 && (e.last - 0.5).abs() < 1e-12);
-    let half = (ticks - ticks / 2) as f64 / (ticks + 1) as f64;
-    assert!((e.rms() - 0.5 * half.sqrt()).abs() < 1e-9, "{}", e.rms());
+    let off = (measured - (ticks / 2 + 1)) as f64 / measured as f64;
+    assert!((e.rms() - 0.5 * off.sqrt()).abs() < 1e-9, "{}", e.rms());
     assert_eq!(refs.progress(0), None);
 }
 

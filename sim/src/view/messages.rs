@@ -49,13 +49,13 @@ pub struct RobotStatusView {
     /// The referee's error to the task's reference (m; 0 for a park task): to the reference at
     /// this time for a trajectory, to the path (cross-track) for a path.
     pub tracking_error: f64,
-    /// The error the controller reports to its own reference point while it tracks (m; 0
-    /// otherwise): its claim.
-    pub claimed_tracking_error: f64,
     pub v: f64,
     pub omega: f64,
     /// Contact starts with another robot so far.
     pub collisions: u64,
     /// Smallest distance from its footprint to another robot's so far (m; absent alone).
     pub min_clearance: Option<f64>,
+    /// The error the controller reports to its own reference point while it tracks (m; 0
+    /// otherwise): its claim. Last, so the fields before keep their numbers.
+    pub claimed_tracking_error: f64,
 }

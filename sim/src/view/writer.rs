@@ -223,11 +223,11 @@ fn status(s: &ResolvedScenario, f: &Frame) -> FleetStatus {
                     .into(),
                 distance_to_goal: (r.x - goal.x).hypot(r.y - goal.y),
                 tracking_error: referee_error(r).unwrap_or(0.0),
-                claimed_tracking_error: reported.tracking_error.unwrap_or(0.0),
                 v: r.v,
                 omega: r.omega,
                 collisions: f.collisions.get(i).copied().unwrap_or(0),
                 min_clearance: f.min_clearance.get(i).copied().flatten(),
+                claimed_tracking_error: reported.tracking_error.unwrap_or(0.0),
             }
         })
         .collect();

@@ -75,7 +75,7 @@ fn assert_tracked(summary: &serde_json::Value, rms_bound: f64, max_bound: f64) {
 #[test]
 fn the_builtin_tracks_the_published_reference() {
     let (summary, csv, printed) = run_with_csv("course.toml");
-    assert_tracked(&summary, 0.03, 0.25);
+    assert_tracked(&summary, 0.02, 0.05);
     // The report has the referee's tracking line and column.
     let rms = summary["tracking_rms_m"].as_f64().unwrap();
     assert!(
