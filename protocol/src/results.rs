@@ -54,9 +54,10 @@ pub struct RobotResult {
     pub claimed_done_at_s: Option<f64>,
     /// Tracking tasks only, measured by the referee against the task's own reference (the one
     /// the sim publishes), whatever the controller reports (m): for a trajectory, the distance
-    /// from the robot to the reference at the same time, while t ≤ the reference's duration;
-    /// for a path, the distance to the path (cross-track) until the robot's progress reaches
-    /// its end or the task is done. RMS and max over those ticks, and the error at the last.
+    /// from the robot to the reference at the same time; for a path, the distance to the path
+    /// (cross-track); from tick 0 until the reference (trajectory) or the robot's progress
+    /// (path) comes within `switch-distance` of the end, or the task is done. RMS and max over
+    /// those ticks, and the error at the last.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tracking_rms_m: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]

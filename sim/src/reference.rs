@@ -25,7 +25,12 @@ use nalgebra::Point2;
 /// robot can drive in a tick: progress never decreases, so a path that passes near itself (a
 /// loop, a return leg) is measured in order, and a robot off the path is followed at up to
 /// this much per tick.
-const PROGRESS_SKIN: f64 = 0.05;
+const PROGRESS_SKIN: f64 = 0.02;
+
+/// A path's points are thinned to at least this far apart (m) for the referee, as the built-in
+/// pure pursuit thins its path: a third of the reference's points at 0.4 m/s to search, and a
+/// chord error below a tenth of a millimetre on the curves a robot can drive.
+const PATH_SPACING: f64 = 0.02;
 
 /// The referee's tracking error of one robot over the run.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -69,12 +74,22 @@ impl TrackingError {
 }
 
 enum Kind {
-    Trajectory,
+    Trajectory {
+        /// The first grid point whose arc length is past the end − switch-distance: from its
+        /// time on, the tracking part is over.
+        end_index: usize,
+    },
     Path {
+        /// The path the referee measures against: the reference's positions, thinned.
+        path: Path,
         /// The referee's progress along the path (m).
         progress: f64,
+        /// The path's segment of the progress (where the next search starts).
+        segment: usize,
         /// How far ahead of the progress the nearest point is searched (m).
         window: f64,
+        /// Arc length past which the tracking part is over: the end − switch-distance (m).
+        end_arc: f64,
     },
 }
 
@@ -86,12 +101,15 @@ struct RobotReference {
     over: bool,
 }
 
+/// Robots ahead whose reference samples are fetched into the cache while one is computed:
+/// each robot's reference is its own allocation, cold at every tick, so without it every
+/// robot waits for a cache (and TLB) miss.
+const PREFETCH_AHEAD: usize = 4;
+
 /// Every robot's reference (None for a park task) and the referee's error to it.
 pub struct TaskReferences {
     tasks: Vec<Option<RobotReference>>,
     control_dt: f64,
-    /// Tracking is measured until this close to the end (m, by arc length).
-    switch_distance: f64,
 }
 
 impl TaskReferences {
@@ -105,12 +123,22 @@ impl TaskReferences {
                 let Some(reference) = reference::build(spec, s)? else {
                     return Ok(None);
                 };
+                let end_arc = reference.length() - s.tracking.switch_distance;
                 let kind = match spec.task {
                     Task::Path { .. } => Kind::Path {
+                        end_arc: reference.path().thinned(PATH_SPACING).length()
+                            - s.tracking.switch_distance,
+                        path: reference.path().thinned(PATH_SPACING),
                         progress: 0.0,
+                        segment: 0,
                         window: 2.0 * spec.params.v_max * control_dt + PROGRESS_SKIN,
                     },
-                    _ => Kind::Trajectory,
+                    _ => Kind::Trajectory {
+                        end_index: reference
+                            .path()
+                            .arc_lengths()
+                            .partition_point(|&a| a <= end_arc),
+                    },
                 };
                 Ok(Some(RobotReference {
                     reference,
@@ -120,11 +148,7 @@ impl TaskReferences {
                 }))
             })
             .collect::<Result<Vec<_>, ReferenceError>>()?;
-        Ok(Self {
-            tasks,
-            control_dt,
-            switch_distance: s.tracking.switch_distance,
-        })
+        Ok(Self { tasks, control_dt })
     }
 
     /// Whether any robot has a trajectory or path task.
@@ -136,8 +160,11 @@ impl TaskReferences {
     /// states hold this tick's measured poses and verdicts (`task_done`).
     pub fn fill(&mut self, states: &mut [RobotState], tick: u64) {
         let t = tick as f64 * self.control_dt;
-        for (task, state) in self.tasks.iter_mut().zip(states.iter_mut()) {
-            let Some(task) = task else {
+        for i in 0..self.tasks.len().min(states.len()) {
+            if let Some(ahead) = self.tasks.get(i + PREFETCH_AHEAD) {
+                prefetch(ahead.as_ref(), t);
+            }
+            let (Some(task), state) = (&mut self.tasks[i], &mut states[i]) else {
                 continue;
             };
             let r = task.reference.sample(t);
@@ -149,22 +176,29 @@ impl TaskReferences {
             let (s, c) = r.theta.sin_cos();
             state.ref_accel = r.ax * c + r.ay * s;
             let here = Point2::new(state.x, state.y);
-            let path: &Path = task.reference.path();
-            let (error, along) = match &mut task.kind {
-                Kind::Trajectory => ((here - r.position()).norm(), arc_at(&task.reference, t)),
-                Kind::Path { progress, window } => {
-                    let nearest = path.nearest_between(here, *progress, *progress + *window);
+            let (error, ended) = match &mut task.kind {
+                Kind::Trajectory { end_index } => (
+                    (here - r.position()).norm(),
+                    (t / task.reference.dt()).floor() >= *end_index as f64,
+                ),
+                Kind::Path {
+                    path,
+                    progress,
+                    segment,
+                    window,
+                    end_arc,
+                } => {
+                    let nearest =
+                        path.nearest_between_from(here, *progress, *progress + *window, segment);
                     *progress = nearest.arc_length;
                     state.path_progress = nearest.arc_length;
                     state.path_x = nearest.point.x;
                     state.path_y = nearest.point.y;
-                    (nearest.distance, nearest.arc_length)
+                    (nearest.distance, nearest.arc_length > *end_arc)
                 }
             };
             // Tick 0 is always measured, however short the reference.
-            task.over = task.over
-                || state.task_done != 0
-                || (along > path.length() - self.switch_distance && task.error.samples > 0);
+            task.over = task.over || state.task_done != 0 || (ended && task.error.samples > 0);
             if !task.over {
                 task.error.add(error);
             }
@@ -180,13 +214,17 @@ impl TaskReferences {
     pub fn progress(&self, i: usize) -> Option<f64> {
         match self.tasks[i].as_ref()?.kind {
             Kind::Path { progress, .. } => Some(progress),
-            Kind::Trajectory => None,
+            Kind::Trajectory { .. } => None,
         }
     }
 
-    /// Robot `i`'s reference polyline length (m; None for a park task).
-    pub fn length(&self, i: usize) -> Option<f64> {
-        self.tasks[i].as_ref().map(|t| t.reference.length())
+    /// The length of robot `i`'s path as the referee measures progress along it (m; None
+    /// unless a path task).
+    pub fn path_length(&self, i: usize) -> Option<f64> {
+        match &self.tasks[i].as_ref()?.kind {
+            Kind::Path { path, .. } => Some(path.length()),
+            Kind::Trajectory { .. } => None,
+        }
     }
 
     /// Every robot's reference (None for a park task), in id order.
@@ -200,11 +238,53 @@ impl TaskReferences {
     }
 }
 
-/// Arc length of `reference`'s polyline at its grid point at or before time `t`.
-fn arc_at(reference: &Reference, t: f64) -> f64 {
-    let arcs = reference.path().arc_lengths();
-    let i = ((t / reference.dt()).floor().max(0.0) as usize).min(arcs.len() - 1);
-    arcs[i]
+/// Asks the cache for what [`TaskReferences::fill`] will read of `task` at time `t`: its
+/// reference's samples around t, and a path's segment of its progress.
+fn prefetch(task: Option<&RobotReference>, t: f64) {
+    let Some(task) = task else {
+        return;
+    };
+    let samples = task.reference.samples();
+    let k = ((t / task.reference.dt()).max(0.0) as usize).min(samples.len() - 1);
+    let at = samples.as_ptr().wrapping_add(k).cast::<u8>();
+    touch(at);
+    touch(at.wrapping_add(64));
+    touch(at.wrapping_add(128));
+    if let Kind::Path { path, segment, .. } = &task.kind {
+        // The search reads a window's segments on: 16 points and their arc lengths.
+        let segment = *segment;
+        let points = path.points().as_ptr().wrapping_add(segment).cast::<u8>();
+        let arcs = path
+            .arc_lengths()
+            .as_ptr()
+            .wrapping_add(segment)
+            .cast::<u8>();
+        for line in 0..4 {
+            touch(points.wrapping_add(64 * line));
+        }
+        touch(arcs);
+        touch(arcs.wrapping_add(64));
+        // Its length: the last arc length.
+        touch(
+            path.arc_lengths()
+                .last()
+                .map_or(arcs, |a| (a as *const f64).cast()),
+        );
+    }
+}
+
+/// A prefetch hint for the cache line of `at` (nothing where the CPU has none): it never
+/// reads `at` as a value, so any address is fine.
+#[inline(always)]
+fn touch(at: *const u8) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch is a hint; it does not fault on any address.
+    #[allow(unused_unsafe)]
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(at.cast());
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = at;
 }
 
 #[cfg(test)]

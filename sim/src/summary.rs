@@ -59,10 +59,7 @@ pub fn summarise(mut m: Measured<'_>) -> Summary {
             let only_tracking = |x: f64| tracks.then_some(x);
             let claimed = |x: f64| (tracks && stats.samples > 0).then_some(x);
             let refereed = m.references.error(i);
-            let path_length = match spec.task {
-                Task::Path { .. } => m.references.length(i),
-                _ => None,
-            };
+            let path_length = m.references.path_length(i);
             let heading_error = if spec.task.ends_parked() {
                 d.sin().atan2(d.cos()).abs()
             } else {

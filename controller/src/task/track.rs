@@ -263,15 +263,5 @@ fn pursuit_params(s: &ResolvedScenario, speed: f64, goal_tolerance: f64) -> Purs
 
 /// The reference's path with points at least [`PURSUIT_POINT_SPACING`] apart (ends kept).
 fn thinned(reference: &Reference) -> Path {
-    let points = reference.points();
-    let mut kept = vec![points[0]];
-    for p in &points[1..points.len() - 1] {
-        if (p - kept[kept.len() - 1]).norm() >= PURSUIT_POINT_SPACING {
-            kept.push(*p);
-        }
-    }
-    if points.len() > 1 {
-        kept.push(points[points.len() - 1]);
-    }
-    Path::try_new(kept).expect("a reference's points are finite and not empty")
+    reference.path().thinned(PURSUIT_POINT_SPACING)
 }

@@ -97,7 +97,10 @@ fn a_trajectory_robot_is_measured_against_the_reference_at_the_same_time() {
             arcs[i] <= r.length() - s.tracking.switch_distance
         })
         .count() as u64;
-    assert!(measured > ticks / 2 + 10 && measured < ticks, "{measured} of {ticks}");
+    assert!(
+        measured > ticks / 2 + 10 && measured < ticks,
+        "{measured} of {ticks}"
+    );
     assert_eq!(e.samples, measured);
     assert!((e.max - 0.5).abs() < 1e-12 && (e.last - 0.5).abs() < 1e-12);
     let off = (measured - (ticks / 2 + 1)) as f64 / measured as f64;

@@ -79,7 +79,8 @@ fn the_builtin_tracks_the_published_reference() {
     // The report has the referee's tracking line and column.
     let rms = summary["tracking_rms_m"].as_f64().unwrap();
     assert!(
-        printed.contains(&format!("tracking (referee) RMS {rms:.4} m")) && printed.contains("track rms m"),
+        printed.contains(&format!("tracking (referee) RMS {rms:.4} m"))
+            && printed.contains("track rms m"),
         "{printed}"
     );
     let mut tracked = 0;

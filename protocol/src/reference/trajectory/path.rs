@@ -54,6 +54,23 @@ impl Path {
         Path { points, arc }
     }
 
+    /// This path with its points at least `spacing` apart (the first and the last kept): the
+    /// same curve to within its chords' error, with fewer segments to search.
+    pub fn thinned(&self, spacing: f64) -> Path {
+        let points = &self.points;
+        if points.len() <= 2 {
+            return self.clone();
+        }
+        let mut kept = vec![points[0]];
+        for p in &points[1..points.len() - 1] {
+            if (p - kept[kept.len() - 1]).norm() >= spacing {
+                kept.push(*p);
+            }
+        }
+        kept.push(points[points.len() - 1]);
+        Path::new(kept)
+    }
+
     pub fn points(&self) -> &[Point2<f64>] {
         &self.points
     }
@@ -89,15 +106,36 @@ impl Path {
             .partition_point(|&a| a <= s)
             .saturating_sub(1)
             .min(n - 2);
+        (i, self.fraction(i, s))
+    }
+
+    /// As [`Path::segment_at`], searching forward from segment `hint` (which is then the
+    /// result's): the same answer, in a few steps when `s` grows slowly from call to call, as
+    /// a progress does (a cold path's binary search costs a cache miss per step).
+    pub fn segment_at_from(&self, s: f64, hint: &mut usize) -> (usize, f64) {
+        let n = self.points.len();
+        if n == 1 || s.is_nan() || s <= 0.0 || s >= self.length() || self.arc[*hint] > s {
+            let found = self.segment_at(s);
+            *hint = found.0;
+            return found;
+        }
+        let mut i = *hint;
+        while i + 1 < n && self.arc[i + 1] <= s {
+            i += 1;
+        }
+        let i = i.min(n - 2);
+        *hint = i;
+        (i, self.fraction(i, s))
+    }
+
+    /// Where arc length `s` lies on segment `i`, in [0, 1] (0 on a zero-length segment).
+    fn fraction(&self, i: usize, s: f64) -> f64 {
         let len = self.arc[i + 1] - self.arc[i];
-        (
-            i,
-            if len > 0.0 {
-                ((s - self.arc[i]) / len).clamp(0.0, 1.0)
-            } else {
-                0.0
-            },
-        )
+        if len > 0.0 {
+            ((s - self.arc[i]) / len).clamp(0.0, 1.0)
+        } else {
+            0.0
+        }
     }
 
     fn on_segment(&self, i: usize, f: f64) -> Point2<f64> {
@@ -117,7 +155,33 @@ impl Path {
     pub fn nearest_between(&self, p: Point2<f64>, s_from: f64, s_to: f64) -> Nearest {
         let s_from = s_from.clamp(0.0, self.length());
         let s_to = s_to.clamp(s_from, self.length());
-        let (first, f_from) = self.segment_at(s_from);
+        self.nearest_in(p, s_from, s_to, self.segment_at(s_from))
+    }
+
+    /// As [`Path::nearest_between`], the segment of `s_from` searched forward from `hint`
+    /// ([`Path::segment_at_from`]): for a caller whose `s_from` never decreases.
+    pub fn nearest_between_from(
+        &self,
+        p: Point2<f64>,
+        s_from: f64,
+        s_to: f64,
+        hint: &mut usize,
+    ) -> Nearest {
+        let s_from = s_from.clamp(0.0, self.length());
+        let s_to = s_to.clamp(s_from, self.length());
+        let start = self.segment_at_from(s_from, hint);
+        self.nearest_in(p, s_from, s_to, start)
+    }
+
+    /// The nearest point to `p` in [s_from, s_to] (clamped already), from `s_from`'s segment
+    /// and fraction on.
+    fn nearest_in(
+        &self,
+        p: Point2<f64>,
+        s_from: f64,
+        s_to: f64,
+        (first, f_from): (usize, f64),
+    ) -> Nearest {
         let start = self.on_segment(first, f_from);
         let mut best = Nearest {
             distance: (p - start).norm(),

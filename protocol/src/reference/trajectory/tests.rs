@@ -218,3 +218,38 @@ fn invalid_input_is_refused() {
     assert_eq!(one.duration(), 0.0);
     assert_eq!(one.sample(1.0).t, 1.0);
 }
+
+/// The search from a hint gives what the binary search gives, for a growing arc length over
+/// repeated points and past both ends, and for a hint ahead of it (which it must not trust).
+#[test]
+fn the_hinted_search_finds_what_the_binary_search_finds() {
+    let pts = [
+        (0.0, 0.0),
+        (1.0, 0.0),
+        (1.0, 0.0),
+        (1.0, 0.5),
+        (3.0, 0.5),
+        (3.0, 0.5),
+    ]
+    .map(|(x, y)| Point2::new(x, y));
+    let path = Path::try_new(pts.to_vec()).unwrap();
+    let mut hint = 0;
+    for k in -3..=45 {
+        let s = k as f64 * 0.0625;
+        assert_eq!(
+            path.segment_at_from(s, &mut hint),
+            path.segment_at(s),
+            "s = {s}"
+        );
+        let p = Point2::new(s.sin() + 1.0, 0.3);
+        let mut own = hint;
+        assert_eq!(
+            path.nearest_between_from(p, s, s + 0.4, &mut own),
+            path.nearest_between(p, s, s + 0.4),
+            "s = {s}"
+        );
+    }
+    let mut ahead = 4;
+    assert_eq!(path.segment_at_from(0.3, &mut ahead), path.segment_at(0.3));
+    assert_eq!(ahead, 0);
+}
