@@ -11,8 +11,8 @@ time scaling of its own. From them the flat outputs' derivatives are
 and the law is dynamic feedback linearisation with the integrated speed V (docs/CONTROL.md):
 u = ẍ_d + kp (x_d − x) + kd (ẋ_d − V cos θ) (and in y), a = cos θ u1 + sin θ u2,
 ω = (−sin θ u1 + cos θ u2) / V (V floored at 5% of v-max), V ← V + a·dt, clipped to the
-limits. Near the reference's end (the reference point within `switch-distance` of the goal and
-the robot within twice that), or once the reference's time is over, each robot hands over to
+limits. Near the reference's end (the reference point within `switch-distance` of where the
+reference ends and the robot within twice that), or once the reference's time is over, each robot hands over to
 the parking law of park.py (beside this file), which also drives the park tasks.
 
 Vectorised over the controller group with numpy, gains from the scenario's
@@ -53,6 +53,11 @@ class Track(Park):
         self.tracks = np.isfinite(self.duration)
         self.v_floor = V_FLOOR_FRACTION * self.v_max
         self.finished = ~self.tracks
+        # Where each reference ends: a path's last waypoint (its park pose may lie beyond), a
+        # trajectory's goal.
+        ends = [r["spline"]["knots"][-1] if r and "spline" in r else g[:2]
+                for r, g in ((self.fleet.references[i], self.fleet.goals[i]) for i in ids)]
+        self.end = np.array(ends, dtype=np.float64).reshape(len(ids), 2)
         self.speed = None  # the integrated V, from the first state (or the measured speed)
 
     def rebuild(self, tick, states):
@@ -71,8 +76,9 @@ class Track(Park):
         """Overwrites the commands of the robots still tracking with the flatness law's."""
         x, y, th = s["x"], s["y"], s["theta"]
         xd, yd, thd = s["ref_x"], s["ref_y"], s["ref_theta"]
-        near_end = (np.hypot(xd - self.gx, yd - self.gy) < self.switch) & (
-            np.hypot(x - self.gx, y - self.gy) < 2.0 * self.switch)
+        ex, ey = self.end[:, 0], self.end[:, 1]
+        near_end = (np.hypot(xd - ex, yd - ey) < self.switch) & (
+            np.hypot(x - ex, y - ey) < 2.0 * self.switch)
         self.finished |= self.tracks & (near_end | (t >= self.duration))
         on = ~self.finished & np.isfinite(xd) & np.isfinite(x)
         vd, wd, ad = s["ref_v"], s["ref_omega"], s["ref_accel"]

@@ -125,14 +125,16 @@ impl TaskReferences {
                 };
                 let end_arc = reference.length() - s.tracking.switch_distance;
                 let kind = match spec.task {
-                    Task::Path { .. } => Kind::Path {
-                        end_arc: reference.path().thinned(PATH_SPACING).length()
-                            - s.tracking.switch_distance,
-                        path: reference.path().thinned(PATH_SPACING),
-                        progress: 0.0,
-                        segment: 0,
-                        window: 2.0 * spec.params.v_max * control_dt + PROGRESS_SKIN,
-                    },
+                    Task::Path { .. } => {
+                        let path = reference.path().thinned(PATH_SPACING);
+                        Kind::Path {
+                            end_arc: path.length() - s.tracking.switch_distance,
+                            path,
+                            progress: 0.0,
+                            segment: 0,
+                            window: 2.0 * spec.params.v_max * control_dt + PROGRESS_SKIN,
+                        }
+                    }
                     _ => Kind::Trajectory {
                         end_index: reference
                             .path()
@@ -179,7 +181,10 @@ impl TaskReferences {
             let (error, ended) = match &mut task.kind {
                 Kind::Trajectory { end_index } => (
                     (here - r.position()).norm(),
-                    (t / task.reference.dt()).floor() >= *end_index as f64,
+                    (t / task.reference.dt())
+                        .floor()
+                        .min((task.reference.samples().len() - 1) as f64)
+                        >= *end_index as f64,
                 ),
                 Kind::Path {
                     path,

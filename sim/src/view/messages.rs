@@ -46,8 +46,10 @@ pub struct RobotStatusView {
     pub body: String,
     /// Distance to the task's final goal (m).
     pub distance_to_goal: f64,
-    /// The referee's error to the task's reference (m; 0 for a park task): to the reference at
-    /// this time for a trajectory, to the path (cross-track) for a path.
+    /// The distance to the task's published reference at this tick (m; 0 for a park task): to
+    /// the reference at this time for a trajectory, to the path (cross-track) for a path — the
+    /// referee's measure, shown at every tick (`summary.json` counts it only until the
+    /// tracking part is over).
     pub tracking_error: f64,
     pub v: f64,
     pub omega: f64,
