@@ -19,10 +19,19 @@ fn groups_table(out: &mut String, s: &Summary) {
     if s.groups.len() < 2 {
         return;
     }
+    // With tracking tasks in the run: the referee's RMS over each group's tracking robots.
+    let tracks = s.tracking_rms_m.is_some();
     let _ = writeln!(
         out,
-        "  {:<16}  {:<14}  {:<9}  {:>6}  {:>7}  {:>8}  {:>6}  program",
-        "group", "robots", "epochs", "misses", "wd stop", "restarts", "done"
+        "  {:<16}  {:<14}  {:<9}  {:>6}  {:>7}  {:>8}  {:>6}  {}program",
+        "group",
+        "robots",
+        "epochs",
+        "misses",
+        "wd stop",
+        "restarts",
+        "done",
+        if tracks { "track rms m  " } else { "" }
     );
     for g in &s.groups {
         let epochs: Vec<String> = g.epochs.iter().map(u32::to_string).collect();
@@ -31,9 +40,14 @@ fn groups_table(out: &mut String, s: &Summary) {
             program = format!("{program} {}", remote_cell(r));
         }
         let restarts = g.restarts.map_or("-".to_owned(), |n| n.to_string());
+        let track = match (tracks, g.tracking_rms_m) {
+            (false, _) => String::new(),
+            (true, Some(e)) => format!("{e:>11.4}  "),
+            (true, None) => format!("{:>11}  ", "-"),
+        };
         let _ = writeln!(
             out,
-            "  {:<16}  {:<14}  {:<9}  {:>6}  {:>7}  {:>8}  {:>6}  {}",
+            "  {:<16}  {:<14}  {:<9}  {:>6}  {:>7}  {:>8}  {:>6}  {}{}",
             escaped(&g.name),
             list_ids(&g.robots),
             epochs.join(","),
@@ -41,6 +55,7 @@ fn groups_table(out: &mut String, s: &Summary) {
             g.watchdog_stops,
             restarts,
             format!("{}/{}", g.tasks_done, g.robots.len()),
+            track,
             escaped(&program)
         );
     }
@@ -242,9 +257,70 @@ fn contacts_line(s: &Summary) -> String {
     line
 }
 
+/// A summary of nothing: no robot, no tick (for the report's tests).
+#[cfg(test)]
+pub(crate) fn empty_summary() -> Summary {
+    serde_json::from_value(serde_json::json!({
+        "scenario": "t", "robots": 0, "mode": "realtime", "physics_hz": 200,
+        "control_hz": 50, "ticks": 0, "sim_time_s": 0.0, "wall_time_s": 0.0,
+        "realtime_factor": 0.0, "deadline_misses": 0, "sim_overruns": 0,
+        "watchdog_stops": 0, "commands_rejected": 0, "commands_clamped": 0,
+        "samples_ignored": {"schema": 0, "robot_count": 0, "tick": 0, "epoch": 0},
+        "swaps": [], "round_trip_us": {"p50": 0.0, "p99": 0.0, "max": 0.0},
+        "tick_jitter_us": {"p50": 0.0, "p99": 0.0, "max": 0.0}, "all_done": true,
+        "ended_by": "duration", "per_robot": []
+    }))
+    .expect("a summary of nothing")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use fleet_protocol::results::{GroupResult, RobotResult};
+
+    fn robot(id: usize, task: &str, rms: Option<f64>, max: Option<f64>) -> RobotResult {
+        serde_json::from_value(serde_json::json!({
+            "id": id, "task": task, "start": [0.0, 0.0, 0.0], "goal": [0.0, 0.0, 0.0],
+            "final": [0.0, 0.0, 0.0], "position_error_m": 0.0, "heading_error_rad": 0.0,
+            "done": true, "tracking_rms_m": rms, "tracking_max_m": max
+        }))
+        .unwrap()
+    }
+
+    /// The referee's tracking: a line, a column per robot and per group, only with tracking
+    /// tasks; the worst robot named.
+    #[test]
+    fn tracking_shows_only_with_tracking_tasks_and_names_the_worst_robot() {
+        let mut s = empty_summary();
+        s.per_robot = vec![
+            robot(0, "park", None, None),
+            robot(1, "path", Some(0.002), Some(0.01)),
+        ];
+        let plain = render(&s);
+        assert!(
+            !plain.contains("tracking") && !plain.contains("track rms"),
+            "{plain}"
+        );
+        s.tracking_rms_m = Some(0.0014);
+        s.tracking_max_m = Some(0.01);
+        s.groups = ["a", "b"]
+            .iter()
+            .enumerate()
+            .map(|(i, name)| GroupResult {
+                name: (*name).into(),
+                robots: vec![i],
+                tracking_rms_m: (i == 1).then_some(0.002),
+                ..Default::default()
+            })
+            .collect();
+        let text = render(&s);
+        assert!(
+            text.contains("tracking (referee) RMS 0.0014 m  max 0.0100 m (robot 1)"),
+            "{text}"
+        );
+        assert_eq!(text.matches("track rms m").count(), 2, "{text}");
+        assert!(text.contains("     0.0020"), "{text}");
+    }
 
     #[test]
     fn a_remote_groups_row_says_where_it_ran_and_how_often_it_joined() {

@@ -61,17 +61,7 @@ mod tests {
 
     #[test]
     fn misses_and_overruns_are_located_and_a_run_without_says_nothing() {
-        let mut s: Summary = serde_json::from_value(serde_json::json!({
-            "scenario": "t", "robots": 0, "mode": "realtime", "physics_hz": 200,
-            "control_hz": 50, "ticks": 0, "sim_time_s": 0.0, "wall_time_s": 0.0,
-            "realtime_factor": 0.0, "deadline_misses": 0, "sim_overruns": 0,
-            "watchdog_stops": 0, "commands_rejected": 0, "commands_clamped": 0,
-            "samples_ignored": {"schema": 0, "robot_count": 0, "tick": 0, "epoch": 0},
-            "swaps": [], "round_trip_us": {"p50": 0.0, "p99": 0.0, "max": 0.0},
-            "tick_jitter_us": {"p50": 0.0, "p99": 0.0, "max": 0.0}, "all_done": true,
-            "ended_by": "duration", "per_robot": []
-        }))
-        .unwrap();
+        let mut s = crate::report::empty_summary();
         let mut out = String::new();
         late_lines(&mut out, &s);
         assert_eq!(out, "");
