@@ -1,7 +1,6 @@
 //! Starting and stopping the run's child processes.
 
 use std::ffi::OsString;
-use std::fs::File;
 use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -10,7 +9,9 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result};
 use fleet_protocol::scenario::ControllerProgram;
 
+use crate::child_log::{self, LogCopy};
 use crate::registry::ChildRecord;
+use crate::strays;
 
 /// A program to start: an executable, the name it is shown under (`argv[0]`), and the
 /// arguments that come before the run's own.
@@ -67,14 +68,17 @@ pub struct ChildProcess {
     pub label: String,
     child: Child,
     pub log: PathBuf,
+    log_copy: LogCopy,
     exit: Option<ExitStatus>,
 }
 
 impl ChildProcess {
     /// Starts `program` (its leading arguments, then `args`; `env` added to the manager's
-    /// environment), its output going to `log`. The child gets its own process
-    /// group (a Ctrl-C at the terminal reaches only the manager, which stops the children in
-    /// order) and SIGTERM from the kernel if the manager dies.
+    /// environment), its output going to `log` (through a pipe, bounded: see
+    /// [`crate::child_log`]). The child leads its own process group (a Ctrl-C at the terminal
+    /// reaches only the manager, which stops the children in order; the child is stopped with
+    /// everything it started, see [`crate::strays`]) and gets SIGTERM from the kernel if the
+    /// manager dies.
     /// With `cpu`, the process is pinned to that core.
     pub fn spawn(
         name: &'static str,
@@ -84,7 +88,9 @@ impl ChildProcess {
         log: &Path,
         cpu: Option<usize>,
     ) -> Result<Self> {
-        let out = File::create(log).with_context(|| format!("cannot create {}", log.display()))?;
+        let file = child_log::create_log_file(log)
+            .with_context(|| format!("cannot create {}", log.display()))?;
+        let (from_child, out) = child_log::pipe().context("cannot make a pipe for a child's log")?;
         let err = out.try_clone()?;
         let mut cmd = Command::new(&program.path);
         cmd.arg0(&program.arg0)
@@ -114,11 +120,16 @@ impl ChildProcess {
         let child = cmd
             .spawn()
             .with_context(|| format!("cannot start {}", Path::new(&program.arg0).display()))?;
+        // The child's ends of the pipe go with the command: the copy ends when the child (and
+        // whatever it started) has closed them.
+        drop(cmd);
+        let log_copy = LogCopy::start(from_child, file, log, child_log::LOG_LIMIT_BYTES)?;
         Ok(Self {
             name,
             label: name.to_owned(),
             child,
             log: log.to_owned(),
+            log_copy,
             exit: None,
         })
     }
@@ -137,18 +148,32 @@ impl ChildProcess {
         ChildRecord::of(self.name, self.pid())
     }
 
-    /// The exit status, if the process has ended.
+    /// The exit status, if the process has ended. When it has, what is left in its process
+    /// group is killed first, while the ended process is not yet reaped (its group's id can
+    /// then not have been reused).
     pub fn try_exit(&mut self) -> Option<ExitStatus> {
-        if self.exit.is_none() {
+        if self.exit.is_none() && self.ended_unreaped() {
+            strays::stop_group_leftovers(self.pid(), &self.label);
             self.exit = self.child.try_wait().ok().flatten();
         }
         self.exit
     }
 
+    /// Whether the process has ended, leaving it unreaped (`waitid` with `WNOWAIT`).
+    fn ended_unreaped(&self) -> bool {
+        // SAFETY: waitid fills the zeroed siginfo we pass; WNOWAIT leaves the child as it is.
+        unsafe {
+            let mut info: libc::siginfo_t = std::mem::zeroed();
+            let flags = libc::WEXITED | libc::WNOHANG | libc::WNOWAIT;
+            libc::waitid(libc::P_PID, self.pid(), &mut info, flags) == 0 && info.si_pid() != 0
+        }
+    }
+
+    /// Sends `signal` to the process and everything in its process group.
     pub fn signal(&mut self, signal: i32) {
         if self.try_exit().is_none() {
-            // SAFETY: kill takes plain integers; the pid is our unreaped child.
-            unsafe { libc::kill(self.pid() as i32, signal) };
+            // SAFETY: kill takes plain integers; the group is led by our unreaped child.
+            unsafe { libc::kill(-(self.pid() as i32), signal) };
         }
     }
 
@@ -162,33 +187,39 @@ impl ChildProcess {
             std::thread::sleep(Duration::from_millis(5));
         }
         self.signal(libc::SIGKILL);
-        let status = self
-            .child
-            .wait()
-            .unwrap_or_else(|_| ExitStatus::from_raw(9));
-        self.exit = Some(status);
-        status
+        while self.try_exit().is_none() {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        self.exit.unwrap_or_else(|| ExitStatus::from_raw(9))
     }
 
-    /// Asks the process to stop (SIGTERM), then kills it after `grace`.
+    /// Asks the process and its group to stop (SIGTERM), then kills them after `grace`.
     pub fn stop(&mut self, grace: Duration) -> ExitStatus {
         self.signal(libc::SIGTERM);
         self.wait_or_kill(grace)
     }
 
-    /// The last `lines` lines of the process's log.
+    /// The last `lines` lines of the process's log (bounded, see [`child_log::tail`]); once
+    /// it has ended, after its last output reached the file (waiting a moment at most).
     pub fn log_tail(&self, lines: usize) -> String {
-        let text = std::fs::read_to_string(&self.log).unwrap_or_default();
-        let all: Vec<&str> = text.lines().collect();
-        all[all.len().saturating_sub(lines)..].join("\n")
+        if self.exit.is_some() {
+            self.log_copy.drained(LOG_DRAIN_WAIT);
+        }
+        child_log::tail(&self.log, lines)
     }
 }
+
+/// How long a tail of an ended process's log waits for its last output to be copied (a
+/// process it left behind may hold the pipe open).
+const LOG_DRAIN_WAIT: Duration = Duration::from_millis(500);
 
 impl Drop for ChildProcess {
     fn drop(&mut self) {
         if self.try_exit().is_none() {
             self.signal(libc::SIGKILL);
-            let _ = self.child.wait();
+            while self.try_exit().is_none() {
+                std::thread::sleep(Duration::from_millis(1));
+            }
         }
     }
 }

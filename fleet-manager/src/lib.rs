@@ -1,6 +1,7 @@
 //! The fleet manager: reads a scenario, gives the run its own iceoryx2 domain, starts the sim
 //! and the controller as child processes, supervises them, and writes the run's results.
 
+pub mod child_log;
 pub mod cleanup;
 pub mod cli;
 pub mod commands;
@@ -14,4 +15,5 @@ pub mod progress;
 pub mod registry;
 pub mod report;
 pub mod resources;
+pub mod strays;
 pub mod supervise;

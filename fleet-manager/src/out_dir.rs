@@ -30,7 +30,8 @@ const RESULTS: &[&str] = &["summary.json", "trajectories.csv"];
 
 /// What a run writes into its folder that a later run might not write again, removed by
 /// `--overwrite` (and nothing else: the folder may be one the user keeps other things in),
-/// besides the controllers' logs (`controller-e<epoch>.log`).
+/// besides the controllers' logs (`controller-e<epoch>.log`, and `.log.1` where a log was
+/// rotated).
 const RUN_FILES: &[&str] = &[
     "summary.json",
     "trajectories.csv",
@@ -39,6 +40,7 @@ const RUN_FILES: &[&str] = &[
     "events.jsonl",
     "sim-events.jsonl",
     "sim.log",
+    "sim.log.1",
     "scenario.toml",
 ];
 
@@ -179,7 +181,7 @@ fn remove_run_files(dir: &Path) -> Result<()> {
         .flatten()
         .map(|e| e.file_name().to_string_lossy().into_owned())
         .filter(|n| {
-            (n.starts_with("controller-e") && n.ends_with(".log"))
+            (n.starts_with("controller-e") && (n.ends_with(".log") || n.ends_with(".log.1")))
                 || (n.starts_with("scenario-e") && n.ends_with(".toml"))
         });
     let names: Vec<String> = RUN_FILES

@@ -16,6 +16,11 @@ from .wire import LAYOUT_FINGERPRINT, SCHEMA_VERSION, STATE_FORMAT_LEN, Handover
 
 #: How long a controller taking over waits for its predecessor's frozen state (s).
 HANDOVER_TIMEOUT = 2.0
+#: How long a new controller in realtime holds its robots while it waits for the handover, s.
+REALTIME_HANDOVER_WAIT = 0.25
+#: What :meth:`Handover.wait_for` returns when its timeout passed with the predecessor still
+#: there (its state may still come).
+PENDING = object()
 
 
 def format_field(name: str) -> bytes:
@@ -119,10 +124,11 @@ class Handover:
     def wait_for(self, state_format: tuple[str, int], tick: int, stop,
                  timeout: float = HANDOVER_TIMEOUT) -> bytes | None:
         """The bytes of a frozen state of ``state_format`` as of ``tick``, waiting up to
-        ``timeout`` s (less if ``stop()`` turns true); None if none came, or at once if the
-        handover of that tick is of another format or version (or an empty one), or once
-        this controller's own handover publisher is the only one left (the predecessor is
-        gone: a publisher's unread samples go with it)."""
+        ``timeout`` s; :data:`PENDING` if none came by then with the predecessor still there;
+        None if ``stop()`` turned true, or at once if the handover of that tick is of another
+        format or version (or an empty one), or once this controller's own handover
+        publisher is the only one left (the predecessor is gone: a publisher's unread
+        samples go with it)."""
         deadline = time.monotonic() + timeout
         while True:
             alone = self.service.dynamic_config.number_of_publishers <= 1
@@ -130,8 +136,10 @@ class Handover:
             found = self._match(state_format, tick)
             if found is not None:
                 return found or None
-            if alone or time.monotonic() >= deadline or stop():
+            if alone or stop():
                 return None
+            if time.monotonic() >= deadline:
+                return PENDING
             time.sleep(0.0002)
 
     def close(self) -> None:

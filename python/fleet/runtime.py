@@ -27,7 +27,7 @@ import numpy as np
 from . import description, launch, profile
 from .controller import Tick
 from .errors import BadInput, FleetError, Mismatch
-from .handover import HANDOVER_TIMEOUT, Handover
+from .handover import HANDOVER_TIMEOUT, PENDING, REALTIME_HANDOVER_WAIT, Handover
 from .services import (
     command_service, commands_ready_event, create_node, description_service,
     release_domain_if_unused, state_ready_event, state_service,
@@ -101,6 +101,8 @@ class Runtime:
         self.services = []
         self.ports = []
         self.handover = None
+        # A takeover waiting for the predecessor's handover: (of tick, since, held yet).
+        self._waiting = None
 
     # -- set-up -------------------------------------------------------------------------
     def _port(self, port):
@@ -264,6 +266,7 @@ class Runtime:
                     self.handover.poll()
                 if active and not was_active and tick > 0:
                     self._take_over(ctrl, now, states)
+                hold = active and self._handover_step(ctrl, now, states, fleet.timing)
                 was_active |= active
                 if last_tick is not None and tick <= last_tick and not active:
                     continue  # a standby answers each tick once
@@ -273,7 +276,11 @@ class Runtime:
                 ctypes.memmove(address, stop_address, stop_bytes)  # 10x np.copyto's speed
                 out = command_view.at(address)
                 step_start = clock()
-                if active:  # a standby answers with stops: the sim only sees it is ready
+                if hold:  # still waiting for the handover: the robots keep their motion
+                    robots = group.robots
+                    out["v"] = states["v"][robots]
+                    out["omega"] = states["omega"][robots]
+                elif active:  # a standby answers with stops: the sim only sees it is ready
                     ctrl.step(now, states, out)
                 step_end = clock()
                 del out, states
@@ -329,14 +336,42 @@ class Runtime:
                 return
 
     def _take_over(self, ctrl, now: Tick, states) -> None:
-        fmt = ctrl.state_format
-        if self.launch.handover and fmt is not None:
-            data = self.handover.wait_for(fmt, now.tick - 1, self.stopped)
-            if data is not None and ctrl.thaw(data) is not False:
-                _log(f"tick {now.tick}: took over the handed-over state ({fmt[0]} v{fmt[1]})")
-                return
+        """Begins taking over at ``now``: waits for the predecessor's handover (see
+        :meth:`_handover_step`), or rebuilds at once if there is none to wait for."""
+        if self.launch.handover and ctrl.state_format is not None:
+            self._waiting = (now.tick - 1, time.monotonic(), False)
+            return
         _log(f"tick {now.tick}: no handover: rebuilding from the measured state")
         ctrl.rebuild(now, states)
+
+    def _handover_step(self, ctrl, now: Tick, states, timing) -> bool:
+        """One tick of a takeover in progress: True while it still waits, and the tick holds
+        the robots' motion. In lockstep (the sim waits for this answer) it waits up to
+        HANDOVER_TIMEOUT; in realtime a quarter of a tick each tick, for at most
+        REALTIME_HANDOVER_WAIT, so that no tick is missed; then it rebuilds."""
+        if self._waiting is None:
+            return False
+        of_tick, since, held = self._waiting
+        lockstep = timing.mode == "lockstep"
+        limit = HANDOVER_TIMEOUT if lockstep else REALTIME_HANDOVER_WAIT
+        budget = limit if lockstep else 0.25 * timing.dt
+        waited = time.monotonic() - since
+        budget = max(0.0, min(budget, limit - waited))
+        fmt = ctrl.state_format
+        data = self.handover.wait_for(fmt, of_tick, self.stopped, budget)
+        if data is PENDING and time.monotonic() - since < limit:
+            if not held:
+                _log(f"tick {now.tick}: the handover has not come yet: holding the robots' "
+                     f"motion meanwhile")
+                self._waiting = (of_tick, since, True)
+            return True
+        self._waiting = None
+        if data is not PENDING and data is not None and ctrl.thaw(data) is not False:
+            _log(f"tick {now.tick}: took over the handed-over state ({fmt[0]} v{fmt[1]})")
+            return False
+        _log(f"tick {now.tick}: no handover: rebuilding from the measured state")
+        ctrl.rebuild(now, states)
+        return False
 
     # -- clean-up -------------------------------------------------------------------------
     def close(self) -> None:

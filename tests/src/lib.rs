@@ -195,6 +195,26 @@ pub fn processes_of(domain: &str) -> Vec<u32> {
     pids
 }
 
+/// Live processes (not zombies) one of whose arguments is `arg` (e.g. a `sleep`'s unusual
+/// duration, to find what a test's controller started).
+pub fn processes_with_arg(arg: &str) -> Vec<u32> {
+    let mut pids = Vec::new();
+    for e in fs::read_dir("/proc").into_iter().flatten().flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let Ok(cmdline) = fs::read(format!("/proc/{pid}/cmdline")) else {
+            continue;
+        };
+        let alive = fs::read_to_string(format!("/proc/{pid}/stat"))
+            .is_ok_and(|s| !s.rsplit(')').next().unwrap_or("").trim_start().starts_with('Z'));
+        if alive && cmdline.split(|b| *b == 0).any(|w| w == arg.as_bytes()) {
+            pids.push(pid);
+        }
+    }
+    pids
+}
+
 /// Asserts that a run left no process and no file behind.
 pub fn assert_nothing_left(domain: &str) {
     let files = leftover_files(domain);

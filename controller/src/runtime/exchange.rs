@@ -16,17 +16,17 @@ use fleet_protocol::wire::{check_wire, CommandHeader, RobotCommand, STATE_FLAG_E
 use tracing::{debug, info};
 
 use super::args::Takeover;
-use super::handover::{Handover, Received};
+use super::handover::Handover;
 use super::ports::{Ports, SimGone};
+use super::takeover::{self, Now, HANDOVER_TIMEOUT};
 use super::Stop;
 use crate::api::{Controller, Setup, Tick};
 
 /// How often a waiting controller looks up from its wait.
 const WAKE_INTERVAL: Duration = Duration::from_millis(100);
-/// How long a new controller waits for its predecessor's frozen state.
-const HANDOVER_TIMEOUT: Duration = Duration::from_secs(2);
-/// How long a deactivated controller keeps its frozen state published, at most.
-const LINGER_TIMEOUT: Duration = Duration::from_millis(2500);
+/// How long a deactivated controller keeps its frozen state published, at most (longer than
+/// a successor waits for it).
+const LINGER_TIMEOUT: Duration = HANDOVER_TIMEOUT.saturating_add(Duration::from_millis(500));
 
 pub fn run<C: Controller>(
     controller: &mut C,
@@ -43,6 +43,7 @@ pub fn run<C: Controller>(
     let mut was_active = false;
     let mut last_answered: Option<u64> = None;
     let mut last_stepped: Option<u64> = None;
+    let mut waiting: Option<takeover::Waiting> = None;
     loop {
         if let Some(signal) = shutdown::requested() {
             return Ok(Stop::Signal(signal));
@@ -86,17 +87,13 @@ pub fn run<C: Controller>(
         };
         if active && !was_active && header.tick > 0 {
             // Taking over mid-run.
-            let thawed = takeover == Takeover::Handover
-                && handover.thaw(controller, header.tick - 1, HANDOVER_TIMEOUT)?
-                    == Received::Thawed;
-            if !thawed {
-                info!(
-                    tick = header.tick,
-                    "no handover: rebuilding from the measured state"
-                );
-                controller.rebuild(&tick);
-            }
+            waiting = takeover::begin(takeover, controller, &tick);
         }
+        let now = if active {
+            takeover::step(&mut waiting, controller, handover, &tick)?
+        } else {
+            Now::Drive
+        };
         was_active |= active;
         if !active && last_answered.is_some_and(|t| header.tick <= t) {
             continue; // a standby answers each tick once, so that the sim sees it is ready
@@ -110,13 +107,13 @@ pub fn run<C: Controller>(
                 h.compute_ns = compute_ns(taken_ns, sent_ns);
                 h
             },
-            |commands| {
-                if active {
-                    controller.step(&tick, commands);
-                }
+            |commands| match (active, now) {
+                (false, _) => {}
+                (true, Now::Drive) => controller.step(&tick, commands),
+                (true, Now::Hold) => takeover::hold(&tick, commands),
             },
         )?;
-        if active {
+        if active && now == Now::Drive {
             last_stepped = Some(header.tick);
             handover.keep_connected();
         }

@@ -36,9 +36,11 @@ pub struct Handover {
 pub enum Received {
     /// Its state, thawed.
     Thawed,
-    /// Nothing usable: another format or version, bytes the controller refused, or nothing
-    /// within the timeout.
+    /// Nothing usable: another format or version, bytes the controller refused, or the
+    /// predecessor gone without handing over.
     Nothing,
+    /// Nothing yet within the timeout, the predecessor still there: it may still come.
+    Pending,
 }
 
 impl Handover {
@@ -144,7 +146,8 @@ impl Handover {
     /// Waits up to `timeout` for the predecessor's state of `tick` and, if it is of
     /// `controller`'s format and version, thaws it. Stops waiting at once when this
     /// controller's own publisher is the only handover publisher left: the predecessor is
-    /// gone (crashed, or stopped), and its unread samples went with it.
+    /// gone (crashed, or stopped), and its unread samples went with it. [`Received::Pending`]
+    /// if the timeout passed with the predecessor still there.
     pub fn thaw(
         &self,
         controller: &mut impl Controller,
@@ -186,14 +189,15 @@ impl Handover {
                 );
                 return Ok(Received::Nothing);
             }
-            if alone || Instant::now() >= deadline || shutdown::requested().is_some() {
-                if alone {
-                    info!(
-                        tick,
-                        "no predecessor's handover publisher left: nothing to take over"
-                    );
-                }
+            if alone {
+                info!(
+                    tick,
+                    "no predecessor's handover publisher left: nothing to take over"
+                );
                 return Ok(Received::Nothing);
+            }
+            if Instant::now() >= deadline || shutdown::requested().is_some() {
+                return Ok(Received::Pending);
             }
             std::thread::sleep(Duration::from_micros(200));
         }
@@ -261,7 +265,7 @@ mod tests {
     }
 
     /// A live predecessor's state of the tick before the takeover is thawed; one of another
-    /// tick is skipped, and the wait ends at its timeout.
+    /// tick is skipped, and the wait ends at its timeout, still pending.
     #[test]
     fn a_live_predecessors_state_of_the_right_tick_is_thawed_another_tick_skipped() {
         within_20_s("live", |domain| {
@@ -276,7 +280,7 @@ mod tests {
             let other_tick = new
                 .thaw(&mut successor, 9, Duration::from_millis(300))
                 .unwrap();
-            assert_eq!((other_tick, successor.0), (Received::Nothing, 0));
+            assert_eq!((other_tick, successor.0), (Received::Pending, 0));
             old.freeze(&predecessor, 1, 9).unwrap();
             let right_tick = new
                 .thaw(&mut successor, 9, Duration::from_secs(60))

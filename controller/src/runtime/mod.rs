@@ -9,6 +9,7 @@ mod fleet;
 mod handover;
 mod ports;
 mod settings;
+mod takeover;
 
 use std::io::Write as _;
 use std::process::ExitCode;

@@ -5,7 +5,7 @@
 //! samples go back to the run.
 
 use std::path::{Path, PathBuf};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use fleet_protocol::scenario::{freeze, ControllerProgram};
@@ -24,6 +24,8 @@ const STOP_GRACE: Duration = Duration::from_secs(5);
 /// A controller that has answered, then sends no command this long while states keep
 /// arriving, is hung (the manager's local rule, HUNG_AFTER, applied on the join's side).
 const HUNG_AFTER: Duration = Duration::from_secs(1);
+/// How often the join looks for processes its controllers left behind (crate::strays).
+const STRAY_SWEEP_EVERY: Duration = Duration::from_secs(1);
 
 pub fn execute(args: &JoinArgs) -> Result<u8> {
     fleet_remote::zconfig::check_endpoint(&args.connect)
@@ -74,8 +76,12 @@ pub fn execute(args: &JoinArgs) -> Result<u8> {
     );
     let mut program = program;
     let give_up = Duration::from_secs_f64(args.give_up);
+    // What the controllers start and leave behind is this join's to stop (crate::strays).
+    crate::strays::become_subreaper();
     loop {
         let result = serve(&mut link, &domain, &out, &args.group, &mut program);
+        // serve's controllers have ended: whatever they left is stopped, and named.
+        crate::strays::stop_and_tell(&[]);
         link.close();
         clean_domain(&domain);
         match result {
@@ -242,7 +248,13 @@ fn serve(
             .end_seen
             .load(std::sync::atomic::Ordering::Acquire)
     };
+    let mut last_stray_sweep = Instant::now();
     loop {
+        if last_stray_sweep.elapsed() >= STRAY_SWEEP_EVERY {
+            last_stray_sweep = Instant::now();
+            let known: Vec<u32> = child.iter().chain(&standby).map(|(_, c)| c.pid()).collect();
+            crate::strays::stop_and_tell(&known);
+        }
         if let Some(signal) = shutdown::requested() {
             for (_, c) in child.iter_mut().chain(standby.iter_mut()) {
                 c.stop(STOP_GRACE);

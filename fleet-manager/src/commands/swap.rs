@@ -58,7 +58,9 @@ pub fn execute(args: &SwapArgs) -> Result<u8> {
         .startup_timeout_s
         .and_then(|s| Duration::try_from_secs_f64(s).ok())
         .unwrap_or(DEFAULT_STARTUP_TIMEOUT)
-        + ANSWER_MARGIN;
+        + ANSWER_MARGIN
+        // The answer waits for the old controller to hand over and exit.
+        + crate::supervise::RETIRE_LIMIT;
     let deadline = Instant::now() + answer_timeout;
     loop {
         if let Some(reply) = pending
@@ -83,6 +85,13 @@ pub fn execute(args: &SwapArgs) -> Result<u8> {
                     "run {}: controller epoch {} is in charge{group} (was {}), from tick {}",
                     run.id, reply.to_epoch, reply.from_epoch, reply.at_tick
                 );
+                if message != "swapped" {
+                    // In charge, but the handover went wrong (the old one hung or failed).
+                    eprintln!(
+                        "fleet swap: warning: {}",
+                        crate::escape::escaped_lines(&message)
+                    );
+                }
                 return Ok(0);
             }
             eprintln!(

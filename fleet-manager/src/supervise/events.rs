@@ -8,6 +8,10 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use serde_json::{json, Value};
 
+/// The longest text an event holds, in bytes; a longer one is cut, saying by how much (a
+/// message quoting a controller's output can never make the timeline huge).
+pub const MAX_EVENT_TEXT_BYTES: usize = 8 << 10;
+
 pub struct EventLog {
     out: BufWriter<File>,
     path: PathBuf,
@@ -44,11 +48,48 @@ impl EventLog {
         if let (Some(obj), Value::Object(extra)) = (line.as_object_mut(), fields) {
             obj.extend(extra);
         }
+        cap_texts(&mut line);
         let written = writeln!(self.out, "{line}").and_then(|()| self.out.flush());
         if let (Err(e), None) = (written, &self.failed) {
             let why = format!("cannot write {}: {e}", self.path.display());
             tracing::error!("{why}");
             self.failed = Some(why);
         }
+    }
+}
+
+/// Cuts every string in `value` to [`MAX_EVENT_TEXT_BYTES`] (at a character boundary).
+fn cap_texts(value: &mut Value) {
+    match value {
+        Value::String(text) if text.len() > MAX_EVENT_TEXT_BYTES => {
+            let mut at = MAX_EVENT_TEXT_BYTES;
+            while !text.is_char_boundary(at) {
+                at -= 1;
+            }
+            let cut = text.len() - at;
+            text.truncate(at);
+            text.push_str(&format!(" [… {cut} more bytes]"));
+        }
+        Value::Array(items) => items.iter_mut().for_each(cap_texts),
+        Value::Object(fields) => fields.values_mut().for_each(cap_texts),
+        _ => {}
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_events_texts_are_capped_at_any_depth() {
+        let huge = "é".repeat(MAX_EVENT_TEXT_BYTES);
+        let mut v = json!({ "why": huge, "nested": [{ "log": huge }], "short": "ok", "n": 3 });
+        cap_texts(&mut v);
+        for text in [&v["why"], &v["nested"][0]["log"]] {
+            let text = text.as_str().unwrap();
+            assert!(text.len() < MAX_EVENT_TEXT_BYTES + 40, "{}", text.len());
+            assert!(text.ends_with(&format!("[… {} more bytes]", huge.len() - MAX_EVENT_TEXT_BYTES)));
+        }
+        assert_eq!((v["short"].as_str(), v["n"].as_u64()), (Some("ok"), Some(3)));
     }
 }

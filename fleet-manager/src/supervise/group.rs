@@ -1,7 +1,7 @@
 //! One controller group under supervision: its controller in charge, the standby being brought
 //! in, the ones retiring, its restarts, and what the sim's status says of it.
 
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use fleet_protocol::results::RemoteResult;
 use fleet_protocol::scenario::Host;
@@ -28,6 +28,22 @@ pub(super) struct Standby {
     pub since: Instant,
 }
 
+/// How long a controller a swap retired may take to hand over and exit: its successor waits
+/// for the handover up to 2 s, and it keeps the handover published up to 2.5 s; past this it
+/// is killed (it hung while it froze its state, say) and the swap's handover counts as lost.
+pub const RETIRE_LIMIT: Duration = Duration::from_secs(6);
+
+/// A controller a swap deactivated, handing over to epoch `successor` and then exiting; the
+/// `fleet swap` that asked for the swap is answered once it has (whether the handover went).
+pub(super) struct Retiring {
+    pub epoch: u32,
+    pub child: ChildProcess,
+    pub successor: u32,
+    pub at_tick: u64,
+    pub reply: Option<PendingReply>,
+    pub since: Instant,
+}
+
 /// A remote group's standby: its join runs it beside the controller in charge, which hands
 /// over to it on the join's side.
 pub(super) struct RemoteStandby {
@@ -49,7 +65,7 @@ pub(super) struct GroupSup {
     pub standby: Option<Standby>,
     /// A remote group's standby (its join runs it).
     pub remote_standby: Option<RemoteStandby>,
-    pub retiring: Vec<ChildProcess>,
+    pub retiring: Vec<Retiring>,
     /// Restarts of this group so far (`[supervision] max-restarts` bounds each group's).
     pub restarts: u32,
     pub restart_at: Option<Instant>,
@@ -115,7 +131,7 @@ impl GroupSup {
             .iter()
             .map(|(_, c)| c)
             .chain(self.standby.iter().map(|s| &s.child))
-            .chain(self.retiring.iter())
+            .chain(self.retiring.iter().map(|r| &r.child))
     }
 
     /// `group "candidate"`: how messages name it (empty for the one group of a run without

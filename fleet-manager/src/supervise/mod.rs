@@ -13,6 +13,7 @@ mod remote_link;
 mod sim_events;
 mod sim_watch;
 mod status;
+mod stray_watch;
 mod swap_server;
 mod watch;
 
@@ -45,6 +46,7 @@ use crate::registry::{ChildRecord, GroupRecord};
 use crate::resources::Monitor;
 use controller_launch::{EpochLaunch, Takeover};
 use events::EventLog;
+pub use group::RETIRE_LIMIT;
 use group::{GroupStatus, GroupSup, Purpose, Standby};
 use sim_events::SimEvents;
 use sim_watch::SimWatch;
@@ -164,6 +166,7 @@ pub fn supervise(
             g.name
         );
     }
+    crate::strays::become_subreaper();
     let node = create_node(setup.domain, "fleet-manager")?;
     let feed = StatusFeed::open(&node, setup.scenario.robots.len())?;
     let control = services::control_service(&node)?
@@ -240,6 +243,7 @@ pub fn supervise(
 
     let mut progress = Progress::new();
     let mut sim_events = SimEvents::new(setup.out_dir);
+    let mut last_stray_sweep = Instant::now();
     let outcome = loop {
         if let Some(signal) = shutdown::requested() {
             break Outcome::Interrupted(signal);
@@ -280,6 +284,7 @@ pub fn supervise(
         if before != sup.active_epochs() {
             update_record(sup.children(&sim), sup.group_records());
         }
+        sup.stop_strays(Some(sim.pid()), &mut last_stray_sweep, false);
         std::thread::sleep(POLL);
     };
     progress.finish();
@@ -311,6 +316,9 @@ pub fn supervise(
         sim.stop(STOP_GRACE);
     }
     sup.stop_controllers(matches!(outcome, Outcome::SimFinished));
+    // Every child has ended: whatever they left behind is stopped now, and named.
+    sim.try_exit();
+    sup.stop_strays(None, &mut last_stray_sweep, true);
     if let Some(link) = remote.take() {
         link.stop(match &outcome {
             Outcome::SimFinished => "the run is over",
@@ -652,8 +660,11 @@ impl Supervisor<'_> {
                     );
                 }
             }
-            for c in &mut g.retiring {
-                c.stop(STOP_GRACE);
+            for mut r in g.retiring.drain(..) {
+                r.child.stop(STOP_GRACE);
+                if let Some(reply) = r.reply.take() {
+                    answer(reply, true, r.epoch, r.successor, r.at_tick, "swapped");
+                }
             }
         }
     }

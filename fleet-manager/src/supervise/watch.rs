@@ -8,10 +8,12 @@ use std::time::{Duration, Instant};
 use serde_json::json;
 
 use super::swap_server::answer;
+use super::group::{Retiring, RETIRE_LIMIT};
 use super::{
     failure, notice, with_log_tail, Purpose, Standby, Supervisor, Takeover, EXIT_ZERO_HOLD,
     HUNG_AFTER,
 };
+use crate::launch::describe;
 use crate::cleanup::{remove_dead_nodes, DEAD_NODE_LIMIT};
 
 impl Supervisor<'_> {
@@ -30,9 +32,7 @@ impl Supervisor<'_> {
     }
 
     fn watch_group(&mut self, g: usize) -> Result<(), String> {
-        self.groups[g]
-            .retiring
-            .retain_mut(|c| c.try_exit().is_none());
+        self.watch_retiring(g);
         self.promote_standby(g);
         self.check_standby(g)?;
         if let Some(why) = self.active_failure(g)? {
@@ -53,8 +53,22 @@ impl Supervisor<'_> {
             .active
             .as_ref()
             .map_or(group.failed_epoch, |(e, _)| *e);
-        if let Some((_, old)) = group.active.take() {
-            group.retiring.push(old);
+        let mut reply = None;
+        match sb.purpose {
+            Purpose::Cli(Some(r)) => reply = Some(r),
+            Purpose::Scripted(i) => group.next_script = i + 1,
+            Purpose::Cli(None) | Purpose::Restart => {}
+        }
+        if let Some((old_epoch, old)) = group.active.take() {
+            // The `fleet swap` is answered once the old one has handed over and exited.
+            group.retiring.push(Retiring {
+                epoch: old_epoch,
+                child: old,
+                successor: epoch,
+                at_tick: tick,
+                reply: reply.take(),
+                since: Instant::now(),
+            });
         }
         let fields = json!({
             "from_epoch": from,
@@ -65,14 +79,60 @@ impl Supervisor<'_> {
         });
         self.event(g, "swap-done", fields);
         let group = &mut self.groups[g];
-        match sb.purpose {
-            Purpose::Cli(Some(reply)) => answer(reply, true, from, epoch, tick, "swapped"),
-            Purpose::Scripted(i) => group.next_script = i + 1,
-            Purpose::Cli(None) | Purpose::Restart => {}
+        if let Some(reply) = reply {
+            answer(reply, true, from, epoch, tick, "swapped");
         }
         group.active = Some((epoch, sb.child));
         group.watchdog_since = None;
         group.exit_zero_since = None;
+    }
+
+    /// The controllers of group `g` that a swap retired: one that exited is gone (the
+    /// `fleet swap` that retired it answered); one still there past [`RETIRE_LIMIT`] is killed,
+    /// and the swap's handover counts as lost.
+    fn watch_retiring(&mut self, g: usize) {
+        let retiring = std::mem::take(&mut self.groups[g].retiring);
+        for mut r in retiring {
+            let outcome = match r.child.try_exit() {
+                Some(status) if status.success() => Some("swapped".to_owned()),
+                Some(status) => {
+                    let why = failure(&r.child, status);
+                    self.event(g, "retired-controller-failed", json!({ "epoch": r.epoch, "why": why }));
+                    Some(format!(
+                        "swapped, but the handover may be lost: the old controller (epoch {}) \
+                         {} while it handed over",
+                        r.epoch,
+                        describe(status)
+                    ))
+                }
+                None if r.since.elapsed() > RETIRE_LIMIT => {
+                    r.child.signal(libc::SIGKILL);
+                    r.child.wait_or_kill(Duration::from_secs(1));
+                    let why = format!(
+                        "the old controller {} (epoch {}) had not handed over and exited {:.0} s \
+                         after the swap: killed; the handover was lost, and epoch {} rebuilt its \
+                         state from the measured state",
+                        r.child.label,
+                        r.epoch,
+                        RETIRE_LIMIT.as_secs_f64(),
+                        r.successor
+                    );
+                    self.event(g, "retired-controller-killed", json!({ "epoch": r.epoch, "why": why }));
+                    let group = self.groups[g].named(self.several());
+                    notice(&format!("fleet: warning: {group}{why}"));
+                    Some(format!("swapped, but {why}"))
+                }
+                None => None,
+            };
+            match outcome {
+                None => self.groups[g].retiring.push(r),
+                Some(message) => {
+                    if let Some(reply) = r.reply.take() {
+                        answer(reply, true, r.epoch, r.successor, r.at_tick, &message);
+                    }
+                }
+            }
+        }
     }
 
     /// A standby of group `g` that died, whose samples the sim refused, or that never came

@@ -29,6 +29,10 @@
 //!   the next restart.
 //! * `crash-on-swap` — epoch 1 is the real controller; every later epoch exits with an error
 //!   at once: proves a swap to a controller that fails to come up keeps the old one.
+//! * `hang-in-freeze` — epoch 1 drives, and hangs for good when a swap deactivates it (in
+//!   `freeze`, ignoring SIGTERM): proves the manager kills a retired controller that does not
+//!   hand over and exit, that its successor misses no tick meanwhile, and that the swap's
+//!   answer says the handover was lost.
 //! * `bad-commands` — epoch 1 sends NaN to robot 0, far beyond the limits to robot 1, stops
 //!   to the rest: proves bad commands are never applied as given, and are counted.
 //!
@@ -52,6 +56,7 @@ enum Misbehaviour {
     PanicAfter(u64),
     PanicFrom(u64),
     HangAfter(u64),
+    HangInFreeze,
     ExitAfter(u64),
     BadCommands,
 }
@@ -103,6 +108,12 @@ impl Controller for Fixture {
     }
 
     fn freeze(&self) -> Vec<u8> {
+        if self.misbehaviour == Misbehaviour::HangInFreeze && self.stepped > 0 {
+            // Deactivated by a swap (the freeze at start, for the handover's size, passes).
+            loop {
+                std::thread::sleep(Duration::from_secs(1));
+            }
+        }
         self.builtin.freeze()
     }
 
@@ -146,6 +157,7 @@ fn main() -> ExitCode {
             "crash-after" | "crash-then-fail" => Misbehaviour::CrashAfter(k),
             "panic-after" => Misbehaviour::PanicAfter(k),
             "hang-after" => Misbehaviour::HangAfter(k),
+            "hang-in-freeze" => Misbehaviour::HangInFreeze,
             "exit-after" => Misbehaviour::ExitAfter(k),
             "bad-commands" => Misbehaviour::BadCommands,
             _ => Misbehaviour::None,
