@@ -167,14 +167,15 @@ pub fn tail(path: &Path, lines: usize) -> String {
         return String::new();
     }
     let text = String::from_utf8_lossy(&bytes);
-    let mut all: Vec<&str> = text.lines().collect();
-    if start > 0 && all.len() > 1 {
-        all.remove(0); // begun mid-line
-    }
+    let all: Vec<&str> = text.lines().collect();
     let from = all.len().saturating_sub(lines);
-    all[from..]
-        .iter()
-        .map(|line| cut(line))
+    all.iter()
+        .enumerate()
+        .skip(from)
+        .map(|(i, line)| match (i, start > 0) {
+            (0, true) => format!("[…] {}", cut(line)), // begun mid-line
+            _ => cut(line),
+        })
         .collect::<Vec<_>>()
         .join("\n")
 }
@@ -183,11 +184,7 @@ pub fn tail(path: &Path, lines: usize) -> String {
 fn cut(line: &str) -> String {
     match line.char_indices().nth(TAIL_LINE_CHARS) {
         None => line.to_owned(),
-        Some((at, _)) => format!(
-            "{} [… {} more bytes]",
-            &line[..at],
-            line.len() - at
-        ),
+        Some((at, _)) => format!("{} [… {} more bytes]", &line[..at], line.len() - at),
     }
 }
 
@@ -196,7 +193,8 @@ mod tests {
     use super::*;
 
     fn scratch(name: &str) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!("fleet-child-log-{name}-{}", std::process::id()));
+        let dir =
+            std::env::temp_dir().join(format!("fleet-child-log-{name}-{}", std::process::id()));
         let _ = fs::remove_dir_all(&dir);
         fs::create_dir_all(&dir).unwrap();
         dir
@@ -209,7 +207,10 @@ mod tests {
         let mut write = File::from(write);
         write.write_all(output).unwrap();
         drop(write);
-        assert!(copy.drained(Duration::from_secs(10)), "the copy reached the end");
+        assert!(
+            copy.drained(Duration::from_secs(10)),
+            "the copy reached the end"
+        );
     }
 
     #[test]
@@ -222,8 +223,16 @@ mod tests {
         copy_through_pipe(&path, 4096, &output);
         let new = fs::read_to_string(&path).unwrap();
         let old = fs::read_to_string(rotated(&path)).unwrap();
-        assert!(new.starts_with("[fleet: this log reached its limit"), "{new:.200}");
-        assert!(new.len() <= 4096 && old.len() <= 4096, "bounded: {} {}", new.len(), old.len());
+        assert!(
+            new.starts_with("[fleet: this log reached its limit"),
+            "{new:.200}"
+        );
+        assert!(
+            new.len() <= 4096 && old.len() <= 4096,
+            "bounded: {} {}",
+            new.len(),
+            old.len()
+        );
         assert!(new.ends_with("line 09999\n"), "the newest output is there");
         assert!(tail(&path, 1) == "line 09999");
         fs::remove_dir_all(&dir).unwrap();
@@ -250,7 +259,10 @@ mod tests {
         fs::write(&path, &bytes).unwrap();
         let t = tail(&path, 8);
         assert!(t.len() < 1000, "bounded: {} bytes", t.len());
-        assert!(t.contains("more bytes]"), "the long line is cut, saying so: {t:.400}");
+        assert!(
+            t.contains("more bytes]"),
+            "the long line is cut, saying so: {t:.400}"
+        );
         assert!(t.contains("bad \u{fffd}\u{fffd} bytes"), "{t:.400}");
         assert!(t.ends_with("\nlast"), "{t:.400}");
         assert!(!t.contains("first"), "read from the last 64 KiB only");

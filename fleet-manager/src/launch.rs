@@ -90,7 +90,8 @@ impl ChildProcess {
     ) -> Result<Self> {
         let file = child_log::create_log_file(log)
             .with_context(|| format!("cannot create {}", log.display()))?;
-        let (from_child, out) = child_log::pipe().context("cannot make a pipe for a child's log")?;
+        let (from_child, out) =
+            child_log::pipe().context("cannot make a pipe for a child's log")?;
         let err = out.try_clone()?;
         let mut cmd = Command::new(&program.path);
         cmd.arg0(&program.arg0)

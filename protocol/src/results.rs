@@ -358,7 +358,9 @@ pub struct Summary {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub resources: Option<Resources>,
     pub all_done: bool,
-    /// Why the run ended: "all-done", "duration", "interrupted".
+    /// Why the run ended: "all-done", "duration", "interrupted" (a signal), "write-failed";
+    /// under `fleet run` also "controller-failed" (a controller failed for good and the
+    /// manager stopped the sim) and "sim-failed" (the manager stopped a sim that hung).
     pub ended_by: String,
     /// The MCAP recording and live view, when asked for.
     #[serde(default, skip_serializing_if = "Option::is_none")]

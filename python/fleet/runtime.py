@@ -51,11 +51,16 @@ class _Signals:
 
     def __init__(self):
         self.received = 0
+        # While the user's set-up runs no loop checks the flag: a signal then stops it at once.
+        self.raise_now = False
         for s in (signal.SIGINT, signal.SIGTERM):
             signal.signal(s, self._on)
 
     def _on(self, signum, _frame):
         self.received = signum
+        if self.raise_now:
+            self.raise_now = False
+            raise _Stopped()
 
     def __call__(self) -> bool:
         return self.received != 0
@@ -165,13 +170,18 @@ class Runtime:
     def make_controller(self, fleet):
         """The user's controller, built with no arguments, given the fleet, this epoch's
         settings, epoch and domain, and set up; its ``state_format`` checked."""
-        ctrl = self.cls()
-        ctrl.fleet = fleet
-        ctrl.group = launch.choose_group(fleet, self.launch.group)
-        ctrl.settings = self.settings(fleet)
-        ctrl.epoch = self.launch.epoch
-        ctrl.domain = self.launch.domain
-        ctrl.setup()
+        self._check_signal()
+        self.stopped.raise_now = True
+        try:
+            ctrl = self.cls()
+            ctrl.fleet = fleet
+            ctrl.group = launch.choose_group(fleet, self.launch.group)
+            ctrl.settings = self.settings(fleet)
+            ctrl.epoch = self.launch.epoch
+            ctrl.domain = self.launch.domain
+            ctrl.setup()
+        finally:
+            self.stopped.raise_now = False
         fmt = ctrl.state_format
         if fmt is not None:
             from .handover import format_field

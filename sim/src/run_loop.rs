@@ -45,6 +45,11 @@ pub struct SimConfig {
 /// Runs the whole simulation and returns (and, with an out dir, writes) its summary.
 pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
     let mut run = Run::start(cfg)?;
+    if let Some(why) = run.startup_failed.take() {
+        // Results all the same (no tick ran), as every failed run has.
+        finish(run, "no-controller")?;
+        anyhow::bail!(why);
+    }
     let cadence = Cadence::of(&cfg.scenario.timing);
     let ended_by = loop {
         if let Some(why) = run.tick(cadence)? {

@@ -206,8 +206,13 @@ pub fn processes_with_arg(arg: &str) -> Vec<u32> {
         let Ok(cmdline) = fs::read(format!("/proc/{pid}/cmdline")) else {
             continue;
         };
-        let alive = fs::read_to_string(format!("/proc/{pid}/stat"))
-            .is_ok_and(|s| !s.rsplit(')').next().unwrap_or("").trim_start().starts_with('Z'));
+        let alive = fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|s| {
+            !s.rsplit(')')
+                .next()
+                .unwrap_or("")
+                .trim_start()
+                .starts_with('Z')
+        });
         if alive && cmdline.split(|b| *b == 0).any(|w| w == arg.as_bytes()) {
             pids.push(pid);
         }

@@ -14,7 +14,9 @@ pub fn execute(args: &CheckArgs) -> Result<u8> {
         mode: None,
         ..Default::default()
     };
-    let s = scenario::load(&args.scenario, &overrides)?;
+    let mut s = scenario::load(&args.scenario, &overrides)?;
+    // What `fleet run` checks before it starts anything: every program can be started.
+    super::run::choose_program_from(None, None, &mut s)?;
     fleet_protocol::reference::check_all(&s)
         .map_err(|e| BadInput(format!("{}: {e}", args.scenario.display())))?;
     if args.json {

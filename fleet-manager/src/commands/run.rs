@@ -141,6 +141,14 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
         None
     });
     let summary = summary.map(|mut s| {
+        // The sim, stopped by the manager, says "interrupted": a failure is not a Ctrl-C.
+        if s.ended_by == "interrupted" {
+            match &report.outcome {
+                Outcome::ControllerFailed(_) => s.ended_by = "controller-failed".into(),
+                Outcome::SimFailed(_) => s.ended_by = "sim-failed".into(),
+                _ => {}
+            }
+        }
         let fields = ManagerFields {
             restarts: report.restarts,
             resources: report.resources,

@@ -88,8 +88,14 @@ mod tests {
         for text in [&v["why"], &v["nested"][0]["log"]] {
             let text = text.as_str().unwrap();
             assert!(text.len() < MAX_EVENT_TEXT_BYTES + 40, "{}", text.len());
-            assert!(text.ends_with(&format!("[… {} more bytes]", huge.len() - MAX_EVENT_TEXT_BYTES)));
+            assert!(text.ends_with(&format!(
+                "[… {} more bytes]",
+                huge.len() - MAX_EVENT_TEXT_BYTES
+            )));
         }
-        assert_eq!((v["short"].as_str(), v["n"].as_u64()), (Some("ok"), Some(3)));
+        assert_eq!(
+            (v["short"].as_str(), v["n"].as_u64()),
+            (Some("ok"), Some(3))
+        );
     }
 }

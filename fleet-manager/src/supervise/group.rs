@@ -34,13 +34,30 @@ pub(super) struct Standby {
 pub const RETIRE_LIMIT: Duration = Duration::from_secs(6);
 
 /// A controller a swap deactivated, handing over to epoch `successor` and then exiting; the
-/// `fleet swap` that asked for the swap is answered once it has (whether the handover went).
+/// `fleet swap` that asked for the swap is answered once it has (whether the handover went)
+/// and the successor's [`PROBATION`] is over.
 pub(super) struct Retiring {
     pub epoch: u32,
     pub child: ChildProcess,
     pub successor: u32,
     pub at_tick: u64,
     pub reply: Option<PendingReply>,
+    pub since: Instant,
+    /// How it went, once it has exited or been killed (the answer for the `fleet swap`).
+    pub outcome: Option<String>,
+}
+
+/// How long a controller a swap brought in is on probation: one that fails within it (it
+/// raised while it thawed, it died at its first tick) is rolled back — the group's restart
+/// runs the program it replaced, not the broken one again, and the swap counts as failed.
+pub const PROBATION: Duration = Duration::from_secs(2);
+
+/// A swap's new controller on probation.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Probation {
+    /// The epoch it replaced (the program a rollback restarts).
+    pub from: u32,
+    pub epoch: u32,
     pub since: Instant,
 }
 
@@ -72,6 +89,11 @@ pub(super) struct GroupSup {
     pub watchdog_since: Option<Instant>,
     /// The epoch of this group's controller that failed last (what a restart replaces).
     pub failed_epoch: u32,
+    /// A swap's new controller on probation (see [`PROBATION`]).
+    pub probation: Option<Probation>,
+    /// The epoch whose program and settings the next restart runs, when not the failed one's
+    /// (a swap rolled back).
+    pub rollback_to: Option<u32>,
     /// Since when the active controller has been seen exited with 0, before the sim said why.
     pub exit_zero_since: Option<Instant>,
     /// The first of the scenario's `[[events]]` swaps not yet carried out (or skipped); this
@@ -99,6 +121,8 @@ impl GroupSup {
             restart_at: None,
             watchdog_since: None,
             failed_epoch: 0,
+            probation: None,
+            rollback_to: None,
             exit_zero_since: None,
             next_script: 0,
             last_request: None,

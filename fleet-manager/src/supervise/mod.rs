@@ -251,6 +251,8 @@ pub fn supervise(
         if let Some(status) = sim.try_exit() {
             break if status.success() {
                 Outcome::SimFinished
+            } else if let Some(why) = sup.never_connected() {
+                Outcome::ControllerFailed(why)
             } else {
                 Outcome::SimFailed(failure(&sim, status))
             };
@@ -564,6 +566,35 @@ impl Supervisor<'_> {
                 self.resend_request(g);
             }
         }
+    }
+
+    /// Why the run could not start, if the sim ended before its first tick with a local
+    /// group's controller alive but never heard from (stuck in its set-up, say): that
+    /// controller is named, with its log's last lines, rather than the sim that waited for it.
+    fn never_connected(&mut self) -> Option<String> {
+        self.take_status();
+        if self.status.tick > 0 {
+            return None;
+        }
+        let timeout = self.setup.startup_timeout.as_secs_f64();
+        let mut why = Vec::new();
+        for g in 0..self.groups.len() {
+            let seen = self.seen(g).newest_epoch_seen();
+            let named = self.groups[g].named(self.several());
+            let Some((epoch, child)) = self.groups[g].active.as_mut() else {
+                continue;
+            };
+            if seen == 0 && child.try_exit().is_none() {
+                let msg = format!(
+                    "{named}{} (epoch {epoch}) never connected to the sim within the startup \
+                     timeout ({timeout:.1} s): it is running, but has not opened its ports (stuck \
+                     in its set-up?)",
+                    child.label
+                );
+                why.push(with_log_tail(child, msg));
+            }
+        }
+        (!why.is_empty()).then(|| why.join("\n"))
     }
 
     /// Whether the sim has said the run is ending (or over): controllers are asked to exit.

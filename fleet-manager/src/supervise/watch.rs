@@ -7,14 +7,14 @@ use std::time::{Duration, Instant};
 
 use serde_json::json;
 
+use super::group::{Probation, Retiring, PROBATION, RETIRE_LIMIT};
 use super::swap_server::answer;
-use super::group::{Retiring, RETIRE_LIMIT};
 use super::{
     failure, notice, with_log_tail, Purpose, Standby, Supervisor, Takeover, EXIT_ZERO_HOLD,
     HUNG_AFTER,
 };
-use crate::launch::describe;
 use crate::cleanup::{remove_dead_nodes, DEAD_NODE_LIMIT};
+use crate::launch::describe;
 
 impl Supervisor<'_> {
     /// Process exits, promotion of a standby the sim switched to, hung, refused and failed
@@ -54,13 +54,15 @@ impl Supervisor<'_> {
             .as_ref()
             .map_or(group.failed_epoch, |(e, _)| *e);
         let mut reply = None;
+        let swap = !matches!(sb.purpose, Purpose::Restart);
         match sb.purpose {
             Purpose::Cli(Some(r)) => reply = Some(r),
             Purpose::Scripted(i) => group.next_script = i + 1,
             Purpose::Cli(None) | Purpose::Restart => {}
         }
         if let Some((old_epoch, old)) = group.active.take() {
-            // The `fleet swap` is answered once the old one has handed over and exited.
+            // The `fleet swap` is answered once the old one has handed over and exited, and
+            // the new one is past its probation.
             group.retiring.push(Retiring {
                 epoch: old_epoch,
                 child: old,
@@ -68,7 +70,15 @@ impl Supervisor<'_> {
                 at_tick: tick,
                 reply: reply.take(),
                 since: Instant::now(),
+                outcome: None,
             });
+            if swap {
+                group.probation = Some(Probation {
+                    from: old_epoch,
+                    epoch,
+                    since: Instant::now(),
+                });
+            }
         }
         let fields = json!({
             "from_epoch": from,
@@ -91,47 +101,66 @@ impl Supervisor<'_> {
     /// `fleet swap` that retired it answered); one still there past [`RETIRE_LIMIT`] is killed,
     /// and the swap's handover counts as lost.
     fn watch_retiring(&mut self, g: usize) {
-        let retiring = std::mem::take(&mut self.groups[g].retiring);
+        let group = &mut self.groups[g];
+        group.probation = group.probation.filter(|p| p.since.elapsed() < PROBATION);
+        let on_probation = group.probation.map(|p| p.epoch);
+        let retiring = std::mem::take(&mut group.retiring);
         for mut r in retiring {
-            let outcome = match r.child.try_exit() {
-                Some(status) if status.success() => Some("swapped".to_owned()),
-                Some(status) => {
-                    let why = failure(&r.child, status);
-                    self.event(g, "retired-controller-failed", json!({ "epoch": r.epoch, "why": why }));
-                    Some(format!(
-                        "swapped, but the handover may be lost: the old controller (epoch {}) \
-                         {} while it handed over",
-                        r.epoch,
-                        describe(status)
-                    ))
-                }
-                None if r.since.elapsed() > RETIRE_LIMIT => {
-                    r.child.signal(libc::SIGKILL);
-                    r.child.wait_or_kill(Duration::from_secs(1));
-                    let why = format!(
-                        "the old controller {} (epoch {}) had not handed over and exited {:.0} s \
-                         after the swap: killed; the handover was lost, and epoch {} rebuilt its \
-                         state from the measured state",
-                        r.child.label,
-                        r.epoch,
-                        RETIRE_LIMIT.as_secs_f64(),
-                        r.successor
-                    );
-                    self.event(g, "retired-controller-killed", json!({ "epoch": r.epoch, "why": why }));
-                    let group = self.groups[g].named(self.several());
-                    notice(&format!("fleet: warning: {group}{why}"));
-                    Some(format!("swapped, but {why}"))
-                }
-                None => None,
-            };
-            match outcome {
-                None => self.groups[g].retiring.push(r),
-                Some(message) => {
+            if r.outcome.is_none() {
+                r.outcome = self.retiring_outcome(g, &mut r);
+            }
+            match (&r.outcome, on_probation == Some(r.successor)) {
+                (Some(message), false) => {
                     if let Some(reply) = r.reply.take() {
-                        answer(reply, true, r.epoch, r.successor, r.at_tick, &message);
+                        answer(reply, true, r.epoch, r.successor, r.at_tick, message);
                     }
                 }
+                _ => self.groups[g].retiring.push(r),
             }
+        }
+    }
+
+    /// How a retiring controller's handover went, once it has exited (or, past
+    /// [`RETIRE_LIMIT`], been killed).
+    fn retiring_outcome(&mut self, g: usize, r: &mut Retiring) -> Option<String> {
+        match r.child.try_exit() {
+            Some(status) if status.success() => Some("swapped".to_owned()),
+            Some(status) => {
+                let why = failure(&r.child, status);
+                self.event(
+                    g,
+                    "retired-controller-failed",
+                    json!({ "epoch": r.epoch, "why": why }),
+                );
+                Some(format!(
+                    "swapped, but the handover may be lost: the old controller (epoch {}) \
+                     {} while it handed over",
+                    r.epoch,
+                    describe(status)
+                ))
+            }
+            None if r.since.elapsed() > RETIRE_LIMIT => {
+                r.child.signal(libc::SIGKILL);
+                r.child.wait_or_kill(Duration::from_secs(1));
+                let why = format!(
+                    "the old controller {} (epoch {}) had not handed over and exited {:.0} s \
+                     after the swap: killed; the handover was lost, and epoch {} rebuilt its \
+                     state from the measured state",
+                    r.child.label,
+                    r.epoch,
+                    RETIRE_LIMIT.as_secs_f64(),
+                    r.successor
+                );
+                self.event(
+                    g,
+                    "retired-controller-killed",
+                    json!({ "epoch": r.epoch, "why": why }),
+                );
+                let group = self.groups[g].named(self.several());
+                notice(&format!("fleet: warning: {group}{why}"));
+                Some(format!("swapped, but {why}"))
+            }
+            None => None,
         }
     }
 
@@ -274,6 +303,7 @@ impl Supervisor<'_> {
         group.exit_zero_since = None;
         child.wait_or_kill(Duration::from_secs(1));
         self.controller_failed(g, epoch, &why, "");
+        self.roll_back_failed_swap(g, epoch, &why);
         // Its iceoryx2 node is dead now: remove its ports and files before a successor comes.
         // Bounded: iceoryx2 can wait forever on a storage the dead process left half-made.
         let cleaned = remove_dead_nodes(self.setup.domain, DEAD_NODE_LIMIT);
@@ -302,8 +332,37 @@ impl Supervisor<'_> {
         Ok(())
     }
 
+    /// Group `g`'s controller `epoch`, brought in by a swap, failed on probation: the group's
+    /// restart runs the program it replaced, and the swap is answered as failed.
+    fn roll_back_failed_swap(&mut self, g: usize, epoch: u32, why: &str) {
+        let group = &mut self.groups[g];
+        let Some(p) = group.probation.take_if(|p| p.epoch == epoch) else {
+            return;
+        };
+        group.rollback_to = Some(p.from);
+        let first = why.lines().next().unwrap_or_default();
+        let message = format!(
+            "the new controller (epoch {epoch}) failed {:.1} s after it took over: {first}; the \
+             swap is rolled back: the group's restart runs epoch {}'s program and settings",
+            p.since.elapsed().as_secs_f64(),
+            p.from
+        );
+        for r in &mut group.retiring {
+            if let (true, Some(reply)) = (r.successor == epoch, r.reply.take()) {
+                answer(reply, false, p.from, epoch, r.at_tick, &message);
+            }
+        }
+        self.event(
+            g,
+            "swap-rolled-back",
+            json!({ "epoch": epoch, "to_program_of": p.from, "why": message }),
+        );
+        let named = self.groups[g].named(self.several());
+        notice(&format!("fleet: warning: {named}{message}"));
+    }
+
     /// A restart of group `g` whose backoff is over: the program and settings of the
-    /// controller it replaces, under a new epoch, rebuilding from the measured state (its
+    /// controller it replaces (or, for a swap rolled back, of the one before), under a new epoch, rebuilding from the measured state (its
     /// activation attaches the group again).
     fn start_due_restart(&mut self, g: usize) -> Result<(), String> {
         let group = &self.groups[g];
@@ -314,6 +373,7 @@ impl Supervisor<'_> {
         group.restart_at = None;
         group.restarts += 1;
         let (restarts, failed) = (group.restarts, group.failed_epoch);
+        let failed = group.rollback_to.take().unwrap_or(failed);
         let epoch = self.next_epoch;
         let replaced = self.launch_of(failed);
         self.launches.insert(epoch, replaced);

@@ -70,6 +70,9 @@ pub struct Run<'a> {
     /// A results file that cannot be written (a full disk) ends the run at the next tick; the
     /// summary is still written if it can be, and the sim then exits 1 with this error.
     pub write_failed: Option<anyhow::Error>,
+    /// Why no tick ran: a controller never connected within the startup timeout (the run
+    /// ends at tick 0, its summary written, and the sim fails so).
+    pub startup_failed: Option<String>,
 }
 
 impl<'a> Run<'a> {
@@ -102,13 +105,16 @@ impl<'a> Run<'a> {
             s.timing.control_dt(),
         );
         beat.publish(&ports)?;
-        waits::for_controller(&ports, &mut beat, &intake, cfg.startup_timeout)?;
-        info!(
-            robots = n,
-            mode = s.timing.mode.as_str(),
-            pipeline = s.timing.pipeline,
-            "controller connected, running"
-        );
+        let startup_failed =
+            waits::for_controller(&ports, &mut beat, &intake, cfg.startup_timeout)?;
+        if startup_failed.is_none() {
+            info!(
+                robots = n,
+                mode = s.timing.mode.as_str(),
+                pipeline = s.timing.pipeline,
+                "controller connected, running"
+            );
+        }
         // Running from here: the manager brings in scripted standbys once it sees this.
         beat.status.phase = RunPhase::Running as u32;
         beat.waiting(&ports, 0, WaitReason::Nothing)?;
@@ -142,6 +148,7 @@ impl<'a> Run<'a> {
             busy: Duration::ZERO,
             next_script: 0,
             write_failed: None,
+            startup_failed,
         })
     }
 

@@ -4,7 +4,7 @@
 
 use std::time::{Duration, Instant};
 
-use anyhow::{anyhow, bail, Result};
+use anyhow::{anyhow, Result};
 use fleet_protocol::shutdown;
 use fleet_protocol::wire::{Refusal, WaitReason};
 use tracing::warn;
@@ -168,12 +168,14 @@ pub fn for_standby(run: &mut Run<'_>, g: usize, swap: PendingSwap) -> Result<boo
 
 /// Before tick 0: waits until every group's controller is there (one subscribed to state,
 /// and one publishing on each group's command service), so that no tick is lost at start-up.
+/// Why not, if one is still missing after `timeout` (the run then ends at tick 0, its
+/// summary written, and the sim fails with that reason).
 pub fn for_controller(
     ports: &SimPorts,
     beat: &mut Heartbeat,
     intake: &Intake<'_>,
     timeout: Duration,
-) -> Result<()> {
+) -> Result<Option<String>> {
     let deadline = Instant::now() + timeout;
     beat.status.waiting_groups = ports.controllers_missing();
     beat.waiting(ports, 0, WaitReason::ControllerConnect)?;
@@ -186,19 +188,19 @@ pub fn for_controller(
         ports.serve_description();
         beat.keep_alive(ports, 0, WaitReason::ControllerConnect)?;
         if shutdown::requested().is_some() {
-            return Ok(()); // the loop's first tick ends the run as interrupted
+            return Ok(None); // the loop's first tick ends the run as interrupted
         }
         if Instant::now() >= deadline {
             if intake.groups.len() == 1 {
-                bail!("no controller connected within {timeout:?}");
+                return Ok(Some(format!("no controller connected within {timeout:?}")));
             }
-            bail!(
+            return Ok(Some(format!(
                 "no controller of group {} connected within {timeout:?}",
                 intake.describe(missing)
-            );
+            )));
         }
         std::thread::sleep(Duration::from_millis(5));
     }
     beat.status.waiting_groups = 0;
-    Ok(())
+    Ok(None)
 }

@@ -33,6 +33,9 @@
 //!   `freeze`, ignoring SIGTERM): proves the manager kills a retired controller that does not
 //!   hand over and exit, that its successor misses no tick meanwhile, and that the swap's
 //!   answer says the handover was lost.
+//! * `broken-gain` — an epoch whose `controller.parking.k1` is 0.77 panics at its first step
+//!   (a swap to settings the controller cannot run with): proves a swap's new controller
+//!   that fails at once is rolled back, the group's restart running the settings it replaced.
 //! * `bad-commands` — epoch 1 sends NaN to robot 0, far beyond the limits to robot 1, stops
 //!   to the rest: proves bad commands are never applied as given, and are counted.
 //!
@@ -153,6 +156,7 @@ fn main() -> ExitCode {
                 bail!("failing at start on purpose (the restart, epoch {epoch})")
             }
             "panic-from" => Misbehaviour::PanicFrom(k),
+            "broken-gain" if setup.fleet.parking.k1 == 0.77 => Misbehaviour::PanicAfter(0),
             _ if epoch > first => Misbehaviour::None,
             "crash-after" | "crash-then-fail" => Misbehaviour::CrashAfter(k),
             "panic-after" => Misbehaviour::PanicAfter(k),

@@ -30,7 +30,10 @@ fn what_a_controller_starts_is_stopped_with_it_in_its_group_or_out_of_it_and_nam
     let dir = scratch("escapes-children");
     let out = dir.join("run");
     // Unusual durations: the test finds these processes, and only these, by them.
-    let (stays, leaves) = (format!("98765.{}", std::process::id()), format!("98766.{}", std::process::id()));
+    let (stays, leaves) = (
+        format!("98765.{}", std::process::id()),
+        format!("98766.{}", std::process::id()),
+    );
     let controller = script(
         &dir,
         "controller.sh",
@@ -47,7 +50,11 @@ fn what_a_controller_starts_is_stopped_with_it_in_its_group_or_out_of_it_and_nam
         .arg("--no-plot")
         .arg("--controller")
         .arg(&controller);
-    run_to_success(cmd, "a run whose controller starts processes", Duration::from_secs(180));
+    run_to_success(
+        cmd,
+        "a run whose controller starts processes",
+        Duration::from_secs(180),
+    );
     for arg in [&stays, &leaves] {
         assert!(
             processes_with_arg(arg).is_empty(),
@@ -98,7 +105,11 @@ fn one_huge_log_line_is_bounded_everywhere_and_its_tail_survives_bad_utf8() {
     let output = run_with_watchdog(cmd, Duration::from_secs(180));
     assert_eq!(code(output.status), 1, "{}", text(&output.stderr));
     let stderr = text(&output.stderr);
-    assert!(stderr.len() < 64 << 10, "the terminal got {} bytes", stderr.len());
+    assert!(
+        stderr.len() < 64 << 10,
+        "the terminal got {} bytes",
+        stderr.len()
+    );
     assert!(
         stderr.contains("last words") && stderr.contains("bad \u{fffd}\u{fffd} bytes"),
         "the log's tail is quoted, bad bytes replaced: {stderr}"
@@ -108,12 +119,20 @@ fn one_huge_log_line_is_bounded_everywhere_and_its_tail_survives_bad_utf8() {
     let log = out.join("controller-e1.log");
     let (now, before) = (
         std::fs::metadata(&log).unwrap().len(),
-        std::fs::metadata(out.join("controller-e1.log.1")).unwrap().len(),
+        std::fs::metadata(out.join("controller-e1.log.1"))
+            .unwrap()
+            .len(),
     );
     let limit = 16 << 20;
-    assert!(now <= limit && before <= limit, "the log is bounded: {now} + {before} bytes");
+    assert!(
+        now <= limit && before <= limit,
+        "the log is bounded: {now} + {before} bytes"
+    );
     let head = std::fs::read(&log).unwrap();
-    assert!(head.starts_with(b"[fleet: this log reached its limit"), "rotated, saying so");
+    assert!(
+        head.starts_with(b"[fleet: this log reached its limit"),
+        "rotated, saying so"
+    );
 }
 
 #[test]
@@ -135,7 +154,11 @@ fn a_controller_that_hangs_handing_over_is_killed_and_its_successor_misses_no_ti
     };
     let lost = swap(&[]);
     assert_eq!(code(lost.status), 0, "{}", text(&lost.stderr));
-    assert!(text(&lost.stdout).contains("epoch 2 is in charge"), "{}", text(&lost.stdout));
+    assert!(
+        text(&lost.stdout).contains("epoch 2 is in charge"),
+        "{}",
+        text(&lost.stdout)
+    );
     assert!(
         text(&lost.stderr).contains("the handover was lost"),
         "the answer says so: {}",
@@ -143,7 +166,8 @@ fn a_controller_that_hangs_handing_over_is_killed_and_its_successor_misses_no_ti
     );
     assert!(
         !std::path::Path::new(&format!("/proc/{first}")).exists()
-            || std::fs::read_to_string(format!("/proc/{first}/stat")).is_ok_and(|s| s.contains(") Z")),
+            || std::fs::read_to_string(format!("/proc/{first}/stat"))
+                .is_ok_and(|s| s.contains(") Z")),
         "the hung controller was killed"
     );
     // Its ports are free again: more swaps go as ever (a hung one held a publisher each).
@@ -155,7 +179,11 @@ fn a_controller_that_hangs_handing_over_is_killed_and_its_successor_misses_no_ti
             "{}",
             text(&next.stdout)
         );
-        assert!(!text(&next.stderr).contains("lost"), "{}", text(&next.stderr));
+        assert!(
+            !text(&next.stderr).contains("lost"),
+            "{}",
+            text(&next.stderr)
+        );
     }
     unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
     let output = wait_with_watchdog(child, Duration::from_secs(60));
@@ -167,6 +195,55 @@ fn a_controller_that_hangs_handing_over_is_killed_and_its_successor_misses_no_ti
     for swap in swaps {
         assert_eq!(swap["missed_ticks"], 0, "{swaps:?}");
     }
-    assert_eq!(s["controller_restarts"], 0, "the successor was never taken for hung: {s:#}");
-    assert!(events(&out).iter().any(|e| e["event"] == "retired-controller-killed"));
+    assert_eq!(
+        s["controller_restarts"], 0,
+        "the successor was never taken for hung: {s:#}"
+    );
+    assert!(events(&out)
+        .iter()
+        .any(|e| e["event"] == "retired-controller-killed"));
+}
+
+#[test]
+fn a_swaps_controller_that_fails_at_once_is_rolled_back_to_the_one_it_replaced() {
+    let dir = scratch("escapes-rollback");
+    let out = dir.join("run");
+    let fixture = bin("fixture-controller");
+    let (child, domain) = start_run_with_env(
+        &config("tests/long-realtime.toml"),
+        &out,
+        &["--controller-bin", fixture.to_str().unwrap()],
+        &[("FLEET_FIXTURE", "broken-gain")],
+    );
+    let mut cmd = Command::new(bin("fleet"));
+    cmd.arg("swap")
+        .arg(&domain)
+        .args(["--set", "controller.parking.k1=0.77"]);
+    let failed = run_with_watchdog(cmd, Duration::from_secs(90));
+    let stderr = text(&failed.stderr);
+    assert_eq!(code(failed.status), 1, "{}{stderr}", text(&failed.stdout));
+    assert!(stderr.contains("the swap is rolled back"), "{stderr}");
+    wait_until(Duration::from_secs(20), "the restart to take over", || {
+        record_of(&out).is_some_and(|r| r["active_epoch"] == 3)
+    });
+    // The restart runs the settings epoch 1 ran: it drives on (no second failure).
+    std::thread::sleep(Duration::from_secs(2));
+    unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+    let output = wait_with_watchdog(child, Duration::from_secs(60));
+    assert_eq!(code(output.status), 143, "{}", text(&output.stderr));
+    assert_nothing_left(&domain);
+    let s = read_json(&out.join("summary.json"));
+    assert_eq!(s["controller_restarts"], 1, "{s:#}");
+    let events = events(&out);
+    assert!(events.iter().any(|e| e["event"] == "swap-rolled-back"));
+    let failures: Vec<_> = events
+        .iter()
+        .filter(|e| e["event"] == "controller-failed")
+        .map(|e| e["epoch"].clone())
+        .collect();
+    assert_eq!(
+        failures,
+        vec![serde_json::json!(2)],
+        "only the swapped-in epoch failed: the restart runs epoch 1's settings"
+    );
 }

@@ -67,10 +67,10 @@ fn a_killed_controller_fails_the_run_naming_it_and_leaves_nothing() {
         "{stderr}"
     );
     assert_nothing_left(&domain);
-    // The sim was stopped in order and wrote what it had.
+    // The sim was stopped in order and wrote what it had; a failure, not a Ctrl-C.
     assert_eq!(
         read_json(&out.join("summary.json"))["ended_by"],
-        "interrupted"
+        "controller-failed"
     );
 }
 

@@ -411,3 +411,32 @@ fn a_program_whose_wire_types_are_not_ours_is_named_not_waited_for() {
     );
     assert_nothing_left(&run_id(&text(&output.stdout)));
 }
+
+#[test]
+fn fleet_check_refuses_the_programs_fleet_run_refuses() {
+    let dir = scratch("check-programs");
+    let folder = dir.join("a-folder");
+    std::fs::create_dir_all(&folder).unwrap();
+    let cases = [
+        (
+            "missing.toml",
+            "[controller]\ncommand = [\"/no/such/controller\"]".to_owned(),
+        ),
+        (
+            "folder.toml",
+            format!(
+                "[controller]\ncommand = [{:?}]",
+                folder.display().to_string()
+            ),
+        ),
+    ];
+    for (name, extra) in cases {
+        let scenario = park_small_with(&dir, name, &extra);
+        let mut cmd = fleet();
+        cmd.arg("check").arg(&scenario);
+        let checked = run_with_watchdog(cmd, Duration::from_secs(30));
+        let stderr = text(&checked.stderr);
+        assert_eq!(code(checked.status), 2, "{name}: {stderr}");
+        assert!(stderr.contains("controller.command"), "{name}: {stderr}");
+    }
+}

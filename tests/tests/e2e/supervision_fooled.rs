@@ -123,7 +123,7 @@ fn a_stopped_sim_ends_the_run_with_exit_1_and_the_results_so_far() {
         let (s, events) = finish(child, &domain, &out, 1);
         assert!(events.contains("fleet-sim is stopped"), "{mode}: {events}");
         assert_eq!(
-            s["ended_by"], "interrupted",
+            s["ended_by"], "sim-failed",
             "{mode}: the results so far: {s:#}"
         );
         assert!(s["ticks"].as_u64().unwrap() > 0, "{mode}: {s:#}");
