@@ -222,6 +222,7 @@ class Runtime:
         command_view = SliceView(COMMAND_DTYPE, m, writeable=True)
         stop_commands = _stop_commands(m)
         stop_address, stop_bytes = stop_commands.ctypes.data, stop_commands.nbytes
+        signals = self.stopped
         clock = time.perf_counter_ns
         monotonic_ns = time.monotonic_ns
         prof = self.profile
@@ -291,7 +292,11 @@ class Runtime:
                     out["v"] = states["v"][robots]
                     out["omega"] = states["omega"][robots]
                 elif active:  # a standby answers with stops: the sim only sees it is ready
-                    ctrl.step(now, states, out)
+                    signals.raise_now = True  # a signal stops a step that never returns
+                    try:
+                        ctrl.step(now, states, out)
+                    finally:
+                        signals.raise_now = False
                 step_end = clock()
                 del out, states
                 ch = CommandHeader.from_address(loan.user_header_ptr)

@@ -135,27 +135,32 @@ def test_a_python_controller_of_other_layouts_is_refused_by_name(tmp_path):
     assert_nothing_left(domain)
 
 
-def test_a_controller_stuck_in_its_setup_is_named_stopped_at_once_and_the_run_has_results(
-        tmp_path):
-    """A controller that never connects (here: stuck in ``setup``) fails the run naming the
-    controller, not the sim that waited for it; the sim still writes its summary (no tick
-    ran); and the Python controller, sent SIGTERM in the user's code, stops there and then."""
+@pytest.mark.parametrize("stuck_in, said", [
+    ("setup", "never connected to the sim within the startup timeout (3.0 s)"),
+    ("step", "never answered the first state within the startup timeout (3.0 s)"),
+])
+def test_a_controller_stuck_at_the_start_is_named_stopped_at_once_and_the_run_has_results(
+        tmp_path, stuck_in, said):
+    """A controller that never connects (stuck in ``setup``) or never answers tick 0 (stuck
+    in its first ``step``) fails the run naming the controller, not the sim that waited for
+    it; the sim still writes its summary (no tick ran); and the Python controller, sent
+    SIGTERM in the user's code, stops there and then."""
     script = tmp_path / "stuck.py"
+    body = "        while True:\n            time.sleep(1)\n"
     script.write_text(
         "import time\n\nimport fleet\n\n"
         "class Stuck(fleet.Controller):\n"
         "    def setup(self):\n"
-        "        while True:\n"
-        "            time.sleep(1)\n\n"
-        "    def step(self, tick, states, commands):\n"
-        "        pass\n\n"
-        "fleet.run(Stuck)\n"
+        + (body if stuck_in == "setup" else "        pass\n") +
+        "\n    def step(self, tick, states, commands):\n"
+        + (body if stuck_in == "step" else "        pass\n") +
+        "\nfleet.run(Stuck)\n"
     )
     r, domain = fleet_run(DEMO, tmp_path / "out", "--startup-timeout", "3",
                           "--controller", f"{sys.executable} {script}")
     assert r.returncode == 1, r.stdout + r.stderr
-    assert "never connected to the sim within the startup timeout (3.0 s)" in r.stderr, r.stderr
-    assert "stuck.py" in r.stderr.split("never connected")[0], r.stderr
+    assert said in r.stderr, r.stderr
+    assert "stuck.py" in r.stderr.split(said)[0], r.stderr
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["ended_by"] == "no-controller" and summary["ticks"] == 0, summary
     log = (tmp_path / "out" / "controller-e1.log").read_text()

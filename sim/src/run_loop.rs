@@ -52,8 +52,15 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
     }
     let cadence = Cadence::of(&cfg.scenario.timing);
     let ended_by = loop {
-        if let Some(why) = run.tick(cadence)? {
-            break why;
+        match run.tick(cadence) {
+            Ok(Some(why)) => break why,
+            Ok(None) => {}
+            Err(e) if e.is::<waits::NoFirstAnswer>() => {
+                // Results all the same (no tick ran), as every failed run has.
+                finish(run, "no-controller")?;
+                return Err(e);
+            }
+            Err(e) => return Err(e),
         }
     };
     finish(run, ended_by)

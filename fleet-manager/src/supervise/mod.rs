@@ -147,6 +147,8 @@ struct Supervisor<'a> {
     ncpu: usize,
     /// Joins the bridge refused (no group: supervise/remote_link.rs).
     joins_refused: u32,
+    /// Whether the sim has said it runs (its controllers all connected).
+    sim_ran: bool,
 }
 
 /// Supervises the run of `setup`: its sim, its local groups' controllers, and through `remote`
@@ -204,6 +206,7 @@ pub fn supervise(
         launches: BTreeMap::new(),
         ncpu: std::thread::available_parallelism().map_or(1, |n| n.get()),
         joins_refused: 0,
+        sim_ran: false,
     };
     for g in 0..group_count {
         let epoch = g as u32 + 1;
@@ -585,12 +588,21 @@ impl Supervisor<'_> {
                 continue;
             };
             if seen == 0 && child.try_exit().is_none() {
-                let msg = format!(
-                    "{named}{} (epoch {epoch}) never connected to the sim within the startup \
-                     timeout ({timeout:.1} s): it is running, but has not opened its ports (stuck \
-                     in its set-up?)",
-                    child.label
-                );
+                let msg = if self.sim_ran {
+                    format!(
+                        "{named}{} (epoch {epoch}) never answered the first state within the \
+                         startup timeout ({timeout:.1} s): it is running, but stuck in its \
+                         first step?",
+                        child.label
+                    )
+                } else {
+                    format!(
+                        "{named}{} (epoch {epoch}) never connected to the sim within the startup \
+                         timeout ({timeout:.1} s): it is running, but has not opened its ports \
+                         (stuck in its set-up?)",
+                        child.label
+                    )
+                };
                 why.push(with_log_tail(child, msg));
             }
         }

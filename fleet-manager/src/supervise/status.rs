@@ -61,6 +61,7 @@ impl Supervisor<'_> {
         let newest = self.feed.receive();
         if let Some(s) = newest {
             self.status = s;
+            self.sim_ran |= s.phase == fleet_protocol::wire::RunPhase::Running as u32;
         }
         newest
     }

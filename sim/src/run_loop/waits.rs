@@ -103,9 +103,19 @@ pub fn for_answer(run: &mut Run<'_>, answer: u64, stamps: Stamps) -> Result<()> 
     Ok(())
 }
 
+/// Tick 0 failed: a controller never answered (or was refused at) the first state. The run
+/// ends there with its summary (`ended_by: "no-controller"`), and the sim fails with this.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct NoFirstAnswer(pub String);
+
 /// Why tick 0 failed: a group in `missing` (the first, or the one whose epoch was refused)
 /// never answered the first state.
 fn first_answer_missing(run: &Run<'_>, missing: u32) -> anyhow::Error {
+    NoFirstAnswer(first_answer_missing_why(run, missing).to_string()).into()
+}
+
+fn first_answer_missing_why(run: &Run<'_>, missing: u32) -> anyhow::Error {
     let gates = &run.intake.groups;
     let (epoch, why) = run.intake.refused;
     let in_missing = |g: usize| missing & (1 << g) != 0;
