@@ -168,3 +168,39 @@ def test_fleet_swap_hands_a_realtime_fleet_to_python_and_back(tmp_path):
     for epoch in (2, 3):
         log = (out / f"controller-e{epoch}.log").read_text()
         assert "took over the handed-over state" in log, log
+
+
+def test_a_python_successor_holds_while_a_hung_predecessor_never_hands_over(tmp_path):
+    """Realtime: the old controller hangs while it freezes its state (the fixture's
+    hang-in-freeze). The Python successor answers every tick meanwhile, holding the robots'
+    motion, then rebuilds; the manager kills the hung one and `fleet swap` says the handover
+    was lost. No tick is missed."""
+    out = tmp_path / "run"
+    env = dict(os.environ, FLEET_FIXTURE="hang-in-freeze")
+    p = subprocess.Popen(
+        [binary("fleet"), "run", REPO / "configs/tests/long-realtime.toml", "--out", out,
+         "--no-plot", "--controller-bin", binary("fixture-controller")],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True, text=True,
+        cwd=REPO, env=env)
+    try:
+        first = read_line(p, 60)
+        assert first.startswith("fleet: run "), first
+        domain = first.split()[2].rstrip(":")
+        deadline = time.monotonic() + 60
+        while not (out / "trajectories.csv").exists():
+            assert time.monotonic() < deadline, "the run did not start"
+            time.sleep(0.05)
+        to_python = swap(domain, "--controller", f"{sys.executable} {PARK}")
+        assert to_python.returncode == 0, to_python.stdout + to_python.stderr
+        assert "epoch 2 is in charge" in to_python.stdout, to_python.stdout
+        assert "the handover was lost" in to_python.stderr, to_python.stderr
+    finally:
+        os.killpg(p.pid, signal.SIGTERM) if p.poll() is None else None
+        r = wait(p, 60)
+    assert r.returncode == 128 + signal.SIGTERM, r.stderr
+    assert_nothing_left(domain)
+    s = json.loads((out / "summary.json").read_text())
+    assert [w["to_epoch"] for w in s["swaps"]] == [2], s["swaps"]
+    assert s["swaps"][0]["missed_ticks"] == 0, s["swaps"]
+    log = (out / "controller-e2.log").read_text()
+    assert "holding the robots' motion" in log and "no handover: rebuilding" in log, log
