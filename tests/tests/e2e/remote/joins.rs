@@ -292,3 +292,55 @@ fn two_runs_side_by_side_keep_their_joins_apart() {
         assert_nothing_left(&join_domain(&stdout));
     }
 }
+
+/// What a join's controller starts (in its process group, or out of it with `setsid`) is
+/// stopped with it and named on the join's terminal: nothing outlives the join.
+#[test]
+fn what_a_joins_controller_starts_is_stopped_with_it_and_named() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = scratch("remote-join-strays");
+    let (stays, leaves) = (
+        format!("98767.{}", std::process::id()),
+        format!("98768.{}", std::process::id()),
+    );
+    let controller = write_scenario(
+        &dir,
+        "controller.sh",
+        &format!(
+            "#!/bin/sh\nsleep {stays} &\nsetsid sleep {leaves} &\nexec {} \"$@\"\n",
+            bin("fleet-controller").display()
+        ),
+    );
+    std::fs::set_permissions(&controller, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let endpoint = free_endpoint();
+    let mut run = fleet();
+    run.arg("run")
+        .arg(scenario(&dir, "remote"))
+        .arg("--out")
+        .arg(dir.join("run"))
+        .args(["--no-plot", "--listen", &endpoint]);
+    let run = start(run);
+    let joined = run_with_watchdog(
+        join(
+            &endpoint,
+            &dir.join("join"),
+            &["--controller", controller.to_str().unwrap()],
+        ),
+        LIMIT,
+    );
+    let run = wait_with_watchdog(run, LIMIT);
+    assert_eq!(code(run.status), 0, "{}", text(&run.stderr));
+    let said = text(&joined.stderr);
+    assert_eq!(code(joined.status), 0, "{said}");
+    for arg in [&stays, &leaves] {
+        assert!(
+            processes_with_arg(arg).is_empty(),
+            "`sleep {arg}` outlived the join"
+        );
+        assert!(
+            said.lines()
+                .any(|l| l.contains("stopped process") && l.contains(arg.as_str())),
+            "the join names `sleep {arg}`: {said}"
+        );
+    }
+}
