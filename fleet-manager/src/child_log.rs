@@ -144,27 +144,21 @@ fn rotate(path: &Path, limit: u64) -> std::io::Result<(File, u64)> {
     Ok((file, note.len() as u64))
 }
 
-/// The last `lines` lines of the log at `path`, read from at most its last 64 KiB: bytes that
-/// are not UTF-8 are replaced, a line longer than [`TAIL_LINE_CHARS`] is cut, saying by how
-/// much. Empty if the file cannot be read.
+/// The last `lines` lines of the log at `path`, read from at most its last 64 KiB (with the
+/// end of its [`rotated`] part when the log was just rotated): bytes that are not UTF-8 are
+/// replaced, a line longer than [`TAIL_LINE_CHARS`] is cut, saying by how much. Empty if the
+/// file cannot be read.
 pub fn tail(path: &Path, lines: usize) -> String {
-    let Ok(mut file) = File::options()
-        .read(true)
-        .custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK)
-        .open(path)
-    else {
+    let Some((current, start)) = last_bytes(path, TAIL_BYTES) else {
         return String::new();
     };
-    if !file.metadata().is_ok_and(|m| m.is_file()) {
-        return String::new();
-    }
-    let len = file.metadata().map_or(0, |m| m.len());
-    let start = len.saturating_sub(TAIL_BYTES);
-    let mut bytes = Vec::new();
-    if file.seek(SeekFrom::Start(start)).is_err()
-        || file.take(TAIL_BYTES).read_to_end(&mut bytes).is_err()
-    {
-        return String::new();
+    let (mut bytes, mut start) = (current, start);
+    let short = TAIL_BYTES - bytes.len() as u64;
+    if start == 0 && short > 0 {
+        if let Some((mut before, at)) = last_bytes(&rotated(path), short) {
+            before.extend_from_slice(&bytes);
+            (bytes, start) = (before, at);
+        }
     }
     let text = String::from_utf8_lossy(&bytes);
     let all: Vec<&str> = text.lines().collect();
@@ -178,6 +172,25 @@ pub fn tail(path: &Path, lines: usize) -> String {
         })
         .collect::<Vec<_>>()
         .join("\n")
+}
+
+/// The last `limit` bytes of the regular file at `path` (never through a link), and where
+/// they begin.
+fn last_bytes(path: &Path, limit: u64) -> Option<(Vec<u8>, u64)> {
+    let mut file = File::options()
+        .read(true)
+        .custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK)
+        .open(path)
+        .ok()?;
+    let meta = file.metadata().ok()?;
+    if !meta.is_file() {
+        return None;
+    }
+    let start = meta.len().saturating_sub(limit);
+    let mut bytes = Vec::new();
+    file.seek(SeekFrom::Start(start)).ok()?;
+    file.take(limit).read_to_end(&mut bytes).ok()?;
+    Some((bytes, start))
 }
 
 /// A line cut to [`TAIL_LINE_CHARS`] characters, saying how many bytes were left out.
@@ -235,6 +248,10 @@ mod tests {
         );
         assert!(new.ends_with("line 09999\n"), "the newest output is there");
         assert!(tail(&path, 1) == "line 09999");
+        // Just after a rotation the tail reaches into the part before.
+        fs::write(&path, "[fleet: this log reached its limit …]\nnewest\n").unwrap();
+        let t = tail(&path, 3);
+        assert!(t.starts_with("line 0") && t.ends_with("…]\nnewest"), "{t}");
         fs::remove_dir_all(&dir).unwrap();
     }
 

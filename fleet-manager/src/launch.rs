@@ -153,28 +153,56 @@ impl ChildProcess {
     /// group is killed first, while the ended process is not yet reaped (its group's id can
     /// then not have been reused).
     pub fn try_exit(&mut self) -> Option<ExitStatus> {
-        if self.exit.is_none() && self.ended_unreaped() {
-            strays::stop_group_leftovers(self.pid(), &self.label);
-            self.exit = self.child.try_wait().ok().flatten();
+        if self.exit.is_some() {
+            return self.exit;
+        }
+        match self.ended_unreaped() {
+            Some(false) => {}
+            Some(true) => {
+                strays::stop_group_leftovers(self.pid(), &self.label);
+                self.exit = self.child.try_wait().ok().flatten();
+            }
+            // Reaped by no one we know of (it cannot be waited for): ended, status unknown.
+            None => {
+                self.exit = Some(
+                    self.child
+                        .try_wait()
+                        .ok()
+                        .flatten()
+                        .unwrap_or_else(|| ExitStatus::from_raw(1 << 8)),
+                )
+            }
         }
         self.exit
     }
 
-    /// Whether the process has ended, leaving it unreaped (`waitid` with `WNOWAIT`).
-    fn ended_unreaped(&self) -> bool {
+    /// Whether the process has ended, leaving it unreaped (`waitid` with `WNOWAIT`); `None` if
+    /// it cannot be waited for at all.
+    fn ended_unreaped(&self) -> Option<bool> {
         // SAFETY: waitid fills the zeroed siginfo we pass; WNOWAIT leaves the child as it is.
         unsafe {
             let mut info: libc::siginfo_t = std::mem::zeroed();
             let flags = libc::WEXITED | libc::WNOHANG | libc::WNOWAIT;
-            libc::waitid(libc::P_PID, self.pid(), &mut info, flags) == 0 && info.si_pid() != 0
+            match libc::waitid(libc::P_PID, self.pid(), &mut info, flags) {
+                0 => Some(info.si_pid() != 0),
+                _ => None,
+            }
         }
     }
 
-    /// Sends `signal` to the process and everything in its process group.
+    /// Sends `signal` to the process and everything in its process group (and to the
+    /// process itself if it moved to another group).
     pub fn signal(&mut self, signal: i32) {
         if self.try_exit().is_none() {
-            // SAFETY: kill takes plain integers; the group is led by our unreaped child.
-            unsafe { libc::kill(-(self.pid() as i32), signal) };
+            let pid = self.pid() as i32;
+            // SAFETY: kill and getpgid take plain integers; the group is led by our unreaped
+            // child, and the pid is that child's.
+            unsafe {
+                libc::kill(-pid, signal);
+                if libc::getpgid(pid) != pid {
+                    libc::kill(pid, signal);
+                }
+            }
         }
     }
 
@@ -215,6 +243,7 @@ impl ChildProcess {
 const LOG_DRAIN_WAIT: Duration = Duration::from_millis(500);
 
 impl Drop for ChildProcess {
+    /// Kills the process if it still runs, and lets its last output reach the log.
     fn drop(&mut self) {
         if self.try_exit().is_none() {
             self.signal(libc::SIGKILL);
@@ -222,6 +251,7 @@ impl Drop for ChildProcess {
                 std::thread::sleep(Duration::from_millis(1));
             }
         }
+        self.log_copy.drained(LOG_DRAIN_WAIT);
     }
 }
 

@@ -47,6 +47,14 @@ pub fn stop_and_tell(known: &[u32]) {
 
 static STRAYS: Mutex<Vec<Stray>> = Mutex::new(Vec::new());
 
+/// Processes killed here and not reaped yet (they become this process's children once their
+/// own parent is gone): reaped by [`stop_adopted`] without being named twice.
+static KILLED: Mutex<Vec<u32>> = Mutex::new(Vec::new());
+
+fn killed() -> std::sync::MutexGuard<'static, Vec<u32>> {
+    KILLED.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn record(stray: Stray) {
     STRAYS.lock().unwrap_or_else(|e| e.into_inner()).push(stray);
 }
@@ -58,9 +66,15 @@ pub fn take() -> Vec<Stray> {
 
 /// Makes this process the subreaper of its descendants: a process whose parent ends becomes
 /// this one's child, not init's.
+/// SIGCHLD is set to its default too: an ignored SIGCHLD inherited from the parent would have
+/// the kernel reap the children before they can be waited for.
 pub fn become_subreaper() {
-    // SAFETY: prctl with an integer option and argument touches no memory of ours.
-    unsafe { libc::prctl(libc::PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0) };
+    // SAFETY: prctl with an integer option and argument, and signal with the default
+    // disposition, touch no memory of ours.
+    unsafe {
+        libc::prctl(libc::PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0);
+        libc::signal(libc::SIGCHLD, libc::SIG_DFL);
+    }
 }
 
 /// The processes /proc lists, with the fields of their stat line (see
@@ -114,6 +128,7 @@ pub fn stop_group_leftovers(leader: u32, owner: &str) {
     let commands: Vec<String> = members.iter().map(|p| command_of(*p)).collect();
     // SAFETY: kill takes plain integers; the group is our unreaped child's.
     unsafe { libc::kill(-(leader as i32), libc::SIGKILL) };
+    killed().extend(&members);
     for (pid, command) in members.into_iter().zip(commands) {
         record(Stray {
             pid,
@@ -137,17 +152,25 @@ pub fn stop_adopted(known: &[u32]) {
         .map(|(pid, f)| (pid, zombie(&f)))
         .collect();
     for (pid, ended) in adopted {
+        let known_killed = killed().contains(&pid);
         if !ended {
-            let command = command_of(pid);
+            let command = (!known_killed).then(|| command_of(pid));
             // SAFETY: kill takes plain integers; the process is our unreaped child.
             unsafe { libc::kill(pid as i32, libc::SIGKILL) };
-            record(Stray {
-                pid,
-                command,
-                how: "left its process group and outlived the process that started it".into(),
-            });
+            if let Some(command) = command {
+                killed().push(pid);
+                record(Stray {
+                    pid,
+                    command,
+                    how: "left its process group and outlived the process that started it".into(),
+                });
+            }
         }
+        // Not waiting: one stuck in the kernel is reaped at a later sweep.
         // SAFETY: waitpid on our own child, with a status we do not read.
-        unsafe { libc::waitpid(pid as i32, std::ptr::null_mut(), 0) };
+        let reaped = unsafe { libc::waitpid(pid as i32, std::ptr::null_mut(), libc::WNOHANG) };
+        if reaped == pid as i32 {
+            killed().retain(|&p| p != pid);
+        }
     }
 }

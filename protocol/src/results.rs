@@ -358,7 +358,8 @@ pub struct Summary {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub resources: Option<Resources>,
     pub all_done: bool,
-    /// Why the run ended: "all-done", "duration", "interrupted" (a signal), "write-failed";
+    /// Why the run ended: "all-done", "duration", "interrupted" (a signal), "write-failed",
+    /// "no-controller" (a controller never connected or answered tick 0: no tick ran);
     /// under `fleet run` also "controller-failed" (a controller failed for good and the
     /// manager stopped the sim) and "sim-failed" (the manager stopped a sim that hung).
     pub ended_by: String,

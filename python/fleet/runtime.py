@@ -66,7 +66,7 @@ class _Signals:
         return self.received != 0
 
 
-class _Stopped(Exception):
+class _Stopped(BaseException):
     """A signal arrived: leave through the normal clean-up."""
 
 
@@ -228,6 +228,7 @@ class Runtime:
         prof = self.profile
         seen_sim = was_active = False
         last_tick = None
+        last_stepped = None  # the last tick ``step`` ran (not held): what a handover is of
         while True:
             self._check_signal()
             try:
@@ -267,7 +268,7 @@ class Runtime:
                 del h
                 active = active_epoch == epoch
                 if was_active and not active:
-                    self._freeze(ctrl, epoch, last_tick or 0)
+                    self._freeze(ctrl, epoch, last_stepped or 0)
                     _log(f"epoch {epoch}: epoch {active_epoch} took over: handed over, exiting")
                     newest.delete()
                     newest = None
@@ -289,14 +290,17 @@ class Runtime:
                 step_start = clock()
                 if hold:  # still waiting for the handover: the robots keep their motion
                     robots = group.robots
-                    out["v"] = states["v"][robots]
-                    out["omega"] = states["omega"][robots]
+                    v_max, omega_max = fleet.params["v_max"], fleet.params["omega_max"]
+                    out["v"] = np.clip(states["v"][robots], -v_max[robots], v_max[robots])
+                    out["omega"] = np.clip(states["omega"][robots], -omega_max[robots],
+                                           omega_max[robots])
                 elif active:  # a standby answers with stops: the sim only sees it is ready
                     signals.raise_now = True  # a signal stops a step that never returns
                     try:
                         ctrl.step(now, states, out)
                     finally:
                         signals.raise_now = False
+                    last_stepped = tick
                 step_end = clock()
                 del out, states
                 ch = CommandHeader.from_address(loan.user_header_ptr)

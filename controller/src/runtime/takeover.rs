@@ -102,10 +102,13 @@ pub fn step(
     Ok(Now::Drive)
 }
 
-/// Commands that hold each robot of the tick's group at the velocities it has.
+/// Commands that hold each robot of the tick's group at the velocities it has (within its
+/// limits, so that a hold is never counted as a clamped command).
 pub fn hold(tick: &Tick, commands: &mut [RobotCommand]) {
     for (command, &robot) in commands.iter_mut().zip(&tick.group.robots) {
-        let s = &tick.states[robot];
-        *command = RobotCommand::parking(s.v, s.omega, false);
+        let (s, p) = (&tick.states[robot], &tick.fleet.robots[robot].params);
+        let v = s.v.clamp(-p.v_max, p.v_max);
+        let omega = s.omega.clamp(-p.omega_max, p.omega_max);
+        *command = RobotCommand::parking(v, omega, false);
     }
 }

@@ -7,7 +7,7 @@ mod join;
 mod list;
 pub mod plot;
 mod run;
-mod run_summary;
+pub(crate) mod run_summary;
 mod scenario_arg;
 mod stress;
 mod swap;

@@ -29,8 +29,9 @@ pub(super) struct Standby {
 }
 
 /// How long a controller a swap retired may take to hand over and exit: its successor waits
-/// for the handover up to 2 s, and it keeps the handover published up to 2.5 s; past this it
-/// is killed (it hung while it froze its state, say) and the swap's handover counts as lost.
+/// for the handover up to 2 s (lockstep; 0.25 s in realtime), and it keeps the handover
+/// published up to 2.5 s; past this it is killed (it hung while it froze its state, say) and
+/// the swap's handover counts as lost.
 pub const RETIRE_LIMIT: Duration = Duration::from_secs(6);
 
 /// A controller a swap deactivated, handing over to epoch `successor` and then exiting; the

@@ -579,6 +579,11 @@ impl Supervisor<'_> {
         if self.status.tick > 0 {
             return None;
         }
+        // Only when that is why the sim gave up (it says so in its summary).
+        let said = crate::commands::run_summary::read(self.setup.out_dir);
+        if !matches!(said, Ok(Some(s)) if s.ended_by == "no-controller") {
+            return None;
+        }
         let timeout = self.setup.startup_timeout.as_secs_f64();
         let mut why = Vec::new();
         for g in 0..self.groups.len() {
@@ -706,7 +711,8 @@ impl Supervisor<'_> {
             for mut r in g.retiring.drain(..) {
                 r.child.stop(STOP_GRACE);
                 if let Some(reply) = r.reply.take() {
-                    answer(reply, true, r.epoch, r.successor, r.at_tick, "swapped");
+                    let said = r.outcome.as_deref().unwrap_or("swapped");
+                    answer(reply, true, r.epoch, r.successor, r.at_tick, said);
                 }
             }
         }

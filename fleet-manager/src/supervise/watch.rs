@@ -97,9 +97,9 @@ impl Supervisor<'_> {
         group.exit_zero_since = None;
     }
 
-    /// The controllers of group `g` that a swap retired: one that exited is gone (the
-    /// `fleet swap` that retired it answered); one still there past [`RETIRE_LIMIT`] is killed,
-    /// and the swap's handover counts as lost.
+    /// The controllers of group `g` that a swap retired: one that exited is gone, and the
+    /// `fleet swap` that retired it is answered once its successor is past [`PROBATION`]; one
+    /// still there past [`RETIRE_LIMIT`] is killed, and the swap's handover counts as lost.
     fn watch_retiring(&mut self, g: usize) {
         let group = &mut self.groups[g];
         group.probation = group.probation.filter(|p| p.since.elapsed() < PROBATION);
@@ -303,7 +303,6 @@ impl Supervisor<'_> {
         group.exit_zero_since = None;
         child.wait_or_kill(Duration::from_secs(1));
         self.controller_failed(g, epoch, &why, "");
-        self.roll_back_failed_swap(g, epoch, &why);
         // Its iceoryx2 node is dead now: remove its ports and files before a successor comes.
         // Bounded: iceoryx2 can wait forever on a storage the dead process left half-made.
         let cleaned = remove_dead_nodes(self.setup.domain, DEAD_NODE_LIMIT);
@@ -312,7 +311,9 @@ impl Supervisor<'_> {
             "dead-nodes-cleaned",
             json!({ "epoch": epoch, "nodes": cleaned, "finished": cleaned.is_some() }),
         );
-        if !self.schedule_restart(g) {
+        let restarting = self.schedule_restart(g);
+        self.roll_back_failed_swap(g, epoch, &why, restarting);
+        if !restarting {
             return Err(why);
         }
         if let Some(sb) = self.groups[g].standby.take() {
@@ -333,19 +334,28 @@ impl Supervisor<'_> {
     }
 
     /// Group `g`'s controller `epoch`, brought in by a swap, failed on probation: the group's
-    /// restart runs the program it replaced, and the swap is answered as failed.
-    fn roll_back_failed_swap(&mut self, g: usize, epoch: u32, why: &str) {
+    /// restart (if `restarting`: a rollback is one of `max-restarts`) runs the program it
+    /// replaced, and the swap is answered as failed.
+    fn roll_back_failed_swap(&mut self, g: usize, epoch: u32, why: &str, restarting: bool) {
         let group = &mut self.groups[g];
         let Some(p) = group.probation.take_if(|p| p.epoch == epoch) else {
             return;
         };
-        group.rollback_to = Some(p.from);
         let first = why.lines().next().unwrap_or_default();
+        let then = if restarting {
+            group.rollback_to = Some(p.from);
+            format!(
+                "the swap is rolled back: the group's restart runs epoch {}'s program and \
+                 settings",
+                p.from
+            )
+        } else {
+            "no restart is allowed ([supervision]), so the run ends".to_owned()
+        };
         let message = format!(
-            "the new controller (epoch {epoch}) failed {:.1} s after it took over: {first}; the \
-             swap is rolled back: the group's restart runs epoch {}'s program and settings",
+            "the new controller (epoch {epoch}) failed {:.1} s after it took over: {first}; \
+             {then}",
             p.since.elapsed().as_secs_f64(),
-            p.from
         );
         for r in &mut group.retiring {
             if let (true, Some(reply)) = (r.successor == epoch, r.reply.take()) {

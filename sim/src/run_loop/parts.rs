@@ -115,9 +115,11 @@ impl<'a> Run<'a> {
                 "controller connected, running"
             );
         }
-        // Running from here: the manager brings in scripted standbys once it sees this.
-        beat.status.phase = RunPhase::Running as u32;
-        beat.waiting(&ports, 0, WaitReason::Nothing)?;
+        if startup_failed.is_none() {
+            // Running from here: the manager brings in scripted standbys once it sees this.
+            beat.status.phase = RunPhase::Running as u32;
+            beat.waiting(&ports, 0, WaitReason::Nothing)?;
+        }
         let started = Instant::now();
         Ok(Self {
             cfg,
