@@ -1,6 +1,7 @@
 //! Removing what a run leaves in iceoryx2's files: first through iceoryx2 (dead nodes' stale
-//! resources, the domain's global segment), then a sweep of whatever still carries the
-//! domain's prefix. Only ever called for a domain none of whose processes is alive.
+//! resources, the domain's global segment), then a sweep of the files and sockets that still
+//! carry the domain's prefix (folders only where iceoryx2 makes them: empty node folders).
+//! Only ever called for a domain none of whose processes is alive.
 
 use std::fs;
 use std::path::Path;
@@ -90,11 +91,12 @@ pub fn clean_domain(domain: &str) -> Cleaned {
     for folder in &files.folders {
         cleaned.swept += sweep(folder, &files);
     }
-    // Node folders are named by node id alone; a folder whose files all carry the prefix
-    // belongs to the domain.
+    // Node folders are named by node id alone: one that held the domain's files is the
+    // domain's node's, removed once empty (another domain's, even an empty one, stays).
     for dir in files.node_folders() {
         let removed = sweep(&dir, &files);
-        if fs::remove_dir(&dir).is_ok() || removed > 0 {
+        if removed > 0 {
+            let _ = fs::remove_dir(&dir);
             cleaned.swept += removed;
         }
     }
@@ -124,24 +126,19 @@ pub fn domain_in_use(domain: &str) -> bool {
     live > 0 || !crate::process_info::processes_of_domain(domain).is_empty()
 }
 
-/// Removes the entries of `dir` that are the domain's; returns how many.
+/// Removes the files of `dir` that are the domain's; returns how many.
 fn sweep(dir: &Path, files: &DomainFiles) -> usize {
     let Ok(entries) = fs::read_dir(dir) else {
         return 0;
     };
-    let mut removed = 0;
-    for entry in entries.flatten() {
-        if files.owns(&entry.file_name()) {
-            let path = entry.path();
-            let ok = if path.is_dir() {
-                fs::remove_dir_all(&path).is_ok()
-            } else {
-                fs::remove_file(&path).is_ok()
-            };
-            removed += usize::from(ok);
-        }
-    }
-    removed
+    // Only what iceoryx2 makes: files and sockets carrying the prefix, never a folder or a
+    // link (`--out /dev/shm/fleet_<domain>.results` is the user's).
+    entries
+        .flatten()
+        .map(|e| e.path())
+        .filter(|path| files.holds(path))
+        .filter(|path| fs::remove_file(path).is_ok())
+        .count()
 }
 
 /// Files of `domain` still present (for checks and tests).

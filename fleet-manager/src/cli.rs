@@ -36,8 +36,9 @@ pub enum Command {
     /// collided) and RUN_DIR/errors.png (error to goal or reference over time). `fleet run` does
     /// this itself at the end unless --no-plot.
     Plot(PlotArgs),
-    /// Remove what dead runs left in /dev/shm and iceoryx2's folders (runs clean up after
-    /// themselves; this is for processes killed with SIGKILL, e.g. started by hand).
+    /// Remove what dead runs and killed joins left in /dev/shm and iceoryx2's folders (runs
+    /// clean up after themselves; this is for processes killed with SIGKILL, e.g. started by
+    /// hand).
     Clean(CleanArgs),
     /// Run a remote group (`host = "remote"`) of a run on another host: connect to the run's
     /// bridge (Zenoh), mirror its fleet in a local iceoryx2 domain and run the group's

@@ -7,6 +7,7 @@ pub mod cli;
 pub mod commands;
 pub mod embedded;
 pub mod escape;
+pub mod join_domains;
 pub mod launch;
 pub mod out_dir;
 pub mod plot;

@@ -56,9 +56,21 @@ def handover_service_name(group: str) -> str:
     return f"{HANDOVER_SERVICE}/{group}"
 
 
+#: What ends the domain's name in its file prefix (``PREFIX_END`` of domain.rs): a character
+#: no domain name may contain, so that no domain's prefix starts another's files.
+PREFIX_END = "."
+
+
 def domain_prefix(domain: str) -> str:
-    """The file prefix of a domain: every /dev/shm file of the run starts with it."""
-    return f"fleet_{domain}_"
+    """The file prefix of a domain (``fleet_<domain>.``): every /dev/shm file of the run
+    starts with it, and no other domain's file does (``fleet_q.`` does not start
+    ``fleet_q_r.…``)."""
+    return f"fleet_{domain}{PREFIX_END}"
+
+
+def owns(domain: str, file_name: str) -> bool:
+    """Whether ``file_name`` is one of ``domain``'s files (and so no other domain's)."""
+    return file_name.startswith(domain_prefix(domain))
 
 
 def create_node(domain: str, name: str):
@@ -181,9 +193,8 @@ def release_domain_if_unused(domain: str) -> None:
         config.global_cfg.prefix = iox2.FileName.new(domain_prefix(domain))
         if iox2.Node.list(iox2.ServiceType.Ipc, config):
             return
-        prefix = domain_prefix(domain)
         for name in os.listdir("/dev/shm"):
-            if name.startswith(prefix) and name.endswith(".global_mgmt"):
+            if owns(domain, name) and name.endswith(".global_mgmt"):
                 os.unlink(os.path.join("/dev/shm", name))
     except Exception:  # best effort: `fleet clean --domain D` removes what is left
         pass

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from fleet.services import domain_prefix
+
 REPO = Path(__file__).resolve().parents[2]
 BIN = Path(os.environ.get("FLEET_BIN_DIR", REPO / "target" / "release"))
 PARK = REPO / "examples" / "python" / "park.py"
@@ -52,7 +54,7 @@ def wait(p: subprocess.Popen, timeout: float, cmd=None) -> subprocess.CompletedP
 
 def leftover_files(domain: str) -> list[str]:
     """Files of ``domain`` still in /dev/shm or iceoryx2's folders."""
-    prefix = f"fleet_{domain}_"
+    prefix = domain_prefix(domain)
     found = []
     for d in ("/dev/shm", "/tmp/iceoryx2", "/tmp/iceoryx2/services", "/tmp/iceoryx2/nodes"):
         try:

@@ -15,8 +15,9 @@ use fleet_remote::messages::{Order, Report};
 use fleet_remote::secret::{Secret, SecretFiles};
 
 use super::{BadInput, EXIT_FAILED};
-use crate::cleanup::{clean_domain, domain_in_use};
+use crate::cleanup::clean_domain;
 use crate::cli::JoinArgs;
+use crate::join_domains::join_domain;
 use crate::launch::{describe, ChildProcess, Program};
 use crate::supervise::controller_launch::{standard_args, EpochLaunch, Takeover};
 
@@ -66,7 +67,7 @@ pub fn execute(args: &JoinArgs) -> Result<u8> {
         }
     };
     let domain = join_domain(&args.group, pid);
-    clean_stale_domains(&args.group);
+    crate::join_domains::clean_dead_joins_of(&args.group);
     println!(
         "fleet: joined run {} as group {:?} ({} robots); its domain here: {domain}, files in {}",
         link.run_id(),
@@ -180,42 +181,6 @@ fn find_secret(endpoint: &str, timeout: Duration) -> Result<Secret> {
             .into());
         }
         std::thread::sleep(Duration::from_millis(100));
-    }
-}
-
-/// The join's own domain: `j<pid>-<group>` (at most 48 characters).
-fn join_domain(group: &str, pid: u32) -> String {
-    let mut d = format!("j{pid}-{group}");
-    d.truncate(fleet_protocol::domain::MAX_DOMAIN_LEN);
-    d
-}
-
-/// Removes the files of this group's earlier joins on this host that were killed (a killed
-/// process cannot clean its own domain): `j<pid>-<group>` domains whose pid is gone.
-fn clean_stale_domains(group: &str) {
-    let Ok(entries) = std::fs::read_dir(fleet_protocol::domain::SHM_DIR) else {
-        return;
-    };
-    let mut stale = std::collections::BTreeSet::new();
-    for entry in entries.flatten() {
-        let name = entry.file_name().to_string_lossy().into_owned();
-        let Some(rest) = name.strip_prefix("fleet_j") else {
-            continue;
-        };
-        let digits: String = rest.chars().take_while(char::is_ascii_digit).collect();
-        let Ok(pid) = digits.parse::<u32>() else {
-            continue;
-        };
-        let domain = join_domain(group, pid);
-        let ours = name.starts_with(&fleet_protocol::domain::domain_prefix(&domain));
-        if ours && pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists() {
-            stale.insert(domain);
-        }
-    }
-    for domain in stale {
-        if !domain_in_use(&domain) {
-            clean_domain(&domain);
-        }
     }
 }
 

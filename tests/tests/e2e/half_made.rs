@@ -11,7 +11,7 @@ use fleet_tests::*;
 
 /// The domain's storages in /dev/shm whose names end with `suffix`.
 fn storages(domain: &str, suffix: &str) -> Vec<std::path::PathBuf> {
-    let prefix = format!("fleet_{domain}_");
+    let prefix = fleet_protocol::domain::domain_prefix(domain);
     fs::read_dir("/dev/shm")
         .unwrap()
         .flatten()

@@ -10,6 +10,7 @@ mod crowd_inputs;
 mod crowds;
 mod description;
 mod determinism;
+mod domains;
 mod escapes;
 mod failures;
 mod faults;
