@@ -46,6 +46,8 @@ pub const MAX_HANDOVER_SUBSCRIBERS: usize = 4;
 /// Subscribers of the description service: every group's active and standby controller at
 /// start, a bridge, and tools (the sample is written once; the capacity costs address space).
 pub const MAX_DESCRIPTION_SUBSCRIBERS: usize = 2 * MAX_GROUPS + 2;
+/// Clients of `fleet/swap`: the `fleet swap`s that may wait for the manager at once.
+pub const MAX_SWAP_CLIENTS: usize = 4;
 /// Nodes that may take part in one service, at least.
 pub const MAX_NODES: usize = 16;
 
@@ -224,15 +226,30 @@ pub fn description_service(node: &Node<Ipc>) -> Result<DescriptionService, Servi
         .map_err(open_failed(DESCRIPTION_SERVICE))
 }
 
-/// `fleet swap`'s requests to the manager of a run.
-pub fn swap_service(node: &Node<Ipc>) -> Result<SwapService, ServiceError> {
-    node.service_builder(&name(SWAP_SERVICE)?)
+/// Which end of `fleet/swap` opens it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SwapEnd {
+    /// The manager: creates the service (or opens it).
+    Server,
+    /// `fleet swap`: only opens it (a run without the service is gone, or not serving yet).
+    Client,
+}
+
+/// `fleet swap`'s requests to the manager of a run. A client slot is held for the whole wait
+/// for the answer: more concurrent `fleet swap`s than [`MAX_SWAP_CLIENTS`] find the service
+/// full (iceoryx2's `ExceedsMaxSupportedClients`, or `ExceedsMaxNumberOfNodes` for more than
+/// [`MAX_NODES`] − 1) until one ends.
+pub fn swap_service(node: &Node<Ipc>, end: SwapEnd) -> Result<SwapService, ServiceError> {
+    let builder = node
+        .service_builder(&name(SWAP_SERVICE)?)
         .request_response::<SwapRequest, SwapReply>()
         .max_servers(1)
-        .max_clients(4)
-        .max_nodes(MAX_NODES)
-        .open_or_create()
-        .map_err(open_failed(SWAP_SERVICE))
+        .max_clients(MAX_SWAP_CLIENTS)
+        .max_nodes(MAX_NODES);
+    match end {
+        SwapEnd::Server => builder.open_or_create().map_err(open_failed(SWAP_SERVICE)),
+        SwapEnd::Client => builder.open().map_err(open_failed(SWAP_SERVICE)),
+    }
 }
 
 fn event_service(

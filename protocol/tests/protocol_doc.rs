@@ -388,7 +388,7 @@ fn opened_settings(domain: &str, groups: usize) -> BTreeMap<String, Settings> {
                 .static_config(),
         ),
     );
-    let swap = services::swap_service(&node).unwrap();
+    let swap = services::swap_service(&node, services::SwapEnd::Server).unwrap();
     let s = swap.static_config();
     put(
         services::SWAP_SERVICE,

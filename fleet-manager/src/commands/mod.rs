@@ -11,6 +11,7 @@ mod run_summary;
 mod scenario_arg;
 mod stress;
 mod swap;
+mod swap_client;
 
 use fleet_protocol::ScenarioError;
 

@@ -1,16 +1,15 @@
 //! `fleet swap RUN`: hand a live run's control to a new controller process.
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-use anyhow::{anyhow, Context, Result};
-use fleet_protocol::node::create_node;
+use anyhow::Result;
 use fleet_protocol::scenario::groups::{self, GroupChoice};
 use fleet_protocol::scenario::{raw::ControllerSection, settings, ControllerProgram};
-use fleet_protocol::services;
 use fleet_protocol::wire::{
     get_text, put_text, SwapRequest, SCHEMA_VERSION, SWAP_IN_CHARGE, SWAP_REFUSED, SWAP_TEXT_LEN,
 };
 
+use super::swap_client::{self, Outcome};
 use super::{controller_arg, BadInput, EXIT_FAILED};
 use crate::cli::SwapArgs;
 use crate::registry;
@@ -46,14 +45,6 @@ pub fn execute(args: &SwapArgs) -> Result<u8> {
             .map_err(|_| BadInput(format!("--group {name}: not a group name (too long)")))?;
     }
 
-    let node = create_node(&run.domain, &format!("fleet-swap-{}", std::process::id()))?;
-    let client = services::swap_service(&node)?
-        .client_builder()
-        .create()
-        .with_context(|| format!("{}: cannot create client", services::SWAP_SERVICE))?;
-    let pending = client
-        .send_copy(request)
-        .with_context(|| format!("cannot send the swap request to run {}", run.id))?;
     let answer_timeout = run
         .startup_timeout_s
         .and_then(|s| Duration::try_from_secs_f64(s).ok())
@@ -61,54 +52,50 @@ pub fn execute(args: &SwapArgs) -> Result<u8> {
         + ANSWER_MARGIN
         // The answer waits for the old controller to hand over and exit.
         + crate::supervise::RETIRE_LIMIT;
-    let deadline = Instant::now() + answer_timeout;
-    loop {
-        if let Some(reply) = pending
-            .receive()
-            .context("waiting for the manager's answer")?
-        {
-            let message = get_text(&reply.message, reply.message_len);
-            if reply.ok == SWAP_REFUSED {
-                return Err(BadInput(format!(
-                    "run {} refused the swap, nothing was started: {}",
-                    run.id,
-                    crate::escape::escaped_lines(&message)
-                ))
-                .into());
-            }
-            if reply.ok == SWAP_IN_CHARGE {
-                let group = args
-                    .group
-                    .as_ref()
-                    .map_or(String::new(), |g| format!(" of group {g}"));
-                println!(
-                    "run {}: controller epoch {} is in charge{group} (was {}), from tick {}",
-                    run.id, reply.to_epoch, reply.from_epoch, reply.at_tick
-                );
-                if message != "swapped" {
-                    // In charge, but the handover went wrong (the old one hung or failed).
-                    eprintln!(
-                        "fleet swap: warning: {}",
-                        crate::escape::escaped_lines(&message)
-                    );
-                }
-                return Ok(0);
-            }
+    let reply = match swap_client::ask(run, request, answer_timeout)? {
+        Outcome::Answered(reply) => reply,
+        Outcome::Interrupted(signal) => {
             eprintln!(
-                "fleet swap: the swap failed, epoch {} stays in charge: {}",
-                reply.from_epoch,
+                "fleet swap: interrupted: run {} may still carry out the swap (`fleet list` \
+                 shows the epoch in charge)",
+                run.id
+            );
+            return Ok(fleet_protocol::shutdown::exit_code_for(signal));
+        }
+    };
+    let message = get_text(&reply.message, reply.message_len);
+    if reply.ok == SWAP_REFUSED {
+        return Err(BadInput(format!(
+            "run {} refused the swap, nothing was started: {}",
+            run.id,
+            crate::escape::escaped_lines(&message)
+        ))
+        .into());
+    }
+    if reply.ok == SWAP_IN_CHARGE {
+        let group = args
+            .group
+            .as_ref()
+            .map_or(String::new(), |g| format!(" of group {g}"));
+        println!(
+            "run {}: controller epoch {} is in charge{group} (was {}), from tick {}",
+            run.id, reply.to_epoch, reply.from_epoch, reply.at_tick
+        );
+        if message != "swapped" {
+            // In charge, but the handover went wrong (the old one hung or failed).
+            eprintln!(
+                "fleet swap: warning: {}",
                 crate::escape::escaped_lines(&message)
             );
-            return Ok(EXIT_FAILED);
         }
-        if Instant::now() > deadline || fleet_protocol::shutdown::requested().is_some() {
-            return Err(anyhow!(
-                "no answer from run {} within {answer_timeout:?}",
-                run.id
-            ));
-        }
-        std::thread::sleep(Duration::from_millis(10));
+        return Ok(0);
     }
+    eprintln!(
+        "fleet swap: the swap failed, epoch {} stays in charge: {}",
+        reply.from_epoch,
+        crate::escape::escaped_lines(&message)
+    );
+    Ok(EXIT_FAILED)
 }
 
 /// `--group` may be left out only when the run has one group, and must name one of the run's

@@ -659,6 +659,8 @@ impl Supervisor<'_> {
             Duration::ZERO
         };
         for g in &mut self.groups {
+            // What a pending swap's answer names as in charge (not epoch 0).
+            let in_charge = g.active_epoch();
             if let Some((_, c)) = g.active.as_mut() {
                 if run_finished {
                     c.wait_or_kill(grace);
@@ -672,7 +674,7 @@ impl Supervisor<'_> {
                     answer(
                         reply,
                         false,
-                        0,
+                        in_charge,
                         sb.epoch,
                         0,
                         "the run ended before the swap",
@@ -684,7 +686,7 @@ impl Supervisor<'_> {
                     answer(
                         reply,
                         false,
-                        0,
+                        in_charge,
                         sb.epoch,
                         0,
                         "the run ended before the swap",

@@ -33,7 +33,7 @@ pub struct SwapAsk {
 
 impl SwapServer {
     pub fn open(node: &Node<Ipc>) -> Result<Self> {
-        let server = services::swap_service(node)?
+        let server = services::swap_service(node, services::SwapEnd::Server)?
             .server_builder()
             .create()
             .with_context(|| format!("{SWAP_SERVICE}: cannot create server"))?;

@@ -33,4 +33,5 @@ mod summary_fields;
 mod supervision;
 mod supervision_fooled;
 mod swap;
+mod swap_client;
 mod tracking;
