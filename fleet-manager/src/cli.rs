@@ -90,7 +90,9 @@ pub struct JoinArgs {
 /// in charge, and the message says why: it exited, the sim refused its samples, or it did not
 /// take over within the run's startup timeout); 2 bad input (no such run, malformed --set,
 /// settings the run refuses, e.g. a negative gain, a --controller program that does not exist:
-/// nothing was started).
+/// nothing was started); also 1 when another swap is in progress or every client slot stays
+/// taken for 5 s ("busy", try again) and when the run dies before it answers; 130 on Ctrl-C
+/// (the run may still carry the swap out).
 #[derive(Debug, Args)]
 pub struct SwapArgs {
     /// The run's id, as `fleet run` printed it (`fleet list` shows the live runs).
