@@ -81,7 +81,7 @@ wire_words! {
     TaskPhase: Parking, Tracking;
     RunPhase: WaitingForController, Running, Finished, Ending;
     WaitReason: Nothing, ControllerConnect, FirstCommands, Commands, Standby, SwapRequest;
-    Refusal: None, Schema, Layout, RobotCount, FutureTick;
+    Refusal: None, Schema, Layout, RobotCount, FutureTick, StaleTick;
     ControlKind: Activate, Detach;
 }
 
@@ -554,6 +554,9 @@ pub enum Refusal {
     RobotCount = 3,
     /// An answer to a tick the sim has not published.
     FutureTick = 4,
+    /// The epoch in charge, from its own publisher, answering a tick it answered already (or
+    /// an older one) while a newer state is out.
+    StaleTick = 5,
 }
 
 impl Refusal {
@@ -566,6 +569,9 @@ impl Refusal {
             }
             Self::RobotCount => "its samples do not hold one command per robot of its group",
             Self::FutureTick => "it answers ticks the sim has not published",
+            Self::StaleTick => {
+                "it answers stale ticks (ticks it answered already, while a newer state was out)"
+            }
         }
     }
 }

@@ -189,6 +189,7 @@ impl<'a, O: Copy + Eq> Intake<'a, O> {
             Refusal::Layout => ignored.layout += 1,
             Refusal::RobotCount => ignored.robot_count += 1,
             Refusal::FutureTick => ignored.future_tick += 1,
+            Refusal::StaleTick => ignored.tick += 1,
         }
         self.refused = (h.epoch, why);
         if self.logged_refusals.insert((h.epoch, why as u32)) {
@@ -254,7 +255,16 @@ impl<'a, O: Copy + Eq> Intake<'a, O> {
         gate.newest_epoch_seen = gate.newest_epoch_seen.max(h.epoch);
         let fresh = gate.last_tick.is_none_or(|last| h.tick > last);
         if h.tick < due.oldest || !fresh {
-            ignored.tick += 1;
+            // The epoch's own publisher answering a tick it answered already (or an older
+            // one) while a newer state is out is no late controller: it answers stale ticks
+            // (a late one answers each state once, in order). Named at once, as a future tick.
+            let owner = gate.active_origin == Some(origin);
+            let newer_out = self.newest_published.is_some_and(|newest| h.tick < newest);
+            if owner && !fresh && newer_out {
+                self.refuse(g, h, Refusal::StaleTick, ignored);
+            } else {
+                ignored.tick += 1;
+            }
             return false;
         }
         gate.last_tick = Some(h.tick);

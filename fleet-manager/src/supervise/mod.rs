@@ -499,16 +499,19 @@ impl Supervisor<'_> {
     }
 
     /// The refusal of `epoch`'s samples by the sim, if the sim refused them and never took
-    /// one (a controller of another schema or layout, or one that answers unpublished ticks):
-    /// named at once rather than waited for. An impostor of an epoch that answered already
-    /// cannot make it fail.
+    /// one (a controller of another schema or layout, or one that answers unpublished ticks),
+    /// or if it answers stale ticks (which only the epoch's own publisher can be refused
+    /// for): named at once rather than waited for. An impostor of an epoch that answered
+    /// already cannot make it fail.
     fn refusal_of(&self, epoch: u32) -> Option<Refusal> {
         let s = &self.status;
         let g = self.launch_of(epoch).group;
-        if s.refused_epoch != epoch || self.seen(g).newest_epoch_seen() >= epoch {
+        if s.refused_epoch != epoch {
             return None;
         }
-        Refusal::from_wire(s.refusal).filter(|r| *r != Refusal::None)
+        let refusal = Refusal::from_wire(s.refusal).filter(|r| *r != Refusal::None)?;
+        let answered = self.seen(g).newest_epoch_seen() >= epoch;
+        (refusal == Refusal::StaleTick || !answered).then_some(refusal)
     }
 
     /// "epoch 2 (python3 park.py) was refused by the sim: its samples carry …".

@@ -331,3 +331,32 @@ fn a_groups_request_resent_after_another_groups_newer_one_is_taken() {
     assert_eq!(i.groups[0].pending.map(|p| p.epoch), Some(3));
     assert_eq!(i.groups[1].pending.map(|p| p.epoch), Some(4));
 }
+
+#[test]
+fn the_owner_answering_a_tick_it_answered_while_a_newer_state_is_out_is_refused_at_once() {
+    use fleet_protocol::wire::Refusal;
+    let s = two_groups();
+    let mut i: Intake<'_, u32> = Intake::new(&s, 1);
+    let mut ignored = Ignored::default();
+    for tick in 0..=5 {
+        i.newest_published = Some(tick);
+        assert!(offer(&mut i, 0, header(1, tick, 6), 7, due(tick)));
+    }
+    // A repeat while no newer state is out is only ignored (a republished state's answer).
+    assert!(!i.admit(0, &header(1, 5, 6), 6, 7, due(5), &mut ignored));
+    assert_eq!((ignored.tick, i.refused.1), (1, Refusal::None));
+    // An impostor's old answers are not the owner's: no refusal of the owner's epoch.
+    i.newest_published = Some(6);
+    assert!(!i.admit(0, &header(1, 1, 6), 6, 9, due(6), &mut ignored));
+    assert_eq!(i.refused.1, Refusal::None);
+    // A late answer, new to the sim, is late, not stale.
+    i.newest_published = Some(8);
+    assert!(!i.admit(0, &header(1, 6, 6), 6, 7, due(8), &mut ignored));
+    assert_eq!(i.refused.1, Refusal::None);
+    // The owner answering tick 3 (5 behind the state out, and answered already): stale.
+    assert!(!i.admit(0, &header(1, 3, 6), 6, 7, due(8), &mut ignored));
+    assert_eq!(i.refused, (1, Refusal::StaleTick));
+    assert_eq!(ignored.tick, 3, "counted with the other answers not due");
+    // Right's controller is untouched by it.
+    assert!(offer(&mut i, 1, header(2, 8, 4), 8, due(8)));
+}
