@@ -5,6 +5,7 @@
 //! the bridge's orders.
 
 mod commands_out;
+mod open;
 mod state_in;
 
 use std::path::PathBuf;
@@ -21,7 +22,7 @@ use zenoh::Wait;
 use crate::keys::Keys;
 use crate::messages::{JoinHello, JoinWelcome, Order, Report};
 use crate::secret::Secret;
-use crate::zconfig::{self, ConfigError};
+use crate::zconfig::ConfigError;
 
 #[derive(Debug, Clone)]
 pub struct JoinSetup {
@@ -112,17 +113,7 @@ impl JoinLink {
     /// Connects, says hello and waits for the welcome (a group still held by a join that is
     /// going away is asked again until `timeout`).
     pub fn connect(setup: &JoinSetup) -> Result<Self, JoinError> {
-        let timeout_ms = setup.timeout.as_millis().min(u64::MAX as u128) as u64;
-        let config = zconfig::join_config(
-            setup.zenoh_config.as_deref(),
-            &setup.connect,
-            setup.secret.hex(),
-            timeout_ms,
-        )?;
-        let session = zenoh::open(config).wait().map_err(|e| JoinError::Open {
-            connect: setup.connect.clone(),
-            reason: e.to_string(),
-        })?;
+        let session = open::session(setup)?;
         let hello = JoinHello {
             fleet_version: env!("CARGO_PKG_VERSION").to_owned(),
             schema_version: fleet_protocol::wire::SCHEMA_VERSION,

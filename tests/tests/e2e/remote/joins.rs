@@ -161,9 +161,10 @@ fn a_join_with_a_wrong_secret_is_refused_and_the_run_completes_with_the_right_on
         .lines()
         .filter(|l| l.contains("\"join-refused\""))
         .count();
-    assert!(
-        refused >= 1,
-        "the refusal is counted in events.jsonl:\n{events}"
+    // One join is one attempt: refused once, not once per Zenoh retry.
+    assert_eq!(
+        refused, 1,
+        "the refusal is counted once in events.jsonl:\n{events}"
     );
     assert!(
         events.contains("UsrPwd"),
@@ -171,7 +172,10 @@ fn a_join_with_a_wrong_secret_is_refused_and_the_run_completes_with_the_right_on
     );
     // The run's results count it too; the right join is the group's only one.
     let counted = summary["joins_refused"].as_u64().unwrap_or_default();
-    assert!(counted >= 1, "summary.json counts the refusal: {summary}");
+    assert_eq!(
+        counted, 1,
+        "summary.json counts the refusal once: {summary}"
+    );
     assert_eq!(
         (&away["remote"]["joins"], &away["remote"]["links_lost"]),
         (&serde_json::json!(1), &serde_json::json!(0)),
