@@ -25,8 +25,8 @@ const ALIVE_EVERY: Duration = Duration::from_millis(200);
 
 /// How the talk ended, when it did not fail.
 pub enum Outcome {
-    /// The manager's answer.
-    Answered(SwapReply),
+    /// The manager's answer (boxed: a reply carries its message text).
+    Answered(Box<SwapReply>),
     /// A signal stopped `fleet swap` (the run may still carry out the swap).
     Interrupted(i32),
 }
@@ -82,7 +82,7 @@ pub fn ask(run: &RunRecord, request: SwapRequest, timeout: Duration) -> Result<O
             .receive()
             .context("waiting for the manager's answer")?
         {
-            return Ok(Outcome::Answered(*reply));
+            return Ok(Outcome::Answered(Box::new(*reply)));
         }
         if let Some(signal) = shutdown::requested() {
             return Ok(Outcome::Interrupted(signal));
