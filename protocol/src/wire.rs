@@ -881,7 +881,7 @@ mod tests {
         round_trip(WaitReason::ALL, |v| v as u32, WaitReason::from_wire);
         assert_eq!(WaitReason::ALL.len(), 6);
         round_trip(Refusal::ALL, |v| v as u32, Refusal::from_wire);
-        assert_eq!(Refusal::ALL.len(), 5);
+        assert_eq!(Refusal::ALL.len(), 6);
         round_trip(ControlKind::ALL, |v| v as u32, ControlKind::from_wire);
         assert_eq!(TaskStatus::of(true), TaskStatus::Done);
         assert_eq!(TaskStatus::of(false), TaskStatus::Active);
