@@ -12,6 +12,9 @@
 //! * `wrong-count:E` — samples of epoch E with one command more than the fleet has robots.
 //! * `future-tick:E` — well-formed samples of epoch E answering a tick the sim has not
 //!   published.
+//! * `stale-tick:E` — epoch E's controller (the one in charge, its first publisher): it
+//!   answers each state it sees, the first 10 with their own tick, then with a tick 5 behind
+//!   (one it answered already) while that newer state is out.
 //!
 //! These prove that the sim reports the refusal by epoch and reason on its status; they
 //! subscribe to the state as a controller does, so that a sim waiting at start for a
@@ -47,7 +50,12 @@ fn main() {
     assert!(
         matches!(
             mode,
-            "flood" | "wrong-layout" | "wrong-schema" | "wrong-count" | "future-tick"
+            "flood"
+                | "wrong-layout"
+                | "wrong-schema"
+                | "wrong-count"
+                | "future-tick"
+                | "stale-tick"
         ),
         "unknown mode {mode}"
     );
@@ -65,13 +73,17 @@ fn main() {
         .unwrap();
     // In the refusal modes it subscribes to the state too, as a controller does, so that a
     // sim waiting for a controller sees one connected and refuses its answers.
-    let _state = (mode != "flood").then(|| {
+    let state = (mode != "flood").then(|| {
         services::state_service(&node, groups)
             .unwrap()
             .subscriber_builder()
             .create()
             .unwrap()
     });
+    if mode == "stale-tick" {
+        let state = state.expect("subscribed");
+        return answer_stale(&state, &publisher, &notifier, rogue_epoch, robots);
+    }
     let mut i = 0u64;
     while shutdown::requested().is_none() {
         // Flood, cycling: a foreign epoch at a future tick; the active epoch (an impostor:
@@ -119,6 +131,57 @@ fn main() {
         } else if i.is_multiple_of(64) {
             std::thread::yield_now();
         }
+    }
+}
+
+type StateSubscriber = iceoryx2::port::subscriber::Subscriber<
+    services::Ipc,
+    [fleet_protocol::wire::RobotState],
+    fleet_protocol::wire::StateHeader,
+>;
+type CommandPublisher =
+    iceoryx2::port::publisher::Publisher<services::Ipc, [RobotCommand], CommandHeader>;
+
+/// `stale-tick`: answers each new state of the sim as epoch `epoch`, the first 10 with their
+/// own tick, then with a tick 5 behind, until stopped.
+fn answer_stale(
+    state: &StateSubscriber,
+    publisher: &CommandPublisher,
+    notifier: &iceoryx2::port::notifier::Notifier<services::Ipc>,
+    epoch: u32,
+    robots: usize,
+) {
+    let mut answered = 0u64;
+    let mut last: Option<u64> = None;
+    while shutdown::requested().is_none() {
+        let mut newest = None;
+        while let Ok(Some(sample)) = state.receive() {
+            newest = Some(sample.user_header().tick);
+        }
+        let Some(tick) = newest.filter(|t| last.is_none_or(|l| *t > l)) else {
+            std::thread::sleep(std::time::Duration::from_millis(1));
+            continue;
+        };
+        last = Some(tick);
+        let answer = if answered < 10 {
+            tick
+        } else {
+            tick.saturating_sub(5)
+        };
+        answered += 1;
+        let loan = publisher.loan_slice_uninit(robots).unwrap();
+        let mut out = loan.write_from_fn(|_| RobotCommand::parking(0.0, 0.0, false));
+        *out.user_header_mut() = CommandHeader {
+            schema_version: SCHEMA_VERSION,
+            layout_fingerprint: fleet_protocol::wire::LAYOUT_FINGERPRINT,
+            epoch,
+            tick: answer,
+            robot_count: robots as u32,
+            compute_ns: 0,
+            sent_at_ns: monotonic_ns(),
+        };
+        let _ = out.send();
+        let _ = notifier.notify();
     }
 }
 

@@ -121,3 +121,59 @@ fn a_first_controller_of_another_layout_is_named_when_the_sim_gives_up() {
     assert!(cleaned.status.success(), "{}", text(&cleaned.stderr));
     assert_nothing_left(&domain);
 }
+
+/// A controller in charge that answers ticks behind the state out (ones it answered already)
+/// is refused at once for stale ticks, not left to the watchdog ("stopped answering").
+#[test]
+fn the_controller_in_charge_answering_stale_ticks_is_refused_at_once() {
+    let dir = scratch("refused-stale");
+    let domain = format!("refused-stale-{}", std::process::id());
+    let mut sim = Command::new(bin("fleet-sim"));
+    sim.arg("--scenario")
+        .arg(config("tests/long-lockstep.toml"))
+        .args(["--domain", &domain])
+        .arg("--out")
+        .arg(dir.join("out"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped());
+    let sim = sim.spawn().unwrap();
+    let node = create_node(&domain, &format!("test-stale-{}", std::process::id())).unwrap();
+    let sub = services::status_service(&node)
+        .unwrap()
+        .subscriber_builder()
+        .create()
+        .unwrap();
+    let mut rogue = Command::new(bin("rogue-publisher"))
+        .args([domain.as_str(), "8", "stale-tick:1"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // Named while the sim still waits for the answer (lockstep-timeout is 5 s): no watchdog.
+    let mut seen = (0, 0, 0);
+    wait_until(Duration::from_secs(60), "the stale-tick refusal", || {
+        while let Ok(Some(sample)) = sub.receive() {
+            let s = sample.payload();
+            seen = (s.refused_epoch, s.refusal, s.watchdog_stops);
+        }
+        (seen.0, seen.1) == (1, Refusal::StaleTick as u32)
+    });
+    assert_eq!(seen.2, 0, "named before the watchdog stopped anything");
+    unsafe { libc::kill(rogue.id() as i32, libc::SIGTERM) };
+    rogue.wait().unwrap();
+    unsafe { libc::kill(sim.id() as i32, libc::SIGTERM) };
+    let output = wait_with_watchdog(sim, Duration::from_secs(60));
+    let stderr = text(&output.stderr);
+    assert!(
+        stderr.contains("it answers stale ticks"),
+        "the sim's log names it:\n{stderr}"
+    );
+    drop(sub);
+    drop(node);
+    let cleaned = Command::new(bin("fleet"))
+        .args(["clean", "--domain", &domain])
+        .output()
+        .unwrap();
+    assert!(cleaned.status.success(), "{}", text(&cleaned.stderr));
+    assert_nothing_left(&domain);
+}
