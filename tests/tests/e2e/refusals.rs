@@ -1,6 +1,7 @@
 //! The sim refuses command samples it cannot trust — another wire schema, another layout
-//! fingerprint, another robot count, an answer to a tick it never published — counts them, logs each epoch and
-//! reason once, and names the newest refusal (epoch and reason) on every status report.
+//! fingerprint, another robot count, an answer to a tick it never published, the controller
+//! in charge answering stale ticks — counts them, logs each epoch and reason once, and names
+//! the newest refusal (epoch and reason) on every status report.
 
 use std::process::{Command, Stdio};
 use std::time::Duration;
