@@ -157,9 +157,13 @@ fn a_run_killed_while_a_swap_waits_ends_the_wait_saying_so() {
     wait_until(LIMIT, "the killed run's children to end", || {
         processes_of(&domain).is_empty()
     });
-    let mut clean = fleet();
-    clean.arg("clean");
-    let cleaned = run_with_watchdog(clean, LIMIT);
-    assert_eq!(code(cleaned.status), 0, "{}", all(&cleaned));
+    // Its record, or by name (a `fleet run` elsewhere on the host may have reaped the record
+    // first: each reaps the dead runs of the registry it shares).
+    for args in [vec!["clean"], vec!["clean", "--domain", domain.as_str()]] {
+        let mut clean = fleet();
+        clean.args(&args);
+        let cleaned = run_with_watchdog(clean, LIMIT);
+        assert_eq!(code(cleaned.status), 0, "{args:?}: {}", all(&cleaned));
+    }
     assert_nothing_left(&domain);
 }
