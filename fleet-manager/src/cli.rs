@@ -36,8 +36,9 @@ pub enum Command {
     /// collided) and RUN_DIR/errors.png (error to goal or reference over time). `fleet run` does
     /// this itself at the end unless --no-plot.
     Plot(PlotArgs),
-    /// Remove what dead runs left in /dev/shm and iceoryx2's folders (runs clean up after
-    /// themselves; this is for processes killed with SIGKILL, e.g. started by hand).
+    /// Remove what dead runs and killed joins left in /dev/shm and iceoryx2's folders (runs
+    /// clean up after themselves; this is for processes killed with SIGKILL, e.g. started by
+    /// hand).
     Clean(CleanArgs),
     /// Run a remote group (`host = "remote"`) of a run on another host: connect to the run's
     /// bridge (Zenoh), mirror its fleet in a local iceoryx2 domain and run the group's
@@ -89,7 +90,9 @@ pub struct JoinArgs {
 /// in charge, and the message says why: it exited, the sim refused its samples, or it did not
 /// take over within the run's startup timeout); 2 bad input (no such run, malformed --set,
 /// settings the run refuses, e.g. a negative gain, a --controller program that does not exist:
-/// nothing was started).
+/// nothing was started); also 1 when another swap is in progress or every client slot stays
+/// taken for 5 s ("busy", try again) and when the run dies before it answers; 130 on Ctrl-C
+/// (the run may still carry the swap out).
 #[derive(Debug, Args)]
 pub struct SwapArgs {
     /// The run's id, as `fleet run` printed it (`fleet list` shows the live runs).

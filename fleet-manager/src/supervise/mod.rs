@@ -502,16 +502,19 @@ impl Supervisor<'_> {
     }
 
     /// The refusal of `epoch`'s samples by the sim, if the sim refused them and never took
-    /// one (a controller of another schema or layout, or one that answers unpublished ticks):
-    /// named at once rather than waited for. An impostor of an epoch that answered already
-    /// cannot make it fail.
+    /// one (a controller of another schema or layout, or one that answers unpublished ticks),
+    /// or if it answers stale ticks (which only the epoch's own publisher can be refused
+    /// for): named at once rather than waited for. An impostor of an epoch that answered
+    /// already cannot make it fail.
     fn refusal_of(&self, epoch: u32) -> Option<Refusal> {
         let s = &self.status;
         let g = self.launch_of(epoch).group;
-        if s.refused_epoch != epoch || self.seen(g).newest_epoch_seen() >= epoch {
+        if s.refused_epoch != epoch {
             return None;
         }
-        Refusal::from_wire(s.refusal).filter(|r| *r != Refusal::None)
+        let refusal = Refusal::from_wire(s.refusal).filter(|r| *r != Refusal::None)?;
+        let answered = self.seen(g).newest_epoch_seen() >= epoch;
+        (refusal == Refusal::StaleTick || !answered).then_some(refusal)
     }
 
     /// "epoch 2 (python3 park.py) was refused by the sim: its samples carry …".
@@ -676,6 +679,8 @@ impl Supervisor<'_> {
             Duration::ZERO
         };
         for g in &mut self.groups {
+            // What a pending swap's answer names as in charge (not epoch 0).
+            let in_charge = g.active_epoch();
             if let Some((_, c)) = g.active.as_mut() {
                 if run_finished {
                     c.wait_or_kill(grace);
@@ -689,7 +694,7 @@ impl Supervisor<'_> {
                     answer(
                         reply,
                         false,
-                        0,
+                        in_charge,
                         sb.epoch,
                         0,
                         "the run ended before the swap",
@@ -701,7 +706,7 @@ impl Supervisor<'_> {
                     answer(
                         reply,
                         false,
-                        0,
+                        in_charge,
                         sb.epoch,
                         0,
                         "the run ended before the swap",
