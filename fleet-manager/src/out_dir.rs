@@ -14,7 +14,7 @@
 use std::fs::{self, File};
 use std::io::{Read, Seek, Write};
 use std::os::fd::AsRawFd;
-use std::os::unix::fs::{MetadataExt, OpenOptionsExt};
+use std::os::unix::fs::{DirBuilderExt, MetadataExt, OpenOptionsExt};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
@@ -76,8 +76,13 @@ const CLAIM_TRIES: usize = 100;
 /// it, or if it holds a finished run's results and `overwrite` is not set.
 pub fn claim(dir: &Path, run_id: &str, overwrite: bool) -> Result<OutDirLock> {
     let shown = || escaped(&dir.display().to_string()).into_owned();
-    fs::create_dir_all(dir)
+    // 0755 whatever the umask allows beyond it: a folder the run made is never one it refuses.
+    fs::DirBuilder::new()
+        .recursive(true)
+        .mode(0o755)
+        .create(dir)
         .map_err(|e| BadInput(format!("cannot create the output folder {}: {e}", shown())))?;
+    check_private(dir, &shown())?;
     let path = dir.join(LOCK_FILE);
     let mut lock = None;
     for _ in 0..CLAIM_TRIES {
@@ -126,6 +131,7 @@ pub fn claim(dir: &Path, run_id: &str, overwrite: bool) -> Result<OutDirLock> {
     };
     // From here on an error drops the claim, which removes the lock file again: a refused
     // run leaves nothing of its own in the folder.
+    check_no_links(dir, &shown())?;
     if let Some(found) = RESULTS.iter().find(|f| dir.join(f).exists()) {
         if !overwrite {
             return Err(BadInput(format!(
@@ -144,6 +150,73 @@ pub fn claim(dir: &Path, run_id: &str, overwrite: bool) -> Result<OutDirLock> {
         .and_then(|()| file.write_all(holder.as_bytes()))
         .with_context(|| format!("cannot write to the output folder {}", shown()))?;
     Ok(lock)
+}
+
+/// The folder must be ours and writable by no one else, as OpenSSH asks of `~/.ssh`: another
+/// user who can write it could put a link at a name the run writes (`sim.log` → a file of
+/// ours) between our check and our write.
+fn check_private(dir: &Path, shown: &str) -> Result<()> {
+    let meta = fs::metadata(dir)
+        .map_err(|e| BadInput(format!("cannot use the output folder {shown}: {e}")))?;
+    if !meta.is_dir() {
+        return Err(BadInput(format!("the output folder {shown} is not a folder")).into());
+    }
+    let uid = fleet_protocol::registry::current_uid();
+    if meta.uid() != uid {
+        return Err(BadInput(format!(
+            "the output folder {shown} is owned by uid {}, not by you (uid {uid}): a run writes \
+             only into a folder of its user's; choose another --out",
+            meta.uid()
+        ))
+        .into());
+    }
+    let mode = meta.mode() & 0o7777;
+    if mode & 0o022 != 0 {
+        return Err(BadInput(format!(
+            "the output folder {shown} can be written by others (mode {mode:03o}), who could put \
+             links in it for the run to write through: `chmod go-w` it or choose another --out"
+        ))
+        .into());
+    }
+    Ok(())
+}
+
+/// A name the run writes must not be a link or anything but a regular file: the run would
+/// write through it (truncating the link's target, or creating a file where a dangling one
+/// points). Refused, naming it, rather than removed: the user put it there.
+fn check_no_links(dir: &Path, shown: &str) -> Result<()> {
+    let entries = fs::read_dir(dir)
+        .map_err(|e| BadInput(format!("cannot read the output folder {shown}: {e}")))?;
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if !is_run_file(&name) {
+            continue;
+        }
+        let Ok(kind) = entry.file_type() else {
+            continue;
+        };
+        let what = if kind.is_symlink() {
+            "a symbolic link"
+        } else if kind.is_file() {
+            continue;
+        } else {
+            "not a regular file"
+        };
+        return Err(BadInput(format!(
+            "the output folder {shown} holds {}, which is {what}: a run does not write through \
+             links or into anything but its own files; remove it or choose another --out",
+            escaped(&name)
+        ))
+        .into());
+    }
+    Ok(())
+}
+
+/// Whether `name` is one a run writes into its folder.
+fn is_run_file(name: &str) -> bool {
+    RUN_FILES.contains(&name)
+        || (name.starts_with("controller-e") && name.ends_with(".log"))
+        || (name.starts_with("scenario-e") && name.ends_with(".toml"))
 }
 
 /// Below this much free space, a failed run's message says the disk is full.
@@ -178,10 +251,7 @@ fn remove_run_files(dir: &Path) -> Result<()> {
         .flatten()
         .flatten()
         .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| {
-            (n.starts_with("controller-e") && n.ends_with(".log"))
-                || (n.starts_with("scenario-e") && n.ends_with(".toml"))
-        });
+        .filter(|n| is_run_file(n) && !RUN_FILES.contains(&n.as_str()));
     let names: Vec<String> = RUN_FILES
         .iter()
         .map(|n| n.to_string())
@@ -293,5 +363,58 @@ mod tests {
         assert!(dir.join("notes.txt").exists());
         drop(lock);
         fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_folder_others_can_write_or_another_users_is_refused() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = scratch("shared");
+        fs::create_dir_all(&dir).unwrap();
+        for mode in [0o777, 0o775, 0o1777] {
+            fs::set_permissions(&dir, fs::Permissions::from_mode(mode)).unwrap();
+            let err = claim(&dir, "run-a", false).unwrap_err().to_string();
+            assert!(err.contains("can be written by others"), "{mode:o}: {err}");
+            assert!(!dir.join(LOCK_FILE).exists(), "nothing made in it");
+        }
+        fs::set_permissions(&dir, fs::Permissions::from_mode(0o755)).unwrap();
+        drop(claim(&dir, "run-a", false).unwrap());
+        // Another user's folder (only root can make one here).
+        if fleet_protocol::registry::current_uid() == 0 {
+            let c = std::ffi::CString::new(dir.to_str().unwrap()).unwrap();
+            // SAFETY: a valid path and plain ids.
+            assert_eq!(unsafe { libc::chown(c.as_ptr(), 4242, 4242) }, 0);
+            let err = claim(&dir, "run-a", false).unwrap_err().to_string();
+            assert!(err.contains("owned by uid 4242, not by you"), "{err}");
+        }
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn links_at_the_names_a_run_writes_are_refused_and_left_alone() {
+        let dir = scratch("links");
+        fs::create_dir_all(&dir).unwrap();
+        let target = dir.with_extension("target");
+        fs::write(&target, "keep").unwrap();
+        for name in ["sim.log", "controller-e1.log", "summary.json"] {
+            std::os::unix::fs::symlink(&target, dir.join(name)).unwrap();
+            for overwrite in [false, true] {
+                let err = claim(&dir, "run-a", overwrite).unwrap_err().to_string();
+                assert!(
+                    err.contains(&format!("holds {name}, which is a symbolic link")),
+                    "{err}"
+                );
+            }
+            assert!(
+                fs::symlink_metadata(dir.join(name)).is_ok(),
+                "the link stays"
+            );
+            fs::remove_file(dir.join(name)).unwrap();
+        }
+        assert_eq!(fs::read_to_string(&target).unwrap(), "keep");
+        // A link of another name is the user's business.
+        std::os::unix::fs::symlink(&target, dir.join("notes")).unwrap();
+        drop(claim(&dir, "run-a", false).unwrap());
+        fs::remove_dir_all(&dir).unwrap();
+        fs::remove_file(&target).unwrap();
     }
 }

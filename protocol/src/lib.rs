@@ -10,7 +10,8 @@
 //!   process opens it with identical settings.
 //! * [`domain`] — the iceoryx2 configuration that keeps one run's files apart from another's.
 //! * [`scenario`] — the scenario file: its schema, validation and the resolved fleet.
-//! * [`results`] — what a run writes (`summary.json`).
+//! * [`results`] — what a run writes (`summary.json`); [`results_file`] creates each file a
+//!   run writes, never through a link.
 //! * [`ranges`] — the allowed ranges of durations, counts and rates a user gives.
 //! * [`registry`] — where the host's run registry lives.
 //!
@@ -31,6 +32,7 @@ pub mod referee;
 pub mod reference;
 pub mod registry;
 pub mod results;
+pub mod results_file;
 pub mod rng;
 pub mod scenario;
 pub mod services;

@@ -126,9 +126,9 @@ impl Late {
         let text = format!("{line}\n");
         let file = match &mut self.file {
             Some(f) => f,
-            None => self.file.insert(
-                File::create(path).with_context(|| format!("cannot create {}", path.display()))?,
-            ),
+            None => self
+                .file
+                .insert(fleet_protocol::results_file::create_result_file(path)?),
         };
         file.write_all(text.as_bytes())
             .with_context(|| format!("cannot write {}", path.display()))

@@ -48,8 +48,7 @@ impl TrajectoryCsv {
         if every == 0 {
             return Ok(None);
         }
-        let file =
-            File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+        let file = fleet_protocol::results_file::create_result_file(path)?;
         let mut out = BufWriter::with_capacity(1 << 20, file);
         writeln!(out, "{CSV_HEADER}")
             .with_context(|| format!("cannot write {}", path.display()))?;

@@ -64,7 +64,10 @@ pub fn stress_file(given: Option<&Path>, folder: &Path) -> std::io::Result<PathB
         return Ok(PathBuf::from(STRESS_FILE));
     }
     let path = folder.join("stress-scenario.toml");
-    std::fs::write(&path, BUILT_IN_STRESS)?;
+    std::io::Write::write_all(
+        &mut fleet_protocol::results_file::create_result_file(&path)?,
+        BUILT_IN_STRESS.as_bytes(),
+    )?;
     Ok(path)
 }
 

@@ -2,7 +2,6 @@
 //! (plotters' own file output goes through the `image` crate, JPEG and BMP codecs included:
 //! compile time for nothing here.)
 
-use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
 
@@ -15,7 +14,7 @@ pub fn canvas((w, h): (u32, u32)) -> Vec<u8> {
 
 /// Writes `rgb` (3 bytes a pixel, rows top to bottom) of `(width, height)` pixels to `path`.
 pub fn write(path: &Path, (w, h): (u32, u32), rgb: &[u8]) -> Result<()> {
-    let file = File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+    let file = fleet_protocol::results_file::create_result_file(path)?;
     let mut encoder = png::Encoder::new(BufWriter::new(file), w, h);
     encoder.set_color(png::ColorType::Rgb);
     encoder.set_depth(png::BitDepth::Eight);

@@ -43,7 +43,11 @@ pub fn write(path: &std::path::Path, text: &str) -> std::io::Result<String> {
         Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(e),
         _ => {}
     }
-    std::fs::write(path, text)?;
+    // New, never through a link (whatever was at the name is gone above).
+    std::io::Write::write_all(
+        &mut crate::results_file::create_new_result_file(path)?,
+        text.as_bytes(),
+    )?;
     std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o444))?;
     Ok(fingerprint(text))
 }

@@ -101,15 +101,20 @@ impl View {
             None => None,
         };
         let mcap = match &cfg.mcap {
-            Some(path) => Some(
-                ctx.mcap_writer_with_options(
-                    McapWriteOptions::default()
-                        .chunk_size(Some(CHUNK_BYTES))
-                        .compression(Some(McapCompression::Lz4)),
+            Some(path) => {
+                // New (O_EXCL), never through a link at the name.
+                let file = fleet_protocol::results_file::create_new_result_file(path)
+                    .with_context(|| format!("cannot create the recording {}", path.display()))?;
+                Some(
+                    ctx.mcap_writer_with_options(
+                        McapWriteOptions::default()
+                            .chunk_size(Some(CHUNK_BYTES))
+                            .compression(Some(McapCompression::Lz4)),
+                    )
+                    .create(std::io::BufWriter::new(file))
+                    .with_context(|| format!("cannot create the recording {}", path.display()))?,
                 )
-                .create_new_buffered_file(path)
-                .with_context(|| format!("cannot create the recording {}", path.display()))?,
-            ),
+            }
             None => None,
         };
         // The file gets the one-off topics now; a live client gets them when it subscribes.
