@@ -141,7 +141,9 @@ impl SecretFiles {
                 continue;
             }
             // One unreadable entry (a run ending meanwhile) does not end the search.
-            let Ok(listens) = std::fs::read_to_string(&path) else {
+            let Ok(listens) =
+                fleet_protocol::scenario::read::read_bounded(&path, 4096, "a listen file")
+            else {
                 continue;
             };
             if listens.trim() == endpoint {
@@ -180,6 +182,7 @@ fn write_private(path: &Path, text: &str) -> Result<(), SecretError> {
         .write(true)
         .create_new(true)
         .mode(0o600)
+        .custom_flags(libc::O_NOFOLLOW)
         .open(path)
         .map_err(err)?;
     f.write_all(text.as_bytes()).map_err(err)

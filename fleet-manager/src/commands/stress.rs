@@ -9,11 +9,15 @@
 //! the sizes showed, and only that ([`verdict`]): "all sizes held" when none failed, the
 //! largest that held otherwise, and the sizes that did not hold or did not run.
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
 use anyhow::{Context, Result};
 use fleet_protocol::results::Summary;
+use fleet_protocol::results_file::create_result_file;
+use fleet_protocol::scenario::limits::MAX_SUMMARY_BYTES;
+use fleet_protocol::scenario::read::read_bounded;
 use fleet_protocol::scenario::{Mode, Overrides};
 use fleet_protocol::shutdown;
 use serde::Serialize;
@@ -336,7 +340,9 @@ pub fn execute(args: &StressArgs) -> Result<u8> {
 
 fn write_report(out: &Path, report: &StressReport) -> Result<()> {
     let path = out.join("stress.json");
-    std::fs::write(&path, serde_json::to_string_pretty(report)? + "\n")
+    let text = serde_json::to_string_pretty(report)? + "\n";
+    create_result_file(&path)
+        .and_then(|mut f| f.write_all(text.as_bytes()))
         .with_context(|| format!("cannot write {}", path.display()))
 }
 
@@ -372,7 +378,7 @@ fn run_size(
     expected_ticks: u64,
 ) -> Result<Option<SizeResult>> {
     let dir = out.join(format!("robots-{n}"));
-    let log = std::fs::File::create(out.join(format!("robots-{n}.log")))?;
+    let log = create_result_file(&out.join(format!("robots-{n}.log")))?;
     let mut command = Command::new(std::env::current_exe()?);
     command.arg("run").arg(scenario);
     // The same controller flags as given (this process's folder is the child's, so relative
@@ -406,7 +412,7 @@ fn run_size(
         .stderr(log)
         .status()
         .context("cannot start fleet run")?;
-    let Ok(text) = std::fs::read_to_string(dir.join("summary.json")) else {
+    let Ok(text) = read_bounded(&dir.join("summary.json"), MAX_SUMMARY_BYTES, "a summary") else {
         eprintln!(
             "fleet stress: {n} robots did not run (fleet run {}; see {})",
             crate::launch::describe(status),
@@ -414,7 +420,7 @@ fn run_size(
         );
         return Ok(None);
     };
-    let s: Summary = serde_json::from_str(&text).context("summary.json")?;
+    let s = Summary::from_json(&text).context("summary.json")?;
     let res = s.resources.unwrap_or_default();
     Ok(Some(SizeResult {
         robots: n,

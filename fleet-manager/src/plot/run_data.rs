@@ -2,12 +2,13 @@
 //! robot's decimated path and reference, and the error over time.
 
 use std::collections::HashMap;
-use std::fs::File;
 use std::io::{BufRead, BufReader};
 use std::path::Path;
 
 use anyhow::Result;
 use fleet_protocol::results::Summary;
+use fleet_protocol::scenario::limits::MAX_SUMMARY_BYTES;
+use fleet_protocol::scenario::read::{open_regular, read_bounded, ReadError};
 
 use super::bands::{band, Band};
 use super::csv::Rows;
@@ -69,14 +70,15 @@ pub fn read_run(dir: &Path, budget: Budget) -> Result<RunData> {
     }
     let summary = read_summary(&dir.join("summary.json"))?;
     let csv_path = dir.join("trajectories.csv");
-    let file = File::open(&csv_path).map_err(|e| {
-        BadInput(if e.kind() == std::io::ErrorKind::NotFound {
-            format!(
+    // A regular file only (a FIFO would block, a device stream without end): a regular
+    // file's stream ends, so it is read as one however large.
+    let file = open_regular(&csv_path).map_err(|e| {
+        BadInput(match e {
+            ReadError::Io { error, .. } if error.kind() == std::io::ErrorKind::NotFound => format!(
                 "{} has no trajectories.csv (was the run made with --record-every 0?)",
                 dir.display()
-            )
-        } else {
-            format!("cannot open {}: {e}", csv_path.display())
+            ),
+            e => e.to_string(),
         })
     })?;
     let input = BufReader::with_capacity(1 << 20, file);
@@ -84,15 +86,16 @@ pub fn read_run(dir: &Path, budget: Budget) -> Result<RunData> {
 }
 
 fn read_summary(path: &Path) -> Result<Summary> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
+    let text = read_bounded(path, MAX_SUMMARY_BYTES, "a summary").map_err(|e| {
         let dir = path.parent().unwrap_or(path).display();
-        BadInput(if e.kind() == std::io::ErrorKind::NotFound {
-            format!("{dir} has no summary.json: is it a run's results folder?")
-        } else {
-            format!("cannot read {}: {e}", path.display())
+        BadInput(match e {
+            ReadError::Io { error, .. } if error.kind() == std::io::ErrorKind::NotFound => {
+                format!("{dir} has no summary.json: is it a run's results folder?")
+            }
+            e => e.to_string(),
         })
     })?;
-    serde_json::from_str(&text)
+    Summary::from_json(&text)
         .map_err(|e| BadInput(format!("{}: not a run summary: {e}", path.display())).into())
 }
 

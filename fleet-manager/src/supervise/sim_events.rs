@@ -6,13 +6,18 @@
 //! swap's miss sits beside the swap. Once the sim has ended and its last lines are in, the
 //! file goes.
 
-use std::fs::File;
 use std::io::{Read, Seek, SeekFrom};
 use std::path::PathBuf;
 
+use fleet_protocol::scenario::read::open_regular;
 use serde_json::Value;
 
 use super::events::EventLog;
+
+/// Bytes taken from the file at one poll at most (the rest at the next).
+const MAX_READ_PER_POLL: u64 = 1 << 20;
+/// The longest line kept waiting for its end.
+const MAX_LINE_BYTES: usize = 1 << 20;
 
 pub struct SimEvents {
     path: PathBuf,
@@ -33,15 +38,28 @@ impl SimEvents {
 
     /// Logs every line the sim finished since the last call.
     pub fn take(&mut self, log: &mut EventLog) {
-        let Ok(mut file) = File::open(&self.path) else {
-            return; // none yet: no miss, no overrun
+        // A regular file only (never blocking): none yet is no miss, no overrun.
+        let Ok(mut file) = open_regular(&self.path) else {
+            return;
         };
         let mut new = Vec::new();
-        if file.seek(SeekFrom::Start(self.offset)).is_err() || file.read_to_end(&mut new).is_err() {
+        if file.seek(SeekFrom::Start(self.offset)).is_err()
+            || file.take(MAX_READ_PER_POLL).read_to_end(&mut new).is_err()
+        {
             return;
         }
         self.offset += new.len() as u64;
         self.partial.extend_from_slice(&new);
+        if self.partial.len() > MAX_LINE_BYTES && !self.partial.contains(&b'\n') {
+            // Not a line the sim writes (each is a few hundred bytes): dropped, not kept.
+            self.partial.clear();
+            log.log(
+                0.0,
+                "sim-event",
+                serde_json::json!({"dropped": "a line over 1 MiB"}),
+            );
+            return;
+        }
         let Some(end) = self.partial.iter().rposition(|&b| b == b'\n') else {
             return;
         };

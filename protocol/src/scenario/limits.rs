@@ -11,6 +11,26 @@ pub const MAX_USER_FILE_BYTES: u64 = 4 << 20;
 /// at most a few times a user's file).
 pub const MAX_FROZEN_FILE_BYTES: u64 = 64 << 20;
 
+/// Bytes of a run's `summary.json` read back (by `fleet run`, `fleet plot`, `fleet stress`):
+/// about 1 KB a robot, so 100 MB for [`MAX_ROBOTS`]; a file far over that is not a summary.
+pub const MAX_SUMMARY_BYTES: u64 = 1 << 30;
+
+/// Bytes of a small file of the project's own or a user's that is not a scenario: a Zenoh
+/// config (`--zenoh-config`), a run's secret or users file, a registry record.
+pub const MAX_SMALL_FILE_BYTES: u64 = 1 << 20;
+
+/// The largest magnitude of a number that reaches the physics engine's 32-bit floats
+/// (lengths, positions, masses, torques, friction, speeds, gains): an `f32` holds up to
+/// 3.4e38, and anything past it becomes infinite in the first step.
+pub const MAX_MAGNITUDE: f64 = 1e9;
+
+/// The largest magnitude of an angle (rad): headings and obstacle angles, a few hundred turns.
+pub const MAX_ANGLE_RAD: f64 = 1e3;
+
+/// The largest `scenario.seed`: TOML's integers are signed 64-bit, and every process reads
+/// the seed back from the frozen scenario's TOML.
+pub const MAX_SEED: u64 = i64::MAX as u64;
+
 /// Robots in one fleet, explicit and generated together.
 pub const MAX_ROBOTS: usize = 100_000;
 

@@ -54,12 +54,21 @@ pub fn read_bounded(path: &Path, limit: u64, what: &'static str) -> Result<Strin
     read_with(path, limit, what, false)
 }
 
-fn read_with(
+/// Reads a regular file of at most `limit` bytes as bytes, never blocking (a CSV, a JSON file
+/// whose text is checked by its parser).
+pub fn read_bounded_bytes(
     path: &Path,
     limit: u64,
     what: &'static str,
-    frozen_allowed: bool,
-) -> Result<String, ReadError> {
+) -> Result<Vec<u8>, ReadError> {
+    let mut file = open_regular(path)?;
+    read_at_most(&mut file, path, limit, what)
+}
+
+/// Opens a regular file for reading, never blocking: a FIFO, a device, a socket or a folder is
+/// refused by kind. For a file read as a stream (each read of it then ends: a regular file
+/// has an end).
+pub fn open_regular(path: &Path) -> Result<File, ReadError> {
     let io = |error| ReadError::Io {
         path: path.to_owned(),
         error,
@@ -76,8 +85,45 @@ fn read_with(
             kind: describe(kind),
         });
     }
+    Ok(file)
+}
+
+/// At most `limit` bytes of `file`, or [`ReadError::TooLarge`].
+fn read_at_most(
+    file: &mut File,
+    path: &Path,
+    limit: u64,
+    what: &'static str,
+) -> Result<Vec<u8>, ReadError> {
     let mut bytes = Vec::new();
-    let mut file = file;
+    file.take(limit + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|error| ReadError::Io {
+            path: path.to_owned(),
+            error,
+        })?;
+    if bytes.len() as u64 > limit {
+        return Err(ReadError::TooLarge {
+            path: path.to_owned(),
+            limit,
+            what,
+        });
+    }
+    Ok(bytes)
+}
+
+fn read_with(
+    path: &Path,
+    limit: u64,
+    what: &'static str,
+    frozen_allowed: bool,
+) -> Result<String, ReadError> {
+    let io = |error| ReadError::Io {
+        path: path.to_owned(),
+        error,
+    };
+    let mut file = open_regular(path)?;
+    let mut bytes = Vec::new();
     (&mut file)
         .take(limit + 1)
         .read_to_end(&mut bytes)
@@ -187,6 +233,24 @@ mod tests {
         std::fs::write(&path, &text[1..]).unwrap();
         let e = read_user_file(&path).unwrap_err().to_string();
         assert!(e.contains("the 4 MiB limit for a scenario file"), "{e}");
+    }
+
+    #[test]
+    fn bytes_and_streams_get_the_same_checks() {
+        let dir = scratch("bytes");
+        let path = dir.join("t.csv");
+        std::fs::write(&path, [b'a', 0xff]).unwrap();
+        assert_eq!(read_bounded_bytes(&path, 2, "a CSV").unwrap(), [b'a', 0xff]);
+        let e = read_bounded_bytes(&path, 1, "a CSV")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("limit for a CSV"), "{e}");
+        let e = read_bounded_bytes(Path::new("/dev/zero"), 1, "a CSV")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("a character device"), "{e}");
+        assert!(open_regular(&path).is_ok());
+        assert!(open_regular(&dir).is_err());
     }
 
     #[test]
