@@ -8,11 +8,34 @@ use serde::{Deserialize, Serialize};
 
 use crate::scenario::Obstacle;
 
+/// JSON has no NaN or infinity: serde_json writes a non-finite float as `null`. Every plain
+/// float of a summary reads `null` back as NaN (an optional one as absent), so that nothing
+/// the sim measured, however wrong, makes its summary one its reader refuses.
+mod nullable {
+    use serde::{de::Error, Deserialize, Deserializer};
+
+    pub fn f64<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
+
+    pub fn f64s<'de, D: Deserializer<'de>, const N: usize>(d: D) -> Result<[f64; N], D::Error> {
+        let values: Vec<Option<f64>> = Vec::deserialize(d)?;
+        let n = values.len();
+        let values: Vec<f64> = values.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect();
+        values
+            .try_into()
+            .map_err(|_| D::Error::invalid_length(n, &format!("{N} numbers").as_str()))
+    }
+}
+
 /// Percentiles of the state → commands round trip, in microseconds.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Percentiles {
+    #[serde(deserialize_with = "nullable::f64")]
     pub p50: f64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub p99: f64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub max: f64,
 }
 
@@ -38,11 +61,16 @@ impl Percentiles {
 pub struct RobotResult {
     pub id: usize,
     pub task: String,
+    #[serde(deserialize_with = "nullable::f64s")]
     pub start: [f64; 3],
+    #[serde(deserialize_with = "nullable::f64s")]
     pub goal: [f64; 3],
     #[serde(rename = "final")]
+    #[serde(deserialize_with = "nullable::f64s")]
     pub final_pose: [f64; 3],
+    #[serde(deserialize_with = "nullable::f64")]
     pub position_error_m: f64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub heading_error_rad: f64,
     pub done: bool,
     /// Simulated time at which the referee last judged the robot done (absent when not done).
@@ -174,7 +202,9 @@ pub struct Ignored {
 /// The largest change of command at a swap, over all robots.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct CommandJump {
+    #[serde(deserialize_with = "nullable::f64")]
     pub v: f64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub omega: f64,
 }
 
@@ -182,6 +212,7 @@ pub struct CommandJump {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct SwapRecord {
     pub at_tick: u64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub at_s: f64,
     pub from_epoch: u32,
     pub to_epoch: u32,
@@ -206,6 +237,7 @@ pub struct SwapRecord {
 pub struct DeadlineMiss {
     /// The tick whose answer was missing, and its simulated time (s).
     pub tick: u64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub at_s: f64,
     pub group: String,
     /// The epoch in charge of the group then.
@@ -220,6 +252,7 @@ pub struct DeadlineMiss {
     pub swapping_to: Option<u32>,
     /// From publishing state `tick` to the deadline (µs): no answer had come by then, so its
     /// round trip, if it came at all, was longer.
+    #[serde(deserialize_with = "nullable::f64")]
     pub waited_us: f64,
 }
 
@@ -230,10 +263,13 @@ pub struct DeadlineMiss {
 pub struct SimOverrun {
     /// The tick, and its simulated time (s).
     pub tick: u64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub at_s: f64,
     /// The sim's own time on the tick (µs; as `sim_us` measures it).
+    #[serde(deserialize_with = "nullable::f64")]
     pub tick_us: f64,
     /// How long after the next tick's start its physics ended (µs).
+    #[serde(deserialize_with = "nullable::f64")]
     pub late_us: f64,
 }
 
@@ -241,13 +277,19 @@ pub struct SimOverrun {
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Resources {
     /// CPU time over wall time of the sim and of the controllers (all epochs together), %.
+    #[serde(deserialize_with = "nullable::f64")]
     pub cpu_percent_sim: f64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub cpu_percent_controller: f64,
     /// Peak resident memory of the sim, of the controller (the largest epoch), of the manager.
+    #[serde(deserialize_with = "nullable::f64")]
     pub peak_rss_mb_sim: f64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub peak_rss_mb_controller: f64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub peak_rss_mb_manager: f64,
     /// Peak size of the run's shared-memory files in /dev/shm (pages touched).
+    #[serde(deserialize_with = "nullable::f64")]
     pub shm_mb: f64,
 }
 
@@ -281,6 +323,7 @@ pub struct Recording {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct WorldLayout {
     /// Arena width and height (m), centred on the origin.
+    #[serde(deserialize_with = "nullable::f64s")]
     pub size: [f64; 2],
     pub obstacles: Vec<Obstacle>,
 }
@@ -297,9 +340,12 @@ pub struct Summary {
     pub physics_hz: u32,
     pub control_hz: u32,
     pub ticks: u64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub sim_time_s: f64,
     /// Wall-clock time of the simulation loop (not process start-up).
+    #[serde(deserialize_with = "nullable::f64")]
     pub wall_time_s: f64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub realtime_factor: f64,
     pub deadline_misses: u64,
     /// Realtime ticks whose own physics did not finish within the tick.
@@ -373,8 +419,44 @@ pub struct Summary {
     pub per_robot: Vec<RobotResult>,
 }
 
+impl Summary {
+    /// `summary.json`'s text, as the sim and the manager write it (pretty, one final newline;
+    /// a non-finite float is `null`).
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("a summary is JSON") + "\n"
+    }
+
+    /// A summary from the text [`Summary::to_json`] writes (`null` floats read as NaN).
+    pub fn from_json(text: &str) -> serde_json::Result<Self> {
+        serde_json::from_str(text)
+    }
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn non_finite_floats_come_back_as_nan_not_an_error() {
+        let mut robot: RobotResult = serde_json::from_str(
+            r#"{"id":0,"task":"park","start":[0,0,0],"goal":[1,0,0],"final":[1,0,0],
+            "position_error_m":0,"heading_error_rad":0,"done":false}"#,
+        )
+        .unwrap();
+        robot.final_pose = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY];
+        robot.position_error_m = f64::INFINITY;
+        robot.tracking_rms_m = Some(f64::NAN);
+        let text = serde_json::to_string(&robot).unwrap();
+        assert!(text.contains(r#""final":[null,null,null]"#), "{text}");
+        let back: RobotResult = serde_json::from_str(&text).unwrap();
+        assert!(back.final_pose.iter().all(|v| v.is_nan()));
+        assert!(back.position_error_m.is_nan());
+        assert_eq!(back.tracking_rms_m, None);
+        assert_eq!(back.start, [0.0; 3]);
+        let e = serde_json::from_str::<RobotResult>(&text.replace("[null,null,null]", "[1]"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("3 numbers"), "{e}");
+    }
+
     use super::*;
 
     #[test]

@@ -75,7 +75,6 @@ fn finish(mut run: Run<'_>, ended_by: parts::EndedBy) -> Result<(Summary, Counte
 /// `summary.json`, through a temporary file: a full disk leaves no half-written summary.
 fn write_summary(dir: &std::path::Path, summary: &Summary) -> Result<()> {
     let path = dir.join("summary.json");
-    let json = serde_json::to_string_pretty(summary)? + "\n";
-    fleet_protocol::atomic_file::write(&path, json.as_bytes())
+    fleet_protocol::atomic_file::write(&path, summary.to_json().as_bytes())
         .with_context(|| format!("cannot write {}", path.display()))
 }

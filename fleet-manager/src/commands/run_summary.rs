@@ -14,6 +14,8 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 use fleet_protocol::results::{Resources, Summary};
+use fleet_protocol::scenario::limits::MAX_SUMMARY_BYTES;
+use fleet_protocol::scenario::read::{read_bounded, ReadError};
 use fleet_protocol::scenario::ControllerProgram;
 
 use crate::supervise::GroupReport;
@@ -34,12 +36,14 @@ pub struct ManagerFields<'a> {
 /// an error naming the file if it cannot be read or is not a summary.
 pub fn read(dir: &Path) -> Result<Option<Summary>> {
     let path = dir.join("summary.json");
-    let text = match std::fs::read_to_string(&path) {
+    let text = match read_bounded(&path, MAX_SUMMARY_BYTES, "a summary") {
         Ok(text) => text,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(e) => return Err(e).with_context(|| format!("cannot read {}", path.display())),
+        Err(ReadError::Io { error, .. }) if error.kind() == std::io::ErrorKind::NotFound => {
+            return Ok(None)
+        }
+        Err(e) => return Err(e.into()),
     };
-    serde_json::from_str(&text)
+    Summary::from_json(&text)
         .map(Some)
         .with_context(|| format!("{}: not a summary the sim writes", path.display()))
 }
@@ -73,8 +77,7 @@ pub fn add_manager_fields(s: &mut Summary, m: &ManagerFields<'_>) {
 /// it was.
 pub fn write(dir: &Path, s: &Summary) -> Result<()> {
     let path = dir.join("summary.json");
-    let text = serde_json::to_string_pretty(s)? + "\n";
-    fleet_protocol::atomic_file::write(&path, text.as_bytes())
+    fleet_protocol::atomic_file::write(&path, s.to_json().as_bytes())
         .with_context(|| format!("cannot write {} (the sim's version stays)", path.display()))
 }
 
@@ -283,6 +286,48 @@ mod tests {
             e.contains("summary.json") && e.contains("not a summary"),
             "{e}"
         );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// What the sim writes (`Summary::to_json`, as `fleet-sim` does) the manager reads, NaN
+    /// and ±inf included (JSON's `null`): a run whose physics went wrong still has its
+    /// summary, report and plots.
+    #[test]
+    fn non_finite_fields_of_the_sims_summary_are_read_back() {
+        let dir =
+            std::env::temp_dir().join(format!("fleet-run-summary-nan-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut sim = sim_summary();
+        sim.realtime_factor = f64::INFINITY;
+        sim.round_trip_us.max = f64::NEG_INFINITY;
+        sim.swaps[0].max_command_jump.v = f64::NAN;
+        sim.per_robot[0].final_pose = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY];
+        sim.per_robot[0].position_error_m = f64::NAN;
+        sim.per_robot[0].tracking_rms_m = Some(f64::INFINITY);
+        fleet_protocol::atomic_file::write(&dir.join("summary.json"), sim.to_json().as_bytes())
+            .unwrap();
+        let back = read(&dir).unwrap().expect("a summary");
+        assert!(back.realtime_factor.is_nan() && back.round_trip_us.max.is_nan());
+        assert!(back.swaps[0].max_command_jump.v.is_nan());
+        assert!(back.per_robot[0].final_pose.iter().all(|v| v.is_nan()));
+        assert!(back.per_robot[0].position_error_m.is_nan());
+        assert_eq!(back.per_robot[0].tracking_rms_m, None);
+        // And the manager's own write of it reads back too.
+        write(&dir, &back).unwrap();
+        assert!(read(&dir).unwrap().unwrap().realtime_factor.is_nan());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_summary_that_is_a_fifo_is_refused_without_blocking() {
+        let dir =
+            std::env::temp_dir().join(format!("fleet-run-summary-fifo-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let c = std::ffi::CString::new(dir.join("summary.json").to_str().unwrap()).unwrap();
+        // SAFETY: a valid C string and a mode.
+        assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+        let e = format!("{:#}", read(&dir).unwrap_err());
+        assert!(e.contains("a pipe (FIFO)"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
