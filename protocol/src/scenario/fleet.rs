@@ -91,7 +91,7 @@ pub(super) fn generate(
         ("fleet.goal-heading", req.section.goal_heading),
     ] {
         if let Heading::Fixed(theta) = h {
-            c.finite(key, &[theta])?;
+            c.angle(key, theta)?;
         }
     }
     let mut starts = spread(&starts, req.count);

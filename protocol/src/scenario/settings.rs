@@ -30,7 +30,17 @@ pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), ScenarioError
             "expected a dotted key, e.g. controller.parking.k1",
         ));
     }
-    let value = parse_value(value.trim());
+    let value = value.trim();
+    if out_of_range(value) {
+        return Err(invalid(
+            key,
+            format!(
+                "{value} is out of range: a number must fit a 64-bit float (at most about \
+                 1.8e308) or, without a fraction or exponent, a 64-bit signed integer"
+            ),
+        ));
+    }
+    let value = parse_value(value);
     let mut here = table;
     for part in &parts[..parts.len() - 1] {
         let entry = here
@@ -42,6 +52,14 @@ pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), ScenarioError
     }
     here.insert(parts[parts.len() - 1].to_owned(), value);
     Ok(())
+}
+
+/// A number TOML cannot hold (`1e309`, `99999999999999999999`), which [`parse_value`] would
+/// otherwise take as the string it is.
+fn out_of_range(text: &str) -> bool {
+    text.chars().any(|c| c.is_ascii_digit())
+        && text.parse::<f64>().is_ok()
+        && format!("v = {text}").parse::<toml::Table>().is_err()
 }
 
 pub(super) fn parse_value(text: &str) -> toml::Value {
@@ -140,5 +158,26 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("not a table"));
+    }
+
+    #[test]
+    fn a_number_past_toml_is_out_of_range_not_a_string() {
+        let mut t = toml::Table::new();
+        for big in ["1e309", "-1e400", "99999999999999999999"] {
+            let e = apply_set(&mut t, &format!("controller.parking.k1={big}"))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("controller.parking.k1") && e.contains("out of range"),
+                "{e}"
+            );
+        }
+        // Words stay words; TOML's own inf is a float (refused later as not finite).
+        apply_set(&mut t, "timing.mode=realtime").unwrap();
+        apply_set(&mut t, "controller.parking.k2=inf").unwrap();
+        assert_eq!(
+            t["controller"]["parking"]["k2"].as_float(),
+            Some(f64::INFINITY)
+        );
     }
 }

@@ -81,6 +81,58 @@ fn non_finite_numbers_are_refused() {
 }
 
 #[test]
+fn values_past_f32_and_huge_angles_are_refused_naming_the_key() {
+    // 1e39 is finite in f64 but infinite as the physics engine's f32 (the run then failed
+    // with a summary of nulls).
+    for heading in ["1e39", "1e300", "1001.0"] {
+        let msg = error_of(&MINIMAL.replace(
+            "start = [-2.0, 0.0, 0.0]",
+            &format!("start = [-2.0, 0.0, {heading}]"),
+        ));
+        assert!(
+            msg.contains("robots[0].start[2]") && msg.contains("±1000 rad"),
+            "{msg}"
+        );
+    }
+    let msg = error_of(&MINIMAL.replace("size = [10.0, 10.0]", "size = [1e300, 10.0]"));
+    assert!(msg.contains("world.size") && msg.contains("±1e9"), "{msg}");
+    let msg = error_of(&MINIMAL.replace("[world]", "[robot]\nmass = 1e39\n[world]"));
+    assert!(
+        msg.contains("robot.mass") && msg.contains("32-bit"),
+        "{msg}"
+    );
+    let msg = error_of(&format!(
+        "{MINIMAL}[fleet]\ncount = 1\nstart-heading = 1e39\n"
+    ));
+    assert!(msg.contains("fleet.start-heading"), "{msg}");
+    let msg = error_of(&MINIMAL.replace(
+        "[world]",
+        "[world]\nobstacles = [{ box = { center = [0.0, 3.0], size = [1.0, 1.0], angle = 1e39 } }]",
+    ));
+    assert!(msg.contains("world.obstacles[0].box.angle"), "{msg}");
+    // A heading of a few turns is an angle like any other.
+    parse_str(&MINIMAL.replace("start = [-2.0, 0.0, 0.0]", "start = [-2.0, 0.0, 12.5]")).unwrap();
+}
+
+#[test]
+fn a_seed_past_toml_integers_is_refused() {
+    let msg = error_of(&MINIMAL.replace(
+        "duration = 10.0",
+        "duration = 10.0\nseed = 18446744073709551615",
+    ));
+    assert!(
+        msg.contains("scenario.seed") && msg.contains("9223372036854775807"),
+        "{msg}"
+    );
+    let s = parse_str(&MINIMAL.replace(
+        "duration = 10.0",
+        "duration = 10.0\nseed = 9223372036854775807",
+    ))
+    .unwrap();
+    assert_eq!(s.seed, i64::MAX as u64);
+}
+
+#[test]
 fn rates_must_divide() {
     let msg = error_of(&MINIMAL.replace("[world]", "[timing]\ncontrol-hz = 30\n[world]"));
     assert!(

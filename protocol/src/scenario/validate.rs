@@ -4,6 +4,7 @@
 use std::collections::HashMap;
 
 use super::groups::GroupChoice;
+use super::limits::{MAX_ANGLE_RAD, MAX_MAGNITUDE, MAX_SEED};
 use super::raw::{RawObstacle, RawScenario, RobotEntry, RobotSection};
 use super::{
     fleet, geometry, ControllerProgram, Obstacle, Overrides, ParkingSettings, Pose,
@@ -32,11 +33,42 @@ impl Checker<'_> {
         }
     }
 
+    /// Finite, and within [`MAX_MAGNITUDE`]: every such number may reach the physics
+    /// engine's `f32`s, where a larger one is infinite.
     pub fn finite(&self, key: &str, values: &[f64]) -> Result<(), ScenarioError> {
-        match values.iter().find(|v| !v.is_finite()) {
-            Some(v) => Err(self.fail(key, format!("must be a finite number, got {v}"))),
+        if let Some(v) = values.iter().find(|v| !v.is_finite()) {
+            return Err(self.fail(key, format!("must be a finite number, got {v}")));
+        }
+        match values.iter().find(|v| v.abs() > MAX_MAGNITUDE) {
+            Some(v) => Err(self.fail(
+                key,
+                format!(
+                    "must be within ±{MAX_MAGNITUDE:e} (the physics engine's 32-bit floats), \
+                     got {v:e}"
+                ),
+            )),
             None => Ok(()),
         }
+    }
+
+    /// An angle (rad): finite and within ±[`MAX_ANGLE_RAD`].
+    pub fn angle(&self, key: &str, value: f64) -> Result<(), ScenarioError> {
+        if !value.is_finite() {
+            return Err(self.fail(key, format!("must be a finite number, got {value}")));
+        }
+        if value.abs() > MAX_ANGLE_RAD {
+            return Err(self.fail(
+                key,
+                format!("must be an angle within ±{MAX_ANGLE_RAD} rad, got {value:e}"),
+            ));
+        }
+        Ok(())
+    }
+
+    /// A pose `[x, y, heading]`: finite, its heading an [`angle`](Self::angle).
+    pub fn pose(&self, key: &str, pose: &[f64; 3]) -> Result<(), ScenarioError> {
+        self.finite(key, &pose[..2])?;
+        self.angle(&format!("{key}[2]"), pose[2])
     }
 
     pub fn positive(&self, key: &str, values: &[f64]) -> Result<(), ScenarioError> {
@@ -65,6 +97,15 @@ pub(super) fn resolve(
         Zero::Refused,
         MAX_DURATION_S,
     )?;
+    if raw.scenario.seed > MAX_SEED {
+        return Err(c.fail(
+            "scenario.seed",
+            format!(
+                "must be in [0, {MAX_SEED}] (a TOML integer, as every process reads it), got {}",
+                raw.scenario.seed
+            ),
+        ));
+    }
     let name = raw.scenario.name.unwrap_or_else(|| default_name.to_owned());
     if name.trim().is_empty() {
         return Err(c.fail("scenario.name", "must not be empty"));
@@ -399,7 +440,7 @@ fn world(c: &Checker, w: &super::raw::WorldSection) -> Result<World, ScenarioErr
             } => {
                 c.finite(&format!("{key}.box.center"), &center)?;
                 c.positive(&format!("{key}.box.size"), &size)?;
-                c.finite(&format!("{key}.box.angle"), &[angle])?;
+                c.angle(&format!("{key}.box.angle"), angle)?;
                 Obstacle::Box {
                     center,
                     size,
@@ -478,14 +519,14 @@ fn task(
     }
     let cruise_default = 0.5 * params.v_max;
     if let Some(goal) = e.park {
-        c.finite(&format!("{key}.park"), &goal)?;
+        c.pose(&format!("{key}.park"), &goal)?;
         return Ok(Task::Park {
             goal: Pose::from_array(goal),
         });
     }
     if let Some(t) = &e.trajectory {
         let k = format!("{key}.trajectory");
-        c.finite(&format!("{k}.goal"), &t.goal)?;
+        c.pose(&format!("{k}.goal"), &t.goal)?;
         c.positive(&format!("{k}.duration"), &[t.duration])?;
         let start_speed = t.start_speed.unwrap_or(cruise_default);
         let goal_speed = t.goal_speed.unwrap_or(cruise_default);
@@ -520,7 +561,7 @@ fn task(
     let speed = p.speed.unwrap_or(cruise_default);
     c.positive(&format!("{k}.speed"), &[speed])?;
     if let Some(park) = p.park {
-        c.finite(&format!("{k}.park"), &park)?;
+        c.pose(&format!("{k}.park"), &park)?;
     }
     Ok(Task::Path {
         waypoints: p.waypoints.clone(),
@@ -547,7 +588,7 @@ fn explicit_robot(
         omega_max: e.omega_max.unwrap_or(defaults.omega_max),
     };
     let params = robot_params(c, &key, &merged)?;
-    c.finite(&format!("{key}.start"), &e.start)?;
+    c.pose(&format!("{key}.start"), &e.start)?;
     let task = task(c, &key, e, &params)?;
     Ok(RobotSpec {
         id: i,
