@@ -110,13 +110,52 @@ fn same_executable(pid: u32, recorded: Option<&str>) -> bool {
 /// can write it: a real folder (not a link), owned by us, not writable by group or others.
 pub fn private_dir() -> Result<PathBuf> {
     let dir = registry_dir();
+    let shown = || escaped(&dir.display().to_string()).into_owned();
+    if !dir.is_absolute() {
+        return Err(BadInput(format!(
+            "{REGISTRY_ENV}={} must be an absolute path (a relative one would be another \
+             registry in every folder fleet is started from)",
+            shown()
+        ))
+        .into());
+    }
+    check_ancestors(&dir)?;
     fs::DirBuilder::new()
         .recursive(true)
         .mode(0o700)
         .create(&dir)
-        .with_context(|| format!("cannot create the run registry {}", dir.display()))?;
+        .map_err(|e| {
+            BadInput(format!(
+                "cannot create the run registry {}: {e} (set {REGISTRY_ENV} to a folder of your \
+                 own)",
+                shown()
+            ))
+        })?;
     check_private(&dir)?;
     Ok(dir)
+}
+
+/// No folder above the registry may be one anyone can write without the sticky bit (as
+/// OpenSSH refuses for `~/.ssh`): anyone could then rename the registry away and put their
+/// own in its place. `/tmp` (sticky) is fine.
+fn check_ancestors(dir: &Path) -> Result<()> {
+    for parent in dir.ancestors().skip(1) {
+        let Ok(meta) = fs::metadata(parent) else {
+            continue; // made below, by us
+        };
+        let mode = meta.mode() & 0o7777;
+        if mode & 0o002 != 0 && mode & 0o1000 == 0 {
+            return Err(BadInput(format!(
+                "the run registry {} is under {}, which anyone can write (mode {mode:03o}, no \
+                 sticky bit): another user could replace the registry; set {REGISTRY_ENV} to a \
+                 folder of your own",
+                escaped(&dir.display().to_string()),
+                escaped(&parent.display().to_string())
+            ))
+            .into());
+        }
+    }
+    Ok(())
 }
 
 fn check_private(dir: &Path) -> Result<()> {
@@ -331,6 +370,23 @@ mod tests {
         let err = check_private(&dir).unwrap_err().to_string();
         assert!(err.contains("written by others (mode 777)"), "{err}");
         fs::remove_dir(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_registry_under_a_folder_anyone_can_write_is_refused_unless_sticky() {
+        use std::os::unix::fs::PermissionsExt;
+        let open = std::env::temp_dir().join(format!("fleet-registry-open-{}", std::process::id()));
+        fs::create_dir_all(&open).unwrap();
+        let registry = open.join("deeper").join("registry");
+        fs::set_permissions(&open, fs::Permissions::from_mode(0o777)).unwrap();
+        let err = check_ancestors(&registry).unwrap_err().to_string();
+        assert!(
+            err.contains("which anyone can write (mode 777, no sticky bit)"),
+            "{err}"
+        );
+        fs::set_permissions(&open, fs::Permissions::from_mode(0o1777)).unwrap();
+        check_ancestors(&registry).unwrap();
+        fs::remove_dir(&open).unwrap();
     }
 
     #[test]

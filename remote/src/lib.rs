@@ -3,6 +3,7 @@
 //! secret, and the relay threads of both sides.
 
 pub mod bridge;
+pub mod errors;
 pub mod frame;
 pub mod join;
 pub mod keys;

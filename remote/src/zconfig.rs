@@ -6,6 +6,8 @@
 
 use std::path::Path;
 
+use fleet_protocol::scenario::limits::MAX_SMALL_FILE_BYTES;
+use fleet_protocol::scenario::read::read_bounded;
 use thiserror::Error;
 use zenoh::Config;
 
@@ -20,6 +22,9 @@ pub const LEASE_MS: u64 = 2000;
 pub enum ConfigError {
     #[error("cannot read the Zenoh config file {path}: {reason}")]
     File { path: String, reason: String },
+    /// The file itself (a FIFO, a device, too large, missing): the reader's message names it.
+    #[error("--zenoh-config: {0}")]
+    Unreadable(String),
     #[error("cannot set Zenoh config key {key} = {value}: {reason}")]
     Key {
         key: &'static str,
@@ -30,14 +35,44 @@ pub enum ConfigError {
     Endpoint(String),
 }
 
+/// The user's file, read as every file a user names is (a regular file, at most
+/// [`MAX_SMALL_FILE_BYTES`], never blocking: a FIFO or `/dev/zero` is refused at once), then
+/// parsed by its extension as Zenoh's own `Config::from_file` would (which reads any file
+/// whole, blocking).
 fn base(user_file: Option<&Path>) -> Result<Config, ConfigError> {
-    match user_file {
-        None => Ok(Config::default()),
-        Some(path) => Config::from_file(path).map_err(|e| ConfigError::File {
-            path: path.display().to_string(),
-            reason: e.to_string(),
-        }),
+    let Some(path) = user_file else {
+        return Ok(Config::default());
+    };
+    let fail = |reason: String| ConfigError::File {
+        path: path.display().to_string(),
+        reason: crate::errors::without_build_paths(&reason),
+    };
+    let text = read_bounded(path, MAX_SMALL_FILE_BYTES, "a Zenoh config")
+        .map_err(|e| ConfigError::Unreadable(e.to_string()))?;
+    if text.trim().is_empty() {
+        return Err(fail("the file is empty".into()));
     }
+    match path.extension().and_then(|e| e.to_str()) {
+        Some("json" | "json5") => Config::from_json5(&text).map_err(|e| fail(e.to_string())),
+        Some("yaml" | "yml") => {
+            Config::from_deserializer(serde_yaml::Deserializer::from_str(&text)).map_err(|e| {
+                fail(match e {
+                    Ok(_) => "the configuration is invalid".into(),
+                    Err(e) => format!("YAML error: {e}"),
+                })
+            })
+        }
+        _ => Err(fail(
+            "not a .json, .json5, .yaml or .yml file (Zenoh tells the format by the extension)"
+                .into(),
+        )),
+    }
+}
+
+/// Reads and parses a user's `--zenoh-config` file, as a run or a join will, before anything
+/// starts: a file that cannot be used is the user's input to fix.
+pub fn check_user_file(path: &Path) -> Result<(), ConfigError> {
+    base(Some(path)).map(drop)
 }
 
 fn set(config: &mut Config, key: &'static str, value: String) -> Result<(), ConfigError> {
@@ -46,7 +81,7 @@ fn set(config: &mut Config, key: &'static str, value: String) -> Result<(), Conf
         .map_err(|e| ConfigError::Key {
             key,
             value: value.clone(),
-            reason: e.to_string(),
+            reason: crate::errors::without_build_paths(&e.to_string()),
         })
 }
 
@@ -147,7 +182,7 @@ pub fn reliable_publisher(
         .congestion_control(zenoh::qos::CongestionControl::Block)
         .express(true)
         .wait()
-        .map_err(|e| format!("{key}: cannot publish: {e}"))
+        .map_err(|e| format!("{key}: cannot publish: {}", crate::errors::zenoh_text(&e)))
 }
 
 #[cfg(test)]
@@ -199,6 +234,40 @@ mod tests {
         assert_eq!(get(&c, "queries_default_timeout"), "1234");
         let e = join_config(Some(&dir.join("none.json5")), "tcp/h:1", "ab", 10).unwrap_err();
         assert!(e.to_string().contains("none.json5"), "{e}");
+        let yaml = dir.join("z.yaml");
+        std::fs::write(&yaml, "queries_default_timeout: 4321\n").unwrap();
+        let c = join_config(Some(&yaml), "tcp/h:1", "ab", 10).unwrap();
+        assert_eq!(get(&c, "queries_default_timeout"), "4321");
+        std::fs::write(dir.join("z.txt"), "{}").unwrap();
+        let e = join_config(Some(&dir.join("z.txt")), "tcp/h:1", "ab", 10).unwrap_err();
+        assert!(e.to_string().contains("extension"), "{e}");
+        std::fs::write(&file, "{ not json").unwrap();
+        let e = join_config(Some(&file), "tcp/h:1", "ab", 10)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("z.json5") && !e.contains(".cargo/registry"),
+            "{e}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_fifo_or_a_device_is_refused_at_once() {
+        let dir = std::env::temp_dir().join(format!("fleet-zconf-fifo-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let fifo = dir.join("z.json5");
+        let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+        // SAFETY: a valid C string and a mode.
+        assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+        let e = bridge_config(Some(&fifo), DEFAULT_LISTEN, Path::new("/r/u"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("a pipe (FIFO)"), "{e}");
+        let e = join_config(Some(Path::new("/dev/zero")), "tcp/h:1", "ab", 10)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("a character device"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

@@ -31,6 +31,9 @@ pub fn execute(args: &JoinArgs) -> Result<u8> {
     if !fleet_protocol::services::is_group_name(&args.group) {
         return Err(BadInput(format!("--group {:?} is not a group name", args.group)).into());
     }
+    if let Some(file) = &args.zenoh_config {
+        fleet_remote::zconfig::check_user_file(file).map_err(|e| BadInput(e.to_string()))?;
+    }
     let secret = match &args.secret_file {
         Some(file) => Secret::read_file(file).map_err(|e| BadInput(e.to_string()))?,
         None => find_secret(&args.connect, Duration::from_secs_f64(args.timeout))?,

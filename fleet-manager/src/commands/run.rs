@@ -365,7 +365,8 @@ fn group_names(scenario: &ResolvedScenario) -> String {
 }
 
 /// `--listen` and `--zenoh-config` belong to a run with a remote group (`host = "remote"`),
-/// whose bridge they configure; the endpoint is checked before anything starts.
+/// whose bridge they configure; the endpoint and the file (read bounded, never blocking, and
+/// parsed) are checked before anything starts.
 fn check_hosts(scenario: &ResolvedScenario, args: &RunArgs) -> Result<(), BadInput> {
     let remote = scenario.groups.iter().any(|g| !g.host.is_local());
     let default_listen = args.listen == fleet_remote::zconfig::DEFAULT_LISTEN;
@@ -375,6 +376,9 @@ fn check_hosts(scenario: &ResolvedScenario, args: &RunArgs) -> Result<(), BadInp
              this scenario has none"
                 .into(),
         ));
+    }
+    if let Some(file) = &args.zenoh_config {
+        fleet_remote::zconfig::check_user_file(file).map_err(|e| BadInput(e.to_string()))?;
     }
     fleet_remote::zconfig::check_endpoint(&args.listen)
         .map_err(|e| BadInput(format!("--listen: {e}")))

@@ -6,8 +6,8 @@
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result};
-use fleet_remote::bridge::{Bridge, BridgeEvent, BridgeGroup, BridgeSetup};
+use anyhow::Result;
+use fleet_remote::bridge::{Bridge, BridgeError, BridgeEvent, BridgeGroup, BridgeSetup};
 use fleet_remote::messages::Order;
 
 use super::controller_launch::Takeover;
@@ -61,7 +61,7 @@ pub fn start_bridge(
         zenoh_config: zenoh_config.map(Path::to_owned),
         secret_dir: crate::registry::private_dir()?,
     })
-    .context("cannot start the bridge of the remote groups")?;
+    .map_err(bridge_error)?;
     let names: Vec<&str> = index.iter().map(|&g| s.groups[g].name.as_str()).collect();
     println!(
         "fleet: remote groups ({}) listen on {}: on their host, fleet join --connect {} --group NAME",
@@ -181,8 +181,7 @@ impl RemoteLink for RemoteGroups {
                 launch,
                 takeover,
             } => {
-                let scenario = std::fs::read_to_string(&launch.path)
-                    .map_err(|e| format!("cannot read {}: {e}", launch.path.display()))?;
+                let scenario = read_frozen(&launch.path)?;
                 Order::Start {
                     epoch,
                     takeover: match takeover {
@@ -200,8 +199,7 @@ impl RemoteLink for RemoteGroups {
                 program,
             } => Order::Standby {
                 epoch,
-                scenario: std::fs::read_to_string(&launch.path)
-                    .map_err(|e| format!("cannot read {}: {e}", launch.path.display()))?,
+                scenario: read_frozen(&launch.path)?,
                 sha256: launch.sha256,
                 program: program.map(|p| p.to_json().to_string()),
             },
@@ -212,5 +210,24 @@ impl RemoteLink for RemoteGroups {
 
     fn stop(self: Box<Self>, reason: &str) {
         self.bridge.stop(reason);
+    }
+}
+
+/// An epoch's frozen scenario, as any scenario file is read (a regular file, bounded).
+fn read_frozen(path: &std::path::Path) -> Result<String, String> {
+    fleet_protocol::scenario::read::read_user_file(path).map_err(|e| e.to_string())
+}
+
+/// A bridge that cannot start: the user's input (exit 2) when it is a bad `--zenoh-config`, or
+/// a `--listen` address in use or not this host's; a failure of the run otherwise.
+fn bridge_error(e: BridgeError) -> anyhow::Error {
+    let taken = |reason: &str| reason.contains("(os error 98)") || reason.contains("(os error 99)");
+    match e {
+        BridgeError::Config(c) => crate::commands::BadInput(c.to_string()).into(),
+        BridgeError::Open { listen, reason } if taken(&reason) => crate::commands::BadInput(
+            format!("--listen {listen}: the address is in use or not this host's: {reason}"),
+        )
+        .into(),
+        e => anyhow::Error::from(e).context("cannot start the bridge of the remote groups"),
     }
 }

@@ -86,13 +86,13 @@ impl CommandsIn {
             .map_err(|e| format!("{e:#}"))?;
         let service = services::command_service_name(&self.name);
         let publisher = services::command_service(&node, &self.name)
-            .map_err(|e| e.to_string())?
+            .map_err(|e| crate::errors::zenoh_text(&e))?
             .publisher_builder()
             .initial_max_slice_len(self.robots)
             .create()
             .map_err(|e| format!("{service}: cannot publish: {e}"))?;
         let notifier = services::commands_ready_event(&node, self.group_count)
-            .map_err(|e| e.to_string())?
+            .map_err(|e| crate::errors::zenoh_text(&e))?
             .notifier_builder()
             .create()
             .map_err(|e| format!("commands-ready: cannot notify: {e}"))?;

@@ -55,7 +55,7 @@ struct Seat {
 fn start_err(what: &str) -> impl FnOnce(zenoh::Error) -> BridgeError + '_ {
     move |e| BridgeError::Start {
         what: what.to_owned(),
-        reason: e.to_string(),
+        reason: crate::errors::zenoh_text(&e),
     }
 }
 
@@ -116,7 +116,7 @@ impl Hub {
     fn serve(&self) -> Result<(), String> {
         let node = create_node(&self.domain, "fleet-bridge-hub").map_err(|e| format!("{e:#}"))?;
         let description = services::description_service(&node)
-            .map_err(|e| e.to_string())?
+            .map_err(|e| crate::errors::zenoh_text(&e))?
             .subscriber_builder()
             .create()
             .map_err(|e| format!("fleet/description: cannot subscribe: {e}"))?;
@@ -336,7 +336,7 @@ fn read_description(sub: &DescriptionSubscriber) -> Result<Option<String>, Strin
     };
     let header = sample.user_header();
     fleet_protocol::wire::check_wire(header.schema_version, header.layout_fingerprint)
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| crate::errors::zenoh_text(&e))?;
     String::from_utf8(sample.payload().to_vec())
         .map(Some)
         .map_err(|_| "the fleet description is not UTF-8".to_owned())

@@ -149,7 +149,7 @@ impl Bridge {
             zconfig::bridge_config(setup.zenoh_config.as_deref(), &setup.listen, &files.users)?;
         let session = zenoh::open(config).wait().map_err(|e| BridgeError::Open {
             listen: setup.listen.clone(),
-            reason: e.to_string(),
+            reason: crate::errors::zenoh_text(&e),
         })?;
         let locators: Vec<String> = session
             .info()
@@ -188,7 +188,7 @@ impl Bridge {
                 .spawn(f)
                 .map_err(|e| BridgeError::Start {
                     what: name,
-                    reason: e.to_string(),
+                    reason: crate::errors::zenoh_text(&e),
                 })
         };
         let hub = hub::Hub::new(
@@ -254,7 +254,7 @@ impl Bridge {
             .wait()
             .map_err(|e| BridgeError::Order {
                 group: g.name.clone(),
-                reason: e.to_string(),
+                reason: crate::errors::zenoh_text(&e),
             })?;
         if matches!(order, Order::Start { .. }) {
             self.flags[group]

@@ -68,13 +68,14 @@ impl StateOut {
     fn relay(&self) -> Result<(), String> {
         let node = create_node(&self.domain, &format!("fleet-bridge-s{}", self.position))
             .map_err(|e| format!("{e:#}"))?;
-        let state = services::state_service(&node, self.group_count).map_err(|e| e.to_string())?;
+        let state = services::state_service(&node, self.group_count)
+            .map_err(|e| crate::errors::zenoh_text(&e))?;
         let subscriber = state
             .subscriber_builder()
             .create()
             .map_err(|e| format!("fleet/state: cannot subscribe: {e}"))?;
         let listener = services::state_ready_event(&node, self.group_count)
-            .map_err(|e| e.to_string())?
+            .map_err(|e| crate::errors::zenoh_text(&e))?
             .listener_builder()
             .create()
             .map_err(|e| format!("state-ready: cannot listen: {e}"))?;

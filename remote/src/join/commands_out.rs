@@ -41,12 +41,12 @@ impl CommandsOut {
             create_node(&self.domain, "fleet-join-commands").map_err(|e| format!("{e:#}"))?;
         let service = services::command_service_name(&self.group);
         let subscriber = services::command_service(&node, &self.group)
-            .map_err(|e| e.to_string())?
+            .map_err(|e| crate::errors::zenoh_text(&e))?
             .subscriber_builder()
             .create()
             .map_err(|e| format!("{service}: cannot subscribe: {e}"))?;
         let listener = services::commands_ready_event(&node, self.group_count)
-            .map_err(|e| e.to_string())?
+            .map_err(|e| crate::errors::zenoh_text(&e))?
             .listener_builder()
             .create()
             .map_err(|e| format!("commands-ready: cannot listen: {e}"))?;

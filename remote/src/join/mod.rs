@@ -104,7 +104,7 @@ pub struct JoinLink {
 fn start_err(what: &str) -> impl FnOnce(zenoh::Error) -> JoinError + '_ {
     move |e| JoinError::Start {
         what: what.to_owned(),
-        reason: e.to_string(),
+        reason: crate::errors::zenoh_text(&e),
     }
 }
 
@@ -121,7 +121,7 @@ impl JoinLink {
         )?;
         let session = zenoh::open(config).wait().map_err(|e| JoinError::Open {
             connect: setup.connect.clone(),
-            reason: e.to_string(),
+            reason: crate::errors::zenoh_text(&e),
         })?;
         let hello = JoinHello {
             fleet_version: env!("CARGO_PKG_VERSION").to_owned(),
@@ -295,7 +295,7 @@ fn spawn(name: &str, f: impl FnOnce() + Send + 'static) -> Result<JoinHandle<()>
         .spawn(f)
         .map_err(|e| JoinError::Start {
             what: name.to_owned(),
-            reason: e.to_string(),
+            reason: crate::errors::zenoh_text(&e),
         })
 }
 

@@ -49,7 +49,7 @@ impl StateIn {
         let node = create_node(&self.domain, "fleet-join-state").map_err(|e| format!("{e:#}"))?;
         let text = w.description.as_bytes();
         let description = services::description_service(&node)
-            .map_err(|e| e.to_string())?
+            .map_err(|e| crate::errors::zenoh_text(&e))?
             .publisher_builder()
             .initial_max_slice_len(text.len())
             .create()
@@ -68,13 +68,13 @@ impl StateIn {
             .send()
             .map_err(|e| format!("fleet/description: send failed: {e}"))?;
         let publisher = services::state_service(&node, w.group_count)
-            .map_err(|e| e.to_string())?
+            .map_err(|e| crate::errors::zenoh_text(&e))?
             .publisher_builder()
             .initial_max_slice_len(w.robot_count)
             .create()
             .map_err(|e| format!("fleet/state: cannot publish: {e}"))?;
         let notifier = services::state_ready_event(&node, w.group_count)
-            .map_err(|e| e.to_string())?
+            .map_err(|e| crate::errors::zenoh_text(&e))?
             .notifier_builder()
             .create()
             .map_err(|e| format!("state-ready: cannot notify: {e}"))?;
@@ -95,7 +95,8 @@ impl StateIn {
                 continue;
             };
             let bytes = sample.payload().to_bytes();
-            let d = frame::decode::<StateHeader>(&bytes).map_err(|e| e.to_string())?;
+            let d =
+                frame::decode::<StateHeader>(&bytes).map_err(|e| crate::errors::zenoh_text(&e))?;
             match check.accept(d.seq) {
                 SeqVerdict::Duplicate => continue,
                 SeqVerdict::Gap => {
@@ -116,7 +117,7 @@ impl StateIn {
                 SeqVerdict::Next => {}
             }
             check_wire(d.header.schema_version, d.header.layout_fingerprint)
-                .map_err(|e| e.to_string())?;
+                .map_err(|e| crate::errors::zenoh_text(&e))?;
             if d.len() != w.robot_count {
                 return Err(format!(
                     "a state of {} robots in a fleet of {}",

@@ -4,6 +4,7 @@
 //! their secret (`joins`), swaps and a hung controller of a remote group (`swaps`), slow and
 //! lost links (`links`).
 
+mod inputs;
 mod joins;
 mod links;
 mod swaps;
