@@ -3,6 +3,7 @@
 
 mod avoidance;
 mod bad_input;
+mod bounded_files;
 mod contacts;
 mod controller_api;
 mod controller_groups;
@@ -10,6 +11,7 @@ mod crowd_inputs;
 mod crowds;
 mod description;
 mod determinism;
+mod f32_values;
 mod failures;
 mod faults;
 mod groups;
@@ -18,6 +20,7 @@ mod input_files;
 mod isolation;
 mod live;
 mod one_binary;
+mod out_links;
 mod park;
 mod pipeline;
 mod programs;
