@@ -13,6 +13,7 @@ import argparse
 import hashlib
 import os
 import re
+import stat
 import sys
 from dataclasses import dataclass
 
@@ -179,11 +180,21 @@ def read_settings(path: str, sha256: str | None) -> dict:
     """This epoch's controller settings: the ``[controller]`` table of the frozen scenario at
     ``path`` (with TOML's kebab-case keys, e.g. ``settings["parking"]["k1"]``). With ``sha256``,
     a file whose SHA-256 differs is refused: the run's copy changed after the run started."""
+    # As fleet reads every file: never blocking (a FIFO's open returns at once), a regular
+    # file only (a FIFO or a device would block the read or stream without end), bounded.
     try:
-        with open(path, "rb") as f:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY)
+    except OSError as e:
+        raise BadInput(f"{path}: cannot read the scenario: {e.strerror or e}") from e
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise BadInput(f"{path}: not a regular file: give the scenario as a file on disk")
+        with os.fdopen(fd, "rb", closefd=False) as f:
             data = f.read(MAX_SCENARIO_BYTES + 1)
     except OSError as e:
         raise BadInput(f"{path}: cannot read the scenario: {e.strerror or e}") from e
+    finally:
+        os.close(fd)
     if len(data) > MAX_SCENARIO_BYTES:
         raise BadInput(f"{path}: larger than {MAX_SCENARIO_BYTES} bytes: not a scenario")
     if sha256 is not None and hashlib.sha256(data).hexdigest() != sha256.strip().lower():

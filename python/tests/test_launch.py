@@ -1,6 +1,7 @@
 """A launched controller's arguments, environment and settings file."""
 
 import hashlib
+import os
 
 import pytest
 
@@ -60,6 +61,16 @@ def test_settings_come_from_the_files_controller_table(tmp_path):
     (tmp_path / "bad.toml").write_text("[controller\n")
     with pytest.raises(BadInput, match="bad.toml"):
         launch.read_settings(str(tmp_path / "bad.toml"), None)
+
+
+def test_a_fifo_or_a_device_as_the_scenario_is_refused_at_once(tmp_path):
+    fifo = tmp_path / "s.toml"
+    os.mkfifo(fifo)
+    # No writer: a blocking open would wait forever.
+    with pytest.raises(BadInput, match="not a regular file"):
+        launch.read_settings(str(fifo), None)
+    with pytest.raises(BadInput, match="not a regular file"):
+        launch.read_settings("/dev/zero", None)
 
 
 def test_sets_lay_over_the_settings():
