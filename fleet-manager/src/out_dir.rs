@@ -152,6 +152,14 @@ pub fn claim(dir: &Path, run_id: &str, overwrite: bool) -> Result<OutDirLock> {
     Ok(lock)
 }
 
+/// A folder a command writes results into without claiming it (`fleet join --out`): ours,
+/// writable by no one else, and no link or non-file at a name a run writes (exit 2 otherwise).
+pub fn check_folder(dir: &Path) -> Result<()> {
+    let shown = escaped(&dir.display().to_string()).into_owned();
+    check_private(dir, &shown)?;
+    check_no_links(dir, &shown)
+}
+
 /// The folder must be ours and writable by no one else, as OpenSSH asks of `~/.ssh`: another
 /// user who can write it could put a link at a name the run writes (`sim.log` → a file of
 /// ours) between our check and our write.

@@ -49,6 +49,8 @@ pub fn execute(args: &JoinArgs) -> Result<u8> {
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join(format!("join-{}-{pid}", args.group)));
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+    // The rules of a run's folder: the join writes its controllers' logs and scenarios here.
+    crate::out_dir::check_folder(&out)?;
     let mut setup = JoinSetup {
         connect: args.connect.clone(),
         group: args.group.clone(),

@@ -114,3 +114,25 @@ fn fleet_registry_must_be_an_absolute_private_folder() {
     );
     assert!(!open.join("registry").exists(), "nothing made under it");
 }
+
+#[test]
+fn a_joins_folder_others_can_write_is_refused_before_connecting() {
+    let dir = scratch("join-out-shared");
+    let secret = dir.join("secret");
+    std::fs::write(&secret, "ab".repeat(32)).unwrap();
+    std::fs::set_permissions(&secret, std::fs::Permissions::from_mode(0o600)).unwrap();
+    let out = dir.join("join");
+    std::fs::create_dir(&out).unwrap();
+    std::fs::set_permissions(&out, std::fs::Permissions::from_mode(0o777)).unwrap();
+    let j = join(
+        &free_endpoint(),
+        &out,
+        &["--secret-file", secret.to_str().unwrap(), "--timeout", "2"],
+    );
+    refused(j, "can be written by others (mode 777)");
+    assert_eq!(
+        std::fs::read_dir(&out).unwrap().count(),
+        0,
+        "nothing written"
+    );
+}
