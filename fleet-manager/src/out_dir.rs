@@ -30,7 +30,8 @@ const RESULTS: &[&str] = &["summary.json", "trajectories.csv"];
 
 /// What a run writes into its folder that a later run might not write again, removed by
 /// `--overwrite` (and nothing else: the folder may be one the user keeps other things in),
-/// besides the controllers' logs (`controller-e<epoch>.log`).
+/// besides the controllers' logs (`controller-e<epoch>.log`, and `.log.1` where a log was
+/// rotated).
 const RUN_FILES: &[&str] = &[
     "summary.json",
     "trajectories.csv",
@@ -39,6 +40,7 @@ const RUN_FILES: &[&str] = &[
     "events.jsonl",
     "sim-events.jsonl",
     "sim.log",
+    "sim.log.1",
     "scenario.toml",
 ];
 
@@ -223,7 +225,8 @@ fn check_no_links(dir: &Path, shown: &str) -> Result<()> {
 /// Whether `name` is one a run writes into its folder.
 fn is_run_file(name: &str) -> bool {
     RUN_FILES.contains(&name)
-        || (name.starts_with("controller-e") && name.ends_with(".log"))
+        || (name.starts_with("controller-e")
+            && (name.ends_with(".log") || name.ends_with(".log.1")))
         || (name.starts_with("scenario-e") && name.ends_with(".toml"))
 }
 

@@ -13,6 +13,7 @@ mod remote_link;
 mod sim_events;
 mod sim_watch;
 mod status;
+mod stray_watch;
 mod swap_server;
 mod watch;
 
@@ -45,6 +46,7 @@ use crate::registry::{ChildRecord, GroupRecord};
 use crate::resources::Monitor;
 use controller_launch::{EpochLaunch, Takeover};
 use events::EventLog;
+pub use group::RETIRE_LIMIT;
 use group::{GroupStatus, GroupSup, Purpose, Standby};
 use sim_events::SimEvents;
 use sim_watch::SimWatch;
@@ -145,6 +147,8 @@ struct Supervisor<'a> {
     ncpu: usize,
     /// Joins the bridge refused (no group: supervise/remote_link.rs).
     joins_refused: u32,
+    /// Whether the sim has said it runs (its controllers all connected).
+    sim_ran: bool,
 }
 
 /// Supervises the run of `setup`: its sim, its local groups' controllers, and through `remote`
@@ -164,6 +168,7 @@ pub fn supervise(
             g.name
         );
     }
+    crate::strays::become_subreaper();
     let node = create_node(setup.domain, "fleet-manager")?;
     let feed = StatusFeed::open(&node, setup.scenario.robots.len())?;
     let control = services::control_service(&node)?
@@ -201,6 +206,7 @@ pub fn supervise(
         launches: BTreeMap::new(),
         ncpu: std::thread::available_parallelism().map_or(1, |n| n.get()),
         joins_refused: 0,
+        sim_ran: false,
     };
     for g in 0..group_count {
         let epoch = g as u32 + 1;
@@ -240,6 +246,7 @@ pub fn supervise(
 
     let mut progress = Progress::new();
     let mut sim_events = SimEvents::new(setup.out_dir);
+    let mut last_stray_sweep = Instant::now();
     let outcome = loop {
         if let Some(signal) = shutdown::requested() {
             break Outcome::Interrupted(signal);
@@ -247,6 +254,8 @@ pub fn supervise(
         if let Some(status) = sim.try_exit() {
             break if status.success() {
                 Outcome::SimFinished
+            } else if let Some(why) = sup.never_connected() {
+                Outcome::ControllerFailed(why)
             } else {
                 Outcome::SimFailed(failure(&sim, status))
             };
@@ -280,6 +289,7 @@ pub fn supervise(
         if before != sup.active_epochs() {
             update_record(sup.children(&sim), sup.group_records());
         }
+        sup.stop_strays(Some(sim.pid()), &mut last_stray_sweep, false);
         std::thread::sleep(POLL);
     };
     progress.finish();
@@ -311,6 +321,9 @@ pub fn supervise(
         sim.stop(STOP_GRACE);
     }
     sup.stop_controllers(matches!(outcome, Outcome::SimFinished));
+    // Every child has ended: whatever they left behind is stopped now, and named.
+    sim.try_exit();
+    sup.stop_strays(None, &mut last_stray_sweep, true);
     if let Some(link) = remote.take() {
         link.stop(match &outcome {
             Outcome::SimFinished => "the run is over",
@@ -558,6 +571,44 @@ impl Supervisor<'_> {
         }
     }
 
+    /// Why the run could not start, if the sim ended before its first tick with a local
+    /// group's controller alive but never heard from (stuck in its set-up, say): that
+    /// controller is named, with its log's last lines, rather than the sim that waited for it.
+    fn never_connected(&mut self) -> Option<String> {
+        self.take_status();
+        if self.status.tick > 0 {
+            return None;
+        }
+        let timeout = self.setup.startup_timeout.as_secs_f64();
+        let mut why = Vec::new();
+        for g in 0..self.groups.len() {
+            let seen = self.seen(g).newest_epoch_seen();
+            let named = self.groups[g].named(self.several());
+            let Some((epoch, child)) = self.groups[g].active.as_mut() else {
+                continue;
+            };
+            if seen == 0 && child.try_exit().is_none() {
+                let msg = if self.sim_ran {
+                    format!(
+                        "{named}{} (epoch {epoch}) never answered the first state within the \
+                         startup timeout ({timeout:.1} s): it is running, but stuck in its \
+                         first step?",
+                        child.label
+                    )
+                } else {
+                    format!(
+                        "{named}{} (epoch {epoch}) never connected to the sim within the startup \
+                         timeout ({timeout:.1} s): it is running, but has not opened its ports \
+                         (stuck in its set-up?)",
+                        child.label
+                    )
+                };
+                why.push(with_log_tail(child, msg));
+            }
+        }
+        (!why.is_empty()).then(|| why.join("\n"))
+    }
+
     /// Whether the sim has said the run is ending (or over): controllers are asked to exit.
     fn run_ending(&self) -> bool {
         matches!(
@@ -652,8 +703,11 @@ impl Supervisor<'_> {
                     );
                 }
             }
-            for c in &mut g.retiring {
-                c.stop(STOP_GRACE);
+            for mut r in g.retiring.drain(..) {
+                r.child.stop(STOP_GRACE);
+                if let Some(reply) = r.reply.take() {
+                    answer(reply, true, r.epoch, r.successor, r.at_tick, "swapped");
+                }
             }
         }
     }

@@ -11,6 +11,7 @@ mod crowd_inputs;
 mod crowds;
 mod description;
 mod determinism;
+mod escapes;
 mod f32_values;
 mod failures;
 mod faults;
