@@ -22,12 +22,6 @@ const SOURCE_DIRS: &[&str] = &[
 const ALLOWED: &[(&str, &str)] = &[
     // The reader itself.
     ("protocol/src/scenario/read.rs", "the bounded reader"),
-    // `log_tail` reads a child's log (a file the run made itself); being rewritten to read a
-    // bounded tail by bytes (issue 20, item 2).
-    (
-        "fleet-manager/src/launch.rs",
-        "log_tail, rewritten elsewhere",
-    ),
 ];
 
 const NEEDLES: &[&str] = &[
