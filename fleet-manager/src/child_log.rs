@@ -33,14 +33,11 @@ pub fn rotated(path: &Path) -> PathBuf {
 }
 
 /// Creates (or truncates) a log file, refusing a symbolic link at the path (a results
-/// folder's links are never followed).
+/// folder's links are never followed): the one creator of result files,
+/// [`fleet_protocol::results_file::create_result_file`] (a FIFO or another file's hard link
+/// is refused too).
 pub fn create_log_file(path: &Path) -> std::io::Result<File> {
-    File::options()
-        .write(true)
-        .create(true)
-        .truncate(true)
-        .custom_flags(libc::O_NOFOLLOW | libc::O_CLOEXEC)
-        .open(path)
+    fleet_protocol::results_file::create_result_file(path)
 }
 
 /// A pipe for a child's output: (the manager's read end, the child's write end).

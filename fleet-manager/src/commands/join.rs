@@ -34,6 +34,9 @@ pub fn execute(args: &JoinArgs) -> Result<u8> {
     if !fleet_protocol::services::is_group_name(&args.group) {
         return Err(BadInput(format!("--group {:?} is not a group name", args.group)).into());
     }
+    if let Some(file) = &args.zenoh_config {
+        fleet_remote::zconfig::check_user_file(file).map_err(|e| BadInput(e.to_string()))?;
+    }
     let secret = match &args.secret_file {
         Some(file) => Secret::read_file(file).map_err(|e| BadInput(e.to_string()))?,
         None => find_secret(&args.connect, Duration::from_secs_f64(args.timeout))?,
@@ -49,6 +52,8 @@ pub fn execute(args: &JoinArgs) -> Result<u8> {
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join(format!("join-{}-{pid}", args.group)));
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+    // The rules of a run's folder: the join writes its controllers' logs and scenarios here.
+    crate::out_dir::check_folder(&out)?;
     let mut setup = JoinSetup {
         connect: args.connect.clone(),
         group: args.group.clone(),

@@ -5,7 +5,7 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use serde_json::{json, Value};
 
 /// The longest text an event holds, in bytes; a longer one is cut, saying by how much (a
@@ -22,8 +22,7 @@ pub struct EventLog {
 
 impl EventLog {
     pub fn create(path: &Path) -> Result<Self> {
-        let file =
-            File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+        let file = fleet_protocol::results_file::create_result_file(path)?;
         Ok(Self {
             out: BufWriter::new(file),
             path: path.to_owned(),

@@ -105,7 +105,7 @@ pub struct JoinLink {
 fn start_err(what: &str) -> impl FnOnce(zenoh::Error) -> JoinError + '_ {
     move |e| JoinError::Start {
         what: what.to_owned(),
-        reason: e.to_string(),
+        reason: crate::errors::zenoh_text(&e),
     }
 }
 
@@ -286,7 +286,7 @@ fn spawn(name: &str, f: impl FnOnce() + Send + 'static) -> Result<JoinHandle<()>
         .spawn(f)
         .map_err(|e| JoinError::Start {
             what: name.to_owned(),
-            reason: e.to_string(),
+            reason: crate::errors::zenoh_text(&e),
         })
 }
 

@@ -50,7 +50,7 @@ pub fn session(setup: &JoinSetup) -> Result<zenoh::Session, JoinError> {
         let closed = CLOSED.load(Ordering::SeqCst);
         let error = match zenoh::open(config.clone()).wait() {
             Ok(session) => return Ok(session),
-            Err(e) => e.to_string(),
+            Err(e) => crate::errors::zenoh_text(&e),
         };
         let refused = CLOSED.load(Ordering::SeqCst) != closed;
         let left = until.saturating_duration_since(Instant::now());

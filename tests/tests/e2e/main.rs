@@ -3,6 +3,7 @@
 
 mod avoidance;
 mod bad_input;
+mod bounded_files;
 mod contacts;
 mod controller_api;
 mod controller_groups;
@@ -12,6 +13,7 @@ mod description;
 mod determinism;
 mod domains;
 mod escapes;
+mod f32_values;
 mod failures;
 mod faults;
 mod groups;
@@ -20,6 +22,7 @@ mod input_files;
 mod isolation;
 mod live;
 mod one_binary;
+mod out_links;
 mod park;
 mod pipeline;
 mod programs;
