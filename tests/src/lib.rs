@@ -165,8 +165,9 @@ pub fn leftover_files(domain: &str) -> Vec<String> {
         .collect()
 }
 
-/// Processes whose command line names `domain` (children of a run).
-pub fn processes_of(domain: &str) -> Vec<u32> {
+/// The live processes (not zombies) whose arguments (`/proc/PID/cmdline`'s words) satisfy
+/// `wanted`.
+fn live_processes(wanted: impl Fn(&[&[u8]]) -> bool) -> Vec<u32> {
     let mut pids = Vec::new();
     for e in fs::read_dir("/proc").into_iter().flatten().flatten() {
         let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else {
@@ -176,9 +177,6 @@ pub fn processes_of(domain: &str) -> Vec<u32> {
             continue;
         };
         let args: Vec<&[u8]> = cmdline.split(|b| *b == 0).collect();
-        let names_domain = args
-            .windows(2)
-            .any(|w| w[0] == b"--domain" && w[1] == domain.as_bytes());
         let zombie = fs::read_to_string(format!("/proc/{pid}/stat"))
             .map(|s| {
                 s.rsplit(')')
@@ -188,36 +186,25 @@ pub fn processes_of(domain: &str) -> Vec<u32> {
                     .starts_with('Z')
             })
             .unwrap_or(true);
-        if names_domain && !zombie {
+        if !zombie && wanted(&args) {
             pids.push(pid);
         }
     }
     pids
 }
 
-/// Live processes (not zombies) one of whose arguments is `arg` (e.g. a `sleep`'s unusual
-/// duration, to find what a test's controller started).
+/// Processes whose command line names `domain` (children of a run).
+pub fn processes_of(domain: &str) -> Vec<u32> {
+    live_processes(|args| {
+        args.windows(2)
+            .any(|w| w[0] == b"--domain" && w[1] == domain.as_bytes())
+    })
+}
+
+/// Live processes one of whose arguments is `arg` (e.g. a `sleep`'s unusual duration, to find
+/// what a test's controller started).
 pub fn processes_with_arg(arg: &str) -> Vec<u32> {
-    let mut pids = Vec::new();
-    for e in fs::read_dir("/proc").into_iter().flatten().flatten() {
-        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else {
-            continue;
-        };
-        let Ok(cmdline) = fs::read(format!("/proc/{pid}/cmdline")) else {
-            continue;
-        };
-        let alive = fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|s| {
-            !s.rsplit(')')
-                .next()
-                .unwrap_or("")
-                .trim_start()
-                .starts_with('Z')
-        });
-        if alive && cmdline.split(|b| *b == 0).any(|w| w == arg.as_bytes()) {
-            pids.push(pid);
-        }
-    }
-    pids
+    live_processes(|args| args.contains(&arg.as_bytes()))
 }
 
 /// Asserts that a run left no process and no file behind.

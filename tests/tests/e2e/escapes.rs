@@ -17,6 +17,18 @@ fn script(dir: &Path, name: &str, body: &str) -> PathBuf {
     path
 }
 
+/// A minute's realtime run (tests/long-realtime.toml) of the fixture controller misbehaving
+/// as `fixture` says: its process and domain.
+fn start_fixture_run(out: &Path, fixture: &str) -> (std::process::Child, String) {
+    let program = bin("fixture-controller");
+    start_run_with_env(
+        &config("tests/long-realtime.toml"),
+        out,
+        &["--controller-bin", program.to_str().unwrap()],
+        &[("FLEET_FIXTURE", fixture)],
+    )
+}
+
 fn events(out: &Path) -> Vec<serde_json::Value> {
     std::fs::read_to_string(out.join("events.jsonl"))
         .unwrap()
@@ -139,13 +151,7 @@ fn one_huge_log_line_is_bounded_everywhere_and_its_tail_survives_bad_utf8() {
 fn a_controller_that_hangs_handing_over_is_killed_and_its_successor_misses_no_tick() {
     let dir = scratch("escapes-hung-freeze");
     let out = dir.join("run");
-    let fixture = bin("fixture-controller");
-    let (child, domain) = start_run_with_env(
-        &config("tests/long-realtime.toml"),
-        &out,
-        &["--controller-bin", fixture.to_str().unwrap()],
-        &[("FLEET_FIXTURE", "hang-in-freeze")],
-    );
+    let (child, domain) = start_fixture_run(&out, "hang-in-freeze");
     let first = child_pid(&domain, "fixture-controller");
     let swap = |args: &[&str]| {
         let mut cmd = Command::new(bin("fleet"));
@@ -208,13 +214,7 @@ fn a_controller_that_hangs_handing_over_is_killed_and_its_successor_misses_no_ti
 fn a_swaps_controller_that_fails_at_once_is_rolled_back_to_the_one_it_replaced() {
     let dir = scratch("escapes-rollback");
     let out = dir.join("run");
-    let fixture = bin("fixture-controller");
-    let (child, domain) = start_run_with_env(
-        &config("tests/long-realtime.toml"),
-        &out,
-        &["--controller-bin", fixture.to_str().unwrap()],
-        &[("FLEET_FIXTURE", "broken-gain")],
-    );
+    let (child, domain) = start_fixture_run(&out, "broken-gain");
     let mut cmd = Command::new(bin("fleet"));
     cmd.arg("swap")
         .arg(&domain)
