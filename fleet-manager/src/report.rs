@@ -93,7 +93,7 @@ pub fn render(s: &Summary) -> String {
         if s.pipeline { " (pipelined)" } else { "" },
         s.physics_hz,
         s.control_hz,
-        escaped(&s.ended_by)
+        s.ended_by
     );
     let _ = writeln!(
         out,

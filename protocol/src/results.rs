@@ -29,6 +29,47 @@ mod nullable {
 }
 
 /// Percentiles of the state → commands round trip, in microseconds.
+/// Why a run ended: `summary.json`'s `ended_by`, one kebab-case word.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EndReason {
+    /// Every task done (with `stop-when-done`).
+    AllDone,
+    /// The scenario's duration ran out.
+    Duration,
+    /// A signal (SIGINT, SIGTERM) ended it.
+    Interrupted,
+    /// A results file could not be written (a full disk).
+    WriteFailed,
+    /// A controller never connected or never answered tick 0: no tick ran.
+    NoController,
+    /// Under `fleet run`: a controller failed for good, and the manager stopped the sim.
+    ControllerFailed,
+    /// Under `fleet run`: the manager stopped a sim that hung.
+    SimFailed,
+}
+
+impl EndReason {
+    /// The word, as `summary.json` writes it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::AllDone => "all-done",
+            Self::Duration => "duration",
+            Self::Interrupted => "interrupted",
+            Self::WriteFailed => "write-failed",
+            Self::NoController => "no-controller",
+            Self::ControllerFailed => "controller-failed",
+            Self::SimFailed => "sim-failed",
+        }
+    }
+}
+
+impl std::fmt::Display for EndReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Percentiles {
     #[serde(deserialize_with = "nullable::f64")]
@@ -404,11 +445,8 @@ pub struct Summary {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub resources: Option<Resources>,
     pub all_done: bool,
-    /// Why the run ended: "all-done", "duration", "interrupted" (a signal), "write-failed",
-    /// "no-controller" (a controller never connected or answered tick 0: no tick ran);
-    /// under `fleet run` also "controller-failed" (a controller failed for good and the
-    /// manager stopped the sim) and "sim-failed" (the manager stopped a sim that hung).
-    pub ended_by: String,
+    /// Why the run ended.
+    pub ended_by: EndReason,
     /// The MCAP recording and live view, when asked for.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub recording: Option<Recording>,
@@ -437,6 +475,26 @@ impl Summary {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn an_end_reason_is_one_word_written_and_read_back_and_nothing_else_is_one() {
+        use EndReason::*;
+        let all = [
+            AllDone,
+            Duration,
+            Interrupted,
+            WriteFailed,
+            NoController,
+            ControllerFailed,
+            SimFailed,
+        ];
+        for reason in all {
+            let json = serde_json::to_string(&reason).unwrap();
+            assert_eq!(json, format!("\"{}\"", reason.as_str()));
+            assert_eq!(serde_json::from_str::<EndReason>(&json).unwrap(), reason);
+        }
+        assert!(serde_json::from_str::<EndReason>("\"finished\"").is_err());
+    }
+
     #[test]
     fn non_finite_floats_come_back_as_nan_not_an_error() {
         let mut robot: RobotResult = serde_json::from_str(

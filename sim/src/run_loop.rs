@@ -47,7 +47,7 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
     let mut run = Run::start(cfg)?;
     if let Some(why) = run.startup_failed.take() {
         // Results all the same (no tick ran), as every failed run has.
-        finish(run, "no-controller")?;
+        finish(run, parts::EndedBy::NoController)?;
         anyhow::bail!(why);
     }
     let cadence = Cadence::of(&cfg.scenario.timing);
@@ -57,7 +57,7 @@ pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
             Ok(None) => {}
             Err(e) if e.is::<waits::NoFirstAnswer>() => {
                 // Results all the same (no tick ran), as every failed run has.
-                finish(run, "no-controller")?;
+                finish(run, parts::EndedBy::NoController)?;
                 return Err(e);
             }
             Err(e) => return Err(e),

@@ -1,7 +1,7 @@
 //! The run's `summary.json`, from what the loop measured.
 
 use fleet_protocol::results::{
-    GroupResult, Percentiles, RobotResult, Summary, SwapRecord, WorldLayout,
+    EndReason, GroupResult, Percentiles, RobotResult, Summary, SwapRecord, WorldLayout,
 };
 use fleet_protocol::scenario::{ResolvedScenario, Task};
 use fleet_protocol::wire::RobotState;
@@ -28,7 +28,7 @@ pub struct Measured<'a> {
     pub timings: &'a mut Timings,
     pub ticks: u64,
     pub wall_s: f64,
-    pub ended_by: &'a str,
+    pub ended_by: EndReason,
 }
 
 /// The sim's summary: every field it measured. The manager's own fields
@@ -132,7 +132,7 @@ pub fn summarise(mut m: Measured<'_>) -> Summary {
         tracking_max_m,
         resources: None,
         all_done: per_robot.iter().all(|r| r.done),
-        ended_by: ended_by.to_owned(),
+        ended_by,
         recording: None,
         world: Some(WorldLayout {
             size: s.world.size,

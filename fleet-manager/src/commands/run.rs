@@ -4,6 +4,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use anyhow::{Context, Result};
+use fleet_protocol::results::EndReason;
 use fleet_protocol::scenario::{self, Overrides, ResolvedScenario};
 use fleet_protocol::shutdown;
 use tracing::warn;
@@ -142,10 +143,10 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
     });
     let summary = summary.map(|mut s| {
         // The sim, stopped by the manager, says "interrupted": a failure is not a Ctrl-C.
-        if s.ended_by == "interrupted" {
+        if s.ended_by == EndReason::Interrupted {
             match &report.outcome {
-                Outcome::ControllerFailed(_) => s.ended_by = "controller-failed".into(),
-                Outcome::SimFailed(_) => s.ended_by = "sim-failed".into(),
+                Outcome::ControllerFailed(_) => s.ended_by = EndReason::ControllerFailed,
+                Outcome::SimFailed(_) => s.ended_by = EndReason::SimFailed,
                 _ => {}
             }
         }
@@ -177,7 +178,7 @@ pub fn execute(args: &RunArgs) -> Result<u8> {
     let code = match report.outcome {
         Outcome::SimFinished if write_failed => EXIT_FAILED,
         Outcome::SimFinished => match &summary {
-            Some(s) if s.ended_by != "interrupted" => 0,
+            Some(s) if s.ended_by != EndReason::Interrupted => 0,
             _ => {
                 eprintln!("fleet: error: the sim ended without a complete summary");
                 EXIT_FAILED

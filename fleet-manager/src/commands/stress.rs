@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
 use anyhow::{Context, Result};
-use fleet_protocol::results::Summary;
+use fleet_protocol::results::{EndReason, Summary};
 use fleet_protocol::results_file::create_result_file;
 use fleet_protocol::scenario::limits::MAX_SUMMARY_BYTES;
 use fleet_protocol::scenario::read::read_bounded;
@@ -59,7 +59,7 @@ struct SizeResult {
     ticks: u64,
     expected_ticks: u64,
     /// Why the run ended (`summary.json`'s `ended_by`).
-    ended_by: String,
+    ended_by: EndReason,
     /// Real time held: the run exited 0 and ended by its duration after every tick, without a
     /// controller restart, with zero deadline misses and zero sim overruns ([`held`]).
     held: bool,
@@ -361,7 +361,7 @@ fn run_sets(args: &StressArgs) -> Vec<String> {
 /// a tick's physics within the tick is not real time, whatever its controller does).
 fn held(run_ok: bool, s: &Summary, expected_ticks: u64) -> bool {
     run_ok
-        && s.ended_by == "duration"
+        && s.ended_by == EndReason::Duration
         && s.ticks >= expected_ticks
         && s.controller_restarts.unwrap_or(0) == 0
         && s.deadline_misses == 0
@@ -586,9 +586,13 @@ mod tests {
         let s = whole_run();
         assert!(!held(false, &s, 100), "fleet run exited non-zero");
         assert!(!held(true, &s, 101), "fewer ticks than the duration's");
-        for ended_by in ["interrupted", "write-failed", "all-done"] {
+        for ended_by in [
+            EndReason::Interrupted,
+            EndReason::WriteFailed,
+            EndReason::AllDone,
+        ] {
             let s = Summary {
-                ended_by: ended_by.into(),
+                ended_by,
                 ..whole_run()
             };
             assert!(!held(true, &s, 100), "ended by {ended_by}");

@@ -26,7 +26,7 @@ use anyhow::{Context, Result};
 use fleet_protocol::cli::RunTarget;
 use fleet_protocol::node::create_node;
 use fleet_protocol::ranges;
-use fleet_protocol::results::{RemoteResult, Resources};
+use fleet_protocol::results::{EndReason, RemoteResult, Resources};
 use fleet_protocol::scenario::groups::list_ids;
 use fleet_protocol::scenario::{ControllerProgram, ResolvedScenario, RestartPolicy};
 use fleet_protocol::services;
@@ -584,7 +584,7 @@ impl Supervisor<'_> {
         }
         // Only when that is why the sim gave up (it says so in its summary).
         let said = crate::commands::run_summary::read(self.setup.out_dir);
-        if !matches!(said, Ok(Some(s)) if s.ended_by == "no-controller") {
+        if !matches!(said, Ok(Some(s)) if s.ended_by == EndReason::NoController) {
             return None;
         }
         let timeout = self.setup.startup_timeout.as_secs_f64();

@@ -30,7 +30,7 @@ use crate::watchdog::Watchdog;
 use crate::world::FleetWorld;
 
 /// Why a run ends, as `summary.json`'s `ended_by` says it.
-pub type EndedBy = &'static str;
+pub type EndedBy = fleet_protocol::results::EndReason;
 
 pub struct Run<'a> {
     pub cfg: &'a SimConfig,
@@ -269,13 +269,13 @@ impl<'a> Run<'a> {
         // The task's reference at this tick, and the referee's error to it.
         self.references.fill(&mut self.states, self.tick);
         let end = if self.write_failed.is_some() {
-            Some("write-failed")
+            Some(EndedBy::WriteFailed)
         } else if shutdown::requested().is_some() {
-            Some("interrupted")
+            Some(EndedBy::Interrupted)
         } else if t >= self.s.duration - 1e-9 {
-            Some("duration")
+            Some(EndedBy::Duration)
         } else if self.s.stop_when_done && self.tracker.all_done() {
-            Some("all-done")
+            Some(EndedBy::AllDone)
         } else {
             None
         };
