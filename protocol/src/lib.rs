@@ -38,6 +38,7 @@ pub mod scenario;
 pub mod services;
 pub mod shutdown;
 pub mod sim_args;
+pub mod takeover;
 pub mod wire;
 
 pub use scenario::{ResolvedScenario, ScenarioError};

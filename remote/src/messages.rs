@@ -1,6 +1,7 @@
 //! The JSON messages between a join and the bridge (the samples themselves travel as frames,
 //! [`crate::frame`]).
 
+use fleet_protocol::takeover::Takeover;
 use serde::{Deserialize, Serialize};
 
 /// A join's hello, the payload of its query on `fleet/R/join/<g>` (the join may not know R:
@@ -41,8 +42,7 @@ pub enum Order {
     /// Start the group's controller under `epoch` with this frozen scenario.
     Start {
         epoch: u32,
-        /// `handover` | `rebuild`.
-        takeover: String,
+        takeover: Takeover,
         scenario: String,
         sha256: String,
     },
@@ -93,7 +93,7 @@ mod tests {
     fn orders_and_reports_read_back() {
         let o = Order::Start {
             epoch: 3,
-            takeover: "rebuild".into(),
+            takeover: Takeover::Rebuild,
             scenario: "x".into(),
             sha256: "ab".into(),
         };

@@ -148,7 +148,7 @@ fn states_go_out_and_commands_come_back_through_bridge_and_join() {
         );
         let start = Order::Start {
             epoch: 1,
-            takeover: "rebuild".into(),
+            takeover: fleet_protocol::takeover::Takeover::Rebuild,
             scenario: "s".into(),
             sha256: "h".into(),
         };

@@ -52,28 +52,19 @@ pub struct StandardArgs {
 }
 
 /// How a controller that becomes active mid-run gets its predecessor's state.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Takeover {
-    /// Wait for the old controller's frozen state (a planned swap); rebuild if it is not
-    /// this controller's format, or never comes.
-    Handover,
-    /// The predecessor died: rebuild from the measured state at once.
-    Rebuild,
-}
-
+pub use fleet_protocol::takeover::Takeover;
 impl StandardArgs {
     /// `--no-handover`, else `FLEET_TAKEOVER` (`handover` or `rebuild`), else handover.
     pub fn takeover(&self) -> Result<Takeover, BadInput> {
         if self.no_handover {
             return Ok(Takeover::Rebuild);
         }
-        match std::env::var("FLEET_TAKEOVER").ok().as_deref() {
-            None | Some("") | Some("handover") => Ok(Takeover::Handover),
-            Some("rebuild") => Ok(Takeover::Rebuild),
-            Some(other) => Err(BadInput(format!(
-                "FLEET_TAKEOVER={other}: expected `handover` or `rebuild`"
-            ))),
-        }
+        let word = std::env::var("FLEET_TAKEOVER").unwrap_or_default();
+        Takeover::parse(&word).ok_or_else(|| {
+            BadInput(format!(
+                "FLEET_TAKEOVER={word}: expected `handover` or `rebuild`"
+            ))
+        })
     }
 
     /// The index of this controller's group among `fleet`'s: `--group`'s, or the only one;

@@ -314,11 +314,6 @@ fn serve(
                 for (_, mut old) in child.take().into_iter().chain(standby.take()) {
                     old.stop(STOP_GRACE);
                 }
-                let takeover = if takeover == "rebuild" {
-                    Takeover::Rebuild
-                } else {
-                    Takeover::Handover
-                };
                 let c = start_controller(
                     domain, out, group, program, epoch, &scenario, &sha256, takeover,
                 )?;

@@ -43,22 +43,7 @@ impl EpochLaunch {
     }
 }
 
-/// How a new epoch takes over: from the handover of the controller it replaces, or by
-/// rebuilding its state from the measured state (a restart after a failure).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Takeover {
-    Handover,
-    Rebuild,
-}
-
-impl Takeover {
-    fn as_str(self) -> &'static str {
-        match self {
-            Self::Handover => "handover",
-            Self::Rebuild => "rebuild",
-        }
-    }
-}
+pub use fleet_protocol::takeover::Takeover;
 
 /// The standard arguments and environment of a launched controller.
 pub fn standard_args(

@@ -10,7 +10,6 @@ use anyhow::Result;
 use fleet_remote::bridge::{Bridge, BridgeError, BridgeEvent, BridgeGroup, BridgeSetup};
 use fleet_remote::messages::Order;
 
-use super::controller_launch::Takeover;
 use super::remote_link::{RemoteEvent, RemoteLink, RemoteOrder};
 use super::RunSetup;
 
@@ -184,11 +183,7 @@ impl RemoteLink for RemoteGroups {
                 let scenario = read_frozen(&launch.path)?;
                 Order::Start {
                     epoch,
-                    takeover: match takeover {
-                        Takeover::Handover => "handover",
-                        Takeover::Rebuild => "rebuild",
-                    }
-                    .into(),
+                    takeover,
                     scenario,
                     sha256: launch.sha256,
                 }
