@@ -21,12 +21,7 @@ use crate::join_domains::join_domain;
 use crate::launch::{describe, ChildProcess, Program};
 use crate::supervise::controller_launch::{standard_args, EpochLaunch, Takeover};
 
-const STOP_GRACE: Duration = Duration::from_secs(5);
-/// A controller that has answered, then sends no command this long while states keep
-/// arriving, is hung (the manager's local rule, HUNG_AFTER, applied on the join's side).
-const HUNG_AFTER: Duration = Duration::from_secs(1);
-/// How often the join looks for processes its controllers left behind (crate::strays).
-const STRAY_SWEEP_EVERY: Duration = Duration::from_secs(1);
+use crate::supervise::timing::{HUNG_AFTER, STOP_GRACE, STRAY_SWEEP_EVERY};
 
 pub fn execute(args: &JoinArgs) -> Result<u8> {
     fleet_remote::zconfig::check_endpoint(&args.connect)

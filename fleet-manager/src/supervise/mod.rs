@@ -15,6 +15,7 @@ mod sim_watch;
 mod status;
 mod stray_watch;
 mod swap_server;
+pub mod timing;
 mod watch;
 
 use std::collections::BTreeMap;
@@ -52,16 +53,12 @@ use sim_events::SimEvents;
 use sim_watch::SimWatch;
 use status::StatusFeed;
 use swap_server::{answer, SwapServer};
+use timing::{HUNG_AFTER, STOP_GRACE};
 
 pub use remote::start_bridge;
 pub use remote_link::{RemoteEvent, RemoteLink, RemoteOrder};
-const STOP_GRACE: Duration = Duration::from_secs(10);
 const CONTROLLER_EXIT_GRACE: Duration = Duration::from_secs(3);
 const POLL: Duration = Duration::from_millis(20);
-/// How long the watchdog may hold the fleet while the active controller is alive before the
-/// manager takes the controller for hung (realtime; in lockstep the sim's own wait already
-/// took lockstep-timeout).
-const HUNG_AFTER: Duration = Duration::from_secs(1);
 /// A scripted swap's standby is started this many simulated seconds before its time.
 const SCRIPTED_LEAD: f64 = 2.0;
 /// How often the processes' CPU and memory are sampled.

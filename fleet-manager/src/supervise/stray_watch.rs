@@ -1,15 +1,13 @@
 //! The processes the run's children left behind (see [`crate::strays`]), stopped and named in
 //! `events.jsonl` (`stray-stopped`) and on the terminal.
 
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use serde_json::json;
 
+use super::timing::STRAY_SWEEP_EVERY;
 use super::{notice, Supervisor};
 use crate::strays;
-
-/// How often the supervisor looks for processes that left their group and were adopted.
-pub(super) const STRAY_SWEEP_EVERY: Duration = Duration::from_secs(1);
 
 impl Supervisor<'_> {
     /// Stops the adopted processes that are not the run's (every child but `sim` and the
