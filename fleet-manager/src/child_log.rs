@@ -8,12 +8,13 @@
 use std::fs::{self, File};
 use std::io::{Read, Seek, SeekFrom, Write};
 use std::os::fd::{FromRawFd, OwnedFd};
-use std::os::unix::fs::OpenOptionsExt;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::Duration;
 
 use anyhow::{Context, Result};
+use fleet_protocol::results_file::create_result_file;
+use fleet_protocol::scenario::read::open_regular;
 
 /// The most one log file holds before it is rotated (16 MiB).
 pub const LOG_LIMIT_BYTES: u64 = 16 << 20;
@@ -23,21 +24,13 @@ const TAIL_BYTES: u64 = 64 << 10;
 
 /// The longest line a tail quotes, in characters; the rest of a longer line is cut, saying
 /// how much was.
-pub const TAIL_LINE_CHARS: usize = 300;
+const TAIL_LINE_CHARS: usize = 300;
 
 /// The name of a log's rotated file: `controller-e1.log` → `controller-e1.log.1`.
 pub fn rotated(path: &Path) -> PathBuf {
     let mut name = path.as_os_str().to_owned();
     name.push(".1");
     PathBuf::from(name)
-}
-
-/// Creates (or truncates) a log file, refusing a symbolic link at the path (a results
-/// folder's links are never followed): the one creator of result files,
-/// [`fleet_protocol::results_file::create_result_file`] (a FIFO or another file's hard link
-/// is refused too).
-pub fn create_log_file(path: &Path) -> std::io::Result<File> {
-    fleet_protocol::results_file::create_result_file(path)
 }
 
 /// A pipe for a child's output: (the manager's read end, the child's write end).
@@ -53,7 +46,6 @@ pub fn pipe() -> std::io::Result<(File, OwnedFd)> {
 
 /// The copy of one child's output into its log; [`LogCopy::drained`] waits until everything
 /// the child wrote is in the file.
-#[derive(Clone)]
 pub struct LogCopy {
     done: Arc<(Mutex<bool>, Condvar)>,
 }
@@ -129,7 +121,7 @@ fn rotate(path: &Path, limit: u64) -> std::io::Result<(File, u64)> {
     let old = rotated(path);
     // A link at the rotated name is removed, never written through (rename replaces it).
     fs::rename(path, &old)?;
-    let mut file = create_log_file(path)?;
+    let mut file = create_result_file(path)?;
     let note = format!(
         "[fleet: this log reached its limit of {} MiB: the {} MiB before this line are in {}; \
          anything older was dropped]\n",
@@ -146,10 +138,9 @@ fn rotate(path: &Path, limit: u64) -> std::io::Result<(File, u64)> {
 /// replaced, a line longer than [`TAIL_LINE_CHARS`] is cut, saying by how much. Empty if the
 /// file cannot be read.
 pub fn tail(path: &Path, lines: usize) -> String {
-    let Some((current, start)) = last_bytes(path, TAIL_BYTES) else {
+    let Some((mut bytes, mut start)) = last_bytes(path, TAIL_BYTES) else {
         return String::new();
     };
-    let (mut bytes, mut start) = (current, start);
     let short = TAIL_BYTES - bytes.len() as u64;
     if start == 0 && short > 0 {
         if let Some((mut before, at)) = last_bytes(&rotated(path), short) {
@@ -171,19 +162,10 @@ pub fn tail(path: &Path, lines: usize) -> String {
         .join("\n")
 }
 
-/// The last `limit` bytes of the regular file at `path` (never through a link), and where
-/// they begin.
+/// The last `limit` bytes of the regular file at `path`, and where they begin.
 fn last_bytes(path: &Path, limit: u64) -> Option<(Vec<u8>, u64)> {
-    let mut file = File::options()
-        .read(true)
-        .custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK)
-        .open(path)
-        .ok()?;
-    let meta = file.metadata().ok()?;
-    if !meta.is_file() {
-        return None;
-    }
-    let start = meta.len().saturating_sub(limit);
+    let mut file = open_regular(path).ok()?;
+    let start = file.metadata().ok()?.len().saturating_sub(limit);
     let mut bytes = Vec::new();
     file.seek(SeekFrom::Start(start)).ok()?;
     file.take(limit).read_to_end(&mut bytes).ok()?;
@@ -212,7 +194,7 @@ mod tests {
 
     fn copy_through_pipe(path: &Path, limit: u64, output: &[u8]) {
         let (read, write) = pipe().unwrap();
-        let log = create_log_file(path).unwrap();
+        let log = create_result_file(path).unwrap();
         let copy = LogCopy::start(read, log, path, limit).unwrap();
         let mut write = File::from(write);
         write.write_all(output).unwrap();
@@ -289,7 +271,7 @@ mod tests {
         let target = dir.join("target");
         fs::write(&target, "mine").unwrap();
         std::os::unix::fs::symlink(&target, dir.join("sim.log")).unwrap();
-        assert!(create_log_file(&dir.join("sim.log")).is_err());
+        assert!(create_result_file(&dir.join("sim.log")).is_err());
         assert_eq!(fs::read_to_string(&target).unwrap(), "mine");
         fs::remove_dir_all(&dir).unwrap();
     }

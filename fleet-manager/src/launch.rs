@@ -88,7 +88,7 @@ impl ChildProcess {
         log: &Path,
         cpu: Option<usize>,
     ) -> Result<Self> {
-        let file = child_log::create_log_file(log)
+        let file = fleet_protocol::results_file::create_result_file(log)
             .with_context(|| format!("cannot create {}", log.display()))?;
         let (from_child, out) =
             child_log::pipe().context("cannot make a pipe for a child's log")?;
@@ -215,11 +215,18 @@ impl ChildProcess {
             }
             std::thread::sleep(Duration::from_millis(5));
         }
+        self.kill_and_reap()
+    }
+
+    /// Kills the process and its group, and waits until it has ended.
+    fn kill_and_reap(&mut self) -> ExitStatus {
         self.signal(libc::SIGKILL);
-        while self.try_exit().is_none() {
+        loop {
+            if let Some(status) = self.try_exit() {
+                return status;
+            }
             std::thread::sleep(Duration::from_millis(1));
         }
-        self.exit.unwrap_or_else(|| ExitStatus::from_raw(9))
     }
 
     /// Asks the process and its group to stop (SIGTERM), then kills them after `grace`.
@@ -246,10 +253,7 @@ impl Drop for ChildProcess {
     /// Kills the process if it still runs, and lets its last output reach the log.
     fn drop(&mut self) {
         if self.try_exit().is_none() {
-            self.signal(libc::SIGKILL);
-            while self.try_exit().is_none() {
-                std::thread::sleep(Duration::from_millis(1));
-            }
+            self.kill_and_reap();
         }
         self.log_copy.drained(LOG_DRAIN_WAIT);
     }

@@ -28,7 +28,6 @@ mod nullable {
     }
 }
 
-/// Percentiles of the state → commands round trip, in microseconds.
 /// Why a run ended: `summary.json`'s `ended_by`, one kebab-case word.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -70,6 +69,7 @@ impl std::fmt::Display for EndReason {
     }
 }
 
+/// Percentiles of the state → commands round trip, in microseconds.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Percentiles {
     #[serde(deserialize_with = "nullable::f64")]

@@ -130,13 +130,14 @@ def swap(domain, *args):
     return run([binary("fleet"), "swap", domain, *args], 120, cwd=REPO)
 
 
-def test_fleet_swap_hands_a_realtime_fleet_to_python_and_back(tmp_path):
-    out = tmp_path / "run"
+def start_long_realtime(out, *args, env=None):
+    """`fleet run` of tests/long-realtime.toml (a minute, realtime) with ``args``, once it
+    runs: its process and its domain. The caller stops it (SIGTERM to its group)."""
     p = subprocess.Popen(
         [binary("fleet"), "run", REPO / "configs/tests/long-realtime.toml", "--out", out,
-         "--no-plot"],
+         "--no-plot", *args],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True, text=True,
-        cwd=REPO)
+        cwd=REPO, env=env)
     try:
         first = read_line(p, 60)
         assert first.startswith("fleet: run "), first
@@ -145,6 +146,17 @@ def test_fleet_swap_hands_a_realtime_fleet_to_python_and_back(tmp_path):
         while not (out / "trajectories.csv").exists():
             assert time.monotonic() < deadline, "the run did not start"
             time.sleep(0.05)
+    except BaseException:
+        os.killpg(p.pid, signal.SIGTERM)
+        wait(p, 60)
+        raise
+    return p, domain
+
+
+def test_fleet_swap_hands_a_realtime_fleet_to_python_and_back(tmp_path):
+    out = tmp_path / "run"
+    p, domain = start_long_realtime(out)
+    try:
         to_python = swap(domain, "--controller", f"{sys.executable} {PARK}")
         assert to_python.returncode == 0, to_python.stdout + to_python.stderr
         assert "epoch 2 is in charge" in to_python.stdout, to_python.stdout
@@ -177,19 +189,9 @@ def test_a_python_successor_holds_while_a_hung_predecessor_never_hands_over(tmp_
     was lost. No tick is missed."""
     out = tmp_path / "run"
     env = dict(os.environ, FLEET_FIXTURE="hang-in-freeze")
-    p = subprocess.Popen(
-        [binary("fleet"), "run", REPO / "configs/tests/long-realtime.toml", "--out", out,
-         "--no-plot", "--controller-bin", binary("fixture-controller")],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True, text=True,
-        cwd=REPO, env=env)
+    p, domain = start_long_realtime(out, "--controller-bin", binary("fixture-controller"),
+                                    env=env)
     try:
-        first = read_line(p, 60)
-        assert first.startswith("fleet: run "), first
-        domain = first.split()[2].rstrip(":")
-        deadline = time.monotonic() + 60
-        while not (out / "trajectories.csv").exists():
-            assert time.monotonic() < deadline, "the run did not start"
-            time.sleep(0.05)
         to_python = swap(domain, "--controller", f"{sys.executable} {PARK}")
         assert to_python.returncode == 0, to_python.stdout + to_python.stderr
         assert "epoch 2 is in charge" in to_python.stdout, to_python.stdout

@@ -46,24 +46,25 @@ pub struct SimConfig {
 pub fn run(cfg: &SimConfig) -> Result<(Summary, Counters)> {
     let mut run = Run::start(cfg)?;
     if let Some(why) = run.startup_failed.take() {
-        // Results all the same (no tick ran), as every failed run has.
-        finish(run, parts::EndedBy::NoController)?;
-        anyhow::bail!(why);
+        return no_tick_ran(run, anyhow::anyhow!(why));
     }
     let cadence = Cadence::of(&cfg.scenario.timing);
     let ended_by = loop {
         match run.tick(cadence) {
             Ok(Some(why)) => break why,
             Ok(None) => {}
-            Err(e) if e.is::<waits::NoFirstAnswer>() => {
-                // Results all the same (no tick ran), as every failed run has.
-                finish(run, parts::EndedBy::NoController)?;
-                return Err(e);
-            }
+            Err(e) if e.is::<waits::NoFirstAnswer>() => return no_tick_ran(run, e),
             Err(e) => return Err(e),
         }
     };
     finish(run, ended_by)
+}
+
+/// A run that ended before its first tick (a controller never connected, or never answered
+/// it): its results all the same, as every failed run has, then the failure.
+fn no_tick_ran(run: Run<'_>, why: anyhow::Error) -> Result<(Summary, Counters)> {
+    finish(run, parts::EndedBy::NoController)?;
+    Err(why)
 }
 
 /// The run's results: the CSV closed, the summary made and written, the last report.

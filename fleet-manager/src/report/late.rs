@@ -10,23 +10,33 @@ use crate::escape::escaped;
 /// A line per kind the run had, e.g. `  first deadline miss at t = 2.80 s (tick 140, group
 /// "fleet", epoch 1); last at t = 2.94 s (tick 147, group "fleet", epoch 1)`.
 pub fn late_lines(out: &mut String, s: &Summary) {
-    if let Some(first) = &s.first_deadline_miss {
-        let last = s.last_deadline_miss.as_ref().unwrap_or(first);
-        let _ = writeln!(
-            out,
-            "  first deadline miss {}; last {}",
-            miss(first),
-            miss(last)
-        );
-    }
-    if let Some(first) = &s.first_sim_overrun {
-        let last = s.last_sim_overrun.as_ref().unwrap_or(first);
-        let _ = writeln!(
-            out,
-            "  first sim overrun {}; last {}",
-            overrun(first),
-            overrun(last)
-        );
+    first_and_last(
+        out,
+        "deadline miss",
+        &s.first_deadline_miss,
+        &s.last_deadline_miss,
+        miss,
+    );
+    first_and_last(
+        out,
+        "sim overrun",
+        &s.first_sim_overrun,
+        &s.last_sim_overrun,
+        overrun,
+    );
+}
+
+/// `  first WHAT …; last …`, if the run had one (the last is the first if none is given).
+fn first_and_last<T>(
+    out: &mut String,
+    what: &str,
+    first: &Option<T>,
+    last: &Option<T>,
+    show: fn(&T) -> String,
+) {
+    if let Some(first) = first {
+        let last = last.as_ref().unwrap_or(first);
+        let _ = writeln!(out, "  first {what} {}; last {}", show(first), show(last));
     }
 }
 

@@ -372,8 +372,8 @@ impl Supervisor<'_> {
     }
 
     /// A restart of group `g` whose backoff is over: the program and settings of the
-    /// controller it replaces (or, for a swap rolled back, of the one before), under a new epoch, rebuilding from the measured state (its
-    /// activation attaches the group again).
+    /// controller it replaces (or, for a swap rolled back, of the one before), under a new
+    /// epoch, rebuilding from the measured state (its activation attaches the group again).
     fn start_due_restart(&mut self, g: usize) -> Result<(), String> {
         let group = &self.groups[g];
         if group.restart_at.is_none_or(|at| Instant::now() < at) || group.standby.is_some() {
