@@ -8,6 +8,7 @@ pub mod frame;
 pub mod join;
 pub mod keys;
 pub mod messages;
+pub mod relay_error;
 pub mod secret;
 pub mod zconfig;
 

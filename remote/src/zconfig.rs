@@ -4,6 +4,7 @@
 //! lease and the usrpwd authentication always win; anything else (TLS files, buffer sizes,
 //! interfaces) comes from the file.
 
+use crate::relay_error::RelayError;
 use std::path::Path;
 
 use fleet_protocol::scenario::limits::MAX_SMALL_FILE_BYTES;
@@ -175,14 +176,14 @@ pub fn join_config(
 pub fn reliable_publisher(
     session: &zenoh::Session,
     key: &str,
-) -> Result<zenoh::pubsub::Publisher<'static>, String> {
+) -> Result<zenoh::pubsub::Publisher<'static>, RelayError> {
     use zenoh::Wait;
     session
         .declare_publisher(key.to_owned())
         .congestion_control(zenoh::qos::CongestionControl::Block)
         .express(true)
         .wait()
-        .map_err(|e| format!("{key}: cannot publish: {}", crate::errors::zenoh_text(&e)))
+        .map_err(RelayError::port(key, "publish"))
 }
 
 #[cfg(test)]

@@ -3,6 +3,7 @@
 //! this host's clock (the remote one means nothing here), so the sim's round trip of a remote
 //! group measures state out → commands back; `compute_ns`, a duration, is kept.
 
+use crate::relay_error::RelayError;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Sender;
 use std::sync::Arc;
@@ -78,29 +79,31 @@ impl CommandsIn {
         }
     }
 
-    fn relay(&self) -> Result<(), String> {
+    fn relay(&self) -> Result<(), RelayError> {
         let Some(inbox) = &self.subscriber else {
-            return Err(self.start_error.clone().unwrap_or_default());
+            return Err(RelayError::NotStarted(
+                self.start_error.clone().unwrap_or_default(),
+            ));
         };
         let node = create_node(&self.domain, &format!("fleet-bridge-c{}", self.position))
-            .map_err(|e| format!("{e:#}"))?;
+            .map_err(RelayError::open)?;
         let service = services::command_service_name(&self.name);
         let publisher = services::command_service(&node, &self.name)
-            .map_err(|e| crate::errors::zenoh_text(&e))?
+            .map_err(RelayError::open)?
             .publisher_builder()
             .initial_max_slice_len(self.robots)
             .create()
-            .map_err(|e| format!("{service}: cannot publish: {e}"))?;
+            .map_err(RelayError::port(&service, "publish"))?;
         let notifier = services::commands_ready_event(&node, self.group_count)
-            .map_err(|e| crate::errors::zenoh_text(&e))?
+            .map_err(RelayError::open)?
             .notifier_builder()
             .create()
-            .map_err(|e| format!("commands-ready: cannot notify: {e}"))?;
+            .map_err(RelayError::port("commands-ready", "notify"))?;
         let mut check = SeqCheck::default();
         while !self.stop.load(Ordering::Acquire) {
             let Some(sample) = inbox
                 .recv_timeout(WAIT)
-                .map_err(|e| format!("{}: receive failed: {e}", self.key))?
+                .map_err(RelayError::step(&self.key, "receive"))?
             else {
                 continue;
             };
@@ -131,14 +134,13 @@ impl CommandsIn {
             header.sent_at_ns = monotonic_ns();
             let loan = publisher
                 .loan_slice_uninit(d.len())
-                .map_err(|e| format!("{service}: loan failed: {e}"))?;
+                .map_err(RelayError::step(&service, "loan"))?;
             let mut out = loan.write_from_fn(|i| d.item(i));
             *out.user_header_mut() = header;
-            out.send()
-                .map_err(|e| format!("{service}: send failed: {e}"))?;
+            out.send().map_err(RelayError::step(&service, "send"))?;
             notifier
                 .notify()
-                .map_err(|e| format!("commands-ready: notify failed: {e}"))?;
+                .map_err(RelayError::step("commands-ready", "notify"))?;
         }
         Ok(())
     }

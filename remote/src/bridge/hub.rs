@@ -2,6 +2,7 @@
 //! watches their liveliness tokens (a token of a welcomed join = joined; its loss = lost) and
 //! reads their reports.
 
+use crate::relay_error::RelayError;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Sender;
 use std::sync::Arc;
@@ -108,18 +109,18 @@ impl Hub {
         if let Err(reason) = self.serve() {
             let _ = self.events.send(BridgeEvent::Failed {
                 group: usize::MAX,
-                reason,
+                reason: reason.to_string(),
             });
         }
     }
 
-    fn serve(&self) -> Result<(), String> {
-        let node = create_node(&self.domain, "fleet-bridge-hub").map_err(|e| format!("{e:#}"))?;
+    fn serve(&self) -> Result<(), RelayError> {
+        let node = create_node(&self.domain, "fleet-bridge-hub").map_err(RelayError::open)?;
         let description = services::description_service(&node)
-            .map_err(|e| crate::errors::zenoh_text(&e))?
+            .map_err(RelayError::open)?
             .subscriber_builder()
             .create()
-            .map_err(|e| format!("fleet/description: cannot subscribe: {e}"))?;
+            .map_err(RelayError::port("fleet/description", "subscribe"))?;
         let mut text: Option<String> = None;
         let mut waiting: Vec<(Query, JoinHello)> = Vec::new();
         let mut seats: Vec<Seat> = self.groups.iter().map(|_| Seat::default()).collect();
@@ -327,17 +328,17 @@ impl Hub {
 type DescriptionSubscriber = Subscriber<services::Ipc, [u8], DescriptionHeader>;
 
 /// The description's text, once the sim has published it.
-fn read_description(sub: &DescriptionSubscriber) -> Result<Option<String>, String> {
+fn read_description(sub: &DescriptionSubscriber) -> Result<Option<String>, RelayError> {
     let Some(sample) = sub
         .receive()
-        .map_err(|e| format!("fleet/description: receive failed: {e}"))?
+        .map_err(RelayError::step("fleet/description", "receive"))?
     else {
         return Ok(None);
     };
     let header = sample.user_header();
     fleet_protocol::wire::check_wire(header.schema_version, header.layout_fingerprint)
-        .map_err(|e| crate::errors::zenoh_text(&e))?;
+        .map_err(RelayError::open)?;
     String::from_utf8(sample.payload().to_vec())
         .map(Some)
-        .map_err(|_| "the fleet description is not UTF-8".to_owned())
+        .map_err(|_| RelayError::data("the fleet description is not UTF-8"))
 }

@@ -2,6 +2,7 @@
 //! group's join (Block: never dropped; one thread per group, so a stalled link stalls only its
 //! own group's puts).
 
+use crate::relay_error::RelayError;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Sender;
 use std::sync::Arc;
@@ -65,31 +66,30 @@ impl StateOut {
         }
     }
 
-    fn relay(&self) -> Result<(), String> {
+    fn relay(&self) -> Result<(), RelayError> {
         let node = create_node(&self.domain, &format!("fleet-bridge-s{}", self.position))
-            .map_err(|e| format!("{e:#}"))?;
-        let state = services::state_service(&node, self.group_count)
-            .map_err(|e| crate::errors::zenoh_text(&e))?;
+            .map_err(RelayError::open)?;
+        let state = services::state_service(&node, self.group_count).map_err(RelayError::open)?;
         let subscriber = state
             .subscriber_builder()
             .create()
-            .map_err(|e| format!("fleet/state: cannot subscribe: {e}"))?;
+            .map_err(RelayError::port("fleet/state", "subscribe"))?;
         let listener = services::state_ready_event(&node, self.group_count)
-            .map_err(|e| crate::errors::zenoh_text(&e))?
+            .map_err(RelayError::open)?
             .listener_builder()
             .create()
-            .map_err(|e| format!("state-ready: cannot listen: {e}"))?;
+            .map_err(RelayError::port("state-ready", "listen"))?;
         let publisher = crate::zconfig::reliable_publisher(&self.session, &self.key)?;
         let mut seq = 0u64;
         let mut newest: Option<Vec<u8>> = None;
         while !self.stop.load(Ordering::Acquire) {
             match listener.timed_wait(|_| {}, WAIT) {
                 Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
-                Err(e) => return Err(format!("state-ready: wait failed: {e}")),
+                Err(e) => return Err(RelayError::step("state-ready", "wait")(e)),
             }
             while let Some(sample) = subscriber
                 .receive()
-                .map_err(|e| format!("fleet/state: receive failed: {e}"))?
+                .map_err(RelayError::step("fleet/state", "receive"))?
             {
                 let header: &StateHeader = sample.user_header();
                 let bytes = frame::encode(seq, header, sample.payload());
@@ -97,7 +97,7 @@ impl StateOut {
                 publisher
                     .put(bytes.clone())
                     .wait()
-                    .map_err(|e| format!("{}: put failed: {e}", self.key))?;
+                    .map_err(RelayError::step(&self.key, "put"))?;
                 newest = Some(bytes);
             }
             if self.flags.resend_state.swap(false, Ordering::AcqRel) {
@@ -105,7 +105,7 @@ impl StateOut {
                     publisher
                         .put(bytes.clone())
                         .wait()
-                        .map_err(|e| format!("{}: put failed: {e}", self.key))?;
+                        .map_err(RelayError::step(&self.key, "put"))?;
                 }
             }
         }

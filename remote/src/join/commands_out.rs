@@ -1,6 +1,7 @@
 //! The join's command relay: the group's command samples from the controller in the join's
 //! domain, framed, out to the bridge (Block: never dropped).
 
+use crate::relay_error::RelayError;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Barrier};
 use std::time::Duration;
@@ -36,20 +37,19 @@ impl CommandsOut {
         }
     }
 
-    fn relay(&self, ready: &mut Option<Arc<Barrier>>) -> Result<(), String> {
-        let node =
-            create_node(&self.domain, "fleet-join-commands").map_err(|e| format!("{e:#}"))?;
+    fn relay(&self, ready: &mut Option<Arc<Barrier>>) -> Result<(), RelayError> {
+        let node = create_node(&self.domain, "fleet-join-commands").map_err(RelayError::open)?;
         let service = services::command_service_name(&self.group);
         let subscriber = services::command_service(&node, &self.group)
-            .map_err(|e| crate::errors::zenoh_text(&e))?
+            .map_err(RelayError::open)?
             .subscriber_builder()
             .create()
-            .map_err(|e| format!("{service}: cannot subscribe: {e}"))?;
+            .map_err(RelayError::port(&service, "subscribe"))?;
         let listener = services::commands_ready_event(&node, self.group_count)
-            .map_err(|e| crate::errors::zenoh_text(&e))?
+            .map_err(RelayError::open)?
             .listener_builder()
             .create()
-            .map_err(|e| format!("commands-ready: cannot listen: {e}"))?;
+            .map_err(RelayError::port("commands-ready", "listen"))?;
         let publisher = crate::zconfig::reliable_publisher(&self.session, &self.key)?;
         if let Some(r) = ready.take() {
             r.wait();
@@ -58,18 +58,18 @@ impl CommandsOut {
         while !self.stop.load(Ordering::Acquire) {
             match listener.timed_wait(|_| {}, WAIT) {
                 Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
-                Err(e) => return Err(format!("commands-ready: wait failed: {e}")),
+                Err(e) => return Err(RelayError::step("commands-ready", "wait")(e)),
             }
             while let Some(sample) = subscriber
                 .receive()
-                .map_err(|e| format!("{service}: receive failed: {e}"))?
+                .map_err(RelayError::step(&service, "receive"))?
             {
                 let bytes = frame::encode(seq, sample.user_header(), sample.payload());
                 seq += 1;
                 publisher
                     .put(bytes)
                     .wait()
-                    .map_err(|e| format!("{}: put failed: {e}", self.key))?;
+                    .map_err(RelayError::step(&self.key, "put"))?;
                 self.state.commands_relayed.fetch_add(1, Ordering::AcqRel);
             }
         }

@@ -2,6 +2,7 @@
 //! the join starts) in the join's domain, then republishes each state frame from the bridge
 //! there and notifies "state ready" — the join's domain looks to the controller like a run's.
 
+use crate::relay_error::RelayError;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Barrier};
 use std::time::Duration;
@@ -44,19 +45,19 @@ impl StateIn {
         }
     }
 
-    fn relay(&self, ready: &mut Option<Arc<Barrier>>) -> Result<(), String> {
+    fn relay(&self, ready: &mut Option<Arc<Barrier>>) -> Result<(), RelayError> {
         let w = &self.welcome;
-        let node = create_node(&self.domain, "fleet-join-state").map_err(|e| format!("{e:#}"))?;
+        let node = create_node(&self.domain, "fleet-join-state").map_err(RelayError::open)?;
         let text = w.description.as_bytes();
         let description = services::description_service(&node)
-            .map_err(|e| crate::errors::zenoh_text(&e))?
+            .map_err(RelayError::open)?
             .publisher_builder()
             .initial_max_slice_len(text.len())
             .create()
-            .map_err(|e| format!("fleet/description: cannot publish: {e}"))?;
+            .map_err(RelayError::port("fleet/description", "publish"))?;
         let loan = description
             .loan_slice_uninit(text.len())
-            .map_err(|e| format!("fleet/description: loan failed: {e}"))?;
+            .map_err(RelayError::step("fleet/description", "loan"))?;
         let mut sample = loan.write_from_slice(text);
         *sample.user_header_mut() = DescriptionHeader {
             schema_version: SCHEMA_VERSION,
@@ -66,18 +67,18 @@ impl StateIn {
         };
         sample
             .send()
-            .map_err(|e| format!("fleet/description: send failed: {e}"))?;
+            .map_err(RelayError::step("fleet/description", "send"))?;
         let publisher = services::state_service(&node, w.group_count)
-            .map_err(|e| crate::errors::zenoh_text(&e))?
+            .map_err(RelayError::open)?
             .publisher_builder()
             .initial_max_slice_len(w.robot_count)
             .create()
-            .map_err(|e| format!("fleet/state: cannot publish: {e}"))?;
+            .map_err(RelayError::port("fleet/state", "publish"))?;
         let notifier = services::state_ready_event(&node, w.group_count)
-            .map_err(|e| crate::errors::zenoh_text(&e))?
+            .map_err(RelayError::open)?
             .notifier_builder()
             .create()
-            .map_err(|e| format!("state-ready: cannot notify: {e}"))?;
+            .map_err(RelayError::port("state-ready", "notify"))?;
         if let Some(r) = ready.take() {
             r.wait();
         }
@@ -90,13 +91,12 @@ impl StateIn {
             let Some(sample) = self
                 .inbox
                 .recv_timeout(WAIT)
-                .map_err(|e| format!("receive failed: {e}"))?
+                .map_err(RelayError::step("the state link", "receive"))?
             else {
                 continue;
             };
             let bytes = sample.payload().to_bytes();
-            let d =
-                frame::decode::<StateHeader>(&bytes).map_err(|e| crate::errors::zenoh_text(&e))?;
+            let d = frame::decode::<StateHeader>(&bytes).map_err(RelayError::open)?;
             match check.accept(d.seq) {
                 SeqVerdict::Duplicate => continue,
                 SeqVerdict::Gap => {
@@ -117,24 +117,24 @@ impl StateIn {
                 SeqVerdict::Next => {}
             }
             check_wire(d.header.schema_version, d.header.layout_fingerprint)
-                .map_err(|e| crate::errors::zenoh_text(&e))?;
+                .map_err(RelayError::open)?;
             if d.len() != w.robot_count {
-                return Err(format!(
+                return Err(RelayError::data(format!(
                     "a state of {} robots in a fleet of {}",
                     d.len(),
                     w.robot_count
-                ));
+                )));
             }
             let loan = publisher
                 .loan_slice_uninit(d.len())
-                .map_err(|e| format!("fleet/state: loan failed: {e}"))?;
+                .map_err(RelayError::step("fleet/state", "loan"))?;
             let mut out = loan.write_from_fn(|i| d.item(i));
             *out.user_header_mut() = d.header;
             out.send()
-                .map_err(|e| format!("fleet/state: send failed: {e}"))?;
+                .map_err(RelayError::step("fleet/state", "send"))?;
             notifier
                 .notify()
-                .map_err(|e| format!("state-ready: notify failed: {e}"))?;
+                .map_err(RelayError::step("state-ready", "notify"))?;
             self.state.states_relayed.fetch_add(1, Ordering::AcqRel);
             if d.header.flags & STATE_FLAG_END_OF_RUN != 0 {
                 self.state.end_seen.store(true, Ordering::Release);
