@@ -4,6 +4,7 @@
 use std::io::{IsTerminal, Write};
 use std::time::{Duration, Instant};
 
+use fleet_protocol::group_set::GroupSet;
 use fleet_protocol::wire::RunStatus;
 
 const PLAIN_INTERVAL: Duration = Duration::from_secs(2);
@@ -53,11 +54,15 @@ impl Progress {
         if n < 2 {
             return String::new();
         }
+        let (detached, watchdog) = (
+            GroupSet::from_wire(s.detached_groups),
+            GroupSet::from_wire(s.watchdog_groups),
+        );
         let marks: Vec<String> = (0..n)
             .map(|g| {
-                let mark = if s.detached_groups & (1 << g) != 0 {
+                let mark = if detached.contains(g) {
                     "~"
-                } else if s.watchdog_groups & (1 << g) != 0 {
+                } else if watchdog.contains(g) {
                     "!"
                 } else {
                     ""

@@ -24,6 +24,7 @@ pub mod cli;
 pub mod clock;
 pub mod description;
 pub mod domain;
+pub mod group_set;
 pub mod layout;
 pub mod node;
 pub mod process;

@@ -5,6 +5,7 @@ use std::time::Duration;
 
 use anyhow::{Context, Result};
 use fleet_protocol::clock::monotonic_ns;
+use fleet_protocol::group_set::GroupSet;
 use fleet_protocol::node::create_node;
 use fleet_protocol::services::{
     self, CommandService, Ipc, StateService, CONTROL_SERVICE, DESCRIPTION_SERVICE, STATE_SERVICE,
@@ -109,15 +110,16 @@ impl SimPorts {
         })
     }
 
-    /// Bit g set: no controller of group g is there yet (none subscribes to state, or none
-    /// publishes on the group's command service). 0: every group's controller is there.
-    pub fn controllers_missing(&self) -> u32 {
+    /// The groups whose controller is not there yet (none subscribes to state, or none
+    /// publishes on the group's command service); empty when every group's is.
+    pub fn controllers_missing(&self) -> GroupSet {
         let nobody_reads = self.state_service.dynamic_config().number_of_subscribers() == 0;
         self.command_services
             .iter()
             .enumerate()
             .filter(|(_, c)| nobody_reads || c.dynamic_config().number_of_publishers() == 0)
-            .fold(0, |mask, (g, _)| mask | 1u32 << g)
+            .map(|(g, _)| g)
+            .collect()
     }
 
     /// Delivers the description (history) to controllers that subscribed since the last call.
@@ -241,7 +243,7 @@ mod tests {
         let domain = format!("sim-groups-test-{}", std::process::id());
         {
             let ports = SimPorts::open(&domain, 3, &["left", "right"], "{}").unwrap();
-            assert_eq!(ports.controllers_missing(), 0b11);
+            assert_eq!(ports.controllers_missing().to_wire(), 0b11);
             let node = create_node(&domain, "controllers").unwrap();
             let state_sub = services::state_service(&node, 2)
                 .unwrap()
@@ -258,9 +260,9 @@ mod tests {
             };
             // Right's controller first: left's is still missing.
             let right = publisher("right", 1);
-            assert_eq!(ports.controllers_missing(), 0b01);
+            assert_eq!(ports.controllers_missing().to_wire(), 0b01);
             let left = publisher("left", 2);
-            assert_eq!(ports.controllers_missing(), 0);
+            assert!(ports.controllers_missing().is_empty());
             let send = |p: &Publisher<Ipc, [RobotCommand], CommandHeader>, epoch: u32, n: usize| {
                 let loan = p.loan_slice_uninit(n).unwrap();
                 let mut sample = loan.write_from_fn(|_| RobotCommand::default());

@@ -11,6 +11,7 @@ mod tests;
 
 use std::collections::HashSet;
 
+use fleet_protocol::group_set::GroupSet;
 use fleet_protocol::results::{CommandJump, Ignored, SwapRecord};
 use fleet_protocol::scenario::ResolvedScenario;
 use fleet_protocol::wire::{
@@ -53,11 +54,11 @@ impl Counters {
     /// Realtime, at the start of tick `tick + 1`: a deadline miss of each attached group
     /// whose answer to `tick` is not there. A detached group owes none: its controller is
     /// down (the watchdog holds its robots stopped, and the manager restarts it). Returns the
-    /// groups that missed (bit g).
-    pub fn deadline_missed<O: Copy + Eq>(&mut self, intake: &Intake<'_, O>, tick: u64) -> u32 {
+    /// groups that missed.
+    pub fn deadline_missed<O: Copy + Eq>(&mut self, intake: &Intake<'_, O>, tick: u64) -> GroupSet {
         let late = intake.missing(tick);
         for (g, counters) in self.groups.iter_mut().enumerate() {
-            if late & (1 << g) != 0 {
+            if late.contains(g) {
                 self.deadline_misses += 1;
                 counters.deadline_misses += 1;
             }
@@ -358,8 +359,8 @@ impl<'a, O: Copy + Eq> Intake<'a, O> {
         }
     }
 
-    /// Bit g set: group g is attached and its answer to `tick` has not been applied.
-    pub fn missing(&self, tick: u64) -> u32 {
+    /// The groups attached whose answer to `tick` has not been applied.
+    pub fn missing(&self, tick: u64) -> GroupSet {
         self.mask(|gate| !gate.detached && !gate.answered(tick))
     }
 
@@ -368,7 +369,7 @@ impl<'a, O: Copy + Eq> Intake<'a, O> {
     /// run: the wait is then for all of them, as without detaching (each tick waits up to
     /// `lockstep-timeout`, and an activation mid-wait takes over), so that a lockstep run does
     /// not race to its end while its only controller restarts.
-    pub fn awaited(&self, tick: u64) -> u32 {
+    pub fn awaited(&self, tick: u64) -> GroupSet {
         if self.groups.iter().all(|gate| gate.detached) {
             self.mask(|gate| !gate.answered(tick))
         } else {
@@ -376,18 +377,19 @@ impl<'a, O: Copy + Eq> Intake<'a, O> {
         }
     }
 
-    /// Bit g set: group g is detached.
-    pub fn detached(&self) -> u32 {
+    /// The groups detached.
+    pub fn detached(&self) -> GroupSet {
         self.mask(|gate| gate.detached)
     }
 
-    fn mask(&self, pick: impl Fn(&GroupGate<O>) -> bool) -> u32 {
+    fn mask(&self, pick: impl Fn(&GroupGate<O>) -> bool) -> GroupSet {
         self.groups
             .iter()
             .take(MAX_GROUPS)
             .enumerate()
             .filter(|(_, gate)| pick(gate))
-            .fold(0, |m, (g, _)| m | 1 << g)
+            .map(|(g, _)| g)
+            .collect()
     }
 
     /// Every group's active epoch (words past the group count are 0).
@@ -408,13 +410,13 @@ impl<'a, O: Copy + Eq> Intake<'a, O> {
         epochs
     }
 
-    /// The names of the groups whose bits are set in `mask`, with their active epochs:
+    /// The names of the groups in `mask`, with their active epochs:
     /// "`left` (epoch 1), `right` (epoch 2)".
-    pub fn describe(&self, mask: u32) -> String {
+    pub fn describe(&self, mask: GroupSet) -> String {
         self.groups
             .iter()
             .enumerate()
-            .filter(|(g, _)| mask & (1 << g) != 0)
+            .filter(|(g, _)| mask.contains(*g))
             .map(|(_, gate)| format!("`{}` (epoch {})", gate.name, gate.active_epoch))
             .collect::<Vec<_>>()
             .join(", ")

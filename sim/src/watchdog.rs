@@ -3,6 +3,8 @@
 
 use std::time::Instant;
 
+use fleet_protocol::group_set::GroupSet;
+
 use crate::intake::Counters;
 use crate::record::Applied;
 use crate::world::FleetWorld;
@@ -80,12 +82,13 @@ impl Watchdog {
         self.stopped.iter().any(|w| *w)
     }
 
-    /// Bit g set: the watchdog holds some robot of group g stopped.
-    pub fn groups_stopped(&self) -> u32 {
+    /// The groups of which the watchdog holds some robot stopped.
+    pub fn groups_stopped(&self) -> GroupSet {
         self.members
             .iter()
             .enumerate()
             .filter(|(_, robots)| robots.iter().any(|&r| self.stopped[r]))
-            .fold(0, |mask, (g, _)| mask | 1u32 << g)
+            .map(|(g, _)| g)
+            .collect()
     }
 }

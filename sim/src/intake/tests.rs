@@ -119,9 +119,9 @@ fn each_group_has_its_own_last_tick_and_the_wait_is_for_the_missing_ones() {
     let s = two_groups();
     let mut i: Intake<'_, u32> = Intake::new(&s, 1);
     i.newest_published = Some(3);
-    assert_eq!(i.missing(3), 0b11);
+    assert_eq!(i.missing(3).to_wire(), 0b11);
     assert!(offer(&mut i, 1, header(2, 3, 4), 8, due(3)));
-    assert_eq!(i.missing(3), 0b01, "left still missing");
+    assert_eq!(i.missing(3).to_wire(), 0b01, "left still missing");
     assert_eq!(i.describe(i.missing(3)), "`left` (epoch 1)");
     assert_eq!(
         (i.groups[0].last_tick, i.groups[1].last_tick),
@@ -130,7 +130,7 @@ fn each_group_has_its_own_last_tick_and_the_wait_is_for_the_missing_ones() {
     // A repeat of right's answer is stale; left's is still due.
     assert!(!offer(&mut i, 1, header(2, 3, 4), 8, due(3)));
     assert!(offer(&mut i, 0, header(1, 3, 6), 7, due(3)));
-    assert_eq!(i.missing(3), 0);
+    assert_eq!(i.missing(3).to_wire(), 0);
     // Another publisher claiming left's epoch is an impostor.
     i.newest_published = Some(4);
     assert!(!offer(&mut i, 0, header(1, 4, 6), 9, due(4)));
@@ -150,18 +150,18 @@ fn detach_stops_the_wait_and_activation_attaches_again() {
         i.control(&request(ControlKind::Detach, 1, 2, 2)),
         Controlled::Detached(1)
     );
-    assert_eq!(i.detached(), 0b10);
-    assert_eq!(i.missing(5), 0b01, "not waiting for right");
-    assert_eq!(i.awaited(5), 0b01);
+    assert_eq!(i.detached().to_wire(), 0b10);
+    assert_eq!(i.missing(5).to_wire(), 0b01, "not waiting for right");
+    assert_eq!(i.awaited(5).to_wire(), 0b01);
     // With left detached too, nobody paces the run: the wait is for both again.
     assert_eq!(
         i.control(&request(ControlKind::Detach, 0, 0, 10)),
         Controlled::Detached(0)
     );
-    assert_eq!((i.missing(5), i.awaited(5)), (0, 0b11));
+    assert_eq!((i.missing(5).to_wire(), i.awaited(5).to_wire()), (0, 0b11));
     i.control(&request(ControlKind::Activate, 0, 1, 11));
     assert_eq!(
-        i.detached(),
+        i.detached().to_wire(),
         0b10,
         "left attached again under its own epoch"
     );
@@ -173,8 +173,8 @@ fn detach_stops_the_wait_and_activation_attaches_again() {
         i.control(&request(ControlKind::Activate, 1, 3, 12)),
         Controlled::Activated(1)
     );
-    assert_eq!(i.detached(), 0);
-    assert_eq!(i.missing(5), 0b11);
+    assert_eq!(i.detached().to_wire(), 0);
+    assert_eq!(i.missing(5).to_wire(), 0b11);
     assert!(offer(&mut i, 1, header(3, 5, 4), 9, due(5)));
     assert_eq!(i.groups[1].active_epoch, 3);
     assert_eq!(i.groups[1].epochs, vec![2, 3]);
@@ -265,15 +265,15 @@ fn a_detach_of_the_pending_epoch_or_of_any_detaches() {
         i.control(&request(ControlKind::Detach, 1, 3, 2)),
         Controlled::Detached(1)
     );
-    assert_eq!((i.detached(), i.groups[1].pending), (0b10, None));
+    assert_eq!((i.detached().to_wire(), i.groups[1].pending), (0b10, None));
     // Its next restart (4): a Detach of "any" epoch detaches too.
     i.control(&request(ControlKind::Activate, 1, 4, 3));
-    assert_eq!(i.detached(), 0);
+    assert_eq!(i.detached().to_wire(), 0);
     assert_eq!(
         i.control(&request(ControlKind::Detach, 1, 0, 4)),
         Controlled::Detached(1)
     );
-    assert_eq!((i.detached(), i.groups[1].pending), (0b10, None));
+    assert_eq!((i.detached().to_wire(), i.groups[1].pending), (0b10, None));
     // An epoch that is neither in charge nor pending is stale.
     i.control(&request(ControlKind::Activate, 1, 5, 5));
     assert_eq!(
@@ -293,12 +293,12 @@ fn a_detached_group_misses_no_deadline() {
     // right (its controller down, a restart's backoff) is detached: held stopped by the
     // watchdog, it owes no answer.
     i.control(&request(ControlKind::Detach, 1, 0, 1));
-    assert_eq!(c.deadline_missed(&i, 4), 0);
+    assert_eq!(c.deadline_missed(&i, 4).to_wire(), 0);
     // left's answer to 5 is late; right still owes none.
-    assert_eq!(c.deadline_missed(&i, 5), 0b01);
+    assert_eq!(c.deadline_missed(&i, 5).to_wire(), 0b01);
     // Attached again (its restart activated), right misses like any group.
     i.control(&request(ControlKind::Activate, 1, 3, 2));
-    assert_eq!(c.deadline_missed(&i, 6), 0b11);
+    assert_eq!(c.deadline_missed(&i, 6).to_wire(), 0b11);
     assert_eq!(
         (
             c.deadline_misses,

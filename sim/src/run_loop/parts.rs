@@ -5,6 +5,7 @@
 use std::time::{Duration, Instant};
 
 use anyhow::Result;
+use fleet_protocol::group_set::GroupSet;
 use fleet_protocol::results::Summary;
 use fleet_protocol::scenario::{Mode, ResolvedScenario};
 use fleet_protocol::shutdown;
@@ -162,14 +163,14 @@ impl<'a> Run<'a> {
     /// Takes the manager's requests: an epoch of a group to activate, a group to detach (its
     /// robots stopped at once, and held so until an epoch of it is activated).
     pub fn take_control(&mut self) -> Result<()> {
-        let mut detached = 0u32;
+        let mut detached = GroupSet::EMPTY;
         let intake = &mut self.intake;
         self.ports.drain_control(|req| {
             if let Controlled::Detached(g) = intake.control(req) {
-                detached |= 1 << g;
+                detached.insert(g);
             }
         })?;
-        if detached != 0 {
+        if !detached.is_empty() {
             self.stop_groups(detached);
             self.report_full(WaitReason::Nothing)?;
         }
@@ -238,7 +239,7 @@ impl<'a> Run<'a> {
             if gate.is_some_and(|gate| {
                 gate.pending.is_none() && gate.epochs.len() == scripted_before + 1
             }) {
-                self.beat.status.waiting_groups = 1 << g;
+                self.beat.status.waiting_groups = GroupSet::one(g).to_wire();
                 self.report_full(WaitReason::SwapRequest)?;
                 let deadline = Instant::now() + self.cfg.startup_timeout;
                 while self.intake.groups[g].pending.is_none()
@@ -334,10 +335,10 @@ impl<'a> Run<'a> {
         })
     }
 
-    /// Stops the robots of the groups whose bits are set in `mask`.
-    pub fn stop_groups(&mut self, mask: u32) {
+    /// Stops the robots of the groups in `groups`.
+    pub fn stop_groups(&mut self, groups: GroupSet) {
         for g in 0..self.s.groups.len() {
-            if mask & (1 << g) != 0 {
+            if groups.contains(g) {
                 self.watchdog
                     .stop_group(g, &mut self.world, &mut self.applied, &mut self.counters);
             }
@@ -408,8 +409,8 @@ impl<'a> Run<'a> {
         status.active_epoch = status.active_epochs[0];
         status.newest_epoch_seen = status.newest_epochs_seen.iter().copied().max().unwrap_or(0);
         status.watchdog_active = u32::from(self.watchdog.active());
-        status.watchdog_groups = self.watchdog.groups_stopped();
-        status.detached_groups = self.intake.detached();
+        status.watchdog_groups = self.watchdog.groups_stopped().to_wire();
+        status.detached_groups = self.intake.detached().to_wire();
         for (misses, c) in status
             .group_deadline_misses
             .iter_mut()

@@ -19,6 +19,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::Result;
 use fleet_protocol::clock::monotonic_ns;
+use fleet_protocol::group_set::GroupSet;
 use fleet_protocol::results::{DeadlineMiss, SimOverrun};
 use fleet_protocol::scenario::{Mode, Timing};
 use fleet_protocol::shutdown;
@@ -143,29 +144,26 @@ impl Run<'_> {
         };
         self.take_commands(due, stamps)?;
         let late = self.counters.deadline_missed(&self.intake, self.tick - 1);
-        if late != 0 {
-            debug!(tick = self.tick, groups = late, "deadline miss");
+        if !late.is_empty() {
+            debug!(tick = self.tick, groups = late.to_wire(), "deadline miss");
             self.locate_misses(late);
         }
-        let mut starved = 0u32;
-        for g in 0..self.intake.groups.len() {
-            if self.watchdog.starved_for(g) > self.s.timing.command_timeout {
-                starved |= 1 << g;
-            }
-        }
+        let starved = (0..self.intake.groups.len())
+            .filter(|&g| self.watchdog.starved_for(g) > self.s.timing.command_timeout)
+            .collect();
         self.stop_groups(starved);
         Ok(())
     }
 
-    /// Locates the deadline misses of the groups in `groups` (bit g): their answer to the
-    /// tick before this one was not there at its start.
-    fn locate_misses(&mut self, groups: u32) {
+    /// Locates the deadline misses of the groups in `groups`: their answer to the tick
+    /// before this one was not there at its start.
+    fn locate_misses(&mut self, groups: GroupSet) {
         let tick = self.tick - 1;
         let waited_us = monotonic_ns().saturating_sub(self.published_ns) as f64 / 1e3;
         let at_s = tick as f64 * self.s.timing.control_dt();
         let mut written = Ok(());
         for (g, gate) in self.intake.groups.iter().enumerate() {
-            if groups & (1 << g) == 0 {
+            if !groups.contains(g) {
                 continue;
             }
             let this = self.late.missed(DeadlineMiss {

@@ -5,6 +5,7 @@
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Result};
+use fleet_protocol::group_set::GroupSet;
 use fleet_protocol::shutdown;
 use fleet_protocol::wire::{Refusal, WaitReason};
 use tracing::warn;
@@ -72,8 +73,8 @@ pub fn for_answer(run: &mut Run<'_>, answer: u64, stamps: Stamps) -> Result<()> 
         run.take_control()?;
         run.take_commands(due, stamps)?;
         let missing = run.intake.awaited(answer);
-        run.beat.status.waiting_groups = missing;
-        Ok(missing == 0)
+        run.beat.status.waiting_groups = missing.to_wire();
+        Ok(missing.is_empty())
     })?;
     run.beat.status.waiting_groups = 0;
     if !got && shutdown::requested().is_none() {
@@ -111,14 +112,14 @@ pub struct NoFirstAnswer(pub String);
 
 /// Why tick 0 failed: a group in `missing` (the first, or the one whose epoch was refused)
 /// never answered the first state.
-fn first_answer_missing(run: &Run<'_>, missing: u32) -> anyhow::Error {
+fn first_answer_missing(run: &Run<'_>, missing: GroupSet) -> anyhow::Error {
     NoFirstAnswer(first_answer_missing_why(run, missing).to_string()).into()
 }
 
-fn first_answer_missing_why(run: &Run<'_>, missing: u32) -> anyhow::Error {
+fn first_answer_missing_why(run: &Run<'_>, missing: GroupSet) -> anyhow::Error {
     let gates = &run.intake.groups;
     let (epoch, why) = run.intake.refused;
-    let in_missing = |g: usize| missing & (1 << g) != 0;
+    let in_missing = |g: usize| missing.contains(g);
     let refused = (why != Refusal::None)
         .then(|| (0..gates.len()).find(|&g| in_missing(g) && gates[g].active_epoch == epoch))
         .flatten();
@@ -168,7 +169,7 @@ pub fn for_standby(run: &mut Run<'_>, g: usize, swap: PendingSwap) -> Result<boo
     let ready = until(run, deadline, (tick, WaitReason::Standby), |run| {
         run.take_control()?;
         run.take_commands(due, stamps)?;
-        run.beat.status.waiting_groups = 1 << g;
+        run.beat.status.waiting_groups = GroupSet::one(g).to_wire();
         let gate = &run.intake.groups[g];
         Ok(gate.pending != Some(swap) || gate.newest_epoch_seen >= swap.epoch)
     });
@@ -187,12 +188,12 @@ pub fn for_controller(
     timeout: Duration,
 ) -> Result<Option<String>> {
     let deadline = Instant::now() + timeout;
-    beat.status.waiting_groups = ports.controllers_missing();
+    beat.status.waiting_groups = ports.controllers_missing().to_wire();
     beat.waiting(ports, 0, WaitReason::ControllerConnect)?;
     loop {
         let missing = ports.controllers_missing();
-        beat.status.waiting_groups = missing;
-        if missing == 0 {
+        beat.status.waiting_groups = missing.to_wire();
+        if missing.is_empty() {
             break;
         }
         ports.serve_description();
