@@ -12,9 +12,9 @@ use std::path::Path;
 
 use divan::counter::ItemsCount;
 use divan::Bencher;
-use fleet_controller::api::{Controller, GroupInfo, RobotCommand, RobotState, Tick};
+use fleet_api::{Controller, Fleet, GroupInfo, RobotCommand, RobotState, Tick};
 use fleet_controller::builtin::Builtin;
-use fleet_protocol::scenario::{self, Overrides, ResolvedScenario};
+use fleet_protocol::scenario::{self, Overrides};
 
 const ROBOTS: usize = 10_000;
 
@@ -22,13 +22,13 @@ fn main() {
     divan::main();
 }
 
-fn stress_fleet() -> ResolvedScenario {
+fn stress_fleet() -> Fleet {
     let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/stress.toml");
     let overrides = Overrides {
         robots: Some(ROBOTS),
         ..Default::default()
     };
-    scenario::load(&file, &overrides).expect("configs/stress.toml")
+    Fleet::of(&scenario::load(&file, &overrides).expect("configs/stress.toml"))
 }
 
 #[divan::bench]

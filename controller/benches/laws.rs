@@ -189,7 +189,7 @@ fn parking_law(bencher: Bencher, n: usize) {
 
 /// One tick of the task runners of `s`'s robots.
 fn tasks(bencher: Bencher, s: ResolvedScenario) {
-    let mut tasks = build_tasks(&s).expect("the bench references build");
+    let mut tasks = build_tasks(&fleet_api::Fleet::of(&s)).expect("the bench references build");
     let fresh: Vec<_> = tasks.iter().map(RobotTask::freeze).collect();
     let mut fleet = Fleet::new(&s);
     bencher
@@ -222,7 +222,7 @@ fn pure_pursuit_task(bencher: Bencher, n: usize) {
 
 #[divan::bench(args = [1000], sample_count = 10)]
 fn build_trajectory_tasks(bencher: Bencher, n: usize) {
-    let s = trajectory_scenario(n);
+    let s = fleet_api::Fleet::of(&trajectory_scenario(n));
     bencher
         .counter(ItemsCount::new(n))
         .bench_local(|| build_tasks(black_box(&s)).unwrap());

@@ -7,10 +7,10 @@
 //! layer ([`Avoidance`]) before it is sent, every robot of the fleet a neighbour; the layer
 //! keeps no state, so the handover is the same with it on or off.
 
-use crate::api::{self, Controller, Fleet, RobotCommand, Setup, StateFormat, Tick};
 use crate::avoidance::Avoidance;
 use crate::laws::Command;
 use crate::task::{snapshot, RobotTask, TaskSnapshot};
+use fleet_api::{self as api, Controller, Fleet, RobotCommand, Setup, StateFormat, Tick};
 
 /// The built-in controller's state format.
 pub const STATE_FORMAT: StateFormat = StateFormat {

@@ -1,14 +1,14 @@
 //! `fleet-controller`'s command line: the standard arguments of a controller process. The
 //! `fleet-controller` binary and `fleet __controller` (the manager starting its built-in
 //! controller from its own executable) both parse [`Args`] and call [`execute`], which runs
-//! the built-in controller through the same runtime as [`crate::api::run`].
+//! the built-in controller through the same runtime as [`fleet_api::run`].
 
 use std::process::ExitCode;
 
 use clap::Parser;
 
 use crate::builtin::Builtin;
-use crate::runtime::args::StandardArgs;
+use fleet_api::StandardArgs;
 
 /// The built-in controller of the fleet: drives every robot's task — parking (the Lyapunov
 /// parking law), trajectories (flatness tracking) and paths (flatness or pure pursuit), each
@@ -29,5 +29,5 @@ pub struct Args {
 /// (arguments, settings, a reference), 1 for a failed run, 128 + the signal (130, 143) when
 /// SIGINT or SIGTERM ended it.
 pub fn execute(args: &Args) -> ExitCode {
-    crate::runtime::execute("fleet-controller", &args.standard, Builtin::make)
+    fleet_api::execute("fleet-controller", &args.standard, Builtin::make)
 }

@@ -42,8 +42,8 @@ pub mod lp;
 pub mod orca;
 pub mod statics;
 
+use fleet_api::fleet::{AvoidanceSettings, Fleet};
 use fleet_protocol::reference::Limits;
-use fleet_protocol::scenario::{AvoidanceSettings, ResolvedScenario};
 use fleet_protocol::wire::RobotState;
 use nalgebra::Rotation2;
 
@@ -166,7 +166,7 @@ impl Avoidance {
 
     /// The layer of a fleet, with its `[controller.avoidance]` settings; a robot of a group
     /// without avoidance (`fleet.groups[..].avoidance`) is non-cooperative.
-    pub fn for_fleet(fleet: &ResolvedScenario) -> Self {
+    pub fn for_fleet(fleet: &Fleet) -> Self {
         let robots = fleet
             .robots
             .iter()

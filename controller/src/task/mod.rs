@@ -12,8 +12,8 @@ pub mod park;
 pub mod snapshot;
 pub mod track;
 
+use fleet_api::fleet::{Fleet, RobotSpec, Task};
 pub use fleet_protocol::reference::ReferenceError;
-use fleet_protocol::scenario::{ResolvedScenario, RobotSpec, Task};
 use fleet_protocol::wire::{RobotCommand, RobotState, TaskPhase};
 
 pub use snapshot::TaskSnapshot;
@@ -26,11 +26,11 @@ pub enum RobotTask {
 
 impl RobotTask {
     /// The runner of `spec`'s task, with its reference computed.
-    pub fn new(spec: &RobotSpec, scenario: &ResolvedScenario) -> Result<Self, ReferenceError> {
-        let parking = park::Parking::new(spec.task.final_goal(), spec, &scenario.parking);
+    pub fn new(spec: &RobotSpec, fleet: &Fleet) -> Result<Self, ReferenceError> {
+        let parking = park::Parking::new(spec.task.final_goal(), spec, &fleet.parking);
         Ok(match &spec.task {
             Task::Park { .. } => RobotTask::Park(parking),
-            _ => RobotTask::Track(Box::new(track::Tracking::new(spec, scenario, parking)?)),
+            _ => RobotTask::Track(Box::new(track::Tracking::new(spec, fleet, parking)?)),
         })
     }
 
@@ -81,11 +81,11 @@ impl RobotTask {
 
 /// Every robot's task runner, references computed (and checked clear of walls and obstacles,
 /// as the manager checked them before the run: [`fleet_protocol::reference::check_all`]).
-pub fn build_tasks(scenario: &ResolvedScenario) -> Result<Vec<RobotTask>, ReferenceError> {
-    scenario
+pub fn build_tasks(fleet: &Fleet) -> Result<Vec<RobotTask>, ReferenceError> {
+    fleet
         .robots
         .iter()
-        .map(|r| RobotTask::new(r, scenario))
+        .map(|r| RobotTask::new(r, fleet))
         .collect()
 }
 

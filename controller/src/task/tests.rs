@@ -1,13 +1,14 @@
-use fleet_protocol::scenario::{self, Overrides, Pose, ResolvedScenario};
+use fleet_api::Fleet;
+use fleet_protocol::scenario::{self, Overrides, Pose};
 use fleet_protocol::wire::{RobotState, TaskPhase, TaskStatus};
 
 use super::RobotTask;
 use crate::laws::unicycle::step;
 use crate::laws::Command;
 
-fn scenario(robots: &str) -> ResolvedScenario {
+fn scenario(robots: &str) -> Fleet {
     let text = format!("[scenario]\nduration = 60.0\n[world]\nsize = [30.0, 30.0]\n{robots}");
-    scenario::parse(&text, "test", "test", &Overrides::default()).unwrap()
+    Fleet::of(&scenario::parse(&text, "test", "test", &Overrides::default()).unwrap())
 }
 
 fn at(x: f64, y: f64, theta: f64) -> RobotState {

@@ -1,7 +1,7 @@
 //! Tracking a reference — the flatness law on the time-indexed reference, or pure pursuit on
 //! its path — then handing over to the parking law for the final pose.
 
-use fleet_protocol::scenario::{ResolvedScenario, RobotSpec, Task, Tracker};
+use fleet_api::fleet::{Fleet, RobotSpec, Task, Tracker};
 use fleet_protocol::wire::{RobotCommand, TaskPhase, TaskStatus};
 
 use fleet_protocol::reference::trajectory::{Path, Reference};
@@ -51,13 +51,10 @@ pub struct Tracking {
 }
 
 impl Tracking {
-    pub fn new(
-        spec: &RobotSpec,
-        scenario: &ResolvedScenario,
-        parking: Parking,
-    ) -> Result<Self, ReferenceError> {
-        let reference = reference::build(spec, scenario)?.expect("a tracking task has a reference");
-        let t = &scenario.tracking;
+    pub fn new(spec: &RobotSpec, fleet: &Fleet, parking: Parking) -> Result<Self, ReferenceError> {
+        let reference = reference::build_in(spec, &fleet.world, &fleet.tracking)?
+            .expect("a tracking task has a reference");
+        let t = &fleet.tracking;
         let limits = Limits::of(&spec.params);
         let (tracker, speed, park_at_end) = match &spec.task {
             Task::Trajectory { .. } => (Tracker::Flatness, 0.0, true),
@@ -71,13 +68,13 @@ impl Tracking {
         };
         let follower = match tracker {
             Tracker::Flatness => Follower::Flatness(FlatnessTracker::new(
-                flatness_gains(scenario, &limits),
+                flatness_gains(fleet, &limits),
                 reference.first().v,
             )),
             Tracker::PurePursuit => {
                 let path = thinned(&reference);
                 let pursuit = PurePursuit::starting_at(
-                    pursuit_params(scenario, speed, parking.position_tolerance()),
+                    pursuit_params(fleet, speed, parking.position_tolerance()),
                     &path,
                     spec.start,
                 );
@@ -95,7 +92,7 @@ impl Tracking {
             arrived: false,
             switch_distance: t.switch_distance,
             limits,
-            dt: scenario.timing.control_dt(),
+            dt: fleet.timing.control_dt(),
         })
     }
 
@@ -242,7 +239,7 @@ fn remaining_at(reference: &Reference, t: f64) -> f64 {
     reference.length() - arcs[i]
 }
 
-fn flatness_gains(s: &ResolvedScenario, limits: &Limits) -> FlatnessGains {
+fn flatness_gains(s: &Fleet, limits: &Limits) -> FlatnessGains {
     FlatnessGains {
         kp: s.tracking.kp,
         kd: s.tracking.kd,
@@ -250,7 +247,7 @@ fn flatness_gains(s: &ResolvedScenario, limits: &Limits) -> FlatnessGains {
     }
 }
 
-fn pursuit_params(s: &ResolvedScenario, speed: f64, goal_tolerance: f64) -> PursuitParams {
+fn pursuit_params(s: &Fleet, speed: f64, goal_tolerance: f64) -> PursuitParams {
     PursuitParams {
         lookahead: s.tracking.lookahead,
         cruise_speed: speed,

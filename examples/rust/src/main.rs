@@ -6,7 +6,7 @@
 use std::f64::consts::PI;
 use std::process::ExitCode;
 
-use fleet_controller::api::{self, Controller, RobotCommand, Setup, TaskStatus, Tick};
+use fleet_api::{Controller, RobotCommand, Setup, TaskStatus, Tick};
 
 /// Forward speed per metre to go (1/s) and yaw rate per radian of heading error (1/s).
 const K_V: f64 = 0.8;
@@ -24,9 +24,10 @@ fn wrap(a: f64) -> f64 {
 
 impl Controller for GoToGoal {
     fn step(&mut self, tick: &Tick, commands: &mut [RobotCommand]) {
-        let tolerance = &tick.fleet.parking; // this epoch's position and heading tolerances
-                                             // commands[j] drives the j-th robot of the group (every robot without
-                                             // [[controllers]]); tick.states holds the whole fleet, by robot id.
+        // This epoch's position and heading tolerances.
+        let tolerance = &tick.fleet.parking;
+        // commands[j] drives the j-th robot of the group (every robot without
+        // [[controllers]]); tick.states holds the whole fleet, by robot id.
         let mine = tick.group_states();
         for ((id, s), (c, arrived)) in mine.zip(commands.iter_mut().zip(&mut self.arrived)) {
             let robot = &tick.fleet.robots[id];
@@ -63,5 +64,5 @@ fn make(setup: &Setup) -> anyhow::Result<GoToGoal> {
 }
 
 fn main() -> ExitCode {
-    api::run("example-controller", make)
+    fleet_api::run("example-controller", make)
 }

@@ -10,8 +10,8 @@ use std::ffi::OsString;
 use std::path::PathBuf;
 
 use anyhow::Result;
+use fleet_api::StandardArgs;
 use fleet_protocol::scenario::ControllerProgram;
-use fleet_protocol::wire::SCHEMA_VERSION;
 
 use super::RunSetup;
 use crate::launch::{ChildProcess, Program};
@@ -45,7 +45,8 @@ impl EpochLaunch {
 
 pub use fleet_protocol::takeover::Takeover;
 
-/// The standard arguments and environment of a launched controller.
+/// The standard arguments and environment of a launched controller ([`StandardArgs`]'s
+/// rendering, the one definition that controllers parse).
 pub fn standard_args(
     domain: &str,
     epoch: u32,
@@ -53,31 +54,16 @@ pub fn standard_args(
     launch: &EpochLaunch,
     takeover: Takeover,
 ) -> (Vec<OsString>, Vec<(&'static str, OsString)>) {
-    let mut args: Vec<OsString> = vec![
-        "--domain".into(),
-        domain.into(),
-        "--epoch".into(),
-        epoch.to_string().into(),
-        "--group".into(),
-        group.into(),
-        "--scenario".into(),
-        launch.path.as_os_str().into(),
-        "--scenario-sha256".into(),
-        launch.sha256.as_str().into(),
-    ];
-    if takeover == Takeover::Rebuild {
-        args.push("--no-handover".into());
-    }
-    let env = vec![
-        ("FLEET_DOMAIN", domain.into()),
-        ("FLEET_EPOCH", epoch.to_string().into()),
-        ("FLEET_GROUP", group.into()),
-        ("FLEET_SCENARIO", launch.path.as_os_str().into()),
-        ("FLEET_SCENARIO_SHA256", launch.sha256.as_str().into()),
-        ("FLEET_TAKEOVER", takeover.as_str().into()),
-        ("FLEET_SCHEMA_VERSION", SCHEMA_VERSION.to_string().into()),
-    ];
-    (args, env)
+    let standard = StandardArgs {
+        domain: domain.to_owned(),
+        epoch,
+        scenario: Some(launch.path.clone()),
+        scenario_sha256: Some(launch.sha256.clone()),
+        group: Some(group.to_owned()),
+        sets: Vec::new(),
+        no_handover: takeover == Takeover::Rebuild,
+    };
+    (standard.to_args(), standard.to_env())
 }
 
 /// Starts the controller of `epoch`, its output in `<out>/controller-e<epoch>.log`, on the
@@ -109,6 +95,8 @@ pub fn named(epoch: u32, program: &ControllerProgram) -> String {
 
 #[cfg(test)]
 mod tests {
+    use fleet_protocol::wire::SCHEMA_VERSION;
+
     use super::*;
 
     #[test]

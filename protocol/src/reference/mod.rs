@@ -18,7 +18,7 @@ pub mod trajectory;
 use nalgebra::Point2;
 use thiserror::Error;
 
-use crate::scenario::{ResolvedScenario, RobotSpec, Task, GRAVITY};
+use crate::scenario::{ResolvedScenario, RobotSpec, Task, TrackingSettings, World, GRAVITY};
 use cubic::BoundaryState;
 pub use cubic::CubicTrajectory;
 pub use limits::Limits;
@@ -98,6 +98,18 @@ pub fn build(
     spec: &RobotSpec,
     scenario: &ResolvedScenario,
 ) -> Result<Option<Reference>, ReferenceError> {
+    build_in(spec, &scenario.world, &scenario.tracking)
+}
+
+/// [`build`] from the only parts of the scenario a reference depends on: the `world` (its
+/// friction bounds the acceleration, its walls and obstacles the clearance) and the
+/// `tracking` settings (the speed margin): for a controller, which sees the fleet, not the
+/// whole scenario.
+pub fn build_in(
+    spec: &RobotSpec,
+    world: &World,
+    tracking: &TrackingSettings,
+) -> Result<Option<Reference>, ReferenceError> {
     let fail = |reason: String| ReferenceError {
         robot: spec.id,
         reason,
@@ -112,12 +124,12 @@ pub fn build(
             .map_err(|e| fail(e.to_string()))?,
     };
     let options = TimeScaling {
-        a_max: Some(max_acceleration(spec, scenario.world.friction)),
-        ..TimeScaling::new(scenario.tracking.speed_margin)
+        a_max: Some(max_acceleration(spec, world.friction)),
+        ..TimeScaling::new(tracking.speed_margin)
     };
     let reference =
         scale(&raw, &Limits::of(&spec.params), &options).map_err(|e| fail(e.to_string()))?;
-    clearance::check(&reference, spec, &scenario.world).map_err(fail)?;
+    clearance::check(&reference, spec, world).map_err(fail)?;
     Ok(Some(reference))
 }
 

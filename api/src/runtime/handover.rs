@@ -15,7 +15,7 @@ use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::PortFactory;
 use tracing::{info, warn};
 
-use crate::api::{Controller, StateFormat};
+use crate::{Controller, StateFormat};
 
 /// The handover publisher holds at least this many bytes of frozen state.
 const MIN_CAPACITY: usize = 4096;
@@ -212,7 +212,7 @@ mod tests {
     use fleet_protocol::wire::RobotCommand;
 
     use super::*;
-    use crate::api::Tick;
+    use crate::Tick;
 
     /// A controller whose state is one byte.
     struct Counter(u8);

@@ -1,11 +1,10 @@
-//! What a controller process does around its [`Controller`]: the standard arguments
-//! ([`args`]), this epoch's settings ([`settings`]), the node, the fleet from the wire
-//! ([`fleet`]), the ports ([`ports`], [`handover`]), the state/command loop ([`exchange`]),
-//! signals, cleanup and the exit code ([`execute`]).
+//! What a controller process does around its [`Controller`]: this epoch's settings
+//! ([`settings`]) over the standard arguments ([`crate::args`]), the node, the fleet from the
+//! wire ([`description`]), the ports ([`ports`], [`handover`]), the state/command loop
+//! ([`exchange`]), signals, cleanup and the exit code ([`execute`]).
 
-pub mod args;
+mod description;
 mod exchange;
-mod fleet;
 mod handover;
 mod ports;
 mod settings;
@@ -20,8 +19,8 @@ use fleet_protocol::node::create_node;
 use fleet_protocol::ScenarioError;
 use tracing::info;
 
-use crate::api::{BadInput, Controller, GroupInfo, Setup};
-use args::StandardArgs;
+use crate::args::StandardArgs;
+use crate::{BadInput, Controller, GroupInfo, Setup};
 
 /// Why a controller stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -85,12 +84,12 @@ fn run<C: Controller>(
     let takeover = args.takeover()?;
     let overrides = settings::overrides(args)?;
     let node = create_node(&args.domain, &format!("{name}-e{}", args.epoch))?;
-    let mut fleet = match fleet::receive(&node, &overrides)? {
+    let mut fleet = match description::receive(&node, &overrides)? {
         Ok(fleet) => fleet,
         Err(signal) => return Ok(Stop::Signal(signal)),
     };
     let own = args.group_index(&fleet)?;
-    fleet::own_group_avoidance(&mut fleet, own);
+    description::own_group_avoidance(&mut fleet, own);
     let group = GroupInfo::of(&fleet, own);
     let setup = Setup {
         fleet,

@@ -16,9 +16,9 @@ use fleet_protocol::scenario::Mode;
 use fleet_protocol::wire::RobotCommand;
 use tracing::info;
 
-use super::args::Takeover;
 use super::handover::{Handover, Received};
-use crate::api::{Controller, Tick};
+use crate::args::Takeover;
+use crate::{Controller, Tick};
 
 /// How long a new controller in lockstep waits for its predecessor's frozen state.
 pub const HANDOVER_TIMEOUT: Duration = Duration::from_secs(2);

@@ -4,8 +4,8 @@
 use fleet_protocol::scenario::settings::check_swap_setting;
 use fleet_protocol::scenario::{self, Overrides};
 
-use super::args::StandardArgs;
-use crate::api::BadInput;
+use crate::args::StandardArgs;
+use crate::BadInput;
 
 /// The overrides for [`fleet_protocol::description::resolve`]. The file is read and checked
 /// whole first (its SHA-256 too, when given), before any node exists: a bad or edited file is

@@ -15,12 +15,12 @@ use fleet_protocol::shutdown;
 use fleet_protocol::wire::{check_wire, CommandHeader, RobotCommand, STATE_FLAG_END_OF_RUN};
 use tracing::{debug, info};
 
-use super::args::Takeover;
 use super::handover::Handover;
 use super::ports::{Ports, SimGone};
 use super::takeover::{self, Now, HANDOVER_TIMEOUT};
 use super::Stop;
-use crate::api::{Controller, Setup, Tick};
+use crate::args::Takeover;
+use crate::{Controller, Setup, Tick};
 
 /// How often a waiting controller looks up from its wait.
 const WAKE_INTERVAL: Duration = Duration::from_millis(100);

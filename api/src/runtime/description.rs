@@ -1,17 +1,20 @@
 //! The fleet from the wire: the description the sim publishes once before tick 0 (history 1,
 //! so a controller started at any time receives it), checked and resolved with this epoch's
-//! settings.
+//! settings into the controller's view ([`Fleet`]).
 
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
 use fleet_protocol::description::{self, DescriptionError};
+use fleet_protocol::referee::Referee;
 use fleet_protocol::scenario::{Overrides, ResolvedScenario};
 use fleet_protocol::services::{self, Ipc, DESCRIPTION_SERVICE};
 use fleet_protocol::shutdown;
 use fleet_protocol::wire::check_wire;
 use iceoryx2::node::Node;
 use tracing::info;
+
+use crate::fleet::Fleet;
 
 /// How often the wait looks for the description (and for a stop signal).
 const POLL: Duration = Duration::from_millis(5);
@@ -20,7 +23,7 @@ const SAY_AFTER: Duration = Duration::from_secs(1);
 
 /// Waits for the description and resolves it with `overrides`; `Err(signal)` inside `Ok` if
 /// SIGINT or SIGTERM came first.
-pub fn receive(node: &Node<Ipc>, overrides: &Overrides) -> Result<Result<ResolvedScenario, i32>> {
+pub fn receive(node: &Node<Ipc>, overrides: &Overrides) -> Result<Result<Fleet, i32>> {
     let service = services::description_service(node)?;
     let subscriber = service
         .subscriber_builder()
@@ -40,13 +43,13 @@ pub fn receive(node: &Node<Ipc>, overrides: &Overrides) -> Result<Result<Resolve
             check_wire(h.schema_version, h.layout_fingerprint)?;
             let text = sample.payload();
             let text = &text[..(h.text_len as usize).min(text.len())];
-            let mut fleet = match description::resolve(text, overrides) {
+            let fleet = match description::resolve(text, overrides) {
                 Ok(fleet) => fleet,
                 // This epoch's settings do not fit: bad input.
                 Err(DescriptionError::Scenario(e)) => return Err(e.into()),
                 Err(e) => return Err(e.into()),
             };
-            groups_as_described(&mut fleet, text)?;
+            let fleet = as_described(&fleet, &description::resolve(text, &Overrides::default())?)?;
             if fleet.robots.len() != h.robot_count as usize {
                 bail!(
                     "the fleet description lists {} robots but its header says {}",
@@ -64,34 +67,34 @@ pub fn receive(node: &Node<Ipc>, overrides: &Overrides) -> Result<Result<Resolve
     }
 }
 
-/// The groups as the sim described them. Resolving with this epoch's settings recomputes
-/// every group's `avoidance` over this controller's `[controller]` table, which is wrong for
-/// the others: theirs are the description's as the sim resolves it (what their controllers
-/// ran at the start). Its own group's is this epoch's ([`own_group_avoidance`], once the
-/// group is known).
-fn groups_as_described(fleet: &mut ResolvedScenario, text: &[u8]) -> Result<()> {
-    if fleet.groups.len() == 1 {
-        return Ok(()); // its own group's: right
-    }
-    let described = description::resolve(text, &Overrides::default())?.groups;
-    let same = described.len() == fleet.groups.len()
+/// The controller's view of `fleet` (resolved with this epoch's settings), with what is the
+/// run's rather than this epoch's as the sim described it (`described`, resolved with no
+/// settings of its own): the referee's tolerances, and every group's `avoidance` — resolving
+/// with this epoch's settings recomputes each over this controller's `[controller]` table,
+/// which is wrong for the others: theirs are what their controllers ran at the start. Its
+/// own group's is this epoch's ([`own_group_avoidance`], once the group is known).
+fn as_described(fleet: &ResolvedScenario, described: &ResolvedScenario) -> Result<Fleet> {
+    let same = described.groups.len() == fleet.groups.len()
         && described
+            .groups
             .iter()
             .zip(&fleet.groups)
             .all(|(d, g)| d.name == g.name && d.robots == g.robots);
     if !same {
         bail!("the fleet description's groups are not the ones its scenario resolves to");
     }
-    for (g, d) in fleet.groups.iter_mut().zip(&described) {
+    let mut view = Fleet::of(fleet);
+    view.referee = Referee::of(described);
+    for (g, d) in view.groups.iter_mut().zip(&described.groups) {
         g.avoidance = d.avoidance;
     }
-    Ok(())
+    Ok(view)
 }
 
 /// This controller's own group (index `own`) avoids as its resolved settings say (this
 /// epoch's, a swap's included): the description's flag is the group's at the start of the run.
 /// The other groups keep the description's (it is published once).
-pub fn own_group_avoidance(fleet: &mut ResolvedScenario, own: usize) {
+pub fn own_group_avoidance(fleet: &mut Fleet, own: usize) {
     if let Some(g) = fleet.groups.get_mut(own) {
         g.avoidance = fleet.avoidance.enabled;
     }
@@ -119,19 +122,24 @@ mod tests {
         description::to_json(&s)
     }
 
+    /// The view of `text` a controller with the one setting `set` gets.
+    fn view(text: &str, set: &str) -> Fleet {
+        let own = Overrides {
+            sets: vec![set.into()],
+            ..Default::default()
+        };
+        let fleet = description::resolve(text.as_bytes(), &own).unwrap();
+        let described = description::resolve(text.as_bytes(), &Overrides::default()).unwrap();
+        as_described(&fleet, &described).unwrap()
+    }
+
     /// The careful group's controller resolves the description with its own settings (the
     /// avoidance on in its `[controller]`); the careless group still does not avoid, as the
     /// description says, so its robots are non-cooperative neighbours.
     #[test]
     fn other_groups_avoidance_is_the_descriptions_not_this_epochs_settings() {
-        let text = described();
-        let own = Overrides {
-            sets: vec!["controller.avoidance.enabled=true".into()],
-            ..Default::default()
-        };
-        let mut fleet = description::resolve(text.as_bytes(), &own).unwrap();
+        let fleet = view(&described(), "controller.avoidance.enabled=true");
         assert!(fleet.avoidance.enabled);
-        groups_as_described(&mut fleet, text.as_bytes()).unwrap();
         let avoidance: Vec<_> = fleet.groups.iter().map(|g| g.avoidance).collect();
         assert_eq!(avoidance, [true, false]);
     }
@@ -142,12 +150,7 @@ mod tests {
     fn the_own_groups_avoidance_is_this_epochs_settings() {
         let text = described();
         let resolve = |set: &str, own: usize| {
-            let sets = Overrides {
-                sets: vec![set.into()],
-                ..Default::default()
-            };
-            let mut fleet = description::resolve(text.as_bytes(), &sets).unwrap();
-            groups_as_described(&mut fleet, text.as_bytes()).unwrap();
+            let mut fleet = view(&text, set);
             own_group_avoidance(&mut fleet, own);
             fleet.groups.iter().map(|g| g.avoidance).collect::<Vec<_>>()
         };
@@ -161,5 +164,17 @@ mod tests {
             [false, false],
             "careful swapped to no avoidance"
         );
+    }
+
+    /// A controller parks to its own tolerance, but the referee's is the run's: a swap's
+    /// settings change how a controller drives, never how it is judged.
+    #[test]
+    fn the_referee_is_the_descriptions_whatever_this_epochs_tolerances() {
+        let text = described();
+        let fleet = view(&text, "controller.parking.position-tolerance=0.5");
+        let described = description::resolve(text.as_bytes(), &Overrides::default()).unwrap();
+        assert_eq!(fleet.parking.position_tolerance, 0.5);
+        assert_eq!(fleet.referee, Referee::of(&described));
+        assert_ne!(fleet.referee.position_tolerance, 0.5);
     }
 }
