@@ -19,6 +19,20 @@ def test_arguments_win_over_the_environment():
     assert c.handover is False and c.epoch == 1
 
 
+def test_the_managers_rendering_of_the_standard_arguments_is_accepted():
+    # What fleet_api::StandardArgs::to_args and to_env render for a restarted epoch (the
+    # manager's controller_launch test asserts the same words): each alone says the same.
+    argv = ["--domain", "run-1", "--epoch", "3", "--group", "candidate",
+            "--scenario", "/out/scenario-e3.toml", "--scenario-sha256", "ab12", "--no-handover"]
+    env = {"FLEET_DOMAIN": "run-1", "FLEET_EPOCH": "3", "FLEET_GROUP": "candidate",
+           "FLEET_SCENARIO": "/out/scenario-e3.toml", "FLEET_SCENARIO_SHA256": "ab12",
+           "FLEET_TAKEOVER": "rebuild", "FLEET_SCHEMA_VERSION": str(launch.SCHEMA_VERSION)}
+    expected = launch.Launch("run-1", 3, "/out/scenario-e3.toml", "ab12", False, (), "candidate")
+    assert launch.parse_launch(argv, {}) == expected
+    assert launch.parse_launch([], env) == expected
+    assert launch.parse_launch(argv, env) == expected
+
+
 @pytest.mark.parametrize("argv, message", [
     ([], "no domain"),
     (["--domain", "d", "--epoch", "0"], "1 or more"),

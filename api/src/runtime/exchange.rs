@@ -12,7 +12,9 @@ use std::time::{Duration, Instant};
 use anyhow::{bail, Result};
 use fleet_protocol::clock::monotonic_ns;
 use fleet_protocol::shutdown;
-use fleet_protocol::wire::{check_wire, CommandHeader, RobotCommand, STATE_FLAG_END_OF_RUN};
+use fleet_protocol::wire::{
+    check_wire, CommandHeader, RobotCommand, StateHeader, STATE_FLAG_END_OF_RUN,
+};
 use tracing::{debug, info};
 
 use super::handover::Handover;
@@ -56,20 +58,8 @@ pub fn run<C: Controller>(
         };
         let taken_ns = monotonic_ns();
         let header = *sample.user_header();
-        check_wire(header.schema_version, header.layout_fingerprint)?;
         let states = sample.payload();
-        if header.robot_count as usize != n || states.len() != n {
-            bail!(
-                "the sim publishes {} robots but its fleet description lists {n}",
-                states.len()
-            );
-        }
-        if header.group_count as usize != groups {
-            bail!(
-                "the sim's state names {} controller groups but its fleet description {groups}",
-                header.group_count
-            );
-        }
+        check_state(&header, states.len(), n, groups)?;
         let active = header.active_epoch(g) == epoch;
         if was_active && !active {
             // Deactivated: hand over the state as of the last tick stepped, and go.
@@ -101,12 +91,7 @@ pub fn run<C: Controller>(
         last_answered = Some(header.tick);
         ports.answer(
             stop,
-            || {
-                let sent_ns = monotonic_ns();
-                let mut h = CommandHeader::new(epoch, header.tick, group_len as u32, sent_ns);
-                h.compute_ns = compute_ns(taken_ns, sent_ns);
-                h
-            },
+            || command_header(epoch, header.tick, group_len, taken_ns),
             |commands| match (active, now) {
                 (false, _) => {}
                 (true, Now::Drive) => controller.step(&tick, commands),
@@ -122,6 +107,22 @@ pub fn run<C: Controller>(
             return Ok(Stop::EndOfRun);
         }
     }
+}
+
+/// A state sample of this run: its schema and layout, `robots` in the sample and the header
+/// as the description's `n`, and the description's `groups`.
+fn check_state(header: &StateHeader, robots: usize, n: usize, groups: usize) -> Result<()> {
+    check_wire(header.schema_version, header.layout_fingerprint)?;
+    if header.robot_count as usize != n || robots != n {
+        bail!("the sim publishes {robots} robots but its fleet description lists {n}");
+    }
+    if header.group_count as usize != groups {
+        bail!(
+            "the sim's state names {} controller groups but its fleet description {groups}",
+            header.group_count
+        );
+    }
+    Ok(())
 }
 
 /// After freezing: keeps the handover publisher, and so its sample, alive until the sim
@@ -151,6 +152,14 @@ fn linger(ports: &mut Ports, handover: &Handover, deactivated_at: u64) -> Result
     }
     debug!(deactivated_at, "the handover publisher goes");
     Ok(Stop::Deactivated)
+}
+
+/// The header of the answer to `tick`, sent now, its state sample taken at `taken_ns`.
+fn command_header(epoch: u32, tick: u64, robots: usize, taken_ns: u64) -> CommandHeader {
+    let sent_ns = monotonic_ns();
+    let mut h = CommandHeader::new(epoch, tick, robots as u32, sent_ns);
+    h.compute_ns = compute_ns(taken_ns, sent_ns);
+    h
 }
 
 /// The controller's own time on a tick, for the command header: from taking the state sample
