@@ -25,6 +25,9 @@ pub const TAKEOVER_ENV: &str = "FLEET_TAKEOVER";
 /// The variable with the manager's wire schema version, which a controller checks is its own.
 pub const SCHEMA_VERSION_ENV: &str = "FLEET_SCHEMA_VERSION";
 
+/// The arguments `fleet run` passes every controller it starts (`--domain D --epoch E
+/// --group NAME --scenario FILE --scenario-sha256 HEX [--no-handover]`), and `--set` for a
+/// run by hand.
 #[derive(Debug, Clone, PartialEq, Eq, clap::Args)]
 pub struct StandardArgs {
     /// iceoryx2 domain of the run (the sim's --domain): processes in one domain see each
@@ -303,6 +306,17 @@ mod tests {
                     format!("--{}", arg.get_long().unwrap()).into(),
                     value.clone(),
                 ]);
+            }
+            let read: Vec<_> = Generic::command()
+                .get_arguments()
+                .filter_map(|a| a.get_env().map(|e| e.to_owned()))
+                .collect();
+            for (name, _) in &env {
+                let known = read.iter().any(|e| e == name);
+                assert!(
+                    known || [TAKEOVER_ENV, SCHEMA_VERSION_ENV].contains(name),
+                    "{name}"
+                );
             }
             let from_env = parse_back(argv);
             let expected = StandardArgs {

@@ -17,8 +17,11 @@ pub use fleet_protocol::scenario::{
 };
 
 /// A controller's view of the fleet: built from the sim's description with this epoch's
-/// settings (`[controller]` of `--scenario`, `--set controller.*`).
+/// settings (`[controller]` of `--scenario`, `--set controller.*`). Non-exhaustive, so that
+/// what a later scenario key gives controllers is a field more, not a break: read its fields,
+/// make one with [`Fleet::of`].
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct Fleet {
     /// The scenario's name.
     pub name: String,
@@ -49,8 +52,9 @@ pub struct Fleet {
     pub groups: Vec<FleetGroup>,
 }
 
-/// A controller group, as every controller of the run sees it.
+/// A controller group, as every controller of the run sees it (non-exhaustive as [`Fleet`]).
 #[derive(Debug, Clone, PartialEq, Eq)]
+#[non_exhaustive]
 pub struct FleetGroup {
     /// `[[controllers]] name` ([`DEFAULT_GROUP`] without `[[controllers]]`).
     pub name: String,
