@@ -24,6 +24,7 @@ pub mod cli;
 pub mod clock;
 pub mod description;
 pub mod domain;
+pub mod event_kind;
 pub mod layout;
 pub mod node;
 pub mod process;
@@ -38,6 +39,7 @@ pub mod scenario;
 pub mod services;
 pub mod shutdown;
 pub mod sim_args;
+pub mod swap_verdict;
 pub mod takeover;
 pub mod wire;
 

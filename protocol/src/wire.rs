@@ -720,23 +720,14 @@ impl SwapRequest {
     }
 }
 
-/// [`SwapReply::ok`]: the swap failed; the old controller stays in charge.
-pub const SWAP_FAILED: u32 = 0;
-/// [`SwapReply::ok`]: the new controller is in charge.
-pub const SWAP_IN_CHARGE: u32 = 1;
-/// [`SwapReply::ok`]: the request's settings were refused (bad input); nothing was started.
-pub const SWAP_REFUSED: u32 = 2;
-
 /// Manager → `fleet swap`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("fleet::SwapReply")]
 pub struct SwapReply {
     pub schema_version: u32,
-    /// [`SWAP_IN_CHARGE`] when the new controller is in charge, [`SWAP_FAILED`] when it did not
-    /// take over (the old one stays), [`SWAP_REFUSED`] when the settings were bad (nothing
-    /// was started).
-    pub ok: u32,
+    /// The [`crate::swap_verdict::SwapVerdict`], as its `to_wire` value.
+    pub verdict: u32,
     pub from_epoch: u32,
     pub to_epoch: u32,
     pub at_tick: u64,

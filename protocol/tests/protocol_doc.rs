@@ -106,7 +106,7 @@ fn other_layouts() -> Vec<TypeLayout> {
             controller: TEXT, sets: TEXT, command: TEXT, group_len: "u32", group: "u8[64]",
         }),
         layout!(SwapReply, "fleet::SwapReply", {
-            schema_version: "u32", ok: "u32", from_epoch: "u32", to_epoch: "u32",
+            schema_version: "u32", verdict: "u32", from_epoch: "u32", to_epoch: "u32",
             at_tick: "u64", message_len: "u32", _reserved: "u32", message: TEXT,
         }),
     ]

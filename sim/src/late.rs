@@ -13,6 +13,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
+use fleet_protocol::event_kind::EventKind;
 use fleet_protocol::results::{DeadlineMiss, SimOverrun};
 use serde_json::{json, Value};
 
@@ -74,7 +75,7 @@ impl Late {
     pub fn missed(&mut self, miss: DeadlineMiss) -> Result<()> {
         let (at, line) = (miss.at_s, without_time(serde_json::to_value(&miss)));
         if self.misses.note(miss) {
-            self.write(at, "deadline-miss", line)?;
+            self.write(at, EventKind::DeadlineMiss, line)?;
         }
         Ok(())
     }
@@ -83,7 +84,7 @@ impl Late {
     pub fn overran(&mut self, overrun: SimOverrun) -> Result<()> {
         let (at, line) = (overrun.at_s, without_time(serde_json::to_value(&overrun)));
         if self.overruns.note(overrun) {
-            self.write(at, "sim-overrun", line)?;
+            self.write(at, EventKind::SimOverrun, line)?;
         }
         Ok(())
     }
@@ -102,8 +103,8 @@ impl Late {
     /// the rest.
     pub fn finish(&mut self, sim_time: f64) -> Result<()> {
         let rest = [
-            ("deadline-misses-not-listed", self.misses.count),
-            ("sim-overruns-not-listed", self.overruns.count),
+            (EventKind::DeadlineMissesNotListed, self.misses.count),
+            (EventKind::SimOverrunsNotListed, self.overruns.count),
         ];
         for (event, count) in rest {
             if count > LISTED {
@@ -115,11 +116,11 @@ impl Late {
     }
 
     /// One line, in one write (the manager reads the file while the sim writes it).
-    fn write(&mut self, sim_time: f64, event: &str, fields: Value) -> Result<()> {
+    fn write(&mut self, sim_time: f64, event: EventKind, fields: Value) -> Result<()> {
         let Some(path) = &self.path else {
             return Ok(());
         };
-        let mut line = json!({ "sim_time_s": sim_time, "event": event });
+        let mut line = json!({ "sim_time_s": sim_time, "event": event.as_str() });
         if let (Some(obj), Value::Object(extra)) = (line.as_object_mut(), fields) {
             obj.extend(extra);
         }

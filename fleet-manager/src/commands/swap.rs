@@ -5,9 +5,8 @@ use std::time::Duration;
 use anyhow::Result;
 use fleet_protocol::scenario::groups::{self, GroupChoice};
 use fleet_protocol::scenario::{raw::ControllerSection, settings, ControllerProgram};
-use fleet_protocol::wire::{
-    get_text, put_text, SwapRequest, SCHEMA_VERSION, SWAP_IN_CHARGE, SWAP_REFUSED, SWAP_TEXT_LEN,
-};
+use fleet_protocol::swap_verdict::SwapVerdict;
+use fleet_protocol::wire::{get_text, put_text, SwapRequest, SCHEMA_VERSION, SWAP_TEXT_LEN};
 
 use super::swap_client::{self, Outcome};
 use super::{controller_arg, BadInput, EXIT_FAILED};
@@ -64,7 +63,9 @@ pub fn execute(args: &SwapArgs) -> Result<u8> {
         }
     };
     let message = get_text(&reply.message, reply.message_len);
-    if reply.ok == SWAP_REFUSED {
+    // A value no manager sends reads as a failed swap.
+    let verdict = SwapVerdict::from_wire(reply.verdict).unwrap_or(SwapVerdict::Failed);
+    if verdict == SwapVerdict::Refused {
         return Err(BadInput(format!(
             "run {} refused the swap, nothing was started: {}",
             run.id,
@@ -72,7 +73,7 @@ pub fn execute(args: &SwapArgs) -> Result<u8> {
         ))
         .into());
     }
-    if reply.ok == SWAP_IN_CHARGE {
+    if verdict == SwapVerdict::InCharge {
         let group = args
             .group
             .as_ref()

@@ -4,14 +4,18 @@
 //! the epoch's program into the epoch's own copy, and brings the new controller in
 //! ([`Supervisor::bring_in`]). A swap of one group leaves the others driving.
 
+use std::time::Instant;
+
+use fleet_protocol::event_kind::EventKind;
 use fleet_protocol::scenario::groups::{self, GroupChoice};
 use fleet_protocol::scenario::ControllerProgram;
 use fleet_protocol::wire::RunPhase;
 use serde_json::json;
 
+use super::core::Event;
 use super::epoch_scenario;
 use super::swap_server::{answer, refuse, SwapAsk, SwapServer};
-use super::{Purpose, RemoteLink, Supervisor, Takeover, SCRIPTED_LEAD};
+use super::{Purpose, RemoteLink, Standby, Supervisor, Takeover, SCRIPTED_LEAD};
 
 impl Supervisor<'_> {
     /// Brings in the standby of each group's next scripted swap, shortly before its time.
@@ -64,7 +68,7 @@ impl Supervisor<'_> {
         match started {
             Ok(_) => self.event(
                 g,
-                "swap-requested",
+                EventKind::SwapRequested,
                 json!({
                     "epoch": epoch,
                     "at": swap.at,
@@ -78,7 +82,7 @@ impl Supervisor<'_> {
                 self.next_epoch = self.next_epoch.max(epoch + 1);
                 self.event(
                     g,
-                    "swap-failed",
+                    EventKind::SwapFailed,
                     json!({ "epoch": epoch, "program": program.to_json(), "why": e }),
                 );
                 self.groups[g].next_script = i + 1;
@@ -112,8 +116,11 @@ impl Supervisor<'_> {
         let g = match self.group_of_request(&ask) {
             Ok(g) => g,
             Err(why) => {
-                self.events
-                    .log(self.status.sim_time, "swap-refused", json!({ "why": why }));
+                self.events.log(
+                    self.status.sim_time,
+                    EventKind::SwapRefused,
+                    json!({ "why": why }),
+                );
                 refuse(ask.reply, 0, &why);
                 return;
             }
@@ -142,13 +149,13 @@ impl Supervisor<'_> {
         let (resolved, program) = match resolved {
             Ok(s) => s,
             Err(why) => {
-                self.event(g, "swap-refused", json!({ "why": why }));
+                self.event(g, EventKind::SwapRefused, json!({ "why": why }));
                 refuse(ask.reply, active, &why);
                 return;
             }
         };
         if let Err(why) = self.write_frozen(epoch, g, &resolved, program.clone()) {
-            self.event(g, "swap-failed", json!({ "why": why }));
+            self.event(g, EventKind::SwapFailed, json!({ "why": why }));
             answer(ask.reply, false, active, 0, 0, &why);
             return;
         }
@@ -168,10 +175,10 @@ impl Supervisor<'_> {
             false => self.bring_in_remote(link, epoch, purpose, named, 0),
         };
         match started {
-            Ok(()) => self.event(g, "swap-requested", fields),
+            Ok(()) => self.event(g, EventKind::SwapRequested, fields),
             Err(why) => self.event(
                 g,
-                "swap-failed",
+                EventKind::SwapFailed,
                 json!({ "epoch": epoch, "program": program.to_json(), "why": why }),
             ),
         }
@@ -198,5 +205,43 @@ impl Supervisor<'_> {
         let launch = epoch_scenario::freeze(self.setup, epoch, g, s, program)?;
         self.launches.insert(epoch, launch);
         Ok(())
+    }
+
+    /// The one sequence that brings in a new controller: the epoch's program started from
+    /// its launch (already in `launches`, which names its group), the sim asked to switch
+    /// the group to it from `not_before_tick`, and it held as the group's standby until the
+    /// sim switches. The epoch is taken (`next_epoch` moves on) whether or not the start
+    /// succeeds. Returns its pid, or why it could not start (a `fleet swap` that asked for it
+    /// is answered so).
+    pub(super) fn bring_in(
+        &mut self,
+        epoch: u32,
+        purpose: Purpose,
+        takeover: Takeover,
+        not_before_tick: u64,
+    ) -> Result<u32, String> {
+        self.next_epoch = self.next_epoch.max(epoch + 1);
+        let g = self.launch_of(epoch).group;
+        let child = match self.spawn_controller(epoch, takeover) {
+            Ok(child) => child,
+            Err(e) => {
+                let why = format!("cannot start {}: {e:#}", self.program_of(epoch));
+                if let Purpose::Cli(Some(reply)) = purpose {
+                    answer(reply, false, self.groups[g].active_epoch(), epoch, 0, &why);
+                }
+                return Err(why);
+            }
+        };
+        let pid = child.pid();
+        self.request_activation(g, epoch, not_before_tick);
+        let role = purpose.role();
+        self.groups[g].standby = Some(Standby {
+            epoch,
+            child,
+            purpose,
+        });
+        let started = Event::StandbyStarted { epoch, role };
+        self.groups[g].core.on(Instant::now(), started);
+        Ok(pid)
     }
 }

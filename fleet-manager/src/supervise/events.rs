@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Result;
+use fleet_protocol::event_kind::EventKind;
 use serde_json::{json, Value};
 
 /// The longest text an event holds, in bytes; a longer one is cut, saying by how much (a
@@ -38,11 +39,11 @@ impl EventLog {
 
     /// Appends `{"wall_s", "sim_time_s", "event", …fields}` and flushes (the file is read while
     /// the run goes on, and must survive a crash of the manager).
-    pub fn log(&mut self, sim_time: f64, event: &str, fields: Value) {
+    pub fn log(&mut self, sim_time: f64, event: EventKind, fields: Value) {
         let mut line = json!({
             "wall_s": (self.started.elapsed().as_secs_f64() * 1e3).round() / 1e3,
             "sim_time_s": (sim_time * 1e3).round() / 1e3,
-            "event": event,
+            "event": event.as_str(),
         });
         if let (Some(obj), Value::Object(extra)) = (line.as_object_mut(), fields) {
             obj.extend(extra);

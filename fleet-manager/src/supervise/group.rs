@@ -9,6 +9,7 @@ use fleet_protocol::wire::{ControlRequest, RunStatus, MAX_GROUPS};
 
 use crate::launch::ChildProcess;
 
+use super::core::{GroupCore, Role, Rules};
 use super::swap_server::PendingReply;
 
 /// Why a standby is being brought in.
@@ -21,11 +22,22 @@ pub(super) enum Purpose {
     Restart,
 }
 
+impl Purpose {
+    /// The core's word for it (the reply is the loop's).
+    pub fn role(&self) -> Role {
+        match self {
+            Self::Scripted(i) => Role::Scripted(*i),
+            Self::Cli(_) => Role::Cli,
+            Self::Restart => Role::Restart,
+        }
+    }
+}
+
+/// A local group's standby process (its state is the core's: [`super::core::Standby`]).
 pub(super) struct Standby {
     pub epoch: u32,
     pub child: ChildProcess,
     pub purpose: Purpose,
-    pub since: Instant,
 }
 
 /// How long a controller a swap retired may take to hand over and exit: its successor waits
@@ -46,20 +58,6 @@ pub(super) struct Retiring {
     pub since: Instant,
     /// How it went, once it has exited or been killed (the answer for the `fleet swap`).
     pub outcome: Option<String>,
-}
-
-/// How long a controller a swap brought in is on probation: one that fails within it (it
-/// raised while it thawed, it died at its first tick) is rolled back — the group's restart
-/// runs the program it replaced, not the broken one again, and the swap counts as failed.
-pub const PROBATION: Duration = Duration::from_secs(2);
-
-/// A swap's new controller on probation.
-#[derive(Debug, Clone, Copy)]
-pub(super) struct Probation {
-    /// The epoch it replaced (the program a rollback restarts).
-    pub from: u32,
-    pub epoch: u32,
-    pub since: Instant,
 }
 
 /// A remote group's standby: its join runs it beside the controller in charge, which hands
@@ -84,19 +82,8 @@ pub(super) struct GroupSup {
     /// A remote group's standby (its join runs it).
     pub remote_standby: Option<RemoteStandby>,
     pub retiring: Vec<Retiring>,
-    /// Restarts of this group so far (`[supervision] max-restarts` bounds each group's).
-    pub restarts: u32,
-    pub restart_at: Option<Instant>,
-    pub watchdog_since: Option<Instant>,
-    /// The epoch of this group's controller that failed last (what a restart replaces).
-    pub failed_epoch: u32,
-    /// A swap's new controller on probation (see [`PROBATION`]).
-    pub probation: Option<Probation>,
-    /// The epoch whose program and settings the next restart runs, when not the failed one's
-    /// (a swap rolled back).
-    pub rollback_to: Option<u32>,
-    /// Since when the active controller has been seen exited with 0, before the sim said why.
-    pub exit_zero_since: Option<Instant>,
+    /// The group's supervision state: its epochs, restarts, backoff, probation and timers.
+    pub core: GroupCore,
     /// The first of the scenario's `[[events]]` swaps not yet carried out (or skipped); this
     /// group's next one is the first from here whose group is this one.
     pub next_script: usize,
@@ -108,7 +95,7 @@ pub(super) struct GroupSup {
 }
 
 impl GroupSup {
-    pub fn new(index: usize, name: &str, host: Host) -> Self {
+    pub fn new(index: usize, name: &str, host: Host, rules: Rules) -> Self {
         Self {
             index,
             name: name.to_owned(),
@@ -118,13 +105,7 @@ impl GroupSup {
             standby: None,
             remote_standby: None,
             retiring: Vec::new(),
-            restarts: 0,
-            restart_at: None,
-            watchdog_since: None,
-            failed_epoch: 0,
-            probation: None,
-            rollback_to: None,
-            exit_zero_since: None,
+            core: GroupCore::new(rules),
             next_script: 0,
             last_request: None,
             last_sent: Instant::now(),
@@ -144,7 +125,7 @@ impl GroupSup {
     /// pending.
     pub fn busy(&self) -> bool {
         if self.host.is_local() {
-            self.standby.is_some() || self.active.is_none() || self.restart_at.is_some()
+            self.core.busy()
         } else {
             self.remote_standby.is_some() || self.remote_epoch.is_none()
         }
@@ -176,7 +157,7 @@ impl GroupSup {
 pub(super) fn others_drive(groups: &[GroupSup], g: usize) -> bool {
     groups
         .iter()
-        .any(|o| o.index != g && o.active_epoch() != 0 && o.restart_at.is_none())
+        .any(|o| o.index != g && o.active_epoch() != 0 && o.core.restart_at.is_none())
 }
 
 /// What the sim's status says of group `g`. A sim that does not fill the per-group words
@@ -222,9 +203,15 @@ mod tests {
 
     #[test]
     fn a_remote_group_in_charge_drives_and_one_that_is_down_does_not() {
+        let rules = Rules {
+            restart: fleet_protocol::scenario::RestartPolicy::OnFailure,
+            max_restarts: 1,
+            backoff: 0.5,
+            startup_timeout: Duration::from_secs(5),
+        };
         let mut groups = vec![
-            GroupSup::new(0, "a", Host::Local),
-            GroupSup::new(1, "b", Host::Remote),
+            GroupSup::new(0, "a", Host::Local, rules),
+            GroupSup::new(1, "b", Host::Remote, rules),
         ];
         // a's controller failed; b's join runs epoch 2.
         groups[1].remote_epoch = Some(2);

@@ -5,11 +5,14 @@
 
 mod bring_in;
 pub(crate) mod controller_launch;
+mod core;
 mod epoch_scenario;
 mod events;
 mod group;
+mod perform;
 mod remote;
 mod remote_link;
+mod retiring;
 mod sim_events;
 mod sim_watch;
 mod status;
@@ -18,6 +21,7 @@ mod swap_server;
 pub mod timing;
 mod watch;
 
+use fleet_protocol::event_kind::EventKind;
 use std::collections::BTreeMap;
 use std::ffi::OsString;
 use std::path::Path;
@@ -26,10 +30,10 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result};
 use fleet_protocol::cli::RunTarget;
 use fleet_protocol::node::create_node;
-use fleet_protocol::ranges;
+
 use fleet_protocol::results::{EndReason, RemoteResult, Resources};
 use fleet_protocol::scenario::groups::list_ids;
-use fleet_protocol::scenario::{ControllerProgram, ResolvedScenario, RestartPolicy};
+use fleet_protocol::scenario::{ControllerProgram, ResolvedScenario};
 use fleet_protocol::services;
 use fleet_protocol::shutdown;
 use fleet_protocol::sim_args::SimArgs;
@@ -53,7 +57,7 @@ use sim_events::SimEvents;
 use sim_watch::SimWatch;
 use status::StatusFeed;
 use swap_server::{answer, SwapServer};
-use timing::{HUNG_AFTER, STOP_GRACE};
+use timing::STOP_GRACE;
 
 pub use remote::start_bridge;
 pub use remote_link::{RemoteEvent, RemoteLink, RemoteOrder};
@@ -65,10 +69,6 @@ const SCRIPTED_LEAD: f64 = 2.0;
 const SAMPLE_EVERY: Duration = Duration::from_millis(100);
 /// A pending activation is repeated this often until the sim has switched.
 const RESEND_EVERY: Duration = Duration::from_millis(250);
-/// An active controller that exited with 0 is held this long for the sim's word that it was
-/// asked to (the end of the run, or a swap that retired it); the sim says so before the state
-/// that makes the controller exit, so the word is normally there at the next poll.
-const EXIT_ZERO_HOLD: Duration = Duration::from_secs(2);
 
 /// Everything a run is started from.
 pub struct RunSetup<'a> {
@@ -185,6 +185,7 @@ pub fn supervise(
     let mut monitor = Monitor::new(setup.domain);
     let mut last_sample = Instant::now();
     let group_count = setup.scenario.groups.len();
+    let rules = core::Rules::new(&setup.scenario.supervision, setup.startup_timeout);
     let mut sup = Supervisor {
         setup,
         events: EventLog::create(&setup.out_dir.join("events.jsonl"))?,
@@ -196,7 +197,7 @@ pub fn supervise(
             .groups
             .iter()
             .enumerate()
-            .map(|(i, g)| GroupSup::new(i, &g.name, g.host))
+            .map(|(i, g)| GroupSup::new(i, &g.name, g.host, rules))
             .collect(),
         status: RunStatus::default(),
         feed,
@@ -214,8 +215,10 @@ pub fn supervise(
         }
         let first = sup.spawn_controller(epoch, Takeover::Handover)?;
         let fields = json!({ "epoch": epoch, "pid": first.pid(), "program": sup.program_of(epoch).to_json() });
-        sup.event(g, "controller-started", fields);
+        sup.event(g, EventKind::ControllerStarted, fields);
         sup.groups[g].active = Some((epoch, first));
+        let started = core::Event::Started { epoch };
+        sup.groups[g].core.on(Instant::now(), started);
     }
     let lockstep_timeout = Duration::from_secs_f64(setup.scenario.timing.lockstep_timeout);
     let names = setup
@@ -299,17 +302,19 @@ pub fn supervise(
     let sim_time = sup.status.sim_time;
     match &outcome {
         Outcome::SimFinished => {}
-        Outcome::SimFailed(why) => sup
-            .events
-            .log(sim_time, "sim-failed", json!({ "why": why })),
+        Outcome::SimFailed(why) => {
+            sup.events
+                .log(sim_time, EventKind::SimFailed, json!({ "why": why }))
+        }
         Outcome::ControllerFailed(why) => {
             sup.events
-                .log(sim_time, "controller-failed", json!({ "why": why }))
+                .log(sim_time, EventKind::ControllerFailed, json!({ "why": why }))
         }
-        Outcome::Interrupted(signal) => {
-            sup.events
-                .log(sim_time, "interrupted", json!({ "signal": signal }))
-        }
+        Outcome::Interrupted(signal) => sup.events.log(
+            sim_time,
+            EventKind::Interrupted,
+            json!({ "signal": signal }),
+        ),
     }
     if !matches!(outcome, Outcome::SimFinished) {
         // The sim first: on SIGTERM it ends the run and writes the results so far (a stopped
@@ -332,7 +337,7 @@ pub fn supervise(
         .iter()
         .map(|g| GroupReport {
             name: g.name.clone(),
-            restarts: g.restarts,
+            restarts: g.core.restarts,
             remote: g.remote.clone(),
         })
         .collect::<Vec<_>>();
@@ -372,12 +377,18 @@ impl Supervisor<'_> {
     }
 
     /// Appends an event about group `g` (its name in `"group"`).
-    fn event(&mut self, g: usize, event: &str, fields: serde_json::Value) {
+    fn event(&mut self, g: usize, event: EventKind, fields: serde_json::Value) {
         self.event_at(g, self.status.sim_time, event, fields);
     }
 
     /// [`Self::event`] at simulated time `sim_time`.
-    fn event_at(&mut self, g: usize, sim_time: f64, event: &str, mut fields: serde_json::Value) {
+    fn event_at(
+        &mut self,
+        g: usize,
+        sim_time: f64,
+        event: EventKind,
+        mut fields: serde_json::Value,
+    ) {
         if let Some(obj) = fields.as_object_mut() {
             obj.insert("group".into(), self.groups[g].name.clone().into());
         }
@@ -423,14 +434,16 @@ impl Supervisor<'_> {
                     "{which}the restarted controller (epoch {}) never became ready: the run \
                      ended {:.1} s after it was started, with its robots stopped",
                     sb.epoch,
-                    sb.since.elapsed().as_secs_f64()
+                    g.core
+                        .standby
+                        .map_or(0.0, |s| s.since.elapsed().as_secs_f64())
                 ));
             }
             let remote_down = !g.host.is_local() && g.remote_epoch.is_none();
-            (g.restart_at.is_some() || remote_down).then(|| {
+            (g.core.restart_at.is_some() || remote_down).then(|| {
                 format!(
                     "{which}the run ended before the failed controller (epoch {}) was restarted",
-                    g.failed_epoch
+                    g.core.failed_epoch
                 )
             })
         })
@@ -564,7 +577,7 @@ impl Supervisor<'_> {
             let group = &self.groups[g];
             let waiting = group.standby.is_some()
                 || group.remote_standby.is_some()
-                || group.restart_at.is_some();
+                || group.core.restart_at.is_some();
             if waiting && group.last_sent.elapsed() > RESEND_EVERY {
                 self.resend_request(g);
             }
@@ -631,7 +644,7 @@ impl Supervisor<'_> {
         self.event_at(
             g,
             sim_time,
-            "controller-failed",
+            EventKind::ControllerFailed,
             json!({ "epoch": epoch, "program": program, "why": why }),
         );
         let mut lines = why.lines();
@@ -644,29 +657,6 @@ impl Supervisor<'_> {
             // Indented: a quoted line never reads as one of fleet's own.
             eprintln!("    {}", crate::escape::escaped(line));
         }
-    }
-
-    /// Schedules a restart of group `g` after the backoff, if `[supervision]` allows the
-    /// group one more, and detaches the group meanwhile if another group drives (lockstep
-    /// goes on with those); false if not.
-    fn schedule_restart(&mut self, g: usize) -> bool {
-        let policy = &self.setup.scenario.supervision;
-        let restarts = self.groups[g].restarts;
-        if policy.restart == RestartPolicy::Never || restarts >= policy.max_restarts {
-            return false;
-        }
-        // Doubled per restart, at most the longest backoff allowed (no overflow).
-        let doublings = restarts.min(32) as i32;
-        let backoff = (policy.backoff * 2f64.powi(doublings)).min(ranges::MAX_BACKOFF_S);
-        self.groups[g].restart_at = Some(Instant::now() + Duration::from_secs_f64(backoff));
-        if group::others_drive(&self.groups, g) {
-            // Epoch 0: whichever the sim has in charge or pending. The group has no live
-            // controller now, and the sim may never have switched to the one that failed (a
-            // restart that died before it took over) or may have switched already to a swap's
-            // standby that is killed with the failed one.
-            self.request_detach(g, 0);
-        }
-        true
     }
 
     fn stop_controllers(&mut self, run_finished: bool) {

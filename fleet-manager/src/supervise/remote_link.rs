@@ -5,10 +5,11 @@
 //! the group's first epoch (g + 1), and every later one (after a lost link, an exit, a hang)
 //! under the run's next epoch, counted as a restart of the group under `[supervision]`.
 
+use fleet_protocol::event_kind::EventKind;
 use std::time::Instant;
 
 use fleet_protocol::scenario::command::BUILTIN;
-use fleet_protocol::scenario::{ControllerProgram, RestartPolicy};
+use fleet_protocol::scenario::ControllerProgram;
 use serde_json::json;
 
 use super::controller_launch::{EpochLaunch, Takeover};
@@ -115,7 +116,7 @@ impl Supervisor<'_> {
                     self.joins_refused += 1;
                     self.events.log(
                         self.status.sim_time,
-                        "join-refused",
+                        EventKind::JoinRefused,
                         json!({ "why": reason }),
                     );
                 }
@@ -189,10 +190,9 @@ impl Supervisor<'_> {
             let sb = self.groups[g].remote_standby.take().expect("checked");
             let from = self.groups[g]
                 .remote_epoch
-                .unwrap_or(self.groups[g].failed_epoch);
+                .unwrap_or(self.groups[g].core.failed_epoch);
             let tick = self.status.tick;
             self.groups[g].remote_epoch = Some(epoch);
-            self.groups[g].watchdog_since = None;
             let fields = json!({
                 "from_epoch": from,
                 "to_epoch": epoch,
@@ -201,7 +201,7 @@ impl Supervisor<'_> {
                 "to_program": self.program_of(epoch).to_json(),
                 "host": "remote",
             });
-            self.event(g, "swap-done", fields);
+            self.event(g, EventKind::SwapDone, fields);
             match sb.purpose {
                 Purpose::Cli(Some(reply)) => answer(reply, true, from, epoch, tick, "swapped"),
                 Purpose::Scripted(i) => self.groups[g].next_script = i + 1,
@@ -229,7 +229,7 @@ impl Supervisor<'_> {
         let program = self.program_of(sb.epoch).to_json();
         self.event(
             g,
-            "swap-failed",
+            EventKind::SwapFailed,
             json!({ "epoch": sb.epoch, "program": program, "why": why, "host": "remote" }),
         );
         match sb.purpose {
@@ -254,21 +254,20 @@ impl Supervisor<'_> {
             self.remote_down(g, Some(epoch), "its join connected again")?;
         }
         let first = g as u32 + 1;
-        let never_ran = self.groups[g].failed_epoch == 0;
+        let never_ran = self.groups[g].core.failed_epoch == 0;
         let (epoch, takeover) = if never_ran {
             (first, Takeover::Handover)
         } else {
-            let policy = &self.setup.scenario.supervision;
             let group = &mut self.groups[g];
-            if policy.restart == RestartPolicy::Never || group.restarts >= policy.max_restarts {
+            if !group.core.may_restart() {
                 return Err(format!(
                     "group {:?}: its remote controller failed and [supervision] allows no more \
                      restarts ({} so far)",
-                    group.name, group.restarts
+                    group.name, group.core.restarts
                 ));
             }
-            group.restarts += 1;
-            let failed = group.failed_epoch;
+            group.core.restarts += 1;
+            let failed = group.core.failed_epoch;
             let epoch = self.next_epoch;
             self.next_epoch += 1;
             let replaced = self.launch_of(failed);
@@ -294,13 +293,12 @@ impl Supervisor<'_> {
             self.request_activation(g, epoch, 0);
         }
         self.groups[g].remote_epoch = Some(epoch);
-        self.groups[g].watchdog_since = None;
         let event = if never_ran {
-            "controller-started"
+            EventKind::ControllerStarted
         } else {
-            "controller-restarted"
+            EventKind::ControllerRestarted
         };
-        let restarts = self.groups[g].restarts;
+        let restarts = self.groups[g].core.restarts;
         let program = self.program_of(epoch).to_json();
         self.event(
             g,
@@ -328,20 +326,12 @@ impl Supervisor<'_> {
             }
         }
         self.groups[g].remote_epoch = None;
-        self.groups[g].failed_epoch = active;
-        self.groups[g].watchdog_since = None;
+        self.groups[g].core.failed_epoch = active;
         self.controller_failed(g, active, why, "the remote controller: ");
-        let others_drive = self
-            .groups
-            .iter()
-            .any(|o| o.index != g && o.active_epoch() != 0 && o.restart_at.is_none());
-        if others_drive {
+        if super::group::others_drive(&self.groups, g) {
             self.request_detach(g, active);
         }
-        let policy = &self.setup.scenario.supervision;
-        let allowed =
-            policy.restart != RestartPolicy::Never && self.groups[g].restarts < policy.max_restarts;
-        if !allowed {
+        if !self.groups[g].core.may_restart() {
             return Err(format!(
                 "group {:?}: the remote controller (epoch {active}) failed: {why}",
                 self.groups[g].name

@@ -6,6 +6,7 @@
 //! swap's miss sits beside the swap. Once the sim has ended and its last lines are in, the
 //! file goes.
 
+use fleet_protocol::event_kind::EventKind;
 use std::io::{Read, Seek, SeekFrom};
 use std::path::PathBuf;
 
@@ -55,7 +56,7 @@ impl SimEvents {
             self.partial.clear();
             log.log(
                 0.0,
-                "sim-event",
+                EventKind::SimEvent,
                 serde_json::json!({"dropped": "a line over 1 MiB"}),
             );
             return;
@@ -88,15 +89,19 @@ fn log_line(log: &mut EventLog, line: &[u8]) {
                 .remove("sim_time_s")
                 .and_then(|t| t.as_f64())
                 .unwrap_or(0.0);
+            // The sim writes only kinds of [`EventKind`]; another word is kept, as `word`.
             let event = match fields.remove("event") {
-                Some(Value::String(e)) => e,
-                _ => "sim-event".to_owned(),
+                Some(Value::String(word)) => EventKind::parse(&word).unwrap_or_else(|| {
+                    fields.insert("word".into(), word.into());
+                    EventKind::SimEvent
+                }),
+                _ => EventKind::SimEvent,
             };
-            log.log(sim_time, &event, Value::Object(fields));
+            log.log(sim_time, event, Value::Object(fields));
         }
         _ => log.log(
             0.0,
-            "sim-event-unreadable",
+            EventKind::SimEventUnreadable,
             serde_json::json!({ "line": String::from_utf8_lossy(line) }),
         ),
     }

@@ -1,6 +1,7 @@
 //! The processes the run's children left behind (see [`crate::strays`]), stopped and named in
 //! `events.jsonl` (`stray-stopped`) and on the terminal.
 
+use fleet_protocol::event_kind::EventKind;
 use std::time::Instant;
 
 use serde_json::json;
@@ -23,7 +24,7 @@ impl Supervisor<'_> {
             let sim_time = self.status.sim_time;
             self.events.log(
                 sim_time,
-                "stray-stopped",
+                EventKind::StrayStopped,
                 json!({ "pid": stray.pid, "command": stray.command, "how": stray.how }),
             );
             notice(&stray.message());

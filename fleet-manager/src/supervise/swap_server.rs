@@ -4,9 +4,9 @@
 use anyhow::{Context, Result};
 use fleet_protocol::scenario::ControllerProgram;
 use fleet_protocol::services::{self, Ipc, SWAP_SERVICE};
+use fleet_protocol::swap_verdict::SwapVerdict;
 use fleet_protocol::wire::{
-    get_text, put_message, SwapReply, SwapRequest, SCHEMA_VERSION, SWAP_FAILED, SWAP_IN_CHARGE,
-    SWAP_REFUSED, SWAP_TEXT_LEN,
+    get_text, put_message, SwapReply, SwapRequest, SCHEMA_VERSION, SWAP_TEXT_LEN,
 };
 use iceoryx2::active_request::ActiveRequest;
 use iceoryx2::node::Node;
@@ -73,19 +73,30 @@ impl SwapServer {
 
 /// Answers a swap request: the new controller is in charge (`ok`), or the swap failed.
 pub fn answer(reply: PendingReply, ok: bool, from: u32, to: u32, at_tick: u64, message: &str) {
-    let verdict = if ok { SWAP_IN_CHARGE } else { SWAP_FAILED };
+    let verdict = if ok {
+        SwapVerdict::InCharge
+    } else {
+        SwapVerdict::Failed
+    };
     send(reply, verdict, from, to, at_tick, message);
 }
 
 /// Refuses a swap request whose settings are bad (nothing was started).
 pub fn refuse(reply: PendingReply, active: u32, why: &str) {
-    send(reply, SWAP_REFUSED, active, 0, 0, why);
+    send(reply, SwapVerdict::Refused, active, 0, 0, why);
 }
 
-fn send(reply: PendingReply, verdict: u32, from: u32, to: u32, at_tick: u64, message: &str) {
+fn send(
+    reply: PendingReply,
+    verdict: SwapVerdict,
+    from: u32,
+    to: u32,
+    at_tick: u64,
+    message: &str,
+) {
     let mut r = SwapReply {
         schema_version: SCHEMA_VERSION,
-        ok: verdict,
+        verdict: verdict.to_wire(),
         from_epoch: from,
         to_epoch: to,
         at_tick,

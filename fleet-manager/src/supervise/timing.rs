@@ -16,3 +16,8 @@ pub const HUNG_AFTER: Duration = Duration::from_secs(1);
 /// How often the processes that left a child's process group are looked for (see
 /// [`crate::strays`]).
 pub const STRAY_SWEEP_EVERY: Duration = Duration::from_secs(1);
+
+/// An active controller that exited with 0 is held this long for the sim's word that it was
+/// asked to (the end of the run, or a swap that retired it); the sim says so before the state
+/// that makes the controller exit, so the word is normally there at the next poll.
+pub const EXIT_ZERO_HOLD: Duration = Duration::from_secs(2);
