@@ -5,7 +5,8 @@
 
 mod bring_in;
 pub(crate) mod controller_launch;
-mod core;
+pub(crate) mod core;
+mod ending;
 mod epoch_scenario;
 mod events;
 mod group;
@@ -13,48 +14,45 @@ mod perform;
 mod remote;
 mod remote_link;
 mod retiring;
+mod run_loop;
 mod sim_events;
 mod sim_watch;
+mod start;
 mod status;
 mod stray_watch;
 mod swap_server;
 pub mod timing;
 mod watch;
 
-use fleet_protocol::event_kind::EventKind;
 use std::collections::BTreeMap;
 use std::ffi::OsString;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use fleet_protocol::cli::RunTarget;
+use fleet_protocol::event_kind::EventKind;
 use fleet_protocol::node::create_node;
 
 use fleet_protocol::results::{EndReason, RemoteResult, Resources};
 use fleet_protocol::scenario::groups::list_ids;
 use fleet_protocol::scenario::{ControllerProgram, ResolvedScenario};
 use fleet_protocol::services;
-use fleet_protocol::shutdown;
 use fleet_protocol::sim_args::SimArgs;
 use fleet_protocol::wire::{
     ControlKind, ControlRequest, Refusal, RunPhase, RunStatus, SCHEMA_VERSION,
 };
 use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::update_connections::UpdateConnections;
 use serde_json::json;
 
 use crate::cli::Pin;
 use crate::launch::{describe, ChildProcess, Program};
-use crate::progress::Progress;
 use crate::registry::{ChildRecord, GroupRecord};
-use crate::resources::Monitor;
 use controller_launch::{EpochLaunch, Takeover};
 use events::EventLog;
 pub use group::RETIRE_LIMIT;
 use group::{GroupStatus, GroupSup, Purpose, Standby};
-use sim_events::SimEvents;
-use sim_watch::SimWatch;
+use run_loop::Polling;
 use status::StatusFeed;
 use swap_server::{answer, SwapServer};
 use timing::STOP_GRACE;
@@ -62,11 +60,8 @@ use timing::STOP_GRACE;
 pub use remote::start_bridge;
 pub use remote_link::{RemoteEvent, RemoteLink, RemoteOrder};
 const CONTROLLER_EXIT_GRACE: Duration = Duration::from_secs(3);
-const POLL: Duration = Duration::from_millis(20);
 /// A scripted swap's standby is started this many simulated seconds before its time.
 const SCRIPTED_LEAD: f64 = 2.0;
-/// How often the processes' CPU and memory are sampled.
-const SAMPLE_EVERY: Duration = Duration::from_millis(100);
 /// A pending activation is repeated this often until the sim has switched.
 const RESEND_EVERY: Duration = Duration::from_millis(250);
 
@@ -167,13 +162,8 @@ pub fn supervise(
     }
     crate::strays::become_subreaper();
     let node = create_node(setup.domain, "fleet-manager")?;
-    let feed = StatusFeed::open(&node, setup.scenario.robots.len())?;
-    let control = services::control_service(&node)?
-        .publisher_builder()
-        .create()
-        .with_context(|| format!("{}: cannot create publisher", services::CONTROL_SERVICE))?;
     let swaps = SwapServer::open(&node)?;
-
+    let mut sup = Supervisor::open(setup, &node)?;
     let mut sim = ChildProcess::spawn(
         "fleet-sim",
         setup.sim_bin,
@@ -182,52 +172,7 @@ pub fn supervise(
         &setup.out_dir.join("sim.log"),
         setup.pin.sim_core(),
     )?;
-    let mut monitor = Monitor::new(setup.domain);
-    let mut last_sample = Instant::now();
-    let group_count = setup.scenario.groups.len();
-    let rules = core::Rules::new(&setup.scenario.supervision, setup.startup_timeout);
-    let mut sup = Supervisor {
-        setup,
-        events: EventLog::create(&setup.out_dir.join("events.jsonl"))?,
-        control,
-        request_id: 0,
-        next_epoch: group_count as u32 + 1,
-        groups: setup
-            .scenario
-            .groups
-            .iter()
-            .enumerate()
-            .map(|(i, g)| GroupSup::new(i, &g.name, g.host, rules))
-            .collect(),
-        status: RunStatus::default(),
-        feed,
-        launches: BTreeMap::new(),
-        ncpu: std::thread::available_parallelism().map_or(1, |n| n.get()),
-        joins_refused: 0,
-        sim_ran: false,
-    };
-    for g in 0..group_count {
-        let epoch = g as u32 + 1;
-        let launch = epoch_scenario::first_launch(setup, g).map_err(anyhow::Error::msg)?;
-        sup.launches.insert(epoch, launch);
-        if !sup.groups[g].host.is_local() {
-            continue; // the bridge's (supervise/remote.rs)
-        }
-        let first = sup.spawn_controller(epoch, Takeover::Handover)?;
-        let fields = json!({ "epoch": epoch, "pid": first.pid(), "program": sup.program_of(epoch).to_json() });
-        sup.event(g, EventKind::ControllerStarted, fields);
-        sup.groups[g].active = Some((epoch, first));
-        let started = core::Event::Started { epoch };
-        sup.groups[g].core.on(Instant::now(), started);
-    }
-    let lockstep_timeout = Duration::from_secs_f64(setup.scenario.timing.lockstep_timeout);
-    let names = setup
-        .scenario
-        .groups
-        .iter()
-        .map(|g| g.name.clone())
-        .collect();
-    let mut sim_watch = SimWatch::new(setup.startup_timeout, lockstep_timeout, names);
+    sup.start_first_controllers()?;
     // The record only helps a later command clean up after a killed manager: a run whose
     // record cannot be updated (a full /tmp) goes on, and says so once.
     let mut record_failed = false;
@@ -243,126 +188,28 @@ pub fn supervise(
         }
     };
     update_record(sup.children(&sim), sup.group_records());
-
-    let mut progress = Progress::new();
-    let mut sim_events = SimEvents::new(setup.out_dir);
-    let mut last_stray_sweep = Instant::now();
-    let outcome = loop {
-        if let Some(signal) = shutdown::requested() {
-            break Outcome::Interrupted(signal);
-        }
-        if let Some(status) = sim.try_exit() {
-            break if status.success() {
-                Outcome::SimFinished
-            } else if let Some(why) = sup.never_connected() {
-                Outcome::ControllerFailed(why)
-            } else {
-                Outcome::SimFailed(failure(&sim, status))
-            };
-        }
-        if let Some(s) = sup.take_status() {
-            sim_watch.heard(&s);
-            progress.update(&s);
-        }
-        if let Some(why) = sim_watch.check(sim.pid()) {
-            break Outcome::SimFailed(why);
-        }
-        sim_events.take(&mut sup.events);
-        if last_sample.elapsed() >= SAMPLE_EVERY {
-            last_sample = Instant::now();
-            monitor.sample(sim.pid(), &sup.controller_pids());
-        }
-        let before = sup.active_epochs();
-        if let Err(why) = sup.watch_controllers() {
-            break Outcome::ControllerFailed(why);
-        }
-        if let Some(link) = remote.as_deref_mut() {
-            if let Err(why) = sup.watch_remote(link) {
-                break Outcome::ControllerFailed(why);
-            }
-        }
-        sup.take_swap_requests(&swaps, remote.as_deref_mut());
-        sup.start_scripted_swaps(remote.as_deref_mut());
-        // Delivers the newest request to a sim that subscribed after it was sent.
-        let _ = sup.control.update_connections();
-        sup.resend_requests();
-        if before != sup.active_epochs() {
-            update_record(sup.children(&sim), sup.group_records());
-        }
-        sup.stop_strays(Some(sim.pid()), &mut last_stray_sweep, false);
-        std::thread::sleep(POLL);
-    };
-    progress.finish();
-    // The sim's last words (it reports before it exits): whether a restart had taken over.
-    sup.take_status();
-    let outcome = match (outcome, sup.unfinished_restart()) {
-        (Outcome::SimFinished, Some(why)) => Outcome::ControllerFailed(why),
-        (outcome, _) => outcome,
-    };
-    let sim_time = sup.status.sim_time;
-    match &outcome {
-        Outcome::SimFinished => {}
-        Outcome::SimFailed(why) => {
-            sup.events
-                .log(sim_time, EventKind::SimFailed, json!({ "why": why }))
-        }
-        Outcome::ControllerFailed(why) => {
-            sup.events
-                .log(sim_time, EventKind::ControllerFailed, json!({ "why": why }))
-        }
-        Outcome::Interrupted(signal) => sup.events.log(
-            sim_time,
-            EventKind::Interrupted,
-            json!({ "signal": signal }),
-        ),
-    }
-    if !matches!(outcome, Outcome::SimFinished) {
-        // The sim first: on SIGTERM it ends the run and writes the results so far (a stopped
-        // sim is continued first, or the SIGTERM would wait for it).
-        sim.signal(libc::SIGCONT);
-        sim.stop(STOP_GRACE);
-    }
-    sup.stop_controllers(matches!(outcome, Outcome::SimFinished));
-    // Every child has ended: whatever they left behind is stopped now, and named.
-    sim.try_exit();
-    sup.stop_strays(None, &mut last_stray_sweep, true);
+    let mut polling = Polling::new(setup);
+    let outcome = polling.run(
+        &mut sup,
+        &mut sim,
+        &swaps,
+        remote.as_deref_mut(),
+        &mut update_record,
+    );
+    let outcome = sup.settle(outcome);
+    sup.stop_all(&mut sim, &outcome, &mut polling);
     if let Some(link) = remote.take() {
         link.stop(match &outcome {
             Outcome::SimFinished => "the run is over",
             _ => "the run could not complete",
         });
     }
-    let groups = sup
-        .groups
-        .iter()
-        .map(|g| GroupReport {
-            name: g.name.clone(),
-            restarts: g.core.restarts,
-            remote: g.remote.clone(),
-        })
-        .collect::<Vec<_>>();
-    let joins_refused = remote_groups(setup).then_some(sup.joins_refused);
-    // The sim has ended: its last located events (and the count of the rest) go in.
-    sim_events.finish(&mut sup.events);
-    let events_failed = sup.events.failure();
-    let programs = sup
-        .launches
-        .iter()
-        .map(|(e, l)| (*e, l.program.clone()))
-        .collect();
+    let report = sup.report(outcome, polling);
     // Ports before the node they belong to.
     drop(sup);
     drop(swaps);
     drop(node);
-    Ok(Report {
-        outcome,
-        restarts: groups.iter().map(|g| g.restarts).sum(),
-        groups,
-        resources: monitor.finish(),
-        events_failed,
-        programs,
-        joins_refused,
-    })
+    Ok(report)
 }
 
 /// Whether the run has a group on another host.

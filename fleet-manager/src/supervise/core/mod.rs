@@ -7,6 +7,7 @@
 //! give-up, a swap rolled back) is unit-tested here without a process (`tests.rs`).
 
 mod active;
+pub mod hang;
 mod restart;
 mod standby;
 #[cfg(test)]
