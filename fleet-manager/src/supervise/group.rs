@@ -61,11 +61,11 @@ pub(super) struct Retiring {
 }
 
 /// A remote group's standby: its join runs it beside the controller in charge, which hands
-/// over to it on the join's side.
+/// over to it on the join's side (its state is the core's; the `fleet swap` to answer is
+/// here).
 pub(super) struct RemoteStandby {
     pub epoch: u32,
     pub purpose: Purpose,
-    pub since: Instant,
 }
 
 /// The supervision of group `index` (its index in the scenario's and the description's
@@ -75,9 +75,8 @@ pub(super) struct GroupSup {
     pub name: String,
     /// A remote group has no child here: the bridge drives it.
     pub host: Host,
+    /// A local group's controller in charge (its epoch is the core's `active`).
     pub active: Option<(u32, ChildProcess)>,
-    /// A remote group's epoch in charge (its join runs it; `None` while it is down).
-    pub remote_epoch: Option<u32>,
     pub standby: Option<Standby>,
     /// A remote group's standby (its join runs it).
     pub remote_standby: Option<RemoteStandby>,
@@ -101,7 +100,6 @@ impl GroupSup {
             name: name.to_owned(),
             host,
             active: None,
-            remote_epoch: None,
             standby: None,
             remote_standby: None,
             retiring: Vec::new(),
@@ -115,20 +113,13 @@ impl GroupSup {
 
     /// The epoch of the controller in charge of this group (0: none).
     pub fn active_epoch(&self) -> u32 {
-        match &self.active {
-            Some((e, _)) => *e,
-            None => self.remote_epoch.unwrap_or(0),
-        }
+        self.core.active
     }
 
     /// Whether a swap must wait: a standby in flight, no controller in charge, or a restart
     /// pending.
     pub fn busy(&self) -> bool {
-        if self.host.is_local() {
-            self.core.busy()
-        } else {
-            self.remote_standby.is_some() || self.remote_epoch.is_none()
-        }
+        self.core.busy()
     }
 
     /// Every process of this group that lives (for sampling and the registry).
@@ -214,9 +205,9 @@ mod tests {
             GroupSup::new(1, "b", Host::Remote, rules),
         ];
         // a's controller failed; b's join runs epoch 2.
-        groups[1].remote_epoch = Some(2);
+        groups[1].core.active = 2;
         assert!(others_drive(&groups, 0), "b drives, remotely");
-        groups[1].remote_epoch = None;
+        groups[1].core.active = 0;
         assert!(!others_drive(&groups, 0), "b is down too");
         assert!(!others_drive(&groups, 1), "a has no controller");
     }

@@ -286,7 +286,7 @@ impl Supervisor<'_> {
                         .map_or(0.0, |s| s.since.elapsed().as_secs_f64())
                 ));
             }
-            let remote_down = !g.host.is_local() && g.remote_epoch.is_none();
+            let remote_down = !g.host.is_local() && g.core.active == 0;
             (g.core.restart_at.is_some() || remote_down).then(|| {
                 format!(
                     "{which}the run ended before the failed controller (epoch {}) was restarted",
@@ -422,9 +422,7 @@ impl Supervisor<'_> {
     fn resend_requests(&mut self) {
         for g in 0..self.groups.len() {
             let group = &self.groups[g];
-            let waiting = group.standby.is_some()
-                || group.remote_standby.is_some()
-                || group.core.restart_at.is_some();
+            let waiting = group.core.standby.is_some() || group.core.restart_at.is_some();
             if waiting && group.last_sent.elapsed() > RESEND_EVERY {
                 self.resend_request(g);
             }

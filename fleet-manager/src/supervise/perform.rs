@@ -25,7 +25,7 @@ impl Supervisor<'_> {
         match action {
             Action::Kill { epoch } => self.kill(g, epoch),
             Action::Activate { epoch } => self.request_activation(g, epoch, 0),
-            Action::Detach => self.request_detach(g, 0),
+            Action::Detach { epoch } => self.request_detach(g, epoch),
             Action::Promote { from, to, tick, .. } => self.promote(g, from, to, tick),
             Action::StandbyFailed {
                 epoch,

@@ -5,15 +5,17 @@
 //! the group's first epoch (g + 1), and every later one (after a lost link, an exit, a hang)
 //! under the run's next epoch, counted as a restart of the group under `[supervision]`.
 
-use fleet_protocol::event_kind::EventKind;
 use std::time::Instant;
+
+use fleet_protocol::event_kind::EventKind;
 
 use fleet_protocol::scenario::command::BUILTIN;
 use fleet_protocol::scenario::ControllerProgram;
 use serde_json::json;
 
 use super::controller_launch::{EpochLaunch, Takeover};
-use super::group::{Purpose, RemoteStandby};
+use super::core::{Action, Event, HostStart, Seen};
+use super::group::{self, Purpose, RemoteStandby};
 use super::swap_server::answer;
 use super::{notice, Supervisor};
 
@@ -79,62 +81,75 @@ impl Supervisor<'_> {
     /// run (why, naming the group).
     pub(super) fn watch_remote(&mut self, link: &mut dyn RemoteLink) -> Result<(), String> {
         for event in link.poll() {
-            match event {
-                RemoteEvent::Joined {
-                    group,
-                    program,
-                    host,
-                    connected,
-                } => {
-                    if let (true, Some(r)) = (connected, self.groups[group].remote.as_mut()) {
-                        r.joins += 1;
-                        r.hosts.push(host);
-                    }
-                    // A join that just connected runs its own program (the one it names in
-                    // its hello); the one there runs the program of the epoch that went down.
-                    let runs = connected.then(|| join_program(&program));
-                    self.remote_joined(link, group, runs)?
-                }
-                RemoteEvent::Lost { group, why } => {
-                    if let Some(r) = self.groups[group].remote.as_mut() {
-                        r.links_lost += 1;
-                    }
-                    self.remote_down(group, None, &why)?
-                }
-                RemoteEvent::Exited { group, epoch, why } => {
-                    if self.groups[group]
-                        .remote_standby
-                        .as_ref()
-                        .is_some_and(|sb| sb.epoch == epoch)
-                    {
-                        self.remote_standby_failed(group, &why);
-                    } else {
-                        self.remote_down(group, Some(epoch), &why)?
-                    }
-                }
-                RemoteEvent::Refused { reason } => {
-                    self.joins_refused += 1;
-                    self.events.log(
-                        self.status.sim_time,
-                        EventKind::JoinRefused,
-                        json!({ "why": reason }),
-                    );
-                }
-                RemoteEvent::Failed { group, reason } => {
-                    return Err(format!(
-                        "group {:?}: its link failed: {reason}",
-                        self.groups[group].name
-                    ))
-                }
-            }
+            self.take_remote_event(link, event)?;
         }
         // A hung remote controller is its join's to find (no command from it while states
         // arrive; the join kills it and reports the exit): over a slow link, the sim's
         // watchdog alone cannot tell a hung controller from a late one.
         for g in 0..self.groups.len() {
-            self.watch_remote_standby(link, g);
+            if !self.groups[g].host.is_local() {
+                self.watch_remote_standby(link, g, None)?;
+            }
         }
         Ok(())
+    }
+
+    fn take_remote_event(
+        &mut self,
+        link: &mut dyn RemoteLink,
+        event: RemoteEvent,
+    ) -> Result<(), String> {
+        match event {
+            RemoteEvent::Joined {
+                group,
+                program,
+                host,
+                connected,
+            } => {
+                if let (true, Some(r)) = (connected, self.groups[group].remote.as_mut()) {
+                    r.joins += 1;
+                    r.hosts.push(host);
+                }
+                // A join that just connected runs its own program (the one it names in its
+                // hello); the one there runs the program of the epoch that went down.
+                let runs = connected.then(|| join_program(&program));
+                self.remote_joined(link, group, runs)
+            }
+            RemoteEvent::Lost { group, why } => {
+                if let Some(r) = self.groups[group].remote.as_mut() {
+                    r.links_lost += 1;
+                }
+                self.remote_down(group, None, &why)
+            }
+            RemoteEvent::Exited { group, epoch, why } => {
+                let core = &mut self.groups[group].core;
+                if core.standby.is_some_and(|sb| sb.epoch == epoch) {
+                    core.on(
+                        Instant::now(),
+                        Event::Exited {
+                            epoch,
+                            clean: false,
+                        },
+                    );
+                    self.watch_remote_standby(link, group, Some((epoch, &why)))
+                } else {
+                    self.remote_down(group, Some(epoch), &why)
+                }
+            }
+            RemoteEvent::Refused { reason } => {
+                self.joins_refused += 1;
+                self.events.log(
+                    self.status.sim_time,
+                    EventKind::JoinRefused,
+                    json!({ "why": reason }),
+                );
+                Ok(())
+            }
+            RemoteEvent::Failed { group, reason } => Err(format!(
+                "group {:?}: its link failed: {reason}",
+                self.groups[group].name
+            )),
+        }
     }
 
     /// Brings in a standby of remote group `g` under `epoch` (its launch in `launches`): the
@@ -171,69 +186,97 @@ impl Supervisor<'_> {
             return Err(why);
         }
         self.request_activation(g, epoch, not_before_tick);
-        self.groups[g].remote_standby = Some(RemoteStandby {
-            epoch,
-            purpose,
-            since: Instant::now(),
-        });
+        let role = purpose.role();
+        self.groups[g].remote_standby = Some(RemoteStandby { epoch, purpose });
+        let started = Event::StandbyStarted { epoch, role };
+        self.groups[g].core.on(Instant::now(), started);
         Ok(())
     }
 
-    /// Remote group `g`'s standby: in charge once the sim switched to it; dropped (and
-    /// killed) if it never took over within the startup timeout.
-    fn watch_remote_standby(&mut self, link: &mut dyn RemoteLink, g: usize) {
-        let Some(sb) = self.groups[g].remote_standby.as_ref() else {
-            return;
+    /// Remote group `g`'s standby, by the core's rules: in charge once the sim switched to
+    /// it; dropped (and killed) if it exited (`exited`: its epoch and why, as its join said)
+    /// or never took over within the startup timeout. One that exited just as the sim
+    /// switched to it is in charge, and down.
+    fn watch_remote_standby(
+        &mut self,
+        link: &mut dyn RemoteLink,
+        g: usize,
+        exited: Option<(u32, &str)>,
+    ) -> Result<(), String> {
+        let seen = Seen {
+            sim_active: self.seen(g).active_epoch(),
+            tick: self.status.tick,
+            ..Seen::default()
         };
-        let epoch = sb.epoch;
-        if self.seen(g).active_epoch() == epoch {
-            let sb = self.groups[g].remote_standby.take().expect("checked");
-            let from = self.groups[g]
-                .remote_epoch
-                .unwrap_or(self.groups[g].core.failed_epoch);
-            let tick = self.status.tick;
-            self.groups[g].remote_epoch = Some(epoch);
-            let fields = json!({
-                "from_epoch": from,
-                "to_epoch": epoch,
-                "tick": tick,
-                "from_program": self.program_of(from).to_json(),
-                "to_program": self.program_of(epoch).to_json(),
-                "host": "remote",
-            });
-            self.event(g, EventKind::SwapDone, fields);
-            match sb.purpose {
-                Purpose::Cli(Some(reply)) => answer(reply, true, from, epoch, tick, "swapped"),
-                Purpose::Scripted(i) => self.groups[g].next_script = i + 1,
-                Purpose::Cli(None) | Purpose::Restart => {}
+        let now = Instant::now();
+        self.groups[g].core.on(now, Event::Status(seen));
+        let others_drive = group::others_drive(&self.groups, g);
+        for action in self.groups[g].core.poll_standby(now, others_drive) {
+            match action {
+                Action::Promote { from, to, tick, .. } => self.remote_promoted(g, from, to, tick),
+                Action::Kill { epoch } => {
+                    let _ = link.order(g, RemoteOrder::Kill { epoch });
+                }
+                Action::Activate { epoch } => self.request_activation(g, epoch, 0),
+                Action::StandbyFailed { epoch, active, .. } => {
+                    let why = exited.map(|(_, why)| why).map_or_else(
+                        || {
+                            format!(
+                                "the new remote controller (epoch {epoch}) did not take over \
+                                 within {:?}",
+                                self.setup.startup_timeout
+                            )
+                        },
+                        str::to_owned,
+                    );
+                    self.remote_standby_failed(g, epoch, active, &why);
+                }
+                _ => {}
             }
-        } else if sb.since.elapsed() > self.setup.startup_timeout {
-            let _ = link.order(g, RemoteOrder::Kill { epoch });
-            let why = format!(
-                "the new remote controller (epoch {epoch}) did not take over within {:?}",
-                self.setup.startup_timeout
-            );
-            self.remote_standby_failed(g, &why);
+        }
+        match exited {
+            Some((epoch, why)) if self.groups[g].core.active == epoch => {
+                self.remote_down(g, Some(epoch), why)
+            }
+            _ => Ok(()),
         }
     }
 
-    /// Remote group `g`'s standby failed (`why`): the controller in charge stays.
-    fn remote_standby_failed(&mut self, g: usize, why: &str) {
+    /// The sim switched remote group `g` from `from` to its standby `to`.
+    fn remote_promoted(&mut self, g: usize, from: u32, to: u32, tick: u64) {
         let Some(sb) = self.groups[g].remote_standby.take() else {
             return;
         };
-        let active = self.groups[g].active_epoch();
-        if active != 0 {
-            self.request_activation(g, active, 0); // withdraw the pending switch
+        let fields = json!({
+            "from_epoch": from,
+            "to_epoch": to,
+            "tick": tick,
+            "from_program": self.program_of(from).to_json(),
+            "to_program": self.program_of(to).to_json(),
+            "host": "remote",
+        });
+        self.event(g, EventKind::SwapDone, fields);
+        match sb.purpose {
+            Purpose::Cli(Some(reply)) => answer(reply, true, from, to, tick, "swapped"),
+            Purpose::Scripted(i) => self.groups[g].next_script = i + 1,
+            Purpose::Cli(None) | Purpose::Restart => {}
         }
-        let program = self.program_of(sb.epoch).to_json();
+    }
+
+    /// Remote group `g`'s standby `epoch` failed (`why`): the controller in charge
+    /// (`active`) stays.
+    fn remote_standby_failed(&mut self, g: usize, epoch: u32, active: u32, why: &str) {
+        let Some(sb) = self.groups[g].remote_standby.take() else {
+            return;
+        };
+        let program = self.program_of(epoch).to_json();
         self.event(
             g,
             EventKind::SwapFailed,
-            json!({ "epoch": sb.epoch, "program": program, "why": why, "host": "remote" }),
+            json!({ "epoch": epoch, "program": program, "why": why, "host": "remote" }),
         );
         match sb.purpose {
-            Purpose::Cli(Some(reply)) => answer(reply, false, active, sb.epoch, 0, why),
+            Purpose::Cli(Some(reply)) => answer(reply, false, active, epoch, 0, why),
             Purpose::Scripted(i) => self.groups[g].next_script = i + 1,
             Purpose::Cli(None) | Purpose::Restart => {}
         }
@@ -249,30 +292,31 @@ impl Supervisor<'_> {
         g: usize,
         program: Option<ControllerProgram>,
     ) -> Result<(), String> {
-        if let Some(epoch) = self.groups[g].remote_epoch {
+        let active = self.groups[g].core.active;
+        if active != 0 {
             // The join in charge came again (it reconnected): the old epoch is down.
-            self.remote_down(g, Some(epoch), "its join connected again")?;
+            self.remote_down(g, Some(active), "its join connected again")?;
         }
-        let first = g as u32 + 1;
-        let never_ran = self.groups[g].core.failed_epoch == 0;
-        let (epoch, takeover) = if never_ran {
-            (first, Takeover::Handover)
-        } else {
-            let group = &mut self.groups[g];
-            if !group.core.may_restart() {
+        let (epoch, takeover, kind) = match self.groups[g].core.host_ready() {
+            HostStart::First => (
+                g as u32 + 1,
+                Takeover::Handover,
+                EventKind::ControllerStarted,
+            ),
+            HostStart::NoMore => {
+                let group = &self.groups[g];
                 return Err(format!(
                     "group {:?}: its remote controller failed and [supervision] allows no more \
                      restarts ({} so far)",
                     group.name, group.core.restarts
                 ));
             }
-            group.core.restarts += 1;
-            let failed = group.core.failed_epoch;
-            let epoch = self.next_epoch;
-            self.next_epoch += 1;
-            let replaced = self.launch_of(failed);
-            self.launches.insert(epoch, replaced);
-            (epoch, Takeover::Rebuild)
+            HostStart::Restart { like, .. } => {
+                let epoch = self.next_epoch;
+                self.next_epoch += 1;
+                self.launches.insert(epoch, self.launch_of(like));
+                (epoch, Takeover::Rebuild, EventKind::ControllerRestarted)
+            }
         };
         if let Some(program) = program {
             let launch = self.launch_of(epoch);
@@ -280,62 +324,63 @@ impl Supervisor<'_> {
                 .insert(epoch, EpochLaunch { program, ..launch });
         }
         let launch = self.launch_of(epoch);
-        link.order(
-            g,
-            RemoteOrder::Start {
-                epoch,
-                launch,
-                takeover,
-            },
-        )
-        .map_err(|why| format!("group {:?}: {why}", self.groups[g].name))?;
-        if !never_ran {
+        let order = RemoteOrder::Start {
+            epoch,
+            launch,
+            takeover,
+        };
+        link.order(g, order)
+            .map_err(|why| format!("group {:?}: {why}", self.groups[g].name))?;
+        if kind == EventKind::ControllerRestarted {
             self.request_activation(g, epoch, 0);
         }
-        self.groups[g].remote_epoch = Some(epoch);
-        let event = if never_ran {
-            EventKind::ControllerStarted
-        } else {
-            EventKind::ControllerRestarted
-        };
+        self.groups[g]
+            .core
+            .on(Instant::now(), Event::Started { epoch });
         let restarts = self.groups[g].core.restarts;
         let program = self.program_of(epoch).to_json();
         self.event(
             g,
-            event,
+            kind,
             json!({ "epoch": epoch, "host": "remote", "program": program, "restart": restarts }),
         );
         Ok(())
     }
 
     /// Remote group `g`'s controller (`epoch`, or whichever is in charge) is down (`why`):
-    /// the group detached while another drives, and a restart expected from its join (an
-    /// error if `[supervision]` allows the group none).
+    /// by the core's rules, the group detached while another drives, and a restart expected
+    /// from its join (an error if `[supervision]` allows the group none).
     fn remote_down(&mut self, g: usize, epoch: Option<u32>, why: &str) -> Result<(), String> {
-        let Some(active) = self.groups[g].remote_epoch else {
-            return Ok(()); // already down
-        };
-        if epoch.is_some_and(|e| e != active) {
-            return Ok(()); // an older epoch's word
+        let others_drive = group::others_drive(&self.groups, g);
+        let actions = self.groups[g].core.host_down(epoch, others_drive);
+        if actions.is_empty() {
+            return Ok(()); // already down, or an older epoch's word
         }
-        // A swap in flight loses its old controller (its join stops the standby too).
-        if let Some(sb) = self.groups[g].remote_standby.take() {
-            if let Purpose::Cli(Some(reply)) = sb.purpose {
-                let why = "the active controller failed during the swap";
-                answer(reply, false, active, sb.epoch, 0, why);
+        for action in actions {
+            match action {
+                Action::StandbyAbandoned { active, .. } => {
+                    // Its join stops the standby too.
+                    if let Some(RemoteStandby {
+                        epoch: standby,
+                        purpose: Purpose::Cli(Some(reply)),
+                    }) = self.groups[g].remote_standby.take()
+                    {
+                        let why = "the active controller failed during the swap";
+                        answer(reply, false, active, standby, 0, why);
+                    }
+                }
+                Action::ControllerFailed { epoch, .. } => {
+                    self.controller_failed(g, epoch, why, "the remote controller: ")
+                }
+                Action::Detach { epoch } => self.request_detach(g, epoch),
+                Action::GiveUp(_) => {
+                    return Err(format!(
+                        "group {:?}: the remote controller (epoch {}) failed: {why}",
+                        self.groups[g].name, self.groups[g].core.failed_epoch
+                    ))
+                }
+                _ => {}
             }
-        }
-        self.groups[g].remote_epoch = None;
-        self.groups[g].core.failed_epoch = active;
-        self.controller_failed(g, active, why, "the remote controller: ");
-        if super::group::others_drive(&self.groups, g) {
-            self.request_detach(g, active);
-        }
-        if !self.groups[g].core.may_restart() {
-            return Err(format!(
-                "group {:?}: the remote controller (epoch {active}) failed: {why}",
-                self.groups[g].name
-            ));
         }
         notice(&format!(
             "fleet: group {:?} waits for its join to start the controller again",

@@ -8,6 +8,8 @@
 
 mod active;
 pub mod hang;
+mod remote;
+pub use remote::HostStart;
 mod restart;
 mod standby;
 #[cfg(test)]
@@ -129,8 +131,8 @@ pub enum Action {
     Kill { epoch: u32 },
     /// Ask the sim to apply `epoch`'s commands to the group (withdraws a pending switch).
     Activate { epoch: u32 },
-    /// Ask the sim not to wait for the group while it is down (epoch 0: whichever).
-    Detach,
+    /// Ask the sim not to wait for the group while `epoch` is down (0: whichever it has).
+    Detach { epoch: u32 },
     /// The sim switched to the standby `to`: it is in charge; `from` hands over (if it runs).
     Promote {
         from: u32,
@@ -272,12 +274,8 @@ impl GroupCore {
     /// a restart that is due. `others_drive`: whether another group drives (only then is
     /// this one detached while it is down).
     pub fn poll(&mut self, now: Instant, others_drive: bool) -> Vec<Action> {
-        let mut out = Vec::new();
-        if self.probation.is_some_and(|p| now - p.since >= PROBATION) {
-            self.probation = None;
-        }
-        self.promote(now, &mut out);
-        if self.check_standby(now, others_drive, &mut out) {
+        let mut out = self.poll_standby(now, others_drive);
+        if matches!(out.last(), Some(Action::GiveUp(_))) {
             return out;
         }
         if let Some(failure) = self.active_failure(now, &mut out) {
@@ -287,6 +285,21 @@ impl GroupCore {
             }
         }
         self.due_restart(now, &mut out);
+        out
+    }
+
+    /// The standby's part of [`Self::poll`], the whole of it for a group whose host finds
+    /// its failures itself (a join): its promotion, or its failure.
+    pub fn poll_standby(&mut self, now: Instant, others_drive: bool) -> Vec<Action> {
+        let mut out = Vec::new();
+        if self
+            .probation
+            .is_some_and(|p| now.saturating_duration_since(p.since) >= PROBATION)
+        {
+            self.probation = None;
+        }
+        self.promote(now, &mut out);
+        self.check_standby(now, others_drive, &mut out);
         out
     }
 }

@@ -27,7 +27,7 @@ impl GroupCore {
             // controller now, and the sim may never have switched to the one that failed (a
             // restart that died before it took over) or may have switched already to a
             // swap's standby that is killed with the failed one.
-            out.push(Action::Detach);
+            out.push(Action::Detach { epoch: 0 });
         }
         true
     }

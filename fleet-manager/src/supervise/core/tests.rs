@@ -59,7 +59,11 @@ fn a_crash_is_reported_and_restarted_after_the_backoff() {
     };
     assert_eq!(
         core.poll(t0, true),
-        vec![died, Action::CleanDeadNodes { epoch: 1 }, Action::Detach]
+        vec![
+            died,
+            Action::CleanDeadNodes { epoch: 1 },
+            Action::Detach { epoch: 0 }
+        ]
     );
     assert!(core.busy(), "no swap while it is down");
     assert_eq!(core.poll(t0 + secs(0.4), true), vec![], "the backoff runs");
@@ -103,7 +107,7 @@ fn a_group_alone_is_not_detached_while_it_is_down() {
             clean: false,
         },
     );
-    assert!(!core.poll(t0, false).contains(&Action::Detach));
+    assert!(!core.poll(t0, false).contains(&Action::Detach { epoch: 0 }));
 }
 
 #[test]
@@ -128,7 +132,7 @@ fn with_no_restart_left_the_group_gives_up() {
     );
     let out = core.poll(t0, true);
     assert_eq!(out.last(), Some(&Action::GiveUp(GiveUp::ActiveFailed)));
-    assert!(!out.contains(&Action::Detach));
+    assert!(!out.contains(&Action::Detach { epoch: 0 }));
     let mut never = GroupCore::new(Rules {
         restart: RestartPolicy::Never,
         ..rules(5)
@@ -538,4 +542,110 @@ fn a_restart_that_never_becomes_ready_or_is_refused_ends_the_run() {
         let out = core.poll(t0 + secs(1.0) + STARTUP * 2, false);
         assert_eq!(out.last(), Some(&Action::GiveUp(give_up)));
     }
+}
+
+/// A remote group: its join's first connection, then its link lost and the join back.
+fn joined(max_restarts: u32) -> (GroupCore, Instant) {
+    let t0 = Instant::now();
+    let mut core = GroupCore::new(rules(max_restarts));
+    assert_eq!(core.host_ready(), HostStart::First);
+    core.on(t0, Event::Started { epoch: 2 });
+    (core, t0)
+}
+
+#[test]
+fn a_lost_link_detaches_the_group_and_a_rejoin_is_a_restart() {
+    let (mut core, t0) = joined(1);
+    let out = core.host_down(None, true);
+    let failed = Action::ControllerFailed {
+        epoch: 2,
+        failure: Failure::Died,
+        restarted: false,
+    };
+    assert_eq!(out, vec![failed, Action::Detach { epoch: 2 }]);
+    assert!(core.busy());
+    assert_eq!(core.host_down(None, true), vec![], "already down");
+    assert_eq!(
+        core.host_ready(),
+        HostStart::Restart {
+            like: 2,
+            restart: 1
+        }
+    );
+    core.on(t0, Event::Started { epoch: 3 });
+    assert_eq!(
+        core.host_down(Some(2), true),
+        vec![],
+        "an older epoch's word"
+    );
+    assert_eq!(
+        core.host_down(Some(3), false).len(),
+        2,
+        "down, and no restart left"
+    );
+    assert_eq!(core.host_ready(), HostStart::NoMore);
+}
+
+#[test]
+fn a_lost_link_with_no_restart_allowed_ends_the_run_and_abandons_a_swap() {
+    let (mut core, t0) = joined(0);
+    core.on(
+        t0,
+        Event::StandbyStarted {
+            epoch: 4,
+            role: Role::Cli,
+        },
+    );
+    let out = core.host_down(None, false);
+    let abandoned = Action::StandbyAbandoned {
+        epoch: 4,
+        role: Role::Cli,
+        active: 2,
+    };
+    assert_eq!(out.first(), Some(&abandoned));
+    assert_eq!(out.last(), Some(&Action::GiveUp(GiveUp::ActiveFailed)));
+}
+
+#[test]
+fn a_remote_standby_is_promoted_or_dropped_by_the_same_rules() {
+    let (mut core, t0) = joined(1);
+    core.on(
+        t0,
+        Event::StandbyStarted {
+            epoch: 4,
+            role: Role::Scripted(0),
+        },
+    );
+    core.on(t0, seen(4, true));
+    let promoted = Action::Promote {
+        from: 2,
+        to: 4,
+        tick: 40,
+        role: Role::Scripted(0),
+    };
+    assert_eq!(core.poll_standby(t0, false), vec![promoted]);
+    core.on(
+        t0,
+        Event::StandbyStarted {
+            epoch: 5,
+            role: Role::Cli,
+        },
+    );
+    core.on(
+        t0,
+        Event::Exited {
+            epoch: 5,
+            clean: false,
+        },
+    );
+    let out = core.poll_standby(t0, false);
+    assert!(matches!(
+        out[1],
+        Action::StandbyFailed {
+            epoch: 5,
+            why: StandbyFailure::Exited,
+            ..
+        }
+    ));
+    assert_eq!(core.active, 4, "the one in charge stays");
 }
