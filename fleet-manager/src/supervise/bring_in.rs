@@ -14,6 +14,7 @@ use serde_json::json;
 
 use super::core::Event;
 use super::epoch_scenario;
+use super::errors::{EpochScenarioError, StartError, SwapError};
 use super::swap_server::{answer, refuse, SwapAsk, SwapServer};
 use super::{Purpose, RemoteLink, Standby, Supervisor, Takeover, SCRIPTED_LEAD};
 
@@ -59,12 +60,8 @@ impl Supervisor<'_> {
         let named = swap.command.clone();
         let started = epoch_scenario::resolve(self.setup, g, &swap.set, None)
             .and_then(|s| self.write_frozen(epoch, g, &s, program.clone()))
-            .and_then(|()| match self.groups[g].host.is_local() {
-                true => self
-                    .bring_in(epoch, Purpose::Scripted(i), Takeover::Handover, tick)
-                    .map(|_| ()),
-                false => self.bring_in_remote(link, epoch, Purpose::Scripted(i), named, tick),
-            });
+            .map_err(SwapError::from)
+            .and_then(|()| self.bring_in_swap(link, epoch, Purpose::Scripted(i), named, tick));
         match started {
             Ok(_) => self.event(
                 g,
@@ -83,7 +80,7 @@ impl Supervisor<'_> {
                 self.event(
                     g,
                     EventKind::SwapFailed,
-                    json!({ "epoch": epoch, "program": program.to_json(), "why": e }),
+                    json!({ "epoch": epoch, "program": program.to_json(), "why": e.to_string() }),
                 );
                 self.groups[g].next_script = i + 1;
             }
@@ -143,8 +140,10 @@ impl Supervisor<'_> {
             .clone()
             .map(|p| p.unwrap_or_else(|| self.active_program(g)))
             .and_then(|program| {
+                // The refusal's text (the request's settings are bad input).
                 epoch_scenario::resolve(self.setup, g, &ask.sets, ask.controller.as_deref())
                     .map(|s| (s, program))
+                    .map_err(|e| e.to_string())
             });
         let (resolved, program) = match resolved {
             Ok(s) => s,
@@ -154,7 +153,8 @@ impl Supervisor<'_> {
                 return;
             }
         };
-        if let Err(why) = self.write_frozen(epoch, g, &resolved, program.clone()) {
+        if let Err(e) = self.write_frozen(epoch, g, &resolved, program.clone()) {
+            let why = e.to_string();
             self.event(g, EventKind::SwapFailed, json!({ "why": why }));
             answer(ask.reply, false, active, 0, 0, &why);
             return;
@@ -168,18 +168,12 @@ impl Supervisor<'_> {
             "scripted": false,
         });
         let purpose = Purpose::Cli(Some(ask.reply));
-        let started = match self.groups[g].host.is_local() {
-            true => self
-                .bring_in(epoch, purpose, Takeover::Handover, 0)
-                .map(|_| ()),
-            false => self.bring_in_remote(link, epoch, purpose, named, 0),
-        };
-        match started {
+        match self.bring_in_swap(link, epoch, purpose, named, 0) {
             Ok(()) => self.event(g, EventKind::SwapRequested, fields),
-            Err(why) => self.event(
+            Err(e) => self.event(
                 g,
                 EventKind::SwapFailed,
-                json!({ "epoch": epoch, "program": program.to_json(), "why": why }),
+                json!({ "epoch": epoch, "program": program.to_json(), "why": e.to_string() }),
             ),
         }
     }
@@ -193,6 +187,26 @@ impl Supervisor<'_> {
         self.program_of(active)
     }
 
+    /// Brings in a swap's standby under `epoch` by the means of its group's host: a process
+    /// here, or an order to a remote group's join (`named`: the program a swap names, which
+    /// the join resolves on its host).
+    fn bring_in_swap(
+        &mut self,
+        link: Option<&mut (dyn RemoteLink + 'static)>,
+        epoch: u32,
+        purpose: Purpose,
+        named: Option<ControllerProgram>,
+        not_before_tick: u64,
+    ) -> Result<(), SwapError> {
+        let g = self.launch_of(epoch).group;
+        if self.groups[g].host.is_local() {
+            self.bring_in(epoch, purpose, Takeover::Handover, not_before_tick)?;
+            Ok(())
+        } else {
+            self.bring_in_remote(link, epoch, purpose, named, not_before_tick)
+        }
+    }
+
     /// Freezes `s` into `<out>/scenario-e<epoch>.toml` for the controller of `epoch` (group
     /// `g`), run by `program`.
     fn write_frozen(
@@ -201,7 +215,7 @@ impl Supervisor<'_> {
         g: usize,
         s: &fleet_protocol::scenario::ResolvedScenario,
         program: ControllerProgram,
-    ) -> Result<(), String> {
+    ) -> Result<(), EpochScenarioError> {
         let launch = epoch_scenario::freeze(self.setup, epoch, g, s, program)?;
         self.launches.insert(epoch, launch);
         Ok(())
@@ -219,17 +233,21 @@ impl Supervisor<'_> {
         purpose: Purpose,
         takeover: Takeover,
         not_before_tick: u64,
-    ) -> Result<u32, String> {
+    ) -> Result<u32, StartError> {
         self.next_epoch = self.next_epoch.max(epoch + 1);
         let g = self.launch_of(epoch).group;
         let child = match self.spawn_controller(epoch, takeover) {
             Ok(child) => child,
             Err(e) => {
-                let why = format!("cannot start {}: {e:#}", self.program_of(epoch));
+                let e = StartError {
+                    program: self.program_of(epoch).to_string(),
+                    reason: format!("{e:#}"),
+                };
                 if let Purpose::Cli(Some(reply)) = purpose {
+                    let why = e.to_string();
                     answer(reply, false, self.groups[g].active_epoch(), epoch, 0, &why);
                 }
-                return Err(why);
+                return Err(e);
             }
         };
         let pid = child.pid();

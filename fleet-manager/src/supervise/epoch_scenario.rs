@@ -5,12 +5,13 @@
 use fleet_protocol::scenario::{self, settings, ControllerProgram, Overrides, ResolvedScenario};
 
 use super::controller_launch::EpochLaunch;
+use super::errors::EpochScenarioError;
 use super::RunSetup;
 
 /// The launch of group `g`'s first epoch (g + 1): the run's `scenario.toml` when the group
 /// has no `settings` (so a run without `[[controllers]]` is as before), else a frozen file of
 /// its own with them in `[controller]`.
-pub fn first_launch(setup: &RunSetup, g: usize) -> Result<EpochLaunch, String> {
+pub fn first_launch(setup: &RunSetup, g: usize) -> Result<EpochLaunch, EpochScenarioError> {
     let run = EpochLaunch::of_run(setup, g);
     if setup.scenario.groups[g].settings.is_empty() {
         return Ok(run);
@@ -29,19 +30,20 @@ pub fn resolve(
     g: usize,
     sets: &[String],
     controller: Option<&str>,
-) -> Result<ResolvedScenario, String> {
+) -> Result<ResolvedScenario, EpochScenarioError> {
     for set in sets {
-        settings::check_swap_setting(set).map_err(|why| format!("--set {set}: {why}"))?;
+        settings::check_swap_setting(set).map_err(|why| EpochScenarioError::Setting {
+            set: set.clone(),
+            why,
+        })?;
     }
     let controller = match controller {
         None => None,
         Some(text) => {
-            let mut t: toml::Table = text
-                .parse()
-                .map_err(|e| format!("the swap's [controller] table: {e}"))?;
+            let mut t: toml::Table = text.parse()?;
             match t.remove("controller") {
                 Some(toml::Value::Table(c)) => Some(c),
-                _ => return Err("the swap's settings hold no [controller] table".into()),
+                _ => return Err(EpochScenarioError::NoTable),
             }
         }
     };
@@ -53,9 +55,8 @@ pub fn resolve(
         ..Default::default()
     };
     let origin = setup.frozen_path.display().to_string();
-    let mut s = scenario::parse(setup.frozen_text, &origin, &setup.scenario.name, &overrides)
-        .map_err(|e| e.to_string())?;
-    fleet_protocol::reference::check_all(&s).map_err(|e| e.to_string())?;
+    let mut s = scenario::parse(setup.frozen_text, &origin, &setup.scenario.name, &overrides)?;
+    fleet_protocol::reference::check_all(&s)?;
     s.source = setup.scenario.source.clone();
     s.explicit_robots = setup.scenario.explicit_robots;
     Ok(s)
@@ -71,15 +72,18 @@ pub fn freeze(
     g: usize,
     s: &ResolvedScenario,
     program: ControllerProgram,
-) -> Result<EpochLaunch, String> {
+) -> Result<EpochLaunch, EpochScenarioError> {
     let mut s = s.clone();
     if !s.explicit_groups {
         s.controller_program = program.clone();
     }
     let file = setup.out_dir.join(format!("scenario-e{epoch}.toml"));
-    let text = scenario::freeze::to_toml(&s).map_err(|e| e.to_string())?;
-    let sha256 = scenario::freeze::write(&file, &text)
-        .map_err(|e| format!("cannot write {}: {e}", file.display()))?;
+    let text = scenario::freeze::to_toml(&s)?;
+    let sha256 =
+        scenario::freeze::write(&file, &text).map_err(|source| EpochScenarioError::Write {
+            path: file.clone(),
+            source,
+        })?;
     Ok(EpochLaunch {
         group: g,
         path: file,

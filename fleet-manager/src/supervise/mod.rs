@@ -8,6 +8,7 @@ pub(crate) mod controller_launch;
 pub(crate) mod core;
 mod ending;
 mod epoch_scenario;
+mod errors;
 mod events;
 mod group;
 mod perform;

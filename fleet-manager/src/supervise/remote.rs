@@ -10,6 +10,7 @@ use anyhow::Result;
 use fleet_remote::bridge::{Bridge, BridgeError, BridgeEvent, BridgeGroup, BridgeSetup};
 use fleet_remote::messages::Order;
 
+use super::errors::OrderError;
 use super::remote_link::{RemoteEvent, RemoteLink, RemoteOrder};
 use super::RunSetup;
 
@@ -170,10 +171,8 @@ impl RemoteLink for RemoteGroups {
         out
     }
 
-    fn order(&mut self, group: usize, order: RemoteOrder) -> Result<(), String> {
-        let r = self
-            .position(group)
-            .ok_or_else(|| format!("group {group} is not remote"))?;
+    fn order(&mut self, group: usize, order: RemoteOrder) -> Result<(), OrderError> {
+        let r = self.position(group).ok_or(OrderError::NotRemote(group))?;
         let order = match order {
             RemoteOrder::Start {
                 epoch,
@@ -200,7 +199,7 @@ impl RemoteLink for RemoteGroups {
             },
             RemoteOrder::Kill { epoch } => Order::Kill { epoch },
         };
-        self.bridge.order(r, &order).map_err(|e| e.to_string())
+        Ok(self.bridge.order(r, &order)?)
     }
 
     fn stop(self: Box<Self>, reason: &str) {
@@ -209,8 +208,8 @@ impl RemoteLink for RemoteGroups {
 }
 
 /// An epoch's frozen scenario, as any scenario file is read (a regular file, bounded).
-fn read_frozen(path: &std::path::Path) -> Result<String, String> {
-    fleet_protocol::scenario::read::read_user_file(path).map_err(|e| e.to_string())
+fn read_frozen(path: &std::path::Path) -> Result<String, OrderError> {
+    Ok(fleet_protocol::scenario::read::read_user_file(path)?)
 }
 
 /// A bridge that cannot start: the user's input (exit 2) when it is a bad `--zenoh-config`, or

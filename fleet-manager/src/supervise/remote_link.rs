@@ -15,6 +15,7 @@ use serde_json::json;
 
 use super::controller_launch::{EpochLaunch, Takeover};
 use super::core::{Action, Event, HostStart, Seen};
+use super::errors::{OrderError, SwapError};
 use super::group::{self, Purpose, RemoteStandby};
 use super::swap_server::answer;
 use super::{notice, Supervisor};
@@ -71,7 +72,7 @@ pub trait RemoteLink {
     /// Everything that happened since the last call.
     fn poll(&mut self) -> Vec<RemoteEvent>;
     /// Carries `order` to the join of group `group`; why not, if it cannot.
-    fn order(&mut self, group: usize, order: RemoteOrder) -> Result<(), String>;
+    fn order(&mut self, group: usize, order: RemoteOrder) -> Result<(), OrderError>;
     /// The run is over (`reason`): stop every join and the link.
     fn stop(self: Box<Self>, reason: &str);
 }
@@ -163,7 +164,7 @@ impl Supervisor<'_> {
         purpose: Purpose,
         program: Option<ControllerProgram>,
         not_before_tick: u64,
-    ) -> Result<(), String> {
+    ) -> Result<(), SwapError> {
         self.next_epoch = self.next_epoch.max(epoch + 1);
         let launch = self.launch_of(epoch);
         let g = launch.group;
@@ -176,14 +177,15 @@ impl Supervisor<'_> {
                     program,
                 },
             ),
-            None => Err("the run has no bridge".into()),
+            None => Err(OrderError::NoBridge),
         };
-        if let Err(why) = sent {
-            let why = format!("cannot order the standby from the join: {why}");
+        if let Err(e) = sent {
+            let e = SwapError::from(e);
             if let Purpose::Cli(Some(reply)) = purpose {
+                let why = e.to_string();
                 answer(reply, false, self.groups[g].active_epoch(), epoch, 0, &why);
             }
-            return Err(why);
+            return Err(e);
         }
         self.request_activation(g, epoch, not_before_tick);
         let role = purpose.role();

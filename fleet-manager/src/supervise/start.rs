@@ -50,7 +50,7 @@ impl<'a> Supervisor<'a> {
     pub(super) fn start_first_controllers(&mut self) -> Result<()> {
         for g in 0..self.groups.len() {
             let epoch = g as u32 + 1;
-            let launch = epoch_scenario::first_launch(self.setup, g).map_err(anyhow::Error::msg)?;
+            let launch = epoch_scenario::first_launch(self.setup, g)?;
             self.launches.insert(epoch, launch);
             if !self.groups[g].host.is_local() {
                 continue; // the bridge's (supervise/remote.rs)
