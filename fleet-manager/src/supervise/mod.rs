@@ -190,13 +190,13 @@ pub fn supervise(
     };
     update_record(sup.children(&sim), sup.group_records());
     let mut polling = Polling::new(setup);
-    let outcome = polling.run(
-        &mut sup,
-        &mut sim,
-        &swaps,
-        remote.as_deref_mut(),
-        &mut update_record,
-    );
+    let io = run_loop::Io {
+        sim: &mut sim,
+        swaps: &swaps,
+        remote: remote.as_deref_mut(),
+        update_record: &mut update_record,
+    };
+    let outcome = polling.run(&mut sup, io);
     let outcome = sup.settle(outcome);
     sup.stop_all(&mut sim, &outcome, &mut polling);
     if let Some(link) = remote.take() {
@@ -241,6 +241,22 @@ impl Supervisor<'_> {
             obj.insert("group".into(), self.groups[g].name.clone().into());
         }
         self.events.log(sim_time, event, fields);
+    }
+
+    /// `swap-done` of group `g`: the sim switched from `from` to `to` at `tick` (`more`: the
+    /// host's own fields).
+    fn swap_done(&mut self, g: usize, from: u32, to: u32, tick: u64, more: serde_json::Value) {
+        let mut fields = json!({
+            "from_epoch": from,
+            "to_epoch": to,
+            "tick": tick,
+            "from_program": self.program_of(from).to_json(),
+            "to_program": self.program_of(to).to_json(),
+        });
+        if let (Some(obj), serde_json::Value::Object(more)) = (fields.as_object_mut(), more) {
+            obj.extend(more);
+        }
+        self.event(g, EventKind::SwapDone, fields);
     }
 
     /// What the sim's status says of group `g`.
@@ -521,30 +537,15 @@ impl Supervisor<'_> {
                     c.stop(STOP_GRACE);
                 }
             }
-            if let Some(mut sb) = g.standby.take() {
+            let local = g.standby.take().map(|mut sb| {
                 sb.child.stop(STOP_GRACE);
-                if let Purpose::Cli(Some(reply)) = sb.purpose {
-                    answer(
-                        reply,
-                        false,
-                        in_charge,
-                        sb.epoch,
-                        0,
-                        "the run ended before the swap",
-                    );
-                }
-            }
-            if let Some(sb) = g.remote_standby.take() {
-                if let Purpose::Cli(Some(reply)) = sb.purpose {
-                    answer(
-                        reply,
-                        false,
-                        in_charge,
-                        sb.epoch,
-                        0,
-                        "the run ended before the swap",
-                    );
-                }
+                (sb.epoch, sb.purpose)
+            });
+            let remote = g.remote_standby.take().map(|sb| (sb.epoch, sb.purpose));
+            // A swap in flight when the run ended is answered as failed.
+            if let Some((epoch, Purpose::Cli(Some(reply)))) = local.or(remote) {
+                let why = "the run ended before the swap";
+                answer(reply, false, in_charge, epoch, 0, why);
             }
             for mut r in g.retiring.drain(..) {
                 r.child.stop(STOP_GRACE);

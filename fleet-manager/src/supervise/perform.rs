@@ -88,14 +88,7 @@ impl Supervisor<'_> {
             });
         }
         group.active = Some((to, sb.child));
-        let fields = json!({
-            "from_epoch": from,
-            "to_epoch": to,
-            "tick": tick,
-            "from_program": self.program_of(from).to_json(),
-            "to_program": self.program_of(to).to_json(),
-        });
-        self.event(g, EventKind::SwapDone, fields);
+        self.swap_done(g, from, to, tick, json!({}));
         if let Some(reply) = reply {
             answer(reply, true, from, to, tick, "swapped");
         }

@@ -249,15 +249,7 @@ impl Supervisor<'_> {
         let Some(sb) = self.groups[g].remote_standby.take() else {
             return;
         };
-        let fields = json!({
-            "from_epoch": from,
-            "to_epoch": to,
-            "tick": tick,
-            "from_program": self.program_of(from).to_json(),
-            "to_program": self.program_of(to).to_json(),
-            "host": "remote",
-        });
-        self.event(g, EventKind::SwapDone, fields);
+        self.swap_done(g, from, to, tick, json!({ "host": "remote" }));
         match sb.purpose {
             Purpose::Cli(Some(reply)) => answer(reply, true, from, to, tick, "swapped"),
             Purpose::Scripted(i) => self.groups[g].next_script = i + 1,

@@ -24,6 +24,14 @@ const SAMPLE_EVERY: Duration = Duration::from_millis(100);
 /// Tells the run's registry record its processes and groups.
 pub(super) type UpdateRecord<'r> = dyn FnMut(Vec<ChildRecord>, Vec<GroupRecord>) + 'r;
 
+/// The I/O the loop polls beside the supervisor's own ports.
+pub(super) struct Io<'a, 'r> {
+    pub sim: &'a mut ChildProcess,
+    pub swaps: &'a SwapServer,
+    pub remote: Option<&'a mut (dyn RemoteLink + 'static)>,
+    pub update_record: &'a mut UpdateRecord<'r>,
+}
+
 /// What the loop keeps beside the supervisor: the sim's watch, the resource monitor, the
 /// progress line, the sim's located events and the stray sweep.
 pub(super) struct Polling {
@@ -50,17 +58,9 @@ impl Polling {
     }
 
     /// Polls until the run ends (how, in the outcome).
-    pub fn run(
-        &mut self,
-        sup: &mut Supervisor,
-        sim: &mut ChildProcess,
-        swaps: &SwapServer,
-        mut remote: Option<&mut (dyn RemoteLink + 'static)>,
-        update_record: &mut UpdateRecord,
-    ) -> Outcome {
+    pub fn run(&mut self, sup: &mut Supervisor, mut io: Io) -> Outcome {
         let outcome = loop {
-            if let Some(outcome) = self.step(sup, sim, swaps, remote.as_deref_mut(), update_record)
-            {
+            if let Some(outcome) = self.step(sup, &mut io) {
                 break outcome;
             }
             std::thread::sleep(POLL);
@@ -70,35 +70,28 @@ impl Polling {
     }
 
     /// One poll; how the run ended, if it did.
-    fn step(
-        &mut self,
-        sup: &mut Supervisor,
-        sim: &mut ChildProcess,
-        swaps: &SwapServer,
-        mut remote: Option<&mut (dyn RemoteLink + 'static)>,
-        update_record: &mut UpdateRecord,
-    ) -> Option<Outcome> {
-        if let Some(outcome) = self.watch_sim(sup, sim) {
+    fn step(&mut self, sup: &mut Supervisor, io: &mut Io) -> Option<Outcome> {
+        if let Some(outcome) = self.watch_sim(sup, io.sim) {
             return Some(outcome);
         }
         let before = sup.active_epochs();
         if let Err(why) = sup.watch_controllers() {
             return Some(Outcome::ControllerFailed(why));
         }
-        if let Some(link) = remote.as_deref_mut() {
+        if let Some(link) = io.remote.as_deref_mut() {
             if let Err(why) = sup.watch_remote(link) {
                 return Some(Outcome::ControllerFailed(why));
             }
         }
-        sup.take_swap_requests(swaps, remote.as_deref_mut());
-        sup.start_scripted_swaps(remote);
+        sup.take_swap_requests(io.swaps, io.remote.as_deref_mut());
+        sup.start_scripted_swaps(io.remote.as_deref_mut());
         // Delivers the newest request to a sim that subscribed after it was sent.
         let _ = sup.control.update_connections();
         sup.resend_requests();
         if before != sup.active_epochs() {
-            update_record(sup.children(sim), sup.group_records());
+            (io.update_record)(sup.children(io.sim), sup.group_records());
         }
-        sup.stop_strays(Some(sim.pid()), &mut self.last_stray_sweep, false);
+        sup.stop_strays(Some(io.sim.pid()), &mut self.last_stray_sweep, false);
         None
     }
 

@@ -38,6 +38,37 @@ fn seen(sim_active: u32, watchdog: bool) -> Event {
     })
 }
 
+/// A group whose epoch 1 crashed, restarted as epoch 2 after the backoff (not in charge yet).
+fn restarting(max_restarts: u32) -> (GroupCore, Instant) {
+    let (mut core, t0) = running(max_restarts);
+    died(&mut core, t0, 1);
+    core.poll(t0, false);
+    core.poll(t0 + secs(1.0), false);
+    standby(&mut core, t0 + secs(1.0), 2, Role::Restart);
+    (core, t0)
+}
+
+/// The restart that is due: number `restart`, like `like`.
+fn restart_due(like: u32, restart: u32) -> Vec<Action> {
+    vec![Action::StartRestart { like, restart }]
+}
+
+/// A standby of `role` started under `epoch` at `at`.
+fn standby(core: &mut GroupCore, at: Instant, epoch: u32, role: Role) {
+    core.on(at, Event::StandbyStarted { epoch, role });
+}
+
+/// The controller of `epoch` exited with an error at `at`.
+fn died(core: &mut GroupCore, at: Instant, epoch: u32) {
+    core.on(
+        at,
+        Event::Exited {
+            epoch,
+            clean: false,
+        },
+    );
+}
+
 fn secs(s: f64) -> Duration {
     Duration::from_secs_f64(s)
 }
@@ -45,13 +76,7 @@ fn secs(s: f64) -> Duration {
 #[test]
 fn a_crash_is_reported_and_restarted_after_the_backoff() {
     let (mut core, t0) = running(3);
-    core.on(
-        t0,
-        Event::Exited {
-            epoch: 1,
-            clean: false,
-        },
-    );
+    died(&mut core, t0, 1);
     let died = Action::ControllerFailed {
         epoch: 1,
         failure: Failure::Died,
@@ -68,20 +93,8 @@ fn a_crash_is_reported_and_restarted_after_the_backoff() {
     assert!(core.busy(), "no swap while it is down");
     assert_eq!(core.poll(t0 + secs(0.4), true), vec![], "the backoff runs");
     let due = core.poll(t0 + secs(0.6), true);
-    assert_eq!(
-        due,
-        vec![Action::StartRestart {
-            like: 1,
-            restart: 1
-        }]
-    );
-    core.on(
-        t0 + secs(0.6),
-        Event::StandbyStarted {
-            epoch: 3,
-            role: Role::Restart,
-        },
-    );
+    assert_eq!(due, restart_due(1, 1));
+    standby(&mut core, t0 + secs(0.6), 3, Role::Restart);
     core.on(t0 + secs(0.7), seen(3, false));
     let promoted = Action::Promote {
         from: 1,
@@ -100,13 +113,7 @@ fn a_crash_is_reported_and_restarted_after_the_backoff() {
 #[test]
 fn a_group_alone_is_not_detached_while_it_is_down() {
     let (mut core, t0) = running(1);
-    core.on(
-        t0,
-        Event::Exited {
-            epoch: 1,
-            clean: false,
-        },
-    );
+    died(&mut core, t0, 1);
     assert!(!core.poll(t0, false).contains(&Action::Detach { epoch: 0 }));
 }
 
@@ -123,13 +130,7 @@ fn the_backoff_doubles_per_restart_up_to_its_bound() {
 #[test]
 fn with_no_restart_left_the_group_gives_up() {
     let (mut core, t0) = running(0);
-    core.on(
-        t0,
-        Event::Exited {
-            epoch: 1,
-            clean: false,
-        },
-    );
+    died(&mut core, t0, 1);
     let out = core.poll(t0, true);
     assert_eq!(out.last(), Some(&Action::GiveUp(GiveUp::ActiveFailed)));
     assert!(!out.contains(&Action::Detach { epoch: 0 }));
@@ -188,13 +189,7 @@ fn the_watchdog_on_another_epoch_or_during_a_swap_is_no_hang() {
         vec![],
         "the sim applies another"
     );
-    core.on(
-        t0,
-        Event::StandbyStarted {
-            epoch: 2,
-            role: Role::Cli,
-        },
-    );
+    standby(&mut core, t0, 2, Role::Cli);
     core.on(t0, seen(1, true));
     core.poll(t0, false);
     assert_eq!(
@@ -279,13 +274,7 @@ fn refused_samples_of_the_one_in_charge_end_the_run_at_once() {
 #[test]
 fn a_swap_that_the_sim_switched_to_is_in_charge_and_on_probation() {
     let (mut core, t0) = running(1);
-    core.on(
-        t0,
-        Event::StandbyStarted {
-            epoch: 2,
-            role: Role::Cli,
-        },
-    );
+    standby(&mut core, t0, 2, Role::Cli);
     assert!(core.busy(), "one swap at a time");
     assert_eq!(core.poll(t0 + secs(1.0), false), vec![], "not switched yet");
     core.on(t0, seen(2, false));
@@ -306,22 +295,10 @@ fn a_swap_that_the_sim_switched_to_is_in_charge_and_on_probation() {
 #[test]
 fn a_swap_that_fails_on_probation_is_rolled_back_to_the_program_it_replaced() {
     let (mut core, t0) = running(2);
-    core.on(
-        t0,
-        Event::StandbyStarted {
-            epoch: 2,
-            role: Role::Scripted(0),
-        },
-    );
+    standby(&mut core, t0, 2, Role::Scripted(0));
     core.on(t0, seen(2, false));
     core.poll(t0, false);
-    core.on(
-        t0,
-        Event::Exited {
-            epoch: 2,
-            clean: false,
-        },
-    );
+    died(&mut core, t0, 2);
     let out = core.poll(t0 + secs(0.5), false);
     assert!(out.contains(&Action::RolledBack {
         epoch: 2,
@@ -330,33 +307,14 @@ fn a_swap_that_fails_on_probation_is_rolled_back_to_the_program_it_replaced() {
         restarting: true
     }));
     let due = core.poll(t0 + secs(2.0), false);
-    assert_eq!(
-        due,
-        vec![Action::StartRestart {
-            like: 1,
-            restart: 1
-        }],
-        "epoch 1's program"
-    );
+    assert_eq!(due, restart_due(1, 1), "epoch 1's program");
 }
 
 #[test]
 fn a_standby_that_dies_leaves_the_old_one_in_charge() {
     let (mut core, t0) = running(1);
-    core.on(
-        t0,
-        Event::StandbyStarted {
-            epoch: 2,
-            role: Role::Cli,
-        },
-    );
-    core.on(
-        t0,
-        Event::Exited {
-            epoch: 2,
-            clean: false,
-        },
-    );
+    standby(&mut core, t0, 2, Role::Cli);
+    died(&mut core, t0, 2);
     let failed = Action::StandbyFailed {
         epoch: 2,
         role: Role::Cli,
@@ -373,13 +331,7 @@ fn a_standby_that_dies_leaves_the_old_one_in_charge() {
 #[test]
 fn a_refused_standby_is_killed_and_the_old_one_stays() {
     let (mut core, t0) = running(1);
-    core.on(
-        t0,
-        Event::StandbyStarted {
-            epoch: 2,
-            role: Role::Scripted(3),
-        },
-    );
+    standby(&mut core, t0, 2, Role::Scripted(3));
     core.on(
         t0,
         Event::Refused {
@@ -401,13 +353,7 @@ fn a_refused_standby_is_killed_and_the_old_one_stays() {
 #[test]
 fn a_standby_that_does_not_take_over_in_time_is_killed() {
     let (mut core, t0) = running(1);
-    core.on(
-        t0,
-        Event::StandbyStarted {
-            epoch: 2,
-            role: Role::Cli,
-        },
-    );
+    standby(&mut core, t0, 2, Role::Cli);
     assert_eq!(core.poll(t0 + STARTUP, false), vec![]);
     let out = core.poll(t0 + STARTUP + secs(0.01), false);
     assert_eq!(out[0], Action::Kill { epoch: 2 });
@@ -423,20 +369,8 @@ fn a_standby_that_does_not_take_over_in_time_is_killed() {
 #[test]
 fn a_failure_during_a_swap_abandons_the_standby() {
     let (mut core, t0) = running(1);
-    core.on(
-        t0,
-        Event::StandbyStarted {
-            epoch: 2,
-            role: Role::Cli,
-        },
-    );
-    core.on(
-        t0,
-        Event::Exited {
-            epoch: 1,
-            clean: false,
-        },
-    );
+    standby(&mut core, t0, 2, Role::Cli);
+    died(&mut core, t0, 1);
     let out = core.poll(t0, false);
     let abandoned = Action::StandbyAbandoned {
         epoch: 2,
@@ -449,30 +383,8 @@ fn a_failure_during_a_swap_abandons_the_standby() {
 
 #[test]
 fn a_restart_that_dies_is_restarted_again_then_given_up() {
-    let (mut core, t0) = running(2);
-    core.on(
-        t0,
-        Event::Exited {
-            epoch: 1,
-            clean: false,
-        },
-    );
-    core.poll(t0, false);
-    core.poll(t0 + secs(1.0), false);
-    core.on(
-        t0 + secs(1.0),
-        Event::StandbyStarted {
-            epoch: 2,
-            role: Role::Restart,
-        },
-    );
-    core.on(
-        t0 + secs(1.1),
-        Event::Exited {
-            epoch: 2,
-            clean: false,
-        },
-    );
+    let (mut core, t0) = restarting(2);
+    died(&mut core, t0 + secs(1.1), 2);
     let out = core.poll(t0 + secs(1.1), false);
     let again = Action::ControllerFailed {
         epoch: 2,
@@ -482,27 +394,9 @@ fn a_restart_that_dies_is_restarted_again_then_given_up() {
     assert!(out.contains(&again), "{out:?}");
     assert!(!out.iter().any(|a| matches!(a, Action::GiveUp(_))));
     let due = core.poll(t0 + secs(3.0), false);
-    assert_eq!(
-        due,
-        vec![Action::StartRestart {
-            like: 2,
-            restart: 2
-        }]
-    );
-    core.on(
-        t0 + secs(3.0),
-        Event::StandbyStarted {
-            epoch: 3,
-            role: Role::Restart,
-        },
-    );
-    core.on(
-        t0 + secs(3.1),
-        Event::Exited {
-            epoch: 3,
-            clean: false,
-        },
-    );
+    assert_eq!(due, restart_due(2, 2));
+    standby(&mut core, t0 + secs(3.0), 3, Role::Restart);
+    died(&mut core, t0 + secs(3.1), 3);
     let out = core.poll(t0 + secs(3.1), false);
     assert_eq!(out.last(), Some(&Action::GiveUp(GiveUp::RestartFailed)));
 }
@@ -519,23 +413,7 @@ fn a_restart_that_never_becomes_ready_or_is_refused_ends_the_run() {
             GiveUp::RestartRefused,
         ),
     ] {
-        let (mut core, t0) = running(5);
-        core.on(
-            t0,
-            Event::Exited {
-                epoch: 1,
-                clean: false,
-            },
-        );
-        core.poll(t0, false);
-        core.poll(t0 + secs(1.0), false);
-        core.on(
-            t0 + secs(1.0),
-            Event::StandbyStarted {
-                epoch: 2,
-                role: Role::Restart,
-            },
-        );
+        let (mut core, t0) = restarting(5);
         if let Some(e) = event {
             core.on(t0 + secs(1.0), e);
         }
@@ -589,13 +467,7 @@ fn a_lost_link_detaches_the_group_and_a_rejoin_is_a_restart() {
 #[test]
 fn a_lost_link_with_no_restart_allowed_ends_the_run_and_abandons_a_swap() {
     let (mut core, t0) = joined(0);
-    core.on(
-        t0,
-        Event::StandbyStarted {
-            epoch: 4,
-            role: Role::Cli,
-        },
-    );
+    standby(&mut core, t0, 4, Role::Cli);
     let out = core.host_down(None, false);
     let abandoned = Action::StandbyAbandoned {
         epoch: 4,
@@ -609,13 +481,7 @@ fn a_lost_link_with_no_restart_allowed_ends_the_run_and_abandons_a_swap() {
 #[test]
 fn a_remote_standby_is_promoted_or_dropped_by_the_same_rules() {
     let (mut core, t0) = joined(1);
-    core.on(
-        t0,
-        Event::StandbyStarted {
-            epoch: 4,
-            role: Role::Scripted(0),
-        },
-    );
+    standby(&mut core, t0, 4, Role::Scripted(0));
     core.on(t0, seen(4, true));
     let promoted = Action::Promote {
         from: 2,
@@ -624,20 +490,8 @@ fn a_remote_standby_is_promoted_or_dropped_by_the_same_rules() {
         role: Role::Scripted(0),
     };
     assert_eq!(core.poll_standby(t0, false), vec![promoted]);
-    core.on(
-        t0,
-        Event::StandbyStarted {
-            epoch: 5,
-            role: Role::Cli,
-        },
-    );
-    core.on(
-        t0,
-        Event::Exited {
-            epoch: 5,
-            clean: false,
-        },
-    );
+    standby(&mut core, t0, 5, Role::Cli);
+    died(&mut core, t0, 5);
     let out = core.poll_standby(t0, false);
     assert!(matches!(
         out[1],
