@@ -5,6 +5,7 @@
 //! samples go back to the run.
 
 mod serve;
+mod side;
 
 use std::path::PathBuf;
 use std::time::Duration;

@@ -4,6 +4,7 @@
 //! swaps are the manager's decisions; the join's are only what needs to be seen on this host.
 
 use std::path::Path;
+use std::process::ExitStatus;
 use std::sync::atomic::Ordering::Acquire;
 use std::time::{Duration, Instant};
 
@@ -13,11 +14,11 @@ use fleet_protocol::shutdown;
 use fleet_remote::join::{JoinLink, LinkEvent};
 use fleet_remote::messages::{Order, Report};
 
+use super::side::{ActiveExit, JoinSide};
 use super::Served;
 use crate::commands::EXIT_FAILED;
 use crate::launch::{describe, ChildProcess, Program};
 use crate::supervise::controller_launch::{standard_args, EpochLaunch, Takeover};
-use crate::supervise::core::hang::HangWatch;
 use crate::supervise::timing::{HUNG_AFTER, STOP_GRACE, STRAY_SWEEP_EVERY};
 
 /// Where the join runs its controllers, and what it runs.
@@ -34,13 +35,14 @@ struct Serving<'a> {
     /// The program later epochs run: a swap's (`fleet swap --controller`) from the moment
     /// its standby took over (`standby_runs` until then).
     program: &'a mut ControllerProgram,
-    child: Option<(u32, ChildProcess)>,
-    /// A swap's standby, beside `child` until the old one hands over (and exits 0).
-    standby: Option<(u32, ChildProcess)>,
+    /// The controller in charge (its epoch: `side.active`).
+    child: Option<ChildProcess>,
+    /// A swap's standby, beside `child` until the old one hands over and exits 0 (its epoch:
+    /// `side.standby`).
+    standby: Option<ChildProcess>,
     standby_runs: Option<ControllerProgram>,
-    hang: HangWatch,
-    /// The epoch killed as hung (its exit is reported so).
-    hung: Option<u32>,
+    /// What the exits mean, and the hung rule (side.rs).
+    side: JoinSide,
     last_stray_sweep: Instant,
 }
 
@@ -58,8 +60,7 @@ pub(super) fn serve(
         child: None,
         standby: None,
         standby_runs: None,
-        hang: HangWatch::default(),
-        hung: None,
+        side: JoinSide::default(),
         last_stray_sweep: Instant::now(),
     };
     loop {
@@ -88,7 +89,7 @@ impl Serving<'_> {
         if self.last_stray_sweep.elapsed() >= STRAY_SWEEP_EVERY {
             self.last_stray_sweep = Instant::now();
             let both = self.child.iter().chain(&self.standby);
-            let known: Vec<u32> = both.map(|(_, c)| c.pid()).collect();
+            let known: Vec<u32> = both.map(ChildProcess::pid).collect();
             crate::strays::stop_and_tell(&known);
         }
     }
@@ -99,7 +100,7 @@ impl Serving<'_> {
 
     /// Stops both controllers: waited for (they exit at the end of the run) if `ended`.
     fn stop_all(&mut self, ended: bool) {
-        for (_, c) in self.child.iter_mut().chain(self.standby.iter_mut()) {
+        for c in self.child.iter_mut().chain(self.standby.iter_mut()) {
             if ended {
                 c.wait_or_kill(STOP_GRACE);
             } else {
@@ -110,18 +111,20 @@ impl Serving<'_> {
 
     /// A standby that exited is reported (the manager drops it).
     fn watch_standby(&mut self) {
-        let Some((epoch, c)) = self.standby.as_mut() else {
+        let Some(status) = self.standby.as_mut().and_then(ChildProcess::try_exit) else {
             return;
         };
-        let Some(status) = c.try_exit() else { return };
+        let c = self.standby.take().expect("checked");
+        let Some((epoch, waiting)) = self.side.standby_exited() else {
+            return;
+        };
         self.link.report(&Report::Exited {
-            epoch: *epoch,
+            epoch,
             status: describe(status),
             log_tail: c.log_tail(8),
-            waiting: self.child.is_none(),
+            waiting,
         });
         eprintln!("fleet: the standby (epoch {epoch}) {}", describe(status));
-        self.standby = None;
         self.standby_runs = None;
     }
 
@@ -129,46 +132,55 @@ impl Serving<'_> {
     /// to the standby, or a failure reported to the manager.
     fn watch_child(&mut self) -> Option<Served> {
         let (states, commands) = relayed(self.link);
-        let (epoch, c) = self.child.as_mut()?;
-        let epoch = *epoch;
-        if self.standby.is_none() && self.hang.hung(Instant::now(), epoch, states, commands) {
+        let c = self.child.as_mut()?;
+        if let Some(epoch) = self.side.hung(Instant::now(), states, commands) {
             eprintln!(
                 "fleet: epoch {epoch}: the controller sent no command for {HUNG_AFTER:?} while \
                  states arrived: killed as hung"
             );
             c.signal(libc::SIGKILL);
-            self.hung = Some(epoch);
         }
         let status = c.try_exit()?;
-        if status.success() && self.end_seen() {
-            println!("fleet: the run ended; the controller (epoch {epoch}) exited 0");
-            if let Some((_, sb)) = self.standby.as_mut() {
-                sb.wait_or_kill(STOP_GRACE);
+        match self.side.active_exited(status.success(), self.end_seen())? {
+            ActiveExit::RunOver => {
+                let epoch = self.side.active.unwrap_or_default();
+                println!("fleet: the run ended; the controller (epoch {epoch}) exited 0");
+                if let Some(sb) = self.standby.as_mut() {
+                    sb.wait_or_kill(STOP_GRACE);
+                }
+                return Some(Served::Exit(0));
             }
-            return Some(Served::Exit(0));
-        }
-        if status.success() && self.standby.is_some() {
-            // It handed over to the standby (a swap): the standby is in charge.
-            let (next, c) = self.standby.take().expect("checked");
-            if let Some(p) = self.standby_runs.take() {
-                *self.program = p;
+            ActiveExit::HandedOver { from, to } => {
+                // A swap: the standby is in charge, and its program runs later epochs.
+                self.child = self.standby.take();
+                if let Some(p) = self.standby_runs.take() {
+                    *self.program = p;
+                }
+                println!("fleet: epoch {from} handed over to epoch {to}");
             }
-            println!("fleet: epoch {epoch} handed over to epoch {next}");
-            self.child = Some((next, c));
-            return None;
+            ActiveExit::Failed {
+                epoch,
+                hung,
+                stop_standby,
+            } => self.failed(epoch, status, hung, stop_standby),
         }
-        if let Some((_, mut sb)) = self.standby.take() {
+        None
+    }
+
+    /// The controller in charge (`epoch`) failed: reported, the join waits for an epoch.
+    fn failed(&mut self, epoch: u32, status: ExitStatus, hung: bool, stop_standby: bool) {
+        if let (true, Some(mut sb)) = (stop_standby, self.standby.take()) {
             sb.stop(STOP_GRACE); // it cannot get a handover now
         }
-        let status = match self.hung.take() {
-            Some(e) if e == epoch => format!(
+        let status = match hung {
+            true => format!(
                 "stopped answering (no command for {HUNG_AFTER:?} while states arrived): \
                  killed by its join ({})",
                 describe(status)
             ),
-            _ => describe(status),
+            false => describe(status),
         };
-        let (_, c) = self.child.take().expect("checked");
+        let c = self.child.take().expect("the controller that exited");
         self.link.report(&Report::Exited {
             epoch,
             status: status.clone(),
@@ -176,7 +188,6 @@ impl Serving<'_> {
             waiting: true,
         });
         eprintln!("fleet: the controller (epoch {epoch}) {status}");
-        None
     }
 
     /// What came over the link: an order of the run's manager, or the bridge gone.
@@ -189,13 +200,15 @@ impl Serving<'_> {
                 scenario,
                 sha256,
             })) => {
-                for (_, mut old) in self.child.take().into_iter().chain(self.standby.take()) {
+                for mut old in self.child.take().into_iter().chain(self.standby.take()) {
                     old.stop(STOP_GRACE);
                 }
+                self.standby_runs = None;
                 let program = self.program.clone();
                 let c = self.start(&program, epoch, &scenario, &sha256, takeover)?;
                 println!("fleet: epoch {epoch}: controller started (pid {})", c.pid());
-                self.child = Some((epoch, c));
+                self.child = Some(c);
+                self.side.started(epoch);
             }
             Some(LinkEvent::Order(Order::Standby {
                 epoch,
@@ -204,9 +217,16 @@ impl Serving<'_> {
                 program,
             })) => self.start_standby(epoch, &scenario, &sha256, program.as_deref()),
             Some(LinkEvent::Order(Order::Kill { epoch })) => {
-                let both = self.child.iter_mut().chain(self.standby.iter_mut());
-                if let Some((e, c)) = both.into_iter().find(|(e, _)| *e == epoch) {
-                    eprintln!("fleet: epoch {e}: killed on the run's order");
+                let active = self
+                    .child
+                    .as_mut()
+                    .filter(|_| self.side.active == Some(epoch));
+                let standby = self
+                    .standby
+                    .as_mut()
+                    .filter(|_| self.side.standby == Some(epoch));
+                if let Some(c) = active.or(standby) {
+                    eprintln!("fleet: epoch {epoch}: killed on the run's order");
                     c.stop(Duration::ZERO);
                 }
             }
@@ -230,9 +250,10 @@ impl Serving<'_> {
     /// A swap's standby under `epoch`, beside the controller in charge; one that cannot
     /// start is reported as exited.
     fn start_standby(&mut self, epoch: u32, scenario: &str, sha256: &str, named: Option<&str>) {
-        if let Some((_, mut old)) = self.standby.take() {
+        if let Some(mut old) = self.standby.take() {
             old.stop(STOP_GRACE);
         }
+        self.side.standby = None;
         let started = standby_program(named, self.program).and_then(|p| {
             let c = self.start(&p, epoch, scenario, sha256, Takeover::Handover)?;
             Ok((p, c))
@@ -241,7 +262,8 @@ impl Serving<'_> {
             Ok((p, c)) => {
                 println!("fleet: epoch {epoch}: standby started (pid {})", c.pid());
                 self.standby_runs = Some(p);
-                self.standby = Some((epoch, c));
+                self.standby = Some(c);
+                self.side.standby = Some(epoch);
             }
             Err(e) => {
                 eprintln!("fleet: epoch {epoch}: the standby could not start: {e:#}");
@@ -249,7 +271,7 @@ impl Serving<'_> {
                     epoch,
                     status: format!("could not start: {e:#}"),
                     log_tail: String::new(),
-                    waiting: self.child.is_none(),
+                    waiting: self.side.active.is_none(),
                 });
             }
         }
