@@ -23,6 +23,48 @@ use crate::join_domains::join_domain;
 use serve::{serve, Place};
 
 pub fn execute(args: &JoinArgs) -> Result<u8> {
+    let (secret, program, out) = checked(args)?;
+    let pid = std::process::id();
+    let mut setup = JoinSetup {
+        connect: args.connect.clone(),
+        group: args.group.clone(),
+        secret,
+        zenoh_config: args.zenoh_config.clone(),
+        timeout: Duration::from_secs_f64(args.timeout),
+        program: program.to_string(),
+        host_name: host_name(),
+    };
+    let link = match JoinLink::connect(&setup) {
+        Ok(link) => link,
+        Err(JoinError::Config(e)) => return Err(BadInput(e.to_string()).into()),
+        Err(e) => {
+            eprintln!("fleet: error: {e}");
+            return Ok(EXIT_FAILED);
+        }
+    };
+    let domain = join_domain(&args.group, pid);
+    crate::join_domains::clean_dead_joins_of(&args.group);
+    println!(
+        "fleet: joined run {} as group {:?} ({} robots); its domain here: {domain}, files in {}",
+        link.run_id(),
+        args.group,
+        link.welcome().robots.len(),
+        out.display()
+    );
+    // What the controllers start and leave behind is this join's to stop (crate::strays).
+    crate::strays::become_subreaper();
+    let place = Place {
+        domain: &domain,
+        out: &out,
+        group: &args.group,
+    };
+    let give_up = Duration::from_secs_f64(args.give_up);
+    Ok(serve_and_rejoin(link, &mut setup, &place, program, give_up))
+}
+
+/// The join's flags checked (bad input otherwise): the run's secret, the program it runs, and
+/// its folder (made).
+fn checked(args: &JoinArgs) -> Result<(Secret, ControllerProgram, PathBuf)> {
     fleet_remote::zconfig::check_endpoint(&args.connect)
         .map_err(|e| BadInput(format!("--connect: {e}")))?;
     if !fleet_protocol::services::is_group_name(&args.group) {
@@ -48,53 +90,30 @@ pub fn execute(args: &JoinArgs) -> Result<u8> {
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     // The rules of a run's folder: the join writes its controllers' logs and scenarios here.
     crate::out_dir::check_folder(&out)?;
-    let mut setup = JoinSetup {
-        connect: args.connect.clone(),
-        group: args.group.clone(),
-        secret,
-        zenoh_config: args.zenoh_config.clone(),
-        timeout: Duration::from_secs_f64(args.timeout),
-        program: program.to_string(),
-        host_name: host_name(),
-    };
-    let mut link = match JoinLink::connect(&setup) {
-        Ok(link) => link,
-        Err(JoinError::Config(e)) => return Err(BadInput(e.to_string()).into()),
-        Err(e) => {
-            eprintln!("fleet: error: {e}");
-            return Ok(EXIT_FAILED);
-        }
-    };
-    let domain = join_domain(&args.group, pid);
-    crate::join_domains::clean_dead_joins_of(&args.group);
-    println!(
-        "fleet: joined run {} as group {:?} ({} robots); its domain here: {domain}, files in {}",
-        link.run_id(),
-        args.group,
-        link.welcome().robots.len(),
-        out.display()
-    );
-    let mut program = program;
-    let give_up = Duration::from_secs_f64(args.give_up);
-    // What the controllers start and leave behind is this join's to stop (crate::strays).
-    crate::strays::become_subreaper();
+    Ok((secret, program, out))
+}
+
+/// Serves the run over `link`, and after a lost link joins again (for up to `give_up`) and
+/// serves on; the join's exit code.
+fn serve_and_rejoin(
+    mut link: JoinLink,
+    setup: &mut JoinSetup,
+    place: &Place,
+    mut program: ControllerProgram,
+    give_up: Duration,
+) -> u8 {
     loop {
-        let place = Place {
-            domain: &domain,
-            out: &out,
-            group: &args.group,
-        };
-        let result = serve(&mut link, &place, &mut program);
+        let result = serve(&mut link, place, &mut program);
         // serve's controllers have ended: whatever they left is stopped, and named.
         crate::strays::stop_and_tell(&[]);
         link.close();
-        clean_domain(&domain);
+        clean_domain(place.domain);
         match result {
-            Ok(Served::Exit(code)) => return Ok(code),
+            Ok(Served::Exit(code)) => return code,
             Ok(Served::Lost) => {}
             Err(e) => {
                 eprintln!("fleet: error: {e:#}");
-                return Ok(EXIT_FAILED);
+                return EXIT_FAILED;
             }
         }
         eprintln!(
@@ -105,18 +124,18 @@ pub fn execute(args: &JoinArgs) -> Result<u8> {
         // The hello names what this join runs now (a swap may have changed it), for the
         // run's results.
         setup.program = program.to_string();
-        link = match rejoin(&setup, give_up) {
+        link = match rejoin(setup, give_up) {
             Ok(link) => link,
-            Err(Rejoin::Signal(signal)) => return Ok(shutdown::exit_code_for(signal)),
+            Err(Rejoin::Signal(signal)) => return shutdown::exit_code_for(signal),
             Err(Rejoin::Failed(why)) => {
                 eprintln!("fleet: error: {why}");
-                return Ok(EXIT_FAILED);
+                return EXIT_FAILED;
             }
         };
         println!(
             "fleet: joined run {} again as group {:?}",
             link.run_id(),
-            args.group
+            place.group
         );
     }
 }
