@@ -528,8 +528,6 @@ impl Supervisor<'_> {
             Duration::ZERO
         };
         for g in &mut self.groups {
-            // What a pending swap's answer names as in charge (not epoch 0).
-            let in_charge = g.active_epoch();
             if let Some((_, c)) = g.active.as_mut() {
                 if run_finished {
                     c.wait_or_kill(grace);
@@ -539,11 +537,14 @@ impl Supervisor<'_> {
             }
             let local = g.standby.take().map(|mut sb| {
                 sb.child.stop(STOP_GRACE);
-                (sb.epoch, sb.purpose)
+                sb.purpose
             });
-            let remote = g.remote_standby.take().map(|sb| (sb.epoch, sb.purpose));
+            let remote = g.remote_standby.take().map(|sb| sb.purpose);
             // A swap in flight when the run ended is answered as failed.
-            if let Some((epoch, Purpose::Cli(Some(reply)))) = local.or(remote) {
+            let cut = g.core.run_over();
+            if let (Some((epoch, in_charge)), Some(Purpose::Cli(Some(reply)))) =
+                (cut, local.or(remote))
+            {
                 let why = "the run ended before the swap";
                 answer(reply, false, in_charge, epoch, 0, why);
             }

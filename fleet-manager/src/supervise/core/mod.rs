@@ -288,6 +288,13 @@ impl GroupCore {
         out
     }
 
+    /// The run is over: a swap in flight is cut short. Its standby's epoch and the epoch in
+    /// charge, which its answer names (the swap failed: the run ended before it).
+    pub fn run_over(&mut self) -> Option<(u32, u32)> {
+        let sb = self.standby.take()?;
+        Some((sb.epoch, self.active))
+    }
+
     /// The standby's part of [`Self::poll`], the whole of it for a group whose host finds
     /// its failures itself (a join): its promotion, or its failure.
     pub fn poll_standby(&mut self, now: Instant, others_drive: bool) -> Vec<Action> {

@@ -503,3 +503,16 @@ fn a_remote_standby_is_promoted_or_dropped_by_the_same_rules() {
     ));
     assert_eq!(core.active, 4, "the one in charge stays");
 }
+
+#[test]
+fn a_run_that_ends_during_a_swap_cuts_it_short() {
+    let (mut core, t0) = running(1);
+    assert_eq!(core.run_over(), None, "no swap in flight");
+    standby(&mut core, t0, 2, Role::Cli);
+    assert_eq!(
+        core.run_over(),
+        Some((2, 1)),
+        "its epoch, and the one in charge"
+    );
+    assert_eq!(core.standby, None);
+}
