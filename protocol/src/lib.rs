@@ -24,6 +24,7 @@ pub mod cli;
 pub mod clock;
 pub mod description;
 pub mod domain;
+pub mod event_kind;
 pub mod group_set;
 pub mod layout;
 pub mod node;
@@ -39,6 +40,7 @@ pub mod scenario;
 pub mod services;
 pub mod shutdown;
 pub mod sim_args;
+pub mod swap_verdict;
 pub mod takeover;
 pub mod wire;
 

@@ -4,14 +4,19 @@
 //! the epoch's program into the epoch's own copy, and brings the new controller in
 //! ([`Supervisor::bring_in`]). A swap of one group leaves the others driving.
 
+use std::time::Instant;
+
+use fleet_protocol::event_kind::EventKind;
 use fleet_protocol::scenario::groups::{self, GroupChoice};
 use fleet_protocol::scenario::ControllerProgram;
 use fleet_protocol::wire::RunPhase;
 use serde_json::json;
 
+use super::core::Event;
 use super::epoch_scenario;
+use super::errors::{EpochScenarioError, StartError, SwapError};
 use super::swap_server::{answer, refuse, SwapAsk, SwapServer};
-use super::{Purpose, RemoteLink, Supervisor, Takeover, SCRIPTED_LEAD};
+use super::{Purpose, RemoteLink, Standby, Supervisor, Takeover, SCRIPTED_LEAD};
 
 impl Supervisor<'_> {
     /// Brings in the standby of each group's next scripted swap, shortly before its time.
@@ -55,16 +60,12 @@ impl Supervisor<'_> {
         let named = swap.command.clone();
         let started = epoch_scenario::resolve(self.setup, g, &swap.set, None)
             .and_then(|s| self.write_frozen(epoch, g, &s, program.clone()))
-            .and_then(|()| match self.groups[g].host.is_local() {
-                true => self
-                    .bring_in(epoch, Purpose::Scripted(i), Takeover::Handover, tick)
-                    .map(|_| ()),
-                false => self.bring_in_remote(link, epoch, Purpose::Scripted(i), named, tick),
-            });
+            .map_err(SwapError::from)
+            .and_then(|()| self.bring_in_swap(link, epoch, Purpose::Scripted(i), named, tick));
         match started {
             Ok(_) => self.event(
                 g,
-                "swap-requested",
+                EventKind::SwapRequested,
                 json!({
                     "epoch": epoch,
                     "at": swap.at,
@@ -78,8 +79,8 @@ impl Supervisor<'_> {
                 self.next_epoch = self.next_epoch.max(epoch + 1);
                 self.event(
                     g,
-                    "swap-failed",
-                    json!({ "epoch": epoch, "program": program.to_json(), "why": e }),
+                    EventKind::SwapFailed,
+                    json!({ "epoch": epoch, "program": program.to_json(), "why": e.to_string() }),
                 );
                 self.groups[g].next_script = i + 1;
             }
@@ -112,8 +113,11 @@ impl Supervisor<'_> {
         let g = match self.group_of_request(&ask) {
             Ok(g) => g,
             Err(why) => {
-                self.events
-                    .log(self.status.sim_time, "swap-refused", json!({ "why": why }));
+                self.events.log(
+                    self.status.sim_time,
+                    EventKind::SwapRefused,
+                    json!({ "why": why }),
+                );
                 refuse(ask.reply, 0, &why);
                 return;
             }
@@ -136,19 +140,22 @@ impl Supervisor<'_> {
             .clone()
             .map(|p| p.unwrap_or_else(|| self.active_program(g)))
             .and_then(|program| {
+                // The refusal's text (the request's settings are bad input).
                 epoch_scenario::resolve(self.setup, g, &ask.sets, ask.controller.as_deref())
                     .map(|s| (s, program))
+                    .map_err(|e| e.to_string())
             });
         let (resolved, program) = match resolved {
             Ok(s) => s,
             Err(why) => {
-                self.event(g, "swap-refused", json!({ "why": why }));
+                self.event(g, EventKind::SwapRefused, json!({ "why": why }));
                 refuse(ask.reply, active, &why);
                 return;
             }
         };
-        if let Err(why) = self.write_frozen(epoch, g, &resolved, program.clone()) {
-            self.event(g, "swap-failed", json!({ "why": why }));
+        if let Err(e) = self.write_frozen(epoch, g, &resolved, program.clone()) {
+            let why = e.to_string();
+            self.event(g, EventKind::SwapFailed, json!({ "why": why }));
             answer(ask.reply, false, active, 0, 0, &why);
             return;
         }
@@ -161,18 +168,12 @@ impl Supervisor<'_> {
             "scripted": false,
         });
         let purpose = Purpose::Cli(Some(ask.reply));
-        let started = match self.groups[g].host.is_local() {
-            true => self
-                .bring_in(epoch, purpose, Takeover::Handover, 0)
-                .map(|_| ()),
-            false => self.bring_in_remote(link, epoch, purpose, named, 0),
-        };
-        match started {
-            Ok(()) => self.event(g, "swap-requested", fields),
-            Err(why) => self.event(
+        match self.bring_in_swap(link, epoch, purpose, named, 0) {
+            Ok(()) => self.event(g, EventKind::SwapRequested, fields),
+            Err(e) => self.event(
                 g,
-                "swap-failed",
-                json!({ "epoch": epoch, "program": program.to_json(), "why": why }),
+                EventKind::SwapFailed,
+                json!({ "epoch": epoch, "program": program.to_json(), "why": e.to_string() }),
             ),
         }
     }
@@ -186,6 +187,26 @@ impl Supervisor<'_> {
         self.program_of(active)
     }
 
+    /// Brings in a swap's standby under `epoch` by the means of its group's host: a process
+    /// here, or an order to a remote group's join (`named`: the program a swap names, which
+    /// the join resolves on its host).
+    fn bring_in_swap(
+        &mut self,
+        link: Option<&mut (dyn RemoteLink + 'static)>,
+        epoch: u32,
+        purpose: Purpose,
+        named: Option<ControllerProgram>,
+        not_before_tick: u64,
+    ) -> Result<(), SwapError> {
+        let g = self.launch_of(epoch).group;
+        if self.groups[g].host.is_local() {
+            self.bring_in(epoch, purpose, Takeover::Handover, not_before_tick)?;
+            Ok(())
+        } else {
+            self.bring_in_remote(link, epoch, purpose, named, not_before_tick)
+        }
+    }
+
     /// Freezes `s` into `<out>/scenario-e<epoch>.toml` for the controller of `epoch` (group
     /// `g`), run by `program`.
     fn write_frozen(
@@ -194,9 +215,51 @@ impl Supervisor<'_> {
         g: usize,
         s: &fleet_protocol::scenario::ResolvedScenario,
         program: ControllerProgram,
-    ) -> Result<(), String> {
+    ) -> Result<(), EpochScenarioError> {
         let launch = epoch_scenario::freeze(self.setup, epoch, g, s, program)?;
         self.launches.insert(epoch, launch);
         Ok(())
+    }
+
+    /// The one sequence that brings in a new controller: the epoch's program started from
+    /// its launch (already in `launches`, which names its group), the sim asked to switch
+    /// the group to it from `not_before_tick`, and it held as the group's standby until the
+    /// sim switches. The epoch is taken (`next_epoch` moves on) whether or not the start
+    /// succeeds. Returns its pid, or why it could not start (a `fleet swap` that asked for it
+    /// is answered so).
+    pub(super) fn bring_in(
+        &mut self,
+        epoch: u32,
+        purpose: Purpose,
+        takeover: Takeover,
+        not_before_tick: u64,
+    ) -> Result<u32, StartError> {
+        self.next_epoch = self.next_epoch.max(epoch + 1);
+        let g = self.launch_of(epoch).group;
+        let child = match self.spawn_controller(epoch, takeover) {
+            Ok(child) => child,
+            Err(e) => {
+                let e = StartError {
+                    program: self.program_of(epoch).to_string(),
+                    reason: format!("{e:#}"),
+                };
+                if let Purpose::Cli(Some(reply)) = purpose {
+                    let why = e.to_string();
+                    answer(reply, false, self.groups[g].active_epoch(), epoch, 0, &why);
+                }
+                return Err(e);
+            }
+        };
+        let pid = child.pid();
+        self.request_activation(g, epoch, not_before_tick);
+        let role = purpose.role();
+        self.groups[g].standby = Some(Standby {
+            epoch,
+            child,
+            purpose,
+        });
+        let started = Event::StandbyStarted { epoch, role };
+        self.groups[g].core.on(Instant::now(), started);
+        Ok(pid)
     }
 }

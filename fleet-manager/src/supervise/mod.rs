@@ -5,13 +5,20 @@
 
 mod bring_in;
 pub(crate) mod controller_launch;
+pub(crate) mod core;
+mod ending;
 mod epoch_scenario;
+mod errors;
 mod events;
 mod group;
+mod perform;
 mod remote;
 mod remote_link;
+mod retiring;
+mod run_loop;
 mod sim_events;
 mod sim_watch;
+mod start;
 mod status;
 mod stray_watch;
 mod swap_server;
@@ -23,52 +30,41 @@ use std::ffi::OsString;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use fleet_protocol::cli::RunTarget;
+use fleet_protocol::event_kind::EventKind;
 use fleet_protocol::node::create_node;
-use fleet_protocol::ranges;
+
 use fleet_protocol::results::{EndReason, RemoteResult, Resources};
 use fleet_protocol::scenario::groups::list_ids;
-use fleet_protocol::scenario::{ControllerProgram, ResolvedScenario, RestartPolicy};
+use fleet_protocol::scenario::{ControllerProgram, ResolvedScenario};
 use fleet_protocol::services;
-use fleet_protocol::shutdown;
 use fleet_protocol::sim_args::SimArgs;
 use fleet_protocol::wire::{
     ControlKind, ControlRequest, Refusal, RunPhase, RunStatus, SCHEMA_VERSION,
 };
 use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::update_connections::UpdateConnections;
 use serde_json::json;
 
 use crate::cli::Pin;
 use crate::launch::{describe, ChildProcess, Program};
-use crate::progress::Progress;
 use crate::registry::{ChildRecord, GroupRecord};
-use crate::resources::Monitor;
 use controller_launch::{EpochLaunch, Takeover};
 use events::EventLog;
 pub use group::RETIRE_LIMIT;
 use group::{GroupStatus, GroupSup, Purpose, Standby};
-use sim_events::SimEvents;
-use sim_watch::SimWatch;
+use run_loop::Polling;
 use status::StatusFeed;
 use swap_server::{answer, SwapServer};
-use timing::{HUNG_AFTER, STOP_GRACE};
+use timing::STOP_GRACE;
 
 pub use remote::start_bridge;
 pub use remote_link::{RemoteEvent, RemoteLink, RemoteOrder};
 const CONTROLLER_EXIT_GRACE: Duration = Duration::from_secs(3);
-const POLL: Duration = Duration::from_millis(20);
 /// A scripted swap's standby is started this many simulated seconds before its time.
 const SCRIPTED_LEAD: f64 = 2.0;
-/// How often the processes' CPU and memory are sampled.
-const SAMPLE_EVERY: Duration = Duration::from_millis(100);
 /// A pending activation is repeated this often until the sim has switched.
 const RESEND_EVERY: Duration = Duration::from_millis(250);
-/// An active controller that exited with 0 is held this long for the sim's word that it was
-/// asked to (the end of the run, or a swap that retired it); the sim says so before the state
-/// that makes the controller exit, so the word is normally there at the next poll.
-const EXIT_ZERO_HOLD: Duration = Duration::from_secs(2);
 
 /// Everything a run is started from.
 pub struct RunSetup<'a> {
@@ -167,13 +163,8 @@ pub fn supervise(
     }
     crate::strays::become_subreaper();
     let node = create_node(setup.domain, "fleet-manager")?;
-    let feed = StatusFeed::open(&node, setup.scenario.robots.len())?;
-    let control = services::control_service(&node)?
-        .publisher_builder()
-        .create()
-        .with_context(|| format!("{}: cannot create publisher", services::CONTROL_SERVICE))?;
     let swaps = SwapServer::open(&node)?;
-
+    let mut sup = Supervisor::open(setup, &node)?;
     let mut sim = ChildProcess::spawn(
         "fleet-sim",
         setup.sim_bin,
@@ -182,49 +173,7 @@ pub fn supervise(
         &setup.out_dir.join("sim.log"),
         setup.pin.sim_core(),
     )?;
-    let mut monitor = Monitor::new(setup.domain);
-    let mut last_sample = Instant::now();
-    let group_count = setup.scenario.groups.len();
-    let mut sup = Supervisor {
-        setup,
-        events: EventLog::create(&setup.out_dir.join("events.jsonl"))?,
-        control,
-        request_id: 0,
-        next_epoch: group_count as u32 + 1,
-        groups: setup
-            .scenario
-            .groups
-            .iter()
-            .enumerate()
-            .map(|(i, g)| GroupSup::new(i, &g.name, g.host))
-            .collect(),
-        status: RunStatus::default(),
-        feed,
-        launches: BTreeMap::new(),
-        ncpu: std::thread::available_parallelism().map_or(1, |n| n.get()),
-        joins_refused: 0,
-        sim_ran: false,
-    };
-    for g in 0..group_count {
-        let epoch = g as u32 + 1;
-        let launch = epoch_scenario::first_launch(setup, g).map_err(anyhow::Error::msg)?;
-        sup.launches.insert(epoch, launch);
-        if !sup.groups[g].host.is_local() {
-            continue; // the bridge's (supervise/remote.rs)
-        }
-        let first = sup.spawn_controller(epoch, Takeover::Handover)?;
-        let fields = json!({ "epoch": epoch, "pid": first.pid(), "program": sup.program_of(epoch).to_json() });
-        sup.event(g, "controller-started", fields);
-        sup.groups[g].active = Some((epoch, first));
-    }
-    let lockstep_timeout = Duration::from_secs_f64(setup.scenario.timing.lockstep_timeout);
-    let names = setup
-        .scenario
-        .groups
-        .iter()
-        .map(|g| g.name.clone())
-        .collect();
-    let mut sim_watch = SimWatch::new(setup.startup_timeout, lockstep_timeout, names);
+    sup.start_first_controllers()?;
     // The record only helps a later command clean up after a killed manager: a run whose
     // record cannot be updated (a full /tmp) goes on, and says so once.
     let mut record_failed = false;
@@ -240,124 +189,28 @@ pub fn supervise(
         }
     };
     update_record(sup.children(&sim), sup.group_records());
-
-    let mut progress = Progress::new();
-    let mut sim_events = SimEvents::new(setup.out_dir);
-    let mut last_stray_sweep = Instant::now();
-    let outcome = loop {
-        if let Some(signal) = shutdown::requested() {
-            break Outcome::Interrupted(signal);
-        }
-        if let Some(status) = sim.try_exit() {
-            break if status.success() {
-                Outcome::SimFinished
-            } else if let Some(why) = sup.never_connected() {
-                Outcome::ControllerFailed(why)
-            } else {
-                Outcome::SimFailed(failure(&sim, status))
-            };
-        }
-        if let Some(s) = sup.take_status() {
-            sim_watch.heard(&s);
-            progress.update(&s);
-        }
-        if let Some(why) = sim_watch.check(sim.pid()) {
-            break Outcome::SimFailed(why);
-        }
-        sim_events.take(&mut sup.events);
-        if last_sample.elapsed() >= SAMPLE_EVERY {
-            last_sample = Instant::now();
-            monitor.sample(sim.pid(), &sup.controller_pids());
-        }
-        let before = sup.active_epochs();
-        if let Err(why) = sup.watch_controllers() {
-            break Outcome::ControllerFailed(why);
-        }
-        if let Some(link) = remote.as_deref_mut() {
-            if let Err(why) = sup.watch_remote(link) {
-                break Outcome::ControllerFailed(why);
-            }
-        }
-        sup.take_swap_requests(&swaps, remote.as_deref_mut());
-        sup.start_scripted_swaps(remote.as_deref_mut());
-        // Delivers the newest request to a sim that subscribed after it was sent.
-        let _ = sup.control.update_connections();
-        sup.resend_requests();
-        if before != sup.active_epochs() {
-            update_record(sup.children(&sim), sup.group_records());
-        }
-        sup.stop_strays(Some(sim.pid()), &mut last_stray_sweep, false);
-        std::thread::sleep(POLL);
+    let mut polling = Polling::new(setup);
+    let io = run_loop::Io {
+        sim: &mut sim,
+        swaps: &swaps,
+        remote: remote.as_deref_mut(),
+        update_record: &mut update_record,
     };
-    progress.finish();
-    // The sim's last words (it reports before it exits): whether a restart had taken over.
-    sup.take_status();
-    let outcome = match (outcome, sup.unfinished_restart()) {
-        (Outcome::SimFinished, Some(why)) => Outcome::ControllerFailed(why),
-        (outcome, _) => outcome,
-    };
-    let sim_time = sup.status.sim_time;
-    match &outcome {
-        Outcome::SimFinished => {}
-        Outcome::SimFailed(why) => sup
-            .events
-            .log(sim_time, "sim-failed", json!({ "why": why })),
-        Outcome::ControllerFailed(why) => {
-            sup.events
-                .log(sim_time, "controller-failed", json!({ "why": why }))
-        }
-        Outcome::Interrupted(signal) => {
-            sup.events
-                .log(sim_time, "interrupted", json!({ "signal": signal }))
-        }
-    }
-    if !matches!(outcome, Outcome::SimFinished) {
-        // The sim first: on SIGTERM it ends the run and writes the results so far (a stopped
-        // sim is continued first, or the SIGTERM would wait for it).
-        sim.signal(libc::SIGCONT);
-        sim.stop(STOP_GRACE);
-    }
-    sup.stop_controllers(matches!(outcome, Outcome::SimFinished));
-    // Every child has ended: whatever they left behind is stopped now, and named.
-    sim.try_exit();
-    sup.stop_strays(None, &mut last_stray_sweep, true);
+    let outcome = polling.run(&mut sup, io);
+    let outcome = sup.settle(outcome);
+    sup.stop_all(&mut sim, &outcome, &mut polling);
     if let Some(link) = remote.take() {
         link.stop(match &outcome {
             Outcome::SimFinished => "the run is over",
             _ => "the run could not complete",
         });
     }
-    let groups = sup
-        .groups
-        .iter()
-        .map(|g| GroupReport {
-            name: g.name.clone(),
-            restarts: g.restarts,
-            remote: g.remote.clone(),
-        })
-        .collect::<Vec<_>>();
-    let joins_refused = remote_groups(setup).then_some(sup.joins_refused);
-    // The sim has ended: its last located events (and the count of the rest) go in.
-    sim_events.finish(&mut sup.events);
-    let events_failed = sup.events.failure();
-    let programs = sup
-        .launches
-        .iter()
-        .map(|(e, l)| (*e, l.program.clone()))
-        .collect();
+    let report = sup.report(outcome, polling);
     // Ports before the node they belong to.
     drop(sup);
     drop(swaps);
     drop(node);
-    Ok(Report {
-        outcome,
-        restarts: groups.iter().map(|g| g.restarts).sum(),
-        groups,
-        resources: monitor.finish(),
-        events_failed,
-        programs,
-        joins_refused,
-    })
+    Ok(report)
 }
 
 /// Whether the run has a group on another host.
@@ -372,16 +225,38 @@ impl Supervisor<'_> {
     }
 
     /// Appends an event about group `g` (its name in `"group"`).
-    fn event(&mut self, g: usize, event: &str, fields: serde_json::Value) {
+    fn event(&mut self, g: usize, event: EventKind, fields: serde_json::Value) {
         self.event_at(g, self.status.sim_time, event, fields);
     }
 
     /// [`Self::event`] at simulated time `sim_time`.
-    fn event_at(&mut self, g: usize, sim_time: f64, event: &str, mut fields: serde_json::Value) {
+    fn event_at(
+        &mut self,
+        g: usize,
+        sim_time: f64,
+        event: EventKind,
+        mut fields: serde_json::Value,
+    ) {
         if let Some(obj) = fields.as_object_mut() {
             obj.insert("group".into(), self.groups[g].name.clone().into());
         }
         self.events.log(sim_time, event, fields);
+    }
+
+    /// `swap-done` of group `g`: the sim switched from `from` to `to` at `tick` (`more`: the
+    /// host's own fields).
+    fn swap_done(&mut self, g: usize, from: u32, to: u32, tick: u64, more: serde_json::Value) {
+        let mut fields = json!({
+            "from_epoch": from,
+            "to_epoch": to,
+            "tick": tick,
+            "from_program": self.program_of(from).to_json(),
+            "to_program": self.program_of(to).to_json(),
+        });
+        if let (Some(obj), serde_json::Value::Object(more)) = (fields.as_object_mut(), more) {
+            obj.extend(more);
+        }
+        self.event(g, EventKind::SwapDone, fields);
     }
 
     /// What the sim's status says of group `g`.
@@ -423,14 +298,16 @@ impl Supervisor<'_> {
                     "{which}the restarted controller (epoch {}) never became ready: the run \
                      ended {:.1} s after it was started, with its robots stopped",
                     sb.epoch,
-                    sb.since.elapsed().as_secs_f64()
+                    g.core
+                        .standby
+                        .map_or(0.0, |s| s.since.elapsed().as_secs_f64())
                 ));
             }
-            let remote_down = !g.host.is_local() && g.remote_epoch.is_none();
-            (g.restart_at.is_some() || remote_down).then(|| {
+            let remote_down = !g.host.is_local() && g.core.active == 0;
+            (g.core.restart_at.is_some() || remote_down).then(|| {
                 format!(
                     "{which}the run ended before the failed controller (epoch {}) was restarted",
-                    g.failed_epoch
+                    g.core.failed_epoch
                 )
             })
         })
@@ -562,9 +439,7 @@ impl Supervisor<'_> {
     fn resend_requests(&mut self) {
         for g in 0..self.groups.len() {
             let group = &self.groups[g];
-            let waiting = group.standby.is_some()
-                || group.remote_standby.is_some()
-                || group.restart_at.is_some();
+            let waiting = group.core.standby.is_some() || group.core.restart_at.is_some();
             if waiting && group.last_sent.elapsed() > RESEND_EVERY {
                 self.resend_request(g);
             }
@@ -631,7 +506,7 @@ impl Supervisor<'_> {
         self.event_at(
             g,
             sim_time,
-            "controller-failed",
+            EventKind::ControllerFailed,
             json!({ "epoch": epoch, "program": program, "why": why }),
         );
         let mut lines = why.lines();
@@ -646,29 +521,6 @@ impl Supervisor<'_> {
         }
     }
 
-    /// Schedules a restart of group `g` after the backoff, if `[supervision]` allows the
-    /// group one more, and detaches the group meanwhile if another group drives (lockstep
-    /// goes on with those); false if not.
-    fn schedule_restart(&mut self, g: usize) -> bool {
-        let policy = &self.setup.scenario.supervision;
-        let restarts = self.groups[g].restarts;
-        if policy.restart == RestartPolicy::Never || restarts >= policy.max_restarts {
-            return false;
-        }
-        // Doubled per restart, at most the longest backoff allowed (no overflow).
-        let doublings = restarts.min(32) as i32;
-        let backoff = (policy.backoff * 2f64.powi(doublings)).min(ranges::MAX_BACKOFF_S);
-        self.groups[g].restart_at = Some(Instant::now() + Duration::from_secs_f64(backoff));
-        if group::others_drive(&self.groups, g) {
-            // Epoch 0: whichever the sim has in charge or pending. The group has no live
-            // controller now, and the sim may never have switched to the one that failed (a
-            // restart that died before it took over) or may have switched already to a swap's
-            // standby that is killed with the failed one.
-            self.request_detach(g, 0);
-        }
-        true
-    }
-
     fn stop_controllers(&mut self, run_finished: bool) {
         let grace = if run_finished {
             CONTROLLER_EXIT_GRACE
@@ -676,8 +528,6 @@ impl Supervisor<'_> {
             Duration::ZERO
         };
         for g in &mut self.groups {
-            // What a pending swap's answer names as in charge (not epoch 0).
-            let in_charge = g.active_epoch();
             if let Some((_, c)) = g.active.as_mut() {
                 if run_finished {
                     c.wait_or_kill(grace);
@@ -685,30 +535,18 @@ impl Supervisor<'_> {
                     c.stop(STOP_GRACE);
                 }
             }
-            if let Some(mut sb) = g.standby.take() {
+            let local = g.standby.take().map(|mut sb| {
                 sb.child.stop(STOP_GRACE);
-                if let Purpose::Cli(Some(reply)) = sb.purpose {
-                    answer(
-                        reply,
-                        false,
-                        in_charge,
-                        sb.epoch,
-                        0,
-                        "the run ended before the swap",
-                    );
-                }
-            }
-            if let Some(sb) = g.remote_standby.take() {
-                if let Purpose::Cli(Some(reply)) = sb.purpose {
-                    answer(
-                        reply,
-                        false,
-                        in_charge,
-                        sb.epoch,
-                        0,
-                        "the run ended before the swap",
-                    );
-                }
+                sb.purpose
+            });
+            let remote = g.remote_standby.take().map(|sb| sb.purpose);
+            // A swap in flight when the run ended is answered as failed.
+            let cut = g.core.run_over();
+            if let (Some((epoch, in_charge)), Some(Purpose::Cli(Some(reply)))) =
+                (cut, local.or(remote))
+            {
+                let why = "the run ended before the swap";
+                answer(reply, false, in_charge, epoch, 0, why);
             }
             for mut r in g.retiring.drain(..) {
                 r.child.stop(STOP_GRACE);
