@@ -3,6 +3,7 @@
 
 use std::time::{Duration, Instant};
 
+use fleet_protocol::group_set::GroupSet;
 use fleet_protocol::results::RemoteResult;
 use fleet_protocol::scenario::Host;
 use fleet_protocol::wire::{ControlRequest, RunStatus, MAX_GROUPS};
@@ -181,7 +182,7 @@ impl GroupStatus<'_> {
     /// Whether the sim's watchdog holds this group's robots stopped.
     pub fn watchdog(&self) -> bool {
         if self.per_group() {
-            self.0.watchdog_groups & (1 << self.1) != 0
+            GroupSet::from_wire(self.0.watchdog_groups).contains(self.1)
         } else {
             self.0.watchdog_active != 0
         }

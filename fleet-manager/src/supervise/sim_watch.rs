@@ -6,6 +6,7 @@
 
 use std::time::{Duration, Instant};
 
+use fleet_protocol::group_set::GroupSet;
 use fleet_protocol::wire::{RunPhase, RunStatus, WaitReason};
 
 /// Reports come every 100 ms from a sim that runs or waits; this much silence is a stuck sim
@@ -129,7 +130,7 @@ impl SimWatch {
                  bound of {}",
                 status.tick,
                 reason.as_str(),
-                self.of_groups(status.waiting_groups),
+                self.of_groups(GroupSet::from_wire(status.waiting_groups)),
                 secs(waited),
                 secs(bound)
             )
@@ -139,13 +140,14 @@ impl SimWatch {
 
 impl SimWatch {
     /// ` (group b)`: the groups a wait is for, when the run has several.
-    fn of_groups(&self, bits: u32) -> String {
-        if self.groups.len() < 2 || bits == 0 {
+    fn of_groups(&self, groups: GroupSet) -> String {
+        if self.groups.len() < 2 || groups.is_empty() {
             return String::new();
         }
-        let names: Vec<&str> = (0..self.groups.len().min(32))
-            .filter(|g| bits & (1 << g) != 0)
-            .map(|g| self.groups[g].as_str())
+        let names: Vec<&str> = groups
+            .iter()
+            .filter_map(|g| self.groups.get(g))
+            .map(String::as_str)
             .collect();
         let s = if names.len() == 1 { "" } else { "s" };
         format!(" (group{s} {})", names.join(", "))
