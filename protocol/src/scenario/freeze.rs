@@ -11,13 +11,10 @@
 //! The serde form ([`RawScenario`]) is also what a JSON view of a resolved scenario uses.
 
 use super::raw::{
-    AvoidanceSection, ControllerSection, ParkingSection, PurePursuitSection, RawEvent, RawObstacle,
-    RawPath, RawScenario, RawSwap, RawTrajectory, RobotEntry, RobotSection, ScenarioSection,
-    SupervisionSection, TimingSection, TrackingSection, WorldSection,
+    ControllerSection, PurePursuitSection, RawEvent, RawPath, RawScenario, RawSwap, RawTrajectory,
+    RobotEntry, RobotSection, ScenarioSection, TrackingSection, WorldSection,
 };
-use super::{
-    settings, ControllerProgram, Obstacle, ResolvedScenario, RobotParams, RobotSpec, Task,
-};
+use super::{settings, ControllerProgram, ResolvedScenario, RobotParams, RobotSpec, Task};
 
 /// How a frozen file begins: a scenario file that does is read with the larger bound of a
 /// frozen one ([`super::limits::MAX_FROZEN_FILE_BYTES`]).
@@ -64,20 +61,9 @@ pub fn to_raw(s: &ResolvedScenario) -> RawScenario {
             duration: s.duration,
             stop_when_done: s.stop_when_done,
         },
-        timing: TimingSection {
-            physics_hz: s.timing.physics_hz,
-            control_hz: s.timing.control_hz,
-            mode: s.timing.mode,
-            command_timeout: s.timing.command_timeout,
-            lockstep_timeout: s.timing.lockstep_timeout,
-            pipeline: s.timing.pipeline,
-            physics_threads: s.timing.physics_threads,
-        },
-        world: WorldSection {
-            size: s.world.size,
-            friction: s.world.friction,
-            obstacles: s.world.obstacles.iter().map(obstacle).collect(),
-        },
+        // The sections that are their own resolved form are written as they are.
+        timing: s.timing.clone(),
+        world: WorldSection::frozen(&s.world),
         robot: section(&defaults),
         controller: ControllerSection {
             // Absent for the built-in one: a frozen copy of a run that names no program reads
@@ -86,13 +72,7 @@ pub fn to_raw(s: &ResolvedScenario) -> RawScenario {
                 ControllerProgram::Builtin => None,
                 program => Some(program.to_value()),
             },
-            parking: ParkingSection {
-                k1: s.parking.k1,
-                k2: s.parking.k2,
-                k3: s.parking.k3,
-                position_tolerance: s.parking.position_tolerance,
-                heading_tolerance: s.parking.heading_tolerance,
-            },
+            parking: s.parking,
             tracking: TrackingSection {
                 kp: s.tracking.kp,
                 kd: s.tracking.kd,
@@ -103,21 +83,13 @@ pub fn to_raw(s: &ResolvedScenario) -> RawScenario {
                 lookahead: s.tracking.lookahead,
                 min_speed: s.tracking.min_speed,
             },
-            avoidance: AvoidanceSection {
-                enabled: s.avoidance.enabled,
-                time_horizon: s.avoidance.time_horizon,
-                neighbours: s.avoidance.neighbours,
-                radius: s.avoidance.radius,
-                obstacle_horizon: s.avoidance.obstacle_horizon,
-            },
+            avoidance: s.avoidance,
         },
         robots: s.robots.iter().map(|r| robot(r, &defaults)).collect(),
         fleet: None,
-        supervision: SupervisionSection {
-            restart: s.supervision.restart,
-            max_restarts: s.supervision.max_restarts,
-            backoff: s.supervision.backoff,
-        },
+        supervision: s.supervision,
+        noise: s.noise,
+        sensors: s.sensors,
         events: s
             .swaps
             .iter()
@@ -193,21 +165,6 @@ fn section(p: &RobotParams) -> RobotSection {
         max_wheel_torque: p.max_wheel_torque,
         v_max: p.v_max,
         omega_max: p.omega_max,
-    }
-}
-
-fn obstacle(o: &Obstacle) -> RawObstacle {
-    match *o {
-        Obstacle::Box {
-            center,
-            size,
-            angle,
-        } => RawObstacle::Box {
-            center,
-            size,
-            angle,
-        },
-        Obstacle::Circle { center, radius } => RawObstacle::Circle { center, radius },
     }
 }
 

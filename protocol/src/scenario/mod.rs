@@ -9,7 +9,7 @@
 //! regular-only, bounded and without blocking ([`read`]); what a scenario may ask is bounded
 //! in [`limits`].
 
-mod avoidance;
+mod checker;
 pub mod command;
 mod fleet;
 pub mod freeze;
@@ -18,6 +18,7 @@ pub mod groups;
 pub mod limits;
 pub mod raw;
 pub mod read;
+pub mod section;
 pub mod settings;
 mod validate;
 
@@ -50,36 +51,8 @@ impl Pose {
     }
 }
 
-#[derive(Debug, Clone, PartialEq)]
-pub struct Timing {
-    pub physics_hz: u32,
-    pub control_hz: u32,
-    pub mode: Mode,
-    /// Realtime watchdog (s of wall-clock time without a fresh command).
-    pub command_timeout: f64,
-    /// Lockstep watchdog (s of wall-clock time the sim waits for one tick's commands).
-    pub lockstep_timeout: f64,
-    /// Pipelined lockstep: physics of tick k+1 runs (on the commands of tick k−1) while the
-    /// controller computes tick k. Lockstep only.
-    pub pipeline: bool,
-    /// rapier's worker threads; 0: chosen by the mode.
-    pub physics_threads: u32,
-}
-
-impl Timing {
-    /// Physics steps per control tick.
-    pub fn steps_per_tick(&self) -> u32 {
-        self.physics_hz / self.control_hz
-    }
-
-    pub fn physics_dt(&self) -> f64 {
-        1.0 / self.physics_hz as f64
-    }
-
-    pub fn control_dt(&self) -> f64 {
-        1.0 / self.control_hz as f64
-    }
-}
+/// `[timing]` resolved: the section itself, `--mode` laid over its `mode`.
+pub type Timing = section::TimingSection;
 
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(tag = "shape", rename_all = "kebab-case")]
@@ -129,49 +102,18 @@ impl RobotParams {
     }
 }
 
-/// The parking law's gains and the tolerances that say a robot is parked.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ParkingSettings {
-    pub k1: f64,
-    pub k2: f64,
-    pub k3: f64,
-    pub position_tolerance: f64,
-    pub heading_tolerance: f64,
-}
+/// The parking law's gains and the tolerances that say a robot is parked: the
+/// `[controller.parking]` section itself.
+pub type ParkingSettings = section::ParkingSection;
 
-/// `[controller.avoidance]`: reciprocal velocity-obstacle avoidance between each robot's task
-/// law and its command.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AvoidanceSettings {
-    pub enabled: bool,
-    /// How far ahead (s) a neighbour's velocity obstacle reaches.
-    pub time_horizon: f64,
-    /// At most this many nearest neighbours are considered per robot.
-    pub neighbours: u32,
-    /// A robot's radius for avoidance (m); `None`: its footprint's circumscribed circle plus
-    /// [`AvoidanceSettings::RADIUS_MARGIN`].
-    pub radius: Option<f64>,
-    /// How far ahead (s) walls and obstacles are avoided.
-    pub obstacle_horizon: f64,
-}
+/// `[controller.avoidance]` resolved: the section itself.
+pub type AvoidanceSettings = section::AvoidanceSection;
 
-impl AvoidanceSettings {
-    /// Added to the circumscribed circle when no `radius` is given (m).
-    pub const RADIUS_MARGIN: f64 = 0.05;
-    pub const DEFAULT: Self = Self {
-        enabled: false,
-        time_horizon: 2.0,
-        neighbours: 10,
-        radius: None,
-        obstacle_horizon: 1.0,
-    };
+/// `[noise]` resolved: the section itself (nothing simulates it yet: only all-zero is accepted).
+pub type Noise = section::NoiseSection;
 
-    /// The avoidance radius of a robot with `params`.
-    pub fn radius_of(&self, params: &RobotParams) -> f64 {
-        self.radius
-            .unwrap_or(params.bounding_radius() + Self::RADIUS_MARGIN)
-    }
-}
+/// `[sensors]` resolved: the section itself (nothing simulates them yet: only off is accepted).
+pub type Sensors = section::SensorsSection;
 
 /// Gains of the tracking laws and the reference's time scaling.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -253,14 +195,8 @@ pub struct RobotSpec {
     pub task: Task,
 }
 
-/// What the manager does when the controller fails.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Supervision {
-    pub restart: RestartPolicy,
-    pub max_restarts: u32,
-    /// Seconds before the first restart, doubled for each further one.
-    pub backoff: f64,
-}
+/// What the manager does when the controller fails: the `[supervision]` section itself.
+pub type Supervision = section::SupervisionSection;
 
 /// A scripted live swap: at the first control tick with t ≥ `at`, hand control to a new
 /// controller whose settings are the run's with `set` applied.
@@ -297,6 +233,10 @@ pub struct ResolvedScenario {
     /// Whether the groups were given (`[[controllers]]`), so the frozen form writes them back.
     pub explicit_groups: bool,
     pub supervision: Supervision,
+    /// `[noise]` as given (`None`: no table, and the frozen form writes none).
+    pub noise: Option<Noise>,
+    /// `[sensors]` as given (`None`: no table, and the frozen form writes none).
+    pub sensors: Option<Sensors>,
     pub swaps: Vec<SwapEvent>,
     pub robots: Vec<RobotSpec>,
     /// How many of `robots` were listed explicitly (the rest were generated by `[fleet]`).

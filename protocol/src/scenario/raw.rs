@@ -1,9 +1,16 @@
 //! The scenario file as written: serde types that mirror the TOML one to one.
 //!
-//! Keys are kebab-case and unknown keys are rejected. Defaults live here (`#[serde(default)]`);
-//! checks live in `validate.rs`.
+//! Keys are kebab-case and unknown keys are rejected. The sections whose every key is a plain
+//! setting live in [`super::section`], each with its checks beside it; the robots, the
+//! generated fleet, the tasks, the groups and the events are here, checked in `validate.rs`.
 
 use serde::{Deserialize, Serialize};
+
+pub use super::section::{
+    AvoidanceSection, ContactSection, LidarSection, NeighboursSection, NoiseSection,
+    ParkingSection, PurePursuitSection, ScenarioSection, SensorsSection, SupervisionSection,
+    TimingSection, TrackingSection, WorldSection,
+};
 
 #[derive(Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
@@ -22,6 +29,12 @@ pub struct RawScenario {
     pub fleet: Option<FleetSection>,
     #[serde(default)]
     pub supervision: SupervisionSection,
+    /// `[noise]`: absent, a run without noise; written back only when given.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise: Option<NoiseSection>,
+    /// `[sensors]`: absent, no sensor; written back only when given.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensors: Option<SensorsSection>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub events: Vec<RawEvent>,
     /// `[[controllers]]`: controller groups ([`super::groups`]); none: one group with every
@@ -57,26 +70,6 @@ pub enum RestartPolicy {
     Never,
 }
 
-/// `[supervision]`: what the manager does when the controller fails.
-#[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, rename_all = "kebab-case", default)]
-pub struct SupervisionSection {
-    pub restart: RestartPolicy,
-    pub max_restarts: u32,
-    /// Seconds before the first restart; doubled for each further one.
-    pub backoff: f64,
-}
-
-impl Default for SupervisionSection {
-    fn default() -> Self {
-        Self {
-            restart: RestartPolicy::OnFailure,
-            max_restarts: 3,
-            backoff: 0.2,
-        }
-    }
-}
-
 /// `[[events]]`: things that happen at a simulated time.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
@@ -101,22 +94,6 @@ pub struct RawSwap {
     pub group: Option<String>,
 }
 
-#[derive(Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, rename_all = "kebab-case")]
-pub struct ScenarioSection {
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub name: Option<String>,
-    #[serde(default)]
-    pub seed: u64,
-    pub duration: f64,
-    #[serde(default = "yes")]
-    pub stop_when_done: bool,
-}
-
-fn yes() -> bool {
-    true
-}
-
 #[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum Mode {
@@ -136,50 +113,7 @@ impl Mode {
     }
 }
 
-#[derive(Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, rename_all = "kebab-case", default)]
-pub struct TimingSection {
-    pub physics_hz: u32,
-    pub control_hz: u32,
-    pub mode: Mode,
-    pub command_timeout: f64,
-    pub lockstep_timeout: f64,
-    /// Lockstep only: step physics for tick k+1 while the controller computes tick k (the
-    /// commands of tick k−1 drive it: realtime's one-tick actuation delay, deterministic).
-    pub pipeline: bool,
-    /// rapier's worker threads; 0: chosen by the mode (see configs/README.md).
-    pub physics_threads: u32,
-}
-
-impl Default for TimingSection {
-    fn default() -> Self {
-        Self {
-            physics_hz: 200,
-            control_hz: 50,
-            mode: Mode::Lockstep,
-            command_timeout: 0.1,
-            lockstep_timeout: 5.0,
-            pipeline: false,
-            physics_threads: 0,
-        }
-    }
-}
-
-#[derive(Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, rename_all = "kebab-case")]
-pub struct WorldSection {
-    pub size: [f64; 2],
-    #[serde(default = "default_friction")]
-    pub friction: f64,
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub obstacles: Vec<RawObstacle>,
-}
-
-fn default_friction() -> f64 {
-    0.8
-}
-
-#[derive(Debug, Deserialize, Serialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub enum RawObstacle {
     Box {
@@ -234,71 +168,6 @@ pub struct ControllerSection {
     pub avoidance: AvoidanceSection,
 }
 
-/// `[controller.avoidance]`: reciprocal collision avoidance between each robot's task law
-/// and its command.
-#[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, rename_all = "kebab-case", default)]
-pub struct AvoidanceSection {
-    pub enabled: bool,
-    pub time_horizon: f64,
-    pub neighbours: u32,
-    /// Absent: each robot's footprint's circumscribed circle plus a margin.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub radius: Option<f64>,
-    pub obstacle_horizon: f64,
-}
-
-impl Default for AvoidanceSection {
-    fn default() -> Self {
-        let d = super::AvoidanceSettings::DEFAULT;
-        Self {
-            enabled: d.enabled,
-            time_horizon: d.time_horizon,
-            neighbours: d.neighbours,
-            radius: d.radius,
-            obstacle_horizon: d.obstacle_horizon,
-        }
-    }
-}
-
-/// `[controller.tracking]`: the flatness tracking law and the reference's time scaling.
-#[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, rename_all = "kebab-case", default)]
-pub struct TrackingSection {
-    pub kp: [f64; 2],
-    pub kd: [f64; 2],
-    pub switch_distance: f64,
-    pub speed_margin: f64,
-}
-
-impl Default for TrackingSection {
-    fn default() -> Self {
-        Self {
-            kp: [2.0, 2.0],
-            kd: [1.5, 1.5],
-            switch_distance: 0.3,
-            speed_margin: 0.9,
-        }
-    }
-}
-
-/// `[controller.pure-pursuit]`.
-#[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, rename_all = "kebab-case", default)]
-pub struct PurePursuitSection {
-    pub lookahead: f64,
-    pub min_speed: f64,
-}
-
-impl Default for PurePursuitSection {
-    fn default() -> Self {
-        Self {
-            lookahead: 0.6,
-            min_speed: 0.1,
-        }
-    }
-}
-
 /// `trajectory = { … }`: cubic flat outputs from the start to `goal`, tracked, then parked.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
@@ -341,28 +210,6 @@ pub struct RawPath {
     pub tracker: Tracker,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub park: Option<[f64; 3]>,
-}
-
-#[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, rename_all = "kebab-case", default)]
-pub struct ParkingSection {
-    pub k1: f64,
-    pub k2: f64,
-    pub k3: f64,
-    pub position_tolerance: f64,
-    pub heading_tolerance: f64,
-}
-
-impl Default for ParkingSection {
-    fn default() -> Self {
-        Self {
-            k1: 0.5,
-            k2: 1.2,
-            k3: 0.8,
-            position_tolerance: 0.05,
-            heading_tolerance: 0.1,
-        }
-    }
 }
 
 /// One `[[robots]]` entry: a start pose, a task, and optional overrides of `[robot]`.

@@ -1,87 +1,19 @@
 //! Turns a [`RawScenario`] into a [`ResolvedScenario`], refusing anything that makes no sense
-//! with the key that is wrong.
+//! with the key that is wrong. The plain sections check themselves ([`super::section`]); the
+//! robots, the generated fleet, the tasks, the groups and the events are checked here.
 
 use std::collections::HashMap;
 
 use super::groups::GroupChoice;
-use super::limits::{MAX_ANGLE_RAD, MAX_MAGNITUDE, MAX_SEED};
-use super::raw::{RawObstacle, RawScenario, RobotEntry, RobotSection};
+use super::raw::{ControllerSection, RawEvent, RawScenario, RobotEntry, RobotSection};
+use super::section::{Keys, Section};
 use super::{
-    fleet, geometry, ControllerProgram, Obstacle, Overrides, ParkingSettings, Pose,
-    ResolvedScenario, RobotParams, RobotSpec, ScenarioError, Supervision, SwapEvent, Task, Timing,
-    TrackingSettings, World,
+    fleet, geometry, ControllerProgram, Overrides, Pose, ResolvedScenario, RobotParams, RobotSpec,
+    ScenarioError, SwapEvent, Task, TrackingSettings, World,
 };
-use crate::ranges::{
-    self, Zero, MAX_BACKOFF_S, MAX_CONTROL_HZ, MAX_DURATION_S, MAX_PHYSICS_HZ, MAX_RESTARTS,
-    MAX_TIMEOUT_S,
-};
+use crate::ranges::{self, Zero, MAX_DURATION_S};
 
-/// rapier's worker threads, at most.
-const MAX_PHYSICS_THREADS: u32 = 64;
-
-/// Builds [`ScenarioError::Invalid`] for one key.
-pub(super) struct Checker<'a> {
-    pub origin: &'a str,
-}
-
-impl Checker<'_> {
-    pub fn fail(&self, key: impl Into<String>, message: impl Into<String>) -> ScenarioError {
-        ScenarioError::Invalid {
-            path: self.origin.to_owned(),
-            key: key.into(),
-            message: message.into(),
-        }
-    }
-
-    /// Finite, and within [`MAX_MAGNITUDE`]: every such number may reach the physics
-    /// engine's `f32`s, where a larger one is infinite.
-    pub fn finite(&self, key: &str, values: &[f64]) -> Result<(), ScenarioError> {
-        if let Some(v) = values.iter().find(|v| !v.is_finite()) {
-            return Err(self.fail(key, format!("must be a finite number, got {v}")));
-        }
-        match values.iter().find(|v| v.abs() > MAX_MAGNITUDE) {
-            Some(v) => Err(self.fail(
-                key,
-                format!(
-                    "must be within ±{MAX_MAGNITUDE:e} (the physics engine's 32-bit floats), \
-                     got {v:e}"
-                ),
-            )),
-            None => Ok(()),
-        }
-    }
-
-    /// An angle (rad): finite and within ±[`MAX_ANGLE_RAD`].
-    pub fn angle(&self, key: &str, value: f64) -> Result<(), ScenarioError> {
-        if !value.is_finite() {
-            return Err(self.fail(key, format!("must be a finite number, got {value}")));
-        }
-        if value.abs() > MAX_ANGLE_RAD {
-            return Err(self.fail(
-                key,
-                format!("must be an angle within ±{MAX_ANGLE_RAD} rad, got {value:e}"),
-            ));
-        }
-        Ok(())
-    }
-
-    /// A pose `[x, y, heading]`: finite, its heading an [`angle`](Self::angle).
-    pub fn pose(&self, key: &str, pose: &[f64; 3]) -> Result<(), ScenarioError> {
-        self.finite(key, &pose[..2])?;
-        self.angle(&format!("{key}[2]"), pose[2])
-    }
-
-    pub fn positive(&self, key: &str, values: &[f64]) -> Result<(), ScenarioError> {
-        self.finite(key, values)?;
-        match values.iter().find(|v| **v <= 0.0) {
-            Some(v) => Err(self.fail(key, format!("must be greater than zero, got {v}"))),
-            None => Ok(()),
-        }
-    }
-}
-
-/// Longest `scenario.name`: it is shown in every report and names the results folder.
-const MAX_NAME_CHARS: usize = 128;
+pub(super) use super::checker::Checker;
 
 pub(super) fn resolve(
     raw: RawScenario,
@@ -90,39 +22,13 @@ pub(super) fn resolve(
     overrides: &Overrides,
 ) -> Result<ResolvedScenario, ScenarioError> {
     let c = Checker { origin };
-    seconds(
-        &c,
-        "scenario.duration",
-        raw.scenario.duration,
-        Zero::Refused,
-        MAX_DURATION_S,
-    )?;
-    if raw.scenario.seed > MAX_SEED {
-        return Err(c.fail(
-            "scenario.seed",
-            format!(
-                "must be in [0, {MAX_SEED}] (a TOML integer, as every process reads it), got {}",
-                raw.scenario.seed
-            ),
-        ));
-    }
-    let name = raw.scenario.name.unwrap_or_else(|| default_name.to_owned());
-    if name.trim().is_empty() {
-        return Err(c.fail("scenario.name", "must not be empty"));
-    }
-    let name_chars = name.chars().count();
-    if name_chars > MAX_NAME_CHARS {
-        return Err(c.fail(
-            "scenario.name",
-            format!(
-                "is {name_chars} characters long, over the limit of {MAX_NAME_CHARS} (without a \
-                 name, the file's name is used)"
-            ),
-        ));
-    }
-
-    let timing = timing(&c, &raw.timing, overrides)?;
-    let world = world(&c, &raw.world)?;
+    raw.scenario.checked(&c)?;
+    let name = raw.scenario.name(&Keys::new(&c), default_name)?;
+    let mut timing = raw.timing.clone();
+    timing.mode = overrides.mode.unwrap_or(timing.mode);
+    timing.checked(&c)?;
+    raw.world.checked(&c)?;
+    let world = raw.world.resolved();
     let defaults = robot_params(&c, "robot", &raw.robot)?;
     let controller_program = match &raw.controller.command {
         None => ControllerProgram::Builtin,
@@ -130,118 +36,16 @@ pub(super) fn resolve(
             ControllerProgram::from_value(v).map_err(|why| c.fail("controller.command", why))?
         }
     };
-
     let (parking, tracking, avoidance) = controller_settings(&c, &raw.controller)?;
-
-    let sup = &raw.supervision;
-    seconds(
-        &c,
-        "supervision.backoff",
-        sup.backoff,
-        Zero::Allowed,
-        MAX_BACKOFF_S,
-    )?;
-    ranges::count(sup.max_restarts.into(), 0, MAX_RESTARTS.into())
-        .map_err(|e| c.fail("supervision.max-restarts", e))?;
-    let supervision = Supervision {
-        restart: sup.restart,
-        max_restarts: sup.max_restarts,
-        backoff: sup.backoff,
-    };
-    let mut swaps = Vec::new();
-    for (i, e) in raw.events.iter().enumerate() {
-        let key = format!("events[{i}]");
-        let at = format!("{key}.at");
-        seconds(&c, &at, e.at, Zero::Allowed, MAX_DURATION_S)?;
-        let Some(swap) = &e.swap_controller else {
-            return Err(c.fail(
-                &key,
-                "names no event: give it `swap-controller = { set = { … } }`",
-            ));
-        };
-        let mut set = Vec::new();
-        for (k, v) in &swap.set {
-            super::settings::check_swap_setting(k).map_err(|why| {
-                c.fail(
-                    format!("{key}.swap-controller.set"),
-                    format!("`{k}`: {why}"),
-                )
-            })?;
-            set.push(format!("{k}={v}"));
-        }
-        let command = swap
-            .command
-            .as_ref()
-            .map(|v| {
-                ControllerProgram::from_value(v)
-                    .map_err(|why| c.fail(format!("{key}.swap-controller.command"), why))
-            })
-            .transpose()?;
-        swaps.push((
-            SwapEvent {
-                at: e.at,
-                set,
-                command,
-                group: 0,
-            },
-            swap.group.clone(),
-        ));
+    raw.supervision.checked(&c)?;
+    if let Some(noise) = &raw.noise {
+        noise.checked(&c)?;
     }
-
-    super::limits::check_fleet_size(&c, "robots", raw.robots.len())?;
-    let mut robots = Vec::with_capacity(raw.robots.len());
-    for (i, entry) in raw.robots.iter().enumerate() {
-        robots.push(explicit_robot(&c, i, entry, &raw.robot)?);
+    if let Some(sensors) = &raw.sensors {
+        sensors.check_all(&c, timing.control_hz)?;
     }
-    let explicit_robots = robots.len();
-
-    let generated = match (overrides.robots, &raw.fleet) {
-        (Some(total), _) if total < explicit_robots => {
-            return Err(c.fail(
-                "--robots",
-                format!("{total} is fewer than the {explicit_robots} robots listed in [[robots]]"),
-            ))
-        }
-        (Some(total), _) => total - explicit_robots,
-        (None, Some(f)) => f.count,
-        (None, None) => 0,
-    };
-    // Refused before anything is generated: the key that asked for too many.
-    let size_key = if overrides.robots.is_some() {
-        "--robots"
-    } else {
-        "fleet.count"
-    };
-    super::limits::check_fleet_size(&c, size_key, explicit_robots.saturating_add(generated))?;
-    if generated > 0 {
-        let default_fleet = super::raw::FleetSection {
-            count: generated,
-            layout: Default::default(),
-            goals: Default::default(),
-            spacing: None,
-            start_region: None,
-            goal_region: None,
-            goal_offset: None,
-            start_heading: Default::default(),
-            goal_heading: Default::default(),
-        };
-        let section = raw.fleet.as_ref().unwrap_or(&default_fleet);
-        let spec = fleet::FleetRequest {
-            count: generated,
-            section,
-            params: defaults,
-            world: &world,
-            seed: raw.scenario.seed,
-            first_id: explicit_robots,
-        };
-        robots.extend(fleet::generate(&c, &spec, &robots)?);
-    }
-    if robots.is_empty() {
-        return Err(c.fail(
-            "robots",
-            "the scenario has no robot: add [[robots]] entries or a [fleet] with count > 0",
-        ));
-    }
+    let swaps = swap_events(&c, &raw.events)?;
+    let (robots, explicit_robots) = fleet_robots(&c, &raw, overrides, defaults, &world)?;
     check_placement(&c, &world, &robots)?;
 
     let explicit_groups = !raw.controllers.is_empty();
@@ -280,12 +84,128 @@ pub(super) fn resolve(
         controller_program,
         groups,
         explicit_groups,
-        supervision,
+        supervision: raw.supervision,
+        noise: raw.noise,
+        sensors: raw.sensors,
         swaps,
         robots,
         explicit_robots,
         source: None,
     })
+}
+
+/// The `[[events]]` swaps, in the file's order, each with the group it names (resolved once
+/// the groups are).
+fn swap_events(
+    c: &Checker,
+    events: &[RawEvent],
+) -> Result<Vec<(SwapEvent, Option<String>)>, ScenarioError> {
+    let mut swaps = Vec::new();
+    for (i, e) in events.iter().enumerate() {
+        let key = format!("events[{i}]");
+        let at = format!("{key}.at");
+        seconds(c, &at, e.at, Zero::Allowed, MAX_DURATION_S)?;
+        let Some(swap) = &e.swap_controller else {
+            return Err(c.fail(
+                &key,
+                "names no event: give it `swap-controller = { set = { … } }`",
+            ));
+        };
+        let mut set = Vec::new();
+        for (k, v) in &swap.set {
+            super::settings::check_swap_setting(k).map_err(|why| {
+                c.fail(
+                    format!("{key}.swap-controller.set"),
+                    format!("`{k}`: {why}"),
+                )
+            })?;
+            set.push(format!("{k}={v}"));
+        }
+        let command = swap
+            .command
+            .as_ref()
+            .map(|v| {
+                ControllerProgram::from_value(v)
+                    .map_err(|why| c.fail(format!("{key}.swap-controller.command"), why))
+            })
+            .transpose()?;
+        swaps.push((
+            SwapEvent {
+                at: e.at,
+                set,
+                command,
+                group: 0,
+            },
+            swap.group.clone(),
+        ));
+    }
+    Ok(swaps)
+}
+
+/// The whole fleet: the `[[robots]]`, then the robots `[fleet]` (or `--robots`) generates;
+/// and how many were listed.
+fn fleet_robots(
+    c: &Checker,
+    raw: &RawScenario,
+    overrides: &Overrides,
+    defaults: RobotParams,
+    world: &World,
+) -> Result<(Vec<RobotSpec>, usize), ScenarioError> {
+    super::limits::check_fleet_size(c, "robots", raw.robots.len())?;
+    let mut robots = Vec::with_capacity(raw.robots.len());
+    for (i, entry) in raw.robots.iter().enumerate() {
+        robots.push(explicit_robot(c, i, entry, &raw.robot)?);
+    }
+    let explicit_robots = robots.len();
+
+    let generated = match (overrides.robots, &raw.fleet) {
+        (Some(total), _) if total < explicit_robots => {
+            return Err(c.fail(
+                "--robots",
+                format!("{total} is fewer than the {explicit_robots} robots listed in [[robots]]"),
+            ))
+        }
+        (Some(total), _) => total - explicit_robots,
+        (None, Some(f)) => f.count,
+        (None, None) => 0,
+    };
+    // Refused before anything is generated: the key that asked for too many.
+    let size_key = if overrides.robots.is_some() {
+        "--robots"
+    } else {
+        "fleet.count"
+    };
+    super::limits::check_fleet_size(c, size_key, explicit_robots.saturating_add(generated))?;
+    if generated > 0 {
+        let default_fleet = super::raw::FleetSection {
+            count: generated,
+            layout: Default::default(),
+            goals: Default::default(),
+            spacing: None,
+            start_region: None,
+            goal_region: None,
+            goal_offset: None,
+            start_heading: Default::default(),
+            goal_heading: Default::default(),
+        };
+        let section = raw.fleet.as_ref().unwrap_or(&default_fleet);
+        let spec = fleet::FleetRequest {
+            count: generated,
+            section,
+            params: defaults,
+            world,
+            seed: raw.scenario.seed,
+            first_id: explicit_robots,
+        };
+        robots.extend(fleet::generate(c, &spec, &robots)?);
+    }
+    if robots.is_empty() {
+        return Err(c.fail(
+            "robots",
+            "the scenario has no robot: add [[robots]] entries or a [fleet] with count > 0",
+        ));
+    }
+    Ok((robots, explicit_robots))
 }
 
 /// The group an `[[events]]` swap names: required when there are several (a remote group's
@@ -326,45 +246,19 @@ fn swap_group(
 /// `settings` laid over it).
 pub(super) fn controller_settings(
     c: &Checker,
-    controller: &super::raw::ControllerSection,
-) -> Result<(ParkingSettings, TrackingSettings, super::AvoidanceSettings), ScenarioError> {
-    let p = &controller.parking;
-    c.positive("controller.parking.k1", &[p.k1])?;
-    c.positive("controller.parking.k2", &[p.k2])?;
-    c.positive("controller.parking.k3", &[p.k3])?;
-    c.positive(
-        "controller.parking.position-tolerance",
-        &[p.position_tolerance],
-    )?;
-    c.positive(
-        "controller.parking.heading-tolerance",
-        &[p.heading_tolerance],
-    )?;
-    let parking = ParkingSettings {
-        k1: p.k1,
-        k2: p.k2,
-        k3: p.k3,
-        position_tolerance: p.position_tolerance,
-        heading_tolerance: p.heading_tolerance,
-    };
-
-    let t = &controller.tracking;
-    c.positive("controller.tracking.kp", &t.kp)?;
-    c.positive("controller.tracking.kd", &t.kd)?;
-    c.positive("controller.tracking.switch-distance", &[t.switch_distance])?;
-    c.positive("controller.tracking.speed-margin", &[t.speed_margin])?;
-    if t.speed_margin > 1.0 {
-        return Err(c.fail(
-            "controller.tracking.speed-margin",
-            format!(
-                "{} is above 1: the reference would exceed the limits",
-                t.speed_margin
-            ),
-        ));
-    }
-    let pp = &controller.pure_pursuit;
-    c.positive("controller.pure-pursuit.lookahead", &[pp.lookahead])?;
-    c.positive("controller.pure-pursuit.min-speed", &[pp.min_speed])?;
+    controller: &ControllerSection,
+) -> Result<
+    (
+        super::ParkingSettings,
+        TrackingSettings,
+        super::AvoidanceSettings,
+    ),
+    ScenarioError,
+> {
+    controller.parking.checked(c)?;
+    let (t, pp) = (&controller.tracking, &controller.pure_pursuit);
+    t.checked(c)?;
+    pp.checked(c)?;
     let tracking = TrackingSettings {
         kp: t.kp,
         kd: t.kd,
@@ -373,92 +267,14 @@ pub(super) fn controller_settings(
         lookahead: pp.lookahead,
         min_speed: pp.min_speed,
     };
-
-    let avoidance = super::avoidance::check(c, &controller.avoidance)?;
-    Ok((parking, tracking, avoidance))
-}
-
-fn timing(
-    c: &Checker,
-    t: &super::raw::TimingSection,
-    overrides: &Overrides,
-) -> Result<Timing, ScenarioError> {
-    ranges::count(t.physics_hz.into(), 1, MAX_PHYSICS_HZ.into())
-        .map_err(|e| c.fail("timing.physics-hz", e))?;
-    ranges::count(t.control_hz.into(), 1, MAX_CONTROL_HZ.into())
-        .map_err(|e| c.fail("timing.control-hz", e))?;
-    if !t.physics_hz.is_multiple_of(t.control_hz) {
-        return Err(c.fail(
-            "timing.control-hz",
-            format!(
-                "{} does not divide physics-hz = {}",
-                t.control_hz, t.physics_hz
-            ),
-        ));
-    }
-    let timeout = |key, value| seconds(c, key, value, Zero::Refused, MAX_TIMEOUT_S);
-    timeout("timing.command-timeout", t.command_timeout)?;
-    timeout("timing.lockstep-timeout", t.lockstep_timeout)?;
-    let mode = overrides.mode.unwrap_or(t.mode);
-    if t.pipeline && mode == super::Mode::Realtime {
-        return Err(c.fail(
-            "timing.pipeline",
-            "realtime already pipelines (the sim steps physics while the controller computes): \
-             pipeline = true is for lockstep; drop it or use --set timing.pipeline=false",
-        ));
-    }
-    ranges::count(t.physics_threads.into(), 0, MAX_PHYSICS_THREADS.into())
-        .map_err(|e| c.fail("timing.physics-threads", e))?;
-    Ok(Timing {
-        physics_hz: t.physics_hz,
-        control_hz: t.control_hz,
-        mode,
-        command_timeout: t.command_timeout,
-        lockstep_timeout: t.lockstep_timeout,
-        pipeline: t.pipeline,
-        physics_threads: t.physics_threads,
-    })
+    controller.avoidance.checked(c)?;
+    Ok((controller.parking, tracking, controller.avoidance))
 }
 
 /// A number of seconds within its range (`crate::ranges`), or the error naming `key`.
 fn seconds(c: &Checker, key: &str, value: f64, zero: Zero, max: f64) -> Result<(), ScenarioError> {
     ranges::seconds(value, zero, max).map_err(|e| c.fail(key, e))?;
     Ok(())
-}
-
-fn world(c: &Checker, w: &super::raw::WorldSection) -> Result<World, ScenarioError> {
-    c.positive("world.size", &w.size)?;
-    c.positive("world.friction", &[w.friction])?;
-    let mut obstacles = Vec::with_capacity(w.obstacles.len());
-    for (i, o) in w.obstacles.iter().enumerate() {
-        let key = format!("world.obstacles[{i}]");
-        obstacles.push(match *o {
-            RawObstacle::Box {
-                center,
-                size,
-                angle,
-            } => {
-                c.finite(&format!("{key}.box.center"), &center)?;
-                c.positive(&format!("{key}.box.size"), &size)?;
-                c.angle(&format!("{key}.box.angle"), angle)?;
-                Obstacle::Box {
-                    center,
-                    size,
-                    angle,
-                }
-            }
-            RawObstacle::Circle { center, radius } => {
-                c.finite(&format!("{key}.circle.center"), &center)?;
-                c.positive(&format!("{key}.circle.radius"), &[radius])?;
-                Obstacle::Circle { center, radius }
-            }
-        });
-    }
-    Ok(World {
-        size: w.size,
-        friction: w.friction,
-        obstacles,
-    })
 }
 
 /// A `[robot]` section's values as parameters, as they are (the checks are [`robot_params`]).

@@ -1,0 +1,97 @@
+//! `[noise]`: measurement, actuation, link and start-pose noise, and the per-robot spread of
+//! the physical parameters, each to be drawn from the run's seed (issue 22). Parsed,
+//! range-checked and frozen when given; nothing simulates it yet, so a key other than 0 is
+//! refused ([`NoiseSection::refuse_unsimulated`]) rather than silently ignored.
+
+use std::f64::consts::PI;
+
+use serde::{Deserialize, Serialize};
+
+use super::{Keys, Section};
+use crate::scenario::ScenarioError;
+
+/// The largest standard deviation of a length (m) or a linear speed (m/s).
+const MAX_LINEAR_SD: f64 = 10.0;
+/// The largest standard deviation of a wheel's speed (rad/s).
+const MAX_WHEEL_SPEED_SD: f64 = 100.0;
+/// The largest spread of a physical parameter (a fraction of its value).
+const MAX_SPREAD: f64 = 0.5;
+/// The longest control latency (ticks).
+const MAX_LATENCY_TICKS: u32 = 1_000;
+
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case", default)]
+pub struct NoiseSection {
+    /// σ of the measured position, each axis (m): what the controller sees, not the referee.
+    pub position_sd: f64,
+    /// σ of the measured heading (rad).
+    pub heading_sd: f64,
+    /// σ of the measured forward speed (m/s).
+    pub velocity_sd: f64,
+    /// σ of the measured yaw rate (rad/s).
+    pub yaw_rate_sd: f64,
+    /// σ added to each commanded wheel speed (rad/s): actuation noise.
+    pub wheel_speed_sd: f64,
+    /// Each robot's mass drawn uniformly within ± this fraction of its own.
+    pub mass_spread: f64,
+    /// Each robot's wheel radius within ± this fraction.
+    pub wheel_radius_spread: f64,
+    /// Each robot's grip (its wheels' friction) within ± this fraction of `world.friction`.
+    pub grip_spread: f64,
+    /// Each robot's motor torque limit within ± this fraction of `max-wheel-torque`.
+    pub torque_spread: f64,
+    /// Commands applied this many control ticks late.
+    pub latency_ticks: u32,
+    /// The probability that a command sample is dropped (the watchdog rules apply as for a
+    /// real drop).
+    pub drop_probability: f64,
+    /// σ of each start position's jitter, each axis (m).
+    pub start_position_sd: f64,
+    /// σ of each start heading's jitter (rad).
+    pub start_heading_sd: f64,
+}
+
+impl Section for NoiseSection {
+    const TABLE: &'static str = "noise";
+
+    fn check(&self, k: &Keys<Self>) -> Result<(), ScenarioError> {
+        k.within("position-sd", self.position_sd, MAX_LINEAR_SD)?;
+        k.within("heading-sd", self.heading_sd, PI)?;
+        k.within("velocity-sd", self.velocity_sd, MAX_LINEAR_SD)?;
+        k.within("yaw-rate-sd", self.yaw_rate_sd, MAX_WHEEL_SPEED_SD)?;
+        k.within("wheel-speed-sd", self.wheel_speed_sd, MAX_WHEEL_SPEED_SD)?;
+        k.within("mass-spread", self.mass_spread, MAX_SPREAD)?;
+        k.within("wheel-radius-spread", self.wheel_radius_spread, MAX_SPREAD)?;
+        k.within("grip-spread", self.grip_spread, MAX_SPREAD)?;
+        k.within("torque-spread", self.torque_spread, MAX_SPREAD)?;
+        k.count(
+            "latency-ticks",
+            self.latency_ticks.into(),
+            0,
+            MAX_LATENCY_TICKS.into(),
+        )?;
+        k.within("drop-probability", self.drop_probability, 1.0)?;
+        k.within("start-position-sd", self.start_position_sd, MAX_LINEAR_SD)?;
+        k.within("start-heading-sd", self.start_heading_sd, PI)?;
+        self.refuse_unsimulated(k)
+    }
+}
+
+impl NoiseSection {
+    /// Every key at 0 is accepted (a run as without the table); the first that is not is
+    /// refused, by name.
+    fn refuse_unsimulated(&self, k: &Keys<Self>) -> Result<(), ScenarioError> {
+        let Ok(toml::Value::Table(given)) = toml::Value::try_from(self) else {
+            unreachable!("a section serialises to a table")
+        };
+        let on = super::keys::field_names::<Self>().iter().find(|name| {
+            given.get(**name).is_some_and(|v| {
+                v.as_float().is_some_and(|x| x != 0.0) || v.as_integer().is_some_and(|n| n != 0)
+            })
+        });
+        match on {
+            Some(name) => Err(k.not_simulated(name, "noise")),
+            None => Ok(()),
+        }
+    }
+}
