@@ -3,8 +3,10 @@ arrays (one row per robot, in id order) and plain values.
 
 The JSON is the one ``protocol/src/description.rs`` writes (``fleet check SCENARIO --json``
 prints the same): ``schema_version``, ``layout_fingerprint``, ``scenario`` (the frozen scenario,
-kebab-case keys as in the TOML file), ``robots``, ``referee`` and ``groups`` (the controller
-groups: ``name``, ``index``, ``robots``, ``host``, ``program``, ``avoidance``).
+kebab-case keys as in the TOML file, each table the serde struct of its section in
+``protocol/src/scenario/section/``; ``noise`` and ``sensors`` only when the file gave them),
+``robots``, ``referee`` and ``groups`` (the controller groups: ``name``, ``index``, ``robots``,
+``host``, ``program``, ``avoidance``).
 """
 
 from __future__ import annotations

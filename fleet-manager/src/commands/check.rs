@@ -1,8 +1,9 @@
 //! `fleet check SCENARIO`: validate and print what the scenario resolves to, its controller
-//! groups included (`--json`: the fleet description the sim publishes).
+//! groups included (`--json`: the fleet description the sim publishes). A section's line is
+//! its own `summary()` (`fleet_protocol::scenario::section`).
 
 use anyhow::Result;
-use fleet_protocol::scenario::{self, groups, AvoidanceSettings, Group, Overrides};
+use fleet_protocol::scenario::{self, groups, Group, Overrides};
 
 use super::BadInput;
 use crate::cli::CheckArgs;
@@ -43,15 +44,7 @@ pub fn execute(args: &CheckArgs) -> Result<u8> {
         s.explicit_robots,
         s.robots.len() - s.explicit_robots
     );
-    println!(
-        "  timing     {} mode{}, physics {} Hz, control {} Hz ({} steps per tick), {} ticks",
-        t.mode.as_str(),
-        if t.pipeline { " (pipelined)" } else { "" },
-        t.physics_hz,
-        t.control_hz,
-        t.steps_per_tick(),
-        s.total_ticks()
-    );
+    println!("  timing     {}", t.summary(s.total_ticks()));
     if t.physics_threads > 0 {
         let ignored = if fleet_sim::physics_threads::HAS_WORKERS {
             ""
@@ -60,11 +53,8 @@ pub fn execute(args: &CheckArgs) -> Result<u8> {
         };
         println!("  physics    {} worker threads{ignored}", t.physics_threads);
     }
-    println!("  avoidance  {}", avoidance(&s.avoidance));
-    println!(
-        "  watchdogs  command-timeout {} s (realtime), lockstep-timeout {} s",
-        t.command_timeout, t.lockstep_timeout
-    );
+    println!("  avoidance  {}", s.avoidance.summary());
+    println!("  watchdogs  {}", t.watchdogs());
     println!(
         "  world      {} × {} m, friction {}, {} obstacles",
         s.world.size[0],
@@ -72,11 +62,13 @@ pub fn execute(args: &CheckArgs) -> Result<u8> {
         s.world.friction,
         s.world.obstacles.len()
     );
-    let p = &s.parking;
-    println!(
-        "  parking    k1 {} k2 {} k3 {}, tolerances {} m / {} rad",
-        p.k1, p.k2, p.k3, p.position_tolerance, p.heading_tolerance
-    );
+    println!("  parking    {}", s.parking.summary());
+    if let Some(noise) = &s.noise {
+        println!("  noise      {}", noise.summary());
+    }
+    if let Some(sensors) = &s.sensors {
+        println!("  sensors    {}", sensors.summary());
+    }
     let mut kinds: Vec<(&str, usize)> = Vec::new();
     for r in &s.robots {
         match kinds.iter_mut().find(|(k, _)| *k == r.task.kind()) {
@@ -123,19 +115,4 @@ fn group_line(g: &Group) -> String {
         line.push_str(&format!(", settings {}", escaped(&g.settings.join(" "))));
     }
     line
-}
-
-/// `off`, or `on` with its settings.
-fn avoidance(a: &AvoidanceSettings) -> String {
-    if !a.enabled {
-        return "off".into();
-    }
-    let radius = match a.radius {
-        Some(r) => format!("{r} m"),
-        None => format!("footprint + {} m", AvoidanceSettings::RADIUS_MARGIN),
-    };
-    format!(
-        "on (time-horizon {} s, {} neighbours, radius {radius}, obstacle-horizon {} s)",
-        a.time_horizon, a.neighbours, a.obstacle_horizon
-    )
 }

@@ -130,3 +130,68 @@ fn a_reference_too_long_to_hold_is_refused_not_allocated() {
         refused(cmd, &["robot 0", "more than 250000 samples"]);
     }
 }
+
+/// `[noise]` and `[sensors]` are declared but not simulated yet: turned on, `fleet run` refuses
+/// them (exit 2, naming the key, before anything starts); out of range, the range is named.
+#[test]
+fn noise_and_sensors_turned_on_are_refused_not_ignored() {
+    let not_simulated = "not simulated in this release";
+    for (section, line, key, says) in [
+        (
+            "noise",
+            "position-sd = 0.02",
+            "noise.position-sd",
+            not_simulated,
+        ),
+        (
+            "noise",
+            "latency-ticks = 2",
+            "noise.latency-ticks",
+            not_simulated,
+        ),
+        (
+            "noise",
+            "drop-probability = 2.0",
+            "noise.drop-probability",
+            "[0, 1]",
+        ),
+        (
+            "sensors.lidar",
+            "beams = 32",
+            "sensors.lidar.beams",
+            not_simulated,
+        ),
+        (
+            "sensors.lidar",
+            "rate-hz = 7",
+            "sensors.lidar.rate-hz",
+            "does not divide",
+        ),
+        (
+            "sensors.neighbours",
+            "radius = 2.0",
+            "sensors.neighbours.radius",
+            not_simulated,
+        ),
+        (
+            "sensors.contact",
+            "enabled = true",
+            "sensors.contact.enabled",
+            not_simulated,
+        ),
+    ] {
+        refused(run_with(section, line), &[key, says]);
+    }
+    // Off, they are accepted and described as given.
+    let dir = scratch("ranges-off");
+    let base = std::fs::read_to_string(config("tests/park-small.toml")).unwrap();
+    let off = "[noise]\nposition-sd = 0.0\n[sensors.contact]\nenabled = false\n";
+    let file = write_scenario(&dir, "off.toml", &format!("{base}\n{off}"));
+    let mut check = fleet();
+    check.arg("check").arg(file).arg("--json");
+    let output = run_with_watchdog(check, Duration::from_secs(30));
+    assert_eq!(code(output.status), 0, "{}", text(&output.stderr));
+    let json: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(json["scenario"]["noise"]["position-sd"], 0.0);
+    assert_eq!(json["scenario"]["sensors"]["contact"]["enabled"], false);
+}

@@ -45,6 +45,21 @@ impl AvoidanceSection {
         self.radius
             .unwrap_or(params.bounding_radius() + Self::RADIUS_MARGIN)
     }
+
+    /// `fleet check`'s line: `off`, or `on` with its settings.
+    pub fn summary(&self) -> String {
+        if !self.enabled {
+            return "off".into();
+        }
+        let radius = match self.radius {
+            Some(r) => format!("{r} m"),
+            None => format!("footprint + {} m", Self::RADIUS_MARGIN),
+        };
+        format!(
+            "on (time-horizon {} s, {} neighbours, radius {radius}, obstacle-horizon {} s)",
+            self.time_horizon, self.neighbours, self.obstacle_horizon
+        )
+    }
 }
 
 impl Default for AvoidanceSection {

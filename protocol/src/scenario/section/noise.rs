@@ -78,6 +78,11 @@ impl Section for NoiseSection {
 }
 
 impl NoiseSection {
+    /// `fleet check`'s line for a given table (only an all-zero one is accepted).
+    pub fn summary(&self) -> &'static str {
+        "off (the table is given, every key 0: noise is not simulated in this release)"
+    }
+
     /// Every key at 0 is accepted (a run as without the table); the first that is not is
     /// refused, by name.
     fn refuse_unsimulated(&self, k: &Keys<Self>) -> Result<(), ScenarioError> {

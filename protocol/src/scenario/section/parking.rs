@@ -32,6 +32,16 @@ impl Default for ParkingSection {
     }
 }
 
+impl ParkingSection {
+    /// `fleet check`'s line: the gains and the tolerances.
+    pub fn summary(&self) -> String {
+        format!(
+            "k1 {} k2 {} k3 {}, tolerances {} m / {} rad",
+            self.k1, self.k2, self.k3, self.position_tolerance, self.heading_tolerance
+        )
+    }
+}
+
 impl Section for ParkingSection {
     const TABLE: &'static str = "controller.parking";
 

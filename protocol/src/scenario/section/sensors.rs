@@ -32,6 +32,25 @@ pub struct SensorsSection {
 }
 
 impl SensorsSection {
+    /// `fleet check`'s line for a given table: which sensors it declares (only off is
+    /// accepted).
+    pub fn summary(&self) -> String {
+        let given: Vec<&str> = [
+            self.lidar.map(|_| "lidar"),
+            self.neighbours.map(|_| "neighbours"),
+            self.contact.map(|_| "contact"),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
+        let given = if given.is_empty() {
+            "none".to_owned()
+        } else {
+            given.join(", ")
+        };
+        format!("off (declared: {given}; sensors are not simulated in this release)")
+    }
+
     /// Each given sensor's checks, the lidar's rate against the run's control rate.
     pub(crate) fn check_all(&self, c: &Checker, control_hz: u32) -> Result<(), ScenarioError> {
         if let Some(lidar) = &self.lidar {

@@ -99,6 +99,27 @@ impl Section for TimingSection {
 }
 
 impl TimingSection {
+    /// `fleet check`'s line: `lockstep mode, physics 200 Hz, control 50 Hz (4 steps per tick),
+    /// 1500 ticks` for a run of `total_ticks`.
+    pub fn summary(&self, total_ticks: u64) -> String {
+        format!(
+            "{} mode{}, physics {} Hz, control {} Hz ({} steps per tick), {total_ticks} ticks",
+            self.mode.as_str(),
+            if self.pipeline { " (pipelined)" } else { "" },
+            self.physics_hz,
+            self.control_hz,
+            self.steps_per_tick(),
+        )
+    }
+
+    /// `fleet check`'s watchdogs line.
+    pub fn watchdogs(&self) -> String {
+        format!(
+            "command-timeout {} s (realtime), lockstep-timeout {} s",
+            self.command_timeout, self.lockstep_timeout
+        )
+    }
+
     /// Physics steps per control tick.
     pub fn steps_per_tick(&self) -> u32 {
         self.physics_hz / self.control_hz
