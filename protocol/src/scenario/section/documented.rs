@@ -10,6 +10,9 @@ use crate::scenario::raw::{
     ControllerSection, FleetSection, RawEvent, RawGroup, RawScenario, RobotEntry, RobotSection,
 };
 
+/// Built in, so that an edit of the README rebuilds the test (and nothing reads a file).
+const README: &str = include_str!("../../../../configs/README.md");
+
 /// Every table of the schema and its keys: the top level (`""`) and each section by its dotted
 /// name. A key of a table that is a table itself (`controller.parking`) is documented by that
 /// table's own section in the README.
@@ -86,9 +89,7 @@ fn backticked(text: &str) -> impl Iterator<Item = &str> {
 
 #[test]
 fn every_key_is_documented_and_every_documented_key_exists() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/README.md");
-    let readme = std::fs::read_to_string(path).unwrap();
-    let docs = documented(&readme);
+    let docs = documented(README);
     let schema = schema();
     let mut problems = Vec::new();
     for (table, keys) in &schema {
