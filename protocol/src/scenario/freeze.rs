@@ -11,8 +11,8 @@
 //! The serde form ([`RawScenario`]) is also what a JSON view of a resolved scenario uses.
 
 use super::raw::{
-    ControllerSection, PurePursuitSection, RawEvent, RawPath, RawScenario, RawSwap, RawTrajectory,
-    RobotEntry, RobotSection, ScenarioSection, TrackingSection, WorldSection,
+    ControllerSection, RawEvent, RawPath, RawScenario, RawSwap, RawTrajectory, RobotEntry,
+    RobotSection, ScenarioSection, WorldSection,
 };
 use super::{settings, ControllerProgram, ResolvedScenario, RobotParams, RobotSpec, Task};
 
@@ -65,26 +65,15 @@ pub fn to_raw(s: &ResolvedScenario) -> RawScenario {
         timing: s.timing.clone(),
         world: WorldSection::frozen(&s.world),
         robot: section(&defaults),
-        controller: ControllerSection {
-            // Absent for the built-in one: a frozen copy of a run that names no program reads
-            // as before. A command's paths are absolute here (resolved against its file).
-            command: match &s.controller_program {
+        // Absent for the built-in one: a frozen copy of a run that names no program reads as
+        // before. A command's paths are absolute here (resolved against its file).
+        controller: ControllerSection::frozen(
+            match &s.controller_program {
                 ControllerProgram::Builtin => None,
                 program => Some(program.to_value()),
             },
-            parking: s.parking,
-            tracking: TrackingSection {
-                kp: s.tracking.kp,
-                kd: s.tracking.kd,
-                switch_distance: s.tracking.switch_distance,
-                speed_margin: s.tracking.speed_margin,
-            },
-            pure_pursuit: PurePursuitSection {
-                lookahead: s.tracking.lookahead,
-                min_speed: s.tracking.min_speed,
-            },
-            avoidance: s.avoidance,
-        },
+            &(s.parking, s.tracking, s.avoidance),
+        ),
         robots: s.robots.iter().map(|r| robot(r, &defaults)).collect(),
         fleet: None,
         supervision: s.supervision,

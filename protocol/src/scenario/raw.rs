@@ -7,9 +7,9 @@
 use serde::{Deserialize, Serialize};
 
 pub use super::section::{
-    AvoidanceSection, ContactSection, LidarSection, NeighboursSection, NoiseSection,
-    ParkingSection, PurePursuitSection, ScenarioSection, SensorsSection, SupervisionSection,
-    TimingSection, TrackingSection, WorldSection,
+    AvoidanceSection, ContactSection, ControllerSection, LidarSection, NeighboursSection,
+    NoiseSection, ParkingSection, PurePursuitSection, ScenarioSection, SensorsSection,
+    SupervisionSection, TimingSection, TrackingSection, WorldSection,
 };
 
 #[derive(Debug, Deserialize, Serialize)]
@@ -153,19 +153,6 @@ impl Default for RobotSection {
             omega_max: 1.0,
         }
     }
-}
-
-#[derive(Debug, Default, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, rename_all = "kebab-case", default)]
-pub struct ControllerSection {
-    /// The controller program (`["python3", "park.py"]`, checked by
-    /// [`super::command::ControllerProgram::from_value`]); absent or `"builtin"`: the built-in one.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub command: Option<toml::Value>,
-    pub parking: ParkingSection,
-    pub tracking: TrackingSection,
-    pub pure_pursuit: PurePursuitSection,
-    pub avoidance: AvoidanceSection,
 }
 
 /// `trajectory = { … }`: cubic flat outputs from the start to `goal`, tracked, then parked.

@@ -9,7 +9,7 @@ use super::raw::{ControllerSection, RawEvent, RawScenario, RobotEntry, RobotSect
 use super::section::{Keys, Section};
 use super::{
     fleet, geometry, ControllerProgram, Overrides, Pose, ResolvedScenario, RobotParams, RobotSpec,
-    ScenarioError, SwapEvent, Task, TrackingSettings, World,
+    ScenarioError, SwapEvent, Task, World,
 };
 use crate::ranges::{self, Zero, MAX_DURATION_S};
 
@@ -247,28 +247,8 @@ fn swap_group(
 pub(super) fn controller_settings(
     c: &Checker,
     controller: &ControllerSection,
-) -> Result<
-    (
-        super::ParkingSettings,
-        TrackingSettings,
-        super::AvoidanceSettings,
-    ),
-    ScenarioError,
-> {
-    controller.parking.checked(c)?;
-    let (t, pp) = (&controller.tracking, &controller.pure_pursuit);
-    t.checked(c)?;
-    pp.checked(c)?;
-    let tracking = TrackingSettings {
-        kp: t.kp,
-        kd: t.kd,
-        switch_distance: t.switch_distance,
-        speed_margin: t.speed_margin,
-        lookahead: pp.lookahead,
-        min_speed: pp.min_speed,
-    };
-    controller.avoidance.checked(c)?;
-    Ok((controller.parking, tracking, controller.avoidance))
+) -> Result<super::section::Laws, ScenarioError> {
+    controller.laws(c)
 }
 
 /// A number of seconds within its range (`crate::ranges`), or the error naming `key`.

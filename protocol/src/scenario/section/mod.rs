@@ -9,6 +9,7 @@
 //! [`Section::check`], its row in configs/README.md (the test says which is missing).
 
 mod avoidance;
+mod controller;
 pub mod keys;
 mod noise;
 mod parking;
@@ -27,6 +28,8 @@ mod tests;
 use std::marker::PhantomData;
 
 pub use avoidance::AvoidanceSection;
+pub use controller::ControllerSection;
+pub(crate) use controller::Laws;
 pub use noise::NoiseSection;
 pub use parking::ParkingSection;
 pub use scenario::ScenarioSection;
