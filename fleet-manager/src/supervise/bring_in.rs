@@ -199,12 +199,8 @@ impl Supervisor<'_> {
         not_before_tick: u64,
     ) -> Result<(), SwapError> {
         let g = self.launch_of(epoch).group;
-        if self.groups[g].host.is_local() {
-            self.bring_in(epoch, purpose, Takeover::Handover, not_before_tick)?;
-            Ok(())
-        } else {
-            self.bring_in_remote(link, epoch, purpose, named, not_before_tick)
-        }
+        let host = self.groups[g].host;
+        host.bring_in_swap(self, link, epoch, purpose, named, not_before_tick)
     }
 
     /// Freezes `s` into `<out>/scenario-e<epoch>.toml` for the controller of `epoch` (group

@@ -11,6 +11,7 @@ use fleet_protocol::wire::{ControlRequest, RunStatus, MAX_GROUPS};
 use crate::launch::ChildProcess;
 
 use super::core::{GroupCore, Role, Rules};
+use super::host::{host_of, GroupHost};
 use super::swap_server::PendingReply;
 
 /// Why a standby is being brought in.
@@ -74,8 +75,11 @@ pub(super) struct RemoteStandby {
 pub(super) struct GroupSup {
     pub index: usize,
     pub name: String,
-    /// A remote group has no child here: the bridge drives it.
-    pub host: Host,
+    /// Where the group runs, as the scenario says (`fleet list` shows it).
+    pub host_kind: Host,
+    /// What performs the core's actions there (chosen once, from `host_kind`): processes
+    /// here, or a join over the bridge; a remote group has no child here.
+    pub host: &'static dyn GroupHost,
     /// A local group's controller in charge (its epoch is the core's `active`).
     pub active: Option<(u32, ChildProcess)>,
     pub standby: Option<Standby>,
@@ -99,7 +103,8 @@ impl GroupSup {
         Self {
             index,
             name: name.to_owned(),
-            host,
+            host_kind: host,
+            host: host_of(host),
             active: None,
             standby: None,
             remote_standby: None,
@@ -108,7 +113,7 @@ impl GroupSup {
             next_script: 0,
             last_request: None,
             last_sent: Instant::now(),
-            remote: (!host.is_local()).then(RemoteResult::default),
+            remote: host_of(host).new_result(),
         }
     }
 

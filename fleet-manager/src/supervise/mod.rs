@@ -11,6 +11,9 @@ mod epoch_scenario;
 mod errors;
 mod events;
 mod group;
+mod host;
+mod join_host;
+mod local_host;
 mod perform;
 mod remote;
 mod remote_link;
@@ -303,8 +306,8 @@ impl Supervisor<'_> {
                         .map_or(0.0, |s| s.since.elapsed().as_secs_f64())
                 ));
             }
-            let remote_down = !g.host.is_local() && g.core.active == 0;
-            (g.core.restart_at.is_some() || remote_down).then(|| {
+            let host_restarts = g.host.waits_for_restart(&g.core);
+            (g.core.restart_at.is_some() || host_restarts).then(|| {
                 format!(
                     "{which}the run ended before the failed controller (epoch {}) was restarted",
                     g.core.failed_epoch
@@ -344,7 +347,7 @@ impl Supervisor<'_> {
                     robots: list_ids(&spec.robots),
                     program: self.program_of(epoch).to_string(),
                     epoch,
-                    host: g.host.as_str().to_owned(),
+                    host: g.host_kind.as_str().to_owned(),
                 }
             })
             .collect()
@@ -363,15 +366,10 @@ impl Supervisor<'_> {
         self.launch_of(epoch).program
     }
 
-    /// Starts the controller of `epoch` from its launch (group, frozen scenario and program).
+    /// Starts the controller of `epoch` from its launch (group, frozen scenario and program)
+    /// as a process here: only a local group's host does (`local_host.rs`).
     fn spawn_controller(&self, epoch: u32, takeover: Takeover) -> Result<ChildProcess> {
         let launch = self.launch_of(epoch);
-        if !self.groups[launch.group].host.is_local() {
-            anyhow::bail!(
-                "group {:?} is remote: remote groups need the bridge",
-                self.groups[launch.group].name
-            );
-        }
         controller_launch::spawn(self.setup, epoch, &launch, takeover, self.ncpu)
     }
 

@@ -78,19 +78,12 @@ pub trait RemoteLink {
 }
 
 impl Supervisor<'_> {
-    /// Takes the link's reports and watches the remote groups' standbys. An error ends the
-    /// run (why, naming the group).
-    pub(super) fn watch_remote(&mut self, link: &mut dyn RemoteLink) -> Result<(), String> {
+    /// Takes the link's reports, for every remote group at once (each group's standby is
+    /// then watched by its host, `join_host.rs`). An error ends the run (why, naming the
+    /// group).
+    pub(super) fn take_link_events(&mut self, link: &mut dyn RemoteLink) -> Result<(), String> {
         for event in link.poll() {
             self.take_remote_event(link, event)?;
-        }
-        // A hung remote controller is its join's to find (no command from it while states
-        // arrive; the join kills it and reports the exit): over a slow link, the sim's
-        // watchdog alone cannot tell a hung controller from a late one.
-        for g in 0..self.groups.len() {
-            if !self.groups[g].host.is_local() {
-                self.watch_remote_standby(link, g, None)?;
-            }
         }
         Ok(())
     }
@@ -199,7 +192,7 @@ impl Supervisor<'_> {
     /// it; dropped (and killed) if it exited (`exited`: its epoch and why, as its join said)
     /// or never took over within the startup timeout. One that exited just as the sim
     /// switched to it is in charge, and down.
-    fn watch_remote_standby(
+    pub(super) fn watch_remote_standby(
         &mut self,
         link: &mut dyn RemoteLink,
         g: usize,

@@ -75,13 +75,15 @@ impl Polling {
             return Some(outcome);
         }
         let before = sup.active_epochs();
-        if let Err(why) = sup.watch_controllers() {
-            return Some(Outcome::ControllerFailed(why));
-        }
+        // The link's reports first (joins, lost links, exits: for every remote group at
+        // once), then each group by its host.
         if let Some(link) = io.remote.as_deref_mut() {
-            if let Err(why) = sup.watch_remote(link) {
+            if let Err(why) = sup.take_link_events(link) {
                 return Some(Outcome::ControllerFailed(why));
             }
+        }
+        if let Err(why) = sup.watch_groups(io.remote.as_deref_mut()) {
+            return Some(Outcome::ControllerFailed(why));
         }
         sup.take_swap_requests(io.swaps, io.remote.as_deref_mut());
         sup.start_scripted_swaps(io.remote.as_deref_mut());

@@ -1,20 +1,17 @@
-//! The start of a run's supervision: the manager's ports and event log, and each local
-//! group's first controller (a remote group's is its join's, `remote_link.rs`).
+//! The start of a run's supervision: the manager's ports and event log, and each group's
+//! first controller, by its host (a remote group's is its join's, `remote_link.rs`).
 
 use std::collections::BTreeMap;
-use std::time::Instant;
 
 use anyhow::{Context, Result};
-use fleet_protocol::event_kind::EventKind;
 use fleet_protocol::services;
 use iceoryx2::node::Node;
-use serde_json::json;
 
-use super::core::{Event, Rules};
+use super::core::Rules;
 use super::events::EventLog;
 use super::group::GroupSup;
 use super::status::StatusFeed;
-use super::{epoch_scenario, RunSetup, Supervisor, Takeover};
+use super::{epoch_scenario, RunSetup, Supervisor};
 
 impl<'a> Supervisor<'a> {
     /// The supervision of `setup`'s run on `node`: its status feed, control publisher and
@@ -45,24 +42,15 @@ impl<'a> Supervisor<'a> {
         })
     }
 
-    /// Each group's first epoch (g + 1) from the run's frozen scenario; a local group's
-    /// controller started under it.
+    /// Each group's first epoch (g + 1) from the run's frozen scenario, its controller
+    /// started under it by the group's host (a join starts its own when it connects).
     pub(super) fn start_first_controllers(&mut self) -> Result<()> {
         for g in 0..self.groups.len() {
             let epoch = g as u32 + 1;
             let launch = epoch_scenario::first_launch(self.setup, g)?;
             self.launches.insert(epoch, launch);
-            if !self.groups[g].host.is_local() {
-                continue; // the bridge's (supervise/remote.rs)
-            }
-            let first = self.spawn_controller(epoch, Takeover::Handover)?;
-            let program = self.program_of(epoch).to_json();
-            let fields = json!({ "epoch": epoch, "pid": first.pid(), "program": program });
-            self.event(g, EventKind::ControllerStarted, fields);
-            self.groups[g].active = Some((epoch, first));
-            self.groups[g]
-                .core
-                .on(Instant::now(), Event::Started { epoch });
+            let host = self.groups[g].host;
+            host.start_first(self, g, epoch)?;
         }
         Ok(())
     }

@@ -1,4 +1,5 @@
-//! The loop's side of a local group's supervision, each poll: what it polled (the sim's word
+//! The loop's side of the groups' supervision, each poll: every group is watched by its host
+//! (`host.rs`). A local group's (`local_host.rs`) is here: what it polled (the sim's word
 //! on the group, its processes' exits, the sim's refusals) goes into the group's
 //! [`GroupCore`] as events with the time, and the actions that come out are performed
 //! (`perform.rs`). The decisions are the core's (`supervise/core`).
@@ -7,24 +8,23 @@ use std::time::Instant;
 
 use super::core::{Event, Seen};
 use super::group;
+use super::host::Link;
 use super::Supervisor;
 
 impl Supervisor<'_> {
-    /// Process exits, promotion of a standby the sim switched to, hung, refused and failed
-    /// controllers, and a restart that is due, group by group. An error ends the run (why,
-    /// naming the group when the run has several).
-    pub(super) fn watch_controllers(&mut self) -> Result<(), String> {
+    /// Each group by its host, in the scenario's order: what happened to it into its core,
+    /// and the actions out performed. An error ends the run (why).
+    pub(super) fn watch_groups(&mut self, mut link: Link) -> Result<(), String> {
         for g in 0..self.groups.len() {
-            if !self.groups[g].host.is_local() {
-                continue; // the bridge's (supervise/remote.rs)
-            }
-            self.watch_group(g)
-                .map_err(|why| format!("{}{why}", self.groups[g].named(self.several())))?;
+            let host = self.groups[g].host;
+            host.watch(self, g, link.as_deref_mut())?;
         }
         Ok(())
     }
 
-    fn watch_group(&mut self, g: usize) -> Result<(), String> {
+    /// A local group's poll: process exits, promotion of a standby the sim switched to,
+    /// hung, refused and failed controllers, and a restart that is due.
+    pub(super) fn watch_group(&mut self, g: usize) -> Result<(), String> {
         let now = Instant::now();
         self.watch_retiring(g, now);
         for event in self.polled(g) {
