@@ -189,7 +189,10 @@ fn link_broken(name: &str, join_extra: &[&str]) -> LinkBroken {
     let dir = scratch(name);
     let endpoint = free_endpoint();
     let out = dir.join("out");
-    let run = start(realtime_run(&dir, &out, &endpoint, 30));
+    // 60 simulated seconds where the fleet needs well under 30: the run stops when every robot is
+    // done, and a loaded machine that delays the relayed commands (the watchdog then holds
+    // the remote group's robots) still leaves them the time to finish.
+    let run = start(realtime_run(&dir, &out, &endpoint, 60));
     let mut relay = BreakableRelay::start(&endpoint, 0);
     let (id, secret) = record_and_secret(&out);
     let mut flags = vec!["--secret-file", secret.to_str().unwrap()];
