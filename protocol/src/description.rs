@@ -235,6 +235,21 @@ pub fn to_json_with<'a>(
     serde_json::to_string(&describe_with(s, references)).expect("a description always serialises")
 }
 
+/// What a description says is the run's rather than any epoch's: the referee's tolerances and
+/// the groups as the sim resolved them. A controller whose own settings differ from the
+/// description's reads these as described (the other fields are skipped unread), rather than
+/// resolving the whole scenario a second time.
+#[derive(Debug, Deserialize)]
+pub struct RunFacts {
+    pub referee: Referee,
+    pub groups: Vec<GroupDescription>,
+}
+
+/// The [`RunFacts`] of a description (the text [`resolve`] has checked).
+pub fn run_facts(json: &[u8]) -> Result<RunFacts, DescriptionError> {
+    Ok(serde_json::from_slice(json)?)
+}
+
 /// Why a description could not be used.
 #[derive(Debug, Error)]
 pub enum DescriptionError {

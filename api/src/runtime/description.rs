@@ -5,8 +5,7 @@
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
-use fleet_protocol::description::{self, DescriptionError};
-use fleet_protocol::referee::Referee;
+use fleet_protocol::description::{self, DescriptionError, RunFacts};
 use fleet_protocol::scenario::{Overrides, ResolvedScenario};
 use fleet_protocol::services::{self, Ipc, DESCRIPTION_SERVICE};
 use fleet_protocol::shutdown;
@@ -49,7 +48,7 @@ pub fn receive(node: &Node<Ipc>, overrides: &Overrides) -> Result<Result<Fleet, 
                 Err(DescriptionError::Scenario(e)) => return Err(e.into()),
                 Err(e) => return Err(e.into()),
             };
-            let fleet = as_described(&fleet, &description::resolve(text, &Overrides::default())?)?;
+            let fleet = as_described(&fleet, description::run_facts(text)?)?;
             if fleet.robots.len() != h.robot_count as usize {
                 bail!(
                     "the fleet description lists {} robots but its header says {}",
@@ -68,12 +67,12 @@ pub fn receive(node: &Node<Ipc>, overrides: &Overrides) -> Result<Result<Fleet, 
 }
 
 /// The controller's view of `fleet` (resolved with this epoch's settings), with what is the
-/// run's rather than this epoch's as the sim described it (`described`, resolved with no
-/// settings of its own): the referee's tolerances, and every group's `avoidance` — resolving
+/// run's rather than this epoch's as the sim described it (`described`, read from the
+/// description's own fields): the referee's tolerances, and every group's `avoidance` — resolving
 /// with this epoch's settings recomputes each over this controller's `[controller]` table,
 /// which is wrong for the others: theirs are what their controllers ran at the start. Its
 /// own group's is this epoch's ([`own_group_avoidance`], once the group is known).
-fn as_described(fleet: &ResolvedScenario, described: &ResolvedScenario) -> Result<Fleet> {
+fn as_described(fleet: &ResolvedScenario, described: RunFacts) -> Result<Fleet> {
     let same = described.groups.len() == fleet.groups.len()
         && described
             .groups
@@ -84,7 +83,7 @@ fn as_described(fleet: &ResolvedScenario, described: &ResolvedScenario) -> Resul
         bail!("the fleet description's groups are not the ones its scenario resolves to");
     }
     let mut view = Fleet::of(fleet);
-    view.referee = Referee::of(described);
+    view.referee = described.referee;
     for (g, d) in view.groups.iter_mut().zip(&described.groups) {
         g.avoidance = d.avoidance;
     }
@@ -102,6 +101,7 @@ pub fn own_group_avoidance(fleet: &mut Fleet, own: usize) {
 
 #[cfg(test)]
 mod tests {
+    use fleet_protocol::referee::Referee;
     use fleet_protocol::scenario;
 
     use super::*;
@@ -129,8 +129,8 @@ mod tests {
             ..Default::default()
         };
         let fleet = description::resolve(text.as_bytes(), &own).unwrap();
-        let described = description::resolve(text.as_bytes(), &Overrides::default()).unwrap();
-        as_described(&fleet, &described).unwrap()
+        let described = description::run_facts(text.as_bytes()).unwrap();
+        as_described(&fleet, described).unwrap()
     }
 
     /// The careful group's controller resolves the description with its own settings (the
