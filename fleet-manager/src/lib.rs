@@ -17,4 +17,5 @@ pub mod registry;
 pub mod report;
 pub mod resources;
 pub mod strays;
+pub mod study;
 pub mod supervise;
