@@ -36,6 +36,11 @@ pub enum Command {
     /// collided) and RUN_DIR/errors.png (error to goal or reference over time). `fleet run` does
     /// this itself at the end unless --no-plot.
     Plot(PlotArgs),
+    /// Run a study (studies/*.toml: a scenario over settings and seeds): every cell × seed as
+    /// its own lockstep `fleet run` in DIR/runs/, several at once, then DIR/study.csv (a row
+    /// per run), cells.csv (mean, sd, min, max per cell), timings.csv, study.json and
+    /// study.png. Run again, it skips the runs already done with the same scenario.
+    Sweep(SweepArgs),
     /// Remove what dead runs and killed joins left in /dev/shm and iceoryx2's folders (runs
     /// clean up after themselves; this is for processes killed with SIGKILL, e.g. started by
     /// hand).
@@ -394,4 +399,38 @@ mod tests {
         );
         assert_eq!(Pin::Spread.sim_core(), Some(0));
     }
+}
+
+/// `fleet sweep` (commands/sweep.rs; the study file's keys: studies/README.md).
+#[derive(Debug, Args)]
+#[command(
+    after_help = "Exit codes: 0 every run finished (by its tasks or its duration); 1 some run \
+    failed or, with --collect, is missing (the tables say which and why, and are written all \
+    the same); 2 bad input (the study file, its scenario, a flag), nothing run; 130 \
+    interrupted by Ctrl-C, 143 by SIGTERM (the runs that finished stay whole: run the sweep \
+    again to finish it)."
+)]
+pub struct SweepArgs {
+    /// The study file (TOML, studies/README.md).
+    pub study: PathBuf,
+    /// The study's folder (default runs/NAME, NAME the study's): its runs in DIR/runs/, its
+    /// tables and picture in DIR. One sweep at a time: a sweep locks it (.fleet.lock) while
+    /// it lives.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// How many runs at once (1 to 1024; default the study's `jobs`, else the cores).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..=1024))]
+    pub jobs: Option<u16>,
+    /// Run nothing: write the study's runs as DIR/plan.txt (one `fleet run` command line per
+    /// line, with its --out) and DIR/plan.json, and print the lines, for a cluster's scheduler
+    /// (a Slurm array, GNU parallel, Kubernetes Jobs) to run unchanged; then --collect.
+    #[arg(long, conflicts_with = "collect")]
+    pub plan: bool,
+    /// Run nothing: build the tables and the picture from the run folders there are in
+    /// DIR/runs/ (runs missing are rows marked missing).
+    #[arg(long)]
+    pub collect: bool,
+    /// Do not draw study.png.
+    #[arg(long)]
+    pub no_plot: bool,
 }

@@ -6,12 +6,13 @@ mod controller_arg;
 mod join;
 mod list;
 pub mod plot;
-mod run;
+pub(crate) mod run;
 pub(crate) mod run_summary;
 mod scenario_arg;
 mod stress;
 mod swap;
 mod swap_client;
+mod sweep;
 
 use fleet_protocol::ScenarioError;
 
@@ -38,6 +39,7 @@ pub fn execute(cli: Cli) -> u8 {
         Command::Stress(args) => stress::execute(&args),
         Command::Plot(args) => plot::execute(&args),
         Command::Join(args) => join::execute(&args),
+        Command::Sweep(args) => sweep::execute(&args),
     };
     match result {
         Ok(code) => code,

@@ -321,7 +321,7 @@ fn choose_program(args: &RunArgs, scenario: &mut ResolvedScenario) -> Result<(),
 
 /// [`choose_program`] from the two flags' values (`fleet stress` takes the same flags and
 /// passes them on to every size's `fleet run`).
-pub(super) fn choose_program_from(
+pub(crate) fn choose_program_from(
     controller: Option<&str>,
     controller_bin: Option<&Path>,
     scenario: &mut ResolvedScenario,

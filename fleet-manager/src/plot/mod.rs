@@ -24,6 +24,7 @@ mod lines;
 mod palette;
 mod png_file;
 mod run_data;
+pub mod study_chart;
 mod trajectories;
 mod view;
 

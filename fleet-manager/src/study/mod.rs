@@ -1,5 +1,18 @@
 //! Studies: many lockstep runs of one scenario over settings and seeds (`fleet sweep`), and
 //! the tables and pictures that compare them (`fleet sweep --collect`, `fleet compare`).
+//!
+//! `file.rs` reads a study file (with `values.rs`: lists, ranges, seeds), `runs.rs` turns it
+//! into runs (each resolved as `fleet run` will), `plan_file.rs` writes them as a plan,
+//! `pool.rs` runs them, `run_folder.rs` reads what each left, `metrics.rs` names what is
+//! measured, `table.rs` and `collect.rs` write the tables, and `plot/study_chart.rs` the
+//! picture.
 
+pub mod collect;
+pub mod file;
 pub mod metrics;
+pub mod plan_file;
+pub mod pool;
 pub mod run_folder;
+pub mod runs;
+pub mod table;
+pub mod values;
