@@ -96,7 +96,7 @@ fn start(program: &Path, job: &Job) -> Result<Child> {
         .stderr(log);
     // SAFETY: prctl is async-signal-safe; nothing else runs between fork and exec.
     unsafe {
-        command.pre_exec(|| shutdown::die_with_parent());
+        command.pre_exec(shutdown::die_with_parent);
     }
     command
         .spawn()

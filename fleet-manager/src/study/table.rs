@@ -303,3 +303,29 @@ fn toml_to_json(v: &super::values::Value) -> Json {
         Value::Text(s) => Json::from(s.as_str()),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stats_are_the_sample_spread_and_none_of_nothing() {
+        let s = Stats::of(&[2.0, 4.0, 9.0]).unwrap();
+        assert_eq!((s.n, s.mean, s.min, s.max), (3, 5.0, 2.0, 9.0));
+        assert_eq!(s.sd, Some(((9.0 + 1.0 + 16.0) / 2.0f64).sqrt()));
+        assert_eq!(
+            Stats::of(&[7.0]).unwrap().sd,
+            None,
+            "one value has no spread"
+        );
+        assert_eq!(Stats::of(&[]), None);
+    }
+
+    #[test]
+    fn a_field_with_a_comma_or_a_quote_is_quoted() {
+        assert_eq!(field("plain"), "plain");
+        assert_eq!(field("a, b"), "\"a, b\"");
+        assert_eq!(field("say \"x\""), "\"say \"\"x\"\"\"");
+        assert_eq!(line(["a".into(), "b,c".into()]), "a,\"b,c\"\n");
+    }
+}

@@ -37,4 +37,5 @@ mod supervision;
 mod supervision_fooled;
 mod swap;
 mod swap_client;
+mod sweep;
 mod tracking;
