@@ -193,7 +193,7 @@ fn entries(run: &RunData) -> Result<Vec<Entry>> {
 
 /// The log axis's range over `values`: whole decades around them, the bottom no lower than
 /// `FLOOR`; true when some value is below the bottom (drawn at it).
-fn y_range(values: impl Iterator<Item = f64>) -> (f64, f64, bool) {
+pub(super) fn y_range(values: impl Iterator<Item = f64>) -> (f64, f64, bool) {
     let (mut min, mut max, mut zero) = (f64::INFINITY, 0.0f64, false);
     for v in values.filter(|v| v.is_finite()) {
         if v > 0.0 {

@@ -12,9 +12,13 @@
 //! `axes.rs` (ticks, grid, labels), `legend.rs` (a panel beside the chart), `lines.rs`,
 //! `palette.rs`, `font.rs` (the embedded font and the text drawn in it), `png_file.rs` (the
 //! buffer drawn into, written as PNG).
+//!
+//! `fleet compare`'s picture of several runs, `compare.png`, is `compare.rs`, on the same
+//! reading and helpers.
 
 mod axes;
 mod bands;
+mod compare;
 mod csv;
 mod decimate;
 mod errors;
@@ -44,6 +48,8 @@ pub struct PlotFiles {
 /// Pixel sizes of the two images (width, height).
 pub const TRAJECTORIES_SIZE: (u32, u32) = trajectories::SIZE;
 pub const ERRORS_SIZE: (u32, u32) = errors::SIZE;
+/// … and of `fleet compare`'s compare.png.
+pub const COMPARE_SIZE: (u32, u32) = compare::SIZE;
 /// The colour of the mark on a robot that collided (RGB).
 pub const COLLIDED_MARK: [u8; 3] = [
     palette::COLLIDED.0,
@@ -73,6 +79,31 @@ pub fn plot_run(dir: &Path) -> Result<PlotFiles> {
     errors::draw(&run, &files.errors)
         .with_context(|| format!("cannot draw {}", files.errors.display()))?;
     Ok(files)
+}
+
+/// A run read for `fleet compare`'s picture (its summary and decimated tracks).
+pub struct ComparedRun(run_data::RunData);
+
+/// Reads `dir/summary.json` and `dir/trajectories.csv` for a picture of `runs` runs (each
+/// kept to its share of the memory budget); bad input as `plot_run`'s.
+pub fn read_compared(dir: &Path, runs: usize) -> Result<ComparedRun> {
+    let runs = runs.max(1);
+    let budget = Budget {
+        points_per_series: BUDGET.points_per_series,
+        path_points: BUDGET.path_points / runs,
+        error_lines: compare::LINES_UP_TO,
+    };
+    Ok(ComparedRun(run_data::read_run(dir, budget)?))
+}
+
+/// Draws compare.png of `runs` (short name, run), the first run's arena under all of them.
+pub fn draw_compare(runs: &[(&str, &ComparedRun)], out: &Path) -> Result<()> {
+    font::register()?;
+    let shown: Vec<compare::Shown<'_>> = runs
+        .iter()
+        .map(|(name, run)| compare::Shown { name, run: &run.0 })
+        .collect();
+    compare::draw(&shown, out).with_context(|| format!("cannot draw {}", out.display()))
 }
 
 /// "12 robots, 11/12 done, duration, 60.0 s" (", 3 collisions" when there were any)
