@@ -36,6 +36,10 @@ pub enum Command {
     /// collided) and RUN_DIR/errors.png (error to goal or reference over time). `fleet run` does
     /// this itself at the end unless --no-plot.
     Plot(PlotArgs),
+    /// Compare finished runs: their referee's metrics side by side, each run's difference from
+    /// the first and whether it is better, on the terminal and in DIR/compare.csv; their paths
+    /// and errors over time overlaid in DIR/compare.png.
+    Compare(CompareArgs),
     /// Remove what dead runs and killed joins left in /dev/shm and iceoryx2's folders (runs
     /// clean up after themselves; this is for processes killed with SIGKILL, e.g. started by
     /// hand).
@@ -192,6 +196,40 @@ fn fleet_size_flag(text: &str) -> Result<usize, String> {
 pub struct PlotArgs {
     /// A run's results folder (with summary.json and trajectories.csv).
     pub run_dir: PathBuf,
+}
+
+/// `fleet compare` (commands/compare.rs).
+#[derive(Debug, Args)]
+#[command(
+    after_help = "The table has a row per metric (all_done, done, makespan_s, \
+    position_error_mean_m, position_error_max_m, tracking_rms_m, collisions, min_clearance_m), \
+    a column per run named by its folder (with its parents where two folders share a name, \
+    \"#2\" for a folder given twice), and per run after the first its difference from the \
+    first, B − A, to the values' precision, with \"better\", \"worse\" or \"same\" (fewer \
+    collisions, a shorter makespan, smaller errors are better; more robots done, all done, a \
+    larger clearance are better). A metric that does not apply to a run (no robot done: no \
+    makespan; no tracking task: no tracking RMS) is \"—\" on the terminal and empty in \
+    compare.csv, and has no difference. compare.csv holds the same rows: metric, a column per \
+    run, then per later run \"<B> - <A>\" and \"<B> vs <A>\", values written exactly (the \
+    same bits give the same text, the same runs the same bytes). The picture needs every \
+    run's trajectories.csv; without one (a run made with --record-every 0) only the table and \
+    compare.csv are written, and fleet says so.\n\nExit codes: 0 compared; 1 a file could \
+    not be written; 2 bad input, nothing written: fewer than two folders, a folder that does \
+    not exist, or that is not a finished run (no summary.json, or a summary of a run that \
+    ended by interrupted, controller-failed, sim-failed, …: its metrics are of part of a run, \
+    so it is refused, naming the folder and why), or a trajectories.csv that cannot be read."
+)]
+pub struct CompareArgs {
+    /// Two or more results folders of finished runs (`fleet run --out DIR`), each with its
+    /// summary.json (and trajectories.csv for the picture). The first is the one the others
+    /// are compared with.
+    #[arg(required = true, num_args = 2.., value_name = "RUN_DIR")]
+    pub runs: Vec<PathBuf>,
+    /// Folder for compare.csv and compare.png (created if needed; files of those names in it
+    /// are written over, nothing else is touched). Default: runs/compare-<A>-vs-<B>[-vs-…]
+    /// from the runs' names, under the current folder.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]

@@ -2,6 +2,7 @@
 
 mod check;
 mod clean;
+mod compare;
 mod controller_arg;
 mod join;
 mod list;
@@ -37,6 +38,7 @@ pub fn execute(cli: Cli) -> u8 {
         Command::List => list::execute(),
         Command::Stress(args) => stress::execute(&args),
         Command::Plot(args) => plot::execute(&args),
+        Command::Compare(args) => compare::execute(&args),
         Command::Join(args) => join::execute(&args),
     };
     match result {
