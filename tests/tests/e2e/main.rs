@@ -4,6 +4,7 @@
 mod avoidance;
 mod bad_input;
 mod bounded_files;
+mod compare;
 mod contacts;
 mod controller_api;
 mod controller_groups;
