@@ -38,7 +38,8 @@ pub enum Command {
     Plot(PlotArgs),
     /// Compare finished runs: their referee's metrics side by side, each run's difference from
     /// the first and whether it is better, on the terminal and in DIR/compare.csv; their paths
-    /// and errors over time overlaid in DIR/compare.png.
+    /// and errors over time overlaid in DIR/compare.png. Given study folders (`fleet sweep`'s,
+    /// with study.csv), compares them cell by cell.
     Compare(CompareArgs),
     /// Remove what dead runs and killed joins left in /dev/shm and iceoryx2's folders (runs
     /// clean up after themselves; this is for processes killed with SIGKILL, e.g. started by
@@ -213,17 +214,27 @@ pub struct PlotArgs {
     run, then per later run \"<B> - <A>\" and \"<B> vs <A>\", values written exactly (the \
     same bits give the same text, the same runs the same bytes). The picture needs every \
     run's trajectories.csv; without one (a run made with --record-every 0) only the table and \
-    compare.csv are written, and fleet says so.\n\nExit codes: 0 compared; 1 a file could \
+    compare.csv are written, and fleet says so.\n\nStudies: when every folder holds a \
+    study.csv (and no summary.json), each is read as a study: a row per run with the columns \
+    run, the varied settings, seed, status, why, then the metrics. A cell is a combination \
+    of the settings' values; per cell the table gives how many of each study's runs finished \
+    and each metric's mean over those runs (all_done's mean: the fraction of runs with every \
+    robot done), with the differences from the first study; compare.csv has the settings' \
+    columns first, then a runs_finished row and the metric rows per cell. The studies must \
+    vary the same settings; a cell only one study has is shown with \"—\" for the others. \
+    No picture is drawn for studies.\n\nExit codes: 0 compared; 1 a file could \
     not be written; 2 bad input, nothing written: fewer than two folders, a folder that does \
     not exist, or that is not a finished run (no summary.json, or a summary of a run that \
     ended by interrupted, controller-failed, sim-failed, …: its metrics are of part of a run, \
-    so it is refused, naming the folder and why), or a trajectories.csv that cannot be read."
+    so it is refused, naming the folder and why), or a trajectories.csv that cannot be read; \
+    for studies, a study.csv that cannot be read or is not a study's (the line and why), \
+    studies that vary different settings, or study folders mixed with run folders."
 )]
 pub struct CompareArgs {
     /// Two or more results folders of finished runs (`fleet run --out DIR`), each with its
-    /// summary.json (and trajectories.csv for the picture). The first is the one the others
-    /// are compared with.
-    #[arg(required = true, num_args = 2.., value_name = "RUN_DIR")]
+    /// summary.json (and trajectories.csv for the picture), or two or more study folders
+    /// (with study.csv). The first is the one the others are compared with.
+    #[arg(required = true, num_args = 2.., value_name = "DIR")]
     pub runs: Vec<PathBuf>,
     /// Folder for compare.csv and compare.png (created if needed; files of those names in it
     /// are written over, nothing else is touched). Default: runs/compare-<A>-vs-<B>[-vs-…]

@@ -1,5 +1,6 @@
-//! `fleet compare RUN_DIR...`: finished runs side by side. Every folder is read and checked
-//! before anything is written: bad input (exit 2) leaves nothing behind, not even --out.
+//! `fleet compare RUN_DIR...`: finished runs side by side; `fleet compare STUDY_DIR...`:
+//! studies (`fleet sweep`'s folders) cell by cell. Every folder is read and checked before
+//! anything is written: bad input (exit 2) leaves nothing behind, not even --out.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -12,12 +13,25 @@ use crate::cli::CompareArgs;
 use crate::escape::{escaped, shown};
 use crate::plot::{draw_compare, read_compared, ComparedRun};
 use crate::study::compare::{csv, text, Column};
+use crate::study::compare_studies::{self, is_study};
 use crate::study::run_folder::{self, RunState};
 use crate::study::run_names;
 
 pub fn execute(args: &CompareArgs) -> Result<u8> {
     if args.runs.len() < 2 {
         return Err(BadInput("fleet compare needs two run folders or more".into()).into());
+    }
+    let studies: Vec<&PathBuf> = args.runs.iter().filter(|d| is_study(d)).collect();
+    if studies.len() == args.runs.len() {
+        return execute_studies(args);
+    }
+    if let Some(study) = studies.first() {
+        return Err(BadInput(format!(
+            "{} is a study (it holds study.csv) and the others are not all studies: compare \
+             runs with runs, studies with studies",
+            shown(study)
+        ))
+        .into());
     }
     let summaries = args
         .runs
@@ -91,6 +105,58 @@ pub fn execute(args: &CompareArgs) -> Result<u8> {
         ),
     }
     Ok(0)
+}
+
+/// Studies side by side, cell by cell: the tables and compare.csv (no picture).
+fn execute_studies(args: &CompareArgs) -> Result<u8> {
+    let studies = args
+        .runs
+        .iter()
+        .map(|d| compare_studies::read(d))
+        .collect::<Result<Vec<_>>>()?;
+    for (dir, study) in args.runs.iter().zip(&studies).skip(1) {
+        if study.settings != studies[0].settings {
+            return Err(BadInput(format!(
+                "{} varies {} and {} varies {}: studies are compared cell by cell, so they \
+                 must vary the same settings",
+                shown(dir),
+                settings_list(&study.settings),
+                shown(&args.runs[0]),
+                settings_list(&studies[0].settings)
+            ))
+            .into());
+        }
+    }
+    let names = run_names::unique(&args.runs);
+    let out = args.out.clone().unwrap_or_else(|| default_out(&names));
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", shown(&out)))?;
+    let csv_path = out.join("compare.csv");
+    write_file(&csv_path, compare_studies::csv(&studies, &names).as_bytes())?;
+    for ((name, dir), study) in names.iter().zip(&args.runs).zip(&studies) {
+        let runs: usize = study.cells.iter().map(|c| c.runs).sum();
+        println!(
+            "{}: {} (a study: {runs} runs in {} cells)",
+            escaped(name),
+            shown(dir),
+            study.cells.len()
+        );
+    }
+    println!();
+    print!(
+        "{}",
+        escaped_table(&compare_studies::text(&studies, &names))
+    );
+    println!("{}", shown(&csv_path));
+    println!("no compare.png for studies: compare two of their runs' folders for a picture");
+    Ok(0)
+}
+
+fn settings_list(settings: &[String]) -> String {
+    if settings.is_empty() {
+        "no setting".into()
+    } else {
+        escaped(&settings.join(", ")).into_owned()
+    }
 }
 
 /// The summary of the finished run in `dir`; else bad input naming the folder and why.

@@ -5,11 +5,23 @@
 
 use super::metrics::Metric;
 
-/// One run's column: its short name and the value of every metric (`Metric::ALL`'s order).
+/// One run's column (or one study cell's): its short name and the value of every metric
+/// (`Metric::ALL`'s order).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Column {
     pub name: String,
     pub values: [Option<f64>; Metric::ALL.len()],
+    pub kind: Kind,
+}
+
+/// What a column's values are.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// One run's metrics, written as `Metric::format` writes them.
+    Run,
+    /// Means over runs: every value in its shortest exact form (a mean of counts has a
+    /// fraction; all_done's mean is the fraction of runs with every robot done).
+    Mean,
 }
 
 impl Column {
@@ -17,7 +29,26 @@ impl Column {
         Self {
             name: name.into(),
             values: Metric::ALL.map(|m| m.of(summary)),
+            kind: Kind::Run,
         }
+    }
+
+    /// A column of means (a study's cell).
+    pub fn means(name: impl Into<String>, values: [Option<f64>; Metric::ALL.len()]) -> Self {
+        Self {
+            name: name.into(),
+            values,
+            kind: Kind::Mean,
+        }
+    }
+}
+
+/// A value as a column of `kind` writes it; empty when missing.
+pub fn written(m: Metric, kind: Kind, value: Option<f64>) -> String {
+    match (kind, value) {
+        (Kind::Run, v) => m.format(v),
+        (Kind::Mean, None) => String::new(),
+        (Kind::Mean, Some(v)) => format!("{v}"),
     }
 }
 
@@ -43,11 +74,16 @@ impl Verdict {
 /// writes them (27.2 and 25.1 differ by "-2.1", not "-2.0999999999999979"); whole metrics
 /// (all_done as 1/0) as whole numbers. None when either value is missing.
 pub fn difference(m: Metric, a: Option<f64>, b: Option<f64>) -> Option<String> {
+    difference_in(m, Kind::Run, a, b)
+}
+
+/// [`difference`] of two values of columns of `kind` (means: to their written precision).
+pub fn difference_in(m: Metric, kind: Kind, a: Option<f64>, b: Option<f64>) -> Option<String> {
     let (a, b) = (a?, b?);
-    let places = if m.is_whole() {
+    let places = if m.is_whole() && kind == Kind::Run {
         0
     } else {
-        decimals(&m.format(Some(a))).max(decimals(&m.format(Some(b))))
+        decimals(&written(m, kind, Some(a))).max(decimals(&written(m, kind, Some(b))))
     };
     let text = format!("{:.places$}", b - a);
     let text = if text.contains('.') {
@@ -66,7 +102,12 @@ pub fn difference(m: Metric, a: Option<f64>, b: Option<f64>) -> Option<String> {
 /// Whether `b` is better than `a` for metric `m` (the difference as `difference` writes it:
 /// what the table says is zero is the same).
 pub fn verdict(m: Metric, a: Option<f64>, b: Option<f64>) -> Option<Verdict> {
-    let d: f64 = difference(m, a, b)?.parse().ok()?;
+    verdict_in(m, Kind::Run, a, b)
+}
+
+/// [`verdict`] of two values of columns of `kind`.
+pub fn verdict_in(m: Metric, kind: Kind, a: Option<f64>, b: Option<f64>) -> Option<Verdict> {
+    let d: f64 = difference_in(m, kind, a, b)?.parse().ok()?;
     Some(if d == 0.0 {
         Verdict::Same
     } else if (d < 0.0) == m.lower_is_better() {
@@ -101,11 +142,12 @@ pub fn text(columns: &[Column]) -> String {
         let mut row = vec![m.name().to_owned()];
         row.extend(columns.iter().map(|c| match c.values[k] {
             None => "—".to_owned(),
-            v => m.format(v),
+            v => written(m, c.kind, v),
         }));
         row.extend(columns[1..].iter().map(|c| {
             let (a, b) = (first.values[k], c.values[k]);
-            match (difference(m, a, b), verdict(m, a, b)) {
+            let kind = pair_kind(first, c);
+            match (difference_in(m, kind, a, b), verdict_in(m, kind, a, b)) {
                 (Some(d), Some(v)) => {
                     let sign = if d.starts_with('-') || d == "0" {
                         ""
@@ -140,35 +182,63 @@ pub fn text(columns: &[Column]) -> String {
 /// row per metric in `Metric::ALL`'s order. Missing values are empty; the same runs give the
 /// same bytes.
 pub fn csv(columns: &[Column]) -> String {
-    let Some(first) = columns.first() else {
+    if columns.is_empty() {
         return String::new();
-    };
-    let mut header = vec!["metric".to_owned()];
-    header.extend(columns.iter().map(|c| c.name.clone()));
-    for c in &columns[1..] {
-        header.push(format!("{} - {}", c.name, first.name));
-        header.push(format!("{} vs {}", c.name, first.name));
     }
-    let mut out = line(&header);
-    for (k, m) in Metric::ALL.into_iter().enumerate() {
-        let mut row = vec![m.name().to_owned()];
-        row.extend(columns.iter().map(|c| m.format(c.values[k])));
-        for c in &columns[1..] {
-            let (a, b) = (first.values[k], c.values[k]);
-            row.push(difference(m, a, b).unwrap_or_default());
-            row.push(
-                verdict(m, a, b)
-                    .map(|v| v.word().to_owned())
-                    .unwrap_or_default(),
-            );
-        }
+    let mut out = line(&csv_header(columns));
+    for row in csv_rows(columns) {
         out.push_str(&line(&row));
     }
     out
 }
 
+/// `csv`'s header: `metric`, the columns' names, and per column after the first
+/// "<B> - <A>" and "<B> vs <A>".
+pub fn csv_header(columns: &[Column]) -> Vec<String> {
+    let mut header = vec!["metric".to_owned()];
+    header.extend(columns.iter().map(|c| c.name.clone()));
+    if let Some(first) = columns.first() {
+        for c in &columns[1..] {
+            header.push(format!("{} - {}", c.name, first.name));
+            header.push(format!("{} vs {}", c.name, first.name));
+        }
+    }
+    header
+}
+
+/// `csv`'s rows without its header: per metric, its name, each column's value, and per
+/// column after the first its difference and verdict.
+pub fn csv_rows(columns: &[Column]) -> Vec<Vec<String>> {
+    let Some(first) = columns.first() else {
+        return Vec::new();
+    };
+    let mut rows = Vec::with_capacity(Metric::ALL.len());
+    for (k, m) in Metric::ALL.into_iter().enumerate() {
+        let mut row = vec![m.name().to_owned()];
+        row.extend(columns.iter().map(|c| written(m, c.kind, c.values[k])));
+        for c in &columns[1..] {
+            let (a, b) = (first.values[k], c.values[k]);
+            let kind = pair_kind(first, c);
+            row.push(difference_in(m, kind, a, b).unwrap_or_default());
+            let v = verdict_in(m, kind, a, b);
+            row.push(v.map(|v| v.word().to_owned()).unwrap_or_default());
+        }
+        rows.push(row);
+    }
+    rows
+}
+
+/// Two runs' values differ as runs'; anything with a mean, as means.
+fn pair_kind(a: &Column, b: &Column) -> Kind {
+    if a.kind == Kind::Run && b.kind == Kind::Run {
+        Kind::Run
+    } else {
+        Kind::Mean
+    }
+}
+
 /// A CSV line: fields with a comma, a quote or a line break quoted (RFC 4180).
-fn line(fields: &[String]) -> String {
+pub fn line(fields: &[String]) -> String {
     let quoted: Vec<String> = fields
         .iter()
         .map(|f| {
@@ -190,6 +260,7 @@ mod tests {
         Column {
             name: name.into(),
             values,
+            kind: Kind::Run,
         }
     }
 
@@ -254,6 +325,29 @@ mod tests {
         );
         assert_eq!(difference(Metric::TrackingRms, None, Some(0.1)), None);
         assert_eq!(difference(Metric::TrackingRms, Some(0.1), None), None);
+    }
+
+    #[test]
+    fn means_keep_their_fractions_and_differ_to_their_precision() {
+        let mut values = [None; 8];
+        values[0] = Some(2.0 / 3.0);
+        values[1] = Some(35.5);
+        values[6] = Some(0.5);
+        let a = Column::means("a", values);
+        values[0] = Some(1.0);
+        values[1] = Some(36.0);
+        let rows = csv_rows(&[a, Column::means("b", values)]);
+        let expect = [
+            "all_done",
+            "0.6666666666666666",
+            "1",
+            "0.3333333333333334",
+            "better",
+        ];
+        assert_eq!(rows[0], expect);
+        assert_eq!(rows[1], ["done", "35.5", "36", "0.5", "better"]);
+        assert_eq!(rows[2], ["makespan_s", "", "", "", ""]);
+        assert_eq!(rows[6], ["collisions", "0.5", "0.5", "0", "same"]);
     }
 
     #[test]

@@ -2,6 +2,7 @@
 //! the tables and pictures that compare them (`fleet sweep --collect`, `fleet compare`).
 
 pub mod compare;
+pub mod compare_studies;
 pub mod metrics;
 pub mod run_folder;
 pub mod run_names;
