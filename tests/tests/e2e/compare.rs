@@ -257,3 +257,76 @@ fn a_folder_that_is_no_finished_run_exits_2_naming_it_and_nothing_is_written() {
     );
     assert!(!out.exists());
 }
+
+const STUDY_HEADER: &str = "run,controller.parking.k1,seed,status,why,all_done,done,makespan_s,\
+    position_error_mean_m,position_error_max_m,tracking_rms_m,collisions,min_clearance_m\n";
+
+#[test]
+fn two_studies_are_compared_cell_by_cell_by_their_means() {
+    let dir = scratch("compare-studies");
+    let (a, b, out) = (dir.join("a"), dir.join("b"), dir.join("cmp"));
+    for (study, rows) in [
+        (
+            &a,
+            "k1-0.5/s1,0.5,1,finished,,true,36,27,0.04,0.05,,0,0.5\n\
+             k1-0.5/s2,0.5,2,finished,,false,35,29,0.06,0.25,,2,0.25\n\
+             k1-1/s1,1,1,finished,,true,36,24.5,0.04,0.05,,0,0.5\n",
+        ),
+        (
+            &b,
+            "k1-0.5/s1,0.5,1,finished,,true,36,26,0.04,0.05,,0,0.5\n\
+             k1-0.5/s2,0.5,2,failed,\"ended by interrupted, at 3 s\",,,,,,,,\n",
+        ),
+    ] {
+        std::fs::create_dir_all(study).unwrap();
+        std::fs::write(study.join("study.csv"), format!("{STUDY_HEADER}{rows}")).unwrap();
+    }
+    let out_flag = Path::new("--out");
+    let (code, stdout, stderr) = compare(&[&a, &b, out_flag, &out]);
+    assert_eq!(code, 0, "stdout:\n{stdout}\nstderr:\n{stderr}");
+    assert!(
+        stdout.contains("controller.parking.k1=0.5 — a 2 of 2 runs finished; b 1 of 2"),
+        "{stdout}"
+    );
+    let csv = std::fs::read_to_string(out.join("compare.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines[0], "controller.parking.k1,metric,a,b,b - a,b vs a");
+    assert_eq!(lines.len(), 1 + 2 * 9, "{csv}");
+    assert_eq!(lines[1], "0.5,runs_finished,2,1,-1,");
+    // a's cell 0.5: the mean over its two runs; b's: its one finished run.
+    assert_eq!(lines[2], "0.5,all_done,0.5,1,0.5,better");
+    assert_eq!(lines[4], "0.5,makespan_s,28,26,-2,better");
+    assert_eq!(lines[8], "0.5,collisions,1,0,-1,better");
+    assert_eq!(lines[10], "1,runs_finished,1,,,");
+    assert!(!out.join("compare.png").exists());
+
+    // Studies that vary other settings, or a study beside a run folder: exit 2, nothing made.
+    let c = dir.join("c");
+    std::fs::create_dir_all(&c).unwrap();
+    let other = STUDY_HEADER.replace("controller.parking.k1", "controller.parking.k2");
+    std::fs::write(
+        c.join("study.csv"),
+        format!("{other}x,1,1,finished,,true,36,27,0.04,0.05,,0,0.5\n"),
+    )
+    .unwrap();
+    let never = dir.join("never");
+    let (code, _, stderr) = compare(&[&a, &c, out_flag, &never]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(
+        stderr.contains("controller.parking.k2") && stderr.contains("same settings"),
+        "{stderr}"
+    );
+    let run = dir.join("run");
+    std::fs::create_dir_all(&run).unwrap();
+    let (code, _, stderr) = compare(&[&a, &run, out_flag, &never]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("is a study"), "{stderr}");
+    std::fs::write(b.join("study.csv"), "run,seed\n").unwrap();
+    let (code, _, stderr) = compare(&[&a, &b, out_flag, &never]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(
+        stderr.contains("study.csv") && stderr.contains("status"),
+        "{stderr}"
+    );
+    assert!(!never.exists());
+}
