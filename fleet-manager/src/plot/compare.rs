@@ -224,7 +224,8 @@ fn paint_errors(
         |x, y| chart.backend_coord(&(x, y)),
     );
     frame.draw_grid(root, palette::GRID)?;
-    // Every band first, then every line, so no band covers another run's median.
+    // Every band first, then every line, so no band covers another run's median; earlier
+    // runs' lines wider, as their paths are.
     for (k, shown) in runs.iter().enumerate() {
         if lines_per_robot(shown.run) {
             continue;
@@ -242,19 +243,47 @@ fn paint_errors(
         let colour = run_colour(k, runs.len());
         if lines_per_robot(shown.run) {
             let n = shown.run.tracks.len();
+            let width = path_width(k, runs.len(), n);
             for (j, track) in shown.run.tracks.iter().enumerate() {
                 let points = track.errors.iter().map(|p| (p[0], p[1].max(lo)));
-                lines::draw(&mut chart, points, shade(colour, j, n).stroke_width(2))?;
+                lines::draw(&mut chart, points, shade(colour, j, n).stroke_width(width))?;
             }
         } else {
             let median = shown.run.bands.iter().map(|b| (b.t, b.median.max(lo)));
             // Wider for earlier runs, as the paths: medians that agree show both colours.
             let width = path_width(k, runs.len(), 0) + 1;
-            lines::draw(&mut chart, median, colour.stroke_width(width))?;
+            let pixels: Vec<(i32, i32)> = median.map(|p| chart.backend_coord(&p)).collect();
+            brush(root, &pixels, colour, width)?;
         }
     }
     frame.draw_axes(root, ("time (s)", "error (m)"))?;
     Ok(clamped)
+}
+
+/// A wide line through `pixels` drawn with a round brush: one-pixel polylines offset over a
+/// disc of the line's width. A median over a fleet wiggles from tick to tick, and as one wide
+/// polygon (plotters' mitred joins) or a segment at a time (`lines::draw`) it comes out frayed.
+fn brush(
+    root: &DrawingArea<BitMapBackend<'_>, Shift>,
+    pixels: &[(i32, i32)],
+    colour: RGBColor,
+    width: u32,
+) -> Result<()> {
+    let r = (width as i32 - 1) / 2;
+    let extra = (width as i32 - 1) % 2;
+    for dx in -r..=r + extra {
+        for dy in -r..=r + extra {
+            if 4 * (dx * dx + dy * dy) > (width * width) as i32 {
+                continue;
+            }
+            let shifted = pixels
+                .iter()
+                .map(|&(x, y)| (x + dx, y + dy))
+                .collect::<Vec<_>>();
+            root.draw(&PathElement::new(shifted, colour))?;
+        }
+    }
+    Ok(())
 }
 
 fn entries(runs: &[Shown<'_>], clamped: bool) -> Vec<Entry> {
