@@ -143,9 +143,9 @@ pub fn label(settings: &[String], key: &[String]) -> String {
         .join(", ")
 }
 
-/// The cells of every study (those of the first first, then any only later studies have),
-/// each with a column per study (`names`, in order; a study without the cell has none).
-pub fn cells<'a>(studies: &'a [Study]) -> Vec<(&'a [String], Vec<Option<&'a Cell>>)> {
+/// Every study's cells (the first study's in its order, then those only later studies have),
+/// each with its key and the cell of every study, in order (None where a study lacks it).
+pub fn cells(studies: &[Study]) -> Vec<(&[String], Vec<Option<&Cell>>)> {
     let mut keys: Vec<&[String]> = Vec::new();
     for study in studies {
         for cell in &study.cells {
