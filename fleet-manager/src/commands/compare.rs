@@ -63,7 +63,7 @@ pub fn execute(args: &CompareArgs) -> Result<u8> {
     };
 
     let out = args.out.clone().unwrap_or_else(|| default_out(&names));
-    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", shown(&out)))?;
+    make_out(&out)?;
     let csv_path = out.join("compare.csv");
     write_file(&csv_path, csv(&columns).as_bytes())?;
     let png_path = out.join("compare.png");
@@ -129,7 +129,7 @@ fn execute_studies(args: &CompareArgs) -> Result<u8> {
     }
     let names = run_names::unique(&args.runs);
     let out = args.out.clone().unwrap_or_else(|| default_out(&names));
-    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", shown(&out)))?;
+    make_out(&out)?;
     let csv_path = out.join("compare.csv");
     write_file(&csv_path, compare_studies::csv(&studies, &names).as_bytes())?;
     for ((name, dir), study) in names.iter().zip(&args.runs).zip(&studies) {
@@ -163,6 +163,9 @@ fn settings_list(settings: &[String]) -> String {
 fn finished(dir: &Path) -> Result<Summary> {
     match run_folder::read(dir) {
         RunState::Finished(s) => Ok(*s),
+        RunState::Missing if dir.exists() => {
+            Err(BadInput(format!("{} is not a folder", shown(dir))).into())
+        }
         RunState::Missing => Err(BadInput(format!("{}: no such folder", shown(dir))).into()),
         RunState::Failed(why) => {
             Err(BadInput(format!("{} is not a finished run: {why}", shown(dir))).into())
@@ -198,6 +201,14 @@ fn default_out(names: &[String]) -> PathBuf {
         name.truncate(end);
     }
     Path::new("runs").join(name)
+}
+
+/// Creates the --out folder if needed: something there that is not a folder is bad input.
+fn make_out(out: &Path) -> Result<()> {
+    if std::fs::symlink_metadata(out).is_ok_and(|m| !m.is_dir()) && !out.is_dir() {
+        return Err(BadInput(format!("--out {} is not a folder", shown(out))).into());
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", shown(out)))
 }
 
 /// Writes `bytes` to `path` (never through a link; see `results_file`).

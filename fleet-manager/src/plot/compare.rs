@@ -29,6 +29,9 @@ const LEGEND_W: u32 = 290;
 /// Fleets up to this size get an error line per robot (in the run's shades); larger ones
 /// their median and 10–90 % band.
 pub const LINES_UP_TO: usize = 6;
+/// A run with more robots not done than this has them told by its legend line, not ringed
+/// (as trajectories.png: hundreds of rings hide the paths).
+const RINGS_UP_TO: usize = 100;
 
 /// A run as the picture shows it: its short name and what was read of it.
 pub struct Shown<'a> {
@@ -156,11 +159,12 @@ fn paint_paths(
         let dot = palette::darker(colour, 0.2).filled();
         chart.draw_series(ends.map(|r| Circle::new((r.final_pose[0], r.final_pose[1]), 3, dot)))?;
     }
-    for shown in runs {
+    for shown in runs.iter().filter(|s| rings(s.run)) {
         let ends = shown.run.summary.per_robot.iter().filter(|r| !r.done);
         let ring = palette::FAILED.stroke_width(2);
-        chart
-            .draw_series(ends.map(|r| Circle::new((r.final_pose[0], r.final_pose[1]), 7, ring)))?;
+        let size = if shown.run.tracks.len() <= 50 { 7 } else { 5 };
+        let at = |r: &fleet_protocol::results::RobotResult| (r.final_pose[0], r.final_pose[1]);
+        chart.draw_series(ends.map(|r| Circle::new(at(r), size, ring)))?;
     }
     frame.draw_axes(root, ("x (m)", "y (m)"))?;
     Ok(())
@@ -176,6 +180,11 @@ fn path_width(k: usize, runs: usize, n: usize) -> u32 {
 
 fn union(a: Range<f64>, b: Range<f64>) -> Range<f64> {
     a.start.min(b.start)..a.end.max(b.end)
+}
+
+/// Whether the run's robots not done are ringed (some are, and not too many).
+fn rings(run: &RunData) -> bool {
+    (1..=RINGS_UP_TO).contains(&run.not_done().len())
 }
 
 /// Whether the run gets an error line per robot.
@@ -318,10 +327,18 @@ fn entries(runs: &[Shown<'_>], clamped: bool) -> Vec<Entry> {
     ));
     e.push(Entry::new(Key::Goal(palette::OBSTACLE_EDGE), "goal"));
     e.push(Entry::new(Key::Ring(palette::OBSTACLE_EDGE), "start"));
-    e.push(Entry::new(
-        Key::Ring(palette::FAILED),
-        "final pose, not done",
-    ));
+    if runs.iter().any(|r| rings(r.run)) {
+        e.push(Entry::new(
+            Key::Ring(palette::FAILED),
+            "final pose, not done",
+        ));
+    }
+    if runs.iter().any(|r| r.run.not_done().len() > RINGS_UP_TO) {
+        e.push(Entry::new(
+            Key::Note,
+            format!("(not ringed: over {RINGS_UP_TO} not done)"),
+        ));
+    }
     if runs
         .first()
         .and_then(|r| r.run.summary.world.as_ref())
@@ -398,6 +415,22 @@ mod tests {
             [2, 1]
         );
         assert_eq!(path_width(0, 9, 36), 8, "capped");
+    }
+
+    #[test]
+    fn robots_not_done_are_ringed_unless_there_are_none_or_too_many() {
+        let run = |robots: usize, failed: &[usize]| RunData {
+            summary: crate::plot::run_data::tests::summary(robots, failed),
+            tracks: vec![Default::default(); robots],
+            bands: Vec::new(),
+            every_robot_has_error_line: robots <= LINES_UP_TO,
+        };
+        assert!(!rings(&run(4, &[])));
+        assert!(rings(&run(4, &[2])));
+        let many: Vec<usize> = (0..=RINGS_UP_TO).collect();
+        assert!(rings(&run(200, &many[1..])));
+        assert!(!rings(&run(200, &many)));
+        assert!(lines_per_robot(&run(4, &[])) && !lines_per_robot(&run(36, &[])));
     }
 
     #[test]
