@@ -167,6 +167,12 @@ fn finished(dir: &Path) -> Result<Summary> {
             Err(BadInput(format!("{} is not a folder", shown(dir))).into())
         }
         RunState::Missing => Err(BadInput(format!("{}: no such folder", shown(dir))).into()),
+        RunState::Failed(_) if dir.join("study.json").exists() => Err(BadInput(format!(
+            "{} is a study without its study.csv (not collected yet?): a study is compared \
+             by its study.csv, a run by its summary.json",
+            shown(dir)
+        ))
+        .into()),
         RunState::Failed(why) => {
             Err(BadInput(format!("{} is not a finished run: {why}", shown(dir))).into())
         }

@@ -165,7 +165,15 @@ fn two_runs_are_compared_in_a_table_a_csv_and_a_picture() {
     assert!(stdout.contains(png.to_str().unwrap()), "{stdout}");
     let (w, h, colours) = decode(&png);
     assert_eq!((w, h), PICTURE);
-    assert!(colours > 100, "{colours} colours: a picture, not a blank");
+    assert!(
+        colours.len() > 100,
+        "{} colours: a picture, not a blank",
+        colours.len()
+    );
+    // Each run in its own colour (the first two of the palette: blue, orange).
+    for run in [[31, 119, 180], [255, 127, 14]] {
+        assert!(colours.contains(&run), "no pixel of {run:?}");
+    }
 
     // The same runs give the same bytes; with the default folder under the current one.
     let (code, _, stderr) = compare(&[&base, &k1, Path::new("--out"), &dir.join("again")]);
@@ -201,17 +209,20 @@ fn code_of(output: &std::process::Output) -> i32 {
     code(output.status)
 }
 
-/// Decodes a PNG: its width, height and how many colours it has.
-fn decode(path: &Path) -> (u32, u32, usize) {
+/// Decodes a PNG: its width, height and its colours (RGB).
+fn decode(path: &Path) -> (u32, u32, Vec<[u8; 3]>) {
     let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let mut reader = png::Decoder::new(bytes.as_slice()).read_info().unwrap();
     let mut pixels = vec![0; reader.output_buffer_size()];
     let info = reader.next_frame(&mut pixels).unwrap();
     pixels.truncate(info.buffer_size());
-    let mut colours: Vec<&[u8]> = pixels.chunks(info.color_type.samples()).collect();
+    let mut colours: Vec<[u8; 3]> = pixels
+        .chunks(info.color_type.samples())
+        .map(|p| [p[0], p[1], p[2]])
+        .collect();
     colours.sort_unstable();
     colours.dedup();
-    (info.width, info.height, colours.len())
+    (info.width, info.height, colours)
 }
 
 #[test]
@@ -224,8 +235,17 @@ fn a_folder_that_is_no_finished_run_exits_2_naming_it_and_nothing_is_written() {
     let missing: PathBuf = dir.join("no-such-run");
     let out = dir.join("cmp");
     let out_flag = Path::new("--out");
+    let uncollected = dir.join("uncollected");
+    std::fs::create_dir_all(&uncollected).unwrap();
+    std::fs::write(uncollected.join("study.json"), "{}").unwrap();
+    let file = run.join("summary.json");
     for (args, says) in [
         (vec![&run, out_flag, &out], "2 values"),
+        (
+            vec![&run, &uncollected, out_flag, &out],
+            "without its study.csv",
+        ),
+        (vec![&run, &file, out_flag, &out], "is not a folder"),
         (vec![&run, &empty, out_flag, &out], "empty"),
         (vec![&empty, &run, out_flag, &out], "summary.json"),
         (vec![&run, &missing, out_flag, &out], "no such folder"),
