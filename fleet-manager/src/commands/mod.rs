@@ -2,6 +2,7 @@
 
 mod check;
 mod clean;
+mod compare;
 mod controller_arg;
 mod join;
 mod list;
@@ -38,6 +39,7 @@ pub fn execute(cli: Cli) -> u8 {
         Command::List => list::execute(),
         Command::Stress(args) => stress::execute(&args),
         Command::Plot(args) => plot::execute(&args),
+        Command::Compare(args) => compare::execute(&args),
         Command::Join(args) => join::execute(&args),
         Command::Sweep(args) => sweep::execute(&args),
     };
