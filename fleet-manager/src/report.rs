@@ -64,6 +64,16 @@ fn groups_table(out: &mut String, s: &Summary) {
     }
 }
 
+/// With `[noise]` on: which keys, and the commands its link dropped.
+fn noise_line(s: &Summary) -> Option<String> {
+    let noise = s.noise.as_ref()?;
+    Some(format!(
+        "  noise: {}   commands dropped {}",
+        noise.summary(),
+        s.commands_dropped.unwrap_or(0)
+    ))
+}
+
 /// "(remote on hostA,hostB: 2 joins, 1 link lost)"
 fn remote_cell(r: &RemoteResult) -> String {
     let mut hosts = r.hosts.clone();
@@ -111,6 +121,9 @@ pub fn render(s: &Summary) -> String {
         "  per tick: sim p50 {:.1} µs  p99 {:.1} µs   controller p50 {:.1} µs  p99 {:.1} µs",
         s.sim_us.p50, s.sim_us.p99, s.controller_us.p50, s.controller_us.p99
     );
+    if let Some(line) = noise_line(s) {
+        let _ = writeln!(out, "{line}");
+    }
     if let Some(restarts) = s.controller_restarts.filter(|n| *n > 0) {
         let _ = writeln!(
             out,

@@ -406,6 +406,13 @@ pub struct Summary {
     pub commands_rejected: u64,
     /// Commands beyond v-max / omega-max: clamped.
     pub commands_clamped: u64,
+    /// The run's `[noise]` table, when some key of it is on (absent without noise, as with a
+    /// table of zeros: such a summary is the one without the table).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise: Option<crate::scenario::section::NoiseSection>,
+    /// With `[noise]` on: the robots' commands its link dropped (one per robot and sample).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub commands_dropped: Option<u64>,
     pub samples_ignored: Ignored,
     pub swaps: Vec<SwapRecord>,
     /// The manager's (absent in a summary of `fleet-sim` alone): how often it restarted the

@@ -10,6 +10,7 @@ pub mod heartbeat;
 pub mod intake;
 pub mod judge;
 pub mod late;
+pub mod noise;
 pub mod physics_threads;
 pub mod record;
 pub mod reference;

@@ -21,6 +21,8 @@ pub struct Measured<'a> {
     pub tracker: &'a TaskTracker,
     pub references: &'a TaskReferences,
     pub counters: &'a Counters,
+    /// `[noise]`'s dropped commands (None: its link is off).
+    pub commands_dropped: Option<u64>,
     pub swaps: &'a [SwapRecord],
     /// Each group's gate at the end (its epochs), by group index.
     pub gates: &'a [GroupGate<iceoryx2::identifiers::UniquePublisherId>],
@@ -118,6 +120,11 @@ pub fn summarise(mut m: Measured<'_>) -> Summary {
         watchdog_stops: c.watchdog_stops,
         commands_rejected: c.commands_rejected,
         commands_clamped: c.commands_clamped,
+        noise: s.noise.filter(|n| n.is_on()),
+        commands_dropped: s
+            .noise
+            .is_some_and(|n| n.is_on())
+            .then(|| m.commands_dropped.unwrap_or(0)),
         samples_ignored: c.ignored,
         swaps: m.swaps.to_vec(),
         controller_restarts: None,

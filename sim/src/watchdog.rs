@@ -12,6 +12,9 @@ use crate::world::FleetWorld;
 pub struct Watchdog {
     /// Robots stopped by the watchdog, until their next fresh command.
     stopped: Vec<bool>,
+    /// Robots stopped because `[noise]` dropped their commands for too long: a sample of
+    /// their group does not release them, only a command of theirs that gets through.
+    held: Vec<bool>,
     /// Per group: its robots (ids, ascending).
     members: Vec<Vec<usize>>,
     /// Per group: when its last applied sample came in.
@@ -24,17 +27,49 @@ impl Watchdog {
         let now = Instant::now();
         Self {
             stopped: vec![false; robots],
+            held: vec![false; robots],
             last_fresh: vec![now; members.len()],
             members,
         }
     }
 
-    /// A fresh command for every robot of group `g` has just been applied.
+    /// A fresh command for every robot of group `g` has just been applied (but to those whose
+    /// commands `[noise]` keeps dropping: [`Watchdog::hold`]).
     pub fn fed(&mut self, g: usize) {
         for &r in &self.members[g] {
-            self.stopped[r] = false;
+            if !self.held[r] {
+                self.stopped[r] = false;
+            }
         }
         self.last_fresh[g] = Instant::now();
+    }
+
+    /// Stops robot `r` of group `g`: `[noise]` dropped its commands for longer than the
+    /// command timeout in a row. Counts once until one of its commands gets through
+    /// ([`Watchdog::release`]).
+    pub fn hold(
+        &mut self,
+        r: usize,
+        g: usize,
+        world: &mut FleetWorld,
+        applied: &mut [Applied],
+        counters: &mut Counters,
+    ) {
+        if !self.stopped[r] {
+            counters.watchdog_stop(g);
+            self.stopped[r] = true;
+        }
+        self.held[r] = true;
+        world.set_command(r, 0.0, 0.0);
+        applied[r] = Applied::STOP;
+    }
+
+    /// One of robot `r`'s commands got through `[noise]`'s link: no longer held stopped.
+    pub fn release(&mut self, r: usize) {
+        if self.held[r] {
+            self.held[r] = false;
+            self.stopped[r] = false;
+        }
     }
 
     /// Seconds since group `g`'s last applied sample.

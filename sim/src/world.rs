@@ -5,6 +5,7 @@ use fleet_protocol::scenario::{Obstacle, ResolvedScenario};
 use fleet_protocol::wire::{RobotState, RobotStatus};
 use rapier2d::prelude::*;
 
+use crate::noise::params::Physical;
 use crate::wheel::{self, BodyMotion, Drive};
 
 mod contacts;
@@ -23,9 +24,15 @@ const STALL_STEPS: u32 = 100;
 struct Robot {
     body: RigidBodyHandle,
     collider: ColliderHandle,
+    /// The drive as the robot really is (`[noise]`'s spread of its parameters applied).
     drive: Drive,
+    /// The wheel radius the controller knows (the scenario's): commands become wheel speeds
+    /// with it, whatever the real one.
+    nominal_radius: f32,
     spin: [f32; 2],
     setpoint: [f32; 2],
+    /// `[noise]`'s actuation noise on the set-points this control tick (rad/s).
+    wheel_noise: [f32; 2],
     command: [f32; 2],
     still_steps: u32,
 }
@@ -35,6 +42,8 @@ pub struct FleetWorld {
     robots: Vec<Robot>,
     dt: f32,
     contacts: Contacts,
+    /// Whether `[noise]` adds actuation noise (else the set-points are used untouched).
+    actuation_noise: bool,
 }
 
 impl FleetWorld {
@@ -51,13 +60,17 @@ impl FleetWorld {
         for o in &s.world.obstacles {
             world.colliders.insert(obstacle_collider(o));
         }
-        let friction = s.world.friction as f32;
+        let spread = s.noise.as_ref().filter(|n| n.spreads());
         let robots = s
             .robots
             .iter()
             .enumerate()
             .map(|(index, spec)| {
                 let p = &spec.params;
+                let real = match spread {
+                    Some(noise) => Physical::spread(noise, s.seed, index, p, s.world.friction),
+                    None => Physical::nominal(p, s.world.friction),
+                };
                 let body = world.bodies.insert(
                     RigidBodyBuilder::dynamic()
                         .translation(Vector::new(spec.start.x as f32, spec.start.y as f32))
@@ -67,7 +80,7 @@ impl FleetWorld {
                     (p.footprint[0] / 2.0) as f32,
                     (p.footprint[1] / 2.0) as f32,
                 )
-                .mass(p.mass as f32)
+                .mass(real.mass as f32)
                 .friction(CHASSIS_FRICTION)
                 .restitution(0.0)
                 .user_data(contacts::robot_tag(index))
@@ -80,15 +93,17 @@ impl FleetWorld {
                     body,
                     collider,
                     drive: Drive::new(
-                        p.mass as f32,
+                        real.mass as f32,
                         [p.footprint[0] as f32, p.footprint[1] as f32],
-                        p.wheel_radius as f32,
+                        real.wheel_radius as f32,
                         p.wheel_separation as f32,
-                        p.max_wheel_torque as f32,
-                        friction,
+                        real.max_wheel_torque as f32,
+                        real.grip as f32,
                     ),
+                    nominal_radius: p.wheel_radius as f32,
                     spin: [0.0; 2],
                     setpoint: [0.0; 2],
+                    wheel_noise: [0.0; 2],
                     command: [0.0; 2],
                     still_steps: 0,
                 }
@@ -104,19 +119,38 @@ impl FleetWorld {
             robots,
             dt,
             contacts,
+            actuation_noise: s.noise.is_some_and(|n| n.wheel_speed_sd > 0.0),
         }
     }
 
-    /// Sets robot `i`'s commanded (V, ω): the wheels' motors chase the matching set-points.
+    /// Sets robot `i`'s commanded (V, ω): the wheels' motors chase the matching set-points,
+    /// made with the nominal wheel radius (the controller's).
     pub fn set_command(&mut self, i: usize, v: f64, omega: f64) {
         let r = &mut self.robots[i];
         r.command = [v as f32, omega as f32];
-        r.setpoint = r.drive.wheel_setpoints(v as f32, omega as f32);
+        let known = Drive {
+            wheel_radius: r.nominal_radius,
+            ..r.drive
+        };
+        r.setpoint = known.wheel_setpoints(v as f32, omega as f32);
+    }
+
+    /// `[noise]`'s actuation noise for this control tick: `offsets(i)` for every robot whose
+    /// command is not exactly (0, 0), none for a robot held standing.
+    pub fn set_wheel_noise(&mut self, mut offsets: impl FnMut(usize) -> [f32; 2]) {
+        for (i, r) in self.robots.iter_mut().enumerate() {
+            r.wheel_noise = if r.command == [0.0; 2] {
+                [0.0; 2]
+            } else {
+                offsets(i)
+            };
+        }
     }
 
     /// One physics step: every robot's wheel forces, then rapier.
     pub fn step(&mut self) {
         let dt = self.dt;
+        let noisy = self.actuation_noise;
         for r in &mut self.robots {
             let body = &mut self.world.bodies[r.body];
             body.reset_forces(false);
@@ -132,7 +166,15 @@ impl FleetWorld {
                 lateral: linvel.dot(left_axis),
                 yaw_rate: body.angvel(),
             };
-            let f = wheel::solve(&r.drive, motion, r.spin, r.setpoint, dt);
+            let setpoint = if noisy {
+                [
+                    r.setpoint[0] + r.wheel_noise[0],
+                    r.setpoint[1] + r.wheel_noise[1],
+                ]
+            } else {
+                r.setpoint
+            };
+            let f = wheel::solve(&r.drive, motion, r.spin, setpoint, dt);
             r.spin = f.spin;
             let centre = body.translation();
             let half_b = 0.5 * r.drive.wheel_separation;

@@ -74,7 +74,14 @@ pub fn to_raw(s: &ResolvedScenario) -> RawScenario {
             },
             &(s.parking, s.tracking, s.avoidance),
         ),
-        robots: s.robots.iter().map(|r| robot(r, &defaults)).collect(),
+        // The starts before `[noise]`'s jitter: resolving the frozen form jitters them again,
+        // the same draws, once.
+        robots: s
+            .robots
+            .iter()
+            .enumerate()
+            .map(|(i, r)| robot(r, s.nominal_starts.get(i).copied(), &defaults))
+            .collect(),
         fleet: None,
         supervision: s.supervision,
         noise: s.noise,
@@ -157,14 +164,14 @@ fn section(p: &RobotParams) -> RobotSection {
     }
 }
 
-fn robot(r: &RobotSpec, defaults: &RobotParams) -> RobotEntry {
+fn robot(r: &RobotSpec, nominal_start: Option<super::Pose>, defaults: &RobotParams) -> RobotEntry {
     // A value the same as [robot]'s (bit for bit) is left to the default.
     fn differs<T: PartialEq + Copy>(mine: T, default: T) -> Option<T> {
         (mine != default).then_some(mine)
     }
     let (p, d) = (&r.params, defaults);
     let mut entry = RobotEntry {
-        start: r.start.to_array(),
+        start: nominal_start.unwrap_or(r.start).to_array(),
         park: None,
         trajectory: None,
         path: None,

@@ -45,8 +45,9 @@ pub(super) fn resolve(
         sensors.check_all(&c, timing.control_hz)?;
     }
     let swaps = swap_events(&c, &raw.events)?;
-    let (robots, explicit_robots) = fleet_robots(&c, &raw, overrides, defaults, &world)?;
-    check_placement(&c, &world, &robots)?;
+    let (mut robots, explicit_robots) = fleet_robots(&c, &raw, overrides, defaults, &world)?;
+    let nominal_starts = jitter_starts(raw.noise.as_ref(), raw.scenario.seed, &mut robots);
+    check_placement(&c, &world, &robots).map_err(|e| after_jitter(e, &nominal_starts))?;
 
     let explicit_groups = !raw.controllers.is_empty();
     let groups = if explicit_groups {
@@ -89,9 +90,47 @@ pub(super) fn resolve(
         sensors: raw.sensors,
         swaps,
         robots,
+        nominal_starts,
         explicit_robots,
         source: None,
     })
+}
+
+/// `[noise]`'s start jitter laid over every robot's start (`jitter`); returns the starts
+/// before it (empty when the jitter is off, the starts untouched).
+fn jitter_starts(noise: Option<&super::Noise>, seed: u64, robots: &mut [RobotSpec]) -> Vec<Pose> {
+    let Some(noise) = noise.filter(|n| n.jitters_starts()) else {
+        return Vec::new();
+    };
+    robots
+        .iter_mut()
+        .map(|r| {
+            let nominal = r.start;
+            r.start = super::jitter::jittered(noise, seed, r.id, nominal);
+            nominal
+        })
+        .collect()
+}
+
+/// A placement refused after the start jitter: says that the jitter moved the start (the
+/// message names the robot and the pose it got).
+fn after_jitter(e: ScenarioError, nominal_starts: &[Pose]) -> ScenarioError {
+    match e {
+        ScenarioError::Invalid { path, key, message }
+            if !nominal_starts.is_empty() && key.ends_with(".start") =>
+        {
+            ScenarioError::Invalid {
+                path,
+                key,
+                message: format!(
+                    "{message}, after noise.start-position-sd / start-heading-sd jittered its \
+                     start (drawn from scenario.seed): lower the jitter, space the robots out, \
+                     or try another seed"
+                ),
+            }
+        }
+        e => e,
+    }
 }
 
 /// The `[[events]]` swaps, in the file's order, each with the group it names (resolved once

@@ -10,6 +10,7 @@ use fleet_protocol::wire::{CommandHeader, RobotCommand};
 use crate::answer::Said;
 use crate::guard::{self, Verdict};
 use crate::intake::Counters;
+use crate::noise::link::{Delivery, Link};
 use crate::record::{Applied, TaskTracker};
 use crate::timings::{Stamps, Timings};
 use crate::watchdog::Watchdog;
@@ -18,6 +19,8 @@ use crate::world::FleetWorld;
 /// The parts an admitted sample acts on.
 pub struct Applying<'r> {
     pub s: &'r ResolvedScenario,
+    /// `[noise]`'s latency and drops (None: every command applied as it comes).
+    pub link: Option<&'r mut Link>,
     pub world: &'r mut FleetWorld,
     pub applied: &'r mut [Applied],
     pub watchdog: &'r mut Watchdog,
@@ -29,7 +32,10 @@ pub struct Applying<'r> {
 impl Applying<'_> {
     /// Applies one admitted sample of group `g`: command j to robot `groups[g].robots[j]`,
     /// through the guard to the wheels, the controller's report noted, the group's watchdog
-    /// fed, the round trip measured. Returns the largest change of command.
+    /// fed, the round trip measured. With `[noise]`'s link, each command first goes through
+    /// it: delayed, or dropped (the robot keeps its command; dropped for longer than the
+    /// command timeout in a row, the watchdog stops it). Returns the largest change of
+    /// command.
     pub fn apply(
         &mut self,
         g: usize,
@@ -39,7 +45,27 @@ impl Applying<'_> {
     ) -> CommandJump {
         let t = h.tick as f64 * self.s.timing.control_dt();
         let mut jump = CommandJump::default();
+        let dt = self.s.timing.control_dt();
         for (cmd, &i) in payload.iter().zip(&self.s.groups[g].robots) {
+            let cmd: RobotCommand = match self.link.as_deref_mut() {
+                None => *cmd,
+                Some(link) => match link.pass(i, h.tick, *cmd) {
+                    Delivery::Apply(delivered) => {
+                        self.watchdog.release(i);
+                        delivered
+                    }
+                    Delivery::NotYet => continue,
+                    Delivery::Dropped => {
+                        let starved = link.dropped_in_a_row(i) as f64 * dt;
+                        if starved > self.s.timing.command_timeout {
+                            self.watchdog
+                                .hold(i, g, self.world, self.applied, self.counters);
+                        }
+                        continue;
+                    }
+                },
+            };
+            let cmd = &cmd;
             let spec = &self.s.robots[i];
             let ((v, omega), verdict) = guard::check(cmd, &spec.params);
             match verdict {

@@ -22,6 +22,7 @@ use crate::heartbeat::Heartbeat;
 use crate::intake::{Controlled, Counters, Due, Intake};
 use crate::judge::Judge;
 use crate::late::Late;
+use crate::noise::link::Link;
 use crate::record::{Applied, TaskTracker, TrajectoryCsv};
 use crate::reference::TaskReferences;
 use crate::summary::{summarise, Measured};
@@ -54,8 +55,13 @@ pub struct Run<'a> {
     /// Realtime's misses and overruns, located (`late.rs`).
     pub late: Late,
     pub timings: Timings,
-    /// The states of the tick, as published.
+    /// The states of the tick, true (the referee's, the CSV's, the summary's).
     pub states: Vec<RobotState>,
+    /// With `[noise]`'s measurement noise: the states of the tick as published (what the
+    /// controller sees).
+    pub seen: Vec<RobotState>,
+    /// `[noise]`'s latency and drops (None: the link delivers every command at once).
+    pub link: Option<Link>,
     pub csv: Option<TrajectoryCsv>,
     pub view: Option<View>,
     /// Wall-clock start of the loop, and (realtime) of tick 0.
@@ -142,6 +148,8 @@ impl<'a> Run<'a> {
                 s.groups.len(),
             ),
             states: vec![RobotState::default(); n],
+            seen: Vec::new(),
+            link: Link::new(s.noise.as_ref(), s.seed, n),
             csv,
             view,
             started,
@@ -294,7 +302,15 @@ impl<'a> Run<'a> {
             self.beat.status.phase = RunPhase::Ending as u32;
             self.report_full(WaitReason::Nothing)?;
         }
-        self.published_ns = self.ports.publish_state(header, &self.states)?;
+        let published = match self.s.noise.as_ref().filter(|n| n.measures()) {
+            Some(noise) => {
+                let (seed, tick) = (self.s.seed, self.tick);
+                crate::noise::measurement::measure(noise, seed, tick, &self.states, &mut self.seen);
+                &self.seen
+            }
+            None => &self.states,
+        };
+        self.published_ns = self.ports.publish_state(header, published)?;
         self.intake.newest_published = Some(self.tick);
         if end.is_some() {
             // The final pose goes into the recording too.
@@ -316,10 +332,12 @@ impl<'a> Run<'a> {
             tracker,
             counters,
             timings,
+            link,
             ..
         } = self;
         let mut to = Applying {
             s,
+            link: link.as_mut(),
             world,
             applied,
             watchdog,
@@ -358,6 +376,16 @@ impl<'a> Run<'a> {
             }
         }
         self.offer_view(false);
+        if let Some(sd) = self
+            .s
+            .noise
+            .map(|n| n.wheel_speed_sd)
+            .filter(|sd| *sd > 0.0)
+        {
+            let (seed, tick) = (self.s.seed, self.tick);
+            self.world
+                .set_wheel_noise(|i| crate::noise::actuation::wheel_offsets(sd, seed, i, tick));
+        }
         for _ in 0..self.s.timing.steps_per_tick() {
             self.world.step();
             self.beat
@@ -436,6 +464,7 @@ impl<'a> Run<'a> {
             tracker: &self.tracker,
             references: &self.references,
             counters: &self.counters,
+            commands_dropped: self.link.as_ref().map(|l| l.dropped),
             swaps: &self.intake.swaps,
             gates: &self.intake.groups,
             timings: &mut self.timings,

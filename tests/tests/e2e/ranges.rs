@@ -131,23 +131,24 @@ fn a_reference_too_long_to_hold_is_refused_not_allocated() {
     }
 }
 
-/// `[noise]` and `[sensors]` are declared but not simulated yet: turned on, `fleet run` refuses
-/// them (exit 2, naming the key, before anything starts); out of range, the range is named.
+/// `[sensors]` is declared but not simulated yet: turned on, `fleet run` refuses it (exit 2,
+/// naming the key, before anything starts). `[noise]` is simulated: out of range, the range is
+/// named; on, `fleet check` accepts it and says which keys are on.
 #[test]
-fn noise_and_sensors_turned_on_are_refused_not_ignored() {
+fn sensors_turned_on_are_refused_noise_out_of_range_too() {
     let not_simulated = "not simulated in this release";
     for (section, line, key, says) in [
         (
             "noise",
-            "position-sd = 0.02",
+            "position-sd = -0.02",
             "noise.position-sd",
-            not_simulated,
+            "[0, 10]",
         ),
         (
             "noise",
-            "latency-ticks = 2",
+            "latency-ticks = 5000",
             "noise.latency-ticks",
-            not_simulated,
+            "1000",
         ),
         (
             "noise",
@@ -194,4 +195,16 @@ fn noise_and_sensors_turned_on_are_refused_not_ignored() {
     let json: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
     assert_eq!(json["scenario"]["noise"]["position-sd"], 0.0);
     assert_eq!(json["scenario"]["sensors"]["contact"]["enabled"], false);
+    // On, noise is accepted, and `fleet check` names the keys that are on.
+    let on = "[noise]\nposition-sd = 0.02\nlatency-ticks = 2\n";
+    let file = write_scenario(&dir, "on.toml", &format!("{base}\n{on}"));
+    let mut check = fleet();
+    check.arg("check").arg(file);
+    let output = run_with_watchdog(check, Duration::from_secs(30));
+    let stdout = text(&output.stdout);
+    assert_eq!(code(output.status), 0, "{}", text(&output.stderr));
+    assert!(
+        stdout.contains("noise      position-sd = 0.02, latency-ticks = 2"),
+        "{stdout}"
+    );
 }

@@ -30,7 +30,7 @@ use std::marker::PhantomData;
 pub use avoidance::AvoidanceSection;
 pub use controller::ControllerSection;
 pub(crate) use controller::Laws;
-pub use noise::NoiseSection;
+pub use noise::{stream as noise_stream, NoiseSection};
 pub use parking::ParkingSection;
 pub use scenario::ScenarioSection;
 pub use sensors::{ContactSection, LidarSection, NeighboursSection, SensorsSection};

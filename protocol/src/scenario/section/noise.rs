@@ -1,7 +1,8 @@
 //! `[noise]`: measurement, actuation, link and start-pose noise, and the per-robot spread of
-//! the physical parameters, each to be drawn from the run's seed (issue 22). Parsed,
-//! range-checked and frozen when given; nothing simulates it yet, so a key other than 0 is
-//! refused ([`NoiseSection::refuse_unsimulated`]) rather than silently ignored.
+//! the physical parameters, each drawn from the run's seed ([`crate::rng::draws`], one stream
+//! per purpose: [`stream`]). Every key range-checked; all 0 (or no table) is a run without
+//! noise, byte for byte. The start jitter is applied where the scenario is resolved
+//! (`scenario::jitter`), the rest in the sim (`sim/src/noise/`).
 
 use std::f64::consts::PI;
 
@@ -72,31 +73,75 @@ impl Section for NoiseSection {
         )?;
         k.within("drop-probability", self.drop_probability, 1.0)?;
         k.within("start-position-sd", self.start_position_sd, MAX_LINEAR_SD)?;
-        k.within("start-heading-sd", self.start_heading_sd, PI)?;
-        self.refuse_unsimulated(k)
+        k.within("start-heading-sd", self.start_heading_sd, PI)
     }
 }
 
+/// The purpose constants of the counter-based draws ([`crate::rng::draws`]): each kind of noise
+/// draws from its own stream, so turning one on never moves another's draws.
+pub mod stream {
+    pub const MEASUREMENT: u64 = 1;
+    pub const ACTUATION: u64 = 2;
+    pub const PARAMS: u64 = 3;
+    pub const DROP: u64 = 4;
+    pub const START: u64 = 5;
+}
+
 impl NoiseSection {
-    /// `fleet check`'s line for a given table (only an all-zero one is accepted).
-    pub fn summary(&self) -> &'static str {
-        "off (the table is given, every key 0: noise is not simulated in this release)"
+    /// `fleet check`'s line: the keys that are on, or "off".
+    pub fn summary(&self) -> String {
+        let on = self.on_keys();
+        if on.is_empty() {
+            "off (the table is given, every key 0)".into()
+        } else {
+            on.join(", ")
+        }
     }
 
-    /// Every key at 0 is accepted (a run as without the table); the first that is not is
-    /// refused, by name.
-    fn refuse_unsimulated(&self, k: &Keys<Self>) -> Result<(), ScenarioError> {
+    /// Whether any key is on (a table with every key 0 is a run without noise).
+    pub fn is_on(&self) -> bool {
+        !self.on_keys().is_empty()
+    }
+
+    /// The keys that are not 0, as `key = value`, in the table's order.
+    pub fn on_keys(&self) -> Vec<String> {
         let Ok(toml::Value::Table(given)) = toml::Value::try_from(self) else {
             unreachable!("a section serialises to a table")
         };
-        let on = super::keys::field_names::<Self>().iter().find(|name| {
-            given.get(**name).is_some_and(|v| {
-                v.as_float().is_some_and(|x| x != 0.0) || v.as_integer().is_some_and(|n| n != 0)
+        super::keys::field_names::<Self>()
+            .iter()
+            .filter_map(|name| {
+                let v = given.get(*name)?;
+                let on = v.as_float().is_some_and(|x| x != 0.0)
+                    || v.as_integer().is_some_and(|n| n != 0);
+                on.then(|| format!("{name} = {v}"))
             })
-        });
-        match on {
-            Some(name) => Err(k.not_simulated(name, "noise")),
-            None => Ok(()),
-        }
+            .collect()
+    }
+
+    /// Whether the controller's view of the state is noisy.
+    pub fn measures(&self) -> bool {
+        self.position_sd > 0.0
+            || self.heading_sd > 0.0
+            || self.velocity_sd > 0.0
+            || self.yaw_rate_sd > 0.0
+    }
+
+    /// Whether a robot's physical parameters are spread.
+    pub fn spreads(&self) -> bool {
+        self.mass_spread > 0.0
+            || self.wheel_radius_spread > 0.0
+            || self.grip_spread > 0.0
+            || self.torque_spread > 0.0
+    }
+
+    /// Whether the link delays or drops commands.
+    pub fn link(&self) -> bool {
+        self.latency_ticks > 0 || self.drop_probability > 0.0
+    }
+
+    /// Whether start poses are jittered.
+    pub fn jitters_starts(&self) -> bool {
+        self.start_position_sd > 0.0 || self.start_heading_sd > 0.0
     }
 }

@@ -1,5 +1,6 @@
 //! The sections' checks through the whole parse: each key of `[noise]` and `[sensors]` is
-//! range-checked and refused when on, off is accepted and frozen only when given.
+//! range-checked; noise is accepted when on, sensors refused; off is accepted and frozen only
+//! when given; the start jitter is drawn once and survives freezing.
 
 use super::keys::field_names;
 use super::*;
@@ -32,7 +33,7 @@ fn assert_refused(extra: &str, key: &str, says: &str) {
 }
 
 #[test]
-fn every_noise_key_is_range_checked_then_refused_when_on() {
+fn every_noise_key_is_range_checked_then_accepted_when_on() {
     for name in field_names::<NoiseSection>() {
         let key = format!("noise.{name}");
         let integer = *name == "latency-ticks";
@@ -54,10 +55,84 @@ fn every_noise_key_is_range_checked_then_refused_when_on() {
             );
             assert_refused(&format!("[noise]\n{name} = nan\n"), &key, "got NaN");
         }
-        assert_refused(
-            &format!("[noise]\n{name} = {small}\n"),
-            &key,
-            "noise is not simulated in this release",
+        let on = resolve(&format!("[noise]\n{name} = {small}\n"))
+            .unwrap_or_else(|e| panic!("{name} = {small}: {e}"))
+            .noise
+            .unwrap();
+        assert!(on.is_on(), "{name}");
+        assert_eq!(on.on_keys(), [format!("{name} = {small}")]);
+        assert_eq!(on.summary(), format!("{name} = {small}"));
+    }
+}
+
+const TWO: &str = "[scenario]\nduration = 1.0\nseed = 3\n[world]\nsize = [10.0, 10.0]\n\
+                   [[robots]]\nstart = [-2.0, 0.0, 0.0]\npark = [-2.0, 3.0, 0.0]\n\
+                   [[robots]]\nstart = [2.0, 0.0, 0.0]\npark = [2.0, 3.0, 0.0]\n\
+                   [fleet]\ncount = 4\nstart-region = [-4.0, -4.0, 4.0, -1.0]\n\
+                   goal-region = [-4.0, 1.5, 4.0, 4.0]\n";
+
+fn jittered(extra: &str) -> Result<ResolvedScenario, ScenarioError> {
+    parse(
+        &format!("{TWO}{extra}"),
+        "t.toml",
+        "t",
+        &Overrides::default(),
+    )
+}
+
+/// Every robot's start, listed and generated, is jittered once from the seed; the frozen form
+/// writes the starts before the jitter and resolves to the same jittered starts.
+#[test]
+fn the_start_jitter_is_drawn_once_and_survives_freezing() {
+    let plain = jittered("").unwrap();
+    let jitter = "[noise]\nstart-position-sd = 0.05\nstart-heading-sd = 0.05\n";
+    let s = jittered(jitter).unwrap();
+    assert_eq!(s.robots.len(), 6);
+    assert_eq!(
+        s.nominal_starts,
+        plain.robots.iter().map(|r| r.start).collect::<Vec<_>>()
+    );
+    for (j, p) in s.robots.iter().zip(&plain.robots) {
+        assert_ne!(j.start, p.start, "robot {}", j.id);
+        assert!((j.start.x - p.start.x).abs() < 0.3 && (j.start.theta - p.start.theta).abs() < 0.3);
+    }
+    assert_eq!(s, jittered(jitter).unwrap(), "the same seed, other starts");
+    let reseeded = parse(
+        &format!("{TWO}{jitter}").replace("seed = 3", "seed = 4"),
+        "t.toml",
+        "t",
+        &Overrides::default(),
+    )
+    .unwrap();
+    assert_ne!(s.robots[0].start, reseeded.robots[0].start);
+    let text = freeze::to_toml(&s).unwrap();
+    assert!(text.contains("start = [-2.0, 0.0, 0.0]"), "{text}");
+    let again = parse(&text, "frozen.toml", "frozen", &Overrides::default()).unwrap();
+    assert_eq!(again.robots, s.robots);
+    assert_eq!(again.nominal_starts, s.nominal_starts);
+    // Position noise alone moves no start.
+    let measured = jittered("[noise]\nposition-sd = 0.05\n").unwrap();
+    assert_eq!(measured.robots, plain.robots);
+    assert!(measured.nominal_starts.is_empty());
+}
+
+/// A jitter that puts a start outside the arena or onto another robot is refused, naming the
+/// robot and saying the jitter did it.
+#[test]
+fn a_start_the_jitter_breaks_is_refused_by_robot() {
+    for sd in ["4.0", "1.5"] {
+        let err = jittered(&format!("[noise]\nstart-position-sd = {sd}\n")).unwrap_err();
+        let ScenarioError::Invalid { key, message, .. } = err else {
+            panic!("{err}")
+        };
+        assert!(
+            key.starts_with("robots[") && key.ends_with("].start"),
+            "{key}"
+        );
+        assert!(message.contains("start-position-sd"), "{message}");
+        assert!(
+            message.contains("outside") || message.contains("overlaps"),
+            "{message}"
         );
     }
 }
