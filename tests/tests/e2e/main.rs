@@ -21,6 +21,7 @@ mod half_made;
 mod input_files;
 mod isolation;
 mod live;
+mod noise;
 mod one_binary;
 mod out_links;
 mod park;
