@@ -53,7 +53,11 @@ fn rows(csv: &[u8]) -> Vec<Vec<f64>> {
     text(csv)
         .lines()
         .skip(1)
-        .map(|l| l.split(',').map(|c| c.parse().unwrap_or(f64::NAN)).collect())
+        .map(|l| {
+            l.split(',')
+                .map(|c| c.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
         .collect()
 }
 
@@ -99,7 +103,10 @@ fn noise_is_drawn_from_the_seed_and_a_table_of_zeros_is_no_noise() {
     let zeros = scenario(&dir, "zeros.toml", 30.0, ZEROS);
     let (z, mut sz) = run(&dir, "zeros", &zeros);
     assert!(z == p, "a [noise] table of zeros changed the trajectories");
-    assert!(sz.get("noise").is_none() && sz.get("commands_dropped").is_none(), "{sz:#}");
+    assert!(
+        sz.get("noise").is_none() && sz.get("commands_dropped").is_none(),
+        "{sz:#}"
+    );
     without_wall_clock(&mut sz);
     without_wall_clock(&mut sp);
     assert_eq!(sz, sp);
@@ -120,10 +127,17 @@ fn the_controller_sees_noise_while_the_referee_judges_the_true_state() {
     let robots = s["robots"].as_u64().unwrap() as usize;
     // Columns: t, robot, x, y, theta, v, omega, cmd_v, cmd_omega, …
     for r in 0..robots {
-        assert_eq!(noisy[r][2..5], plain[r][2..5], "robot {r}: tick 0's true pose");
+        assert_eq!(
+            noisy[r][2..5],
+            plain[r][2..5],
+            "robot {r}: tick 0's true pose"
+        );
     }
     let answered_otherwise = (0..robots).any(|r| noisy[r][7..9] != plain[r][7..9]);
-    assert!(answered_otherwise, "the controller's commands did not change");
+    assert!(
+        answered_otherwise,
+        "the controller's commands did not change"
+    );
     let per_robot = s["per_robot"].as_array().unwrap();
     let mut disputed = 0;
     for r in per_robot {
@@ -136,7 +150,10 @@ fn the_controller_sees_noise_while_the_referee_judges_the_true_state() {
             assert!(r["position_error_m"].as_f64().unwrap() <= 0.05, "{r:#}");
         }
     }
-    assert!(disputed > 0, "no claim on the noisy state was disputed: {s:#}");
+    assert!(
+        disputed > 0,
+        "no claim on the noisy state was disputed: {s:#}"
+    );
     let dt = 0.02;
     let last = &noisy[noisy.len() - robots..];
     for (r, row) in last.iter().enumerate() {
@@ -173,13 +190,20 @@ fn dropped_commands_are_counted_and_stopped_by_the_watchdog_latency_delays() {
     assert_eq!(s["all_done"], false);
     let rows = rows(&csv);
     for row in &rows {
-        assert_eq!((row[7], row[8]), (0.0, 0.0), "a dropped command was applied: {row:?}");
+        assert_eq!(
+            (row[7], row[8]),
+            (0.0, 0.0),
+            "a dropped command was applied: {row:?}"
+        );
     }
     for (r, robot) in s["per_robot"].as_array().unwrap().iter().enumerate() {
         let (start, end) = (&robot["start"], &robot["final"]);
         for k in 0..2 {
             let moved = (start[k].as_f64().unwrap() - end[k].as_f64().unwrap()).abs();
-            assert!(moved < 1e-3, "robot {r} moved {moved} m with every command dropped");
+            assert!(
+                moved < 1e-3,
+                "robot {r} moved {moved} m with every command dropped"
+            );
         }
     }
     // Latency 3: ticks 0–2 stand (nothing through yet), the commands come from tick 3 on.
@@ -188,7 +212,10 @@ fn dropped_commands_are_counted_and_stopped_by_the_watchdog_latency_delays() {
     let robots = robots as usize;
     let rows = self::rows(&csv);
     let moving = |tick: usize| (0..robots).any(|r| rows[tick * robots + r][7] != 0.0);
-    assert!(!moving(0) && !moving(1) && !moving(2), "commands applied before tick 3");
+    assert!(
+        !moving(0) && !moving(1) && !moving(2),
+        "commands applied before tick 3"
+    );
     assert!(moving(3), "no command applied at tick 3");
     assert_eq!(s["commands_dropped"], 0, "{s:#}");
     assert_eq!(s["watchdog_stops"], 0, "{s:#}");
