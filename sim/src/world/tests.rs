@@ -150,3 +150,64 @@ fn continuous_collision_is_off_only_where_nothing_can_tunnel() {
     p.omega_max = 10.0;
     assert!(super::continuous_collision_needed(&spinner));
 }
+
+/// `[noise]`'s wheel-radius spread: the wheels spin at the speeds the nominal radius asks for,
+/// so the robot drives at the commanded speed times its own radius over the nominal one; a
+/// table of zeros is the robot without the table, bit for bit.
+#[test]
+fn a_spread_wheel_radius_changes_the_speed_and_zeros_change_nothing() {
+    let plain = drive(&mut FleetWorld::new(&one_robot(0.8, "")), 0.5, 0.0, 4.0);
+    let zeros = "[noise]\nwheel-radius-spread = 0.0\nmass-spread = 0.0\nwheel-speed-sd = 0.0\n";
+    let zero = drive(&mut FleetWorld::new(&one_robot(0.8, zeros)), 0.5, 0.0, 4.0);
+    let bits = |t: &[RobotState]| -> Vec<[u64; 5]> {
+        t.iter()
+            .map(|s| [s.x, s.y, s.theta, s.v, s.omega].map(f64::to_bits))
+            .collect()
+    };
+    assert_eq!(bits(&plain), bits(&zero));
+    let s = one_robot(0.8, "[noise]\nwheel-radius-spread = 0.3\n");
+    let real = crate::noise::params::Physical::spread(
+        s.noise.as_ref().unwrap(),
+        s.seed,
+        0,
+        &s.robots[0].params,
+        0.8,
+    );
+    let ratio = real.wheel_radius / s.robots[0].params.wheel_radius;
+    assert!(
+        (ratio - 1.0).abs() > 0.01,
+        "the draw hardly spread it: {ratio}"
+    );
+    let spread = drive(&mut FleetWorld::new(&s), 0.5, 0.0, 4.0);
+    let v = spread.last().unwrap().v;
+    assert!(
+        (v - 0.5 * ratio).abs() < 0.01,
+        "v {v}, radius ratio {ratio}"
+    );
+}
+
+/// Actuation noise moves a commanded robot off its straight line, and leaves one commanded to
+/// stand alone.
+#[test]
+fn actuation_noise_moves_a_commanded_robot_and_not_a_standing_one() {
+    let s = one_robot(0.8, "[noise]\nwheel-speed-sd = 2.0\n");
+    let noisy = |v: f64| {
+        let mut w = FleetWorld::new(&s);
+        w.set_command(0, v, 0.0);
+        for tick in 0..100 {
+            let (seed, sd) = (s.seed, 2.0);
+            w.set_wheel_noise(|i| crate::noise::actuation::wheel_offsets(sd, seed, i, tick));
+            for _ in 0..4 {
+                w.step();
+            }
+        }
+        state(&mut w)
+    };
+    let standing = noisy(0.0);
+    assert_eq!((standing.x, standing.y, standing.theta), (-15.0, 0.0, 0.0));
+    let moving = noisy(0.5);
+    assert!(
+        moving.y.abs() > 1e-3 || moving.theta.abs() > 1e-3,
+        "{moving:?}"
+    );
+}

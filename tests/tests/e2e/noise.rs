@@ -94,6 +94,10 @@ fn noise_is_drawn_from_the_seed_and_a_table_of_zeros_is_no_noise() {
     assert_eq!(sa["noise"]["wheel-speed-sd"], 0.2, "{sa:#}");
     assert_eq!(sa["noise"]["latency-ticks"], 1, "{sa:#}");
     assert!(sa["commands_dropped"].as_u64().unwrap() > 0, "{sa:#}");
+    // The run's frozen scenario.toml runs it again exactly: its starts are written before the
+    // jitter, which resolving it draws again, once.
+    let (f, _) = run(&dir, "frozen", &dir.join("a").join("scenario.toml"));
+    assert!(f == a, "the frozen scenario of a noisy run ran otherwise");
     // And it is not the run without noise.
     let plain = scenario(&dir, "plain.toml", 30.0, "");
     let (p, mut sp) = run(&dir, "plain", &plain);

@@ -31,9 +31,9 @@ pub struct NoiseSection {
     pub velocity_sd: f64,
     /// σ of the measured yaw rate (rad/s).
     pub yaw_rate_sd: f64,
-    /// σ added to each commanded wheel speed (rad/s): actuation noise.
+    /// σ added to each commanded wheel speed (rad/s), fresh each control tick: actuation noise.
     pub wheel_speed_sd: f64,
-    /// Each robot's mass drawn uniformly within ± this fraction of its own.
+    /// Each robot's mass scaled by a factor drawn once, uniform in [1 − this, 1 + this).
     pub mass_spread: f64,
     /// Each robot's wheel radius within ± this fraction.
     pub wheel_radius_spread: f64,
@@ -41,10 +41,11 @@ pub struct NoiseSection {
     pub grip_spread: f64,
     /// Each robot's motor torque limit within ± this fraction of `max-wheel-torque`.
     pub torque_spread: f64,
-    /// Commands applied this many control ticks late.
+    /// Each robot's commands applied this many control ticks (command samples) late.
     pub latency_ticks: u32,
-    /// The probability that a command sample is dropped (the watchdog rules apply as for a
-    /// real drop).
+    /// The probability that a robot's command in a sample is dropped, after receipt (it keeps
+    /// its previous command; dropped for longer than the command timeout in a row, the
+    /// watchdog stops it).
     pub drop_probability: f64,
     /// σ of each start position's jitter, each axis (m).
     pub start_position_sd: f64,
