@@ -54,7 +54,16 @@ pub fn execute(args: &CheckArgs) -> Result<u8> {
         println!("  physics    {} worker threads{ignored}", t.physics_threads);
     }
     println!("  avoidance  {}", s.avoidance.summary());
-    println!("  watchdogs  {}", t.watchdogs());
+    let drops = s.noise.is_some_and(|n| n.drop_probability > 0.0);
+    println!(
+        "  watchdogs  {}{}",
+        t.watchdogs(),
+        if drops {
+            " (command-timeout also for [noise]'s dropped commands, simulated time)"
+        } else {
+            ""
+        }
+    );
     println!(
         "  world      {} × {} m, friction {}, {} obstacles",
         s.world.size[0],
