@@ -146,3 +146,29 @@ fn the_metrics_asked_for_are_the_ones_tabulated() {
     assert_eq!(s.metrics, [Metric::Makespan, Metric::Collisions]);
     assert_eq!(s.jobs, None);
 }
+
+#[test]
+fn every_shipped_study_reads_and_each_of_its_runs_resolves() {
+    let folder = Path::new(env!("CARGO_MANIFEST_DIR")).join("../studies");
+    let mut seen = 0;
+    for entry in std::fs::read_dir(&folder).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
+        let s = load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let plan = crate::study::runs::plan(&s);
+        assert_eq!(plan.len(), s.cells() * s.seeds.len());
+        for run in &plan {
+            assert!(
+                run.frozen.is_ok(),
+                "{}: {}: {:?}",
+                path.display(),
+                run.name,
+                run.frozen
+            );
+        }
+        seen += 1;
+    }
+    assert!(seen >= 1, "studies/ has no study");
+}
