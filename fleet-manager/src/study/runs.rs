@@ -114,6 +114,11 @@ pub fn already_done(run: &PlannedRun, dir: &Path) -> bool {
     let Ok(expected) = &run.frozen else {
         return false;
     };
-    let same = std::fs::read_to_string(dir.join("scenario.toml")).is_ok_and(|t| &t == expected);
+    let frozen = scenario::read::read_bounded(
+        &dir.join("scenario.toml"),
+        scenario::limits::MAX_FROZEN_FILE_BYTES,
+        "a frozen scenario",
+    );
+    let same = frozen.is_ok_and(|t| &t == expected);
     same && super::run_folder::read(dir).summary().is_some()
 }
