@@ -94,6 +94,14 @@ fn frozen(study: &Study, run: &PlannedRun) -> Result<String, String> {
         ..Default::default()
     };
     let mut s = scenario::load(&study.scenario, &overrides).map_err(|e| anonymous(study, e))?;
+    if let Some(g) = s.groups.iter().find(|g| !g.host.is_local()) {
+        // Its run would wait for a `fleet join` that no sweep starts.
+        return Err(format!(
+            "group {:?} is remote (host = \"remote\"): a study's runs have every group on this \
+             host",
+            g.name
+        ));
+    }
     crate::commands::run::choose_program_from(None, None, &mut s)
         .map_err(|e| anonymous(study, e))?;
     fleet_protocol::reference::check_all(&s).map_err(|e| anonymous(study, e))?;

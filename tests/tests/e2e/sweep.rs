@@ -302,6 +302,16 @@ fn a_bad_study_is_refused_by_key_and_leaves_nothing() {
         }
         assert!(!out.exists(), "{extra}: the folder was made");
     }
+    // A remote group's runs would each wait for a `fleet join`: refused up front.
+    let text = format!(
+        "[study]\nscenario = {:?}\nseeds = [1]\n",
+        config("groups-remote.toml").display().to_string()
+    );
+    let remote = write_scenario(&dir, "remote.toml", &text);
+    let (code, _, stderr) = sweep(&remote, &out, &[]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("is remote"), "{stderr}");
+    assert!(!out.exists());
     let (code, _, stderr) = sweep(&dir.join("no-such.toml"), &out, &[]);
     assert_eq!(code, 2);
     assert!(stderr.contains("no-such.toml"), "{stderr}");
