@@ -213,7 +213,8 @@ pub struct PlotArgs {
     \"#2\" for a folder given twice), and per run after the first its difference from the \
     first, B − A, to the values' precision, with \"better\", \"worse\" or \"same\" (fewer \
     collisions, a shorter makespan, smaller errors are better; more robots done, all done, a \
-    larger clearance are better). A metric that does not apply to a run (no robot done: no \
+    larger clearance are better; a makespan gets no verdict, \"(done differs)\", between runs \
+    that did not finish as many robots). A metric that does not apply to a run (no robot done: no \
     makespan; no tracking task: no tracking RMS) is \"—\" on the terminal and empty in \
     compare.csv, and has no difference. compare.csv holds the same rows: metric, a column per \
     run, then per later run \"<B> - <A>\" and \"<B> vs <A>\", values written exactly (the \

@@ -37,6 +37,14 @@ pub fn execute(args: &SweepArgs) -> Result<u8> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join(&study.name));
+    if dir.join("summary.json").exists() {
+        return Err(BadInput(format!(
+            "--out {}: it holds a run's results (summary.json), not a study's: choose another \
+             folder (a study keeps its runs in DIR/runs/)",
+            shown(&dir)
+        ))
+        .into());
+    }
     // One sweep at a time on a folder; the lock goes when the sweep ends.
     let _lock = out_dir::claim(&dir, &format!("sweep {}", study.name), false)?;
     let dir = std::path::absolute(&dir).context("the study's folder")?;
@@ -50,12 +58,21 @@ pub fn execute(args: &SweepArgs) -> Result<u8> {
     let plan_s = started.elapsed().as_secs_f64();
     if args.plan {
         print!("{plan_txt}");
+        let refused = plan.iter().filter(|r| r.frozen.is_err()).count();
+        let said = match refused {
+            0 => String::new(),
+            n => format!(" ({n} refused by the scenario: --collect's rows say why)"),
+        };
+        let quoted = |p: &Path| {
+            let text = p.display().to_string();
+            shlex::try_quote(&text).map_or(text.clone(), |q| q.into_owned())
+        };
         eprintln!(
-            "fleet sweep: {} runs planned in {} (then: fleet sweep {} --out {} --collect)",
-            plan_txt.lines().count(),
+            "fleet sweep: {} runs planned in {}{said}; then: fleet sweep {} --out {} --collect",
+            plan.len() - refused,
             shown(&dir.join(plan_file::PLAN_TXT)),
-            shown(&args.study),
-            shown(&dir)
+            quoted(&args.study),
+            quoted(&dir)
         );
         return Ok(0);
     }

@@ -147,15 +147,16 @@ pub fn text(columns: &[Column]) -> String {
         row.extend(columns[1..].iter().map(|c| {
             let (a, b) = (first.values[k], c.values[k]);
             let kind = pair_kind(first, c);
-            match (difference_in(m, kind, a, b), verdict_in(m, kind, a, b)) {
-                (Some(d), Some(v)) => {
-                    let sign = if d.starts_with('-') || d == "0" {
-                        ""
-                    } else {
-                        "+"
-                    };
-                    format!("{sign}{d} {}", v.word())
+            let sign = |d: &str| {
+                if d.starts_with('-') || d == "0" {
+                    ""
+                } else {
+                    "+"
                 }
+            };
+            match (difference_in(m, kind, a, b), judged(first, c, k, kind)) {
+                (Some(d), Some(v)) => format!("{}{d} {}", sign(&d), v.word()),
+                (Some(d), None) => format!("{}{d} (done differs)", sign(&d)),
                 _ => "—".to_owned(),
             }
         }));
@@ -220,12 +221,24 @@ pub fn csv_rows(columns: &[Column]) -> Vec<Vec<String>> {
             let (a, b) = (first.values[k], c.values[k]);
             let kind = pair_kind(first, c);
             row.push(difference_in(m, kind, a, b).unwrap_or_default());
-            let v = verdict_in(m, kind, a, b);
+            let v = judged(first, c, k, kind);
             row.push(v.map(|v| v.word().to_owned()).unwrap_or_default());
         }
         rows.push(row);
     }
     rows
+}
+
+/// The verdict on metric `k` of `c` against `first`; none for a makespan when the two did
+/// not finish as many robots (one robot parked early is not a better run than all parked
+/// later).
+fn judged(first: &Column, c: &Column, k: usize, kind: Kind) -> Option<Verdict> {
+    let m = Metric::ALL[k];
+    let done = Metric::ALL.iter().position(|x| *x == Metric::Done)?;
+    if m == Metric::Makespan && first.values[done] != c.values[done] {
+        return None;
+    }
+    verdict_in(m, kind, first.values[k], c.values[k])
 }
 
 /// Two runs' values differ as runs'; anything with a mean, as means.
@@ -364,6 +377,23 @@ mod tests {
     }
 
     #[test]
+    fn a_makespan_is_judged_only_between_runs_that_finished_as_many_robots() {
+        let run = |done: f64, makespan: f64| {
+            let mut values = [None; Metric::ALL.len()];
+            values[1] = Some(done);
+            values[2] = Some(makespan);
+            column("r", values)
+        };
+        let k = 2;
+        assert_eq!(Metric::ALL[k], Metric::Makespan);
+        assert_eq!(judged(&run(36.0, 30.0), &run(1.0, 2.0), k, Kind::Run), None);
+        assert_eq!(
+            judged(&run(36.0, 30.0), &run(36.0, 25.0), k, Kind::Run),
+            Some(Verdict::Better)
+        );
+    }
+
+    #[test]
     fn the_terminal_table_has_a_row_per_metric_and_dashes_for_missing_values() {
         let t = text(&pair());
         let lines: Vec<&str> = t.lines().collect();
@@ -374,9 +404,10 @@ mod tests {
             cells(lines[1]),
             ["all_done", "true", "false", "-1", "worse"]
         );
+        // k1 finished 35 robots, base 36: its earlier makespan is no verdict.
         assert_eq!(
             cells(lines[3]),
-            ["makespan_s", "27.2", "25.1", "-2.1", "better"]
+            ["makespan_s", "27.2", "25.1", "-2.1", "(done", "differs)"]
         );
         assert_eq!(cells(lines[4])[3..], ["0", "same"]);
         assert_eq!(cells(lines[6]), ["tracking_rms_m", "—", "—", "—"]);
@@ -397,7 +428,7 @@ mod tests {
             lines[0],
             "metric,base,k1,\"c,3\",k1 - base,k1 vs base,\"c,3 - base\",\"c,3 vs base\""
         );
-        assert_eq!(lines[3], "makespan_s,27.2,25.1,1,-2.1,better,-26.2,better");
+        assert_eq!(lines[3], "makespan_s,27.2,25.1,1,-2.1,,-26.2,");
         assert_eq!(lines[6], "tracking_rms_m,,,1,,,,");
         assert_eq!(lines[8], "min_clearance_m,0.31,,1,,,0.69,better");
         assert_eq!(lines.len(), 1 + Metric::ALL.len());

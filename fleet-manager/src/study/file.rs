@@ -136,6 +136,13 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, BadInput> {
                 "the seeds are [study] seeds, not a setting",
             ));
         }
+        if key == "timing.mode" {
+            return Err(bad(
+                path,
+                &format!("{table}.{key}"),
+                "a study runs every run in lockstep (fleet run --mode lockstep)",
+            ));
+        }
     }
     if let Some((key, _)) = set.iter().find(|(k, _)| vary.iter().any(|(v, _)| v == k)) {
         return Err(bad(
@@ -181,6 +188,13 @@ pub fn parse(text: &str, path: &Path) -> Result<Study, BadInput> {
             })
             .collect::<Result<Vec<_>, _>>()?,
     };
+    if let Some(i) = (1..metrics.len()).find(|&i| metrics[..i].contains(&metrics[i])) {
+        return Err(bad(
+            path,
+            "study.metrics",
+            format!("names {} twice", metrics[i].name()),
+        ));
+    }
     let jobs = match s.jobs {
         None => None,
         Some(n) if (1..=1024).contains(&n) => Some(n as usize),

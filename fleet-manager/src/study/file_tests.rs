@@ -134,6 +134,18 @@ fn every_mistake_names_its_key() {
     );
     refused("[study]\nseeds = [1]\n", &["scenario"]);
     refused(
+        &BASE.replace("seeds", "metrics = [\"done\", \"done\"]\nseeds"),
+        &["study.metrics", "done twice"],
+    );
+    refused(
+        &format!("{BASE}[vary]\n\"timing.mode\" = [\"realtime\", \"lockstep\"]\n"),
+        &["vary.timing.mode", "lockstep"],
+    );
+    refused(
+        &format!("{BASE}[vary]\n\"scenario.name\" = [\"a\", \"new\\nline\"]\n"),
+        &["vary.scenario.name", "control character"],
+    );
+    refused(
         &format!("{BASE}[vary]\na = {{ from = 1, to = 1000, count = 1000 }}\nb = {{ from = 1, to = 1000, count = 1000 }}\n"),
         &["vary", "over the limit"],
     );

@@ -119,6 +119,13 @@ fn anonymous(study: &Study, e: impl std::fmt::Display) -> String {
 /// Whether the run in `dir` is `run` done already: it finished (`summary.json`, ended by its
 /// tasks or its duration) with the very scenario `run` would run.
 pub fn already_done(run: &PlannedRun, dir: &Path) -> bool {
+    ran_this(run, dir) && super::run_folder::read(dir).summary().is_some()
+}
+
+/// Whether `dir`'s `scenario.toml` is the scenario `run` would run: the same text but for the
+/// comment at its head, which names the file by the path it was read from (a study moved, or
+/// given by another path, or a cluster's mount, is the same study).
+pub fn ran_this(run: &PlannedRun, dir: &Path) -> bool {
     let Ok(expected) = &run.frozen else {
         return false;
     };
@@ -127,6 +134,27 @@ pub fn already_done(run: &PlannedRun, dir: &Path) -> bool {
         scenario::limits::MAX_FROZEN_FILE_BYTES,
         "a frozen scenario",
     );
-    let same = frozen.is_ok_and(|t| &t == expected);
-    same && super::run_folder::read(dir).summary().is_some()
+    frozen.is_ok_and(|t| body(&t) == body(expected))
+}
+
+/// A frozen scenario without its leading comment lines.
+fn body(text: &str) -> &str {
+    let mut rest = text;
+    while rest.starts_with('#') {
+        rest = rest.split_once('\n').map_or("", |(_, r)| r);
+    }
+    rest
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_body_of_a_frozen_scenario_is_what_follows_its_heading_comment() {
+        assert_eq!(
+            super::body("# from /a/b.toml\n# more\n[scenario]\nseed = 1\n"),
+            "[scenario]\nseed = 1\n"
+        );
+        assert_eq!(super::body("[scenario]\n# kept\n"), "[scenario]\n# kept\n");
+        assert_eq!(super::body("# only\n"), "");
+    }
 }

@@ -28,7 +28,21 @@ pub fn rows<'a>(study: &Study, plan: &'a [PlannedRun], study_dir: &Path) -> Vec<
         .map(|run| {
             let state = match &run.frozen {
                 Err(why) => RunState::Failed(format!("refused: {why}")),
-                Ok(_) => run_folder::read(&study_dir.join(run.relative_dir())),
+                Ok(_) => {
+                    let dir = study_dir.join(run.relative_dir());
+                    match run_folder::read(&dir) {
+                        // Results of an older study's run (another setting at this cell's
+                        // place, an edited scenario) are not this run's.
+                        RunState::Finished(_) if !super::runs::ran_this(run, &dir) => {
+                            RunState::Failed(
+                                "its folder holds another scenario's results (scenario.toml \
+                                 differs): run the sweep to replace them"
+                                    .into(),
+                            )
+                        }
+                        state => state,
+                    }
+                }
             };
             let values = study
                 .metrics

@@ -21,6 +21,12 @@ impl Value {
             toml::Value::Float(x) => return Err(format!("{x} is not a finite number")),
             toml::Value::Integer(n) => Self::Int(*n),
             toml::Value::Boolean(b) => Self::Bool(*b),
+            toml::Value::String(s) if s.chars().any(char::is_control) => {
+                return Err(format!(
+                    "{s:?} holds a control character (a line break, a tab): a setting goes on a \
+                     command line, one line per run"
+                ))
+            }
             toml::Value::String(s) => Self::Text(s.clone()),
             other => {
                 return Err(format!(

@@ -315,7 +315,8 @@ fn two_studies_are_compared_cell_by_cell_by_their_means() {
     assert_eq!(lines[1], "0.5,runs_finished,2,1,-1,");
     // a's cell 0.5: the mean over its two runs; b's: its one finished run.
     assert_eq!(lines[2], "0.5,all_done,0.5,1,0.5,better");
-    assert_eq!(lines[4], "0.5,makespan_s,28,26,-2,better");
+    // Their robots-done means differ: an earlier makespan is no verdict.
+    assert_eq!(lines[4], "0.5,makespan_s,28,26,-2,");
     assert_eq!(lines[8], "0.5,collisions,1,0,-1,better");
     assert_eq!(lines[10], "1,runs_finished,1,,,");
     assert!(!out.join("compare.png").exists());

@@ -329,3 +329,33 @@ fn a_bad_study_is_refused_by_key_and_leaves_nothing() {
     assert_eq!(code, 2, "{stderr}");
     assert!(stderr.contains("in use"), "{stderr}");
 }
+
+#[test]
+fn a_study_by_another_path_is_the_same_study_and_an_edited_one_never_counts_old_results() {
+    let dir = scratch("sweep-edited");
+    std::fs::copy(config("demo.toml"), dir.join("demo.toml")).unwrap();
+    let text = "[study]\nscenario = \"demo.toml\"\nseeds = [1]\n\
+                [vary]\n\"controller.parking.k1\" = [0.5, 1.0]\n[set]\n\"fleet.count\" = 3\n";
+    let study = write_scenario(&dir, "study.toml", text);
+    let out = dir.join("study");
+    sweep_ok(&study, &out, &[]);
+    // By another path (the frozen files' heading comments name the scenario by it): skipped.
+    std::fs::create_dir_all(dir.join("sub")).unwrap();
+    let said = sweep_ok(&dir.join("sub/../study.toml"), &out, &[]);
+    assert!(said.contains("2 of 2 runs done already"), "{said}");
+    // k1 = 1.0 becomes 3.0: collected before a sweep ran it, its folder's results are not it.
+    std::fs::write(&study, text.replace("[0.5, 1.0]", "[0.5, 3.0]")).unwrap();
+    let (code, stdout, stderr) = sweep(&study, &out, &["--collect"]);
+    assert_eq!(code, 1, "{stdout}\n{stderr}");
+    let rows = csv(&out.join("study.csv"));
+    let status = column(&rows, "status");
+    assert_eq!(rows[1][status], "finished");
+    assert_eq!(rows[2][status], "failed", "{rows:?}");
+    assert!(rows[2].join(",").contains("another scenario"), "{rows:?}");
+    // The sweep runs it, and then it counts.
+    sweep_ok(&study, &out, &[]);
+    let rows = csv(&out.join("study.csv"));
+    assert_eq!(rows[2][status], "finished");
+    let frozen = std::fs::read_to_string(out.join("runs/cell-01-seed-1/scenario.toml")).unwrap();
+    assert!(frozen.contains("k1 = 3.0"), "{frozen}");
+}
