@@ -87,7 +87,7 @@ pub fn parse(text: &str) -> Result<Study, String> {
                 header.len()
             ));
         }
-        let key = record[1..seed].to_vec();
+        let key: Vec<String> = record[1..seed].iter().map(|v| canonical(v)).collect();
         let at = match cells.iter().position(|(c, _)| c.key == key) {
             Some(at) => at,
             None => {
@@ -141,6 +141,15 @@ pub fn label(settings: &[String], key: &[String]) -> String {
         .map(|(s, v)| format!("{s}={v}"))
         .collect::<Vec<_>>()
         .join(", ")
+}
+
+/// A setting's value as cells are matched by it: a number in one form (`1`, `1.0` and `1e0`
+/// are one cell), anything else as written.
+fn canonical(value: &str) -> String {
+    match value.parse::<f64>() {
+        Ok(v) if v.is_finite() => format!("{v}"),
+        _ => value.to_owned(),
+    }
 }
 
 /// Every study's cells (the first study's in its order, then those only later studies have),
@@ -394,5 +403,12 @@ mod tests {
             ]
         );
         assert!(records("\"open").is_err());
+    }
+
+    #[test]
+    fn a_number_is_one_cell_however_it_is_written() {
+        assert_eq!(super::canonical("1.0"), super::canonical("1"));
+        assert_eq!(super::canonical("0.50"), "0.5");
+        assert_eq!(super::canonical("builtin"), "builtin");
     }
 }
