@@ -21,15 +21,13 @@ pub fn execute(args: &SweepArgs) -> Result<u8> {
     let started = Instant::now();
     let study = file::load(&args.study)?;
     let plan = runs::plan(&study);
-    if let Some(refused) = plan
-        .iter()
-        .find(|r| r.frozen.is_err())
-        .filter(|_| plan.iter().all(|r| r.frozen.is_err()))
-    {
+    let refused = plan.iter().filter(|r| r.frozen.is_err()).count();
+    if refused == plan.len() {
+        let why = plan.first().and_then(|r| r.frozen.as_ref().err());
         return Err(BadInput(format!(
             "{}: no run of the study can run: {}",
             args.study.display(),
-            refused.frozen.as_ref().err().map_or("", String::as_str)
+            why.map_or("", String::as_str)
         ))
         .into());
     }
@@ -58,7 +56,6 @@ pub fn execute(args: &SweepArgs) -> Result<u8> {
     let plan_s = started.elapsed().as_secs_f64();
     if args.plan {
         print!("{plan_txt}");
-        let refused = plan.iter().filter(|r| r.frozen.is_err()).count();
         let said = match refused {
             0 => String::new(),
             n => format!(" ({n} refused by the scenario: --collect's rows say why)"),

@@ -19,9 +19,11 @@ use super::lines;
 use super::palette;
 use super::png_file;
 use super::run_data::RunData;
-use super::view::{bounds, equal_aspect, obstacle_outline};
+use super::view::{bounds, draw_world, equal_aspect, map_builder, map_plot_size};
 
 pub const SIZE: (u32, u32) = (1800, 900);
+/// Pixels clear on the map's right.
+const MARGIN_RIGHT: u32 = 16;
 const TITLE_H: u32 = 46;
 /// The paths' panel (left), the errors' panel (middle), the legend (right).
 const PATHS_W: u32 = 860;
@@ -99,10 +101,10 @@ fn paint_paths(
         .map(|r| bounds(r.run))
         .reduce(|[ax, ay], [bx, by]| [union(ax, bx), union(ay, by)])
         .unwrap_or([-1.0..1.0, -1.0..1.0]);
-    let (x, y) = equal_aspect(view, plot_size(area)?);
+    let (x, y) = equal_aspect(view, map_plot_size(area, MARGIN_RIGHT)?);
     let step = axes::round_step((x.end - x.start).max(y.end - y.start), 10);
     let (x_ticks, y_ticks) = (axes::ticks_every(&x, step), axes::ticks_every(&y, step));
-    let mut chart = builder(area).build_cartesian_2d(x, y)?;
+    let mut chart = map_builder(area, MARGIN_RIGHT).build_cartesian_2d(x, y)?;
     let frame = axes::Frame::new(
         chart.plotting_area().get_pixel_range(),
         &x_ticks,
@@ -111,24 +113,7 @@ fn paint_paths(
     );
     frame.draw_grid(root, palette::GRID)?;
     if let Some(world) = runs.first().and_then(|r| r.run.summary.world.as_ref()) {
-        let (w, h) = (world.size[0] / 2.0, world.size[1] / 2.0);
-        chart.draw_series(std::iter::once(PathElement::new(
-            vec![(-w, -h), (w, -h), (w, h), (-w, h), (-w, -h)],
-            palette::ARENA.stroke_width(2),
-        )))?;
-        for obstacle in &world.obstacles {
-            let outline = obstacle_outline(obstacle);
-            chart.draw_series(std::iter::once(Polygon::new(
-                outline.clone(),
-                palette::OBSTACLE.filled(),
-            )))?;
-            let mut edge = outline;
-            edge.push(edge[0]);
-            chart.draw_series(std::iter::once(PathElement::new(
-                edge,
-                palette::OBSTACLE_EDGE.stroke_width(1),
-            )))?;
-        }
+        draw_world(&mut chart, world)?;
     }
     // Goals and starts in grey (the runs of one scenario share them), then each run's paths
     // and final poses in its colour, later runs over earlier ones; the robots not done ringed
@@ -371,23 +356,6 @@ fn entries(runs: &[Shown<'_>], clamped: bool) -> Vec<Entry> {
         e.push(Entry::new(Key::Note, "errors under the axis drawn at it"));
     }
     e
-}
-
-fn builder<'a, 'b>(
-    area: &'a DrawingArea<BitMapBackend<'b>, Shift>,
-) -> ChartBuilder<'a, 'b, BitMapBackend<'b>> {
-    let mut b = ChartBuilder::on(area);
-    b.margin(10)
-        .margin_right(16)
-        .x_label_area_size(50)
-        .y_label_area_size(64);
-    b
-}
-
-/// The plotting area's size in pixels, from a chart laid out the same way and not drawn.
-fn plot_size(area: &DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(u32, u32)> {
-    let probe = builder(area).build_cartesian_2d(0.0..1.0, 0.0..1.0)?;
-    Ok(probe.plotting_area().dim_in_pixel())
 }
 
 #[cfg(test)]

@@ -16,6 +16,7 @@ use super::palette;
 use super::png_file;
 use crate::study::file::{Combine, Study};
 use crate::study::table::{Cell, RunRow};
+use crate::study::values::Value;
 
 const PANEL: (u32, u32) = (560, 330);
 const LEGEND_W: u32 = 300;
@@ -88,15 +89,14 @@ fn x_of(study: &Study, cell: &Cell<'_>) -> f64 {
         .unwrap_or_else(|| values.iter().position(|w| w == v).unwrap_or(0) as f64)
 }
 
-/// Which line a cell belongs to: the values of the settings after the first (one line for a
-/// zipped study, whose settings move together).
-fn series_key(study: &Study, cell: &Cell<'_>) -> String {
+/// Which line a cell with `settings` belongs to: the values of the settings after the first
+/// (one line for a zipped study, whose settings move together).
+fn series_key(study: &Study, settings: &[&Value]) -> String {
     if study.combine == Combine::Zip {
         return String::new();
     }
     let keys = study.vary.iter().skip(1).map(|(k, _)| short(k));
-    let values = cell.first.settings.iter().skip(1);
-    keys.zip(values)
+    keys.zip(settings.iter().skip(1))
         .map(|(k, v)| format!("{k} = {v}"))
         .collect::<Vec<_>>()
         .join(", ")
@@ -107,22 +107,11 @@ fn short(key: &str) -> &str {
     key.rsplit('.').next().unwrap_or(key)
 }
 
+/// Every line's name, in the cells' order.
 fn series_names(study: &Study) -> Vec<String> {
     let mut names: Vec<String> = Vec::new();
     for i in 0..study.cells() {
-        let settings: Vec<_> = study.cell(i);
-        let name = if study.combine == Combine::Zip {
-            String::new()
-        } else {
-            study
-                .vary
-                .iter()
-                .skip(1)
-                .zip(settings.iter().skip(1))
-                .map(|((k, _), v)| format!("{} = {v}", short(k)))
-                .collect::<Vec<_>>()
-                .join(", ")
-        };
+        let name = series_key(study, &study.cell(i));
         if !names.contains(&name) {
             names.push(name);
         }
@@ -145,7 +134,8 @@ fn series_of(study: &Study, rows: &[RunRow<'_>], cells: &[Cell<'_>], m: usize) -
     let mut out: Vec<Series> = Vec::new();
     for cell in cells {
         let Some(stats) = cell.stats[m] else { continue };
-        let name = series_key(study, cell);
+        let settings: Vec<&Value> = cell.first.settings.iter().collect();
+        let name = series_key(study, &settings);
         let point = (x_of(study, cell), stats.mean, stats.sd);
         match out.iter_mut().find(|s| s.name == name) {
             Some(s) => s.points.push(point),

@@ -8,7 +8,6 @@ use std::path::Path;
 use anyhow::Result;
 use fleet_protocol::results::Summary;
 use fleet_protocol::scenario::groups::list_ids;
-use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::axes;
@@ -18,9 +17,11 @@ use super::lines;
 use super::palette;
 use super::png_file;
 use super::run_data::{RunData, Track};
-use super::view::{bounds, equal_aspect, obstacle_outline};
+use super::view::{bounds, draw_world, equal_aspect, map_builder, map_plot_size};
 
 pub const SIZE: (u32, u32) = (1200, 1000);
+/// Pixels clear on the map's right.
+const MARGIN_RIGHT: u32 = 24;
 const LEGEND_W: u32 = 260;
 const TITLE_H: u32 = 46;
 /// Fleets up to this size get an id beside each start and a legend line per robot.
@@ -79,11 +80,12 @@ fn paint(run: &RunData, pixels: &mut [u8]) -> Result<()> {
     let (_, body) = root.split_vertically(TITLE_H);
     let (chart_area, legend_area) = body.split_horizontally(SIZE.0 - LEGEND_W);
 
-    let (x, y) = equal_aspect(bounds(run), plot_size(&chart_area)?);
+    let (x, y) = equal_aspect(bounds(run), map_plot_size(&chart_area, MARGIN_RIGHT)?);
     // The same step along both axes: a square grid.
     let step = axes::round_step((x.end - x.start).max(y.end - y.start), 10);
     let (x_ticks, y_ticks) = (axes::ticks_every(&x, step), axes::ticks_every(&y, step));
-    let mut chart = builder(&chart_area).build_cartesian_2d(x.clone(), y.clone())?;
+    let mut chart =
+        map_builder(&chart_area, MARGIN_RIGHT).build_cartesian_2d(x.clone(), y.clone())?;
     let frame = axes::Frame::new(
         chart.plotting_area().get_pixel_range(),
         &x_ticks,
@@ -94,24 +96,7 @@ fn paint(run: &RunData, pixels: &mut [u8]) -> Result<()> {
     let span = (x.end - x.start).max(y.end - y.start);
 
     if let Some(world) = &s.world {
-        let (w, h) = (world.size[0] / 2.0, world.size[1] / 2.0);
-        chart.draw_series(std::iter::once(PathElement::new(
-            vec![(-w, -h), (w, -h), (w, h), (-w, h), (-w, -h)],
-            palette::ARENA.stroke_width(2),
-        )))?;
-        for obstacle in &world.obstacles {
-            let outline = obstacle_outline(obstacle);
-            chart.draw_series(std::iter::once(Polygon::new(
-                outline.clone(),
-                palette::OBSTACLE.filled(),
-            )))?;
-            let mut edge = outline;
-            edge.push(edge[0]);
-            chart.draw_series(std::iter::once(PathElement::new(
-                edge,
-                palette::OBSTACLE_EDGE.stroke_width(1),
-            )))?;
-        }
+        draw_world(&mut chart, world)?;
     }
 
     let n = s.per_robot.len();
@@ -324,21 +309,4 @@ fn robot_colours(s: &Summary) -> Vec<RGBColor> {
             palette::robot(g, groups)
         })
         .collect()
-}
-
-fn builder<'a, 'b>(
-    area: &'a DrawingArea<BitMapBackend<'b>, Shift>,
-) -> ChartBuilder<'a, 'b, BitMapBackend<'b>> {
-    let mut b = ChartBuilder::on(area);
-    b.margin(10)
-        .margin_right(24)
-        .x_label_area_size(50)
-        .y_label_area_size(64);
-    b
-}
-
-/// The plotting area's size in pixels, from a chart laid out the same way and not drawn.
-fn plot_size(area: &DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(u32, u32)> {
-    let probe = builder(area).build_cartesian_2d(0.0..1.0, 0.0..1.0)?;
-    Ok(probe.plotting_area().dim_in_pixel())
 }

@@ -1,13 +1,69 @@
-//! What trajectories.png shows and at what scale: the view around the arena (or around
-//! everything drawn, for older runs without one) at equal metres per pixel on both axes, and
-//! obstacles as polygons in metres.
+//! What a map (trajectories.png, compare.png's paths) shows and at what scale: the view around
+//! the arena (or around everything drawn, for older runs without one) at equal metres per pixel
+//! on both axes, its chart's layout, and the arena and obstacles drawn in metres.
 
 use std::f64::consts::TAU;
 use std::ops::Range;
 
+use anyhow::Result;
+use fleet_protocol::results::WorldLayout;
 use fleet_protocol::scenario::Obstacle;
+use plotters::coord::types::RangedCoordf64;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::palette;
 
 use super::run_data::RunData;
+
+/// A map's chart on `area`, `margin_right` pixels clear on its right.
+pub fn map_builder<'a, 'b>(
+    area: &'a DrawingArea<BitMapBackend<'b>, Shift>,
+    margin_right: u32,
+) -> ChartBuilder<'a, 'b, BitMapBackend<'b>> {
+    let mut b = ChartBuilder::on(area);
+    b.margin(10)
+        .margin_right(margin_right)
+        .x_label_area_size(50)
+        .y_label_area_size(64);
+    b
+}
+
+/// The plotting area's size in pixels, from a chart laid out as [`map_builder`]'s and not
+/// drawn.
+pub fn map_plot_size(
+    area: &DrawingArea<BitMapBackend<'_>, Shift>,
+    margin_right: u32,
+) -> Result<(u32, u32)> {
+    let probe = map_builder(area, margin_right).build_cartesian_2d(0.0..1.0, 0.0..1.0)?;
+    Ok(probe.plotting_area().dim_in_pixel())
+}
+
+/// The arena's walls and the obstacles, filled and outlined.
+pub fn draw_world(
+    chart: &mut ChartContext<'_, BitMapBackend<'_>, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    world: &WorldLayout,
+) -> Result<()> {
+    let (w, h) = (world.size[0] / 2.0, world.size[1] / 2.0);
+    chart.draw_series(std::iter::once(PathElement::new(
+        vec![(-w, -h), (w, -h), (w, h), (-w, h), (-w, -h)],
+        palette::ARENA.stroke_width(2),
+    )))?;
+    for obstacle in &world.obstacles {
+        let outline = obstacle_outline(obstacle);
+        chart.draw_series(std::iter::once(Polygon::new(
+            outline.clone(),
+            palette::OBSTACLE.filled(),
+        )))?;
+        let mut edge = outline;
+        edge.push(edge[0]);
+        chart.draw_series(std::iter::once(PathElement::new(
+            edge,
+            palette::OBSTACLE_EDGE.stroke_width(1),
+        )))?;
+    }
+    Ok(())
+}
 
 /// The corners of a box, or a circle as a polygon (64 sides: smooth at any zoom here).
 pub fn obstacle_outline(obstacle: &Obstacle) -> Vec<(f64, f64)> {

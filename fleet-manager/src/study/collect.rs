@@ -7,6 +7,7 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 
 use super::file::Study;
+use super::run_folder::RunState;
 use super::runs::PlannedRun;
 use super::table::{self, RunRow};
 use crate::plot::study_chart;
@@ -52,10 +53,10 @@ pub fn collect(
 fn tally(rows: &[RunRow<'_>]) -> Collected {
     let mut c = Collected::default();
     for r in rows {
-        match r.state.status() {
-            "finished" => c.finished += 1,
-            "failed" => c.failed += 1,
-            _ => c.missing += 1,
+        match r.state {
+            RunState::Finished(_) => c.finished += 1,
+            RunState::Failed(_) => c.failed += 1,
+            RunState::Missing => c.missing += 1,
         }
     }
     c
